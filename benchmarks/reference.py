@@ -1,0 +1,120 @@
+"""A plain per-sample Python implementation of the radio model (MODEL.md section 1).
+
+It is the simple reference that ``benchmarks/kernel.py`` times against the batched kernel, and
+an independent oracle for the tests: scalar ``math`` only, explicit loops over links, and the
+routed links found the way the released code does it (a shortest path per ordered pair, here by
+Dijkstra with path reconstruction, then every edge on a path and its reverse marked), not by
+the closed form the kernel uses. It reads the constants from a ``RadioConfig`` but none of the
+kernel's code.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+
+def null_gain_db(delta: float) -> float:
+    """The null-steering pattern of MODEL.md, delta in [0, 180] degrees."""
+    if delta <= 40.0:
+        return -30.0 + 15.0 * delta / 40.0
+    return -15.0 + 25.0 * math.tanh((delta - 40.0) / 50.0)
+
+
+JAMMER_TABLE = [(0.0, 10.0), (45.0, 5.94), (90.0, -22.5), (135.0, -10.315), (150.0, -14.38), (180.0, -7.0)]
+
+
+def jammer_gain_db(delta: float) -> float:
+    for (a0, g0), (a1, g1) in zip(JAMMER_TABLE, JAMMER_TABLE[1:]):
+        if delta <= a1:
+            return g0 + (g1 - g0) * (delta - a0) / (a1 - a0)
+    return JAMMER_TABLE[-1][1]
+
+
+def angle_between(direction: float, reference: float) -> float:
+    d = (direction - reference) % 360.0
+    return min(d, 360.0 - d)
+
+
+def bearing(src, dst) -> float:
+    return math.degrees(math.atan2(dst[1] - src[1], dst[0] - src[0]))
+
+
+def received_dbm(power, g_tx, g_rx, d, cfg) -> float:
+    d = max(d, cfg.d0_m)
+    loss = cfg.pl_d0_db + 10.0 * cfg.pl_exponent * math.log10(d / cfg.d0_m)
+    p = power + g_tx + g_rx - loss
+    if cfg.released_friis:
+        p += -cfg.friis_db - 20.0 * math.log10(cfg.wavelength_m / d)
+    return p
+
+
+def shortest_path(w, s, t):
+    n = len(w)
+    dist = [math.inf] * n
+    prev = [-1] * n
+    dist[s] = 0.0
+    heap = [(0.0, s)]
+    while heap:
+        d, u = heapq.heappop(heap)
+        if d > dist[u]:
+            continue
+        for v in range(n):
+            if v != u and d + w[u][v] < dist[v]:
+                dist[v] = d + w[u][v]
+                prev[v] = u
+                heapq.heappush(heap, (dist[v], v))
+    path = [t]
+    while path[-1] != s:
+        path.append(prev[path[-1]])
+    return path[::-1]
+
+
+def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jammer=None):
+    """One swarm: positions [(x, y)] * N, nulls [deg] * N, jammer (x, y).
+
+    Returns (capacity N x N list, used N x N list of bool, c_avg, c_min, fitness).
+    ``directional_jammer``: defaults to "the config's jammer is not isotropic" (the two presets).
+    """
+    n = len(positions)
+    if directional_jammer is None:
+        directional_jammer = hasattr(cfg.jammer_antenna, "table")  # the table pattern; omni otherwise
+    cx = sum(p[0] for p in positions) / n
+    cy = sum(p[1] for p in positions) / n
+    lobe = bearing(jammer, (cx, cy))
+    interf = []
+    for j in range(n):
+        g_j = jammer_gain_db(angle_between(bearing(jammer, positions[j]), lobe)) if directional_jammer else 0.0
+        g_u = null_gain_db(angle_between(bearing(positions[j], jammer), nulls[j]))
+        i_dbm = received_dbm(cfg.jammer_power_dbm, g_j, g_u, math.dist(jammer, positions[j]), cfg)
+        if cfg.truncate_interference:
+            i_dbm = float(math.trunc(i_dbm))
+        interf.append(i_dbm)
+    noise = 10.0 ** (cfg.noise_dbm / 10.0)
+    cap = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(n):
+            if i == j:
+                continue
+            g_t = null_gain_db(angle_between(bearing(positions[i], positions[j]), nulls[i]))
+            g_r = null_gain_db(angle_between(bearing(positions[j], positions[i]), nulls[j]))
+            s = received_dbm(cfg.uav_power_dbm, g_t, g_r, math.dist(positions[i], positions[j]), cfg)
+            k = j if cfg.interference_at == "receiver" else i
+            sinr = 10.0 ** (s / 10.0) / (10.0 ** (interf[k] / 10.0) + noise)
+            cap[i][j] = cfg.bandwidth_hz * math.log1p(sinr) / math.log(2.0)  # log2(1 + sinr), exact for tiny sinr
+    used = [[False] * n for _ in range(n)]
+    if links == "all":
+        used = [[i != j for j in range(n)] for i in range(n)]
+    else:
+        w = [[(1.0 / cap[i][j] if cap[i][j] > 0 else math.inf) if i != j else 0.0 for j in range(n)] for i in range(n)]
+        for s_ in range(n):
+            for t in range(n):
+                if s_ == t:
+                    continue
+                path = shortest_path(w, s_, t)
+                for u, v in zip(path, path[1:]):
+                    used[u][v] = used[v][u] = True
+    vals = [cap[i][j] for i in range(n) for j in range(n) if used[i][j]]
+    c_avg = sum(vals) / len(vals)
+    c_min = min(vals)
+    return cap, used, c_avg, c_min, (c_avg ** cfg.alpha) * (c_min ** cfg.beta)

@@ -1,0 +1,25 @@
+"""uavswarm: anti-jamming UAV swarms with null-steering antennas, in PyTorch.
+
+The library is importable without Hydra. Main modules:
+
+- :mod:`uavswarm.radio`: the batched radio kernel (``RadioConfig``, ``link_metrics``, ``epoch_fitness``);
+- :mod:`uavswarm.antenna`: swappable antenna patterns;
+- :mod:`uavswarm.geometry`: cells, grids, timeslot interpolation, rotation, collision rules.
+"""
+
+from . import antenna, geometry, radio
+from .radio import EpochMetrics, LinkMetrics, RadioConfig, epoch_fitness, link_metrics, nulls_toward
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "antenna",
+    "geometry",
+    "radio",
+    "RadioConfig",
+    "LinkMetrics",
+    "EpochMetrics",
+    "link_metrics",
+    "epoch_fitness",
+    "nulls_toward",
+]

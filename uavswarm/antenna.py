@@ -1,0 +1,189 @@
+"""Antenna patterns: gain in dB as a function of the angle off a reference direction.
+
+Every pattern is a small frozen dataclass with one method, ``gain_db(delta_deg)``, where
+``delta_deg`` is the absolute wrapped angle in [0, 180] degrees between a direction and the
+pattern's reference direction (the null for a UAV antenna, the main lobe for the jammer).
+Patterns are pure torch functions of that angle, so they broadcast over any batch shape and run
+on any device. To add a new antenna, write a dataclass with ``gain_db`` and put it in
+:class:`uavswarm.radio.RadioConfig` (``uav_antenna=`` or ``jammer_antenna=``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import torch
+
+__all__ = [
+    "AntennaPattern",
+    "NullSteeringPattern",
+    "TablePattern",
+    "OmniPattern",
+    "TwoElementNullPattern",
+    "JAMMER_TABLE",
+    "wrapped_angle_deg",
+    "pattern_from_name",
+]
+
+
+@runtime_checkable
+class AntennaPattern(Protocol):
+    """Anything with ``gain_db(delta_deg: Tensor) -> Tensor`` (delta in [0, 180] degrees)."""
+
+    def gain_db(self, delta_deg: torch.Tensor) -> torch.Tensor: ...
+
+
+def wrapped_angle_deg(direction_deg: torch.Tensor, reference_deg: torch.Tensor) -> torch.Tensor:
+    """Absolute angle in [0, 180] degrees between two directions given in degrees."""
+    d = direction_deg - reference_deg
+    return d.sub_(torch.round(d * (1.0 / 360.0)).mul_(360.0)).abs_()
+
+
+@dataclass(frozen=True)
+class NullSteeringPattern:
+    """The paper's null-steering pattern (released ``antenna_null.py``).
+
+    G(D) = null_db + (knee_db - null_db) * D / knee_deg               for D <= knee_deg
+    G(D) = knee_db + tanh_amplitude_db * tanh((D - knee_deg) / tanh_scale_deg)   otherwise
+
+    With the defaults: -30 dB in the null, -15 dB at 40 degrees, about +9.8 dB at 180 degrees.
+    """
+
+    null_db: float = -30.0
+    knee_deg: float = 40.0
+    knee_db: float = -15.0
+    tanh_amplitude_db: float = 25.0
+    tanh_scale_deg: float = 50.0
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.knee_deg < 180.0):
+            raise ValueError(f"NullSteeringPattern.knee_deg must lie in (0, 180), got {self.knee_deg}")
+        if self.tanh_scale_deg <= 0.0:
+            raise ValueError(f"NullSteeringPattern.tanh_scale_deg must be > 0, got {self.tanh_scale_deg}")
+
+    def gain_db(self, delta_deg: torch.Tensor) -> torch.Tensor:
+        # Branch-free form of the two pieces (torch.where is slow on CPU):
+        #   knee_db + slope * min(D - knee, 0) + amplitude * tanh(max(D - knee, 0) / scale),
+        # with tanh(u) = (1 - e^(-2u)) / (1 + e^(-2u)) for u >= 0 (exp of a non-positive
+        # argument: no overflow, and several times faster than torch.tanh on CPU).
+        slope = (self.knee_db - self.null_db) / self.knee_deg
+        off = delta_deg - self.knee_deg  # a fresh tensor: the steps below work in place on it
+        e = torch.clamp_min(off, 0.0).mul_(-2.0 / self.tanh_scale_deg).exp_()
+        smooth = torch.neg(e).add_(1.0).div_(e.add_(1.0))
+        return smooth.mul_(self.tanh_amplitude_db).add_(off.clamp_max_(0.0).mul_(slope)).add_(self.knee_db)
+
+
+#: The jammer's directional pattern of the released code: (relative angle deg, gain dB).
+JAMMER_TABLE: tuple[tuple[float, float], ...] = (
+    (0.0, 10.0),
+    (45.0, 5.94),
+    (90.0, -22.5),
+    (135.0, -10.315),
+    (150.0, -14.38),
+    (180.0, -7.0),
+)
+
+
+@dataclass(frozen=True)
+class TablePattern:
+    """Gain linearly interpolated in a table of (angle deg, gain dB) over [0, 180] degrees.
+
+    The pattern is symmetric (mirrored about 180 degrees) because the argument is already the
+    absolute wrapped angle. The default is the jammer's table. Evaluated as a sum of ramps
+    (``g0 + s0*D + sum_k (s_k - s_{k-1}) * relu(D - a_k)``), which is exact linear
+    interpolation and costs a handful of fused elementwise ops, no search.
+    """
+
+    table: tuple[tuple[float, float], ...] = JAMMER_TABLE
+
+    def __post_init__(self) -> None:
+        angles = [a for a, _ in self.table]
+        if len(self.table) < 2:
+            raise ValueError(f"TablePattern needs at least 2 points, got {len(self.table)}")
+        if angles[0] != 0.0 or angles[-1] != 180.0:
+            raise ValueError(f"TablePattern angles must run from 0 to 180 degrees, got {angles}")
+        if any(b <= a for a, b in zip(angles, angles[1:])):
+            raise ValueError(f"TablePattern angles must be strictly increasing, got {angles}")
+
+    def _ramps(self) -> tuple[float, float, list[tuple[float, float]]]:
+        slopes = [(g1 - g0) / (a1 - a0) for (a0, g0), (a1, g1) in zip(self.table, self.table[1:])]
+        kinks = [(self.table[k][0], slopes[k] - slopes[k - 1]) for k in range(1, len(slopes))]
+        return self.table[0][1], slopes[0], kinks
+
+    def gain_db(self, delta_deg: torch.Tensor) -> torch.Tensor:
+        g0, s0, kinks = self._ramps()
+        out = g0 + s0 * delta_deg
+        for angle, ds in kinks:
+            out = out + ds * torch.relu(delta_deg - angle)
+        return out
+
+
+@dataclass(frozen=True)
+class OmniPattern:
+    """Isotropic antenna with a constant gain (0 dBi by default)."""
+
+    gain: float = 0.0
+
+    def gain_db(self, delta_deg: torch.Tensor) -> torch.Tensor:
+        return torch.full_like(delta_deg, self.gain)
+
+
+@dataclass(frozen=True)
+class TwoElementNullPattern:
+    """A physical null-steering antenna: a 2-element endfire array steered to a null.
+
+    Two isotropic elements spaced ``spacing_wavelengths`` apart along the null direction, fed
+    with the progressive phase that cancels a plane wave from the null direction. The array
+    factor is |AF(D)| = 2 |sin(pi * s * (1 - cos D))| (s = spacing in wavelengths); the gain is
+    its power normalised to the array's directivity, floored at ``floor_db`` (a real array's
+    null depth is finite). For s = 1/4 the peak is at 180 degrees with directivity 2 (+3.01 dBi).
+    """
+
+    spacing_wavelengths: float = 0.25
+    floor_db: float = -40.0
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.spacing_wavelengths <= 0.5):
+            raise ValueError(
+                f"TwoElementNullPattern.spacing_wavelengths must lie in (0, 0.5], got {self.spacing_wavelengths}"
+            )
+
+    def _peak_af2(self) -> float:
+        # max over D of 4 sin^2(a (1 - cos D)); the argument runs over [0, 2a]
+        two_a = 2.0 * math.pi * self.spacing_wavelengths
+        return 4.0 * math.sin(two_a) ** 2 if two_a <= math.pi / 2 else 4.0
+
+    def directivity(self) -> float:
+        """Peak power gain over isotropic: max|AF|^2 / (sphere mean of |AF|^2).
+
+        With u = cos D uniform on [-1, 1] over the sphere, mean = 2 - sin(4a) / (2a), a = pi s.
+        """
+        a = math.pi * self.spacing_wavelengths
+        return self._peak_af2() / (2.0 - math.sin(4.0 * a) / (2.0 * a))
+
+    def gain_db(self, delta_deg: torch.Tensor) -> torch.Tensor:
+        a = math.pi * self.spacing_wavelengths
+        af2 = 4.0 * torch.sin(a * (1.0 - torch.cos(torch.deg2rad(delta_deg)))) ** 2
+        rel = af2 * (1.0 / self._peak_af2())  # 1 at the main lobe
+        g = 10.0 * torch.log10(rel.clamp_min(1e-30)) + 10.0 * math.log10(self.directivity())
+        return g.clamp_min(self.floor_db)
+
+
+_PATTERNS = {
+    "null_steering": NullSteeringPattern,
+    "table": TablePattern,
+    "jammer_table": TablePattern,
+    "omni": OmniPattern,
+    "two_element": TwoElementNullPattern,
+}
+
+
+def pattern_from_name(name: str, **params) -> AntennaPattern:
+    """Build a pattern from its config name (``null_steering``, ``jammer_table``, ``omni``, ``two_element``)."""
+    try:
+        cls = _PATTERNS[name]
+    except KeyError:
+        raise ValueError(f"unknown antenna pattern {name!r}; expected one of {sorted(_PATTERNS)}") from None
+    return cls(**params)

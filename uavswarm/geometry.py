@@ -1,0 +1,332 @@
+"""uavswarm.geometry: cells and grids, timeslot interpolation, the speed limit, rotation of a
+scene (Adaptive Movement Model) and the three collision rules (MODEL.md sections 2-3).
+
+All functions are batched torch functions: any leading dimensions, CPU or CUDA.
+Trajectories are ``[..., T, N, 2]`` (timeslot, UAV, xy) in metres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import torch
+
+from .radio import RadioConfig
+
+__all__ = [
+    "Cell",
+    "GeometryConfig",
+    "RULES",
+    "interpolate",
+    "step_lengths",
+    "speed_violations",
+    "enforce_speed_limit",
+    "rotate",
+    "AdaptiveFrame",
+    "pairwise_distances",
+    "closest_approach",
+    "CollisionReport",
+    "check_collisions",
+    "check_rule",
+]
+
+RULES = (1, 2, 3)
+#: the minimum UAV separation lives in RadioConfig (MODEL.md section 1); this is its default
+DEFAULT_MIN_SEPARATION_M: float = RadioConfig.__dataclass_fields__["min_separation_m"].default
+
+
+@dataclass(frozen=True)
+class Cell:
+    """An axis-aligned rectangle [x_min, x_max] x [y_min, y_max] in metres."""
+
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+
+    def __post_init__(self) -> None:
+        vals = (self.x_min, self.x_max, self.y_min, self.y_max)
+        if not all(math.isfinite(v) for v in vals):
+            raise ValueError(f"Cell bounds must be finite, got {vals}")
+        if self.x_max < self.x_min or self.y_max < self.y_min:
+            raise ValueError(f"Cell needs x_min <= x_max and y_min <= y_max, got {vals}")
+
+    @property
+    def low(self) -> tuple[float, float]:
+        return (self.x_min, self.y_min)
+
+    @property
+    def high(self) -> tuple[float, float]:
+        return (self.x_max, self.y_max)
+
+    def bounds(self, dtype=torch.float32, device=None) -> tuple[torch.Tensor, torch.Tensor]:
+        """(low [2], high [2]) tensors."""
+        return (torch.tensor(self.low, dtype=dtype, device=device), torch.tensor(self.high, dtype=dtype, device=device))
+
+    def shifted(self, dx: float = 0.0, dy: float = 0.0) -> "Cell":
+        return Cell(self.x_min + dx, self.x_max + dx, self.y_min + dy, self.y_max + dy)
+
+    def contains(self, points: torch.Tensor, atol: float = 0.0) -> torch.Tensor:
+        """Per point [..., 2] -> bool [...]: inside the closed cell (within ``atol``)."""
+        x, y = points[..., 0], points[..., 1]
+        return (
+            (x >= self.x_min - atol) & (x <= self.x_max + atol) & (y >= self.y_min - atol) & (y <= self.y_max + atol)
+        )
+
+    def clip(self, points: torch.Tensor) -> torch.Tensor:
+        lo, hi = self.bounds(points.dtype, points.device)
+        return torch.maximum(torch.minimum(points, hi), lo)
+
+    def grid(self, n: int = 4, dtype=torch.float32, device=None) -> torch.Tensor:
+        """The n x n grid including the edges, [n*n, 2], x fastest: for [0,60]^2 and n=4, {0,20,40,60}^2."""
+        if not (isinstance(n, int) and n >= 2):
+            raise ValueError(f"grid resolution n must be an int >= 2, got {n!r}")
+        xs = torch.linspace(self.x_min, self.x_max, n, dtype=dtype, device=device)
+        ys = torch.linspace(self.y_min, self.y_max, n, dtype=dtype, device=device)
+        gy, gx = torch.meshgrid(ys, xs, indexing="ij")
+        return torch.stack([gx.reshape(-1), gy.reshape(-1)], dim=-1)
+
+    def sample(self, *shape: int, generator: torch.Generator | None = None, dtype=torch.float32, device=None):
+        """Uniform points in the cell, [*shape, 2]."""
+        u = torch.rand(*shape, 2, generator=generator, dtype=dtype, device=device)
+        lo, hi = self.bounds(dtype, u.device)
+        return lo + u * (hi - lo)
+
+
+@dataclass(frozen=True)
+class GeometryConfig:
+    """Epoch geometry of the released scenario 3 (MODEL.md section 2)."""
+
+    timeslots: int = 6
+    timeslot_s: float = 2.23
+    max_speed_mps: float = 20.0
+    start_cell: Cell = field(default_factory=lambda: Cell(0.0, 60.0, 0.0, 60.0))
+    target_cell: Cell = field(default_factory=lambda: Cell(60.0, 120.0, 0.0, 60.0))
+    #: the corridor advances by one cell per epoch in a multi-epoch mission
+    corridor_shift_m: float = 60.0
+    grid_n: int = 4
+    jammer_y_m: float = 500.0
+    jammer_x_range_m: tuple[float, float] = (0.0, 120.0)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.timeslots, int) and self.timeslots >= 2):
+            raise ValueError(f"GeometryConfig.timeslots must be an int >= 2, got {self.timeslots!r}")
+        if not (self.timeslot_s > 0 and self.max_speed_mps > 0):
+            raise ValueError(
+                f"GeometryConfig needs timeslot_s > 0 and max_speed_mps > 0, got {self.timeslot_s!r}, {self.max_speed_mps!r}"
+            )
+
+    @property
+    def max_step_m(self) -> float:
+        """Largest distance a UAV may cover in one timeslot (20 m/s x 2.23 s = 44.6 m)."""
+        return self.max_speed_mps * self.timeslot_s
+
+
+# ----------------------------------------------------------------------------------------------
+# timeslots and the speed limit
+
+
+def interpolate(start: torch.Tensor, final: torch.Tensor, timeslots: int = 6) -> torch.Tensor:
+    """Linear blend p_t = p_0 + (t / (T-1)) (p_final - p_0), t = 0..T-1: [..., N, 2] -> [..., T, N, 2]."""
+    if start.shape[-1] != 2 or final.shape[-1] != 2:
+        raise ValueError(f"start and final must have shape [..., N, 2], got {tuple(start.shape)}, {tuple(final.shape)}")
+    if not (isinstance(timeslots, int) and timeslots >= 2):
+        raise ValueError(f"timeslots must be an int >= 2, got {timeslots!r}")
+    dtype = torch.promote_types(start.dtype, final.dtype)
+    if not dtype.is_floating_point:
+        dtype = torch.float32
+    s = torch.linspace(0.0, 1.0, timeslots, dtype=dtype, device=start.device).view(timeslots, 1, 1)
+    start, final = start.to(dtype).unsqueeze(-3), final.to(dtype).unsqueeze(-3)
+    return start + s * (final - start)
+
+
+def step_lengths(trajectory: torch.Tensor) -> torch.Tensor:
+    """Distance each UAV moves in each timeslot: [..., T, N, 2] -> [..., T-1, N]."""
+    return torch.linalg.vector_norm(trajectory[..., 1:, :, :] - trajectory[..., :-1, :, :], dim=-1)
+
+
+def speed_violations(trajectory: torch.Tensor, max_step_m: float) -> torch.Tensor:
+    """bool [...]: some UAV moves more than ``max_step_m`` in one timeslot."""
+    return (step_lengths(trajectory) > max_step_m).flatten(-2).any(dim=-1)
+
+
+def enforce_speed_limit(start: torch.Tensor, final: torch.Tensor, max_step_m: float, timeslots: int = 6):
+    """Pull each final position toward its start so the linear blend respects the speed limit.
+
+    The per-timeslot step of the blend is |final - start| / (T - 1); where it exceeds
+    ``max_step_m`` the displacement is scaled down to exactly that length (direction kept). In
+    the released geometry (start [0,60]^2, target [60,120]x[0,60]) the longest possible step is
+    134.2 / 5 = 26.8 m < 44.6 m, so the limit never binds there; it matters for other cells.
+    """
+    disp = final - start
+    steps = timeslots - 1
+    length = torch.linalg.vector_norm(disp, dim=-1, keepdim=True)
+    limit = max_step_m * steps
+    scale = torch.where(length > limit, limit / length.clamp_min(1e-30), torch.ones_like(length))
+    return start + disp * scale
+
+
+# ----------------------------------------------------------------------------------------------
+# rotation (Adaptive Movement Model)
+
+
+def _align(t: torch.Tensor, points: torch.Tensor, batch_ndim: int) -> torch.Tensor:
+    """View t [*batch, *rest] with singleton dims inserted so it broadcasts against points' event dims."""
+    extra = points.dim() - 1 - batch_ndim
+    if extra < 0:
+        raise ValueError(f"points of shape {tuple(points.shape)} have fewer dims than the frame's batch {batch_ndim}")
+    return t.reshape(*t.shape[:batch_ndim], *([1] * extra), *t.shape[batch_ndim:])
+
+
+def rotate(points: torch.Tensor, angle_deg, center) -> torch.Tensor:
+    """Rotate points [..., 2] counter-clockwise by angle_deg about center (both broadcast)."""
+    points = torch.as_tensor(points)
+    a = torch.deg2rad(torch.as_tensor(angle_deg, dtype=points.dtype, device=points.device))
+    c = torch.as_tensor(center, dtype=points.dtype, device=points.device)
+    cos, sin = torch.cos(a).unsqueeze(-1), torch.sin(a).unsqueeze(-1)
+    rel = points - c
+    rx, ry = rel[..., :1], rel[..., 1:]
+    return c + torch.cat([cos * rx - sin * ry, sin * rx + cos * ry], dim=-1)
+
+
+@dataclass
+class AdaptiveFrame:
+    """The corridor frame of the Adaptive Movement Model.
+
+    ``center`` [..., 2] is the swarm's centre of mass at the start and ``angle_deg`` [...] the
+    direction of the target seen from it. ``to_frame`` rotates by -angle about the centre (the
+    target then lies along +x), ``from_frame`` rotates back. Points passed to either have the
+    frame's batch dims first, then any event dims, then xy (e.g. [..., N, 2] or [..., T, N, 2]).
+    """
+
+    center: torch.Tensor
+    angle_deg: torch.Tensor
+
+    @classmethod
+    def from_target(cls, starts: torch.Tensor, target: torch.Tensor) -> "AdaptiveFrame":
+        """starts [..., N, 2], target [..., 2]."""
+        starts = torch.as_tensor(starts)
+        if starts.dim() < 2 or starts.shape[-1] != 2:
+            raise ValueError(f"starts must have shape [..., N, 2], got {tuple(starts.shape)}")
+        target = torch.as_tensor(target, dtype=starts.dtype, device=starts.device)
+        center = starts.mean(dim=-2)
+        center, target = torch.broadcast_tensors(center, target)
+        d = target - center
+        if bool((torch.linalg.vector_norm(d, dim=-1) == 0).any()):
+            raise ValueError("target coincides with the swarm's centre of mass: the direction is undefined")
+        angle = torch.rad2deg(torch.atan2(d[..., 1], d[..., 0]))
+        return cls(center=center, angle_deg=angle)
+
+    def to_frame(self, points: torch.Tensor) -> torch.Tensor:
+        nb = self.angle_deg.dim()
+        return rotate(points, _align(-self.angle_deg, points, nb), _align(self.center, points, nb))
+
+    def from_frame(self, points: torch.Tensor) -> torch.Tensor:
+        nb = self.angle_deg.dim()
+        return rotate(points, _align(self.angle_deg, points, nb), _align(self.center, points, nb))
+
+
+# ----------------------------------------------------------------------------------------------
+# collisions
+
+
+def pairwise_distances(points: torch.Tensor) -> torch.Tensor:
+    """[..., N, 2] -> [..., N, N] Euclidean distances."""
+    d = points.unsqueeze(-2) - points.unsqueeze(-3)
+    return torch.linalg.vector_norm(d, dim=-1)
+
+
+def _pairwise_sq(points: torch.Tensor) -> torch.Tensor:
+    d = points.unsqueeze(-2) - points.unsqueeze(-3)
+    return (d * d).sum(dim=-1)
+
+
+def _closest_approach_sq(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
+    r0 = p0.unsqueeze(-2) - p0.unsqueeze(-3)  # relative position at s = 0
+    v = (p1.unsqueeze(-2) - p1.unsqueeze(-3)) - r0  # relative displacement over the step
+    vv = (v * v).sum(-1)
+    s = torch.where(vv > 0, -(r0 * v).sum(-1) / torch.where(vv > 0, vv, 1.0), 0.0).clamp(0.0, 1.0)
+    r = r0 + s.unsqueeze(-1) * v
+    return (r * r).sum(-1)
+
+
+def closest_approach(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
+    """Minimum distance of every UAV pair while all move linearly from p0 to p1: [..., N, N].
+
+    The relative position r(s) = r0 + s v, s in [0, 1], is closest at s* = clamp(-r0.v / v.v, 0, 1).
+    """
+    return torch.sqrt(_closest_approach_sq(p0, p1))
+
+
+@dataclass
+class CollisionReport:
+    """violated [...] bool (some pair closer than the minimum separation under the rule);
+    pairs [..., N, N] bool (symmetric, the offending pairs); min_distance [...] the smallest
+    pair distance in the rule's scope (+inf for rule 1, which has none)."""
+
+    rule: int
+    continuous: bool
+    violated: torch.Tensor
+    pairs: torch.Tensor
+    min_distance: torch.Tensor
+
+    def rate(self) -> float:
+        """Share of samples with at least one violating pair."""
+        return float(self.violated.float().mean()) if self.violated.numel() else 0.0
+
+    def pair_list(self, index=()) -> list[tuple[int, int]]:
+        """Offending pairs (i < j) of one sample, e.g. ``report.pair_list((3,))``."""
+        m = self.pairs[index]
+        if m.dim() != 2:
+            raise ValueError(f"index {index!r} must select one sample; pairs has batch shape {tuple(self.pairs.shape[:-2])}")
+        return [(int(i), int(j)) for i, j in torch.triu(m, diagonal=1).nonzero().tolist()]
+
+
+def check_rule(rule) -> int:
+    """Validate a collision rule (1, 2 or 3) and return it; raises ValueError naming the value."""
+    if isinstance(rule, bool) or not isinstance(rule, int) or rule not in RULES:
+        raise ValueError(f"collision rule must be 1, 2 or 3, got {rule!r}")
+    return rule
+
+
+def check_collisions(
+    trajectory: torch.Tensor,
+    rule: int,
+    min_separation: float = DEFAULT_MIN_SEPARATION_M,
+    *,
+    continuous: bool = True,
+) -> CollisionReport:
+    """Check a trajectory [..., T, N, 2] against a collision rule.
+
+    Rule 1: no constraint. Rule 2: the final positions (last timeslot) pairwise >= min_separation.
+    Rule 3: no two UAVs closer than min_separation at any time: with ``continuous=True`` (the
+    default) the closest approach of linearly moving UAVs between consecutive timeslots, with
+    ``continuous=False`` only the timeslots themselves (as the released code sampled). A
+    multi-epoch trajectory [..., E, T, N, 2] gives a report per epoch.
+    """
+    rule = check_rule(rule)
+    traj = torch.as_tensor(trajectory)
+    if traj.dim() < 3 or traj.shape[-1] != 2:
+        raise ValueError(f"trajectory must have shape [..., T, N, 2], got {tuple(traj.shape)}")
+    if not traj.is_floating_point():
+        traj = traj.to(torch.float32)
+    if not (math.isfinite(min_separation) and min_separation >= 0):
+        raise ValueError(f"min_separation must be a finite number >= 0, got {min_separation!r}")
+    n = traj.shape[-2]
+    eye = torch.eye(n, dtype=torch.bool, device=traj.device)
+    batch = traj.shape[:-3]
+    if rule == 1:
+        pairs = torch.zeros(*batch, n, n, dtype=torch.bool, device=traj.device)
+        return CollisionReport(1, continuous, pairs.flatten(-2).any(-1), pairs,
+                               torch.full(batch, math.inf, dtype=traj.dtype, device=traj.device))
+    if rule == 2:
+        d2 = _pairwise_sq(traj[..., -1, :, :])
+    elif continuous and traj.shape[-3] >= 2:
+        d2 = _closest_approach_sq(traj[..., :-1, :, :], traj[..., 1:, :, :]).amin(dim=-3)
+    else:
+        d2 = _pairwise_sq(traj).amin(dim=-3)
+    d2 = d2.masked_fill(eye, math.inf)
+    pairs = d2 < min_separation * min_separation
+    min_d = torch.sqrt(d2.flatten(-2).amin(dim=-1))
+    return CollisionReport(rule, continuous, pairs.flatten(-2).any(dim=-1), pairs, min_d)

@@ -1,0 +1,540 @@
+"""uavswarm.radio: the one batched radio kernel that every algorithm scores with.
+
+``link_metrics(positions, nulls_deg, jammer, cfg)`` takes UAV positions ``[..., N, 2]`` (m),
+antenna null directions ``[..., N]`` (degrees) and the jammer ``[..., 2]`` (or ``[..., J, 2]``
+with ``multi_jammer=True``); the leading dimensions broadcast against each other. It returns
+per-link Shannon capacities ``[..., N, N]``, the mask of counted links, C_avg, C_min and the
+fitness F = C_avg^alpha * C_min^beta, exactly as ``shared/MODEL.md`` section 1 specifies.
+
+Internally the batch is flattened and moved to the last, contiguous axis (``[N, N, B]``) and
+processed in chunks that stay in cache; that layout is what makes the elementwise work
+vectorise (see ``benchmarks/kernel.py``). Nothing loops over samples, links or scenarios.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import torch
+
+from .antenna import (
+    AntennaPattern,
+    NullSteeringPattern,
+    OmniPattern,
+    TablePattern,
+    wrapped_angle_deg,
+)
+
+__all__ = [
+    "RadioConfig",
+    "LinkMetrics",
+    "EpochMetrics",
+    "link_metrics",
+    "epoch_fitness",
+    "nulls_toward",
+    "draw_shadowing",
+    "LINK_MODES",
+]
+
+LINK_MODES = ("routed", "all")
+_LN2 = math.log(2.0)
+_RAD2DEG = 180.0 / math.pi
+
+
+@dataclass(frozen=True)
+class RadioConfig:
+    """Every constant of the radio model (MODEL.md section 1), plus the switches of ``released``.
+
+    Use ``RadioConfig.preset("standard")`` (the paper's equations) or
+    ``RadioConfig.preset("released")`` (the authors' notebooks, quirks included), and
+    ``dataclasses.replace(cfg, ...)`` (or ``cfg.replace(...)``) to change a value.
+    """
+
+    wavelength_m: float = 0.125
+    bandwidth_hz: float = 20e6
+    uav_power_dbm: float = 20.0
+    jammer_power_dbm: float = 100.0
+    noise_dbm: float = -100.0
+    d0_m: float = 1.0
+    pl_d0_db: float = 30.0
+    pl_exponent: float = 2.7
+    min_separation_m: float = 20.0
+    n_uavs: int = 4
+    alpha: float = 1.0
+    beta: float = 1.0
+    shadowing_sigma_db: float = 0.0
+    uav_antenna: AntennaPattern = field(default_factory=NullSteeringPattern)
+    jammer_antenna: AntennaPattern = field(default_factory=TablePattern)
+    # --- the three quirks of the released code (all off in ``standard``) ---------------------
+    #: (a) add the released Friis term: P + G_tx + G_rx - friis_db - 20 log10(lambda / d) - L(d)
+    released_friis: bool = False
+    friis_db: float = 21.98
+    #: (b) interference used for link i->j: "receiver" (j, physical) or "transmitter" (i, released)
+    interference_at: Literal["receiver", "transmitter"] = "receiver"
+    #: (c) truncate each UAV's interference in dBm toward zero to an integer before use
+    truncate_interference: bool = False
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        positive = ("wavelength_m", "bandwidth_hz", "d0_m", "pl_exponent")
+        for key in positive:
+            value = getattr(self, key)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"RadioConfig.{key} must be a finite number > 0, got {value!r}")
+        for key in ("uav_power_dbm", "jammer_power_dbm", "noise_dbm", "pl_d0_db", "alpha", "beta", "friis_db"):
+            value = getattr(self, key)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f"RadioConfig.{key} must be a finite number, got {value!r}")
+        if not (math.isfinite(self.shadowing_sigma_db) and self.shadowing_sigma_db >= 0):
+            raise ValueError(f"RadioConfig.shadowing_sigma_db must be >= 0, got {self.shadowing_sigma_db!r}")
+        if self.min_separation_m < 0:
+            raise ValueError(f"RadioConfig.min_separation_m must be >= 0, got {self.min_separation_m!r}")
+        if not (isinstance(self.n_uavs, int) and self.n_uavs >= 2):
+            raise ValueError(f"RadioConfig.n_uavs must be an int >= 2, got {self.n_uavs!r}")
+        if self.interference_at not in ("receiver", "transmitter"):
+            raise ValueError(
+                f"RadioConfig.interference_at must be 'receiver' or 'transmitter', got {self.interference_at!r}"
+            )
+        for key in ("uav_antenna", "jammer_antenna"):
+            if not callable(getattr(getattr(self, key), "gain_db", None)):
+                raise TypeError(f"RadioConfig.{key} must have a gain_db(delta_deg) method, got {getattr(self, key)!r}")
+
+    PRESETS = ("standard", "released")
+
+    @classmethod
+    def preset(cls, name: str, **overrides) -> "RadioConfig":
+        """``standard``: the paper's link budget with the directional jammer.
+
+        ``released``: the authors' code: isotropic 0 dB jammer, (a) the released Friis term,
+        (b) interference taken at the transmitter, (c) interference truncated to integer dBm.
+        """
+        if name == "standard":
+            base = cls(name="standard")
+        elif name == "released":
+            base = cls(
+                name="released",
+                jammer_antenna=OmniPattern(0.0),
+                released_friis=True,
+                interference_at="transmitter",
+                truncate_interference=True,
+            )
+        else:
+            raise ValueError(f"unknown radio preset {name!r}; expected one of {list(cls.PRESETS)}")
+        return dataclasses.replace(base, **overrides) if overrides else base
+
+    def replace(self, **changes) -> "RadioConfig":
+        return dataclasses.replace(self, **changes)
+
+    # derived constants, in one place
+    def noise_mw(self) -> float:
+        return 10.0 ** (self.noise_dbm / 10.0)
+
+
+class LinkMetrics:
+    """Result of :func:`link_metrics`; every field has the broadcast batch shape ``[...]`` first.
+
+    ``c_avg``, ``c_min``, ``fitness`` [...]: tensors. ``capacity`` [..., N, N] bit/s
+    (``capacity[..., i, j]`` is link i -> j, zero on the diagonal), ``used`` [..., N, N] bool
+    (the links counted in C_avg and C_min) and ``interference_dbm`` [..., N] (the jammer power
+    each UAV receives, after the released truncation when that quirk is on) are assembled on
+    first access, so a caller that only needs the fitness (the GA) never pays for them.
+    """
+
+    def __init__(self, cap_rows, used_rows, interf, c_avg, c_min, fitness, batch: torch.Size, n: int):
+        self._cap_rows, self._used_rows, self._interf = cap_rows, used_rows, interf
+        self._batch, self._n = tuple(batch), n
+        self.c_avg, self.c_min, self.fitness = c_avg, c_min, fitness
+        self._cache: dict[str, torch.Tensor] = {}
+
+    def _matrix(self, key: str, rows: torch.Tensor) -> torch.Tensor:
+        if key not in self._cache:
+            full = _rows_to_matrix(rows, self._n)  # [N, N, B]
+            self._cache[key] = full.permute(2, 0, 1).reshape(*self._batch, self._n, self._n)
+        return self._cache[key]
+
+    @property
+    def capacity(self) -> torch.Tensor:
+        return self._matrix("capacity", self._cap_rows)
+
+    @property
+    def used(self) -> torch.Tensor:
+        return self._matrix("used", self._used_rows) > 0.5
+
+    @property
+    def interference_dbm(self) -> torch.Tensor:
+        return self._interf.permute(1, 0).reshape(*self._batch, self._n)
+
+    def __repr__(self) -> str:
+        return f"LinkMetrics(batch={self._batch}, n_uavs={self._n}, fitness={self.fitness!r})"
+
+
+@dataclass
+class EpochMetrics:
+    """Result of :func:`epoch_fitness`: means over the T timeslots, and F per timeslot."""
+
+    fitness: torch.Tensor  # [...]
+    c_avg: torch.Tensor  # [...]
+    c_min: torch.Tensor  # [...]
+    fitness_t: torch.Tensor  # [..., T]
+
+
+# ----------------------------------------------------------------------------------------------
+# input checks
+
+
+def _as_float(x, name: str, dtype, device) -> torch.Tensor:
+    if not isinstance(x, torch.Tensor):
+        try:
+            x = torch.as_tensor(x)
+        except Exception as exc:  # noqa: BLE001 - re-raised with the argument's name
+            raise TypeError(f"{name} must be a tensor or array of numbers, got {type(x).__name__}") from exc
+    if not (x.is_floating_point() or x.dtype in (torch.int8, torch.int16, torch.int32, torch.int64, torch.uint8)):
+        raise TypeError(f"{name} must hold real numbers, got dtype {x.dtype}")
+    return x.to(dtype=dtype, device=device)
+
+
+def _check_finite(x: torch.Tensor, name: str) -> None:
+    bad = ~torch.isfinite(x)
+    if bool(bad.any()):
+        idx = tuple(int(i) for i in bad.nonzero()[0])
+        raise ValueError(f"{name} contains NaN or infinite values (first at index {idx}: {x[idx].item()})")
+
+
+def _result_dtype(dtype, *xs) -> torch.dtype:
+    if dtype is not None:
+        if dtype not in (torch.float32, torch.float64):
+            raise ValueError(f"dtype must be torch.float32 or torch.float64, got {dtype}")
+        return dtype
+    floats = [x.dtype for x in xs if isinstance(x, torch.Tensor) and x.is_floating_point()]
+    if torch.float64 in floats:
+        return torch.float64
+    return torch.float32
+
+
+def _device_of(*xs) -> torch.device:
+    for x in xs:
+        if isinstance(x, torch.Tensor):
+            return x.device
+    return torch.device("cpu")
+
+
+def _prepare(positions, nulls_deg, jammer, multi_jammer: bool, dtype, validate: bool):
+    dtype = _result_dtype(dtype, positions, nulls_deg, jammer)
+    device = _device_of(positions, nulls_deg, jammer)
+    pos = _as_float(positions, "positions", dtype, device)
+    nul = _as_float(nulls_deg, "nulls_deg", dtype, device)
+    jam = _as_float(jammer, "jammer", dtype, device)
+    if pos.dim() < 2 or pos.shape[-1] != 2:
+        raise ValueError(f"positions must have shape [..., N, 2] (metres), got {tuple(pos.shape)}")
+    n = pos.shape[-2]
+    if n < 2:
+        raise ValueError(f"positions must hold at least 2 UAVs (shape [..., N, 2]), got N = {n}")
+    if nul.dim() < 1 or nul.shape[-1] != n:
+        raise ValueError(f"nulls_deg must have shape [..., N] with N = {n} (from positions), got {tuple(nul.shape)}")
+    if multi_jammer:
+        if jam.dim() < 2 or jam.shape[-1] != 2:
+            raise ValueError(f"with multi_jammer=True, jammer must have shape [..., J, 2], got {tuple(jam.shape)}")
+    else:
+        if jam.dim() < 1 or jam.shape[-1] != 2:
+            raise ValueError(
+                f"jammer must have shape [..., 2] (pass multi_jammer=True for [..., J, 2]), got {tuple(jam.shape)}"
+            )
+        jam = jam.unsqueeze(-2)
+    try:
+        batch = torch.broadcast_shapes(pos.shape[:-2], nul.shape[:-1], jam.shape[:-2])
+    except RuntimeError:
+        raise ValueError(
+            "the leading (batch) dimensions do not broadcast: positions "
+            f"{tuple(pos.shape[:-2])}, nulls_deg {tuple(nul.shape[:-1])}, jammer {tuple(jam.shape[:-2])}"
+        ) from None
+    if validate:
+        _check_finite(pos, "positions")
+        _check_finite(nul, "nulls_deg")
+        _check_finite(jam, "jammer")
+    return pos, nul, jam, batch, dtype, device
+
+
+def _batch_last(x: torch.Tensor, batch: torch.Size, tail: tuple[int, ...]) -> torch.Tensor:
+    """[..., *tail] broadcast to batch -> contiguous [*tail, B]."""
+    b = math.prod(batch)
+    x = x.expand(*batch, *tail).reshape(b, *tail)
+    return x.permute(*range(1, len(tail) + 1), 0).contiguous()
+
+
+# ----------------------------------------------------------------------------------------------
+# the kernel on batch-last tensors
+#
+# Links are kept as "rows": for the P = N(N-1)/2 unordered pairs (a < b), row r < P is link a -> b
+# and row r + P is link b -> a. Distances, path loss and bearings are computed once per unordered
+# pair, and the UAV-to-UAV received power is symmetric (the same two antenna gains and the same
+# distance), so only the interference term differs between the two directions.
+
+_DB_TO_LN = math.log(10.0) / 10.0  # 10^(x/10) = exp(x * _DB_TO_LN)
+
+
+@dataclass(frozen=True)
+class _PairIndex:
+    n: int
+    a: torch.Tensor  # [P] first UAV of each unordered pair
+    b: torch.Tensor  # [P] second UAV
+    src: torch.Tensor  # [2P] transmitter of each directed row
+    dst: torch.Tensor  # [2P] receiver of each directed row
+    flat: torch.Tensor  # [2P] src * N + dst
+
+
+_PAIR_CACHE: dict[tuple[int, str], _PairIndex] = {}
+
+
+def _pairs(n: int, device: torch.device) -> _PairIndex:
+    key = (n, str(device))
+    if key not in _PAIR_CACHE:
+        a, b = torch.triu_indices(n, n, offset=1, device=device)
+        src, dst = torch.cat([a, b]), torch.cat([b, a])
+        _PAIR_CACHE[key] = _PairIndex(n, a, b, src, dst, src * n + dst)
+    return _PAIR_CACHE[key]
+
+
+def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam):
+    """x, y, th: [N, B]; jx, jy: [J, B]; shadow_uav [2P, B] / shadow_jam [J, N, B] or None.
+
+    Returns capacity rows [2P, B], used rows [2P, B] (bool), interference_dbm [N, B], and
+    c_avg, c_min, fitness [B].
+    """
+    n = x.shape[0]
+    idx = _pairs(n, x.device)
+    n_pairs = idx.a.numel()
+    uav_pat, jam_pat = cfg.uav_antenna, cfg.jammer_antenna
+    ten_n = 10.0 * cfg.pl_exponent
+    pl0 = cfg.pl_d0_db - ten_n * math.log10(cfg.d0_m)
+    d0_sq = cfg.d0_m * cfg.d0_m
+    friis = -cfg.friis_db - 20.0 * math.log10(cfg.wavelength_m)
+
+    # ---- UAV <-> UAV, once per unordered pair (in-place ops on fresh temporaries: fewer allocations)
+    dx = x.index_select(0, idx.b).sub_(x.index_select(0, idx.a))  # [P, B], direction a -> b
+    dy = y.index_select(0, idx.b).sub_(y.index_select(0, idx.a))
+    phi = torch.atan2(dy, dx).mul_(_RAD2DEG)
+    log_d = dx.mul_(dx).add_(dy.mul_(dy)).clamp_min_(d0_sq).log10_()  # log10(d^2), d clamped to >= d0
+    # G(a toward b; theta_a) in rows < P, G(b toward a; theta_b) in rows >= P
+    gain = uav_pat.gain_db(wrapped_angle_deg(torch.cat([phi, phi + 180.0]), th.index_select(0, idx.src)))
+    slope = 0.5 * (20.0 - ten_n if cfg.released_friis else -ten_n)  # per log10(d^2)
+    const = cfg.uav_power_dbm - pl0 + (friis if cfg.released_friis else 0.0)
+    signal = log_d.mul_(slope).add_(const).add_(gain[:n_pairs]).add_(gain[n_pairs:])  # [P, B] dBm, symmetric
+    signal = torch.cat([signal, signal])  # [2P, B]
+    if shadow_uav is not None:
+        signal.sub_(shadow_uav)
+
+    # ---- jammer k -> UAV j
+    ex = x.unsqueeze(0) - jx.unsqueeze(1)  # [J, N, B], jammer -> UAV
+    ey = y.unsqueeze(0) - jy.unsqueeze(1)
+    psi = torch.atan2(ey, ex).mul_(_RAD2DEG)  # bearing jammer -> UAV
+    log_dj = ex.mul_(ex).add_(ey.mul_(ey)).clamp_min_(d0_sq).log10_()
+    rx_jam = uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, th.unsqueeze(0)))  # UAV toward the jammer
+    if isinstance(jam_pat, OmniPattern):
+        rx_jam = rx_jam + jam_pat.gain  # isotropic: no main-lobe geometry needed
+    else:
+        lobe = torch.atan2(y.mean(0) - jy, x.mean(0) - jx).mul_(_RAD2DEG)  # [J, B], toward the centroid
+        rx_jam = rx_jam + jam_pat.gain_db(wrapped_angle_deg(psi, lobe.unsqueeze(1)))
+    jconst = cfg.jammer_power_dbm - pl0 + (friis if cfg.released_friis else 0.0)
+    rx_jam = rx_jam.add_(log_dj.mul_(slope)).add_(jconst)
+    if shadow_jam is not None:
+        rx_jam = rx_jam - shadow_jam
+    if rx_jam.shape[0] == 1:
+        interf_dbm = rx_jam[0]
+    else:  # several jammers: powers add in mW
+        interf_dbm = torch.log10(torch.exp(rx_jam * _DB_TO_LN).sum(dim=0)).mul_(10.0)
+    if cfg.truncate_interference:
+        interf_dbm = torch.trunc(interf_dbm)
+    in_db = torch.exp(interf_dbm * _DB_TO_LN).add_(cfg.noise_mw()).log10_().mul_(10.0)  # interference + noise
+    rows_in = idx.dst if cfg.interference_at == "receiver" else idx.src
+    # log2(1 + 10^(s/10)) = softplus(s ln10 / 10) / ln2: one fused op, exact for large SINR too
+    sinr = signal.sub_(in_db.index_select(0, rows_in)).mul_(_DB_TO_LN)
+    cap = torch.nn.functional.softplus(sinr, threshold=30.0).mul_(cfg.bandwidth_hz / _LN2)  # [2P, B]
+
+    # ---- counted links
+    if routed:
+        w_rows = torch.reciprocal(cap)
+        dist = torch.zeros(n * n, cap.shape[-1], dtype=cap.dtype, device=cap.device)
+        dist.index_copy_(0, idx.flat, w_rows)
+        dist = dist.view(n, n, -1)
+        for k in range(n):  # Floyd-Warshall; row and column k do not change in step k
+            torch.minimum(dist, dist[:, k : k + 1] + dist[k : k + 1, :], out=dist)
+        # the direct edge is a shortest path (dist <= w always holds, so >= means ==)
+        on_path = torch.ge(dist.view(n * n, -1).index_select(0, idx.flat), w_rows).to(cap.dtype)
+        used_half = torch.maximum(on_path[:n_pairs], on_path[n_pairs:])  # an edge and its reverse
+        used = torch.cat([used_half, used_half])  # 0/1 floats: bool ops and where are slow on CPU
+        c_avg = (cap * used).sum(dim=0).div_(used_half.sum(dim=0).mul_(2.0))
+        c_min = (1.0 - used).mul_(torch.finfo(cap.dtype).max).add_(cap).amin(dim=0)
+    else:
+        used = torch.ones_like(cap)
+        c_avg = cap.mean(dim=0)
+        c_min = cap.amin(dim=0)
+    return cap, used, interf_dbm, c_avg, c_min, _fitness(c_avg, c_min, cfg)
+
+
+def _rows_to_matrix(rows: torch.Tensor, n: int) -> torch.Tensor:
+    """[2P, B] link rows -> [N, N, B] with zeros (False) on the diagonal."""
+    idx = _pairs(n, rows.device)
+    full = torch.zeros(n * n, rows.shape[-1], dtype=rows.dtype, device=rows.device)
+    full.index_copy_(0, idx.flat, rows)
+    return full.view(n, n, -1)
+
+
+def _fitness(c_avg, c_min, cfg: RadioConfig):
+    if cfg.alpha == 1.0 and cfg.beta == 1.0:
+        return c_avg * c_min
+    return torch.pow(c_avg, cfg.alpha) * torch.pow(c_min, cfg.beta)
+
+
+# ----------------------------------------------------------------------------------------------
+# public API
+
+
+def draw_shadowing(batch_shape, n_uavs: int, cfg: RadioConfig, generator: torch.Generator, *, n_jammers: int = 1,
+                   dtype=torch.float32, device=None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Log-normal shadowing draws chi ~ N(0, sigma^2) dB: ([..., N, N] UAV links, [..., J, N] jammer links).
+
+    Each directed UAV link and each jammer-UAV link has its own draw; the diagonal is zero.
+    """
+    if not isinstance(generator, torch.Generator):
+        raise TypeError(f"shadowing needs an explicit torch.Generator, got {generator!r}")
+    device = generator.device if device is None else device
+    batch_shape = tuple(batch_shape)
+    s_uav = torch.randn(*batch_shape, n_uavs, n_uavs, generator=generator, dtype=dtype, device=device)
+    s_uav = s_uav * cfg.shadowing_sigma_db
+    s_uav = s_uav * (1.0 - torch.eye(n_uavs, dtype=dtype, device=device))
+    s_jam = torch.randn(*batch_shape, n_jammers, n_uavs, generator=generator, dtype=dtype, device=device)
+    return s_uav, s_jam * cfg.shadowing_sigma_db
+
+
+def link_metrics(
+    positions,
+    nulls_deg,
+    jammer,
+    cfg: RadioConfig | None = None,
+    links: str = "routed",
+    *,
+    multi_jammer: bool = False,
+    generator: torch.Generator | None = None,
+    shadowing: tuple[torch.Tensor, torch.Tensor] | None = None,
+    dtype: torch.dtype | None = None,
+    chunk_size: int = 1 << 16,
+    validate: bool = True,
+) -> LinkMetrics:
+    """Score swarms: capacities of every directed link, the counted links, C_avg, C_min, fitness.
+
+    positions [..., N, 2] m; nulls_deg [..., N] degrees; jammer [..., 2] m, or [..., J, 2] with
+    ``multi_jammer=True`` (interference of the J jammers summed in mW). Leading dims broadcast.
+    ``links``: ``"routed"`` (edges on the all-pairs shortest paths of weight 1/C, and their
+    reverses) or ``"all"``. Float32 unless an input is float64 or ``dtype`` says otherwise; the
+    device is the inputs'. With ``cfg.shadowing_sigma_db > 0`` pass ``generator`` (draws made by
+    :func:`draw_shadowing` over the whole batch) or ``shadowing`` explicitly. ``validate=False``
+    skips the NaN/inf scan (it synchronises on CUDA).
+    """
+    cfg = RadioConfig.preset("standard") if cfg is None else cfg
+    if not isinstance(cfg, RadioConfig):
+        raise TypeError(f"cfg must be a RadioConfig, got {type(cfg).__name__}")
+    if links not in LINK_MODES:
+        raise ValueError(f"unknown links mode {links!r}; expected one of {list(LINK_MODES)}")
+    if not (isinstance(chunk_size, int) and chunk_size > 0):
+        raise ValueError(f"chunk_size must be a positive int, got {chunk_size!r}")
+    pos, nul, jam, batch, dtype, device = _prepare(positions, nulls_deg, jammer, multi_jammer, dtype, validate)
+    n, n_jam = pos.shape[-2], jam.shape[-2]
+
+    shadow_uav = shadow_jam = None
+    if shadowing is None and cfg.shadowing_sigma_db > 0:
+        if generator is None:
+            raise ValueError(
+                f"cfg.shadowing_sigma_db = {cfg.shadowing_sigma_db} > 0 needs generator=torch.Generator(...) "
+                "or shadowing=draw_shadowing(...), so runs are reproducible"
+            )
+        shadowing = draw_shadowing(batch, n, cfg, generator, n_jammers=n_jam, dtype=dtype, device=device)
+    if shadowing is not None:
+        s_u, s_j = (torch.as_tensor(s, dtype=dtype, device=device) for s in shadowing)
+        if s_u.shape[-2:] != (n, n) or s_j.shape[-2:] != (n_jam, n):
+            raise ValueError(
+                f"shadowing must be ([..., {n}, {n}], [..., {n_jam}, {n}]), got {tuple(s_u.shape)}, {tuple(s_j.shape)}"
+            )
+        shadow_uav = _batch_last(s_u, batch, (n, n)).reshape(n * n, -1)[_pairs(n, device).flat]
+        shadow_jam = _batch_last(s_j, batch, (n_jam, n))
+
+    x = _batch_last(pos[..., 0], batch, (n,))
+    y = _batch_last(pos[..., 1], batch, (n,))
+    th = _batch_last(nul, batch, (n,))
+    jx = _batch_last(jam[..., 0], batch, (n_jam,))
+    jy = _batch_last(jam[..., 1], batch, (n_jam,))
+    b = x.shape[-1]
+    routed = links == "routed"
+
+    if b <= chunk_size:
+        parts = _kernel(x, y, th, jx, jy, cfg, routed, shadow_uav, shadow_jam)
+    else:
+        parts = None
+        for s in range(0, b, chunk_size):
+            sl = slice(s, min(b, s + chunk_size))
+            part = _kernel(
+                x[:, sl], y[:, sl], th[:, sl], jx[:, sl], jy[:, sl], cfg, routed,
+                None if shadow_uav is None else shadow_uav[..., sl],
+                None if shadow_jam is None else shadow_jam[..., sl],
+            )
+            if parts is None:
+                parts = [torch.empty(*p.shape[:-1], b, dtype=p.dtype, device=device) for p in part]
+            for o, p in zip(parts, part):
+                o[..., sl] = p
+    cap, used, interf, c_avg, c_min, fit = parts
+    return LinkMetrics(cap, used, interf, c_avg.reshape(batch), c_min.reshape(batch), fit.reshape(batch), batch, n)
+
+
+def nulls_toward(positions, target) -> torch.Tensor:
+    """Null direction (degrees) of each UAV pointing at ``target``: positions [..., N, 2], target [..., 2]."""
+    positions = torch.as_tensor(positions)
+    target = torch.as_tensor(target, dtype=positions.dtype, device=positions.device)
+    if positions.dim() < 2 or positions.shape[-1] != 2:
+        raise ValueError(f"positions must have shape [..., N, 2], got {tuple(positions.shape)}")
+    if target.dim() < 1 or target.shape[-1] != 2:
+        raise ValueError(f"target must have shape [..., 2], got {tuple(target.shape)}")
+    d = target.unsqueeze(-2) - positions
+    return torch.atan2(d[..., 1], d[..., 0]) * _RAD2DEG
+
+
+def epoch_fitness(
+    trajectory,
+    nulls,
+    jammer,
+    cfg: RadioConfig | None = None,
+    links: str = "routed",
+    *,
+    multi_jammer: bool = False,
+    **kwargs,
+) -> EpochMetrics:
+    """Mean over the T timeslots of F_t (and of C_avg, C_min): trajectory [..., T, N, 2].
+
+    ``nulls``: a tensor broadcasting to [..., T, N] (degrees; e.g. [..., T, N] per timeslot, or
+    [..., 1, N] held over the epoch), or the string ``"jammer"``: every UAV points its null at
+    the jammer at every timeslot (one jammer only). ``jammer``: [..., 2] (held over the epoch;
+    or [..., J, 2] with ``multi_jammer=True``). Other keywords go to :func:`link_metrics`.
+    """
+    traj = torch.as_tensor(trajectory)
+    if not traj.is_floating_point():
+        traj = traj.to(torch.float32)
+    if traj.dim() < 3 or traj.shape[-1] != 2:
+        raise ValueError(f"trajectory must have shape [..., T, N, 2], got {tuple(traj.shape)}")
+    jam = torch.as_tensor(jammer)
+    jam_t = jam.unsqueeze(-3) if multi_jammer else jam.unsqueeze(-2)  # insert the timeslot axis
+    if isinstance(nulls, str):
+        if nulls != "jammer":
+            raise ValueError(f"nulls must be a tensor of degrees or 'jammer', got {nulls!r}")
+        if multi_jammer:
+            raise ValueError("nulls='jammer' is ambiguous with several jammers: pass the null angles explicitly")
+        if jam.dim() < 1 or jam.shape[-1] != 2:
+            raise ValueError(f"jammer must have shape [..., 2], got {tuple(jam.shape)}")
+        nulls = nulls_toward(traj, jam_t)
+    m = link_metrics(traj, nulls, jam_t, cfg, links, multi_jammer=multi_jammer, **kwargs)
+    return EpochMetrics(
+        fitness=m.fitness.mean(dim=-1),
+        c_avg=m.c_avg.mean(dim=-1),
+        c_min=m.c_min.mean(dim=-1),
+        fitness_t=m.fitness,
+    )
