@@ -1,0 +1,130 @@
+import math
+
+import pytest
+import torch
+
+from uavswarm.geometry import (
+    AdaptiveFrame,
+    Cell,
+    GeometryConfig,
+    check_collisions,
+    closest_approach,
+    enforce_speed_limit,
+    interpolate,
+    pairwise_distances,
+    rotate,
+    speed_violations,
+    step_lengths,
+)
+
+
+def test_cells_and_grids():
+    g = GeometryConfig()
+    start = g.start_cell.grid(4)
+    assert start.shape == (16, 2)
+    assert sorted(set(start[:, 0].tolist())) == [0, 20, 40, 60] and sorted(set(start[:, 1].tolist())) == [0, 20, 40, 60]
+    target = g.target_cell.grid(4)
+    assert sorted(set(target[:, 0].tolist())) == [60, 80, 100, 120]
+    assert g.start_cell.shifted(g.corridor_shift_m) == g.target_cell
+    pts = g.target_cell.sample(1000, generator=torch.Generator().manual_seed(0))
+    assert bool(g.target_cell.contains(pts).all())
+    assert g.max_step_m == pytest.approx(44.6)
+    with pytest.raises(ValueError, match="x_min <= x_max"):
+        Cell(10, 0, 0, 1)
+
+
+def test_interpolation_is_the_linear_blend():
+    start = torch.tensor([[0.0, 0.0], [10.0, 60.0]])
+    final = torch.tensor([[100.0, 50.0], [110.0, 0.0]])
+    traj = interpolate(start, final, 6)
+    assert traj.shape == (6, 2, 2)
+    assert torch.equal(traj[0], start) and torch.allclose(traj[-1], final)
+    assert torch.allclose(traj[2], start + 0.4 * (final - start))
+    steps = step_lengths(traj)
+    assert torch.allclose(steps, torch.linalg.vector_norm(final - start, dim=-1).expand(5, 2) / 5)
+
+
+def test_speed_limit():
+    g = GeometryConfig()
+    start = torch.tensor([[[0.0, 0.0]], [[0.0, 0.0]]])
+    final = torch.tensor([[[120.0, 60.0]], [[300.0, 0.0]]])  # 26.8 m per step (the worst case of the cells) and 60 m
+    assert speed_violations(interpolate(start, final), g.max_step_m).tolist() == [False, True]
+    fixed = enforce_speed_limit(start, final, g.max_step_m)
+    assert torch.allclose(fixed[0], final[0])  # the released geometry never binds
+    assert fixed[1, 0].tolist() == pytest.approx([5 * 44.6, 0.0])
+    assert not bool(speed_violations(interpolate(start, fixed), g.max_step_m + 1e-4).any())
+
+
+def test_rotation_round_trip_and_target_on_x_axis():
+    g = torch.Generator().manual_seed(1)
+    starts = torch.rand(50, 4, 2, generator=g, dtype=torch.float64) * 60
+    target = torch.rand(50, 2, generator=g, dtype=torch.float64) * 2000 - 1000
+    frame = AdaptiveFrame.from_target(starts, target)
+    t_in = frame.to_frame(target)
+    com = starts.mean(-2)
+    assert torch.allclose(t_in[:, 1], com[:, 1], atol=1e-9)  # target straight along +x of the centre
+    assert torch.all(t_in[:, 0] > com[:, 0])
+    s_in = frame.to_frame(starts)
+    assert torch.allclose(pairwise_distances(s_in), pairwise_distances(starts), atol=1e-9)
+    assert torch.allclose(frame.from_frame(s_in), starts, atol=1e-12)
+    traj = torch.rand(50, 6, 4, 2, generator=g, dtype=torch.float64)
+    assert torch.allclose(frame.from_frame(frame.to_frame(traj)), traj, atol=1e-12)
+    assert rotate(torch.tensor([1.0, 0.0]), 90.0, torch.zeros(2)).tolist() == pytest.approx([0.0, 1.0], abs=1e-7)
+
+
+def test_closest_approach_closed_forms():
+    # two UAVs crossing at right angles, 5 m off the crossing point: r(s) = (35 - 60 s, 60 s - 30),
+    # closest at s = 65/120 with distance 2.5 * sqrt(2)
+    p0 = torch.tensor([[-30.0, 0.0], [5.0, -30.0]], dtype=torch.float64)
+    p1 = torch.tensor([[30.0, 0.0], [5.0, 30.0]], dtype=torch.float64)
+    assert closest_approach(p0, p1)[0, 1].item() == pytest.approx(2.5 * math.sqrt(2), abs=1e-12)
+    # parallel motion: distance constant; diverging: closest at s = 0
+    assert closest_approach(p0, p0 + 10)[0, 1].item() == pytest.approx(math.hypot(35, 30))
+    q1 = torch.tensor([[-60.0, 0.0], [5.0, -60.0]], dtype=torch.float64)
+    assert closest_approach(p0, q1)[0, 1].item() == pytest.approx(math.hypot(35, 30))
+
+
+def test_rule3_continuous_catches_a_crossing_between_timeslots():
+    # A: (0, 0) -> (40, 40), B: (40, 0) -> (0, 40) in one timeslot: 40 m apart at both timeslots, 0 m halfway
+    traj = torch.tensor([[[0.0, 0.0], [40.0, 0.0]], [[40.0, 40.0], [0.0, 40.0]]])
+    cont = check_collisions(traj, 3)
+    sampled = check_collisions(traj, 3, continuous=False)
+    assert cont.violated.item() and not sampled.violated.item()
+    assert cont.min_distance.item() == pytest.approx(0.0, abs=1e-6)
+    assert sampled.min_distance.item() == pytest.approx(40.0)
+    assert cont.pair_list() == [(0, 1)]
+    assert not check_collisions(traj, 2).violated.item()  # the finals are 40 m apart
+    assert not check_collisions(traj, 1).violated.item()
+
+
+def test_rule2_finals_and_exact_boundary():
+    finals = torch.tensor([[60.0, 0.0], [80.0, 0.0], [120.0, 60.0], [100.0, 60.0]])  # pairs exactly 20 m apart: allowed
+    start = torch.tensor([[0.0, 0.0], [0.0, 5.0], [60.0, 60.0], [60.0, 50.0]])  # starts collide: rule 2 ignores them
+    traj = interpolate(start, finals)
+    rep = check_collisions(traj, 2)
+    assert not rep.violated.item() and rep.min_distance.item() == pytest.approx(20.0)
+    close = finals.clone()
+    close[1] = torch.tensor([79.0, 0.0])
+    rep = check_collisions(interpolate(start, close), 2)
+    assert rep.violated.item() and rep.pair_list() == [(0, 1)]
+    assert rep.pairs[0, 1] and rep.pairs[1, 0] and not rep.pairs[2, 3]
+    assert check_collisions(traj, 3).violated.item()  # the starts are 5 m apart
+
+
+def test_random_finals_collide_85_7_percent_of_the_time():
+    cell = GeometryConfig().target_cell
+    finals = cell.sample(200_000, 4, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    rep = check_collisions(finals.unsqueeze(-3), 2)
+    assert rep.violated.shape == (200_000,)
+    assert rep.rate() == pytest.approx(0.857, abs=0.004)  # MODEL.md section 3 (the paper reports 85.58 %)
+
+
+def test_batched_reports_per_epoch():
+    traj = torch.zeros(3, 2, 6, 4, 2)  # [batch, epoch, T, N, 2], everything stacked: all collide
+    traj[..., 0] = torch.arange(4.0) * 25  # ... except spread along x by 25 m
+    rep = check_collisions(traj, 3)
+    assert rep.violated.shape == (3, 2) and not bool(rep.violated.any())
+    traj[1, 1, 3, 2, 0] = 26.0  # one UAV jumps next to another at one timeslot
+    rep = check_collisions(traj, 3)
+    assert rep.violated.tolist() == [[False, False], [False, True], [False, False]]
+    assert rep.pair_list((1, 1)) == [(1, 2)]
