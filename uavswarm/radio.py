@@ -283,6 +283,8 @@ class _PairIndex:
     src: torch.Tensor  # [2P] transmitter of each directed row
     dst: torch.Tensor  # [2P] receiver of each directed row
     flat: torch.Tensor  # [2P] src * N + dst
+    #: Floyd-Warshall on the link rows: (row i->j, row i->k, row k->j) for every k and i, j != k
+    relax: tuple[tuple[int, int, int], ...]
 
 
 _PAIR_CACHE: dict[tuple[int, str], _PairIndex] = {}
@@ -291,9 +293,14 @@ _PAIR_CACHE: dict[tuple[int, str], _PairIndex] = {}
 def _pairs(n: int, device: torch.device) -> _PairIndex:
     key = (n, str(device))
     if key not in _PAIR_CACHE:
-        a, b = torch.triu_indices(n, n, offset=1, device=device)
+        a, b = torch.triu_indices(n, n, offset=1)
         src, dst = torch.cat([a, b]), torch.cat([b, a])
-        _PAIR_CACHE[key] = _PairIndex(n, a, b, src, dst, src * n + dst)
+        row_of = {(i, j): r for r, (i, j) in enumerate(zip(src.tolist(), dst.tolist()))}
+        relax = tuple(
+            (row_of[(i, j)], row_of[(i, k)], row_of[(k, j)]) for k in range(n) for (i, j) in row_of if k not in (i, j)
+        )
+        to = dict(device=device)
+        _PAIR_CACHE[key] = _PairIndex(n, a.to(**to), b.to(**to), src.to(**to), dst.to(**to), (src * n + dst).to(**to), relax)
     return _PAIR_CACHE[key]
 
 
@@ -356,13 +363,13 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     # ---- counted links
     if routed:
         w_rows = torch.reciprocal(cap)
-        dist = torch.zeros(n * n, cap.shape[-1], dtype=cap.dtype, device=cap.device)
-        dist.index_copy_(0, idx.flat, w_rows)
-        dist = dist.view(n, n, -1)
-        for k in range(n):  # Floyd-Warshall; row and column k do not change in step k
-            torch.minimum(dist, dist[:, k : k + 1] + dist[k : k + 1, :], out=dist)
+        dist = w_rows.clone()
+        rows = dist.unbind(0)  # views: in-place row updates, no allocation (much faster than gathers)
+        tmp = torch.empty_like(rows[0])
+        for ij, ik, kj in idx.relax:  # Floyd-Warshall: relax i -> j through k; rows i->k, k->j are final in step k
+            torch.minimum(rows[ij], torch.add(rows[ik], rows[kj], out=tmp), out=rows[ij])
         # the direct edge is a shortest path (dist <= w always holds, so >= means ==)
-        on_path = torch.ge(dist.view(n * n, -1).index_select(0, idx.flat), w_rows).to(cap.dtype)
+        on_path = torch.ge(dist, w_rows).to(cap.dtype)
         used_half = torch.maximum(on_path[:n_pairs], on_path[n_pairs:])  # an edge and its reverse
         used = torch.cat([used_half, used_half])  # 0/1 floats: bool ops and where are slow on CPU
         c_avg = (cap * used).sum(dim=0).div_(used_half.sum(dim=0).mul_(2.0))
