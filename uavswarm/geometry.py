@@ -22,6 +22,7 @@ __all__ = [
     "step_lengths",
     "speed_violations",
     "enforce_speed_limit",
+    "limit_steps",
     "rotate",
     "AdaptiveFrame",
     "pairwise_distances",
@@ -167,6 +168,21 @@ def enforce_speed_limit(start: torch.Tensor, final: torch.Tensor, max_step_m: fl
     return start + disp * scale
 
 
+def limit_steps(trajectory: torch.Tensor, max_step_m: float) -> torch.Tensor:
+    """Clip every step of a trajectory [..., T, N, 2] to at most ``max_step_m``, in order.
+
+    Timeslot t is moved toward t-1 (already clipped) along the planned step, so the result
+    respects the speed limit and keeps each planned direction of travel; t = 0 is kept.
+    """
+    out = [trajectory[..., 0, :, :]]
+    for t in range(1, trajectory.shape[-3]):
+        step = trajectory[..., t, :, :] - out[-1]
+        length = torch.linalg.vector_norm(step, dim=-1, keepdim=True)
+        scale = torch.clamp_max(max_step_m / length.clamp_min(1e-30), 1.0)
+        out.append(out[-1] + step * scale)
+    return torch.stack(out, dim=-3)
+
+
 # ----------------------------------------------------------------------------------------------
 # rotation (Adaptive Movement Model)
 
@@ -262,13 +278,15 @@ def closest_approach(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
 @dataclass
 class CollisionReport:
     """violated [...] bool (some pair closer than the minimum separation under the rule);
-    pairs [..., N, N] bool (symmetric, the offending pairs); min_distance [...] the smallest
-    pair distance in the rule's scope (+inf for rule 1, which has none)."""
+    pairs [..., N, N] bool (symmetric, the offending pairs); pair_distance [..., N, N] the
+    smallest distance of each pair in the rule's scope (+inf on the diagonal, and everywhere
+    for rule 1, which has no scope); min_distance [...] its minimum."""
 
     rule: int
     continuous: bool
     violated: torch.Tensor
     pairs: torch.Tensor
+    pair_distance: torch.Tensor
     min_distance: torch.Tensor
 
     def rate(self) -> float:
@@ -318,8 +336,8 @@ def check_collisions(
     batch = traj.shape[:-3]
     if rule == 1:
         pairs = torch.zeros(*batch, n, n, dtype=torch.bool, device=traj.device)
-        return CollisionReport(1, continuous, pairs.flatten(-2).any(-1), pairs,
-                               torch.full(batch, math.inf, dtype=traj.dtype, device=traj.device))
+        inf = torch.full((*batch, n, n), math.inf, dtype=traj.dtype, device=traj.device)
+        return CollisionReport(1, continuous, pairs.flatten(-2).any(-1), pairs, inf, inf[..., 0, 0])
     if rule == 2:
         d2 = _pairwise_sq(traj[..., -1, :, :])
     elif continuous and traj.shape[-3] >= 2:
@@ -328,5 +346,5 @@ def check_collisions(
         d2 = _pairwise_sq(traj).amin(dim=-3)
     d2 = d2.masked_fill(eye, math.inf)
     pairs = d2 < min_separation * min_separation
-    min_d = torch.sqrt(d2.flatten(-2).amin(dim=-1))
-    return CollisionReport(rule, continuous, pairs.flatten(-2).any(dim=-1), pairs, min_d)
+    pair_d = torch.sqrt(d2)
+    return CollisionReport(rule, continuous, pairs.flatten(-2).any(dim=-1), pairs, pair_d, pair_d.flatten(-2).amin(dim=-1))

@@ -1,0 +1,221 @@
+"""uavswarm.scenarios: what the algorithms solve, and the one way an epoch plan is scored.
+
+An :class:`EpochProblem` holds S independent one-epoch problems (start positions, jammer, the
+collision rule, radio and geometry). :func:`score_finals` scores candidate final positions
+``[S, P, N, 2]`` for all of them at once: linear interpolation over the T timeslots, nulls at
+the jammer, the mean fitness over the timeslots (t = 0 included) through
+:func:`uavswarm.radio.link_metrics`, and the collision rule through
+:func:`uavswarm.geometry.check_collisions`. The GA, the baselines, the supervised learners and
+the environment all score through it.
+
+Also here: the enumerations and samplers of starts and jammers of MODEL.md sections 2 and 5, and
+the four fixed formations of the static-antenna scenario.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import torch
+
+from .geometry import Cell, GeometryConfig, check_collisions, check_rule, interpolate
+from .radio import RadioConfig, link_metrics, nulls_toward
+
+__all__ = [
+    "EpochProblem",
+    "Score",
+    "score_finals",
+    "score_trajectories",
+    "discrete_start_sets",
+    "discrete_jammers",
+    "discrete_runs",
+    "load_paper_test_inputs",
+    "continuous_test_inputs",
+    "FORMATIONS",
+    "sample_disc",
+]
+
+
+@dataclass
+class Score:
+    """Scores of candidates [S, P]: mean fitness / C_avg / C_min over the epoch, feasibility
+    under the rule and the violation (sum over pairs of the shortfall below the minimum
+    separation, metres; 0 when feasible)."""
+
+    fitness: torch.Tensor
+    c_avg: torch.Tensor
+    c_min: torch.Tensor
+    feasible: torch.Tensor
+    violation: torch.Tensor
+
+    def rank_key(self) -> torch.Tensor:
+        """Feasibility-first ranking: any feasible candidate outranks any infeasible one; among
+        feasible ones by fitness, among infeasible ones by the smaller violation."""
+        return torch.where(self.feasible, self.fitness, -1.0 - self.violation)
+
+
+@dataclass
+class EpochProblem:
+    """S one-epoch problems: starts [S, N, 2], jammer [S, 2] (metres), the rule and the models."""
+
+    starts: torch.Tensor
+    jammer: torch.Tensor
+    rule: int = 1
+    radio: RadioConfig = field(default_factory=lambda: RadioConfig.preset("standard"))
+    geometry: GeometryConfig = field(default_factory=GeometryConfig)
+    target_cell: Cell | None = None  # defaults to geometry.target_cell
+    continuous_rule3: bool = True
+    links: str = "routed"
+
+    def __post_init__(self) -> None:
+        self.rule = check_rule(self.rule)
+        if self.starts.dim() != 3 or self.starts.shape[-1] != 2:
+            raise ValueError(f"starts must have shape [S, N, 2], got {tuple(self.starts.shape)}")
+        if self.jammer.shape != (self.starts.shape[0], 2):
+            raise ValueError(f"jammer must have shape [S, 2] = {(self.starts.shape[0], 2)}, got {tuple(self.jammer.shape)}")
+        for name in ("starts", "jammer"):
+            if not bool(torch.isfinite(getattr(self, name)).all()):
+                raise ValueError(f"{name} contains NaN or infinite values")
+        if self.target_cell is None:
+            self.target_cell = self.geometry.target_cell
+
+    @property
+    def n_scenarios(self) -> int:
+        return self.starts.shape[0]
+
+    @property
+    def n_uavs(self) -> int:
+        return self.starts.shape[1]
+
+    def subset(self, index) -> "EpochProblem":
+        return EpochProblem(self.starts[index], self.jammer[index], self.rule, self.radio, self.geometry,
+                            self.target_cell, self.continuous_rule3, self.links)
+
+
+def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tensor | None = None,
+                       skip_first=None) -> Score:
+    """Score full trajectories [S, P, T, N, 2] under the problem's rule.
+
+    ``nulls`` [S, P, T, N] degrees; None points every null at the jammer. ``skip_first``: the
+    metrics (fitness, c_avg, c_min) of timeslot 0, [S] each, when every candidate shares the
+    start positions and nulls at the jammer; timeslot 0 is then not recomputed P times.
+    """
+    s, p, t = traj.shape[:3]
+    jam = problem.jammer.to(traj.device, traj.dtype).view(s, 1, 1, 2)
+    if skip_first is not None and nulls is not None:
+        raise ValueError("skip_first assumes the nulls point at the jammer; pass one or the other")
+    body = traj[:, :, 1:] if skip_first is not None else traj
+    nul = nulls_toward(body, jam) if nulls is None else nulls
+    m = link_metrics(body, nul, jam, problem.radio, problem.links, validate=False)
+    if skip_first is not None:
+        f0, a0, c0 = (x.view(s, 1) for x in skip_first)
+        fit, ca, cm = ((x0 + x.sum(-1)) / t for x0, x in ((f0, m.fitness), (a0, m.c_avg), (c0, m.c_min)))
+    else:
+        fit, ca, cm = m.fitness.mean(-1), m.c_avg.mean(-1), m.c_min.mean(-1)
+    rep = check_collisions(traj, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3)
+    short = torch.clamp_min(problem.radio.min_separation_m - rep.pair_distance, 0.0)
+    violation = torch.triu(short, diagonal=1).sum(dim=(-1, -2))
+    return Score(fit, ca, cm, ~rep.violated, violation)
+
+
+def _start_metrics(problem: EpochProblem, dtype, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    starts = problem.starts.to(device, dtype)
+    jam = problem.jammer.to(device, dtype)
+    m = link_metrics(starts, nulls_toward(starts, jam), jam, problem.radio, problem.links, validate=False)
+    return m.fitness, m.c_avg, m.c_min
+
+
+def score_finals(problem: EpochProblem, finals: torch.Tensor) -> Score:
+    """Score candidate finals [S, P, N, 2] (or [S, N, 2]) of the one-epoch problems."""
+    squeeze = finals.dim() == 3
+    if squeeze:
+        finals = finals.unsqueeze(1)
+    if finals.dim() != 4 or finals.shape[0] != problem.n_scenarios or finals.shape[2:] != (problem.n_uavs, 2):
+        raise ValueError(
+            f"finals must have shape [S, P, N, 2] with S = {problem.n_scenarios}, N = {problem.n_uavs}, got {tuple(finals.shape)}"
+        )
+    traj = interpolate(problem.starts.to(finals.device, finals.dtype).unsqueeze(1), finals, problem.geometry.timeslots)
+    sc = score_trajectories(problem, traj, skip_first=_start_metrics(problem, finals.dtype, finals.device))
+    if squeeze:
+        sc = Score(*(x.squeeze(1) for x in (sc.fitness, sc.c_avg, sc.c_min, sc.feasible, sc.violation)))
+    return sc
+
+
+# ----------------------------------------------------------------------------------------------
+# enumerations and samplers (MODEL.md sections 2 and 5)
+
+
+def discrete_start_sets(geometry: GeometryConfig | None = None, n_uavs: int = 4, dtype=torch.float32) -> torch.Tensor:
+    """All n-subsets of the start grid ({0,20,40,60}^2), in lexicographic order: [C(16, n), n, 2]."""
+    geometry = geometry or GeometryConfig()
+    grid = geometry.start_cell.grid(geometry.grid_n, dtype=dtype)
+    combos = torch.tensor(list(itertools.combinations(range(grid.shape[0]), n_uavs)), dtype=torch.long)
+    return grid[combos]
+
+
+def discrete_jammers(geometry: GeometryConfig | None = None, step_m: float = 20.0, dtype=torch.float32) -> torch.Tensor:
+    """Jammer x in {0, 20, ..., 120} at y = 500: [7, 2]."""
+    geometry = geometry or GeometryConfig()
+    lo, hi = geometry.jammer_x_range_m
+    n = int(round((hi - lo) / step_m)) + 1
+    xs = torch.linspace(lo, hi, n, dtype=dtype)
+    return torch.stack([xs, torch.full_like(xs, geometry.jammer_y_m)], dim=-1)
+
+
+def discrete_runs(geometry: GeometryConfig | None = None, n_uavs: int = 4, dtype=torch.float32):
+    """The discrete training set's GA runs: (starts [R, N, 2], jammer [R, 2]), R = 1,820 x 7 = 12,740.
+
+    Ordered jammer-major: run r has jammer r // 1820 and start set r % 1820.
+    """
+    starts = discrete_start_sets(geometry, n_uavs, dtype)
+    jams = discrete_jammers(geometry, dtype=dtype)
+    r_starts = starts.repeat(jams.shape[0], 1, 1)
+    r_jams = jams.repeat_interleave(starts.shape[0], dim=0)
+    return r_starts, r_jams
+
+
+def load_paper_test_inputs(path: str, dtype=torch.float32):
+    """The authors' 100 continuous test inputs (csv: jammer_x, jammer_y, start_x1, start_y1, ...)."""
+    import numpy as np
+
+    try:
+        arr = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except OSError as exc:
+        raise FileNotFoundError(f"paper test inputs not found at {path!r}") from exc
+    if arr.shape[1] < 4 or (arr.shape[1] - 2) % 2:
+        raise ValueError(f"{path!r}: expected columns jammer_x, jammer_y, then x, y per UAV; got {arr.shape[1]} columns")
+    t = torch.as_tensor(arr, dtype=dtype)
+    return t[:, 2:].reshape(t.shape[0], -1, 2), t[:, :2]
+
+
+def continuous_test_inputs(n_formations: int = 10, n_jammers: int = 10, n_uavs: int = 4, *, generator=None,
+                           geometry: GeometryConfig | None = None, dtype=torch.float32):
+    """Fresh continuous test inputs: formations uniform in the start cell x jammer x evenly spaced
+    over [0, 120] at y = 500, jammer-major: (starts [F*J, N, 2], jammer [F*J, 2])."""
+    geometry = geometry or GeometryConfig()
+    forms = geometry.start_cell.sample(n_formations, n_uavs, generator=generator, dtype=dtype)
+    lo, hi = geometry.jammer_x_range_m
+    xs = torch.linspace(lo, hi, n_jammers, dtype=dtype)
+    jams = torch.stack([xs, torch.full_like(xs, geometry.jammer_y_m)], -1)
+    return forms.repeat(n_jammers, 1, 1), jams.repeat_interleave(n_formations, dim=0)
+
+
+def sample_disc(n: int, n_uavs: int = 4, center=(30.0, 30.0), radius: float = 30.0, *, generator=None, dtype=torch.float32):
+    """Uniform points in a disc (Adaptive Movement Model starts): [n, n_uavs, 2]."""
+    r = radius * torch.sqrt(torch.rand(n, n_uavs, generator=generator, dtype=dtype))
+    a = 2 * math.pi * torch.rand(n, n_uavs, generator=generator, dtype=dtype)
+    c = torch.tensor(center, dtype=dtype)
+    return c + torch.stack([r * torch.cos(a), r * torch.sin(a)], -1)
+
+
+#: Four fixed formations for the static-antenna scenario (metres, in the start cell). The
+#: released notebook's formations A-D are not in shared/, so these are ours: a line, a square,
+#: a diamond and a tight cluster, chosen to span sparse to dense geometries.
+FORMATIONS: dict[str, tuple[tuple[float, float], ...]] = {
+    "A_line": ((0.0, 30.0), (20.0, 30.0), (40.0, 30.0), (60.0, 30.0)),
+    "B_square": ((0.0, 0.0), (60.0, 0.0), (0.0, 60.0), (60.0, 60.0)),
+    "C_diamond": ((30.0, 0.0), (60.0, 30.0), (30.0, 60.0), (0.0, 30.0)),
+    "D_cluster": ((20.0, 20.0), (40.0, 20.0), (20.0, 40.0), (40.0, 40.0)),
+}

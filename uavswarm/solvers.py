@@ -1,0 +1,366 @@
+"""uavswarm.solvers: the GA for every scenario of the paper, and the baselines.
+
+Every solver of a one-epoch problem has the same interface, ``solver(problem, *, generator,
+...) -> EpochSolution``, so that evaluation treats the GA, the baselines and (later) the
+learners alike: ``SOLVERS["ga" | "null_to_jammer" | "random"]`` or :func:`solve_epoch`.
+
+Scenarios (MODEL.md section 4):
+
+- :func:`static_antenna`: nulls only, UAVs fixed (``scenarios.FORMATIONS``);
+- :func:`static_formation`: positions and nulls in a fixed cell, or positions only with the
+  nulls at the jammer;
+- :func:`progressing`: one epoch, start -> target cell, finals as genes with the linear blend
+  (as released), or every timeslot's positions as genes under the speed limit;
+- :func:`mission`: epochs chained until the swarm's centroid reaches the goal;
+- :func:`adaptive`: a mission toward a target in any direction, solved in the rotated frame.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import torch
+
+from .ga import GAConfig, GAResult, GeneSpace, evolve
+from .geometry import AdaptiveFrame, Cell, GeometryConfig, check_collisions, check_rule, interpolate, limit_steps
+from .radio import RadioConfig, link_metrics, nulls_toward
+from .scenarios import EpochProblem, Score, score_finals, score_trajectories
+
+__all__ = [
+    "EpochSolution",
+    "StaticSolution",
+    "MissionSolution",
+    "progressing",
+    "null_to_jammer",
+    "random_finals",
+    "SOLVERS",
+    "solve_epoch",
+    "static_antenna",
+    "static_formation",
+    "mission",
+    "adaptive",
+    "exhaustive_discrete",
+]
+
+STATIC_ANTENNA_GA = GAConfig(population=100, generations=100)
+
+
+@dataclass
+class EpochSolution:
+    """One-epoch plans for S problems: finals [S, N, 2], trajectory [S, T, N, 2], nulls
+    [S, T, N] (degrees), their score ([S] fields), the solver's name and wall time."""
+
+    finals: torch.Tensor
+    trajectory: torch.Tensor
+    nulls: torch.Tensor
+    score: Score
+    algorithm: str
+    seconds: float
+    ga: GAResult | None = None
+
+
+def _solution(problem: EpochProblem, traj, algorithm, t0, nulls=None, ga=None) -> EpochSolution:
+    s = problem.n_scenarios
+    sc = score_trajectories(problem, traj.unsqueeze(1), nulls=None if nulls is None else nulls.unsqueeze(1))
+    sc = Score(*(x.squeeze(1) for x in (sc.fitness, sc.c_avg, sc.c_min, sc.feasible, sc.violation)))
+    if nulls is None:
+        nulls = nulls_toward(traj, problem.jammer.to(traj.dtype).view(s, 1, 1, 2))
+    return EpochSolution(traj[:, -1], traj, nulls, sc, algorithm, time.perf_counter() - t0, ga)
+
+
+def _finals_space(problem: EpochProblem, discrete: bool, dtype, device) -> GeneSpace:
+    cell = problem.target_cell
+    n = problem.n_uavs
+    low = torch.tensor(cell.low, dtype=dtype, device=device).repeat(n)
+    high = torch.tensor(cell.high, dtype=dtype, device=device).repeat(n)
+    step = None
+    if discrete:
+        k = problem.geometry.grid_n - 1
+        step = ((high - low) / k).clamp_min(1e-9)
+    return GeneSpace(low, high, step)
+
+
+def progressing(
+    problem: EpochProblem,
+    cfg: GAConfig = GAConfig(),
+    *,
+    generator: torch.Generator,
+    discrete: bool = False,
+    per_timeslot: bool = False,
+    dtype=torch.float32,
+    progress=None,
+) -> EpochSolution:
+    """GA for one epoch of the progressing swarm (nulls at the jammer).
+
+    ``discrete``: finals on the target grid ({60, 80, 100, 120} x {0, 20, 40, 60} for the
+    released cells), as the discrete training set. ``per_timeslot``: every timeslot's positions
+    are genes (t = 1..T-1, in the corridor box, the last one in the target cell), each step
+    clipped to the speed limit before scoring (the returned plan is the clipped one).
+    """
+    t0 = time.perf_counter()
+    device = generator.device
+    s, n, tt = problem.n_scenarios, problem.n_uavs, problem.geometry.timeslots
+    starts = problem.starts.to(device, dtype)
+    if not per_timeslot:
+        space = _finals_space(problem, discrete, dtype, device)
+        res = evolve(lambda g: score_finals(problem, g.view(s, -1, n, 2)), space, cfg, s,
+                     generator=generator, dtype=dtype, device=device, progress=progress)
+        traj = interpolate(starts, res.best_genes.view(s, n, 2), tt)
+        return _solution(problem, traj, "ga", t0, ga=res)
+    if discrete:
+        raise ValueError("per_timeslot=True takes continuous genes; discrete=True is for finals only")
+    start_cell, target = problem.geometry.start_cell, problem.target_cell
+    box = Cell(min(start_cell.x_min, target.x_min), max(start_cell.x_max, target.x_max),
+               min(start_cell.y_min, target.y_min), max(start_cell.y_max, target.y_max))
+    lows = [box.low] * (tt - 2) + [target.low]
+    highs = [box.high] * (tt - 2) + [target.high]
+    low = torch.tensor([c for xy in lows for _ in range(n) for c in xy], dtype=dtype, device=device)
+    high = torch.tensor([c for xy in highs for _ in range(n) for c in xy], dtype=dtype, device=device)
+    max_step = problem.geometry.max_step_m
+
+    def plan(genes):  # [S, P, (T-1) N 2] -> clipped trajectories [S, P, T, N, 2]
+        way = genes.view(s, genes.shape[1], tt - 1, n, 2)
+        full = torch.cat([starts.view(s, 1, 1, n, 2).expand(-1, genes.shape[1], -1, -1, -1), way], dim=2)
+        return limit_steps(full, max_step)
+
+    res = evolve(lambda g: score_trajectories(problem, plan(g)), GeneSpace(low, high), cfg, s,
+                 generator=generator, dtype=dtype, device=device, progress=progress)
+    traj = plan(res.best_genes.unsqueeze(1)).squeeze(1)
+    return _solution(problem, traj, "ga", t0, ga=res)
+
+
+def null_to_jammer(problem: EpochProblem, *, generator=None, dtype=torch.float32, **_) -> EpochSolution:
+    """Baseline: no planning. The formation advances unchanged by one corridor cell and every
+    null points at the jammer (finals clipped into the target cell)."""
+    t0 = time.perf_counter()
+    starts = problem.starts.to(dtype)
+    shift = torch.tensor([problem.geometry.corridor_shift_m, 0.0], dtype=dtype)
+    finals = problem.target_cell.clip(starts + shift)
+    return _solution(problem, interpolate(starts, finals, problem.geometry.timeslots), "null_to_jammer", t0)
+
+
+def random_finals(problem: EpochProblem, *, generator: torch.Generator, nulls: str = "jammer",
+                  dtype=torch.float32, **_) -> EpochSolution:
+    """Baseline: finals uniform in the target cell; nulls at the jammer or uniform random
+    (``nulls="random"``, one direction per UAV held over the epoch)."""
+    t0 = time.perf_counter()
+    s, n = problem.n_scenarios, problem.n_uavs
+    finals = problem.target_cell.sample(s, n, generator=generator, dtype=dtype)
+    traj = interpolate(problem.starts.to(dtype), finals, problem.geometry.timeslots)
+    if nulls == "jammer":
+        return _solution(problem, traj, "random", t0)
+    if nulls != "random":
+        raise ValueError(f"nulls must be 'jammer' or 'random', got {nulls!r}")
+    angles = (torch.rand(s, 1, n, generator=generator, dtype=dtype) * 360.0 - 180.0).expand(-1, traj.shape[1], -1)
+    return _solution(problem, traj, "random", t0, nulls=angles)
+
+
+def _ga_solver(problem, *, generator, cfg: GAConfig = GAConfig(), **kw):
+    return progressing(problem, cfg, generator=generator, **kw)
+
+
+SOLVERS = {"ga": _ga_solver, "null_to_jammer": null_to_jammer, "random": random_finals}
+
+
+def solve_epoch(algorithm: str, problem: EpochProblem, *, generator: torch.Generator, **kw) -> EpochSolution:
+    """Solve S one-epoch problems with a named solver (``ga``, ``null_to_jammer``, ``random``)."""
+    try:
+        solver = SOLVERS[algorithm]
+    except KeyError:
+        raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {sorted(SOLVERS)}") from None
+    return solver(problem, generator=generator, **kw)
+
+
+# ----------------------------------------------------------------------------------------------
+# static scenarios
+
+
+@dataclass
+class StaticSolution:
+    """Static plans for S problems: positions [S, N, 2], nulls [S, N] and their link metrics
+    ([S]: fitness, c_avg, c_min), feasibility under the rule, and the GA result."""
+
+    positions: torch.Tensor
+    nulls: torch.Tensor
+    fitness: torch.Tensor
+    c_avg: torch.Tensor
+    c_min: torch.Tensor
+    feasible: torch.Tensor
+    ga: GAResult | None = None
+
+
+def _static_score(pos, nulls, jam, radio, links, rule):
+    m = link_metrics(pos, nulls, jam, radio, links, validate=False)
+    rep = check_collisions(pos.unsqueeze(-3), rule, radio.min_separation_m)
+    short = torch.clamp_min(radio.min_separation_m - rep.pair_distance, 0.0)
+    return Score(m.fitness, m.c_avg, m.c_min, ~rep.violated, torch.triu(short, diagonal=1).sum((-1, -2)))
+
+
+def static_antenna(positions, jammer, radio: RadioConfig | None = None, cfg: GAConfig = STATIC_ANTENNA_GA, *,
+                   generator: torch.Generator, links: str = "routed", dtype=torch.float32, progress=None) -> StaticSolution:
+    """GA over the null directions only (genes in [-180, 180] degrees), UAVs fixed: positions
+    [S, N, 2], jammer [S, 2]. Released defaults: population 100, 100 generations."""
+    radio = radio or RadioConfig.preset("standard")
+    pos = torch.as_tensor(positions, dtype=dtype)
+    jam = torch.as_tensor(jammer, dtype=dtype).expand(pos.shape[0], 2)
+    s, n = pos.shape[:2]
+    space = GeneSpace(torch.full((n,), -180.0, dtype=dtype), torch.full((n,), 180.0, dtype=dtype))
+
+    def evaluate(g):
+        return _static_score(pos.unsqueeze(1), g, jam.unsqueeze(1), radio, links, 1)
+
+    res = evolve(evaluate, space, cfg, s, generator=generator, dtype=dtype, progress=progress)
+    return StaticSolution(pos, res.best_genes, res.score.fitness, res.score.c_avg, res.score.c_min, res.score.feasible, res)
+
+
+def static_formation(jammer, cell: Cell | None = None, radio: RadioConfig | None = None, cfg: GAConfig = GAConfig(), *,
+                     generator: torch.Generator, n_uavs: int = 4, rule: int = 1, optimise_nulls: bool = True,
+                     links: str = "routed", dtype=torch.float32, progress=None) -> StaticSolution:
+    """GA over the positions in a fixed cell (default: the start cell) and, with
+    ``optimise_nulls=True``, the null directions too; otherwise the nulls point at the jammer.
+    Rules 2 and 3 both require the (static) positions pairwise >= the minimum separation."""
+    rule = check_rule(rule)
+    radio = radio or RadioConfig.preset("standard")
+    cell = cell or GeometryConfig().start_cell
+    jam = torch.as_tensor(jammer, dtype=dtype)
+    jam = jam.view(-1, 2)
+    s, n = jam.shape[0], n_uavs
+    low = [*cell.low] * n + ([-180.0] * n if optimise_nulls else [])
+    high = [*cell.high] * n + ([180.0] * n if optimise_nulls else [])
+    space = GeneSpace(torch.tensor(low, dtype=dtype), torch.tensor(high, dtype=dtype))
+
+    def split(g):
+        pos = g[..., : 2 * n].reshape(*g.shape[:-1], n, 2)
+        nulls = g[..., 2 * n :] if optimise_nulls else nulls_toward(pos, jam.view(s, *([1] * (g.dim() - 2)), 2))
+        return pos, nulls
+
+    def evaluate(g):
+        pos, nulls = split(g)
+        return _static_score(pos, nulls, jam.unsqueeze(1), radio, links, rule)
+
+    res = evolve(evaluate, space, cfg, s, generator=generator, dtype=dtype, progress=progress)
+    pos, nulls = split(res.best_genes)
+    return StaticSolution(pos, nulls, res.score.fitness, res.score.c_avg, res.score.c_min, res.score.feasible, res)
+
+
+# ----------------------------------------------------------------------------------------------
+# multi-epoch missions
+
+
+@dataclass
+class MissionSolution:
+    """Missions of S swarms. trajectory [S, E, T, N, 2] (the best solution matrix; epochs past a
+    swarm's arrival are NaN), nulls [S, E, T, N], fitness / c_avg / c_min / feasible [S, E]
+    (NaN / False past arrival), epochs [S] (epochs flown), reached [S] (goal reached within
+    max_epochs), angle_deg [S] (adaptive: the rotation of the corridor frame; 0 otherwise)."""
+
+    trajectory: torch.Tensor
+    nulls: torch.Tensor
+    fitness: torch.Tensor
+    c_avg: torch.Tensor
+    c_min: torch.Tensor
+    feasible: torch.Tensor
+    epochs: torch.Tensor
+    reached: torch.Tensor
+    angle_deg: torch.Tensor
+    history: list = field(default_factory=list)
+
+
+def mission(starts, jammer, goal_x, rule: int = 1, radio: RadioConfig | None = None,
+            geometry: GeometryConfig | None = None, cfg: GAConfig = GAConfig(), *, generator: torch.Generator,
+            algorithm: str = "ga", max_epochs: int = 20, dtype=torch.float32, progress=None, **solver_kw) -> MissionSolution:
+    """Chain one-epoch plans along +x: the finals of epoch k start epoch k+1 and the corridor
+    shifts by one cell per epoch, until each swarm's centroid x reaches goal_x ([S] or a float).
+    The jammer stays where it is. Swarms that arrived drop out of the batch."""
+    radio = radio or RadioConfig.preset("standard")
+    geometry = geometry or GeometryConfig()
+    cur = torch.as_tensor(starts, dtype=dtype).clone()
+    s, n = cur.shape[:2]
+    jam = torch.as_tensor(jammer, dtype=dtype).expand(s, 2)
+    goal = torch.as_tensor(goal_x, dtype=dtype).expand(s)
+    tt = geometry.timeslots
+    nan = float("nan")
+    traj = torch.full((s, max_epochs, tt, n, 2), nan, dtype=dtype)
+    nulls = torch.full((s, max_epochs, tt, n), nan, dtype=dtype)
+    fit, ca, cm = (torch.full((s, max_epochs), nan, dtype=dtype) for _ in range(3))
+    feas = torch.zeros(s, max_epochs, dtype=torch.bool)
+    epochs = torch.zeros(s, dtype=torch.long)
+    history = []
+    for e in range(max_epochs):
+        active = (cur.mean(1)[:, 0] < goal).nonzero().squeeze(-1)
+        if active.numel() == 0:
+            break
+        shift = e * geometry.corridor_shift_m
+        prob = EpochProblem(cur[active], jam[active], rule, radio, geometry,
+                            target_cell=geometry.target_cell.shifted(shift), **_problem_kw(solver_kw))
+        kw = {k: v for k, v in solver_kw.items() if k not in ("continuous_rule3", "links")}
+        if algorithm == "ga":
+            kw["cfg"] = cfg
+        sol = solve_epoch(algorithm, prob, generator=generator, dtype=dtype, **kw)
+        traj[active, e] = sol.trajectory
+        nulls[active, e] = sol.nulls
+        fit[active, e], ca[active, e], cm[active, e] = sol.score.fitness, sol.score.c_avg, sol.score.c_min
+        feas[active, e] = sol.score.feasible
+        epochs[active] += 1
+        cur[active] = sol.finals
+        history.append(sol.ga.history if sol.ga is not None else None)
+        if progress is not None:
+            progress(e + 1, max_epochs)
+    reached = cur.mean(1)[:, 0] >= goal
+    used = int(epochs.max()) if s else 0
+    return MissionSolution(traj[:, :used], nulls[:, :used], fit[:, :used], ca[:, :used], cm[:, :used], feas[:, :used],
+                           epochs, reached, torch.zeros(s, dtype=dtype), history)
+
+
+def _problem_kw(kw):
+    return {k: kw[k] for k in ("continuous_rule3", "links") if k in kw}
+
+
+def adaptive(starts, jammer, target, rule: int = 1, radio: RadioConfig | None = None,
+             geometry: GeometryConfig | None = None, cfg: GAConfig = GAConfig(), *, generator: torch.Generator,
+             max_epochs: int = 20, dtype=torch.float32, **kw) -> MissionSolution:
+    """Adaptive Movement Model: rotate starts, jammer and target about the swarm's centre of mass
+    so the target lies along +x, fly the mission there until the centroid reaches the target's
+    x, and rotate the plan back. starts [S, N, 2] (e.g. ``scenarios.sample_disc``), jammer and
+    target [S, 2]. The nulls are rotated back too (they point at the jammer in both frames)."""
+    starts = torch.as_tensor(starts, dtype=dtype)
+    s = starts.shape[0]
+    jam = torch.as_tensor(jammer, dtype=dtype).expand(s, 2)
+    tgt = torch.as_tensor(target, dtype=dtype).expand(s, 2)
+    frame = AdaptiveFrame.from_target(starts, tgt)
+    m = mission(frame.to_frame(starts), frame.to_frame(jam), frame.to_frame(tgt)[:, 0], rule, radio, geometry, cfg,
+                generator=generator, max_epochs=max_epochs, dtype=dtype, **kw)
+    m.trajectory = frame.from_frame(m.trajectory)
+    m.nulls = m.nulls + frame.angle_deg.view(s, 1, 1, 1)
+    m.angle_deg = frame.angle_deg
+    return m
+
+
+# ----------------------------------------------------------------------------------------------
+# exhaustive search on the discrete target grid (the GA's yardstick)
+
+
+def exhaustive_discrete(problem: EpochProblem, *, batch: int = 1 << 14, dtype=torch.float32) -> EpochSolution:
+    """The exact optimum over the target grid (16^N combinations for the 4 x 4 grid), feasibility
+    first as the GA ranks. Batched over combinations; one scenario at a time is enough to test
+    the GA's gap (65,536 candidates x 5 timeslots per scenario for N = 4)."""
+    t0 = time.perf_counter()
+    grid = problem.target_cell.grid(problem.geometry.grid_n, dtype=dtype)  # [K, 2]
+    k, n, s = grid.shape[0], problem.n_uavs, problem.n_scenarios
+    total = k**n
+    best_key = torch.full((s,), -float("inf"), dtype=dtype)
+    best_idx = torch.zeros(s, dtype=torch.long)
+    base = k ** torch.arange(n - 1, -1, -1)
+    for lo in range(0, total, batch):
+        idx = torch.arange(lo, min(total, lo + batch))
+        digits = (idx.unsqueeze(-1) // base) % k  # [B, N]
+        finals = grid[digits].unsqueeze(0).expand(s, -1, -1, -1)
+        key = score_finals(problem, finals).rank_key()
+        kmax, kidx = key.max(dim=1)
+        better = kmax > best_key
+        best_key = torch.where(better, kmax, best_key)
+        best_idx = torch.where(better, idx[kidx], best_idx)
+    digits = (best_idx.unsqueeze(-1) // base) % k
+    traj = interpolate(problem.starts.to(dtype), grid[digits], problem.geometry.timeslots)
+    return _solution(problem, traj, "exhaustive", t0)
