@@ -253,18 +253,27 @@ def pairwise_distances(points: torch.Tensor) -> torch.Tensor:
     return torch.linalg.vector_norm(d, dim=-1)
 
 
-def _pairwise_sq(points: torch.Tensor) -> torch.Tensor:
-    d = points.unsqueeze(-2) - points.unsqueeze(-3)
-    return (d * d).sum(dim=-1)
+# Collision checks work on the P = N(N-1)/2 unordered pairs with x and y as separate contiguous
+# tensors [..., T, N]: broadcasting over a trailing xy axis of size 2 is several times slower.
 
 
-def _closest_approach_sq(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
-    r0 = p0.unsqueeze(-2) - p0.unsqueeze(-3)  # relative position at s = 0
-    v = (p1.unsqueeze(-2) - p1.unsqueeze(-3)) - r0  # relative displacement over the step
-    vv = (v * v).sum(-1)
-    s = torch.where(vv > 0, -(r0 * v).sum(-1) / torch.where(vv > 0, vv, 1.0), 0.0).clamp(0.0, 1.0)
-    r = r0 + s.unsqueeze(-1) * v
-    return (r * r).sum(-1)
+def _pair_index(n: int, device) -> tuple[torch.Tensor, torch.Tensor]:
+    a, b = torch.triu_indices(n, n, offset=1, device=device)
+    return a, b
+
+
+def _pair_diff(c: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    return c.index_select(-1, b) - c.index_select(-1, a)
+
+
+def _closest_sq(rx0, ry0, rx1, ry1) -> torch.Tensor:
+    """Squared minimum distance along r(s) = r0 + s (r1 - r0), s in [0, 1] (elementwise)."""
+    vx, vy = rx1 - rx0, ry1 - ry0
+    vv = vx * vx + vy * vy
+    s = (-(rx0 * vx + ry0 * vy) / vv.clamp_min(1e-30)).clamp_(0.0, 1.0)
+    s = s * (vv > 0)
+    ex, ey = rx0 + s * vx, ry0 + s * vy
+    return ex * ex + ey * ey
 
 
 def closest_approach(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
@@ -272,22 +281,47 @@ def closest_approach(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
 
     The relative position r(s) = r0 + s v, s in [0, 1], is closest at s* = clamp(-r0.v / v.v, 0, 1).
     """
-    return torch.sqrt(_closest_approach_sq(p0, p1))
+    n = p0.shape[-2]
+    a, b = _pair_index(n, p0.device)
+    d2 = _closest_sq(*(_pair_diff(p[..., i], a, b) for p in (p0, p1) for i in (0, 1)))
+    return _pairs_to_matrix(torch.sqrt(d2), n, a, b, 0.0)
+
+
+def _pairs_to_matrix(rows: torch.Tensor, n: int, a, b, diag) -> torch.Tensor:
+    out = torch.full((*rows.shape[:-1], n * n), diag, dtype=rows.dtype, device=rows.device)
+    out.index_copy_(-1, a * n + b, rows)
+    out.index_copy_(-1, b * n + a, rows)
+    return out.view(*rows.shape[:-1], n, n)
 
 
 @dataclass
 class CollisionReport:
-    """violated [...] bool (some pair closer than the minimum separation under the rule);
-    pairs [..., N, N] bool (symmetric, the offending pairs); pair_distance [..., N, N] the
-    smallest distance of each pair in the rule's scope (+inf on the diagonal, and everywhere
-    for rule 1, which has no scope); min_distance [...] its minimum."""
+    """violated [...] bool (some pair closer than the minimum separation under the rule), and
+    per pair, in the rule's scope: ``pair_rows`` [..., P] the smallest distance of each unordered
+    pair (a < b, in ``torch.triu_indices`` order; +inf for rule 1, which has no scope). The
+    matrices ``pairs`` [..., N, N] (bool, symmetric: the offending pairs) and ``pair_distance``
+    [..., N, N] (+inf on the diagonal) are built on access; min_distance [...] is the minimum."""
 
     rule: int
     continuous: bool
     violated: torch.Tensor
-    pairs: torch.Tensor
-    pair_distance: torch.Tensor
+    pair_rows: torch.Tensor
     min_distance: torch.Tensor
+    min_separation: float
+    n_uavs: int
+
+    @property
+    def pair_distance(self) -> torch.Tensor:
+        a, b = _pair_index(self.n_uavs, self.pair_rows.device)
+        return _pairs_to_matrix(self.pair_rows, self.n_uavs, a, b, math.inf)
+
+    @property
+    def pairs(self) -> torch.Tensor:
+        return self.pair_distance < self.min_separation
+
+    def shortfall(self) -> torch.Tensor:
+        """Sum over pairs of how far each falls short of the minimum separation (m) [...]."""
+        return torch.clamp_min(self.min_separation - self.pair_rows, 0.0).sum(dim=-1)
 
     def rate(self) -> float:
         """Share of samples with at least one violating pair."""
@@ -332,19 +366,22 @@ def check_collisions(
     if not (math.isfinite(min_separation) and min_separation >= 0):
         raise ValueError(f"min_separation must be a finite number >= 0, got {min_separation!r}")
     n = traj.shape[-2]
-    eye = torch.eye(n, dtype=torch.bool, device=traj.device)
     batch = traj.shape[:-3]
+    a, b = _pair_index(n, traj.device)
     if rule == 1:
-        pairs = torch.zeros(*batch, n, n, dtype=torch.bool, device=traj.device)
-        inf = torch.full((*batch, n, n), math.inf, dtype=traj.dtype, device=traj.device)
-        return CollisionReport(1, continuous, pairs.flatten(-2).any(-1), pairs, inf, inf[..., 0, 0])
+        rows = torch.full((*batch, a.numel()), math.inf, dtype=traj.dtype, device=traj.device)
+        return CollisionReport(1, continuous, torch.zeros(batch, dtype=torch.bool, device=traj.device), rows,
+                               rows[..., 0] if a.numel() else torch.full(batch, math.inf), min_separation, n)
     if rule == 2:
-        d2 = _pairwise_sq(traj[..., -1, :, :])
-    elif continuous and traj.shape[-3] >= 2:
-        d2 = _closest_approach_sq(traj[..., :-1, :, :], traj[..., 1:, :, :]).amin(dim=-3)
+        last = traj[..., -1, :, :]
+        dx, dy = _pair_diff(last[..., 0], a, b), _pair_diff(last[..., 1], a, b)
+        d2 = dx * dx + dy * dy
     else:
-        d2 = _pairwise_sq(traj).amin(dim=-3)
-    d2 = d2.masked_fill(eye, math.inf)
-    pairs = d2 < min_separation * min_separation
-    pair_d = torch.sqrt(d2)
-    return CollisionReport(rule, continuous, pairs.flatten(-2).any(dim=-1), pairs, pair_d, pair_d.flatten(-2).amin(dim=-1))
+        dx, dy = _pair_diff(traj[..., 0], a, b), _pair_diff(traj[..., 1], a, b)  # [..., T, P]
+        if continuous and traj.shape[-3] >= 2:
+            d2 = _closest_sq(dx[..., :-1, :], dy[..., :-1, :], dx[..., 1:, :], dy[..., 1:, :]).amin(dim=-2)
+        else:
+            d2 = (dx * dx + dy * dy).amin(dim=-2)
+    rows = torch.sqrt(d2)
+    violated = (d2 < min_separation * min_separation).any(dim=-1)
+    return CollisionReport(rule, continuous, violated, rows, rows.amin(dim=-1), min_separation, n)

@@ -150,6 +150,8 @@ class LinkMetrics:
         self._cache: dict[str, torch.Tensor] = {}
 
     def _matrix(self, key: str, rows: torch.Tensor) -> torch.Tensor:
+        if rows is None:
+            raise ValueError("this LinkMetrics was computed with keep_links=False: only c_avg, c_min and fitness exist")
         if key not in self._cache:
             full = _rows_to_matrix(rows, self._n)  # [N, N, B]
             self._cache[key] = full.permute(2, 0, 1).reshape(*self._batch, self._n, self._n)
@@ -165,6 +167,8 @@ class LinkMetrics:
 
     @property
     def interference_dbm(self) -> torch.Tensor:
+        if self._interf is None:
+            raise ValueError("this LinkMetrics was computed with keep_links=False: only c_avg, c_min and fitness exist")
         return self._interf.permute(1, 0).reshape(*self._batch, self._n)
 
     def __repr__(self) -> str:
@@ -225,7 +229,8 @@ def _prepare(positions, nulls_deg, jammer, multi_jammer: bool, dtype, validate: 
     dtype = _result_dtype(dtype, positions, nulls_deg, jammer)
     device = _device_of(positions, nulls_deg, jammer)
     pos = _as_float(positions, "positions", dtype, device)
-    nul = _as_float(nulls_deg, "nulls_deg", dtype, device)
+    at_jammer = nulls_deg is None
+    nul = pos[..., 0] if at_jammer else _as_float(nulls_deg, "nulls_deg", dtype, device)
     jam = _as_float(jammer, "jammer", dtype, device)
     if pos.dim() < 2 or pos.shape[-1] != 2:
         raise ValueError(f"positions must have shape [..., N, 2] (metres), got {tuple(pos.shape)}")
@@ -252,9 +257,10 @@ def _prepare(positions, nulls_deg, jammer, multi_jammer: bool, dtype, validate: 
         ) from None
     if validate:
         _check_finite(pos, "positions")
-        _check_finite(nul, "nulls_deg")
+        if not at_jammer:
+            _check_finite(nul, "nulls_deg")
         _check_finite(jam, "jammer")
-    return pos, nul, jam, batch, dtype, device
+    return pos, (None if at_jammer else nul), jam, batch, dtype, device
 
 
 def _batch_last(x: torch.Tensor, batch: torch.Size, tail: tuple[int, ...]) -> torch.Tensor:
@@ -305,7 +311,8 @@ def _pairs(n: int, device: torch.device) -> _PairIndex:
 
 
 def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam):
-    """x, y, th: [N, B]; jx, jy: [J, B]; shadow_uav [2P, B] / shadow_jam [J, N, B] or None.
+    """x, y, th: [N, B] (th None: nulls at the single jammer); jx, jy: [J, B]; shadow_uav
+    [2P, B] / shadow_jam [J, N, B] or None.
 
     Returns capacity rows [2P, B], used rows [2P, B] (bool), interference_dbm [N, B], and
     c_avg, c_min, fitness [B].
@@ -318,6 +325,20 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     pl0 = cfg.pl_d0_db - ten_n * math.log10(cfg.d0_m)
     d0_sq = cfg.d0_m * cfg.d0_m
     friis = -cfg.friis_db - 20.0 * math.log10(cfg.wavelength_m)
+
+    # ---- bearings jammer k -> UAV j (first: "nulls at the jammer" reuses them)
+    ex = x.unsqueeze(0) - jx.unsqueeze(1)  # [J, N, B], jammer -> UAV
+    ey = y.unsqueeze(0) - jy.unsqueeze(1)
+    psi = torch.atan2(ey, ex).mul_(_RAD2DEG)  # bearing jammer -> UAV
+    log_dj = ex.mul_(ex).add_(ey.mul_(ey)).clamp_min_(d0_sq).log10_()
+    if th is None:  # every null points at the (single) jammer: the reverse bearing
+        th = psi[0] + 180.0
+    rx_jam = uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, th.unsqueeze(0)))  # UAV toward the jammer
+    if isinstance(jam_pat, OmniPattern):
+        rx_jam = rx_jam + jam_pat.gain  # isotropic: no main-lobe geometry needed
+    else:
+        lobe = torch.atan2(y.mean(0) - jy, x.mean(0) - jx).mul_(_RAD2DEG)  # [J, B], toward the centroid
+        rx_jam = rx_jam + jam_pat.gain_db(wrapped_angle_deg(psi, lobe.unsqueeze(1)))
 
     # ---- UAV <-> UAV, once per unordered pair (in-place ops on fresh temporaries: fewer allocations)
     dx = x.index_select(0, idx.b).sub_(x.index_select(0, idx.a))  # [P, B], direction a -> b
@@ -333,17 +354,7 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     if shadow_uav is not None:
         signal.sub_(shadow_uav)
 
-    # ---- jammer k -> UAV j
-    ex = x.unsqueeze(0) - jx.unsqueeze(1)  # [J, N, B], jammer -> UAV
-    ey = y.unsqueeze(0) - jy.unsqueeze(1)
-    psi = torch.atan2(ey, ex).mul_(_RAD2DEG)  # bearing jammer -> UAV
-    log_dj = ex.mul_(ex).add_(ey.mul_(ey)).clamp_min_(d0_sq).log10_()
-    rx_jam = uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, th.unsqueeze(0)))  # UAV toward the jammer
-    if isinstance(jam_pat, OmniPattern):
-        rx_jam = rx_jam + jam_pat.gain  # isotropic: no main-lobe geometry needed
-    else:
-        lobe = torch.atan2(y.mean(0) - jy, x.mean(0) - jx).mul_(_RAD2DEG)  # [J, B], toward the centroid
-        rx_jam = rx_jam + jam_pat.gain_db(wrapped_angle_deg(psi, lobe.unsqueeze(1)))
+    # ---- interference (jammer power received, plus noise) and capacities
     jconst = cfg.jammer_power_dbm - pl0 + (friis if cfg.released_friis else 0.0)
     rx_jam = rx_jam.add_(log_dj.mul_(slope)).add_(jconst)
     if shadow_jam is not None:
@@ -429,16 +440,19 @@ def link_metrics(
     dtype: torch.dtype | None = None,
     chunk_size: int = 1 << 16,
     validate: bool = True,
+    keep_links: bool = True,
 ) -> LinkMetrics:
     """Score swarms: capacities of every directed link, the counted links, C_avg, C_min, fitness.
 
-    positions [..., N, 2] m; nulls_deg [..., N] degrees; jammer [..., 2] m, or [..., J, 2] with
+    positions [..., N, 2] m; nulls_deg [..., N] degrees, or ``"jammer"`` (every null points at the
+    single jammer; computed inside the kernel from the bearings it needs anyway); jammer [..., 2] m, or [..., J, 2] with
     ``multi_jammer=True`` (interference of the J jammers summed in mW). Leading dims broadcast.
     ``links``: ``"routed"`` (edges on the all-pairs shortest paths of weight 1/C, and their
     reverses) or ``"all"``. Float32 unless an input is float64 or ``dtype`` says otherwise; the
     device is the inputs'. With ``cfg.shadowing_sigma_db > 0`` pass ``generator`` (draws made by
     :func:`draw_shadowing` over the whole batch) or ``shadowing`` explicitly. ``validate=False``
-    skips the NaN/inf scan (it synchronises on CUDA).
+    skips the NaN/inf scan (it synchronises on CUDA). ``keep_links=False`` keeps only c_avg,
+    c_min and fitness (the GA's hot path: no per-link outputs are stored).
     """
     cfg = RadioConfig.preset("standard") if cfg is None else cfg
     if not isinstance(cfg, RadioConfig):
@@ -447,6 +461,12 @@ def link_metrics(
         raise ValueError(f"unknown links mode {links!r}; expected one of {list(LINK_MODES)}")
     if not (isinstance(chunk_size, int) and chunk_size > 0):
         raise ValueError(f"chunk_size must be a positive int, got {chunk_size!r}")
+    if isinstance(nulls_deg, str):
+        if nulls_deg != "jammer":
+            raise ValueError(f"nulls_deg must be a tensor of degrees or 'jammer', got {nulls_deg!r}")
+        if multi_jammer:
+            raise ValueError("nulls_deg='jammer' is ambiguous with several jammers: pass the null angles explicitly")
+        nulls_deg = None
     pos, nul, jam, batch, dtype, device = _prepare(positions, nulls_deg, jammer, multi_jammer, dtype, validate)
     n, n_jam = pos.shape[-2], jam.shape[-2]
 
@@ -469,7 +489,7 @@ def link_metrics(
 
     x = _batch_last(pos[..., 0], batch, (n,))
     y = _batch_last(pos[..., 1], batch, (n,))
-    th = _batch_last(nul, batch, (n,))
+    th = None if nul is None else _batch_last(nul, batch, (n,))
     jx = _batch_last(jam[..., 0], batch, (n_jam,))
     jy = _batch_last(jam[..., 1], batch, (n_jam,))
     b = x.shape[-1]
@@ -482,15 +502,20 @@ def link_metrics(
         for s in range(0, b, chunk_size):
             sl = slice(s, min(b, s + chunk_size))
             part = _kernel(
-                x[:, sl], y[:, sl], th[:, sl], jx[:, sl], jy[:, sl], cfg, routed,
+                x[:, sl], y[:, sl], None if th is None else th[:, sl], jx[:, sl], jy[:, sl], cfg, routed,
                 None if shadow_uav is None else shadow_uav[..., sl],
                 None if shadow_jam is None else shadow_jam[..., sl],
             )
+            if not keep_links:
+                part = (None, None, None) + tuple(part[3:])
             if parts is None:
-                parts = [torch.empty(*p.shape[:-1], b, dtype=p.dtype, device=device) for p in part]
+                parts = [None if p is None else torch.empty(*p.shape[:-1], b, dtype=p.dtype, device=device) for p in part]
             for o, p in zip(parts, part):
-                o[..., sl] = p
+                if p is not None:
+                    o[..., sl] = p
     cap, used, interf, c_avg, c_min, fit = parts
+    if not keep_links:
+        cap = used = interf = None
     return LinkMetrics(cap, used, interf, c_avg.reshape(batch), c_min.reshape(batch), fit.reshape(batch), batch, n)
 
 
@@ -530,14 +555,8 @@ def epoch_fitness(
         raise ValueError(f"trajectory must have shape [..., T, N, 2], got {tuple(traj.shape)}")
     jam = torch.as_tensor(jammer)
     jam_t = jam.unsqueeze(-3) if multi_jammer else jam.unsqueeze(-2)  # insert the timeslot axis
-    if isinstance(nulls, str):
-        if nulls != "jammer":
-            raise ValueError(f"nulls must be a tensor of degrees or 'jammer', got {nulls!r}")
-        if multi_jammer:
-            raise ValueError("nulls='jammer' is ambiguous with several jammers: pass the null angles explicitly")
-        if jam.dim() < 1 or jam.shape[-1] != 2:
-            raise ValueError(f"jammer must have shape [..., 2], got {tuple(jam.shape)}")
-        nulls = nulls_toward(traj, jam_t)
+    if isinstance(nulls, str) and nulls != "jammer":
+        raise ValueError(f"nulls must be a tensor of degrees or 'jammer', got {nulls!r}")
     m = link_metrics(traj, nulls, jam_t, cfg, links, multi_jammer=multi_jammer, **kwargs)
     return EpochMetrics(
         fitness=m.fitness.mean(dim=-1),

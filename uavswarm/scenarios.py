@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import torch
 
 from .geometry import Cell, GeometryConfig, check_collisions, check_rule, interpolate
-from .radio import RadioConfig, link_metrics, nulls_toward
+from .radio import RadioConfig, link_metrics
 
 __all__ = [
     "EpochProblem",
@@ -107,23 +107,21 @@ def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torc
     if skip_first is not None and nulls is not None:
         raise ValueError("skip_first assumes the nulls point at the jammer; pass one or the other")
     body = traj[:, :, 1:] if skip_first is not None else traj
-    nul = nulls_toward(body, jam) if nulls is None else nulls
-    m = link_metrics(body, nul, jam, problem.radio, problem.links, validate=False)
+    m = link_metrics(body, "jammer" if nulls is None else nulls, jam, problem.radio, problem.links, validate=False,
+                     keep_links=False)
     if skip_first is not None:
         f0, a0, c0 = (x.view(s, 1) for x in skip_first)
         fit, ca, cm = ((x0 + x.sum(-1)) / t for x0, x in ((f0, m.fitness), (a0, m.c_avg), (c0, m.c_min)))
     else:
         fit, ca, cm = m.fitness.mean(-1), m.c_avg.mean(-1), m.c_min.mean(-1)
     rep = check_collisions(traj, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3)
-    short = torch.clamp_min(problem.radio.min_separation_m - rep.pair_distance, 0.0)
-    violation = torch.triu(short, diagonal=1).sum(dim=(-1, -2))
-    return Score(fit, ca, cm, ~rep.violated, violation)
+    return Score(fit, ca, cm, ~rep.violated, rep.shortfall())
 
 
 def _start_metrics(problem: EpochProblem, dtype, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     starts = problem.starts.to(device, dtype)
     jam = problem.jammer.to(device, dtype)
-    m = link_metrics(starts, nulls_toward(starts, jam), jam, problem.radio, problem.links, validate=False)
+    m = link_metrics(starts, "jammer", jam, problem.radio, problem.links, validate=False)
     return m.fitness, m.c_avg, m.c_min
 
 

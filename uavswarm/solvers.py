@@ -65,7 +65,7 @@ def _solution(problem: EpochProblem, traj, algorithm, t0, nulls=None, ga=None) -
     sc = score_trajectories(problem, traj.unsqueeze(1), nulls=None if nulls is None else nulls.unsqueeze(1))
     sc = Score(*(x.squeeze(1) for x in (sc.fitness, sc.c_avg, sc.c_min, sc.feasible, sc.violation)))
     if nulls is None:
-        nulls = nulls_toward(traj, problem.jammer.to(traj.dtype).view(s, 1, 1, 2))
+        nulls = nulls_toward(traj, problem.jammer.to(traj.dtype).view(s, 1, 2))
     return EpochSolution(traj[:, -1], traj, nulls, sc, algorithm, time.perf_counter() - t0, ga)
 
 
@@ -193,8 +193,7 @@ class StaticSolution:
 def _static_score(pos, nulls, jam, radio, links, rule):
     m = link_metrics(pos, nulls, jam, radio, links, validate=False)
     rep = check_collisions(pos.unsqueeze(-3), rule, radio.min_separation_m)
-    short = torch.clamp_min(radio.min_separation_m - rep.pair_distance, 0.0)
-    return Score(m.fitness, m.c_avg, m.c_min, ~rep.violated, torch.triu(short, diagonal=1).sum((-1, -2)))
+    return Score(m.fitness, m.c_avg, m.c_min, ~rep.violated, rep.shortfall())
 
 
 def static_antenna(positions, jammer, radio: RadioConfig | None = None, cfg: GAConfig = STATIC_ANTENNA_GA, *,

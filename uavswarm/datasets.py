@@ -1,0 +1,335 @@
+"""uavswarm.datasets: the GA data sets that train the learners (MODEL.md section 5).
+
+- ``discrete``: one GA run per (4-subset of the start grid {0,20,40,60}^2, jammer x in
+  {0, 20, ..., 120} at y = 500): 1,820 x 7 = 12,740 runs per rule, finals on the target grid;
+- ``continuous``: one GA run per continuous test input (by default the authors' 100 inputs in
+  ``shared/data/paper_test_inputs.csv``), continuous finals.
+
+Each run is stored with all N! orderings of the UAV indices (24 for N = 4): 305,760 rows per
+rule for the discrete set, 2,400 for the continuous one. Row layout: features
+``[jammer_x, jammer_y, start_x1, start_y1, ..., start_xN, start_yN]`` and targets
+``[final_x1, final_y1, ..., final_xN, final_yN]``, plus the GA's fitness / C_avg / C_min (means
+over the 6 timeslots), feasibility, run and ordering indices.
+
+Generation is chunked (a chunk = a fixed block of runs, with its own seed), resumable (finished
+chunks are kept in ``<out>.parts/`` and skipped on a re-run), sharded (``shard=i,
+num_shards=k`` takes every k-th chunk; :func:`merge` joins them) and atomic (every file is
+written to a temporary name and renamed). The result depends only on the spec, never on how
+the work was split or interrupted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import os
+import sys
+import tempfile
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from .ga import GAConfig
+from .geometry import GeometryConfig, check_rule
+from .radio import RadioConfig
+from .scenarios import EpochProblem, continuous_test_inputs, discrete_runs, load_paper_test_inputs
+from .solvers import progressing
+
+__all__ = ["FORMAT_VERSION", "DatasetSpec", "GADataset", "generate", "merge", "load", "run_inputs", "feature_names",
+           "target_names", "default_test_inputs_path"]
+
+FORMAT_VERSION = 1
+KINDS = ("discrete", "continuous")
+
+
+def default_test_inputs_path() -> str:
+    """shared/data/paper_test_inputs.csv beside the repository (override: UAVSWARM_TEST_INPUTS)."""
+    env = os.environ.get("UAVSWARM_TEST_INPUTS")
+    if env:
+        return env
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    return os.path.join(os.path.dirname(here), "shared", "data", "paper_test_inputs.csv")
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    """Everything that determines a data set's content.
+
+    ``runs``: None for all runs of the kind, or (start, stop, step) to take a slice of them (for
+    small sets). ``test_inputs``: for ``continuous``, a csv path (default: the authors' inputs)
+    or ``"random"`` for 10 formations x 10 jammers drawn with the seed.
+    """
+
+    kind: str = "discrete"
+    rule: int = 1
+    radio: str = "standard"
+    ga: GAConfig = field(default_factory=GAConfig)
+    seed: int = 0
+    chunk_runs: int = 1820
+    runs: tuple[int, int, int] | None = None
+    test_inputs: str | None = None
+    orderings: bool = True
+    continuous_rule3: bool = True
+    links: str = "routed"
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"unknown data-set kind {self.kind!r}; expected one of {list(KINDS)}")
+        check_rule(self.rule)
+        RadioConfig.preset(self.radio)  # validates the name
+        if not (isinstance(self.chunk_runs, int) and self.chunk_runs >= 1):
+            raise ValueError(f"chunk_runs must be an int >= 1, got {self.chunk_runs!r}")
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["runs"] = list(self.runs) if self.runs is not None else None
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "DatasetSpec":
+        d = dict(d)
+        d["ga"] = GAConfig(**d["ga"])
+        d["runs"] = tuple(d["runs"]) if d.get("runs") is not None else None
+        return cls(**d)
+
+    def fingerprint(self) -> str:
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def run_inputs(spec: DatasetSpec):
+    """(starts [R, N, 2], jammer [R, 2]) of the spec's GA runs, in run order."""
+    if spec.kind == "discrete":
+        starts, jam = discrete_runs()
+    elif spec.test_inputs == "random":
+        starts, jam = continuous_test_inputs(generator=torch.Generator().manual_seed(spec.seed))
+    else:
+        starts, jam = load_paper_test_inputs(spec.test_inputs or default_test_inputs_path())
+    if spec.runs is not None:
+        sl = slice(*spec.runs)
+        starts, jam = starts[sl], jam[sl]
+    return starts, jam
+
+
+def feature_names(n_uavs: int = 4) -> list[str]:
+    return ["jammer_x", "jammer_y"] + [f"start_{c}{i}" for i in range(1, n_uavs + 1) for c in "xy"]
+
+
+def target_names(n_uavs: int = 4) -> list[str]:
+    return [f"final_{c}{i}" for i in range(1, n_uavs + 1) for c in "xy"]
+
+
+def _atomic_savez(path: str, **arrays) -> None:
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=".npz")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(f, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def _atomic_write_text(path: str, text: str) -> None:
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _parts_dir(out_path: str) -> str:
+    return out_path + ".parts"
+
+
+def _chunk_path(parts: str, i: int) -> str:
+    return os.path.join(parts, f"chunk_{i:05d}.npz")
+
+
+def _chunk_seed(seed: int, i: int) -> int:
+    return (seed * 1_000_003 + i * 7_919 + 12_345) % (2**63 - 1)
+
+
+def _check_parts(parts: str, spec: DatasetSpec) -> None:
+    spec_file = os.path.join(parts, "spec.json")
+    if os.path.exists(spec_file):
+        with open(spec_file) as f:
+            old = json.load(f)
+        if old.get("fingerprint") != spec.fingerprint():
+            raise ValueError(
+                f"{parts} holds chunks of another data-set spec (fingerprint {old.get('fingerprint')}, this spec "
+                f"{spec.fingerprint()}); use another output path or delete that folder"
+            )
+    else:
+        _atomic_write_text(spec_file, json.dumps({"fingerprint": spec.fingerprint(), "spec": spec.to_dict()}, indent=1))
+
+
+def _solve_chunk(spec: DatasetSpec, starts, jam, i: int, device) -> dict:
+    radio = RadioConfig.preset(spec.radio)
+    prob = EpochProblem(starts.to(device), jam.to(device), spec.rule, radio, GeometryConfig(),
+                        continuous_rule3=spec.continuous_rule3, links=spec.links)
+    gen = torch.Generator(device=device).manual_seed(_chunk_seed(spec.seed, i))
+    sol = progressing(prob, spec.ga, generator=gen, discrete=spec.kind == "discrete")
+    sc = sol.score
+    return {
+        "starts": starts.cpu().numpy().astype(np.float32),
+        "jammer": jam.cpu().numpy().astype(np.float32),
+        "finals": sol.finals.cpu().numpy().astype(np.float32),
+        "fitness": sc.fitness.cpu().numpy().astype(np.float64),
+        "c_avg": sc.c_avg.cpu().numpy().astype(np.float64),
+        "c_min": sc.c_min.cpu().numpy().astype(np.float64),
+        "feasible": sc.feasible.cpu().numpy(),
+    }
+
+
+def _progress_bar(total: int, desc: str, enabled: bool):
+    if not enabled:
+        return None
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:  # pragma: no cover - tqdm is a dependency
+        return None
+    return tqdm(total=total, desc=desc, unit="run", file=sys.stderr, dynamic_ncols=True)
+
+
+def generate(spec: DatasetSpec, out_path: str, *, shard: int | None = None, num_shards: int = 1,
+             device: str | torch.device = "cpu", progress: bool = True, max_chunks: int | None = None) -> str | None:
+    """Generate (or resume) a data set into ``out_path`` (.npz). Returns the path once the file
+    is complete, or None when this call did only part of the work (a shard, or ``max_chunks``).
+
+    Chunks already in ``<out_path>.parts/`` are skipped, so an interrupted run picks up where it
+    stopped. With ``num_shards = k``, shard i solves chunks i, i+k, ... and any call that finds
+    every chunk present merges them. ``max_chunks`` stops after solving that many chunks.
+    """
+    if not (isinstance(num_shards, int) and num_shards >= 1):
+        raise ValueError(f"num_shards must be an int >= 1, got {num_shards!r}")
+    if shard is not None and not (isinstance(shard, int) and 0 <= shard < num_shards):
+        raise ValueError(f"shard must be an int in [0, {num_shards}), got {shard!r}")
+    starts, jam = run_inputs(spec)
+    r = starts.shape[0]
+    n_chunks = -(-r // spec.chunk_runs)
+    parts = _parts_dir(out_path)
+    os.makedirs(parts, exist_ok=True)
+    _check_parts(parts, spec)
+    mine = [i for i in range(n_chunks) if shard is None or i % num_shards == shard]
+    todo = [i for i in mine if not os.path.exists(_chunk_path(parts, i))]
+    bar = _progress_bar(sum(min(spec.chunk_runs, r - i * spec.chunk_runs) for i in mine),
+                        f"GA data set {spec.kind} rule {spec.rule}", progress)
+    if bar is not None:
+        bar.update(sum(min(spec.chunk_runs, r - i * spec.chunk_runs) for i in mine if i not in todo))
+    solved = 0
+    for i in todo:
+        if max_chunks is not None and solved >= max_chunks:
+            break
+        sl = slice(i * spec.chunk_runs, min(r, (i + 1) * spec.chunk_runs))
+        _atomic_savez(_chunk_path(parts, i), **_solve_chunk(spec, starts[sl], jam[sl], i, torch.device(device)))
+        solved += 1
+        if bar is not None:
+            bar.update(sl.stop - sl.start)
+    if bar is not None:
+        bar.close()
+    if all(os.path.exists(_chunk_path(parts, i)) for i in range(n_chunks)):
+        return merge(spec, out_path)
+    return None
+
+
+def merge(spec: DatasetSpec, out_path: str, *, keep_parts: bool = False) -> str:
+    """Join the chunks in ``<out_path>.parts/`` into the data-set file (atomically)."""
+    parts = _parts_dir(out_path)
+    starts, _ = run_inputs(spec)
+    n_chunks = -(-starts.shape[0] // spec.chunk_runs)
+    missing = [i for i in range(n_chunks) if not os.path.exists(_chunk_path(parts, i))]
+    if missing:
+        raise FileNotFoundError(f"cannot merge {out_path}: chunks {missing[:10]}{'...' if len(missing) > 10 else ''} "
+                                f"of {n_chunks} are missing in {parts}")
+    _check_parts(parts, spec)
+    cols: dict[str, list] = {}
+    for i in range(n_chunks):
+        with np.load(_chunk_path(parts, i)) as z:
+            for k in z.files:
+                cols.setdefault(k, []).append(z[k])
+    runs = {k: np.concatenate(v) for k, v in cols.items()}
+    arrays = expand_orderings(runs, spec.orderings)
+    meta = {"format_version": FORMAT_VERSION, "spec": spec.to_dict(), "fingerprint": spec.fingerprint(),
+            "torch": torch.__version__, "numpy": np.__version__}
+    _atomic_savez(out_path, **arrays, rule=np.int64(spec.rule), seed=np.int64(spec.seed),
+                  format_version=np.int64(FORMAT_VERSION), meta=np.array(json.dumps(meta)))
+    if not keep_parts:
+        for i in range(n_chunks):
+            os.remove(_chunk_path(parts, i))
+        os.remove(os.path.join(parts, "spec.json"))
+        os.rmdir(parts)
+    return out_path
+
+
+def expand_orderings(runs: dict, orderings: bool = True) -> dict:
+    """Per-run arrays -> rows, each run repeated with every ordering of its UAV indices."""
+    r, n = runs["starts"].shape[:2]
+    perms = np.array(list(itertools.permutations(range(n))) if orderings else [tuple(range(n))])
+    q = perms.shape[0]
+    starts = runs["starts"][:, perms]  # [R, Q, N, 2]
+    finals = runs["finals"][:, perms]
+    jam = np.repeat(runs["jammer"][:, None], q, axis=1)
+    features = np.concatenate([jam, starts.reshape(r, q, 2 * n)], axis=-1).reshape(r * q, 2 + 2 * n)
+    rep = lambda a: np.repeat(a, q)  # noqa: E731
+    return {
+        "features": features.astype(np.float32),
+        "targets": finals.reshape(r * q, 2 * n).astype(np.float32),
+        "fitness": rep(runs["fitness"]),
+        "c_avg": rep(runs["c_avg"]),
+        "c_min": rep(runs["c_min"]),
+        "feasible": rep(runs["feasible"]),
+        "run_index": rep(np.arange(r)),
+        "perm_index": np.tile(np.arange(q), r),
+        "permutations": perms,
+        "feature_names": np.array(feature_names(n)),
+        "target_names": np.array(target_names(n)),
+    }
+
+
+@dataclass
+class GADataset:
+    """A loaded data set: features [R, 2 + 2N], targets [R, 2N], fitness / c_avg / c_min /
+    feasible / run_index / perm_index [R] (numpy arrays or torch tensors), and its metadata."""
+
+    features: object
+    targets: object
+    fitness: object
+    c_avg: object
+    c_min: object
+    feasible: object
+    run_index: object
+    perm_index: object
+    rule: int
+    seed: int
+    spec: DatasetSpec
+    feature_names: list[str]
+    target_names: list[str]
+    path: str
+
+    def __len__(self) -> int:
+        return len(self.fitness)
+
+
+def load(path: str, *, as_tensors: bool = False) -> GADataset:
+    """Load a data set written by :func:`generate` (numpy arrays, or torch tensors)."""
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"GA data set not found: {path!r} (generate it with uavswarm.datasets.generate)")
+    with np.load(path, allow_pickle=False) as z:
+        version = int(z["format_version"]) if "format_version" in z.files else None
+        if version != FORMAT_VERSION:
+            raise ValueError(f"{path!r} has data-set format version {version}, this uavswarm reads {FORMAT_VERSION}")
+        meta = json.loads(str(z["meta"]))
+        cols = {k: z[k] for k in ("features", "targets", "fitness", "c_avg", "c_min", "feasible", "run_index", "perm_index")}
+        names = (list(z["feature_names"]), list(z["target_names"]))
+        rule, seed = int(z["rule"]), int(z["seed"])
+    if as_tensors:
+        cols = {k: torch.from_numpy(v) for k, v in cols.items()}
+    return GADataset(**cols, rule=rule, seed=seed, spec=DatasetSpec.from_dict(meta["spec"]),
+                     feature_names=[str(s) for s in names[0]], target_names=[str(s) for s in names[1]], path=path)
