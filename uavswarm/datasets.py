@@ -25,6 +25,7 @@ import hashlib
 import itertools
 import json
 import os
+import shutil
 import sys
 import tempfile
 from dataclasses import dataclass, field
@@ -121,6 +122,12 @@ def target_names(n_uavs: int = 4) -> list[str]:
     return [f"final_{c}{i}" for i in range(1, n_uavs + 1) for c in "xy"]
 
 
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def _atomic_savez(path: str, **arrays) -> None:
     d = os.path.dirname(os.path.abspath(path))
     os.makedirs(d, exist_ok=True)
@@ -128,6 +135,7 @@ def _atomic_savez(path: str, **arrays) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             np.savez_compressed(f, **arrays)
+        os.chmod(tmp, _umask_mode())  # mkstemp creates 0600; a data set is an ordinary file
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -141,6 +149,7 @@ def _atomic_write_text(path: str, text: str) -> None:
     fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-")
     with os.fdopen(fd, "w") as f:
         f.write(text)
+    os.chmod(tmp, _umask_mode())
     os.replace(tmp, path)
 
 
@@ -260,11 +269,8 @@ def merge(spec: DatasetSpec, out_path: str, *, keep_parts: bool = False) -> str:
             "torch": torch.__version__, "numpy": np.__version__}
     _atomic_savez(out_path, **arrays, rule=np.int64(spec.rule), seed=np.int64(spec.seed),
                   format_version=np.int64(FORMAT_VERSION), meta=np.array(json.dumps(meta)))
-    if not keep_parts:
-        for i in range(n_chunks):
-            os.remove(_chunk_path(parts, i))
-        os.remove(os.path.join(parts, "spec.json"))
-        os.rmdir(parts)
+    if not keep_parts:  # the data set is complete and on disk: the chunks (and any stray temp files) can go
+        shutil.rmtree(parts)
     return out_path
 
 
@@ -333,3 +339,33 @@ def load(path: str, *, as_tensors: bool = False) -> GADataset:
         cols = {k: torch.from_numpy(v) for k, v in cols.items()}
     return GADataset(**cols, rule=rule, seed=seed, spec=DatasetSpec.from_dict(meta["spec"]),
                      feature_names=[str(s) for s in names[0]], target_names=[str(s) for s in names[1]], path=path)
+
+
+def main(argv=None) -> None:
+    """``python -m uavswarm.datasets``: generate (or resume) a GA data set from the command line."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m uavswarm.datasets", description="Generate a GA data set (resumable).")
+    ap.add_argument("out", help="output .npz path")
+    ap.add_argument("--kind", default="discrete", choices=list(KINDS))
+    ap.add_argument("--rule", type=int, default=1)
+    ap.add_argument("--radio", default="standard", choices=list(RadioConfig.PRESETS))
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--population", type=int, default=GAConfig.population)
+    ap.add_argument("--generations", type=int, default=GAConfig.generations)
+    ap.add_argument("--chunk-runs", type=int, default=DatasetSpec.chunk_runs)
+    ap.add_argument("--runs", type=int, nargs=3, metavar=("START", "STOP", "STEP"), help="a slice of the runs")
+    ap.add_argument("--test-inputs", default=None, help="continuous: csv path or 'random'")
+    ap.add_argument("--shard", type=int, default=None)
+    ap.add_argument("--num-shards", type=int, default=1)
+    ap.add_argument("--device", default="cpu")
+    a = ap.parse_args(argv)
+    spec = DatasetSpec(kind=a.kind, rule=a.rule, radio=a.radio, seed=a.seed, chunk_runs=a.chunk_runs,
+                       ga=GAConfig(population=a.population, generations=a.generations),
+                       runs=tuple(a.runs) if a.runs else None, test_inputs=a.test_inputs)
+    done = generate(spec, a.out, shard=a.shard, num_shards=a.num_shards, device=a.device)
+    print(f"wrote {done}" if done else f"shard {a.shard} of {a.num_shards} done; {a.out} is written once all shards are")
+
+
+if __name__ == "__main__":
+    main()

@@ -88,6 +88,7 @@ def progressing(
     generator: torch.Generator,
     discrete: bool = False,
     per_timeslot: bool = False,
+    seed_formation: bool = True,
     dtype=torch.float32,
     progress=None,
 ) -> EpochSolution:
@@ -97,15 +98,32 @@ def progressing(
     released cells), as the discrete training set. ``per_timeslot``: every timeslot's positions
     are genes (t = 1..T-1, in the corridor box, the last one in the target cell), each step
     clipped to the speed limit before scoring (the returned plan is the clipped one).
+
+    ``seed_formation``: one individual of the initial population is the formation-keeping plan
+    (the formation translated by one corridor cell, i.e. the ``null_to_jammer`` baseline). It
+    keeps every pair distance of the starts, so under rules 2 and 3 a feasible plan is in the
+    population from the start whenever the starts themselves are 20 m apart, and the GA can
+    never return less than that baseline.
     """
     t0 = time.perf_counter()
     device = generator.device
     s, n, tt = problem.n_scenarios, problem.n_uavs, problem.geometry.timeslots
     starts = problem.starts.to(device, dtype)
+    kept = problem.target_cell.clip(starts + torch.tensor([problem.geometry.corridor_shift_m, 0.0], dtype=dtype,
+                                                          device=device))  # [S, N, 2]
+
+    def seeded(space, plan):  # a random population with the formation-keeping plan as individual 0
+        if not seed_formation:
+            return None
+        pop = space.sample((s, cfg.population), generator, dtype, device)
+        pop[:, 0] = plan
+        return pop
+
     if not per_timeslot:
         space = _finals_space(problem, discrete, dtype, device)
         res = evolve(lambda g: score_finals(problem, g.view(s, -1, n, 2)), space, cfg, s,
-                     generator=generator, dtype=dtype, device=device, progress=progress)
+                     generator=generator, dtype=dtype, device=device, progress=progress,
+                     init=seeded(space, kept.reshape(s, -1)))
         traj = interpolate(starts, res.best_genes.view(s, n, 2), tt)
         return _solution(problem, traj, "ga", t0, ga=res)
     if discrete:
@@ -124,8 +142,10 @@ def progressing(
         full = torch.cat([starts.view(s, 1, 1, n, 2).expand(-1, genes.shape[1], -1, -1, -1), way], dim=2)
         return limit_steps(full, max_step)
 
-    res = evolve(lambda g: score_trajectories(problem, plan(g)), GeneSpace(low, high), cfg, s,
-                 generator=generator, dtype=dtype, device=device, progress=progress)
+    space = GeneSpace(low, high)
+    res = evolve(lambda g: score_trajectories(problem, plan(g)), space, cfg, s,
+                 generator=generator, dtype=dtype, device=device, progress=progress,
+                 init=seeded(space, interpolate(starts, kept, tt)[:, 1:].reshape(s, -1)))
     traj = plan(res.best_genes.unsqueeze(1)).squeeze(1)
     return _solution(problem, traj, "ga", t0, ga=res)
 
@@ -191,15 +211,17 @@ class StaticSolution:
 
 
 def _static_score(pos, nulls, jam, radio, links, rule):
-    m = link_metrics(pos, nulls, jam, radio, links, validate=False)
+    m = link_metrics(pos, nulls, jam, radio, links, validate=False, keep_links=False)
     rep = check_collisions(pos.unsqueeze(-3), rule, radio.min_separation_m)
-    return Score(m.fitness, m.c_avg, m.c_min, ~rep.violated, rep.shortfall())
+    shape = m.fitness.shape
+    return Score(m.fitness, m.c_avg, m.c_min, (~rep.violated).expand(shape), rep.shortfall().expand(shape))
 
 
 def static_antenna(positions, jammer, radio: RadioConfig | None = None, cfg: GAConfig = STATIC_ANTENNA_GA, *,
                    generator: torch.Generator, links: str = "routed", dtype=torch.float32, progress=None) -> StaticSolution:
     """GA over the null directions only (genes in [-180, 180] degrees), UAVs fixed: positions
-    [S, N, 2], jammer [S, 2]. Released defaults: population 100, 100 generations."""
+    [S, N, 2], jammer [S, 2]. Released defaults: population 100, 100 generations. One initial
+    individual is the baseline (every null at the jammer), so the GA never returns less."""
     radio = radio or RadioConfig.preset("standard")
     pos = torch.as_tensor(positions, dtype=dtype)
     jam = torch.as_tensor(jammer, dtype=dtype).expand(pos.shape[0], 2)
@@ -209,7 +231,9 @@ def static_antenna(positions, jammer, radio: RadioConfig | None = None, cfg: GAC
     def evaluate(g):
         return _static_score(pos.unsqueeze(1), g, jam.unsqueeze(1), radio, links, 1)
 
-    res = evolve(evaluate, space, cfg, s, generator=generator, dtype=dtype, progress=progress)
+    init = space.sample((s, cfg.population), generator, dtype, generator.device)
+    init[:, 0] = nulls_toward(pos, jam)
+    res = evolve(evaluate, space, cfg, s, generator=generator, dtype=dtype, progress=progress, init=init)
     return StaticSolution(pos, res.best_genes, res.score.fitness, res.score.c_avg, res.score.c_min, res.score.feasible, res)
 
 
