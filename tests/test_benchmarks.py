@@ -20,3 +20,15 @@ def test_kernel_benchmark_quick_prints_a_json_line():
     assert set(figures["rates"]) == {"cpu_1000", "cpu_10000", "cpu_100000"}
     # the batched kernel beats the per-sample loop at every batch size (by ~100x or more in practice)
     assert all(rate > figures["reference_evals_per_s"] for rate in figures["rates"].values())
+
+
+def test_ga_benchmark_quick_prints_a_json_line():
+    out = subprocess.run(
+        [sys.executable, os.path.join(ROOT, "benchmarks", "ga.py"), "--quick", "--rule", "3", "--exhaustive-runs", "3"],
+        capture_output=True, text=True, timeout=600, check=True,
+    ).stdout
+    figures = json.loads(out.strip().splitlines()[-1])
+    assert figures["rule"] == 3 and figures["runs"] == 637 and not figures["full_set_measured"]
+    assert figures["speedup"] > 1 and figures["wall_s"] > 0
+    assert figures["ga_mean_fitness"] > figures["null_to_jammer_mean_fitness"]
+    assert 0 < figures["ga_over_optimum_mean"] <= 1 + 1e-5

@@ -322,6 +322,11 @@ class GADataset:
     def __len__(self) -> int:
         return len(self.fitness)
 
+    def subset(self, rows) -> "GADataset":
+        """The rows selected by an index or boolean mask (e.g. ``d.subset(d.run_index % 5 == 0)``)."""
+        cols = ("features", "targets", "fitness", "c_avg", "c_min", "feasible", "run_index", "perm_index")
+        return dataclasses.replace(self, **{k: getattr(self, k)[rows] for k in cols})
+
 
 def load(path: str, *, as_tensors: bool = False) -> GADataset:
     """Load a data set written by :func:`generate` (numpy arrays, or torch tensors)."""

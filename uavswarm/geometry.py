@@ -23,6 +23,7 @@ __all__ = [
     "speed_violations",
     "enforce_speed_limit",
     "limit_steps",
+    "repair_finals",
     "rotate",
     "AdaptiveFrame",
     "pairwise_distances",
@@ -30,6 +31,7 @@ __all__ = [
     "CollisionReport",
     "check_collisions",
     "check_rule",
+    "repair_finals",
 ]
 
 RULES = (1, 2, 3)
@@ -385,3 +387,60 @@ def check_collisions(
     rows = torch.sqrt(d2)
     violated = (d2 < min_separation * min_separation).any(dim=-1)
     return CollisionReport(rule, continuous, violated, rows, rows.amin(dim=-1), min_separation, n)
+
+
+def repair_finals(starts: torch.Tensor, finals: torch.Tensor, rule: int, cell: Cell,
+                  min_separation: float = DEFAULT_MIN_SEPARATION_M, *, timeslots: int = 6, continuous: bool = True,
+                  iterations: int = 60, margin: float = 1e-3, blend_steps: int = 20,
+                  corridor_shift: float | None = None) -> torch.Tensor:
+    """Move planned finals [..., N, 2] apart so the plan satisfies the rule, staying in ``cell``.
+
+    1. Push apart (rules 2 and 3): every pair closer than the minimum separation is pushed
+       apart along its axis by its shortfall (half each), the result clipped to the cell;
+       repeated until no pair is short (at most ``iterations`` rounds). Coincident UAVs are
+       split along a fixed direction per pair.
+    2. Fall back (whatever still violates the rule, e.g. crossing paths under rule 3): blend the
+       finals toward the formation-keeping plan (the starts translated into the cell along +x),
+       f = l * finals + (1 - l) * kept (kept = starts + (corridor_shift, 0), by default one cell
+       width: the start cell is the cell before ``cell``), with the largest l in a grid of ``blend_steps`` + 1
+       values whose plan satisfies the rule. kept keeps every start distance, so when the starts
+       are themselves separated a plan that satisfies rules 2 and 3 always exists (l = 0).
+
+    Batched over the leading dims; rule 1 returns the finals unchanged (clipped to the cell).
+    """
+    rule = check_rule(rule)
+    f = cell.clip(finals)
+    if rule == 1:
+        return f
+    n = f.shape[-2]
+    a, b = _pair_index(n, f.device)
+    sep = min_separation * (1.0 + margin)
+    # a fixed split direction per pair, for coincident UAVs
+    ang = torch.arange(a.numel(), dtype=f.dtype, device=f.device) * 2.399963  # golden angle
+    fallback = torch.stack([torch.cos(ang), torch.sin(ang)], -1)
+    for _ in range(iterations):
+        d = f.index_select(-2, b) - f.index_select(-2, a)  # [..., P, 2]
+        dist = torch.linalg.vector_norm(d, dim=-1, keepdim=True)
+        short = torch.clamp_min(sep - dist, 0.0)
+        if not bool((short > 0).any()):
+            break
+        unit = torch.where(dist > 1e-9, d / dist.clamp_min(1e-9), fallback)
+        push = unit * (0.5 * short)
+        move = torch.zeros_like(f)
+        move.index_add_(-2, b, push)
+        move.index_add_(-2, a, -push)
+        f = cell.clip(f + move)
+
+    def ok(cand):  # [..., K, N, 2] -> [..., K]
+        traj = interpolate(starts.unsqueeze(-3).to(cand.dtype), cand, timeslots)
+        return ~check_collisions(traj, rule, min_separation, continuous=continuous).violated
+
+    if bool(ok(f.unsqueeze(-3)).all()):
+        return f
+    step = cell.x_max - cell.x_min if corridor_shift is None else corridor_shift
+    kept = cell.clip(starts.to(f.dtype) + torch.tensor([step, 0.0], dtype=f.dtype, device=f.device))
+    lam = torch.linspace(1.0, 0.0, blend_steps + 1, dtype=f.dtype, device=f.device).view(-1, 1, 1)
+    cands = lam * f.unsqueeze(-3) + (1.0 - lam) * kept.unsqueeze(-3)  # [..., K, N, 2]
+    good = ok(cands)
+    first = torch.where(good.any(-1), good.to(torch.int64).argmax(-1), torch.full_like(good[..., 0], blend_steps, dtype=torch.int64))
+    return cands.gather(-3, first[..., None, None, None].expand(*first.shape, 1, n, 2)).squeeze(-3)

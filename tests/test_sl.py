@@ -1,0 +1,108 @@
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from uavswarm import datasets as ds
+from uavswarm.geometry import GeometryConfig, check_collisions, interpolate
+from uavswarm.metrics import bootstrap_ci, plan_metrics
+from uavswarm.scenarios import EpochProblem
+from uavswarm.sl import SLConfig, SwarmRegressor, evaluate_learner, sweep_knn
+from uavswarm.solvers import random_finals
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+FAST = {"knn": SLConfig(learner="knn", k=2), "rf": SLConfig(learner="rf", rf_trees=20),
+        "xgb": SLConfig(learner="xgb", xgb_trees=60, xgb_max_depth=6)}
+
+
+def small(rule):
+    return ds.load(os.path.join(ROOT, "assets", f"ga_discrete_small_rule{rule}.npz"))
+
+
+def continuous(rule):
+    return ds.load(os.path.join(ROOT, "assets", f"ga_continuous_rule{rule}.npz"))
+
+
+def problem_of(d):
+    f = torch.as_tensor(d.features)
+    return EpochProblem(f[:, 2:].reshape(-1, 4, 2), f[:, :2], d.rule)
+
+
+def test_knn_with_k1_returns_the_training_targets():
+    d = small(2)
+    m = SwarmRegressor(SLConfig(learner="knn", k=1)).fit(d)
+    pred = m.predict(d.features[:500])
+    assert np.array_equal(pred.reshape(500, 8), d.targets[:500])
+
+
+@pytest.mark.parametrize("rule", [1, 2, 3])
+def test_every_learner_beats_random_on_held_out_rows(rule):
+    d = small(rule)
+    train, held = d.subset(d.run_index % 5 != 0), d.subset(d.run_index % 5 == 0)
+    prob = problem_of(held)
+    rnd = plan_metrics(prob, random_finals(prob, generator=torch.Generator().manual_seed(0)).finals)["summary"]
+    for name, cfg in FAST.items():
+        m = SwarmRegressor(cfg).fit(train)
+        s = evaluate_learner(m, held, repair=rule > 1)["summary"]
+        # violations score 0 (random finals collide ~86 % of the time under rules 2-3)
+        assert s["fitness_feasible_mean"] > rnd["fitness_feasible_mean"], name
+        if rule == 1:
+            assert s["fitness_mean"] > rnd["fitness_mean"], name
+        assert s["med_m"] < 40 and s["time_per_decision_s"] > 0
+
+
+@pytest.mark.parametrize("rule", [2, 3])
+def test_repair_gives_zero_collisions_inside_the_cell(rule):
+    train, test = small(rule), continuous(rule)
+    cell = GeometryConfig().target_cell
+    for name in ("knn", "xgb"):
+        m = SwarmRegressor(FAST[name]).fit(train)
+        raw = evaluate_learner(m, test)
+        fixed = evaluate_learner(m, test, repair=True)
+        assert raw["summary"]["collision_pct"] > 0  # there was something to repair
+        assert fixed["summary"]["collision_pct"] == 0.0
+        assert bool(cell.contains(fixed["finals"], atol=1e-4).all())
+        prob = problem_of(test)
+        traj = interpolate(prob.starts, fixed["finals"])
+        assert not bool(check_collisions(traj, rule, continuous=True).violated.any())
+
+
+def test_save_load_round_trip_and_feature_layout(tmp_path):
+    d = small(1)
+    for name, cfg in FAST.items():
+        m = SwarmRegressor(cfg).fit(d)
+        path = m.save(str(tmp_path / f"{name}.pkl"))
+        back = SwarmRegressor.load(path, expect_features=d.feature_names, expect_rule=1)
+        assert np.array_equal(back.predict(d.features[:300]), m.predict(d.features[:300]))
+        assert back.meta["dataset"] == d.spec.fingerprint() and back.meta["rule"] == 1
+        assert set(back.meta["versions"]) >= {"sklearn", "xgboost", "numpy"}
+    swapped = list(d.feature_names)
+    swapped[2], swapped[3] = swapped[3], swapped[2]
+    with pytest.raises(ValueError, match="feature layout mismatch"):
+        SwarmRegressor.load(path, expect_features=swapped)
+    with pytest.raises(ValueError, match="fitted for rule 1, not rule 2"):
+        SwarmRegressor.load(path, expect_rule=2)
+    import dataclasses
+
+    with pytest.raises(ValueError, match="feature layout mismatch"):
+        evaluate_learner(back, dataclasses.replace(continuous(1), feature_names=swapped))
+
+
+def test_learner_errors():
+    with pytest.raises(ValueError, match="unknown learner 'svm'"):
+        SLConfig(learner="svm")
+    with pytest.raises(RuntimeError, match="not fitted"):
+        SwarmRegressor(SLConfig()).predict(np.zeros((1, 10)))
+    m = SwarmRegressor(SLConfig(learner="knn", k=3)).fit(small(1))
+    with pytest.raises(ValueError, match=r"features must have shape \[M, 10\]"):
+        m.predict(np.zeros((4, 9)))
+    with pytest.raises(FileNotFoundError, match="model file not found"):
+        SwarmRegressor.load("/nonexistent/model.pkl")
+
+
+def test_knn_sweep_and_bootstrap():
+    rows = sweep_knn(small(2), continuous(2), ks=[1, 3])
+    assert [r["k"] for r in rows] == [1, 3] and all(r["fitness_mean"] > 0 for r in rows)
+    lo, hi = bootstrap_ci(np.arange(100.0))
+    assert lo < 49.5 < hi and hi - lo < 20

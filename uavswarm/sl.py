@@ -1,0 +1,222 @@
+"""uavswarm.sl: supervised learners (KNN, Random Forest, XGBoost) trained on the GA data sets.
+
+A :class:`SwarmRegressor` maps the features of a data-set row (jammer, then the N start
+positions) to the N final positions. Its plans are clipped to the target cell, optionally
+repaired against collisions (:func:`uavswarm.geometry.repair_finals`), and scored by the same
+kernel as everything else (:func:`uavswarm.metrics.plan_metrics`).
+
+- ``knn``: distance-weighted k-nearest neighbours on standardised features (scikit-learn);
+- ``rf``: a Random Forest (scikit-learn, multi-output natively);
+- ``xgb``: XGBoost, multi-output, ``tree_method="hist"``, on CUDA when ``device="cuda"``.
+
+Fitted models are saved with their metadata (rule, data-set fingerprint, feature order, library
+versions) and refuse data with another feature layout.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pickle
+import tempfile
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from .datasets import GADataset
+from .geometry import GeometryConfig, check_rule, repair_finals
+from .metrics import plan_metrics
+from .radio import RadioConfig
+from .scenarios import EpochProblem
+
+__all__ = ["SLConfig", "SwarmRegressor", "LEARNERS", "evaluate_learner", "sweep_knn", "MODEL_FORMAT_VERSION"]
+
+LEARNERS = ("knn", "rf", "xgb")
+MODEL_FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class SLConfig:
+    """Learner settings. RF trees are depth-limited by default: fully grown trees on 305,760
+    rows take gigabytes for little gain."""
+
+    learner: str = "knn"
+    k: int = 2
+    rf_trees: int = 60
+    rf_max_depth: int | None = 24
+    rf_min_samples_leaf: int = 2
+    xgb_trees: int = 300
+    xgb_max_depth: int = 8
+    xgb_learning_rate: float = 0.1
+    device: str = "cpu"
+    n_jobs: int = -1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.learner not in LEARNERS:
+            raise ValueError(f"unknown learner {self.learner!r}; expected one of {list(LEARNERS)}")
+        if not (isinstance(self.k, int) and self.k >= 1):
+            raise ValueError(f"SLConfig.k must be an int >= 1, got {self.k!r}")
+        if self.device not in ("cpu", "cuda"):
+            raise ValueError(f"SLConfig.device must be 'cpu' or 'cuda', got {self.device!r}")
+
+
+def _versions() -> dict:
+    import sklearn
+    import xgboost
+
+    return {"numpy": np.__version__, "sklearn": sklearn.__version__, "xgboost": xgboost.__version__,
+            "torch": torch.__version__}
+
+
+def _build(cfg: SLConfig):
+    if cfg.learner == "knn":
+        from sklearn.neighbors import KNeighborsRegressor
+        from sklearn.pipeline import make_pipeline
+        from sklearn.preprocessing import StandardScaler
+
+        return make_pipeline(StandardScaler(), KNeighborsRegressor(n_neighbors=cfg.k, weights="distance", n_jobs=cfg.n_jobs))
+    if cfg.learner == "rf":
+        from sklearn.ensemble import RandomForestRegressor
+
+        return RandomForestRegressor(n_estimators=cfg.rf_trees, max_depth=cfg.rf_max_depth,
+                                     min_samples_leaf=cfg.rf_min_samples_leaf, n_jobs=cfg.n_jobs, random_state=cfg.seed)
+    from xgboost import XGBRegressor
+
+    return XGBRegressor(n_estimators=cfg.xgb_trees, max_depth=cfg.xgb_max_depth, learning_rate=cfg.xgb_learning_rate,
+                        tree_method="hist", device=cfg.device, n_jobs=cfg.n_jobs, random_state=cfg.seed)
+
+
+def _numpy(x) -> np.ndarray:
+    if isinstance(x, torch.Tensor):
+        return x.detach().cpu().numpy()
+    return np.asarray(x)
+
+
+@dataclass
+class SwarmRegressor:
+    """A fitted learner from row features [M, 2 + 2N] to finals [M, N, 2]."""
+
+    cfg: SLConfig
+    model: object = None
+    meta: dict = field(default_factory=dict)
+
+    # -- fitting and prediction ------------------------------------------------------------
+    def fit(self, data: GADataset) -> "SwarmRegressor":
+        if len(data) == 0:
+            raise ValueError(f"cannot fit {self.cfg.learner} on an empty data set ({data.path})")
+        x, y = _numpy(data.features).astype(np.float32), _numpy(data.targets).astype(np.float32)
+        t0 = time.perf_counter()
+        self.model = _build(self.cfg).fit(x, y)
+        self.meta = {"format_version": MODEL_FORMAT_VERSION, "learner": self.cfg.learner,
+                     "config": dataclasses.asdict(self.cfg), "rule": data.rule, "dataset": data.spec.fingerprint(),
+                     "dataset_path": os.path.abspath(data.path), "rows": len(data), "feature_names": list(data.feature_names),
+                     "target_names": list(data.target_names), "versions": _versions(),
+                     "fit_seconds": time.perf_counter() - t0}
+        return self
+
+    @property
+    def n_uavs(self) -> int:
+        return len(self.meta["target_names"]) // 2
+
+    def check_features(self, names) -> None:
+        """Raise if a data set's feature order differs from the one this model was fitted on."""
+        expected = self.meta.get("feature_names")
+        if expected is not None and list(names) != list(expected):
+            raise ValueError(f"feature layout mismatch: the {self.cfg.learner} model was fitted on {expected}, "
+                             f"the data has {list(names)}")
+
+    def predict(self, features) -> np.ndarray:
+        """Raw predicted finals [M, N, 2] (not clipped)."""
+        if self.model is None:
+            raise RuntimeError(f"the {self.cfg.learner} model is not fitted: call fit() or SwarmRegressor.load()")
+        x = _numpy(features).astype(np.float32)
+        n_feat = len(self.meta["feature_names"])
+        if x.ndim != 2 or x.shape[1] != n_feat:
+            raise ValueError(f"features must have shape [M, {n_feat}] ({self.meta['feature_names']}), got {x.shape}")
+        return np.asarray(self.model.predict(x), dtype=np.float32).reshape(x.shape[0], self.n_uavs, 2)
+
+    def plan(self, starts: torch.Tensor, jammer: torch.Tensor, *, rule: int | None = None, repair: bool = False,
+             geometry: GeometryConfig | None = None, continuous_rule3: bool = True, min_separation: float = 20.0):
+        """Finals [S, N, 2] for starts [S, N, 2] and jammer [S, 2]: predicted, clipped to the
+        target cell and, with ``repair=True``, moved apart to satisfy the rule (default: the
+        model's). Returns (finals, seconds per decision)."""
+        geometry = geometry or GeometryConfig()
+        rule = check_rule(self.meta["rule"] if rule is None else rule)
+        feats = torch.cat([jammer, starts.reshape(starts.shape[0], -1)], dim=-1)
+        t0 = time.perf_counter()
+        finals = geometry.target_cell.clip(torch.from_numpy(self.predict(feats)))
+        if repair:
+            finals = repair_finals(starts.to(finals.dtype), finals, rule, geometry.target_cell, min_separation,
+                                   timeslots=geometry.timeslots, continuous=continuous_rule3)
+        return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
+
+    # -- persistence -------------------------------------------------------------------------
+    def save(self, path: str) -> str:
+        """Write the model and its metadata atomically (a pickle: load only files you trust)."""
+        if self.model is None:
+            raise RuntimeError("nothing to save: the model is not fitted")
+        d = os.path.dirname(os.path.abspath(path))
+        os.makedirs(d, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                pickle.dump({"meta": self.meta, "cfg": dataclasses.asdict(self.cfg), "model": self.model}, f)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.remove(tmp)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str, *, expect_features=None, expect_rule: int | None = None) -> "SwarmRegressor":
+        if not os.path.exists(path):
+            raise FileNotFoundError(f"model file not found: {path!r}")
+        with open(path, "rb") as f:
+            blob = pickle.load(f)
+        meta = blob.get("meta", {})
+        if meta.get("format_version") != MODEL_FORMAT_VERSION:
+            raise ValueError(f"{path!r} has model format version {meta.get('format_version')}, "
+                             f"this uavswarm reads {MODEL_FORMAT_VERSION}")
+        obj = cls(SLConfig(**blob["cfg"]), blob["model"], meta)
+        if expect_features is not None:
+            obj.check_features(expect_features)
+        if expect_rule is not None and meta["rule"] != expect_rule:
+            raise ValueError(f"{path!r} was fitted for rule {meta['rule']}, not rule {expect_rule}")
+        return obj
+
+
+def _test_problem(test: GADataset, radio: RadioConfig, geometry: GeometryConfig, continuous_rule3: bool):
+    f = torch.as_tensor(_numpy(test.features), dtype=torch.float32)
+    n = (f.shape[1] - 2) // 2
+    starts, jam = f[:, 2:].reshape(-1, n, 2), f[:, :2]
+    ga_finals = torch.as_tensor(_numpy(test.targets), dtype=torch.float32).reshape(-1, n, 2)
+    return EpochProblem(starts, jam, test.rule, radio, geometry, continuous_rule3=continuous_rule3), ga_finals
+
+
+def evaluate_learner(model: SwarmRegressor, test: GADataset, *, radio: RadioConfig | None = None,
+                     geometry: GeometryConfig | None = None, repair: bool = False, continuous_rule3: bool = True) -> dict:
+    """The paper's metrics of a learner's plans on every row of a test set (e.g. the continuous
+    GA test set, 2,400 rows): fitness, C_avg, C_min, collision %, MED against the GA's finals
+    (the row's targets) and inference time per decision. Returns :func:`plan_metrics`' dict."""
+    model.check_features(test.feature_names)
+    radio = radio or RadioConfig.preset(test.spec.radio)
+    geometry = geometry or GeometryConfig()
+    prob, ga_finals = _test_problem(test, radio, geometry, continuous_rule3)
+    finals, per_decision = model.plan(prob.starts, prob.jammer, rule=test.rule, repair=repair, geometry=geometry,
+                                      continuous_rule3=continuous_rule3, min_separation=radio.min_separation_m)
+    out = plan_metrics(prob, finals, reference_finals=ga_finals, seconds=per_decision * prob.n_scenarios)
+    out["finals"] = finals
+    return out
+
+
+def sweep_knn(train: GADataset, test: GADataset, ks=range(1, 16), **kw) -> list[dict]:
+    """Fit KNN for each k and evaluate on the test set: [{k, fitness_mean, collision_pct, ...}]."""
+    rows = []
+    for k in ks:
+        m = SwarmRegressor(SLConfig(learner="knn", k=k)).fit(train)
+        rows.append({"k": k, **evaluate_learner(m, test, **kw)["summary"]})
+    return rows
