@@ -32,3 +32,12 @@ def test_ga_benchmark_quick_prints_a_json_line():
     assert figures["speedup"] > 1 and figures["wall_s"] > 0
     assert figures["ga_mean_fitness"] > figures["null_to_jammer_mean_fitness"]
     assert 0 < figures["ga_over_optimum_mean"] <= 1 + 1e-5
+
+
+def test_sl_benchmark_quick_prints_a_json_line():
+    out = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "sl.py"), "--quick", "--learners", "knn"],
+                         capture_output=True, text=True, timeout=600, check=True).stdout
+    figures = json.loads(out.strip().splitlines()[-1])
+    knn = figures["learners"]["knn"]
+    assert figures["train_rows"] == 10_920 and figures["test_rows"] == 2_400
+    assert knn["decisions_per_s"] > 0 and knn["repaired_collision_pct"] == 0.0

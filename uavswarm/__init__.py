@@ -12,6 +12,17 @@ from .radio import EpochMetrics, LinkMetrics, RadioConfig, epoch_fitness, link_m
 
 __version__ = "0.1.0"
 
+
+def _register_gymnasium() -> None:
+    """Register ``UAVSwarm-v0`` so ``gymnasium.make_vec("UAVSwarm-v0", num_envs=N)`` works."""
+    from gymnasium.envs.registration import register, registry
+
+    if "UAVSwarm-v0" not in registry:
+        register(id="UAVSwarm-v0", vector_entry_point="uavswarm.env:make_gym_vector_env")
+
+
+_register_gymnasium()
+
 __all__ = [
     "antenna",
     "geometry",

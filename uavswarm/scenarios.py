@@ -125,8 +125,12 @@ def _start_metrics(problem: EpochProblem, dtype, device) -> tuple[torch.Tensor, 
     return m.fitness, m.c_avg, m.c_min
 
 
-def score_finals(problem: EpochProblem, finals: torch.Tensor) -> Score:
-    """Score candidate finals [S, P, N, 2] (or [S, N, 2]) of the one-epoch problems."""
+def score_finals(problem: EpochProblem, finals: torch.Tensor, *, first=None) -> Score:
+    """Score candidate finals [S, P, N, 2] (or [S, N, 2]) of the one-epoch problems.
+
+    ``first``: (fitness, c_avg, c_min) [S] of the start formation with the nulls at the jammer,
+    when the caller has them already (the environment's observation computes them).
+    """
     squeeze = finals.dim() == 3
     if squeeze:
         finals = finals.unsqueeze(1)
@@ -135,7 +139,7 @@ def score_finals(problem: EpochProblem, finals: torch.Tensor) -> Score:
             f"finals must have shape [S, P, N, 2] with S = {problem.n_scenarios}, N = {problem.n_uavs}, got {tuple(finals.shape)}"
         )
     traj = interpolate(problem.starts.to(finals.device, finals.dtype).unsqueeze(1), finals, problem.geometry.timeslots)
-    sc = score_trajectories(problem, traj, skip_first=_start_metrics(problem, finals.dtype, finals.device))
+    sc = score_trajectories(problem, traj, skip_first=first or _start_metrics(problem, finals.dtype, finals.device))
     if squeeze:
         sc = Score(*(x.squeeze(1) for x in (sc.fitness, sc.c_avg, sc.c_min, sc.feasible, sc.violation)))
     return sc

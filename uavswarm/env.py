@@ -1,0 +1,414 @@
+"""uavswarm.env: a tensorized environment of E swarms, with rsl-rl and gymnasium front ends.
+
+One torch core (:class:`SwarmEnvCore`) steps all E environments at once on CPU or CUDA; no
+Python loop over environments. It scores through the same kernel and collision rules as the GA
+(:func:`uavswarm.scenarios.score_finals`, :func:`uavswarm.radio.link_metrics`).
+
+Modes (``EnvConfig.mode``):
+
+- ``epoch`` (as released): one decision per episode. Action: the N final positions in the
+  target cell, normalised to [-1, 1]; the plan is the linear blend over the 6 timeslots with
+  the nulls at the jammer; reward log10(1 + F) of the epoch, 0 on a violation of the rule.
+- ``timeslot`` (closed loop): one step per timeslot. Action: a displacement per UAV in
+  [-1, 1]^2 times the speed limit's step (44.6 m; the vector is clipped to that length),
+  optionally the null directions too (``control_nulls``); reward log10(1 + F_t) at the new
+  positions, 0 on a violation. Episodes last ``epochs_per_episode`` epochs (5 steps each);
+  the corridor shifts by one cell per epoch, and at each epoch's end every UAV must be in the
+  target cell (otherwise: reward 0, episode over), as must the rule-2 separation. A rule-3
+  violation (continuous check over the step) ends the episode too. The end of the horizon is
+  reported as a time-out (the mission would go on).
+
+Observation (``policy`` group, float32, in [-1, 1] or close): UAV positions in the current
+corridor frame, null directions as (cos, sin), the jammer relative to the swarm's centroid
+(/ 1000 m), the per-link capacities log10(1 + C) / 10 of the current formation (12 links for
+N = 4), and in timeslot mode the phase of the epoch. The ``critic`` group adds privileged
+information: log10(1 + F) of the current formation / 20 and each UAV's received jammer power
+(dBm / 100).
+
+Front ends: :class:`RslRlVecEnv` (rsl-rl's ``VecEnv``: TensorDict observations, resets in the
+constructor, auto-resets inside ``step``) and :class:`SwarmVectorEnv` (a gymnasium 1.x
+``VectorEnv``, numpy in and out, registered as ``UAVSwarm-v0``: ``gymnasium.make_vec(
+"UAVSwarm-v0", num_envs=N)`` after ``import uavswarm``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium.vector import AutoresetMode, VectorEnv
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from .geometry import GeometryConfig, check_collisions, check_rule
+from .radio import RadioConfig, link_metrics
+from .scenarios import EpochProblem, score_finals
+
+__all__ = ["EnvConfig", "SwarmEnvCore", "RslRlVecEnv", "SwarmVectorEnv", "MODES"]
+
+MODES = ("epoch", "timeslot")
+DEFAULT_FIXED_STARTS = ((10.0, 10.0), (10.0, 50.0), (50.0, 10.0), (50.0, 50.0))
+
+
+@dataclass
+class EnvConfig:
+    """Environment settings (a dataclass: rsl-rl's writers call ``asdict`` on ``env.cfg``)."""
+
+    num_envs: int = 4096
+    mode: str = "epoch"
+    rule: int = 2
+    radio: str = "standard"
+    links: str = "routed"
+    continuous_rule3: bool = True
+    random_starts: bool = True
+    random_jammer: bool = True
+    fixed_starts: tuple = DEFAULT_FIXED_STARTS
+    fixed_jammer: tuple = (60.0, 500.0)
+    start_min_separation: float = 20.0
+    epochs_per_episode: int = 1
+    control_nulls: bool = False
+    seed: int = 0
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"unknown env mode {self.mode!r}; expected one of {list(MODES)}")
+        check_rule(self.rule)
+        RadioConfig.preset(self.radio)
+        if not (isinstance(self.num_envs, int) and self.num_envs >= 1):
+            raise ValueError(f"EnvConfig.num_envs must be an int >= 1, got {self.num_envs!r}")
+        if not (isinstance(self.epochs_per_episode, int) and self.epochs_per_episode >= 1):
+            raise ValueError(f"EnvConfig.epochs_per_episode must be an int >= 1, got {self.epochs_per_episode!r}")
+        if self.control_nulls and self.mode != "timeslot":
+            raise ValueError("control_nulls=True needs mode='timeslot' (the epoch mode points the nulls at the jammer)")
+
+    @property
+    def n_uavs(self) -> int:
+        return len(self.fixed_starts)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+class SwarmEnvCore:
+    """The batched environment: E swarms, torch tensors in and out (no front-end conventions)."""
+
+    def __init__(self, cfg: EnvConfig, geometry: GeometryConfig | None = None):
+        self.cfg = cfg
+        self.geometry = geometry or GeometryConfig()
+        self.radio = RadioConfig.preset(cfg.radio)
+        self.device = torch.device(cfg.device)
+        self.num_envs, self.n = cfg.num_envs, cfg.n_uavs
+        self.steps_per_epoch = self.geometry.timeslots - 1
+        self.max_episode_length = 1 if cfg.mode == "epoch" else self.steps_per_epoch * cfg.epochs_per_episode
+        self.num_actions = 2 * self.n + (self.n if cfg.control_nulls else 0)
+        self.generator = torch.Generator(device=self.device).manual_seed(cfg.seed)
+        e, n, dev = self.num_envs, self.n, self.device
+        self.starts = torch.zeros(e, n, 2, device=dev)  # start of the current epoch
+        self.pos = torch.zeros(e, n, 2, device=dev)  # current positions
+        self.nulls = torch.zeros(e, n, device=dev)
+        self.jammer = torch.zeros(e, 2, device=dev)
+        self.t = torch.zeros(e, dtype=torch.long, device=dev)  # step within the episode
+        self._first = None
+        self._pa, self._pb = torch.triu_indices(self.n, self.n, offset=1, device=dev)
+        self._fixed_starts = torch.tensor(cfg.fixed_starts, dtype=torch.float32, device=dev)
+        self._fixed_jammer = torch.tensor(cfg.fixed_jammer, dtype=torch.float32, device=dev)
+        self.reset(torch.arange(e, device=dev))
+
+    # -- sampling ------------------------------------------------------------------------------
+    def seed(self, seed: int) -> None:
+        self.generator.manual_seed(seed)
+
+    def _sample_starts(self, k: int) -> torch.Tensor:
+        if not self.cfg.random_starts:
+            return self._fixed_starts.expand(k, -1, -1).clone()
+        cell, sep2 = self.geometry.start_cell, self.cfg.start_min_separation ** 2
+        out = torch.empty(k, self.n, 2, device=self.device)
+        filled, accept = 0, 0.15  # about 14 % of uniform 4-UAV formations in 60 x 60 m are 20 m apart
+        for _ in range(100):  # rejection sampling (exact: accepted draws are uniform over the feasible set)
+            want = k - filled
+            m = int(want / accept * 1.3) + 16  # oversample by the running acceptance rate
+            cand = cell.sample(m, self.n, generator=self.generator, device=self.device)
+            cx, cy = cand[..., 0].contiguous(), cand[..., 1].contiguous()
+            dx = cx.index_select(1, self._pb) - cx.index_select(1, self._pa)
+            dy = cy.index_select(1, self._pb) - cy.index_select(1, self._pa)
+            good = cand[(dx * dx + dy * dy).amin(1) >= sep2][:want]
+            out[filled : filled + good.shape[0]] = good
+            filled += good.shape[0]
+            accept = max(0.01, 0.5 * accept + 0.5 * good.shape[0] / m) if good.shape[0] < want else accept
+            if filled == k:
+                return out
+        raise RuntimeError(f"could not sample {self.n} starts {self.cfg.start_min_separation} m apart in {cell}")
+
+    def _sample_jammer(self, k: int) -> torch.Tensor:
+        if not self.cfg.random_jammer:
+            return self._fixed_jammer.expand(k, -1).clone()
+        lo, hi = self.geometry.jammer_x_range_m
+        x = lo + (hi - lo) * torch.rand(k, generator=self.generator, device=self.device)
+        return torch.stack([x, torch.full_like(x, self.geometry.jammer_y_m)], -1)
+
+    def reset(self, env_ids: torch.Tensor | None = None) -> None:
+        """Reset the given environments (all when None)."""
+        if env_ids is None:
+            env_ids = torch.arange(self.num_envs, device=self.device)
+        if env_ids.numel() == 0:
+            return
+        k = env_ids.numel()
+        self.starts[env_ids] = self._sample_starts(k)
+        self.pos[env_ids] = self.starts[env_ids]
+        self.jammer[env_ids] = self._sample_jammer(k)
+        self.t[env_ids] = 0
+        self.nulls[env_ids] = self._nulls_at_jammer(self.pos[env_ids], self.jammer[env_ids])
+        self._first = None  # metrics of the current formation, cached by observations()
+
+    _STATE = ("starts", "pos", "nulls", "jammer", "t")
+
+    def state(self, env_ids: torch.Tensor) -> dict[str, torch.Tensor]:
+        """A copy of the given environments' state (see :meth:`set_state`)."""
+        return {k: getattr(self, k)[env_ids].clone() for k in self._STATE}
+
+    def set_state(self, env_ids: torch.Tensor, state: dict[str, torch.Tensor]) -> None:
+        for k in self._STATE:
+            getattr(self, k)[env_ids] = state[k]
+
+    @staticmethod
+    def _nulls_at_jammer(pos, jam):
+        d = jam.unsqueeze(-2) - pos
+        return torch.rad2deg(torch.atan2(d[..., 1], d[..., 0]))
+
+    # -- geometry of the current epoch ------------------------------------------------------------
+    def _epoch_index(self) -> torch.Tensor:
+        return torch.div(self.t, self.steps_per_epoch, rounding_mode="floor")
+
+    def _shift(self) -> torch.Tensor:
+        return self._epoch_index().to(torch.float32) * self.geometry.corridor_shift_m  # [E]
+
+    # -- observations ----------------------------------------------------------------------------
+    def observations(self) -> dict[str, torch.Tensor]:
+        g, e = self.geometry, self.num_envs
+        x0 = g.start_cell.x_min + self._shift()
+        span_x = g.target_cell.x_max - g.start_cell.x_min
+        span_y = g.start_cell.y_max - g.start_cell.y_min
+        px = (self.pos[..., 0] - x0.unsqueeze(-1)) / span_x * 2 - 1
+        py = (self.pos[..., 1] - g.start_cell.y_min) / span_y * 2 - 1
+        rad = torch.deg2rad(self.nulls)
+        centroid = self.pos.mean(1)
+        rel_j = (self.jammer - centroid) / 1000.0
+        m = link_metrics(self.pos, self.nulls, self.jammer, self.radio, self.cfg.links, validate=False)
+        if self.cfg.mode == "epoch":  # the nulls point at the jammer: these are timeslot 0 of the epoch
+            self._first = (m.fitness, m.c_avg, m.c_min)
+        off = ~torch.eye(self.n, dtype=torch.bool, device=self.device)
+        logc = torch.log10(1.0 + m.capacity[:, off]) / 10.0
+        parts = [px, py, torch.cos(rad), torch.sin(rad), rel_j, logc]
+        if self.cfg.mode == "timeslot":
+            phase = (self.t % self.steps_per_epoch).to(torch.float32) / self.steps_per_epoch
+            parts.append(phase.unsqueeze(-1) * 2 - 1)
+        policy = torch.cat([p.reshape(e, -1) for p in parts], dim=-1)
+        critic = torch.cat([policy, (torch.log10(1.0 + m.fitness) / 20.0).unsqueeze(-1), m.interference_dbm / 100.0], -1)
+        return {"policy": policy, "critic": critic}
+
+    @property
+    def obs_dims(self) -> dict[str, int]:
+        n = self.n
+        pol = 4 * n + 2 + n * (n - 1) + (1 if self.cfg.mode == "timeslot" else 0)
+        return {"policy": pol, "critic": pol + 1 + n}
+
+    # -- stepping --------------------------------------------------------------------------------
+    def finals_from_action(self, actions: torch.Tensor) -> torch.Tensor:
+        """Epoch mode: actions [E, 2N] in [-1, 1] -> finals [E, N, 2] in the target cell."""
+        lo, hi = self.geometry.target_cell.bounds(device=self.device)
+        a = actions[:, : 2 * self.n].clamp(-1.0, 1.0).view(-1, self.n, 2)
+        return lo + (a + 1.0) * 0.5 * (hi - lo)
+
+    def action_from_finals(self, finals: torch.Tensor) -> torch.Tensor:
+        """The inverse of :meth:`finals_from_action` (for behaviour cloning): [..., N, 2] -> [..., 2N]."""
+        lo, hi = self.geometry.target_cell.bounds(dtype=finals.dtype, device=finals.device)
+        return ((finals - lo) / (hi - lo) * 2.0 - 1.0).flatten(-2)
+
+    def step(self, actions: torch.Tensor):
+        """Apply actions [E, num_actions]. Returns (reward [E], terminated [E], truncated [E],
+        info) where info holds per-env fitness, c_avg, c_min, violation (this step). Finished
+        environments are *not* reset here; front ends decide when (see :meth:`reset`)."""
+        if actions.shape != (self.num_envs, self.num_actions):
+            raise ValueError(f"actions must have shape {(self.num_envs, self.num_actions)}, got {tuple(actions.shape)}")
+        actions = actions.to(self.device, torch.float32)
+        if not bool(torch.isfinite(actions).all()):
+            raise ValueError("actions contain NaN or infinite values")
+        if self.cfg.mode == "epoch":
+            return self._step_epoch(actions)
+        return self._step_timeslot(actions)
+
+    def _step_epoch(self, actions):
+        finals = self.finals_from_action(actions)
+        prob = EpochProblem(self.starts, self.jammer, self.cfg.rule, self.radio, self.geometry,
+                            continuous_rule3=self.cfg.continuous_rule3, links=self.cfg.links)
+        sc = score_finals(prob, finals, first=self._first)
+        reward = torch.log10(1.0 + sc.fitness) * sc.feasible
+        self.pos[:] = finals
+        self.nulls[:] = self._nulls_at_jammer(finals, self.jammer)
+        self.t += 1
+        self._first = None
+        done = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        info = {"fitness": sc.fitness, "c_avg": sc.c_avg, "c_min": sc.c_min, "violation": ~sc.feasible}
+        return reward, done, torch.zeros_like(done), info
+
+    def _step_timeslot(self, actions):
+        g, n = self.geometry, self.n
+        step = g.max_step_m
+        disp = actions[:, : 2 * n].clamp(-1.0, 1.0).view(-1, n, 2) * step
+        length = torch.linalg.vector_norm(disp, dim=-1, keepdim=True)
+        disp = disp * torch.clamp_max(step / length.clamp_min(1e-9), 1.0)
+        shift = self._shift()
+        lo = torch.stack([g.start_cell.x_min + shift, torch.full_like(shift, g.start_cell.y_min)], -1).unsqueeze(1)
+        hi = torch.stack([g.target_cell.x_max + shift, torch.full_like(shift, g.target_cell.y_max)], -1).unsqueeze(1)
+        old = self.pos
+        new = torch.maximum(torch.minimum(old + disp, hi), lo)
+        if self.cfg.control_nulls:
+            nulls = actions[:, 2 * n :].clamp(-1.0, 1.0) * 180.0
+        else:
+            nulls = self._nulls_at_jammer(new, self.jammer)
+        m = link_metrics(new, nulls, self.jammer, self.radio, self.cfg.links, validate=False, keep_links=False)
+        phase = self.t % self.steps_per_epoch + 1  # timeslot reached, 1..5
+        epoch_end = phase == self.steps_per_epoch
+        violation = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        sep = self.radio.min_separation_m
+        if self.cfg.rule == 3:
+            rep = check_collisions(torch.stack([old, new], 1), 3, sep, continuous=self.cfg.continuous_rule3)
+            violation |= rep.violated
+        if self.cfg.rule == 2:
+            violation |= epoch_end & check_collisions(new.unsqueeze(1), 2, sep).violated
+        tx = g.target_cell.x_min + shift
+        outside = epoch_end & (new[..., 0] < tx.unsqueeze(-1) - 1e-4).any(-1)  # the epoch's target not reached
+        failed = violation | outside
+        reward = torch.log10(1.0 + m.fitness) * ~failed
+        self.pos[:] = new
+        self.nulls[:] = nulls
+        self.t += 1
+        self.starts[:] = torch.where(epoch_end.view(-1, 1, 1), new, self.starts)
+        self._first = None
+        horizon = self.t >= self.max_episode_length
+        terminated = failed
+        truncated = horizon & ~failed
+        info = {"fitness": m.fitness, "c_avg": m.c_avg, "c_min": m.c_min, "violation": failed}
+        return reward, terminated, truncated, info
+
+
+# ----------------------------------------------------------------------------------------------
+# rsl-rl front end
+
+
+class RslRlVecEnv(VecEnv):
+    """rsl-rl ``VecEnv`` over the core: resets in the constructor, auto-resets inside ``step``
+    (the returned observations are post-reset), ``extras["time_outs"]`` and ``extras["log"]``."""
+
+    def __init__(self, cfg: EnvConfig, geometry: GeometryConfig | None = None):
+        self.core = SwarmEnvCore(cfg, geometry)
+        self.cfg = cfg
+        self.num_envs = cfg.num_envs
+        self.num_actions = self.core.num_actions
+        self.max_episode_length = self.core.max_episode_length
+        self.device = self.core.device
+        self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
+
+    def get_observations(self) -> TensorDict:
+        return TensorDict(self.core.observations(), batch_size=[self.num_envs], device=self.device)
+
+    def step(self, actions: torch.Tensor):
+        reward, terminated, truncated, info = self.core.step(actions)
+        done = terminated | truncated
+        self.episode_length_buf += 1
+        ids = done.nonzero().squeeze(-1)
+        self.core.reset(ids)
+        self.episode_length_buf[ids] = 0
+        extras = {
+            "time_outs": truncated,
+            "log": {
+                "/fitness": info["fitness"].mean(),
+                "/log10_fitness": torch.log10(1.0 + info["fitness"]).mean(),
+                "/c_avg": info["c_avg"].mean(),
+                "/c_min": info["c_min"].mean(),
+                "/collision_rate": info["violation"].float().mean(),
+            },
+        }
+        return self.get_observations(), reward, done, extras
+
+
+# ----------------------------------------------------------------------------------------------
+# gymnasium front end
+
+
+class SwarmVectorEnv(VectorEnv):
+    """gymnasium 1.x ``VectorEnv`` over the core; numpy observations, actions and rewards.
+
+    ``autoreset_mode``: ``"next_step"`` (gymnasium's default: the step after an episode ends
+    resets that sub-environment and returns its first observation with reward 0) or
+    ``"same_step"`` (the ending step already returns the reset observation; the last one
+    is in ``infos["final_obs"]``). Observations are the ``policy`` group. For torch
+    tensors without copies use :class:`SwarmEnvCore` (``env.core``) directly.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int = 16, autoreset_mode: str | AutoresetMode = "next_step", **cfg_kwargs):
+        mode = AutoresetMode(autoreset_mode) if isinstance(autoreset_mode, AutoresetMode) else {
+            "next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}.get(autoreset_mode)
+        if mode is None:
+            raise ValueError(f"autoreset_mode must be 'next_step' or 'same_step', got {autoreset_mode!r}")
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        cfg_kwargs.pop("max_episode_steps", None)
+        self.core = SwarmEnvCore(EnvConfig(num_envs=num_envs, **cfg_kwargs))
+        self.num_envs = num_envs
+        dims = self.core.obs_dims["policy"]
+        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (dims,), np.float32)
+        self.single_action_space = gym.spaces.Box(-1.0, 1.0, (self.core.num_actions,), np.float32)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
+        self._needs_reset = np.zeros(num_envs, dtype=bool)
+        self._ep_t = np.zeros(num_envs, dtype=np.int64)
+
+    def _obs(self) -> np.ndarray:
+        return self.core.observations()["policy"].cpu().numpy().astype(np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self.core.seed(int(seed))
+        self.core.reset()
+        self._needs_reset[:] = False
+        self._ep_t[:] = 0
+        return self._obs(), {}
+
+    def step(self, actions):
+        a = torch.as_tensor(np.asarray(actions, dtype=np.float32), device=self.core.device)
+        if a.shape != (self.num_envs, self.core.num_actions):
+            raise ValueError(f"actions must have shape {(self.num_envs, self.core.num_actions)}, got {tuple(a.shape)}")
+        pending = torch.as_tensor(self._needs_reset, device=self.core.device).nonzero().squeeze(-1)
+        if pending.numel():  # next-step autoreset: these start a new episode and ignore the action
+            self.core.reset(pending)
+            fresh = self.core.state(pending)
+        reward, term, trunc, info = self.core.step(a)
+        reward, term, trunc = reward.cpu().numpy().astype(np.float64), term.cpu().numpy(), trunc.cpu().numpy()
+        infos: dict = {"fitness": info["fitness"].cpu().numpy(), "violation": info["violation"].cpu().numpy()}
+        if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
+            if pending.numel():  # back to their first state: reward 0, not done
+                self.core.set_state(pending, fresh)
+                p = pending.cpu().numpy()
+                reward[p], term[p], trunc[p] = 0.0, False, False
+            obs = self._obs()
+            self._needs_reset = term | trunc
+        else:
+            done = term | trunc
+            final = self._obs()
+            self.core.reset(torch.as_tensor(done, device=self.core.device).nonzero().squeeze(-1))
+            obs = self._obs()
+            if done.any():
+                infos["final_obs"] = np.where(done[:, None], final, np.nan).astype(np.float32)
+                infos["_final_obs"] = done.copy()
+        return obs, reward, term, trunc, infos
+
+
+def make_gym_vector_env(num_envs: int = 16, **kwargs):
+    """The gymnasium vector entry point (``vector_entry_point`` of ``UAVSwarm-v0``)."""
+    return SwarmVectorEnv(num_envs=num_envs, **kwargs)
