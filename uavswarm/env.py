@@ -188,27 +188,33 @@ class SwarmEnvCore:
 
     # -- observations ----------------------------------------------------------------------------
     def observations(self) -> dict[str, torch.Tensor]:
-        g, e = self.geometry, self.num_envs
-        x0 = g.start_cell.x_min + self._shift()
+        """The ``policy`` and ``critic`` observation groups of every environment."""
+        obs, first = self.observe(self.pos, self.nulls, self.jammer, self.t)
+        if self.cfg.mode == "epoch":  # the nulls point at the jammer: these are timeslot 0 of the epoch
+            self._first = first
+        return obs
+
+    def observe(self, pos, nulls, jammer, t):
+        """Observations of arbitrary states: pos [B, N, 2], nulls [B, N], jammer [B, 2], t [B]
+        (steps into the episode). Returns (groups, (fitness, c_avg, c_min) of the formation)."""
+        g, b = self.geometry, pos.shape[0]
+        shift = torch.div(t, self.steps_per_epoch, rounding_mode="floor").to(pos.dtype) * g.corridor_shift_m
         span_x = g.target_cell.x_max - g.start_cell.x_min
         span_y = g.start_cell.y_max - g.start_cell.y_min
-        px = (self.pos[..., 0] - x0.unsqueeze(-1)) / span_x * 2 - 1
-        py = (self.pos[..., 1] - g.start_cell.y_min) / span_y * 2 - 1
-        rad = torch.deg2rad(self.nulls)
-        centroid = self.pos.mean(1)
-        rel_j = (self.jammer - centroid) / 1000.0
-        m = link_metrics(self.pos, self.nulls, self.jammer, self.radio, self.cfg.links, validate=False)
-        if self.cfg.mode == "epoch":  # the nulls point at the jammer: these are timeslot 0 of the epoch
-            self._first = (m.fitness, m.c_avg, m.c_min)
-        off = ~torch.eye(self.n, dtype=torch.bool, device=self.device)
+        px = (pos[..., 0] - (g.start_cell.x_min + shift).unsqueeze(-1)) / span_x * 2 - 1
+        py = (pos[..., 1] - g.start_cell.y_min) / span_y * 2 - 1
+        rad = torch.deg2rad(nulls)
+        rel_j = (jammer - pos.mean(1)) / 1000.0
+        m = link_metrics(pos, nulls, jammer, self.radio, self.cfg.links, validate=False)
+        off = ~torch.eye(self.n, dtype=torch.bool, device=pos.device)
         logc = torch.log10(1.0 + m.capacity[:, off]) / 10.0
         parts = [px, py, torch.cos(rad), torch.sin(rad), rel_j, logc]
         if self.cfg.mode == "timeslot":
-            phase = (self.t % self.steps_per_epoch).to(torch.float32) / self.steps_per_epoch
+            phase = (t % self.steps_per_epoch).to(pos.dtype) / self.steps_per_epoch
             parts.append(phase.unsqueeze(-1) * 2 - 1)
-        policy = torch.cat([p.reshape(e, -1) for p in parts], dim=-1)
+        policy = torch.cat([p.reshape(b, -1) for p in parts], dim=-1)
         critic = torch.cat([policy, (torch.log10(1.0 + m.fitness) / 20.0).unsqueeze(-1), m.interference_dbm / 100.0], -1)
-        return {"policy": policy, "critic": critic}
+        return {"policy": policy, "critic": critic}, (m.fitness, m.c_avg, m.c_min)
 
     @property
     def obs_dims(self) -> dict[str, int]:
@@ -312,6 +318,8 @@ class RslRlVecEnv(VecEnv):
         self.max_episode_length = self.core.max_episode_length
         self.device = self.core.device
         self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
+        #: per step: (mean reward, mean log10(1 + F), violation rate), for reward curves
+        self.history: list[tuple[float, float, float]] = []
 
     def get_observations(self) -> TensorDict:
         return TensorDict(self.core.observations(), batch_size=[self.num_envs], device=self.device)
@@ -323,6 +331,8 @@ class RslRlVecEnv(VecEnv):
         ids = done.nonzero().squeeze(-1)
         self.core.reset(ids)
         self.episode_length_buf[ids] = 0
+        self.history.append((float(reward.mean()), float(torch.log10(1.0 + info["fitness"]).mean()),
+                             float(info["violation"].float().mean())))
         extras = {
             "time_outs": truncated,
             "log": {

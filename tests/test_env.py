@@ -1,0 +1,141 @@
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import uavswarm  # noqa: F401  (registers UAVSwarm-v0)
+from uavswarm import RadioConfig, epoch_fitness
+from uavswarm.env import EnvConfig, RslRlVecEnv, SwarmEnvCore, SwarmVectorEnv
+from uavswarm.geometry import check_collisions, interpolate
+
+
+def test_rsl_rl_contract_shapes_dtypes_and_autoreset():
+    env = RslRlVecEnv(EnvConfig(num_envs=64, rule=2, seed=1))
+    obs = env.get_observations()
+    assert obs["policy"].shape == (64, 30) and obs["critic"].shape == (64, 35)
+    assert obs["policy"].dtype == torch.float32 and obs.batch_size == torch.Size([64])
+    starts_before = env.core.starts.clone()
+    a = torch.rand(64, env.num_actions) * 2 - 1
+    obs2, rew, done, extras = env.step(a)
+    assert rew.shape == (64,) and rew.dtype == torch.float32 and done.dtype == torch.bool and bool(done.all())
+    assert extras["time_outs"].shape == (64,) and extras["time_outs"].dtype == torch.bool
+    assert set(extras["log"]) == {"/fitness", "/log10_fitness", "/c_avg", "/c_min", "/collision_rate"}
+    # auto-reset inside step: new starts, and the returned observation is the post-reset one
+    assert not torch.equal(env.core.starts, starts_before)
+    assert torch.equal(obs2["policy"], env.get_observations()["policy"])
+    assert torch.all(env.episode_length_buf == 0) and env.max_episode_length == 1
+
+
+def test_reward_is_log10_one_plus_F_from_the_kernel():
+    for rule in (1, 2, 3):
+        core = SwarmEnvCore(EnvConfig(num_envs=256, rule=rule, seed=rule))
+        core.observations()  # caches timeslot 0, as the front ends do
+        starts, jam = core.starts.clone(), core.jammer.clone()
+        a = torch.rand(256, 8, generator=torch.Generator().manual_seed(0)) * 2 - 1
+        reward, term, trunc, info = core.step(a)
+        finals = torch.tensor([60.0, 0.0]) + (a.view(256, 4, 2) + 1) / 2 * 60.0
+        traj = interpolate(starts, finals)
+        f = epoch_fitness(traj, "jammer", jam, RadioConfig.preset("standard")).fitness
+        ok = ~check_collisions(traj, rule).violated
+        assert torch.allclose(reward, torch.log10(1 + f) * ok, rtol=1e-5)
+        if rule > 1:
+            assert bool((~ok).any()) and torch.all(reward[~ok] == 0)  # a violation zeroes the reward
+
+
+def test_determinism_under_a_seed_and_fixed_scenarios():
+    a = RslRlVecEnv(EnvConfig(num_envs=32, seed=7))
+    b = RslRlVecEnv(EnvConfig(num_envs=32, seed=7))
+    act = torch.rand(32, 8) * 2 - 1
+    for _ in range(3):
+        oa, ra, _, _ = a.step(act)
+        ob, rb, _, _ = b.step(act)
+        assert torch.equal(oa["policy"], ob["policy"]) and torch.equal(ra, rb)
+    fixed = SwarmEnvCore(EnvConfig(num_envs=8, random_starts=False, random_jammer=False))
+    assert torch.all(fixed.starts == torch.tensor(EnvConfig().fixed_starts)) and torch.all(fixed.jammer[:, 0] == 60.0)
+    rnd = SwarmEnvCore(EnvConfig(num_envs=4000, seed=3))
+    d = torch.cdist(rnd.starts, rnd.starts) + torch.eye(4) * 1e9
+    assert bool((d.flatten(1).amin(1) >= 20.0).all())  # random starts are 20 m apart (rule 3 is satisfiable)
+    assert bool(((rnd.jammer[:, 0] >= 0) & (rnd.jammer[:, 0] <= 120)).all())
+
+
+def test_timeslot_mode_speed_limit_rewards_and_time_outs():
+    cfg = EnvConfig(num_envs=16, mode="timeslot", rule=3, epochs_per_episode=2, seed=2)
+    env = RslRlVecEnv(cfg)
+    assert env.max_episode_length == 10 and env.get_observations()["policy"].shape == (16, 31)
+    forward = torch.zeros(16, 8)
+    forward[:, 0::2] = 12.0 / 44.6  # 12 m per timeslot along +x: one cell per epoch, formation kept
+    for k in range(10):
+        before = env.core.pos.clone()
+        obs, rew, done, ex = env.step(forward)
+        if k < 9:
+            moved = torch.linalg.vector_norm(env.core.pos - before, dim=-1)
+            assert torch.allclose(moved, torch.full_like(moved, 12.0), atol=1e-4)
+            assert not bool(done.any()) and bool((rew > 0).all())
+    assert bool(done.all()) and bool(ex["time_outs"].all())  # the horizon is a time-out, not a failure
+    # standing still leaves the UAVs short of the target cell at the epoch's end: reward 0, terminated
+    env = RslRlVecEnv(cfg)
+    for k in range(5):
+        _, rew, done, ex = env.step(torch.zeros(16, 8))
+    assert bool(done.all()) and not bool(ex["time_outs"].any()) and bool((rew == 0).all())
+    with pytest.raises(ValueError, match="control_nulls=True needs mode='timeslot'"):
+        EnvConfig(control_nulls=True)
+    big = SwarmEnvCore(EnvConfig(num_envs=4, mode="timeslot", control_nulls=True))
+    assert big.num_actions == 12
+
+
+def test_gymnasium_make_vec_spaces_and_numpy_path():
+    env = gym.make_vec("UAVSwarm-v0", num_envs=6, rule=2)
+    assert isinstance(env.unwrapped, SwarmVectorEnv) if hasattr(env, "unwrapped") else True
+    assert env.single_observation_space.dtype == np.float32 and env.single_action_space.shape == (8,)
+    assert env.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    obs, info = env.reset(seed=3)
+    assert isinstance(obs, np.ndarray) and obs.shape == (6, 30) and env.observation_space.contains(obs)
+    obs1, r, term, trunc, info = env.step(env.action_space.sample())
+    assert term.all() and r.dtype == np.float64 and obs1.dtype == np.float32
+    # next step: every sub-env resets, ignores the action, reward 0, not done
+    obs2, r2, term2, trunc2, _ = env.step(env.action_space.sample())
+    assert np.all(r2 == 0) and not term2.any() and not trunc2.any()
+    assert not np.allclose(obs1, obs2)
+    # the same seed reproduces
+    again = gym.make_vec("UAVSwarm-v0", num_envs=6, rule=2)
+    o, _ = again.reset(seed=3)
+    obs_ref, _ = env.reset(seed=3)
+    assert np.array_equal(o, obs_ref)
+
+
+def test_gymnasium_same_step_autoreset():
+    env = SwarmVectorEnv(num_envs=5, autoreset_mode="same_step", rule=1)
+    assert env.metadata["autoreset_mode"] == gym.vector.AutoresetMode.SAME_STEP
+    env.reset(seed=0)
+    obs, r, term, trunc, info = env.step(np.zeros((5, 8), np.float32))
+    assert term.all() and (r > 0).all()
+    assert info["final_obs"].shape == (5, 30) and info["_final_obs"].all()
+    assert not np.allclose(info["final_obs"], obs)  # obs is already the next episode's
+    with pytest.raises(ValueError, match="autoreset_mode must be 'next_step' or 'same_step'"):
+        SwarmVectorEnv(num_envs=2, autoreset_mode="never")
+
+
+@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+def test_record_episode_statistics_through_the_numpy_path(mode):
+    env = gym.wrappers.vector.RecordEpisodeStatistics(SwarmVectorEnv(num_envs=4, autoreset_mode=mode, rule=1))
+    env.reset(seed=1)
+    returns = []
+    for _ in range(4):
+        _, r, term, trunc, info = env.step(np.zeros((4, 8), np.float32))
+        if "episode" in info:
+            returns.extend(info["episode"]["r"][info["_episode"]].tolist())
+    assert len(returns) >= 4 and all(x > 0 for x in returns)  # one-step episodes: return = that reward
+
+
+def test_bad_actions_and_config():
+    core = SwarmEnvCore(EnvConfig(num_envs=3))
+    with pytest.raises(ValueError, match=r"actions must have shape \(3, 8\)"):
+        core.step(torch.zeros(3, 7))
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        core.step(torch.full((3, 8), math.nan))
+    with pytest.raises(ValueError, match="unknown env mode 'swarm'"):
+        EnvConfig(mode="swarm")
+    with pytest.raises(ValueError, match="collision rule must be 1, 2 or 3, got 0"):
+        EnvConfig(rule=0)

@@ -1,0 +1,71 @@
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from uavswarm import datasets as ds
+from uavswarm.env import EnvConfig, RslRlVecEnv
+from uavswarm.rl import (
+    PPOConfig,
+    _bc_loss,
+    bc_targets,
+    behaviour_clone,
+    check_warm_start,
+    load_policy,
+    make_runner,
+    policy_finals,
+    train_ppo,
+)
+from uavswarm.scenarios import EpochProblem
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def small(rule=2):
+    return ds.load(os.path.join(ROOT, "assets", f"ga_discrete_small_rule{rule}.npz"))
+
+
+def test_bc_lowers_the_loss_and_ppo_starts_from_those_weights():
+    env = RslRlVecEnv(EnvConfig(num_envs=64, rule=2))
+    cfg = PPOConfig(logger="none")
+    runner = make_runner(env, cfg)
+    data = small(2).subset(slice(0, 4000))
+    obs, actions = bc_targets(data, env.core)
+    assert actions.shape == (4000, 8) and float(actions.abs().max()) <= 1.0
+    losses = behaviour_clone(runner.alg.actor, obs, actions, epochs=8, lr=1e-3, batch=512)
+    assert losses[-1] < 0.6 * losses[0]
+    assert check_warm_start(runner, obs, actions, losses[-1]) == pytest.approx(losses[-1], rel=1e-5)
+    # a runner that did not receive the weights is caught
+    fresh = make_runner(RslRlVecEnv(EnvConfig(num_envs=64, rule=2)), cfg)
+    with pytest.raises(RuntimeError, match="warm start did not arrive"):
+        check_warm_start(fresh, obs, actions, losses[-1])
+    # BC targets are the GA's finals: decoding the actions gives them back
+    finals = env.core.finals_from_action(actions)
+    assert torch.allclose(finals.reshape(4000, 8), torch.as_tensor(data.targets), atol=1e-4)
+    assert _bc_loss(runner.get_inference_policy(), obs, actions) == pytest.approx(losses[-1], rel=1e-5)
+
+
+def test_short_seeded_ppo_on_a_fixed_scenario_raises_the_reward(tmp_path):
+    env_cfg = EnvConfig(num_envs=256, rule=1, random_starts=False, random_jammer=False, seed=0)
+    cfg = PPOConfig(iterations_fixed=25, iterations_random=0, num_steps_per_env=4, learning_rate=1e-3, init_std=0.5,
+                    logger="tensorboard", save_interval=10, seed=0)
+    res = train_ppo(env_cfg, cfg, log_dir=str(tmp_path / "run"), progress=lambda *a: None)
+    h = np.asarray(res.history)[:, 0].reshape(25, 4).mean(1)
+    assert h[-5:].mean() > h[:5].mean() + 0.3  # log10 units: more than a factor 2 in fitness
+    for name in ("model_final.pt", "policy.pt", "reward_curve.png", "history.json"):
+        assert os.path.exists(os.path.join(tmp_path, "run", name)), name
+    assert any(f.startswith("events.out.tfevents") for f in os.listdir(tmp_path / "run"))
+    # resume continues from the checkpoint's iteration
+    again = train_ppo(env_cfg, PPOConfig(**{**cfg.__dict__, "iterations_fixed": 2}), resume=res.checkpoint,
+                      log_dir=str(tmp_path / "resumed"), progress=lambda *a: None)
+    assert again.runner.current_learning_iteration >= res.runner.current_learning_iteration
+    # the exported policy plans finals in the target cell
+    policy = load_policy(res.policy_path)
+    starts = torch.tensor([env_cfg.fixed_starts] * 3)
+    prob = EpochProblem(starts, torch.tensor([[60.0, 500.0]] * 3), 1)
+    finals, per_decision = policy_finals(policy, prob)
+    assert finals.shape == (3, 4, 2) and per_decision > 0
+    assert bool(((finals[..., 0] >= 60) & (finals[..., 0] <= 120)).all())
+    with pytest.raises(FileNotFoundError, match="checkpoint to resume from not found"):
+        train_ppo(env_cfg, cfg, resume=str(tmp_path / "nope.pt"))

@@ -1,0 +1,290 @@
+"""uavswarm.rl: PPO from rsl-rl on the swarm environment, with a behaviour-cloning warm start.
+
+- :func:`train_cfg` builds rsl-rl's runner configuration from a :class:`PPOConfig`;
+- :func:`bc_targets` turns a GA data set into (observation, action) pairs of the environment;
+  :func:`behaviour_clone` fits the runner's actor to them (MSE on the normalised finals) and
+  :func:`check_warm_start` verifies that PPO really starts from those weights (the released
+  code's pretraining loaded nothing: its key names did not match);
+- :func:`train_ppo` runs the paper's two phases (fixed start/jammer, then random ones) with
+  checkpoints, resume, TorchScript export of the inference policy, tensorboard (and optional
+  offline W&B) logs, and a reward-curve figure;
+- :func:`policy_finals` plans with a trained policy for one-epoch problems.
+"""
+
+from __future__ import annotations
+
+
+import dataclasses
+import json
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from rsl_rl.runners import OnPolicyRunner
+from tensordict import TensorDict
+
+from .datasets import GADataset
+from .env import EnvConfig, RslRlVecEnv, SwarmEnvCore
+from .scenarios import EpochProblem
+
+__all__ = ["PPOConfig", "train_cfg", "make_runner", "bc_targets", "behaviour_clone", "check_warm_start", "train_ppo",
+           "TrainResult", "policy_finals", "plot_reward_curve", "load_policy"]
+
+
+@dataclass
+class PPOConfig:
+    """PPO and training settings (epoch mode: every episode is one decision)."""
+
+    hidden_dims: tuple = (256, 256)
+    activation: str = "elu"
+    init_std: float = 0.3
+    learning_rate: float = 3e-4
+    num_learning_epochs: int = 5
+    num_mini_batches: int = 4
+    clip_param: float = 0.2
+    entropy_coef: float = 0.0
+    gamma: float = 0.99
+    lam: float = 0.95
+    desired_kl: float = 0.01
+    schedule: str = "adaptive"
+    num_steps_per_env: int = 4
+    iterations_fixed: int = 50  # phase 1: fixed start and jammer
+    iterations_random: int = 200  # phase 2: random starts and jammers
+    save_interval: int = 50
+    logger: str = "tensorboard"  # tensorboard | wandb | none
+    wandb_project: str = "uavswarm"
+    bc_epochs: int = 30
+    bc_lr: float = 1e-3
+    bc_batch: int = 4096
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.logger not in ("tensorboard", "wandb", "none"):
+            raise ValueError(f"PPOConfig.logger must be 'tensorboard', 'wandb' or 'none', got {self.logger!r}")
+
+
+def train_cfg(cfg: PPOConfig) -> dict:
+    """rsl-rl's runner configuration (a plain dict)."""
+    logger = {"tensorboard": "tensorboard", "none": "tensorboard",
+              "wandb": {"class_name": "WandbLogWriter", "project_name": cfg.wandb_project}}[cfg.logger]
+    return {
+        "num_steps_per_env": cfg.num_steps_per_env,
+        "save_interval": cfg.save_interval,
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "logger": logger,
+        "check_for_nan": True,
+        "algorithm": {
+            "class_name": "PPO", "num_learning_epochs": cfg.num_learning_epochs, "num_mini_batches": cfg.num_mini_batches,
+            "clip_param": cfg.clip_param, "gamma": cfg.gamma, "lam": cfg.lam, "value_loss_coef": 1.0,
+            "entropy_coef": cfg.entropy_coef, "learning_rate": cfg.learning_rate, "max_grad_norm": 1.0,
+            "use_clipped_value_loss": True, "schedule": cfg.schedule, "desired_kl": cfg.desired_kl,
+        },
+        "actor": {"class_name": "MLPModel", "hidden_dims": list(cfg.hidden_dims), "activation": cfg.activation,
+                  "obs_normalization": False,
+                  "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": cfg.init_std}},
+        "critic": {"class_name": "MLPModel", "hidden_dims": list(cfg.hidden_dims), "activation": cfg.activation,
+                   "obs_normalization": False},
+    }
+
+
+def make_runner(env: RslRlVecEnv, cfg: PPOConfig, log_dir: str | None = None) -> OnPolicyRunner:
+    torch.manual_seed(cfg.seed)
+    return OnPolicyRunner(env, train_cfg(cfg), log_dir=None if cfg.logger == "none" else log_dir, device=str(env.device))
+
+
+# ----------------------------------------------------------------------------------------------
+# behaviour cloning
+
+
+def bc_targets(data: GADataset, core: SwarmEnvCore, max_rows: int | None = None, seed: int = 0):
+    """(observations TensorDict [R], actions [R, 2N]) for the epoch mode from a GA data set."""
+    if core.cfg.mode != "epoch":
+        raise ValueError("behaviour cloning targets are epoch-mode actions (the GA plans finals)")
+    f = torch.as_tensor(np.asarray(data.features), dtype=torch.float32, device=core.device)
+    y = torch.as_tensor(np.asarray(data.targets), dtype=torch.float32, device=core.device)
+    if max_rows is not None and f.shape[0] > max_rows:
+        idx = torch.randperm(f.shape[0], generator=torch.Generator().manual_seed(seed))[:max_rows].to(core.device)
+        f, y = f[idx], y[idx]
+    n = core.n
+    starts, jam = f[:, 2:].reshape(-1, n, 2), f[:, :2]
+    nulls = core._nulls_at_jammer(starts, jam)
+    obs, _ = core.observe(starts, nulls, jam, torch.zeros(f.shape[0], dtype=torch.long, device=core.device))
+    actions = core.action_from_finals(y.reshape(-1, n, 2)).clamp(-1.0, 1.0)
+    return TensorDict(obs, batch_size=[f.shape[0]], device=core.device), actions
+
+
+def _bc_loss(actor, obs: TensorDict, actions: torch.Tensor, batch: int = 65536) -> float:
+    with torch.no_grad():
+        total = 0.0
+        for s in range(0, actions.shape[0], batch):
+            pred = actor(obs[s : s + batch])
+            total += float(((pred - actions[s : s + batch]) ** 2).sum())
+    return total / actions.numel()
+
+
+def behaviour_clone(actor, obs: TensorDict, actions: torch.Tensor, *, epochs: int = 30, lr: float = 1e-3,
+                    batch: int = 4096, seed: int = 0, progress=None) -> list[float]:
+    """Fit the actor's deterministic output to the actions (MSE); returns the loss before and
+    after each epoch (len = epochs + 1)."""
+    g = torch.Generator().manual_seed(seed)
+    opt = torch.optim.Adam(actor.parameters(), lr=lr)
+    losses = [_bc_loss(actor, obs, actions)]
+    r = actions.shape[0]
+    for ep in range(epochs):
+        perm = torch.randperm(r, generator=g).to(actions.device)
+        for s in range(0, r, batch):
+            idx = perm[s : s + batch]
+            loss = ((actor(obs[idx]) - actions[idx]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        losses.append(_bc_loss(actor, obs, actions))
+        if progress is not None:
+            progress(ep + 1, epochs, losses[-1])
+    return losses
+
+
+def check_warm_start(runner: OnPolicyRunner, obs: TensorDict, actions: torch.Tensor, expected_loss: float,
+                     rtol: float = 1e-5) -> float:
+    """The imitation loss of the policy PPO will run must equal the behaviour-cloning loss."""
+    policy = runner.get_inference_policy(device=str(actions.device))
+    got = _bc_loss(policy, obs, actions)
+    runner.alg.train_mode()
+    if not np.isclose(got, expected_loss, rtol=rtol, atol=1e-9):
+        raise RuntimeError(f"warm start did not arrive: PPO's policy has imitation loss {got:.6g}, "
+                           f"behaviour cloning ended at {expected_loss:.6g}")
+    return got
+
+
+# ----------------------------------------------------------------------------------------------
+# training
+
+
+@dataclass
+class TrainResult:
+    runner: OnPolicyRunner
+    history: list  # per env step: (mean reward, mean log10(1 + F), violation rate)
+    bc_losses: list
+    checkpoint: str | None
+    policy_path: str | None
+    curve_path: str | None
+    seconds: float
+    extras: dict = field(default_factory=dict)
+
+
+def _phase_env(env_cfg: EnvConfig, fixed: bool) -> RslRlVecEnv:
+    return RslRlVecEnv(dataclasses.replace(env_cfg, random_starts=not fixed, random_jammer=not fixed))
+
+
+def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADataset | None = None,
+              log_dir: str | None = None, resume: str | None = None, bc_rows: int | None = 200_000,
+              progress=print) -> TrainResult:
+    """Two-phase PPO (fixed start/jammer, then random), optionally warm-started by behaviour
+    cloning on a GA data set. Writes checkpoints (``model_<it>.pt``), the TorchScript policy
+    (``policy.pt``), ``reward_curve.png`` and ``history.json`` to ``log_dir`` when given.
+    ``resume``: a checkpoint to continue from (skips behaviour cloning)."""
+    t0 = time.perf_counter()
+    if env_cfg.mode != "epoch":
+        raise ValueError("train_ppo trains the epoch mode (as released); use the env directly for timeslot mode")
+    env = _phase_env(env_cfg, fixed=cfg.iterations_fixed > 0)
+    runner = make_runner(env, cfg, log_dir)
+    bc_losses: list[float] = []
+    if resume is not None:
+        if not os.path.exists(resume):
+            raise FileNotFoundError(f"checkpoint to resume from not found: {resume!r}")
+        runner.load(resume)
+        progress(f"resumed from {resume} at iteration {runner.current_learning_iteration}")
+    elif bc_data is not None:
+        obs, actions = bc_targets(bc_data, env.core, max_rows=bc_rows, seed=cfg.seed)
+        actor = runner.alg.actor
+        bc_losses = behaviour_clone(actor, obs, actions, epochs=cfg.bc_epochs, lr=cfg.bc_lr, batch=cfg.bc_batch,
+                                    seed=cfg.seed, progress=lambda e, n, l: progress(f"BC epoch {e}/{n}: MSE {l:.5f}"))
+        check_warm_start(runner, obs, actions, bc_losses[-1])
+        progress(f"behaviour cloning: MSE {bc_losses[0]:.4f} -> {bc_losses[-1]:.4f}; PPO starts from these weights")
+    history = env.history
+    if cfg.iterations_fixed > 0:
+        progress(f"PPO phase 1 (fixed start and jammer): {cfg.iterations_fixed} iterations")
+        runner.learn(cfg.iterations_fixed)
+    if cfg.iterations_random > 0:
+        env2 = _phase_env(env_cfg, fixed=False)
+        env2.history = history
+        runner.env = env2
+        progress(f"PPO phase 2 (random starts and jammers): {cfg.iterations_random} iterations")
+        runner.learn(cfg.iterations_random)
+    ckpt = policy_path = curve = None
+    if log_dir is not None:
+        os.makedirs(log_dir, exist_ok=True)
+        ckpt = os.path.join(log_dir, "model_final.pt")
+        runner.save(ckpt)
+        runner.export_policy_to_jit(log_dir, "policy.pt")
+        policy_path = os.path.join(log_dir, "policy.pt")
+        with open(os.path.join(log_dir, "history.json"), "w") as f:
+            json.dump({"history": history, "bc_losses": bc_losses, "steps_per_iteration": cfg.num_steps_per_env,
+                       "env": env_cfg.to_dict(), "ppo": dataclasses.asdict(cfg)}, f)
+        curve = plot_reward_curve(history, os.path.join(log_dir, "reward_curve.png"), cfg.num_steps_per_env,
+                                  phase_split=cfg.iterations_fixed)
+    return TrainResult(runner, history, bc_losses, ckpt, policy_path, curve, time.perf_counter() - t0)
+
+
+def plot_reward_curve(history, path: str, steps_per_iteration: int = 1, phase_split: int | None = None) -> str:
+    """Mean reward and violation rate per PPO iteration, as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h = np.asarray(history, dtype=np.float64).reshape(-1, 3)
+    k = max(1, steps_per_iteration)
+    n_it = len(h) // k
+    per_it = h[: n_it * k].reshape(n_it, k, 3).mean(1) if n_it else h
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(per_it[:, 0], label="mean reward = log10(1 + F), 0 on a violation")
+    ax.plot(per_it[:, 1], label="mean log10(1 + F), violations included", alpha=0.6)
+    ax.set_xlabel("PPO iteration")
+    ax.set_ylabel("log10(1 + F)")
+    ax2 = ax.twinx()
+    ax2.plot(per_it[:, 2] * 100, color="tab:red", alpha=0.5, label="rule violations (%)")
+    ax2.set_ylabel("rule violations (%)")
+    if phase_split:
+        ax.axvline(phase_split, color="grey", ls="--", lw=1)
+        ax.text(phase_split, ax.get_ylim()[0], " random starts and jammers", color="grey", va="bottom")
+    lines = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
+    labels = ax.get_legend_handles_labels()[1] + ax2.get_legend_handles_labels()[1]
+    ax.legend(lines, labels, loc="lower right", fontsize=8)
+    ax.set_title("PPO training (epoch mode)")
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def load_policy(path: str):
+    """A TorchScript policy exported by :func:`train_ppo` (``policy.pt``)."""
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"policy not found: {path!r} (train one with train.py algo=ppo)")
+    return torch.jit.load(path, map_location="cpu")
+
+
+def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = None) -> tuple[torch.Tensor, float]:
+    """Plan the finals of one-epoch problems with a policy (TorchScript module or rsl-rl model
+    taking the ``policy`` observation group). Returns (finals [S, N, 2], seconds per decision)."""
+    cfg = dataclasses.replace(env_cfg or EnvConfig(), num_envs=1, rule=problem.rule, random_starts=False,
+                              random_jammer=False)
+    core = SwarmEnvCore(cfg)
+    starts, jam = problem.starts.float(), problem.jammer.float()
+    t0 = time.perf_counter()
+    nulls = core._nulls_at_jammer(starts, jam)
+    obs, _ = core.observe(starts, nulls, jam, torch.zeros(starts.shape[0], dtype=torch.long))
+    with torch.no_grad():
+        if isinstance(policy, torch.jit.ScriptModule):
+            act = policy(obs["policy"])
+        else:
+            act = policy(TensorDict(obs, batch_size=[starts.shape[0]]))
+    finals = core.finals_from_action(act)
+    return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
+
+
+
