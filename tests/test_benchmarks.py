@@ -41,3 +41,11 @@ def test_sl_benchmark_quick_prints_a_json_line():
     knn = figures["learners"]["knn"]
     assert figures["train_rows"] == 10_920 and figures["test_rows"] == 2_400
     assert knn["decisions_per_s"] > 0 and knn["repaired_collision_pct"] == 0.0
+
+
+def test_env_benchmark_quick_prints_a_json_line():
+    out = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "env.py"), "--quick", "--devices", "cpu"],
+                         capture_output=True, text=True, timeout=600, check=True).stdout
+    figures = json.loads(out.strip().splitlines()[-1])
+    assert set(figures["env_steps_per_s"]) == {"cpu_1", "cpu_64", "cpu_1024"}
+    assert figures["ppo_steps_per_s"]["cpu_256"] > 0

@@ -37,7 +37,7 @@ __all__ = ["PPOConfig", "train_cfg", "make_runner", "bc_targets", "behaviour_clo
 class PPOConfig:
     """PPO and training settings (epoch mode: every episode is one decision)."""
 
-    hidden_dims: tuple = (256, 256)
+    hidden_dims: tuple = (128, 128)
     activation: str = "elu"
     init_std: float = 0.3
     learning_rate: float = 3e-4

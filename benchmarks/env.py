@@ -1,0 +1,134 @@
+"""Environment and PPO throughput, and PPO's time to quality.
+
+    python benchmarks/env.py                  # env steps/s for 1 .. 65,536 envs, PPO steps/s at 4,096 envs
+    python benchmarks/env.py --quality 600    # also: wall clock until the rule-2 policy reaches 90 % of
+                                              # the GA's mean log10 fitness on the test set, 0 % collisions
+    python benchmarks/env.py --quick          # small sizes (CI smoke run)
+
+Epoch mode: one step = one decision of one swarm, scoring its 6-timeslot plan (plus the next
+episode's observation). PPO steps/s counts environment steps per second of wall clock with
+learning included. The time-to-quality run warm-starts PPO by behaviour cloning on the full
+discrete data set when it exists at ``artifacts/datasets/discrete_rule2.npz`` (else the
+shipped small set) and evaluates the deterministic policy on the continuous test set (the
+authors' 100 inputs x 24 orderings) every few iterations. Prints a table, then one JSON line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+import torch
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+os.environ.setdefault("WANDB_MODE", "disabled")
+
+from uavswarm import datasets as ds  # noqa: E402
+from uavswarm.env import EnvConfig, RslRlVecEnv  # noqa: E402
+from uavswarm.metrics import plan_metrics  # noqa: E402
+from uavswarm.rl import PPOConfig, bc_targets, behaviour_clone, check_warm_start, make_runner, policy_finals  # noqa: E402
+from uavswarm.scenarios import EpochProblem  # noqa: E402
+
+
+def env_rate(n_envs: int, device: str, repeats: int = 5) -> float:
+    env = RslRlVecEnv(EnvConfig(num_envs=n_envs, device=device))
+    a = torch.rand(n_envs, env.num_actions, device=device) * 2 - 1
+    env.step(a)
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        env.step(a)
+        if device == "cuda":
+            torch.cuda.synchronize()
+        best = min(best, time.perf_counter() - t0)
+    return n_envs / best
+
+
+def ppo_rate(n_envs: int, device: str, iterations: int) -> float:
+    env = RslRlVecEnv(EnvConfig(num_envs=n_envs, device=device))
+    cfg = PPOConfig(logger="none", num_steps_per_env=4)
+    runner = make_runner(env, cfg)
+    runner.learn(1)  # warm-up
+    t0 = time.perf_counter()
+    runner.learn(iterations)
+    return iterations * cfg.num_steps_per_env * n_envs / (time.perf_counter() - t0)
+
+
+def time_to_quality(budget_s: float, device: str, n_envs: int = 4096, eval_every: int = 5) -> dict:
+    rule = 2
+    test = ds.load(os.path.join(ROOT, "assets", f"ga_continuous_rule{rule}.npz"))
+    full = os.path.join(ROOT, "artifacts", "datasets", f"discrete_rule{rule}.npz")
+    train = ds.load(full if os.path.exists(full) else os.path.join(ROOT, "assets", f"ga_discrete_small_rule{rule}.npz"))
+    f = torch.as_tensor(test.features)
+    prob = EpochProblem(f[:, 2:].reshape(-1, 4, 2), f[:, :2], rule)
+    ga_log = float(np.log10(1 + np.asarray(test.fitness)).mean())
+    goal = 0.9 * ga_log
+    env_cfg = EnvConfig(num_envs=n_envs, rule=rule, device=device)
+    cfg = PPOConfig(logger="none", num_steps_per_env=4, learning_rate=3e-4, init_std=0.1)
+    t0 = time.perf_counter()
+    env = RslRlVecEnv(env_cfg)
+    runner = make_runner(env, cfg)
+    obs, actions = bc_targets(train, env.core, max_rows=300_000)
+    losses = behaviour_clone(runner.alg.actor, obs, actions, epochs=cfg.bc_epochs, lr=cfg.bc_lr, batch=cfg.bc_batch)
+    check_warm_start(runner, obs, actions, losses[-1])
+    curve, reached, it = [], None, 0
+    while True:
+        policy = runner.get_inference_policy(device=device)
+        finals, _ = policy_finals(policy, prob, env_cfg)
+        s = plan_metrics(prob, finals.cpu())["summary"]
+        elapsed = time.perf_counter() - t0
+        curve.append((it, elapsed, s["log10_fitness_mean"], s["collision_pct"]))
+        print(f"  it {it:4d}  {elapsed:7.1f}s  mean log10(1+F) {s['log10_fitness_mean']:.3f} "
+              f"(goal {goal:.3f})  collisions {s['collision_pct']:.2f} %", flush=True)
+        if s["log10_fitness_mean"] >= goal and s["collision_pct"] == 0.0:
+            reached = elapsed
+            break
+        if elapsed > budget_s:
+            break
+        runner.alg.train_mode()
+        runner.learn(eval_every)
+        it += eval_every
+    return {"goal_log10": goal, "ga_log10": ga_log, "reached_s": reached, "budget_s": budget_s, "curve": curve,
+            "bc_rows": int(actions.shape[0]), "bc_loss": [losses[0], losses[-1]]}
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--quality", type=float, default=0.0, help="time-to-quality budget in seconds (0: skip)")
+    ap.add_argument("--devices", default="auto")
+    args = ap.parse_args(argv)
+    devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else []) if args.devices == "auto" else args.devices.split(",")
+    sizes = [1, 64, 1024] if args.quick else [1, 64, 1024, 4096, 16384, 65536]
+    machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}"
+    print(f"uavswarm environment (epoch mode, rule 2, 6 timeslots per step); machine: {machine}")
+    print(f"{'device':<8}{'envs':>8}{'env steps/s':>16}")
+    out = {"machine": machine, "env_steps_per_s": {}, "ppo_steps_per_s": {}}
+    for dev in devices:
+        if dev == "cuda":
+            out["gpu"] = torch.cuda.get_device_name()
+        for n in sizes:
+            r = env_rate(n, dev)
+            out["env_steps_per_s"][f"{dev}_{n}"] = r
+            print(f"{dev:<8}{n:>8}{r:>16,.0f}")
+        n_ppo = 256 if args.quick else 4096
+        r = ppo_rate(n_ppo, dev, 2 if args.quick else 10)
+        out["ppo_steps_per_s"][f"{dev}_{n_ppo}"] = r
+        print(f"{dev:<8}{n_ppo:>8}{r:>16,.0f}  PPO steps/s, learning included")
+    if args.quality > 0:
+        print(f"time to quality (rule 2, budget {args.quality:.0f} s):")
+        q = time_to_quality(args.quality, devices[-1])
+        out["time_to_quality"] = q
+        print(f"reached: {q['reached_s']:.1f} s" if q["reached_s"] else f"not reached within {args.quality:.0f} s")
+    print(json.dumps(out))
+    return out
+
+
+if __name__ == "__main__":
+    main()
