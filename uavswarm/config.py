@@ -63,6 +63,7 @@ class RunConfig:
     radio: RadioConfig
     out_dir: str
     artifacts_dir: str
+    dataset: str = "full"
     eval: dict = field(default_factory=dict)
     ga: GAConfig = field(default_factory=GAConfig)
     sl: SLConfig | None = None
@@ -126,22 +127,45 @@ def build_run_config(cfg: Mapping[str, Any]) -> RunConfig:
         algo=name, algo_params=algo, scenario=sname, scenario_params=scen, rule=rule, seed=seed, device=device,
         dtype=dtypes[cfg.get("dtype", "float32")], radio=_radio(cfg.get("radio") or {"preset": "standard"}, cfg.get("antenna")),
         out_dir=str(cfg.get("out_dir", "results")), artifacts_dir=str(cfg.get("artifacts_dir", "artifacts")),
-        eval=dict(cfg.get("eval") or {}),
+        dataset=str(cfg.get("dataset", "full")), eval=dict(cfg.get("eval") or {}),
     )
+    if run.dataset not in ("full", "small"):
+        raise ConfigError(f"dataset: expected 'full' or 'small', got {run.dataset!r}")
+    eval_keys = {"rules", "algorithms", "repair", "test_inputs", "max_inputs", "small_ppo_iterations", "small_ppo_envs",
+                 "figures"}
+    extra = sorted(set(run.eval) - eval_keys)
+    if extra:
+        raise ConfigError(f"eval: unknown key(s) {extra}; expected some of {sorted(eval_keys)}")
+    for r in run.eval.get("rules", []):
+        try:
+            check_rule(r)
+        except ValueError as exc:
+            raise ConfigError(f"eval.rules: {exc}") from None
+    bad = sorted(set(run.eval.get("algorithms", [])) - set(ALGORITHMS))
+    if bad:
+        raise ConfigError(f"eval.algorithms: unknown algorithm(s) {bad}; expected some of {list(ALGORITHMS)}")
     ga_keys = {f.name for f in dataclasses.fields(GAConfig)}
     if name == "ga":
         run.ga = make_dataclass_from(GAConfig, {k: v for k, v in algo.items() if k in ga_keys}, "algo(ga)")
-        extra = sorted(set(algo) - ga_keys - {"task", "shard", "num_shards", "kind", "discrete"})
+        extra = sorted(set(algo) - ga_keys - {"task", "shard", "num_shards", "kind"})
         if extra:
             raise ConfigError(f"algo(ga): unknown key(s) {extra}")
+        if algo.get("task", "scenario") not in ("scenario", "dataset"):
+            raise ConfigError(f"algo.task: expected 'scenario' or 'dataset', got {algo.get('task')!r}")
     elif name in ("knn", "rf", "xgb"):
-        run.sl = make_dataclass_from(SLConfig, {**{k: v for k, v in algo.items() if k != "dataset"}, "learner": name,
+        run.sl = make_dataclass_from(SLConfig, {**algo, "learner": name,
                                                 "device": "cuda" if device.startswith("cuda") else "cpu"}, f"algo({name})")
     elif name == "ppo":
         keys = {f.name for f in dataclasses.fields(PPOConfig)}
-        env_keys = {"num_envs", "bc", "bc_rows", "dataset"}
+        env_keys = {"num_envs", "bc", "bc_rows"}
         extra = sorted(set(algo) - keys - env_keys)
         if extra:
             raise ConfigError(f"algo(ppo): unknown key(s) {extra}; expected some of {sorted(keys | env_keys)}")
         run.ppo = make_dataclass_from(PPOConfig, {k: v for k, v in algo.items() if k in keys}, "algo(ppo)")
+    elif name == "random":
+        extra = sorted(set(algo) - {"nulls"})
+        if extra or algo.get("nulls", "jammer") not in ("jammer", "random"):
+            raise ConfigError(f"algo(random): expected only nulls: jammer|random, got {algo}")
+    elif algo:
+        raise ConfigError(f"algo(null_to_jammer): takes no parameters, got {sorted(algo)}")
     return run

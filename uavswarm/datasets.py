@@ -28,6 +28,7 @@ import os
 import shutil
 import sys
 import tempfile
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -184,7 +185,9 @@ def _solve_chunk(spec: DatasetSpec, starts, jam, i: int, device) -> dict:
     prob = EpochProblem(starts.to(device), jam.to(device), spec.rule, radio, GeometryConfig(),
                         continuous_rule3=spec.continuous_rule3, links=spec.links)
     gen = torch.Generator(device=device).manual_seed(_chunk_seed(spec.seed, i))
+    t0 = time.perf_counter()
     sol = progressing(prob, spec.ga, generator=gen, discrete=spec.kind == "discrete")
+    seconds = time.perf_counter() - t0
     sc = sol.score
     return {
         "starts": starts.cpu().numpy().astype(np.float32),
@@ -194,6 +197,7 @@ def _solve_chunk(spec: DatasetSpec, starts, jam, i: int, device) -> dict:
         "c_avg": sc.c_avg.cpu().numpy().astype(np.float64),
         "c_min": sc.c_min.cpu().numpy().astype(np.float64),
         "feasible": sc.feasible.cpu().numpy(),
+        "seconds": np.full(starts.shape[0], seconds / starts.shape[0]),  # GA wall time per run
     }
 
 
@@ -266,7 +270,8 @@ def merge(spec: DatasetSpec, out_path: str, *, keep_parts: bool = False) -> str:
     runs = {k: np.concatenate(v) for k, v in cols.items()}
     arrays = expand_orderings(runs, spec.orderings)
     meta = {"format_version": FORMAT_VERSION, "spec": spec.to_dict(), "fingerprint": spec.fingerprint(),
-            "torch": torch.__version__, "numpy": np.__version__}
+            "torch": torch.__version__, "numpy": np.__version__,
+            "ga_seconds_per_run": float(runs["seconds"].mean()) if "seconds" in runs else None}
     _atomic_savez(out_path, **arrays, rule=np.int64(spec.rule), seed=np.int64(spec.seed),
                   format_version=np.int64(FORMAT_VERSION), meta=np.array(json.dumps(meta)))
     if not keep_parts:  # the data set is complete and on disk: the chunks (and any stray temp files) can go
@@ -318,6 +323,7 @@ class GADataset:
     feature_names: list[str]
     target_names: list[str]
     path: str
+    meta: dict = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.fitness)
@@ -343,7 +349,8 @@ def load(path: str, *, as_tensors: bool = False) -> GADataset:
     if as_tensors:
         cols = {k: torch.from_numpy(v) for k, v in cols.items()}
     return GADataset(**cols, rule=rule, seed=seed, spec=DatasetSpec.from_dict(meta["spec"]),
-                     feature_names=[str(s) for s in names[0]], target_names=[str(s) for s in names[1]], path=path)
+                     feature_names=[str(s) for s in names[0]], target_names=[str(s) for s in names[1]], path=path,
+                     meta=meta)
 
 
 def main(argv=None) -> None:

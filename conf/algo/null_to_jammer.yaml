@@ -1,0 +1,1 @@
+name: null_to_jammer

@@ -1,0 +1,2 @@
+name: random
+nulls: jammer      # jammer | random

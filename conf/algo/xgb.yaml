@@ -1,0 +1,4 @@
+name: xgb
+xgb_trees: 300
+xgb_max_depth: 8
+xgb_learning_rate: 0.1

@@ -1,0 +1,3 @@
+pattern: two_element
+spacing_wavelengths: 0.25
+floor_db: -40.0

@@ -1,0 +1,1 @@
+preset: released   # the authors' notebooks, their three quirks included (README)

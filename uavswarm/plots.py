@@ -1,0 +1,140 @@
+"""uavswarm.plots: figures a reader can understand without the code (matplotlib, PNG)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import torch
+
+__all__ = ["radiation_pattern", "trajectories", "ga_fitness", "mission_path", "save"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save(fig, path: str) -> str:
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
+def radiation_pattern(path: str) -> str:
+    """The UAV's null-steering pattern (null at 0 deg), the 2-element array, and the jammer's table."""
+    from .antenna import NullSteeringPattern, TablePattern, TwoElementNullPattern
+
+    plt = _plt()
+    ang = torch.linspace(-180, 180, 721, dtype=torch.float64)
+    fig = plt.figure(figsize=(9, 4.2))
+    for k, (title, pats) in enumerate([
+        ("UAV antenna, null at 0 deg", [("paper's null-steering pattern", NullSteeringPattern()),
+                                        ("2-element endfire array", TwoElementNullPattern())]),
+        ("Jammer antenna, main lobe at 0 deg", [("released table (standard preset)", TablePattern())]),
+    ]):
+        ax = fig.add_subplot(1, 2, k + 1, projection="polar")
+        for label, p in pats:
+            g = p.gain_db(ang.abs()).numpy()
+            ax.plot(np.deg2rad(ang.numpy()), g, label=label)
+        ax.set_rlim(-40, 12)
+        ax.set_title(title, fontsize=10)
+        ax.legend(loc="lower center", fontsize=7, bbox_to_anchor=(0.5, -0.25))
+    fig.suptitle("Antenna gain (dBi) vs angle off the null / main lobe", fontsize=11)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def _cells(ax, geometry, shift=0.0):
+    from matplotlib.patches import Rectangle
+
+    for cell, color, label in ((geometry.start_cell, "tab:blue", "start cell"), (geometry.target_cell, "tab:green", "target cell")):
+        ax.add_patch(Rectangle((cell.x_min + shift, cell.y_min), cell.x_max - cell.x_min, cell.y_max - cell.y_min,
+                               fill=False, ls="--", lw=0.8, color=color, label=label))
+
+
+def trajectories(samples: dict, path: str, index: int = 0, title: str = "") -> str:
+    """One scene planned by every algorithm: {name: (trajectory [T, N, 2], jammer [2], fitness)}."""
+    from .geometry import GeometryConfig
+
+    plt = _plt()
+    geo = GeometryConfig()
+    names = list(samples)
+    cols = min(4, len(names))
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.3 * cols, 2.6 * rows), squeeze=False)
+    for ax, name in zip(axes.flat, names):
+        traj, jam, fit, coll = samples[name]
+        _cells(ax, geo)
+        for i in range(traj.shape[1]):
+            ax.plot(traj[:, i, 0], traj[:, i, 1], "-o", ms=2.5, lw=1)
+            ax.plot(traj[0, i, 0], traj[0, i, 1], "ks", ms=3)
+        c = traj[0].mean(0)
+        d = np.asarray(jam) - c
+        d = d / (np.linalg.norm(d) + 1e-9) * 25
+        ax.annotate("", xy=(c[0] + d[0], c[1] + d[1]), xytext=(c[0], c[1]),
+                    arrowprops=dict(arrowstyle="->", color="red", lw=1))
+        ax.set_title(f"{name}: F = {fit:.2e}" + (" (collision)" if coll else ""), fontsize=8)
+        ax.set_xlim(-5, 125)
+        ax.set_ylim(-5, 65)
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=6)
+    for ax in list(axes.flat)[len(names):]:
+        ax.axis("off")
+    fig.suptitle(title or "Planned trajectories (squares: starts; red arrow: toward the jammer)", fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def ga_fitness(history: dict, path: str, title: str = "GA fitness evolution") -> str:
+    """history: {"best", "mean", "min", "std", "feasible"} of tensors [G + 1, S] from GAResult."""
+    plt = _plt()
+    best = np.log10(1 + np.asarray(history["best"], dtype=np.float64))
+    mean = np.log10(1 + np.asarray(history["mean"], dtype=np.float64))
+    g = np.arange(best.shape[0])
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    ax.plot(g, best.mean(1), label="best so far (mean over scenarios)")
+    ax.fill_between(g, np.percentile(best, 10, 1), np.percentile(best, 90, 1), alpha=0.2, label="best: 10-90 % of scenarios")
+    ax.plot(g, mean.mean(1), label="population mean")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("log10(1 + F)")
+    ax2 = ax.twinx()
+    ax2.plot(g, np.asarray(history["feasible"]).mean(1) * 100, color="tab:red", alpha=0.5, label="feasible share (%)")
+    ax2.set_ylabel("feasible individuals (%)")
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="lower right")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def mission_path(traj: np.ndarray, epochs: int, path: str, jammer=None, target=None, title: str = "") -> str:
+    """A mission: traj [E, T, N, 2] (NaN past the end), epochs flown."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4))
+    t = traj[:epochs].reshape(-1, traj.shape[-2], 2)
+    for i in range(t.shape[1]):
+        ax.plot(t[:, i, 0], t[:, i, 1], "-", lw=1, label=f"UAV {i + 1}")
+    for e in range(epochs):
+        ax.plot(traj[e, 0, :, 0], traj[e, 0, :, 1], "k.", ms=4)
+    if target is not None:
+        ax.plot(*target, "g*", ms=12, label="target")
+    if jammer is not None:
+        ax.annotate("jammer", xy=(0.02, 0.95), xycoords="axes fraction", color="red", fontsize=8)
+        c = t[0].mean(0)
+        d = np.asarray(jammer) - c
+        d = d / (np.linalg.norm(d) + 1e-9) * 40
+        ax.annotate("", xy=(c[0] + d[0], c[1] + d[1]), xytext=(c[0], c[1]), arrowprops=dict(arrowstyle="->", color="red"))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(fontsize=7)
+    ax.set_title(title or f"Multi-epoch mission: {epochs} epochs (dots: epoch starts)", fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
