@@ -32,3 +32,6 @@ hydra:
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}
   job:
     chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [artifacts_dir, out_dir, dataset, hydra/launcher, hydra.sweep.dir, hydra.run.dir]

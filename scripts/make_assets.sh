@@ -5,6 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY="${PYTHON:-.venv/bin/python}"
+rm -f assets/ga_discrete_small_rule*.npz assets/ga_continuous_rule*.npz
 for rule in 1 2 3; do
   "$PY" -m uavswarm.datasets "assets/ga_discrete_small_rule${rule}.npz" --kind discrete --rule "$rule" --runs 0 12740 28 --chunk-runs 455
   "$PY" -m uavswarm.datasets "assets/ga_continuous_rule${rule}.npz" --kind continuous --rule "$rule" --chunk-runs 100

@@ -224,6 +224,12 @@ def generate(spec: DatasetSpec, out_path: str, *, shard: int | None = None, num_
         raise ValueError(f"num_shards must be an int >= 1, got {num_shards!r}")
     if shard is not None and not (isinstance(shard, int) and 0 <= shard < num_shards):
         raise ValueError(f"shard must be an int in [0, {num_shards}), got {shard!r}")
+    if os.path.exists(out_path):  # already complete (e.g. merged by another shard)
+        existing = _file_fingerprint(out_path)
+        if existing == spec.fingerprint():
+            return out_path
+        raise ValueError(f"{out_path} exists and holds another data-set spec (fingerprint {existing}, this spec "
+                         f"{spec.fingerprint()}); use another output path or delete it")
     starts, jam = run_inputs(spec)
     r = starts.shape[0]
     n_chunks = -(-r // spec.chunk_runs)
@@ -247,9 +253,42 @@ def generate(spec: DatasetSpec, out_path: str, *, shard: int | None = None, num_
             bar.update(sl.stop - sl.start)
     if bar is not None:
         bar.close()
-    if all(os.path.exists(_chunk_path(parts, i)) for i in range(n_chunks)):
+    if all(os.path.exists(_chunk_path(parts, i)) for i in range(n_chunks)) and _take_merge_lock(parts):
         return merge(spec, out_path)
     return None
+
+
+def _file_fingerprint(path: str) -> str | None:
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return json.loads(str(z["meta"])).get("fingerprint")
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def _take_merge_lock(parts: str) -> bool:
+    """One merger when shards finish together: the first to create merge.lock merges (a lock
+    left by a process that died is taken over)."""
+    lock = os.path.join(parts, "merge.lock")
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            os.write(fd, str(os.getpid()).encode())
+            os.close(fd)
+            return True
+        except FileExistsError:
+            try:
+                pid = int(open(lock).read() or 0)
+                os.kill(pid, 0)
+                return pid == os.getpid()  # a live merger: leave it to that one
+            except (ValueError, ProcessLookupError, FileNotFoundError):
+                try:
+                    os.remove(lock)
+                except FileNotFoundError:
+                    pass
+            except PermissionError:
+                return False
+    return False
 
 
 def merge(spec: DatasetSpec, out_path: str, *, keep_parts: bool = False) -> str:

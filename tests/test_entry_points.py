@@ -1,0 +1,125 @@
+"""Hydra composition, the command line and a tiny end-to-end evaluation."""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from uavswarm.config import ALGORITHMS, SCENARIOS, ConfigError, build_run_config
+from uavswarm.workflows import COLUMNS
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CONF = os.path.join(ROOT, "conf")
+ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONPATH": ROOT}
+
+
+def composed(*overrides):
+    from omegaconf import OmegaConf
+
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=list(overrides))
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
+def test_every_algo_and_scenario_composes_with_every_rule():
+    for algo in ALGORITHMS:
+        for scenario in SCENARIOS:
+            for rule in (1, 2, 3):
+                run = build_run_config(composed(f"algo={algo}", f"scenario={scenario}", f"rule={rule}"))
+                assert (run.algo, run.scenario, run.rule) == (algo, scenario, rule)
+    run = build_run_config(composed("algo=ppo", "radio=released", "antenna=omni", "dtype=float64"))
+    assert run.radio.name == "released" and run.radio.interference_at == "transmitter" and run.ppo is not None
+    assert build_run_config(composed("algo=knn", "algo.k=7")).sl.k == 7
+
+
+@pytest.mark.parametrize("overrides, match", [
+    (["rule=4"], "rule: collision rule must be 1, 2 or 3, got 4"),
+    (["rule=two"], "rule: collision rule must be 1, 2 or 3, got 'two'"),
+    (["algo=knn", "algo.k=0"], "algo\\(knn\\): SLConfig.k must be an int >= 1, got 0"),
+    (["algo=ga", "algo.crossover=one_point"], "unknown crossover 'one_point'"),
+    (["dtype=float16"], "dtype: expected one of"),
+    (["radio.preset=paper"], "unknown radio preset 'paper'"),
+    (["eval.rules=[1,5]"], "eval.rules: collision rule must be 1, 2 or 3, got 5"),
+])
+def test_bad_values_fail_with_a_message_naming_them(overrides, match):
+    with pytest.raises(ConfigError, match=match):
+        build_run_config(composed(*overrides))
+
+
+def run_cli(*args, timeout=600):
+    return subprocess.run([sys.executable, *args], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=timeout)
+
+
+def test_rule_from_the_command_line(tmp_path):
+    out = run_cli("train.py", "algo=random", "rule=2", "dataset=small", f"artifacts_dir={tmp_path}/a",
+                  f"hydra.run.dir={tmp_path}/run")
+    assert out.returncode == 0, out.stderr
+    summary = json.load(open(tmp_path / "run" / "summary.json"))
+    assert summary["rule"] == 2 and summary["algo"] == "random" and summary["collision_pct"] > 50
+
+
+@pytest.mark.parametrize("override, code, match", [
+    ("rule=4", 2, "configuration error: rule: collision rule must be 1, 2 or 3, got 4"),
+    ("algo=pso", 1, "algo/pso"),
+    ("rulee=2", 1, "rulee"),
+])
+def test_bad_overrides_on_the_command_line(tmp_path, override, code, match):
+    out = run_cli("train.py", override, f"hydra.run.dir={tmp_path}/run")
+    assert out.returncode == code and match in out.stderr, out.stderr[-2000:]
+
+
+@pytest.mark.parametrize("launcher", ["basic", "local_parallel", "submitit_local"])
+def test_multirun_with_each_launcher(tmp_path, launcher):
+    args = ["train.py", "-m", "algo=random,null_to_jammer", "rule=1,2", "dataset=small", f"artifacts_dir={tmp_path}/a",
+            f"hydra.sweep.dir={tmp_path}/sweep"]
+    if launcher != "basic":
+        args.insert(2, f"hydra/launcher={launcher}")
+    out = run_cli(*args)
+    assert out.returncode == 0, out.stderr[-3000:]
+    summaries = [json.load(open(os.path.join(root, "summary.json")))
+                 for root, _, files in os.walk(tmp_path / "sweep") if "summary.json" in files]
+    assert sorted((s["algo"], s["rule"]) for s in summaries) == [
+        ("null_to_jammer", 1), ("null_to_jammer", 2), ("random", 1), ("random", 2)]
+
+
+def test_sharded_data_set_generation_across_jobs(tmp_path):
+    out = run_cli("train.py", "-m", "algo=ga", "algo.task=dataset", "algo.kind=continuous", "algo.generations=2",
+                  "algo.population=6", "algo.shard=0,1", "algo.num_shards=2", "rule=1", f"artifacts_dir={tmp_path}/a",
+                  f"hydra.sweep.dir={tmp_path}/sweep")
+    assert out.returncode == 0, out.stderr[-3000:]
+    from uavswarm import datasets as ds
+
+    d = ds.load(str(tmp_path / "a" / "datasets" / "continuous_rule1_standard.npz"))
+    assert len(d) == 2400 and not os.path.exists(str(tmp_path / "a" / "datasets" / "continuous_rule1_standard.npz.parts"))
+
+
+def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
+    out = run_cli("evaluate.py", "eval.max_inputs=2", "eval.small_ppo_iterations=2", "eval.small_ppo_envs=128",
+                  f"out_dir={tmp_path}/results", f"artifacts_dir={tmp_path}/a", f"hydra.run.dir={tmp_path}/run")
+    assert out.returncode == 0, out.stderr[-3000:]
+    res = tmp_path / "results"
+    assert "training a small one" in out.stdout  # it says when it makes missing artefacts
+    with open(res / "comparison.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0]) == COLUMNS
+    algos = {(int(r["rule"]), r["algorithm"]) for r in rows}
+    for rule in (1, 2, 3):
+        for a in ("ga", "knn", "rf", "xgb", "ppo", "random"):
+            assert (rule, a) in algos
+        if rule > 1:
+            assert {(rule, "knn+repair"), (rule, "rf+repair"), (rule, "xgb+repair")} <= algos
+    assert all(float(r["collision_pct"]) == 0.0 for r in rows if r["algorithm"] in ("ga", "knn+repair"))
+    assert (res / "comparison.md").read_text().startswith("| rule | algorithm | fitness_mean")
+    z = np.load(res / "samples.npz")
+    for rule in (1, 2, 3):
+        for a in ("ga", "knn", "rf", "xgb", "ppo", "random"):
+            assert z[f"{a}_rule{rule}_trajectories"].shape == (48, 6, 4, 2)
+            assert z[f"{a}_rule{rule}_jammer"].shape == (48, 2) and z[f"{a}_rule{rule}_fitness"].shape == (48,)
+    for fig in ("radiation_pattern", "trajectories_rule1", "trajectories_rule3", "ga_fitness", "ppo_reward_rule2",
+                "mission", "adaptive"):
+        assert (res / f"{fig}.png").stat().st_size > 10_000, fig
