@@ -221,3 +221,20 @@ def test_cuda_matches_cpu():
     assert gpu.fitness.device.type == "cuda"
     assert torch.allclose(gpu.fitness.cpu(), cpu.fitness, rtol=1e-4)
     assert (gpu.used.cpu() != cpu.used).flatten(1).any(1).float().mean() < 0.002
+
+
+def test_compiled_kernel_agrees_with_eager():
+    from uavswarm import radio
+
+    cfg = RadioConfig.preset("released")
+    pos, nulls, jam = scene(3000, dtype=torch.float32, seed=12)
+    eager = link_metrics(pos, nulls, jam, cfg)
+    radio.set_compile(True)
+    try:
+        assert radio.compile_enabled()
+        comp = link_metrics(pos, nulls, jam, cfg, chunk_size=2048)  # two chunks, the second padded
+    finally:
+        radio.set_compile(False)
+    assert torch.allclose(comp.fitness, eager.fitness, rtol=1e-4)
+    assert torch.allclose(comp.capacity, eager.capacity, rtol=1e-4, atol=0)
+    assert (comp.used != eager.used).flatten(1).any(1).float().mean() < 0.002

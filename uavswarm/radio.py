@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -37,6 +38,8 @@ __all__ = [
     "nulls_toward",
     "draw_shadowing",
     "LINK_MODES",
+    "set_compile",
+    "compile_enabled",
 ]
 
 LINK_MODES = ("routed", "all")
@@ -310,7 +313,7 @@ def _pairs(n: int, device: torch.device) -> _PairIndex:
     return _PAIR_CACHE[key]
 
 
-def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam):
+def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, idx: _PairIndex | None = None):
     """x, y, th: [N, B] (th None: nulls at the single jammer); jx, jy: [J, B]; shadow_uav
     [2P, B] / shadow_jam [J, N, B] or None.
 
@@ -318,7 +321,7 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     c_avg, c_min, fitness [B].
     """
     n = x.shape[0]
-    idx = _pairs(n, x.device)
+    idx = _pairs(n, x.device) if idx is None else idx  # passed in by callers that compile the kernel
     n_pairs = idx.a.numel()
     uav_pat, jam_pat = cfg.uav_antenna, cfg.jammer_antenna
     ten_n = 10.0 * cfg.pl_exponent
@@ -404,6 +407,38 @@ def _fitness(c_avg, c_min, cfg: RadioConfig):
     if cfg.alpha == 1.0 and cfg.beta == 1.0:
         return c_avg * c_min
     return torch.pow(c_avg, cfg.alpha) * torch.pow(c_min, cfg.beta)
+
+
+# ----------------------------------------------------------------------------------------------
+# optional torch.compile of the kernel
+
+_COMPILE = {"enabled": os.environ.get("UAVSWARM_COMPILE", "0") == "1", "fn": None}
+
+
+def set_compile(enabled: bool = True) -> None:
+    """Run the kernel through ``torch.compile`` (inductor): about 3x the eager throughput on
+    CPU, after a compilation of roughly 20 s per configuration and chunk width (widths are
+    padded to powers of two from 1,024 up, so a process compiles a handful of graphs). Needs a
+    C++ compiler at run time (CPU) or Triton (CUDA). Also enabled by ``UAVSWARM_COMPILE=1``.
+    Results agree with the eager kernel to float rounding (about 1e-5 relative in float32)."""
+    _COMPILE["enabled"] = bool(enabled)
+
+
+def compile_enabled() -> bool:
+    return _COMPILE["enabled"]
+
+
+def _compiled_kernel():
+    if _COMPILE["fn"] is None:
+        _COMPILE["fn"] = torch.compile(_kernel, dynamic=False)
+    return _COMPILE["fn"]
+
+
+def _padded_width(width: int, chunk: int) -> int:
+    w = 1024
+    while w < width:
+        w *= 2
+    return min(max(w, width), max(chunk, width))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -495,19 +530,24 @@ def link_metrics(
     b = x.shape[-1]
     routed = links == "routed"
 
-    if b <= chunk_size:
-        parts = _kernel(x, y, th, jx, jy, cfg, routed, shadow_uav, shadow_jam)
+    kernel = _compiled_kernel() if _COMPILE["enabled"] else _kernel
+    if b <= chunk_size and not _COMPILE["enabled"]:
+        parts = kernel(x, y, th, jx, jy, cfg, routed, shadow_uav, shadow_jam)
     else:
         parts = None
         for s in range(0, b, chunk_size):
             sl = slice(s, min(b, s + chunk_size))
-            part = _kernel(
-                x[:, sl], y[:, sl], None if th is None else th[:, sl], jx[:, sl], jy[:, sl], cfg, routed,
-                None if shadow_uav is None else shadow_uav[..., sl],
-                None if shadow_jam is None else shadow_jam[..., sl],
-            )
+            args = [x[:, sl], y[:, sl], None if th is None else th[:, sl], jx[:, sl], jy[:, sl],
+                    None if shadow_uav is None else shadow_uav[..., sl], None if shadow_jam is None else shadow_jam[..., sl]]
+            width = sl.stop - sl.start
+            if _COMPILE["enabled"]:  # pad to a few fixed widths: one compiled graph per width, not per batch size
+                pad = _padded_width(width, chunk_size)
+                args = [None if a is None else torch.cat([a, a[..., :1].expand(*a.shape[:-1], pad - width)], -1)
+                        for a in args]
+            part = kernel(*args[:5], cfg, routed, args[5], args[6], _pairs(n, device))
+            part = [None if p is None else p[..., :width] for p in part]
             if not keep_links:
-                part = (None, None, None) + tuple(part[3:])
+                part = [None, None, None] + list(part[3:])
             if parts is None:
                 parts = [None if p is None else torch.empty(*p.shape[:-1], b, dtype=p.dtype, device=device) for p in part]
             for o, p in zip(parts, part):

@@ -213,11 +213,20 @@ def _train_ppo(run: RunConfig, run_dir: str, log, small: bool, rule: int | None 
         it = int(run.eval.get("small_ppo_iterations", 40))
         ppo = PPOConfig(iterations_fixed=it, iterations_random=it, logger="none", init_std=0.1, bc_epochs=20)
     n_envs = int(run.eval.get("small_ppo_envs", 1024)) if small else int(p.get("num_envs", 4096))
-    env_cfg = EnvConfig(num_envs=n_envs, rule=rule, radio=run.radio.name, device=run.device, seed=run.seed)
+    # under torchrun (rsl-rl's multi-GPU mode) every rank steps its own environments on its GPU
+    world, rank = int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("RANK", "0"))
+    device = run.device
+    if world > 1:
+        if not device.startswith("cuda"):
+            raise ValueError(f"multi-GPU PPO (WORLD_SIZE={world}) needs device=cuda, got device={device!r}")
+        device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"
+    env_cfg = EnvConfig(num_envs=n_envs, rule=rule, radio=run.radio.name, device=device, seed=run.seed + rank)
     bc = training_set(run, rule, log, small=small or None) if p.get("bc", True) else None
-    log_dir = os.path.join(run_dir, f"ppo_rule{rule}")
+    log_dir = os.path.join(run_dir, f"ppo_rule{rule}") if rank == 0 else None  # rank 0 logs and saves
     res = train_ppo(env_cfg, ppo, bc_data=bc, log_dir=log_dir, bc_rows=int(p.get("bc_rows", 300_000)),
                     progress=lambda msg: log(f"[ppo] {msg}"))
+    if log_dir is None:
+        return {"rank": rank, "train_s": res.seconds}
     dest = artifact_paths(run, rule)["ppo"]
     os.makedirs(dest, exist_ok=True)
     for name in ("policy.pt", "history.json", "reward_curve.png", "model_final.pt"):
