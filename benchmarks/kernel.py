@@ -3,6 +3,9 @@
     python benchmarks/kernel.py            # CPU (and CUDA when present), batches 1e3 .. 1e6
     python benchmarks/kernel.py --quick    # smaller batches and fewer repeats (CI smoke run)
 
+Eager rows, then (unless --no-compile) the same through torch.compile (``radio.set_compile``;
+the warm-up call of each batch size includes the compilation and is not timed).
+
 One evaluation = one swarm of N = 4 UAVs at one timeslot: 12 directed links, routed-link mask,
 C_avg, C_min, fitness. Compares against ``benchmarks/reference.py`` (plain per-sample Python of
 the same formulas) measured in the same run. Prints a table, then one JSON line of the figures.
@@ -22,7 +25,7 @@ import torch
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from benchmarks import reference  # noqa: E402
-from uavswarm import RadioConfig, link_metrics, nulls_toward  # noqa: E402
+from uavswarm import RadioConfig, link_metrics, nulls_toward, radio  # noqa: E402
 
 
 def make_batch(b: int, device, dtype, seed: int = 0):
@@ -103,6 +106,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--links", default="routed", choices=["routed", "all"])
     ap.add_argument("--dtype", default="float32", choices=["float32", "float64"])
     ap.add_argument("--devices", default="auto", help="comma list (cpu,cuda) or auto")
+    ap.add_argument("--no-compile", action="store_true", help="skip the torch.compile rows")
     args = ap.parse_args(argv)
 
     cfg = RadioConfig.preset(args.preset)
@@ -117,17 +121,23 @@ def main(argv=None) -> dict:
     print(f"uavswarm radio kernel: N=4, links={args.links}, preset={args.preset}, {args.dtype}")
     print(f"machine: {machine}, torch threads {torch.get_num_threads()}")
     print(f"per-sample Python reference: {ref_rate:,.0f} evaluations/s ({ref_n} samples)")
-    print(f"{'device':<8}{'batch':>10}{'evals/s':>16}{'x reference':>14}")
+    print(f"{'device':<8}{'kernel':<10}{'batch':>10}{'evals/s':>16}{'x reference':>14}")
     results = {"reference_evals_per_s": ref_rate, "links": args.links, "preset": args.preset, "dtype": args.dtype,
                "machine": machine, "rates": {}, "peak_mem_mib_per_1e6": {}}
     for dev_name in devices:
         device = torch.device(dev_name)
         if device.type == "cuda":
             results["gpu"] = torch.cuda.get_device_name(device)
-        for b in batches:
-            rate = time_kernel(b, device, dtype, cfg, args.links, repeats)
-            results["rates"][f"{dev_name}_{b}"] = rate
-            print(f"{dev_name:<8}{b:>10.0e}{rate:>16,.0f}{rate / ref_rate:>14,.0f}")
+        for mode in ["eager"] + ([] if args.no_compile else ["compiled"]):
+            radio.set_compile(mode == "compiled")
+            try:
+                for b in batches:
+                    rate = time_kernel(b, device, dtype, cfg, args.links, repeats)
+                    key = f"{dev_name}_{b}" if mode == "eager" else f"{dev_name}_compiled_{b}"
+                    results["rates"][key] = rate
+                    print(f"{dev_name:<8}{mode:<10}{b:>10.0e}{rate:>16,.0f}{rate / ref_rate:>14,.0f}")
+            finally:
+                radio.set_compile(False)
         mem_b = batches[-1]
         mem = peak_memory_mib(mem_b, device, dtype, cfg, args.links)
         if mem is not None:

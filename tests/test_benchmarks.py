@@ -10,7 +10,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 def test_kernel_benchmark_quick_prints_a_json_line():
     out = subprocess.run(
-        [sys.executable, os.path.join(ROOT, "benchmarks", "kernel.py"), "--quick", "--devices", "cpu"],
+        [sys.executable, os.path.join(ROOT, "benchmarks", "kernel.py"), "--quick", "--devices", "cpu", "--no-compile"],
         capture_output=True, text=True, timeout=300, check=True,
     ).stdout
     lines = out.strip().splitlines()

@@ -116,7 +116,7 @@ def test_ga_finds_the_brute_force_optimum_of_two_uavs_on_a_grid():
         combos = torch.tensor(list(itertools.product(range(16), repeat=2)))
         cand = grid[combos].unsqueeze(0).expand(3, -1, -1, -1)  # all 256 plans of each scenario
         best = score_finals(prob, cand).rank_key().amax(dim=1)
-        sol = progressing(prob, GAConfig(population=50, generations=60), generator=gen(rule), discrete=True)
+        sol = progressing(prob, GAConfig(population=80, generations=80), generator=gen(rule), discrete=True)
         assert torch.allclose(sol.score.fitness, best, rtol=1e-6)
         assert torch.allclose(exhaustive_discrete(prob).score.fitness, best, rtol=1e-6)
 

@@ -268,14 +268,29 @@ def _pair_diff(c: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tenso
     return c.index_select(-1, b) - c.index_select(-1, a)
 
 
+def _pair_diff_xy(points: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Pair differences of points [..., N, 2] as (dx, dy) [..., P], by one small matmul with the
+    [N, P] incidence matrix (faster than gathers on the strided x and y views)."""
+    n = points.shape[-2]
+    inc = torch.zeros(n, a.numel(), dtype=points.dtype, device=points.device)
+    cols = torch.arange(a.numel(), device=points.device)
+    inc[b, cols] = 1.0
+    inc[a, cols] = -1.0
+    d = torch.matmul(points.transpose(-1, -2), inc)  # [..., 2, P]
+    return d[..., 0, :], d[..., 1, :]
+
+
 def _closest_sq(rx0, ry0, rx1, ry1) -> torch.Tensor:
-    """Squared minimum distance along r(s) = r0 + s (r1 - r0), s in [0, 1] (elementwise)."""
+    """Squared minimum distance along r(s) = r0 + s (r1 - r0), s in [0, 1] (elementwise).
+
+    s* = clamp(-r0.v / v.v, 0, 1); where v = 0 the numerator is 0 too, so s* = 0.
+    """
     vx, vy = rx1 - rx0, ry1 - ry0
-    vv = vx * vx + vy * vy
-    s = (-(rx0 * vx + ry0 * vy) / vv.clamp_min(1e-30)).clamp_(0.0, 1.0)
-    s = s * (vv > 0)
-    ex, ey = rx0 + s * vx, ry0 + s * vy
-    return ex * ex + ey * ey
+    vv = (vx * vx).addcmul_(vy, vy).clamp_min_(1e-30)
+    s = (rx0 * vx).addcmul_(ry0, vy).neg_().div_(vv).clamp_(0.0, 1.0)
+    ex = vx.mul_(s).add_(rx0)
+    ey = vy.mul_(s).add_(ry0)
+    return ex.mul_(ex).addcmul_(ey, ey)
 
 
 def closest_approach(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
@@ -285,7 +300,7 @@ def closest_approach(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
     """
     n = p0.shape[-2]
     a, b = _pair_index(n, p0.device)
-    d2 = _closest_sq(*(_pair_diff(p[..., i], a, b) for p in (p0, p1) for i in (0, 1)))
+    d2 = _closest_sq(*_pair_diff_xy(p0, a, b), *_pair_diff_xy(p1, a, b))
     return _pairs_to_matrix(torch.sqrt(d2), n, a, b, 0.0)
 
 
@@ -375,11 +390,10 @@ def check_collisions(
         return CollisionReport(1, continuous, torch.zeros(batch, dtype=torch.bool, device=traj.device), rows,
                                rows[..., 0] if a.numel() else torch.full(batch, math.inf), min_separation, n)
     if rule == 2:
-        last = traj[..., -1, :, :]
-        dx, dy = _pair_diff(last[..., 0], a, b), _pair_diff(last[..., 1], a, b)
+        dx, dy = _pair_diff_xy(traj[..., -1, :, :], a, b)
         d2 = dx * dx + dy * dy
     else:
-        dx, dy = _pair_diff(traj[..., 0], a, b), _pair_diff(traj[..., 1], a, b)  # [..., T, P]
+        dx, dy = _pair_diff_xy(traj, a, b)  # [..., T, P]
         if continuous and traj.shape[-3] >= 2:
             d2 = _closest_sq(dx[..., :-1, :], dy[..., :-1, :], dx[..., 1:, :], dy[..., 1:, :]).amin(dim=-2)
         else:

@@ -313,7 +313,8 @@ def _pairs(n: int, device: torch.device) -> _PairIndex:
     return _PAIR_CACHE[key]
 
 
-def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, idx: _PairIndex | None = None):
+def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, idx: _PairIndex | None = None,
+            keep_links: bool = True):
     """x, y, th: [N, B] (th None: nulls at the single jammer); jx, jy: [J, B]; shadow_uav
     [2P, B] / shadow_jam [J, N, B] or None.
 
@@ -392,6 +393,8 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
         used = torch.ones_like(cap)
         c_avg = cap.mean(dim=0)
         c_min = cap.amin(dim=0)
+    if not keep_links:  # nothing per link leaves the kernel (a compiled graph then never writes them out)
+        return None, None, None, c_avg, c_min, _fitness(c_avg, c_min, cfg)
     return cap, used, interf_dbm, c_avg, c_min, _fitness(c_avg, c_min, cfg)
 
 
@@ -531,28 +534,26 @@ def link_metrics(
     routed = links == "routed"
 
     kernel = _compiled_kernel() if _COMPILE["enabled"] else _kernel
-    if b <= chunk_size and not _COMPILE["enabled"]:
-        parts = kernel(x, y, th, jx, jy, cfg, routed, shadow_uav, shadow_jam)
-    else:
-        parts = None
-        for s in range(0, b, chunk_size):
-            sl = slice(s, min(b, s + chunk_size))
-            args = [x[:, sl], y[:, sl], None if th is None else th[:, sl], jx[:, sl], jy[:, sl],
-                    None if shadow_uav is None else shadow_uav[..., sl], None if shadow_jam is None else shadow_jam[..., sl]]
-            width = sl.stop - sl.start
-            if _COMPILE["enabled"]:  # pad to a few fixed widths: one compiled graph per width, not per batch size
-                pad = _padded_width(width, chunk_size)
-                args = [None if a is None else torch.cat([a, a[..., :1].expand(*a.shape[:-1], pad - width)], -1)
-                        for a in args]
-            part = kernel(*args[:5], cfg, routed, args[5], args[6], _pairs(n, device))
-            part = [None if p is None else p[..., :width] for p in part]
-            if not keep_links:
-                part = [None, None, None] + list(part[3:])
-            if parts is None:
-                parts = [None if p is None else torch.empty(*p.shape[:-1], b, dtype=p.dtype, device=device) for p in part]
-            for o, p in zip(parts, part):
-                if p is not None:
-                    o[..., sl] = p
+    parts = None
+    for s in range(0, b, chunk_size):
+        sl = slice(s, min(b, s + chunk_size))
+        args = [x[:, sl], y[:, sl], None if th is None else th[:, sl], jx[:, sl], jy[:, sl],
+                None if shadow_uav is None else shadow_uav[..., sl], None if shadow_jam is None else shadow_jam[..., sl]]
+        width = sl.stop - sl.start
+        pad = _padded_width(width, chunk_size) if _COMPILE["enabled"] else width
+        if pad > width:  # compiled: pad to a few fixed widths, one graph per width rather than per batch size
+            args = [None if a is None else torch.cat([a, a[..., :1].expand(*a.shape[:-1], pad - width)], -1)
+                    for a in args]
+        part = kernel(*args[:5], cfg, routed, args[5], args[6], _pairs(n, device), keep_links)
+        if pad == width and b == width:  # one chunk, no padding: the kernel's tensors are the result
+            parts = list(part)
+            break
+        part = [None if p is None else p[..., :width] for p in part]
+        if parts is None:
+            parts = [None if p is None else torch.empty(*p.shape[:-1], b, dtype=p.dtype, device=device) for p in part]
+        for o, p in zip(parts, part):
+            if p is not None:
+                o[..., sl] = p
     cap, used, interf, c_avg, c_min, fit = parts
     if not keep_links:
         cap = used = interf = None
