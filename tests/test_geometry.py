@@ -128,3 +128,16 @@ def test_batched_reports_per_epoch():
     rep = check_collisions(traj, 3)
     assert rep.violated.tolist() == [[False, False], [False, True], [False, False]]
     assert rep.pair_list((1, 1)) == [(1, 2)]
+
+
+def test_linear_blend_closest_approach_is_that_of_the_whole_segment():
+    # a linear blend moves every UAV at constant velocity, so checking the single segment
+    # start -> final equals checking the five timeslot-to-timeslot segments
+    g = torch.Generator().manual_seed(5)
+    start = torch.rand(3000, 4, 2, generator=g, dtype=torch.float64) * 60
+    final = torch.rand(3000, 4, 2, generator=g, dtype=torch.float64) * 60 + torch.tensor([60.0, 0.0], dtype=torch.float64)
+    traj = interpolate(start, final)
+    full = check_collisions(traj, 3)
+    seg = check_collisions(traj[..., [0, -1], :, :], 3)
+    assert torch.equal(full.violated, seg.violated)
+    assert torch.allclose(full.pair_rows, seg.pair_rows, atol=1e-9)

@@ -313,7 +313,8 @@ def _pairs_to_matrix(rows: torch.Tensor, n: int, a, b, diag) -> torch.Tensor:
 
 @dataclass
 class CollisionReport:
-    """violated [...] bool (some pair closer than the minimum separation under the rule), and
+    """violated [...] bool (some pair closer than the minimum separation under the rule, less the
+    rounding tolerance: ``min_separation`` here is that limit), and
     per pair, in the rule's scope: ``pair_rows`` [..., P] the smallest distance of each unordered
     pair (a < b, in ``torch.triu_indices`` order; +inf for rule 1, which has no scope). The
     matrices ``pairs`` [..., N, N] (bool, symmetric: the offending pairs) and ``pair_distance``
@@ -365,6 +366,7 @@ def check_collisions(
     min_separation: float = DEFAULT_MIN_SEPARATION_M,
     *,
     continuous: bool = True,
+    rtol: float = 1e-6,
 ) -> CollisionReport:
     """Check a trajectory [..., T, N, 2] against a collision rule.
 
@@ -373,6 +375,11 @@ def check_collisions(
     default) the closest approach of linearly moving UAVs between consecutive timeslots, with
     ``continuous=False`` only the timeslots themselves (as the released code sampled). A
     multi-epoch trajectory [..., E, T, N, 2] gives a report per epoch.
+
+    A pair exactly ``min_separation`` apart is allowed. Interpolated positions carry rounding
+    (float32: about 1e-5 m at 100 m), so a pair is a violation only when it is closer than
+    ``min_separation * (1 - rtol)`` (20 um for the defaults): a formation translated at a
+    constant 20 m does not collide with itself through rounding.
     """
     rule = check_rule(rule)
     traj = torch.as_tensor(trajectory)
@@ -399,8 +406,9 @@ def check_collisions(
         else:
             d2 = (dx * dx + dy * dy).amin(dim=-2)
     rows = torch.sqrt(d2)
-    violated = (d2 < min_separation * min_separation).any(dim=-1)
-    return CollisionReport(rule, continuous, violated, rows, rows.amin(dim=-1), min_separation, n)
+    limit = min_separation * (1.0 - rtol)
+    violated = (d2 < limit * limit).any(dim=-1)
+    return CollisionReport(rule, continuous, violated, rows, rows.amin(dim=-1), limit, n)
 
 
 def repair_finals(starts: torch.Tensor, finals: torch.Tensor, rule: int, cell: Cell,

@@ -95,12 +95,15 @@ class EpochProblem:
 
 
 def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tensor | None = None,
-                       skip_first=None) -> Score:
+                       skip_first=None, linear: bool = False) -> Score:
     """Score full trajectories [S, P, T, N, 2] under the problem's rule.
 
     ``nulls`` [S, P, T, N] degrees; None points every null at the jammer. ``skip_first``: the
     metrics (fitness, c_avg, c_min) of timeslot 0, [S] each, when every candidate shares the
     start positions and nulls at the jammer; timeslot 0 is then not recomputed P times.
+    ``linear``: the trajectories are linear blends from start to final (every UAV moves at a
+    constant velocity over the epoch), so the relative motion of every pair is linear too and
+    its continuous closest approach over the epoch is that of the single segment start -> final.
     """
     s, p, t = traj.shape[:3]
     jam = problem.jammer.to(traj.device, traj.dtype).view(s, 1, 1, 2)
@@ -114,7 +117,8 @@ def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torc
         fit, ca, cm = ((x0 + x.sum(-1)) / t for x0, x in ((f0, m.fitness), (a0, m.c_avg), (c0, m.c_min)))
     else:
         fit, ca, cm = m.fitness.mean(-1), m.c_avg.mean(-1), m.c_min.mean(-1)
-    rep = check_collisions(traj, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3)
+    span = traj[:, :, [0, -1]] if linear and problem.rule == 3 and problem.continuous_rule3 else traj
+    rep = check_collisions(span, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3)
     return Score(fit, ca, cm, ~rep.violated, rep.shortfall())
 
 
@@ -139,7 +143,8 @@ def score_finals(problem: EpochProblem, finals: torch.Tensor, *, first=None) -> 
             f"finals must have shape [S, P, N, 2] with S = {problem.n_scenarios}, N = {problem.n_uavs}, got {tuple(finals.shape)}"
         )
     traj = interpolate(problem.starts.to(finals.device, finals.dtype).unsqueeze(1), finals, problem.geometry.timeslots)
-    sc = score_trajectories(problem, traj, skip_first=first or _start_metrics(problem, finals.dtype, finals.device))
+    sc = score_trajectories(problem, traj, skip_first=first or _start_metrics(problem, finals.dtype, finals.device),
+                            linear=True)
     if squeeze:
         sc = Score(*(x.squeeze(1) for x in (sc.fitness, sc.c_avg, sc.c_min, sc.feasible, sc.violation)))
     return sc
