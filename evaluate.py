@@ -3,23 +3,16 @@ continuous test set under rules 1, 2 and 3; tables, samples and figures in `out_
 (default results/). Missing trained artefacts are made first (small ones), and it says so.
 """
 
-import sys
-
 import hydra
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from uavswarm.config import ConfigError, build_run_config
+from uavswarm.config import from_hydra
 from uavswarm.workflows import evaluate
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    try:
-        run = build_run_config(OmegaConf.to_container(cfg, resolve=True))
-    except ConfigError as exc:
-        print(f"configuration error: {exc}", file=sys.stderr)
-        sys.exit(2)
-    evaluate(run)
+    evaluate(from_hydra(cfg))
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@
 Epoch mode: one step = one decision of one swarm, scoring its 6-timeslot plan (plus the next
 episode's observation). PPO steps/s counts environment steps per second of wall clock with
 learning included. The time-to-quality run warm-starts PPO by behaviour cloning on the full
-discrete data set when it exists at ``artifacts/datasets/discrete_rule2.npz`` (else the
+discrete data set when it exists at ``artifacts/datasets/discrete_rule2_standard.npz`` (else the
 shipped small set) and evaluates the deterministic policy on the continuous test set (the
 authors' 100 inputs x 24 orderings) every few iterations. Prints a table, then one JSON line.
 """
@@ -63,7 +63,7 @@ def ppo_rate(n_envs: int, device: str, iterations: int) -> float:
 def time_to_quality(budget_s: float, device: str, n_envs: int = 4096, eval_every: int = 5) -> dict:
     rule = 2
     test = ds.load(os.path.join(ROOT, "assets", f"ga_continuous_rule{rule}.npz"))
-    full = os.path.join(ROOT, "artifacts", "datasets", f"discrete_rule{rule}.npz")
+    full = os.path.join(ROOT, "artifacts", "datasets", f"discrete_rule{rule}_standard.npz")
     train = ds.load(full if os.path.exists(full) else os.path.join(ROOT, "assets", f"ga_discrete_small_rule{rule}.npz"))
     f = torch.as_tensor(test.features)
     prob = EpochProblem(f[:, 2:].reshape(-1, 4, 2), f[:, :2], rule)

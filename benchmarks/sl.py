@@ -3,7 +3,7 @@
     python benchmarks/sl.py                   # rule 2; generates the 305,760-row set first if missing
     python benchmarks/sl.py --quick           # the shipped small set (10,920 rows), CI smoke run
 
-The full data set is cached at ``artifacts/datasets/discrete_rule{R}.npz`` (generation is
+The full data set is cached at ``artifacts/datasets/discrete_rule{R}_standard.npz`` (where ``train.py`` puts it) (generation is
 resumable). Each learner is fitted once; inference is timed on the continuous GA test set
 (2,400 rows: the authors' 100 inputs x 24 orderings), where the paper's metrics are also
 reported with and without the collision repair. Prints a table, then one JSON line.
@@ -40,7 +40,7 @@ def main(argv=None) -> dict:
     if args.quick:
         train_path = os.path.join(ROOT, "assets", f"ga_discrete_small_rule{args.rule}.npz")
     else:
-        train_path = args.data or os.path.join(ROOT, "artifacts", "datasets", f"discrete_rule{args.rule}.npz")
+        train_path = args.data or os.path.join(ROOT, "artifacts", "datasets", f"discrete_rule{args.rule}_standard.npz")
         if not os.path.exists(train_path):
             print(f"generating the full discrete data set for rule {args.rule} into {train_path} ...", flush=True)
             ds.generate(ds.DatasetSpec(kind="discrete", rule=args.rule), train_path)

@@ -21,7 +21,7 @@ from .radio import RadioConfig
 from .rl import PPOConfig
 from .sl import SLConfig
 
-__all__ = ["ALGORITHMS", "SCENARIOS", "RunConfig", "build_run_config", "ConfigError", "make_dataclass_from"]
+__all__ = ["ALGORITHMS", "SCENARIOS", "RunConfig", "build_run_config", "from_hydra", "ConfigError", "make_dataclass_from"]
 
 ALGORITHMS = ("ga", "knn", "rf", "xgb", "ppo", "random", "null_to_jammer")
 SCENARIOS = ("static_antenna", "static_formation", "progressing", "mission", "adaptive")
@@ -169,3 +169,17 @@ def build_run_config(cfg: Mapping[str, Any]) -> RunConfig:
     elif algo:
         raise ConfigError(f"algo(null_to_jammer): takes no parameters, got {sorted(algo)}")
     return run
+
+
+def from_hydra(cfg) -> RunConfig:
+    """The entry points' one way in: a Hydra DictConfig -> RunConfig; on a bad value it prints
+    ``configuration error: ...`` (naming the key) and exits with status 2."""
+    import sys
+
+    from omegaconf import OmegaConf
+
+    try:
+        return build_run_config(OmegaConf.to_container(cfg, resolve=True))
+    except ConfigError as exc:
+        print(f"configuration error: {exc}", file=sys.stderr)
+        sys.exit(2)

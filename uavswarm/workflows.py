@@ -28,7 +28,7 @@ import torch
 from . import datasets as ds
 from .config import RunConfig
 from .env import EnvConfig
-from .geometry import GeometryConfig, interpolate
+from .geometry import GeometryConfig, interpolate, repair_finals
 from .metrics import plan_metrics
 from .scenarios import FORMATIONS, EpochProblem, load_paper_test_inputs, sample_disc
 from .sl import SLConfig, SwarmRegressor
@@ -318,6 +318,11 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
                 policy, hist = _ppo_policy(run, rule, out_dir, log)
                 finals, per = policy_finals(policy, prob, EnvConfig(rule=rule, radio=run.radio.name))
                 plans["ppo"] = (finals, per)
+                if repair and rule > 1:  # the same safety layer as the learners' (beyond the paper)
+                    t0 = time.perf_counter()
+                    fixed = repair_finals(prob.starts, finals, rule, prob.target_cell, run.radio.min_separation_m,
+                                          timeslots=prob.geometry.timeslots, continuous=prob.continuous_rule3)
+                    plans["ppo+repair"] = (fixed, per + (time.perf_counter() - t0) / prob.n_scenarios)
                 if os.path.exists(hist) and run.eval.get("figures", True):
                     with open(hist) as f:
                         h = json.load(f)
