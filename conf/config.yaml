@@ -18,7 +18,7 @@ eval:
   rules: [1, 2, 3]
   algorithms: [ga, knn, rf, xgb, ppo, random]
   repair: true               # supervised learners also with the collision repair, as separate rows
-  test_inputs: null          # csv of test inputs; null: shared/data/paper_test_inputs.csv
+  test_inputs: null          # csv of test inputs; null: the authors' (assets/paper_test_inputs.csv)
   max_inputs: null           # use only the first k test inputs (tiny runs)
   small_ppo_iterations: 40   # PPO iterations per phase when evaluate.py trains a small policy itself
   small_ppo_envs: 1024

@@ -119,3 +119,10 @@ def test_shipped_small_data_sets_load():
             assert d.feasible.all()
         c = ds.load(os.path.join(ROOT, "assets", f"ga_continuous_rule{rule}.npz"))
         assert len(c) == 2400 and c.spec.kind == "continuous"
+
+
+def test_shipped_test_inputs_are_the_authors_copy():
+    shared = os.path.join(os.path.dirname(ROOT), "shared", "data", "paper_test_inputs.csv")
+    if not os.path.exists(shared):
+        pytest.skip("shared/ is not beside this checkout")
+    assert open(ds.default_test_inputs_path()).read() == open(shared).read()

@@ -7,7 +7,6 @@ import torch
 from uavswarm import datasets as ds
 from uavswarm.geometry import GeometryConfig, check_collisions, interpolate
 from uavswarm.metrics import bootstrap_ci, plan_metrics
-from uavswarm.scenarios import EpochProblem
 from uavswarm.sl import SLConfig, SwarmRegressor, evaluate_learner, sweep_knn
 from uavswarm.solvers import random_finals
 
@@ -24,11 +23,6 @@ def continuous(rule):
     return ds.load(os.path.join(ROOT, "assets", f"ga_continuous_rule{rule}.npz"))
 
 
-def problem_of(d):
-    f = torch.as_tensor(d.features)
-    return EpochProblem(f[:, 2:].reshape(-1, 4, 2), f[:, :2], d.rule)
-
-
 def test_knn_with_k1_returns_the_training_targets():
     d = small(2)
     m = SwarmRegressor(SLConfig(learner="knn", k=1)).fit(d)
@@ -40,7 +34,7 @@ def test_knn_with_k1_returns_the_training_targets():
 def test_every_learner_beats_random_on_held_out_rows(rule):
     d = small(rule)
     train, held = d.subset(d.run_index % 5 != 0), d.subset(d.run_index % 5 == 0)
-    prob = problem_of(held)
+    prob, _ = held.to_problem()
     rnd = plan_metrics(prob, random_finals(prob, generator=torch.Generator().manual_seed(0)).finals)["summary"]
     for name, cfg in FAST.items():
         m = SwarmRegressor(cfg).fit(train)
@@ -63,7 +57,7 @@ def test_repair_gives_zero_collisions_inside_the_cell(rule):
         assert raw["summary"]["collision_pct"] > 0  # there was something to repair
         assert fixed["summary"]["collision_pct"] == 0.0
         assert bool(cell.contains(fixed["finals"], atol=1e-4).all())
-        prob = problem_of(test)
+        prob, _ = test.to_problem()
         traj = interpolate(prob.starts, fixed["finals"])
         assert not bool(check_collisions(traj, rule, continuous=True).violated.any())
 

@@ -3,7 +3,7 @@
 - ``discrete``: one GA run per (4-subset of the start grid {0,20,40,60}^2, jammer x in
   {0, 20, ..., 120} at y = 500): 1,820 x 7 = 12,740 runs per rule, finals on the target grid;
 - ``continuous``: one GA run per continuous test input (by default the authors' 100 inputs in
-  ``shared/data/paper_test_inputs.csv``), continuous finals.
+  ``shared/data/paper_test_inputs.csv``, shipped as ``assets/paper_test_inputs.csv``), continuous finals.
 
 Each run is stored with all N! orderings of the UAV indices (24 for N = 4): 305,760 rows per
 rule for the discrete set, 2,400 for the continuous one. Row layout: features
@@ -48,12 +48,14 @@ KINDS = ("discrete", "continuous")
 
 
 def default_test_inputs_path() -> str:
-    """shared/data/paper_test_inputs.csv beside the repository (override: UAVSWARM_TEST_INPUTS)."""
+    """The authors' 100 test inputs: ``assets/paper_test_inputs.csv``, a verbatim copy of
+    ``shared/data/paper_test_inputs.csv`` shipped with the package so that evaluation does not
+    depend on where the checkout sits (override: UAVSWARM_TEST_INPUTS)."""
     env = os.environ.get("UAVSWARM_TEST_INPUTS")
     if env:
         return env
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    return os.path.join(os.path.dirname(here), "shared", "data", "paper_test_inputs.csv")
+    return os.path.join(here, "assets", "paper_test_inputs.csv")
 
 
 @dataclass(frozen=True)
@@ -366,6 +368,16 @@ class GADataset:
 
     def __len__(self) -> int:
         return len(self.fitness)
+
+    def to_problem(self, radio: RadioConfig | None = None, geometry: GeometryConfig | None = None,
+                   continuous_rule3: bool = True):
+        """(EpochProblem over every row, the GA's finals [R, N, 2]) for scoring plans on this set;
+        the radio defaults to the preset the set was made with."""
+        f = torch.as_tensor(np.asarray(self.features), dtype=torch.float32)
+        n = (f.shape[1] - 2) // 2
+        prob = EpochProblem(f[:, 2:].reshape(-1, n, 2), f[:, :2], self.rule, radio or RadioConfig.preset(self.spec.radio),
+                            geometry or GeometryConfig(), continuous_rule3=continuous_rule3)
+        return prob, torch.as_tensor(np.asarray(self.targets), dtype=torch.float32).reshape(-1, n, 2)
 
     def subset(self, rows) -> "GADataset":
         """The rows selected by an index or boolean mask (e.g. ``d.subset(d.run_index % 5 == 0)``)."""

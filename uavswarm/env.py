@@ -44,7 +44,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from .geometry import GeometryConfig, check_collisions, check_rule
-from .radio import RadioConfig, link_metrics
+from .radio import RadioConfig, link_metrics, nulls_toward
 from .scenarios import EpochProblem, score_finals
 
 __all__ = ["EnvConfig", "SwarmEnvCore", "RslRlVecEnv", "SwarmVectorEnv", "MODES"]
@@ -161,7 +161,7 @@ class SwarmEnvCore:
         self.pos[env_ids] = self.starts[env_ids]
         self.jammer[env_ids] = self._sample_jammer(k)
         self.t[env_ids] = 0
-        self.nulls[env_ids] = self._nulls_at_jammer(self.pos[env_ids], self.jammer[env_ids])
+        self.nulls[env_ids] = nulls_toward(self.pos[env_ids], self.jammer[env_ids])
         self._first = None  # metrics of the current formation, cached by observations()
 
     _STATE = ("starts", "pos", "nulls", "jammer", "t")
@@ -173,11 +173,6 @@ class SwarmEnvCore:
     def set_state(self, env_ids: torch.Tensor, state: dict[str, torch.Tensor]) -> None:
         for k in self._STATE:
             getattr(self, k)[env_ids] = state[k]
-
-    @staticmethod
-    def _nulls_at_jammer(pos, jam):
-        d = jam.unsqueeze(-2) - pos
-        return torch.rad2deg(torch.atan2(d[..., 1], d[..., 0]))
 
     # -- geometry of the current epoch ------------------------------------------------------------
     def _epoch_index(self) -> torch.Tensor:
@@ -254,7 +249,7 @@ class SwarmEnvCore:
         sc = score_finals(prob, finals, first=self._first)
         reward = torch.log10(1.0 + sc.fitness) * sc.feasible
         self.pos[:] = finals
-        self.nulls[:] = self._nulls_at_jammer(finals, self.jammer)
+        self.nulls[:] = nulls_toward(finals, self.jammer)
         self.t += 1
         self._first = None
         done = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
@@ -275,7 +270,7 @@ class SwarmEnvCore:
         if self.cfg.control_nulls:
             nulls = actions[:, 2 * n :].clamp(-1.0, 1.0) * 180.0
         else:
-            nulls = self._nulls_at_jammer(new, self.jammer)
+            nulls = nulls_toward(new, self.jammer)
         m = link_metrics(new, nulls, self.jammer, self.radio, self.cfg.links, validate=False, keep_links=False)
         phase = self.t % self.steps_per_epoch + 1  # timeslot reached, 1..5
         epoch_end = phase == self.steps_per_epoch

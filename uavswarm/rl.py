@@ -27,6 +27,7 @@ from tensordict import TensorDict
 
 from .datasets import GADataset
 from .env import EnvConfig, RslRlVecEnv, SwarmEnvCore
+from .radio import nulls_toward
 from .scenarios import EpochProblem
 
 __all__ = ["PPOConfig", "train_cfg", "make_runner", "bc_targets", "behaviour_clone", "check_warm_start", "train_ppo",
@@ -109,7 +110,7 @@ def bc_targets(data: GADataset, core: SwarmEnvCore, max_rows: int | None = None,
         f, y = f[idx], y[idx]
     n = core.n
     starts, jam = f[:, 2:].reshape(-1, n, 2), f[:, :2]
-    nulls = core._nulls_at_jammer(starts, jam)
+    nulls = nulls_toward(starts, jam)
     obs, _ = core.observe(starts, nulls, jam, torch.zeros(f.shape[0], dtype=torch.long, device=core.device))
     actions = core.action_from_finals(y.reshape(-1, n, 2)).clamp(-1.0, 1.0)
     return TensorDict(obs, batch_size=[f.shape[0]], device=core.device), actions
@@ -276,7 +277,7 @@ def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = Non
     core = SwarmEnvCore(cfg)
     starts, jam = problem.starts.float(), problem.jammer.float()
     t0 = time.perf_counter()
-    nulls = core._nulls_at_jammer(starts, jam)
+    nulls = nulls_toward(starts, jam)
     obs, _ = core.observe(starts, nulls, jam, torch.zeros(starts.shape[0], dtype=torch.long))
     with torch.no_grad():
         if isinstance(policy, torch.jit.ScriptModule):

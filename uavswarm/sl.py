@@ -29,7 +29,7 @@ from .datasets import GADataset
 from .geometry import GeometryConfig, check_rule, repair_finals
 from .metrics import plan_metrics
 from .radio import RadioConfig
-from .scenarios import EpochProblem
+
 
 __all__ = ["SLConfig", "SwarmRegressor", "LEARNERS", "evaluate_learner", "sweep_knn", "MODEL_FORMAT_VERSION"]
 
@@ -189,14 +189,6 @@ class SwarmRegressor:
         return obj
 
 
-def _test_problem(test: GADataset, radio: RadioConfig, geometry: GeometryConfig, continuous_rule3: bool):
-    f = torch.as_tensor(_numpy(test.features), dtype=torch.float32)
-    n = (f.shape[1] - 2) // 2
-    starts, jam = f[:, 2:].reshape(-1, n, 2), f[:, :2]
-    ga_finals = torch.as_tensor(_numpy(test.targets), dtype=torch.float32).reshape(-1, n, 2)
-    return EpochProblem(starts, jam, test.rule, radio, geometry, continuous_rule3=continuous_rule3), ga_finals
-
-
 def evaluate_learner(model: SwarmRegressor, test: GADataset, *, radio: RadioConfig | None = None,
                      geometry: GeometryConfig | None = None, repair: bool = False, continuous_rule3: bool = True) -> dict:
     """The paper's metrics of a learner's plans on every row of a test set (e.g. the continuous
@@ -205,7 +197,7 @@ def evaluate_learner(model: SwarmRegressor, test: GADataset, *, radio: RadioConf
     model.check_features(test.feature_names)
     radio = radio or RadioConfig.preset(test.spec.radio)
     geometry = geometry or GeometryConfig()
-    prob, ga_finals = _test_problem(test, radio, geometry, continuous_rule3)
+    prob, ga_finals = test.to_problem(radio, geometry, continuous_rule3)
     finals, per_decision = model.plan(prob.starts, prob.jammer, rule=test.rule, repair=repair, geometry=geometry,
                                       continuous_rule3=continuous_rule3, min_separation=radio.min_separation_m)
     out = plan_metrics(prob, finals, reference_finals=ga_finals, seconds=per_decision * prob.n_scenarios)

@@ -125,7 +125,7 @@ def train(run: RunConfig, run_dir: str, log: Callable = print) -> dict:
         out = _train_ppo(run, run_dir, log, small=False)
     else:
         test = test_set(run, run.rule, log)
-        prob, ga_finals = _problem(test, run)
+        prob, ga_finals = test.to_problem(run.radio)
         finals, sec = _baseline_finals(run, prob)
         out = plan_metrics(prob, finals, reference_finals=ga_finals, seconds=sec)["summary"]
         log(f"[{run.algo}] rule {run.rule}: {json.dumps(out)}")
@@ -239,13 +239,6 @@ def _train_ppo(run: RunConfig, run_dir: str, log, small: bool, rule: int | None 
 # evaluate
 
 
-def _problem(test: ds.GADataset, run: RunConfig):
-    f = torch.as_tensor(np.asarray(test.features), dtype=torch.float32)
-    n = (f.shape[1] - 2) // 2
-    prob = EpochProblem(f[:, 2:].reshape(-1, n, 2), f[:, :2], test.rule, run.radio, GeometryConfig())
-    return prob, torch.as_tensor(np.asarray(test.targets), dtype=torch.float32).reshape(-1, n, 2)
-
-
 def _baseline_finals(run: RunConfig, prob: EpochProblem):
     g = torch.Generator().manual_seed(run.seed)
     t0 = time.perf_counter()
@@ -258,7 +251,7 @@ def _baseline_finals(run: RunConfig, prob: EpochProblem):
 
 def _score_on_test(run, rule, learner, model, log) -> dict:
     test = test_set(run, rule, log)
-    prob, ga_finals = _problem(test, run)
+    prob, ga_finals = test.to_problem(run.radio)
     finals, per = model.plan(prob.starts, prob.jammer, rule=rule)
     s = plan_metrics(prob, finals, reference_finals=ga_finals, seconds=per * prob.n_scenarios)["summary"]
     log(f"[{learner}] rule {rule} on the test set: mean F {s['fitness_mean']:.3e}, collisions {s['collision_pct']:.1f} %")
@@ -301,7 +294,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     rows, samples, examples = [], {}, {}
     for rule in rules:
         test = test_set(run, rule, log)
-        prob, ga_finals = _problem(test, run)
+        prob, ga_finals = test.to_problem(run.radio)
         log(f"[eval] rule {rule}: {prob.n_scenarios} test rows")
         plans: dict[str, tuple[torch.Tensor, float]] = {}
         for algo in algos:
