@@ -31,7 +31,7 @@ from benchmarks import reference  # noqa: E402
 from uavswarm import RadioConfig  # noqa: E402
 from uavswarm.datasets import DatasetSpec, generate, load  # noqa: E402
 from uavswarm.ga import GAConfig  # noqa: E402
-from uavswarm.geometry import check_collisions, interpolate  # noqa: E402
+from uavswarm.geometry import check_collisions  # noqa: E402
 from uavswarm.scenarios import EpochProblem  # noqa: E402
 from uavswarm.solvers import exhaustive_discrete, null_to_jammer, random_finals  # noqa: E402
 

@@ -264,10 +264,6 @@ def _pair_index(n: int, device) -> tuple[torch.Tensor, torch.Tensor]:
     return a, b
 
 
-def _pair_diff(c: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    return c.index_select(-1, b) - c.index_select(-1, a)
-
-
 def _pair_diff_xy(points: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Pair differences of points [..., N, 2] as (dx, dy) [..., P], by one small matmul with the
     [N, P] incidence matrix (faster than gathers on the strided x and y views)."""

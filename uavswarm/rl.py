@@ -13,7 +13,6 @@
 
 from __future__ import annotations
 
-
 import dataclasses
 import json
 import os
@@ -286,6 +285,3 @@ def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = Non
             act = policy(TensorDict(obs, batch_size=[starts.shape[0]]))
     finals = core.finals_from_action(act)
     return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
-
-
-
