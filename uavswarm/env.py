@@ -113,7 +113,6 @@ class SwarmEnvCore:
         self.jammer = torch.zeros(e, 2, device=dev)
         self.t = torch.zeros(e, dtype=torch.long, device=dev)  # step within the episode
         self._first = None
-        self._pa, self._pb = torch.triu_indices(self.n, self.n, offset=1, device=dev)
         self._fixed_starts = torch.tensor(cfg.fixed_starts, dtype=torch.float32, device=dev)
         self._fixed_jammer = torch.tensor(cfg.fixed_jammer, dtype=torch.float32, device=dev)
         self.reset(torch.arange(e, device=dev))
@@ -125,23 +124,8 @@ class SwarmEnvCore:
     def _sample_starts(self, k: int) -> torch.Tensor:
         if not self.cfg.random_starts:
             return self._fixed_starts.expand(k, -1, -1).clone()
-        cell, sep2 = self.geometry.start_cell, self.cfg.start_min_separation ** 2
-        out = torch.empty(k, self.n, 2, device=self.device)
-        filled, accept = 0, 0.15  # about 14 % of uniform 4-UAV formations in 60 x 60 m are 20 m apart
-        for _ in range(100):  # rejection sampling (exact: accepted draws are uniform over the feasible set)
-            want = k - filled
-            m = int(want / accept * 1.3) + 16  # oversample by the running acceptance rate
-            cand = cell.sample(m, self.n, generator=self.generator, device=self.device)
-            cx, cy = cand[..., 0].contiguous(), cand[..., 1].contiguous()
-            dx = cx.index_select(1, self._pb) - cx.index_select(1, self._pa)
-            dy = cy.index_select(1, self._pb) - cy.index_select(1, self._pa)
-            good = cand[(dx * dx + dy * dy).amin(1) >= sep2][:want]
-            out[filled : filled + good.shape[0]] = good
-            filled += good.shape[0]
-            accept = max(0.01, 0.5 * accept + 0.5 * good.shape[0] / m) if good.shape[0] < want else accept
-            if filled == k:
-                return out
-        raise RuntimeError(f"could not sample {self.n} starts {self.cfg.start_min_separation} m apart in {cell}")
+        return self.geometry.start_cell.sample_separated(k, self.n, self.cfg.start_min_separation,
+                                                         generator=self.generator, device=self.device)
 
     def _sample_jammer(self, k: int) -> torch.Tensor:
         if not self.cfg.random_jammer:

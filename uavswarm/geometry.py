@@ -23,6 +23,7 @@ __all__ = [
     "speed_violations",
     "enforce_speed_limit",
     "limit_steps",
+    "keep_formation",
     "repair_finals",
     "rotate",
     "AdaptiveFrame",
@@ -96,6 +97,30 @@ class Cell:
         lo, hi = self.bounds(dtype, u.device)
         return lo + u * (hi - lo)
 
+    def sample_separated(self, k: int, n: int, min_separation: float, *, generator: torch.Generator | None = None,
+                         dtype=torch.float32, device=None, accept: float = 0.15) -> torch.Tensor:
+        """k formations of n points, uniform over those with every pair >= min_separation apart:
+        [k, n, 2]. Exact rejection sampling (accepted draws are uniform over the feasible set),
+        oversampling by the running acceptance rate (about 14 % for 4 UAVs 20 m apart in 60 x 60 m)."""
+        out = torch.empty(k, n, 2, dtype=dtype, device=device)
+        a, b = _pair_index(n, device)
+        filled = 0
+        for _ in range(100):
+            want = k - filled
+            if want == 0:
+                return out
+            m = int(want / accept * 1.3) + 16
+            cand = self.sample(m, n, generator=generator, dtype=dtype, device=device)
+            dx, dy = _pair_diff_xy(cand, a, b)
+            good = cand[(dx * dx + dy * dy).amin(-1) >= min_separation**2][:want]
+            out[filled : filled + good.shape[0]] = good
+            filled += good.shape[0]
+            if filled < k:
+                accept = max(0.01, 0.5 * accept + 0.5 * good.shape[0] / m)
+        if filled == k:
+            return out
+        raise ValueError(f"could not place {n} points {min_separation} m apart in {self}")
+
 
 @dataclass(frozen=True)
 class GeometryConfig:
@@ -168,6 +193,12 @@ def enforce_speed_limit(start: torch.Tensor, final: torch.Tensor, max_step_m: fl
     limit = max_step_m * steps
     scale = torch.where(length > limit, limit / length.clamp_min(1e-30), torch.ones_like(length))
     return start + disp * scale
+
+
+def keep_formation(starts: torch.Tensor, cell: Cell, shift_m: float) -> torch.Tensor:
+    """The formation-keeping plan: the starts translated by ``shift_m`` along +x, clipped into
+    ``cell`` (with the released cells no clipping happens, and every start distance is kept)."""
+    return cell.clip(starts + torch.tensor([shift_m, 0.0], dtype=starts.dtype, device=starts.device))
 
 
 def limit_steps(trajectory: torch.Tensor, max_step_m: float) -> torch.Tensor:
@@ -455,8 +486,7 @@ def repair_finals(starts: torch.Tensor, finals: torch.Tensor, rule: int, cell: C
 
     if bool(ok(f.unsqueeze(-3)).all()):
         return f
-    step = cell.x_max - cell.x_min if corridor_shift is None else corridor_shift
-    kept = cell.clip(starts.to(f.dtype) + torch.tensor([step, 0.0], dtype=f.dtype, device=f.device))
+    kept = keep_formation(starts.to(f.dtype), cell, cell.x_max - cell.x_min if corridor_shift is None else corridor_shift)
     lam = torch.linspace(1.0, 0.0, blend_steps + 1, dtype=f.dtype, device=f.device).view(-1, 1, 1)
     cands = lam * f.unsqueeze(-3) + (1.0 - lam) * kept.unsqueeze(-3)  # [..., K, N, 2]
     good = ok(cands)

@@ -7,7 +7,7 @@ import os
 import numpy as np
 import torch
 
-__all__ = ["radiation_pattern", "trajectories", "ga_fitness", "mission_path", "save"]
+__all__ = ["radiation_pattern", "trajectories", "ga_fitness", "mission_path", "reward_curve", "save"]
 
 
 def _plt():
@@ -136,5 +136,31 @@ def mission_path(traj: np.ndarray, epochs: int, path: str, jammer=None, target=N
     ax.set_ylabel("y (m)")
     ax.legend(fontsize=7)
     ax.set_title(title or f"Multi-epoch mission: {epochs} epochs (dots: epoch starts)", fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def reward_curve(history, path: str, steps_per_iteration: int = 1, phase_split: int | None = None) -> str:
+    """Mean reward and violation rate per PPO iteration, as a PNG."""
+    plt = _plt()
+    h = np.asarray(history, dtype=np.float64).reshape(-1, 3)
+    k = max(1, steps_per_iteration)
+    n_it = len(h) // k
+    per_it = h[: n_it * k].reshape(n_it, k, 3).mean(1) if n_it else h
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(per_it[:, 0], label="mean reward = log10(1 + F), 0 on a violation")
+    ax.plot(per_it[:, 1], label="mean log10(1 + F), violations included", alpha=0.6)
+    ax.set_xlabel("PPO iteration")
+    ax.set_ylabel("log10(1 + F)")
+    ax2 = ax.twinx()
+    ax2.plot(per_it[:, 2] * 100, color="tab:red", alpha=0.5, label="rule violations (%)")
+    ax2.set_ylabel("rule violations (%)")
+    if phase_split:
+        ax.axvline(phase_split, color="grey", ls="--", lw=1)
+        ax.text(phase_split, ax.get_ylim()[0], " random starts and jammers", color="grey", va="bottom")
+    lines = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
+    labels = ax.get_legend_handles_labels()[1] + ax2.get_legend_handles_labels()[1]
+    ax.legend(lines, labels, loc="lower right", fontsize=8)
+    ax.set_title("PPO training (epoch mode)")
     fig.tight_layout()
     return save(fig, path)

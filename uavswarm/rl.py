@@ -7,7 +7,7 @@
   code's pretraining loaded nothing: its key names did not match);
 - :func:`train_ppo` runs the paper's two phases (fixed start/jammer, then random ones) with
   checkpoints, resume, TorchScript export of the inference policy, tensorboard (and optional
-  offline W&B) logs, and a reward-curve figure;
+  offline W&B) logs, and a reward-curve figure (``plots.reward_curve``);
 - :func:`policy_finals` plans with a trained policy for one-epoch problems.
 """
 
@@ -25,12 +25,13 @@ from rsl_rl.runners import OnPolicyRunner
 from tensordict import TensorDict
 
 from .datasets import GADataset
+from .plots import reward_curve
 from .env import EnvConfig, RslRlVecEnv, SwarmEnvCore
 from .radio import nulls_toward
 from .scenarios import EpochProblem
 
 __all__ = ["PPOConfig", "train_cfg", "make_runner", "bc_targets", "behaviour_clone", "check_warm_start", "train_ppo",
-           "TrainResult", "policy_finals", "plot_reward_curve", "load_policy"]
+           "TrainResult", "policy_finals", "load_policy"]
 
 
 @dataclass
@@ -223,42 +224,9 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADa
         with open(os.path.join(log_dir, "history.json"), "w") as f:
             json.dump({"history": history, "bc_losses": bc_losses, "steps_per_iteration": cfg.num_steps_per_env,
                        "env": env_cfg.to_dict(), "ppo": dataclasses.asdict(cfg)}, f)
-        curve = plot_reward_curve(history, os.path.join(log_dir, "reward_curve.png"), cfg.num_steps_per_env,
+        curve = reward_curve(history, os.path.join(log_dir, "reward_curve.png"), cfg.num_steps_per_env,
                                   phase_split=cfg.iterations_fixed)
     return TrainResult(runner, history, bc_losses, ckpt, policy_path, curve, time.perf_counter() - t0)
-
-
-def plot_reward_curve(history, path: str, steps_per_iteration: int = 1, phase_split: int | None = None) -> str:
-    """Mean reward and violation rate per PPO iteration, as a PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    h = np.asarray(history, dtype=np.float64).reshape(-1, 3)
-    k = max(1, steps_per_iteration)
-    n_it = len(h) // k
-    per_it = h[: n_it * k].reshape(n_it, k, 3).mean(1) if n_it else h
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(per_it[:, 0], label="mean reward = log10(1 + F), 0 on a violation")
-    ax.plot(per_it[:, 1], label="mean log10(1 + F), violations included", alpha=0.6)
-    ax.set_xlabel("PPO iteration")
-    ax.set_ylabel("log10(1 + F)")
-    ax2 = ax.twinx()
-    ax2.plot(per_it[:, 2] * 100, color="tab:red", alpha=0.5, label="rule violations (%)")
-    ax2.set_ylabel("rule violations (%)")
-    if phase_split:
-        ax.axvline(phase_split, color="grey", ls="--", lw=1)
-        ax.text(phase_split, ax.get_ylim()[0], " random starts and jammers", color="grey", va="bottom")
-    lines = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
-    labels = ax.get_legend_handles_labels()[1] + ax2.get_legend_handles_labels()[1]
-    ax.legend(lines, labels, loc="lower right", fontsize=8)
-    ax.set_title("PPO training (epoch mode)")
-    fig.tight_layout()
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def load_policy(path: str):

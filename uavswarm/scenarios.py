@@ -204,16 +204,7 @@ def continuous_test_inputs(n_formations: int = 10, n_jammers: int = 10, n_uavs: 
     21.4 m) x jammer x evenly spaced over [0, 120] at y = 500, jammer-major:
     (starts [F*J, N, 2], jammer [F*J, 2])."""
     geometry = geometry or GeometryConfig()
-    forms = torch.empty(0, n_uavs, 2, dtype=dtype)
-    for _ in range(1000):
-        cand = geometry.start_cell.sample(4 * n_formations, n_uavs, generator=generator, dtype=dtype)
-        d = cand.unsqueeze(-2) - cand.unsqueeze(-3)
-        d2 = (d * d).sum(-1) + torch.eye(n_uavs, dtype=dtype) * 1e12
-        forms = torch.cat([forms, cand[d2.flatten(1).amin(1) >= min_separation**2]])[:n_formations]
-        if forms.shape[0] == n_formations:
-            break
-    else:
-        raise ValueError(f"could not place {n_uavs} UAVs {min_separation} m apart in {geometry.start_cell}")
+    forms = geometry.start_cell.sample_separated(n_formations, n_uavs, min_separation, generator=generator, dtype=dtype)
     lo, hi = geometry.jammer_x_range_m
     xs = torch.linspace(lo, hi, n_jammers, dtype=dtype)
     jams = torch.stack([xs, torch.full_like(xs, geometry.jammer_y_m)], -1)

@@ -18,13 +18,13 @@ from __future__ import annotations
 import dataclasses
 import os
 import pickle
-import tempfile
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 import torch
 
+from ._io import atomic_write
 from .datasets import GADataset
 from .geometry import GeometryConfig, check_rule, repair_finals
 from .metrics import plan_metrics
@@ -158,18 +158,8 @@ class SwarmRegressor:
         """Write the model and its metadata atomically (a pickle: load only files you trust)."""
         if self.model is None:
             raise RuntimeError("nothing to save: the model is not fitted")
-        d = os.path.dirname(os.path.abspath(path))
-        os.makedirs(d, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                pickle.dump({"meta": self.meta, "cfg": dataclasses.asdict(self.cfg), "model": self.model}, f)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.remove(tmp)
-            raise
-        return path
+        blob = {"meta": self.meta, "cfg": dataclasses.asdict(self.cfg), "model": self.model}
+        return atomic_write(path, lambda f: pickle.dump(blob, f))
 
     @classmethod
     def load(cls, path: str, *, expect_features=None, expect_rule: int | None = None) -> "SwarmRegressor":

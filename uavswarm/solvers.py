@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 import torch
 
 from .ga import GAConfig, GAResult, GeneSpace, evolve
-from .geometry import AdaptiveFrame, Cell, GeometryConfig, check_collisions, check_rule, interpolate, limit_steps
+from .geometry import (AdaptiveFrame, Cell, GeometryConfig, check_collisions, check_rule, interpolate, keep_formation,
+                       limit_steps)
 from .radio import RadioConfig, link_metrics, nulls_toward
 from .scenarios import EpochProblem, Score, score_finals, score_trajectories
 
@@ -109,8 +110,7 @@ def progressing(
     device = generator.device
     s, n, tt = problem.n_scenarios, problem.n_uavs, problem.geometry.timeslots
     starts = problem.starts.to(device, dtype)
-    kept = problem.target_cell.clip(starts + torch.tensor([problem.geometry.corridor_shift_m, 0.0], dtype=dtype,
-                                                          device=device))  # [S, N, 2]
+    kept = keep_formation(starts, problem.target_cell, problem.geometry.corridor_shift_m)  # [S, N, 2]
 
     def seeded(space, plan):  # a random population with the formation-keeping plan as individual 0
         if not seed_formation:
@@ -155,8 +155,7 @@ def null_to_jammer(problem: EpochProblem, *, generator=None, dtype=torch.float32
     null points at the jammer (finals clipped into the target cell)."""
     t0 = time.perf_counter()
     starts = problem.starts.to(dtype)
-    shift = torch.tensor([problem.geometry.corridor_shift_m, 0.0], dtype=dtype)
-    finals = problem.target_cell.clip(starts + shift)
+    finals = keep_formation(starts, problem.target_cell, problem.geometry.corridor_shift_m)
     return _solution(problem, interpolate(starts, finals, problem.geometry.timeslots), "null_to_jammer", t0)
 
 

@@ -284,7 +284,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     """Every algorithm of ``run.eval["algorithms"]`` on the test set under every rule of
     ``run.eval["rules"]``; writes the tables, samples and figures into ``run.out_dir``."""
     from . import plots
-    from .rl import plot_reward_curve, policy_finals
+    from .rl import policy_finals
 
     out_dir = run.out_dir
     os.makedirs(out_dir, exist_ok=True)
@@ -319,7 +319,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
                 if os.path.exists(hist) and run.eval.get("figures", True):
                     with open(hist) as f:
                         h = json.load(f)
-                    plot_reward_curve(h["history"], os.path.join(out_dir, f"ppo_reward_rule{rule}.png"),
+                    plots.reward_curve(h["history"], os.path.join(out_dir, f"ppo_reward_rule{rule}.png"),
                                       h.get("steps_per_iteration", 1), h["ppo"].get("iterations_fixed"))
             else:
                 r2 = dataclasses.replace(run, algo=algo)
