@@ -141,3 +141,48 @@ def test_linear_blend_closest_approach_is_that_of_the_whole_segment():
     seg = check_collisions(traj[..., [0, -1], :, :], 3)
     assert torch.equal(full.violated, seg.violated)
     assert torch.allclose(full.pair_rows, seg.pair_rows, atol=1e-9)
+
+
+def _ks(a, b):
+    """Two-sample Kolmogorov-Smirnov statistic."""
+    import numpy as np
+
+    a, b = np.sort(a), np.sort(b)
+    grid = np.concatenate([a, b])
+    return float(np.abs(np.searchsorted(a, grid, side="right") / a.size - np.searchsorted(b, grid, side="right") / b.size).max())
+
+
+def test_sample_separated_is_uniform_over_the_feasible_set():
+    """Staged rejection must give the joint-rejection distribution: every pair >= 20 m, inside
+    the cell, exchangeable UAVs, and the same law as drawing whole formations and keeping the
+    feasible ones (checked by KS statistics against an independent joint sampler)."""
+    import numpy as np
+
+    cell = Cell(0.0, 60.0, 0.0, 60.0)
+    k = 60_000
+    f = cell.sample_separated(k, 4, 20.0, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    assert f.shape == (k, 4, 2)
+    assert bool(((f >= 0) & (f <= 60)).all())
+    d = torch.cdist(f, f) + torch.eye(4, dtype=f.dtype) * 1e9
+    assert float(d.min()) >= 20.0
+    same = cell.sample_separated(k, 4, 20.0, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    assert torch.equal(same, f)
+
+    rng = np.random.default_rng(11)
+    cand = rng.uniform(0, 60, size=(600_000, 4, 2))
+    dd = np.linalg.norm(cand[:, :, None] - cand[:, None], axis=-1) + np.eye(4) * 1e9
+    joint = cand[dd.min(axis=(1, 2)) >= 20.0][:k]
+    assert joint.shape[0] == k  # joint acceptance is ~14 %
+    crit = 1.95 * math.sqrt(2.0 / k)  # KS critical value at alpha = 0.001
+    ours = f.numpy()
+    for name, stat in {
+        "min pair distance": lambda z: (np.linalg.norm(z[:, :, None] - z[:, None], axis=-1) + np.eye(4) * 1e9).min(axis=(1, 2)),
+        "x of UAV 0": lambda z: z[:, 0, 0],
+        "y of UAV 3": lambda z: z[:, 3, 1],
+        "distance of UAV 1 to UAV 2": lambda z: np.linalg.norm(z[:, 1] - z[:, 2], axis=-1),
+    }.items():
+        assert _ks(stat(ours), stat(joint)) < crit, name
+    # the UAVs are exchangeable: UAV 0 and UAV 3 have the same law (a sequential sampler that
+    # redraws only the last point until it fits would fail this)
+    r = np.linalg.norm(ours - 30.0, axis=-1)
+    assert _ks(r[:, 0], r[:, 3]) < crit

@@ -238,3 +238,14 @@ def test_compiled_kernel_agrees_with_eager():
     assert torch.allclose(comp.fitness, eager.fitness, rtol=1e-4)
     assert torch.allclose(comp.capacity, eager.capacity, rtol=1e-4, atol=0)
     assert (comp.used != eager.used).flatten(1).any(1).float().mean() < 0.002
+
+
+def test_capacity_links_are_the_off_diagonal_of_the_matrix():
+    pos, nulls, jam = scene(50, n=5, seed=4)
+    m = link_metrics(pos.view(5, 10, 5, 2), nulls.view(5, 10, 5), jam.view(5, 10, 2))
+    off = ~torch.eye(5, dtype=torch.bool)
+    assert m.capacity_links.shape == (5, 10, 20)
+    assert torch.equal(m.capacity_links, m.capacity[..., off])
+    assert torch.equal(m.capacity_links[2, 3, 5], m.capacity[2, 3, 1, 2])  # (0,1)..(0,4), (1,0), then 1 -> 2
+    with pytest.raises(ValueError, match="keep_links=False"):
+        link_metrics(pos, nulls, jam, keep_links=False).capacity_links

@@ -141,11 +141,13 @@ class SwarmEnvCore:
         if env_ids.numel() == 0:
             return
         k = env_ids.numel()
-        self.starts[env_ids] = self._sample_starts(k)
-        self.pos[env_ids] = self.starts[env_ids]
-        self.jammer[env_ids] = self._sample_jammer(k)
-        self.t[env_ids] = 0
-        self.nulls[env_ids] = nulls_toward(self.pos[env_ids], self.jammer[env_ids])
+        starts, jammer = self._sample_starts(k), self._sample_jammer(k)
+        ids = slice(None) if k == self.num_envs else env_ids  # every env (each episode is one step): no scatter
+        self.starts[ids] = starts
+        self.pos[ids] = starts
+        self.jammer[ids] = jammer
+        self.t[ids] = 0
+        self.nulls[ids] = nulls_toward(starts, jammer)
         self._first = None  # metrics of the current formation, cached by observations()
 
     _STATE = ("starts", "pos", "nulls", "jammer", "t")
@@ -185,8 +187,7 @@ class SwarmEnvCore:
         rad = torch.deg2rad(nulls)
         rel_j = (jammer - pos.mean(1)) / 1000.0
         m = link_metrics(pos, nulls, jammer, self.radio, self.cfg.links, validate=False)
-        off = ~torch.eye(self.n, dtype=torch.bool, device=pos.device)
-        logc = torch.log10(1.0 + m.capacity[:, off]) / 10.0
+        logc = torch.log10(1.0 + m.capacity_links) / 10.0
         parts = [px, py, torch.cos(rad), torch.sin(rad), rel_j, logc]
         if self.cfg.mode == "timeslot":
             phase = (t % self.steps_per_epoch).to(pos.dtype) / self.steps_per_epoch

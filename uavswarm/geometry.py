@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import torch
 
-from .radio import RadioConfig
+from .radio import RadioConfig, _pair_list
 
 __all__ = [
     "Cell",
@@ -100,23 +100,48 @@ class Cell:
     def sample_separated(self, k: int, n: int, min_separation: float, *, generator: torch.Generator | None = None,
                          dtype=torch.float32, device=None, accept: float = 0.15) -> torch.Tensor:
         """k formations of n points, uniform over those with every pair >= min_separation apart:
-        [k, n, 2]. Exact rejection sampling (accepted draws are uniform over the feasible set),
-        oversampling by the running acceptance rate (about 14 % for 4 UAVs 20 m apart in 60 x 60 m)."""
+        [k, n, 2].
+
+        Exact rejection sampling, staged: point j is drawn only for the candidates whose first
+        j points are already separated, and a candidate is dropped as soon as one pair is too
+        close. Every accepted formation passed every pair test on independent uniform draws, so
+        accepted formations are uniform over the feasible set, as with joint rejection, at
+        about two thirds of the random numbers (joint acceptance is about 14 % for 4 UAVs 20 m
+        apart in 60 x 60 m). Candidates are oversampled by the running acceptance rate.
+        """
+        if not (isinstance(k, int) and k >= 0 and isinstance(n, int) and n >= 1):
+            raise ValueError(f"sample_separated needs ints k >= 0 and n >= 1, got k={k!r}, n={n!r}")
         out = torch.empty(k, n, 2, dtype=dtype, device=device)
-        a, b = _pair_index(n, device)
+        lo, hi = self.bounds(dtype, out.device)
+        span = hi - lo
+        s2 = float(min_separation) ** 2
         filled = 0
         for _ in range(100):
             want = k - filled
             if want == 0:
                 return out
             m = int(want / accept * 1.3) + 16
-            cand = self.sample(m, n, generator=generator, dtype=dtype, device=device)
-            dx, dy = _pair_diff_xy(cand, a, b)
-            good = cand[(dx * dx + dy * dy).amin(-1) >= min_separation**2][:want]
-            out[filled : filled + good.shape[0]] = good
-            filled += good.shape[0]
+            xs: list[torch.Tensor] = []
+            ys: list[torch.Tensor] = []
+            for j in range(n):  # coordinate rows [m_j]: contiguous, so the pair tests vectorise
+                u = torch.rand(2, xs[0].numel() if xs else m, generator=generator, dtype=dtype, device=out.device)
+                xj, yj = u[0].mul_(span[0]).add_(lo[0]), u[1].mul_(span[1]).add_(lo[1])
+                if j:
+                    ok = None
+                    for xi, yi in zip(xs, ys):
+                        dx, dy = xj - xi, yj - yi
+                        good = dx.mul_(dx).add_(dy.mul_(dy)) >= s2
+                        ok = good if ok is None else ok.logical_and_(good)
+                    keep = ok.nonzero().squeeze(-1)
+                    xs = [x.index_select(0, keep) for x in xs] + [xj.index_select(0, keep)]
+                    ys = [y.index_select(0, keep) for y in ys] + [yj.index_select(0, keep)]
+                else:
+                    xs, ys = [xj], [yj]
+            got = min(want, xs[0].numel())
+            out[filled : filled + got] = torch.stack([torch.stack(xs, -1), torch.stack(ys, -1)], -1)[:got]
+            filled += got
             if filled < k:
-                accept = max(0.01, 0.5 * accept + 0.5 * good.shape[0] / m)
+                accept = max(0.01, 0.5 * accept + 0.5 * xs[0].numel() / m)
         if filled == k:
             return out
         raise ValueError(f"could not place {n} points {min_separation} m apart in {self}")
@@ -166,6 +191,8 @@ def interpolate(start: torch.Tensor, final: torch.Tensor, timeslots: int = 6) ->
         dtype = torch.float32
     s = torch.linspace(0.0, 1.0, timeslots, dtype=dtype, device=start.device).view(timeslots, 1, 1)
     start, final = start.to(dtype).unsqueeze(-3), final.to(dtype).unsqueeze(-3)
+    # not addcmul: its fused multiply-add rounds differently, and plans whose UAVs meet at one
+    # timeslot (d -> d0, bearing undefined) would score differently from earlier releases
     return start + s * (final - start)
 
 
@@ -295,16 +322,18 @@ def _pair_index(n: int, device) -> tuple[torch.Tensor, torch.Tensor]:
     return a, b
 
 
-def _pair_diff_xy(points: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Pair differences of points [..., N, 2] as (dx, dy) [..., P], by one small matmul with the
-    [N, P] incidence matrix (faster than gathers on the strided x and y views)."""
-    n = points.shape[-2]
-    inc = torch.zeros(n, a.numel(), dtype=points.dtype, device=points.device)
-    cols = torch.arange(a.numel(), device=points.device)
-    inc[b, cols] = 1.0
-    inc[a, cols] = -1.0
-    d = torch.matmul(points.transpose(-1, -2), inc)  # [..., 2, P]
-    return d[..., 0, :], d[..., 1, :]
+def _pair_diff_xy(points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Pair differences of points [..., N, 2] as (dx, dy) [..., P] (pair p = (a, b), a < b, in
+    the order of :func:`_pair_index`: point b minus point a).
+
+    One subtraction per pair and coordinate on the strided column views, then one stack: much
+    faster than a batched matmul with the [N, P] incidence matrix (tiny GEMMs) or a gather.
+    """
+    x, y = points[..., 0], points[..., 1]
+    pairs = _pair_list(points.shape[-2])
+    dx = torch.stack([x[..., j] - x[..., i] for i, j in pairs], -1)
+    dy = torch.stack([y[..., j] - y[..., i] for i, j in pairs], -1)
+    return dx, dy
 
 
 def _closest_sq(rx0, ry0, rx1, ry1) -> torch.Tensor:
@@ -327,7 +356,7 @@ def closest_approach(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
     """
     n = p0.shape[-2]
     a, b = _pair_index(n, p0.device)
-    d2 = _closest_sq(*_pair_diff_xy(p0, a, b), *_pair_diff_xy(p1, a, b))
+    d2 = _closest_sq(*_pair_diff_xy(p0), *_pair_diff_xy(p1))
     return _pairs_to_matrix(torch.sqrt(d2), n, a, b, 0.0)
 
 
@@ -424,10 +453,10 @@ def check_collisions(
         return CollisionReport(1, continuous, torch.zeros(batch, dtype=torch.bool, device=traj.device), rows,
                                rows[..., 0] if a.numel() else torch.full(batch, math.inf), min_separation, n)
     if rule == 2:
-        dx, dy = _pair_diff_xy(traj[..., -1, :, :], a, b)
+        dx, dy = _pair_diff_xy(traj[..., -1, :, :])
         d2 = dx * dx + dy * dy
     else:
-        dx, dy = _pair_diff_xy(traj, a, b)  # [..., T, P]
+        dx, dy = _pair_diff_xy(traj)  # [..., T, P]
         if continuous and traj.shape[-3] >= 2:
             d2 = _closest_sq(dx[..., :-1, :], dy[..., :-1, :], dx[..., 1:, :], dy[..., 1:, :]).amin(dim=-2)
         else:

@@ -165,6 +165,18 @@ class LinkMetrics:
         return self._matrix("capacity", self._cap_rows)
 
     @property
+    def capacity_links(self) -> torch.Tensor:
+        """Capacities of the N(N-1) directed links [..., N(N-1)], in row-major order of the
+        matrix without its diagonal ((0,1), (0,2), ..., (1,0), (1,2), ...): the same values as
+        ``capacity[..., ~eye]``, gathered straight from the kernel's rows (no N x N matrix)."""
+        if self._cap_rows is None:
+            raise ValueError("this LinkMetrics was computed with keep_links=False: only c_avg, c_min and fitness exist")
+        if "links" not in self._cache:
+            rows = self._cap_rows.index_select(0, _pairs(self._n, self._cap_rows.device).offdiag_rows)
+            self._cache["links"] = rows.t().reshape(*self._batch, rows.shape[0])
+        return self._cache["links"]
+
+    @property
     def used(self) -> torch.Tensor:
         return self._matrix("used", self._used_rows) > 0.5
 
@@ -267,10 +279,12 @@ def _prepare(positions, nulls_deg, jammer, multi_jammer: bool, dtype, validate: 
 
 
 def _batch_last(x: torch.Tensor, batch: torch.Size, tail: tuple[int, ...]) -> torch.Tensor:
-    """[..., *tail] broadcast to batch -> contiguous [*tail, B]."""
+    """[..., *tail] broadcast to batch -> contiguous [*tail, B], in one strided copy from any layout."""
     b = math.prod(batch)
-    x = x.expand(*batch, *tail).reshape(b, *tail)
-    return x.permute(*range(1, len(tail) + 1), 0).contiguous()
+    nb, nt = len(batch), len(tail)
+    out = torch.empty(*tail, *batch, dtype=x.dtype, device=x.device)
+    out.copy_(x.expand(*batch, *tail).permute(*range(nb, nb + nt), *range(nb)))
+    return out.view(*tail, b)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -280,6 +294,12 @@ def _batch_last(x: torch.Tensor, batch: torch.Size, tail: tuple[int, ...]) -> to
 # and row r + P is link b -> a. Distances, path loss and bearings are computed once per unordered
 # pair, and the UAV-to-UAV received power is symmetric (the same two antenna gains and the same
 # distance), so only the interference term differs between the two directions.
+#
+# The kernel works on Python lists of 1-D batch rows (one tensor [B] per UAV, per pair, per
+# link), unrolled over the N UAVs at trace time. Every operation is then elementwise over the
+# batch: in eager mode each is one contiguous vectorised pass, and under ``torch.compile`` the
+# whole kernel fuses into a single loop over B that keeps every intermediate in registers (no
+# gathers, concatenations or [rows, B] temporaries for the compiler to materialise).
 
 _DB_TO_LN = math.log(10.0) / 10.0  # 10^(x/10) = exp(x * _DB_TO_LN)
 
@@ -292,8 +312,8 @@ class _PairIndex:
     src: torch.Tensor  # [2P] transmitter of each directed row
     dst: torch.Tensor  # [2P] receiver of each directed row
     flat: torch.Tensor  # [2P] src * N + dst
-    #: Floyd-Warshall on the link rows: (row i->j, row i->k, row k->j) for every k and i, j != k
-    relax: tuple[tuple[int, int, int], ...]
+    #: for each off-diagonal entry of the N x N matrix in row-major order, its directed row
+    offdiag_rows: torch.Tensor  # [2P]
 
 
 _PAIR_CACHE: dict[tuple[int, str], _PairIndex] = {}
@@ -304,98 +324,115 @@ def _pairs(n: int, device: torch.device) -> _PairIndex:
     if key not in _PAIR_CACHE:
         a, b = torch.triu_indices(n, n, offset=1)
         src, dst = torch.cat([a, b]), torch.cat([b, a])
-        row_of = {(i, j): r for r, (i, j) in enumerate(zip(src.tolist(), dst.tolist()))}
-        relax = tuple(
-            (row_of[(i, j)], row_of[(i, k)], row_of[(k, j)]) for k in range(n) for (i, j) in row_of if k not in (i, j)
-        )
+        flat = src * n + dst
+        offdiag = torch.argsort(flat)  # row-major (i, j) order of the directed rows
         to = dict(device=device)
-        _PAIR_CACHE[key] = _PairIndex(n, a.to(**to), b.to(**to), src.to(**to), dst.to(**to), (src * n + dst).to(**to), relax)
+        _PAIR_CACHE[key] = _PairIndex(n, a.to(**to), b.to(**to), src.to(**to), dst.to(**to), flat.to(**to),
+                                      offdiag.to(**to))
     return _PAIR_CACHE[key]
 
 
-def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, idx: _PairIndex | None = None,
-            keep_links: bool = True):
+def _pair_list(n: int) -> tuple[tuple[int, int], ...]:
+    """The unordered pairs (a, b), a < b, in the row order of :func:`_pairs` (and of the
+    collision checks' pair rows), as Python ints: no device round trip."""
+    return tuple((a, b) for a in range(n) for b in range(a + 1, n))
+
+
+def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True):
     """x, y, th: [N, B] (th None: nulls at the single jammer); jx, jy: [J, B]; shadow_uav
     [2P, B] / shadow_jam [J, N, B] or None.
 
-    Returns capacity rows [2P, B], used rows [2P, B] (bool), interference_dbm [N, B], and
-    c_avg, c_min, fitness [B].
+    Returns capacity rows [2P, B], used rows [2P, B] (0/1 floats), interference_dbm [N, B], and
+    c_avg, c_min, fitness [B] (the first three None with ``keep_links=False``).
     """
-    n = x.shape[0]
-    idx = _pairs(n, x.device) if idx is None else idx  # passed in by callers that compile the kernel
-    n_pairs = idx.a.numel()
+    n, n_jam = x.shape[0], jx.shape[0]
+    pairs = _pair_list(n)
+    n_pairs = len(pairs)
     uav_pat, jam_pat = cfg.uav_antenna, cfg.jammer_antenna
     ten_n = 10.0 * cfg.pl_exponent
     pl0 = cfg.pl_d0_db - ten_n * math.log10(cfg.d0_m)
     d0_sq = cfg.d0_m * cfg.d0_m
     friis = -cfg.friis_db - 20.0 * math.log10(cfg.wavelength_m)
-
-    # ---- bearings jammer k -> UAV j (first: "nulls at the jammer" reuses them)
-    ex = x.unsqueeze(0) - jx.unsqueeze(1)  # [J, N, B], jammer -> UAV
-    ey = y.unsqueeze(0) - jy.unsqueeze(1)
-    psi = torch.atan2(ey, ex).mul_(_RAD2DEG)  # bearing jammer -> UAV
-    log_dj = ex.mul_(ex).add_(ey.mul_(ey)).clamp_min_(d0_sq).log10_()
-    if th is None:  # every null points at the (single) jammer: the reverse bearing
-        th = psi[0] + 180.0
-    rx_jam = uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, th.unsqueeze(0)))  # UAV toward the jammer
-    if isinstance(jam_pat, OmniPattern):
-        rx_jam = rx_jam + jam_pat.gain  # isotropic: no main-lobe geometry needed
-    else:
-        lobe = torch.atan2(y.mean(0) - jy, x.mean(0) - jx).mul_(_RAD2DEG)  # [J, B], toward the centroid
-        rx_jam = rx_jam + jam_pat.gain_db(wrapped_angle_deg(psi, lobe.unsqueeze(1)))
-
-    # ---- UAV <-> UAV, once per unordered pair (in-place ops on fresh temporaries: fewer allocations)
-    dx = x.index_select(0, idx.b).sub_(x.index_select(0, idx.a))  # [P, B], direction a -> b
-    dy = y.index_select(0, idx.b).sub_(y.index_select(0, idx.a))
-    phi = torch.atan2(dy, dx).mul_(_RAD2DEG)
-    log_d = dx.mul_(dx).add_(dy.mul_(dy)).clamp_min_(d0_sq).log10_()  # log10(d^2), d clamped to >= d0
-    # G(a toward b; theta_a) in rows < P, G(b toward a; theta_b) in rows >= P
-    gain = uav_pat.gain_db(wrapped_angle_deg(torch.cat([phi, phi + 180.0]), th.index_select(0, idx.src)))
-    slope = 0.5 * (20.0 - ten_n if cfg.released_friis else -ten_n)  # per log10(d^2)
+    slope = 0.5 * (20.0 - ten_n if cfg.released_friis else -ten_n)  # dB per log10(d^2)
     const = cfg.uav_power_dbm - pl0 + (friis if cfg.released_friis else 0.0)
-    signal = log_d.mul_(slope).add_(const).add_(gain[:n_pairs]).add_(gain[n_pairs:])  # [P, B] dBm, symmetric
-    signal = torch.cat([signal, signal])  # [2P, B]
-    if shadow_uav is not None:
-        signal.sub_(shadow_uav)
-
-    # ---- interference (jammer power received, plus noise) and capacities
     jconst = cfg.jammer_power_dbm - pl0 + (friis if cfg.released_friis else 0.0)
-    rx_jam = rx_jam.add_(log_dj.mul_(slope)).add_(jconst)
-    if shadow_jam is not None:
-        rx_jam = rx_jam - shadow_jam
-    if rx_jam.shape[0] == 1:
-        interf_dbm = rx_jam[0]
-    else:  # several jammers: powers add in mW
-        interf_dbm = torch.log10(torch.exp(rx_jam * _DB_TO_LN).sum(dim=0)).mul_(10.0)
-    if cfg.truncate_interference:
-        interf_dbm = torch.trunc(interf_dbm)
-    in_db = torch.exp(interf_dbm * _DB_TO_LN).add_(cfg.noise_mw()).log10_().mul_(10.0)  # interference + noise
-    rows_in = idx.dst if cfg.interference_at == "receiver" else idx.src
+    xs, ys, jxs, jys = x.unbind(0), y.unbind(0), jx.unbind(0), jy.unbind(0)
+    ths = None if th is None else th.unbind(0)
+
+    # ---- jammer k -> UAV j: bearing, path loss, both antenna gains; the nulls at the jammer when th is None
+    omni = isinstance(jam_pat, OmniPattern)
+    if not omni:  # each jammer's main lobe points at the swarm's centroid
+        cx, cy = sum(xs) / n, sum(ys) / n
+        lobes = [torch.atan2(cy - jys[k], cx - jxs[k]) * _RAD2DEG for k in range(n_jam)]
+    nulls, interf = [], []
+    for j in range(n):
+        rx = []
+        for k in range(n_jam):
+            ex, ey = xs[j] - jxs[k], ys[j] - jys[k]  # jammer -> UAV
+            psi = torch.atan2(ey, ex) * _RAD2DEG
+            if ths is None and k == 0:
+                nulls.append(psi + 180.0)  # the reverse bearing: UAV -> jammer
+            null_j = nulls[j] if ths is None else ths[j]
+            g = uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, null_j))
+            g = g + (jam_pat.gain if omni else jam_pat.gain_db(wrapped_angle_deg(psi, lobes[k])))
+            p = torch.log10(torch.clamp_min(ex * ex + ey * ey, d0_sq)) * slope + jconst + g
+            if shadow_jam is not None:
+                p = p - shadow_jam[k, j]
+            rx.append(p)
+        i_dbm = rx[0] if n_jam == 1 else torch.log10(sum(torch.exp(p * _DB_TO_LN) for p in rx)) * 10.0  # mW sum
+        if cfg.truncate_interference:
+            i_dbm = torch.trunc(i_dbm)
+        interf.append(i_dbm)
+    ths = nulls if ths is None else ths
+    # interference + noise, in dB, as received by UAV j
+    in_db = [torch.log10(torch.exp(i * _DB_TO_LN) + cfg.noise_mw()) * 10.0 for i in interf]
+    at_rx = cfg.interference_at == "receiver"
+
+    # ---- UAV <-> UAV: one received power per unordered pair (symmetric), two capacities
     # log2(1 + 10^(s/10)) = softplus(s ln10 / 10) / ln2: one fused op, exact for large SINR too
-    sinr = signal.sub_(in_db.index_select(0, rows_in)).mul_(_DB_TO_LN)
-    cap = torch.nn.functional.softplus(sinr, threshold=30.0).mul_(cfg.bandwidth_hz / _LN2)  # [2P, B]
+    to_bps = cfg.bandwidth_hz / _LN2
+    cap: dict[tuple[int, int], torch.Tensor] = {}
+    for r, (a, b) in enumerate(pairs):
+        dx, dy = xs[b] - xs[a], ys[b] - ys[a]  # a -> b
+        phi = torch.atan2(dy, dx) * _RAD2DEG
+        s = torch.log10(torch.clamp_min(dx * dx + dy * dy, d0_sq)) * slope + const
+        s = s + uav_pat.gain_db(wrapped_angle_deg(phi, ths[a])) + uav_pat.gain_db(wrapped_angle_deg(phi + 180.0, ths[b]))
+        for row, (i, j) in ((r, (a, b)), (r + n_pairs, (b, a))):
+            sig = s if shadow_uav is None else s - shadow_uav[row]
+            noise_in = in_db[j] if at_rx else in_db[i]
+            cap[(i, j)] = torch.nn.functional.softplus((sig - noise_in) * _DB_TO_LN, threshold=30.0) * to_bps
+    order = [(a, b) for a, b in pairs] + [(b, a) for a, b in pairs]
 
     # ---- counted links
-    if routed:
-        w_rows = torch.reciprocal(cap)
-        dist = w_rows.clone()
-        rows = dist.unbind(0)  # views: in-place row updates, no allocation (much faster than gathers)
-        tmp = torch.empty_like(rows[0])
-        for ij, ik, kj in idx.relax:  # Floyd-Warshall: relax i -> j through k; rows i->k, k->j are final in step k
-            torch.minimum(rows[ij], torch.add(rows[ik], rows[kj], out=tmp), out=rows[ij])
-        # the direct edge is a shortest path (dist <= w always holds, so >= means ==)
-        on_path = torch.ge(dist, w_rows).to(cap.dtype)
-        used_half = torch.maximum(on_path[:n_pairs], on_path[n_pairs:])  # an edge and its reverse
-        used = torch.cat([used_half, used_half])  # 0/1 floats: bool ops and where are slow on CPU
-        c_avg = (cap * used).sum(dim=0).div_(used_half.sum(dim=0).mul_(2.0))
-        c_min = (1.0 - used).mul_(torch.finfo(cap.dtype).max).add_(cap).amin(dim=0)
+    if routed:  # Floyd-Warshall on weights 1/C; an edge is on a shortest path iff the direct edge is one
+        w = {key: torch.reciprocal(c) for key, c in cap.items()}
+        dist = dict(w)
+        for k in range(n):
+            for i, j in order:
+                if k != i and k != j:
+                    dist[(i, j)] = torch.minimum(dist[(i, j)], dist[(i, k)] + dist[(k, j)])
+        # dist <= w always holds, so >= means ==; an edge counts with its reverse (0/1 floats: bool ops are slow on CPU)
+        used_pair = [torch.maximum(torch.ge(dist[(a, b)], w[(a, b)]).to(x.dtype), torch.ge(dist[(b, a)], w[(b, a)]).to(x.dtype))
+                     for a, b in pairs]
+        big = torch.finfo(x.dtype).max
+        total = sum(u * (cap[(a, b)] + cap[(b, a)]) for u, (a, b) in zip(used_pair, pairs))
+        c_avg = total / (sum(used_pair) * 2.0)
+        c_min = None
+        for u, (a, b) in zip(used_pair, pairs):
+            m = torch.minimum(cap[(a, b)], cap[(b, a)]) + (1.0 - u) * big
+            c_min = m if c_min is None else torch.minimum(c_min, m)
     else:
-        used = torch.ones_like(cap)
-        c_avg = cap.mean(dim=0)
-        c_min = cap.amin(dim=0)
+        used_pair = None
+        c_avg = sum(cap.values()) / (2 * n_pairs)
+        c_min = None
+        for c in cap.values():
+            c_min = c if c_min is None else torch.minimum(c_min, c)
+    fitness = _fitness(c_avg, c_min, cfg)
     if not keep_links:  # nothing per link leaves the kernel (a compiled graph then never writes them out)
-        return None, None, None, c_avg, c_min, _fitness(c_avg, c_min, cfg)
-    return cap, used, interf_dbm, c_avg, c_min, _fitness(c_avg, c_min, cfg)
+        return None, None, None, c_avg, c_min, fitness
+    cap_rows = torch.stack([cap[key] for key in order])
+    used_rows = torch.ones_like(cap_rows) if used_pair is None else torch.stack(used_pair + used_pair)
+    return cap_rows, used_rows, torch.stack(interf), c_avg, c_min, fitness
 
 
 def _rows_to_matrix(rows: torch.Tensor, n: int) -> torch.Tensor:
@@ -525,11 +562,9 @@ def link_metrics(
         shadow_uav = _batch_last(s_u, batch, (n, n)).reshape(n * n, -1)[_pairs(n, device).flat]
         shadow_jam = _batch_last(s_j, batch, (n_jam, n))
 
-    x = _batch_last(pos[..., 0], batch, (n,))
-    y = _batch_last(pos[..., 1], batch, (n,))
+    x, y = _batch_last(pos.transpose(-1, -2), batch, (2, n)).unbind(0)  # [N, B] each
     th = None if nul is None else _batch_last(nul, batch, (n,))
-    jx = _batch_last(jam[..., 0], batch, (n_jam,))
-    jy = _batch_last(jam[..., 1], batch, (n_jam,))
+    jx, jy = _batch_last(jam.transpose(-1, -2), batch, (2, n_jam)).unbind(0)
     b = x.shape[-1]
     routed = links == "routed"
 
@@ -544,7 +579,7 @@ def link_metrics(
         if pad > width:  # compiled: pad to a few fixed widths, one graph per width rather than per batch size
             args = [None if a is None else torch.cat([a, a[..., :1].expand(*a.shape[:-1], pad - width)], -1)
                     for a in args]
-        part = kernel(*args[:5], cfg, routed, args[5], args[6], _pairs(n, device), keep_links)
+        part = kernel(*args[:5], cfg, routed, args[5], args[6], keep_links)
         if pad == width and b == width:  # one chunk, no padding: the kernel's tensors are the result
             parts = list(part)
             break
