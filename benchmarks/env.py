@@ -1,15 +1,20 @@
 """Environment and PPO throughput, and PPO's time to quality.
 
-    python benchmarks/env.py                  # env steps/s for 1 .. 65,536 envs, PPO steps/s at 4,096 envs
+    python benchmarks/env.py                  # env steps/s for 1 .. 65,536 envs (eager and compiled
+                                              # kernel), PPO steps/s at 4,096 envs
     python benchmarks/env.py --quality 600    # also: wall clock until the rule-2 policy reaches 90 % of
                                               # the GA's mean log10 fitness on the test set, 0 % collisions
-    python benchmarks/env.py --quick          # small sizes (CI smoke run)
+    python benchmarks/env.py --quick          # small sizes, eager only (CI smoke run)
 
 Epoch mode: one step = one decision of one swarm, scoring its 6-timeslot plan (plus the next
-episode's observation). PPO steps/s counts environment steps per second of wall clock with
-learning included. The time-to-quality run warm-starts PPO by behaviour cloning on the full
-discrete data set when it exists at ``artifacts/datasets/discrete_rule2_standard.npz`` (else the
-shipped small set) and evaluates the deterministic policy on the continuous test set (the
+episode's reset and observation), through rsl-rl's ``VecEnv.step``. "compiled" runs the radio
+kernel through ``torch.compile`` (``uavswarm.radio.set_compile``; the first call per batch width
+compiles for several seconds, excluded from the timing). The simple reference is the same step
+written per environment in plain Python (``benchmarks/reference.epoch_env_step``), timed in the
+same run. PPO steps/s counts environment steps per second of wall clock with learning included,
+at the default ``PPOConfig``. The time-to-quality run warm-starts PPO by behaviour cloning on the
+full discrete data set when it exists at ``artifacts/datasets/discrete_rule2_standard.npz`` (else
+the shipped small set) and evaluates the deterministic policy on the continuous test set (the
 authors' 100 inputs x 24 orderings) every few iterations. Prints a table, then one JSON line.
 """
 
@@ -29,7 +34,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 os.environ.setdefault("WANDB_MODE", "disabled")
 
+from benchmarks import reference  # noqa: E402
 from uavswarm import datasets as ds  # noqa: E402
+from uavswarm import radio  # noqa: E402
 from uavswarm.env import EnvConfig, RslRlVecEnv  # noqa: E402
 from uavswarm.metrics import plan_metrics  # noqa: E402
 from uavswarm.rl import PPOConfig, bc_targets, behaviour_clone, check_warm_start, make_runner, policy_finals  # noqa: E402
@@ -39,9 +46,12 @@ from uavswarm.scenarios import EpochProblem  # noqa: E402
 def env_rate(n_envs: int, device: str, repeats: int = 5) -> float:
     env = RslRlVecEnv(EnvConfig(num_envs=n_envs, device=device))
     a = torch.rand(n_envs, env.num_actions, device=device) * 2 - 1
+    env.step(a)  # warm-up (and, compiled, the compilation)
     env.step(a)
     best = float("inf")
     for _ in range(repeats):
+        if device == "cuda":
+            torch.cuda.synchronize()
         t0 = time.perf_counter()
         env.step(a)
         if device == "cuda":
@@ -50,9 +60,24 @@ def env_rate(n_envs: int, device: str, repeats: int = 5) -> float:
     return n_envs / best
 
 
-def ppo_rate(n_envs: int, device: str, iterations: int) -> float:
+def reference_rate(n_envs: int = 100, seed: int = 0) -> float:
+    """Steps/s of the per-environment Python step (same work: 6 timeslots, reset, observation)."""
+    import random
+
+    rng = random.Random(seed)
+    cfg = radio.RadioConfig.preset("standard")
+    starts = [[(10.0, 10.0), (10.0, 50.0), (50.0, 10.0), (50.0, 50.0)] for _ in range(n_envs)]
+    jams = [(rng.uniform(0, 120), 500.0) for _ in range(n_envs)]
+    acts = [[rng.uniform(-1, 1) for _ in range(8)] for _ in range(n_envs)]
+    t0 = time.perf_counter()
+    for i in range(n_envs):
+        _, starts[i], jams[i], _ = reference.epoch_env_step(starts[i], jams[i], acts[i], cfg, rng)
+    return n_envs / (time.perf_counter() - t0)
+
+
+def ppo_rate(n_envs: int, device: str, iterations: int, cfg: PPOConfig | None = None) -> float:
     env = RslRlVecEnv(EnvConfig(num_envs=n_envs, device=device))
-    cfg = PPOConfig(logger="none", num_steps_per_env=4)
+    cfg = cfg or PPOConfig(logger="none")
     runner = make_runner(env, cfg)
     runner.learn(1)  # warm-up
     t0 = time.perf_counter()
@@ -60,7 +85,8 @@ def ppo_rate(n_envs: int, device: str, iterations: int) -> float:
     return iterations * cfg.num_steps_per_env * n_envs / (time.perf_counter() - t0)
 
 
-def time_to_quality(budget_s: float, device: str, n_envs: int = 4096, eval_every: int = 5) -> dict:
+def time_to_quality(budget_s: float, device: str, n_envs: int = 4096, eval_every: int = 5,
+                    cfg: PPOConfig | None = None) -> dict:
     rule = 2
     test = ds.load(os.path.join(ROOT, "assets", f"ga_continuous_rule{rule}.npz"))
     full = os.path.join(ROOT, "artifacts", "datasets", f"discrete_rule{rule}_standard.npz")
@@ -70,7 +96,7 @@ def time_to_quality(budget_s: float, device: str, n_envs: int = 4096, eval_every
     ga_log = float(np.log10(1 + np.asarray(test.fitness)).mean())
     goal = 0.9 * ga_log
     env_cfg = EnvConfig(num_envs=n_envs, rule=rule, device=device)
-    cfg = PPOConfig(logger="none", num_steps_per_env=4, learning_rate=3e-4, init_std=0.1)
+    cfg = cfg or PPOConfig(logger="none", init_std=0.1)
     t0 = time.perf_counter()
     env = RslRlVecEnv(env_cfg)
     runner = make_runner(env, cfg)
@@ -103,24 +129,33 @@ def main(argv=None) -> dict:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--quality", type=float, default=0.0, help="time-to-quality budget in seconds (0: skip)")
     ap.add_argument("--devices", default="auto")
+    ap.add_argument("--no-compile", action="store_true", help="skip the compiled-kernel rows")
     args = ap.parse_args(argv)
     devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else []) if args.devices == "auto" else args.devices.split(",")
     sizes = [1, 64, 1024] if args.quick else [1, 64, 1024, 4096, 16384, 65536]
+    kernels = ["eager"] if args.quick or args.no_compile else ["eager", "compiled"]
     machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}"
+    ref = reference_rate(30 if args.quick else 200)
     print(f"uavswarm environment (epoch mode, rule 2, 6 timeslots per step); machine: {machine}")
-    print(f"{'device':<8}{'envs':>8}{'env steps/s':>16}")
-    out = {"machine": machine, "env_steps_per_s": {}, "ppo_steps_per_s": {}}
+    print(f"per-environment Python reference: {ref:,.0f} steps/s")
+    print(f"{'device':<8}{'kernel':<10}{'envs':>8}{'env steps/s':>16}{'x reference':>14}")
+    out = {"machine": machine, "reference_steps_per_s": ref, "env_steps_per_s": {}, "ppo_steps_per_s": {}}
     for dev in devices:
         if dev == "cuda":
             out["gpu"] = torch.cuda.get_device_name()
-        for n in sizes:
-            r = env_rate(n, dev)
-            out["env_steps_per_s"][f"{dev}_{n}"] = r
-            print(f"{dev:<8}{n:>8}{r:>16,.0f}")
+        for kernel in kernels:
+            radio.set_compile(kernel == "compiled")
+            try:
+                for n in sizes:
+                    r = env_rate(n, dev)
+                    out["env_steps_per_s"][f"{dev}_{n}" if kernel == "eager" else f"{dev}_compiled_{n}"] = r
+                    print(f"{dev:<8}{kernel:<10}{n:>8}{r:>16,.0f}{r / ref:>14,.0f}", flush=True)
+            finally:
+                radio.set_compile(False)
         n_ppo = 256 if args.quick else 4096
         r = ppo_rate(n_ppo, dev, 2 if args.quick else 10)
         out["ppo_steps_per_s"][f"{dev}_{n_ppo}"] = r
-        print(f"{dev:<8}{n_ppo:>8}{r:>16,.0f}  PPO steps/s, learning included")
+        print(f"{dev:<8}{'eager':<10}{n_ppo:>8}{r:>16,.0f}  PPO steps/s, learning included", flush=True)
     if args.quality > 0:
         print(f"time to quality (rule 2, budget {args.quality:.0f} s):")
         q = time_to_quality(args.quality, devices[-1])

@@ -118,3 +118,52 @@ def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jamm
     c_avg = sum(vals) / len(vals)
     c_min = min(vals)
     return cap, used, c_avg, c_min, (c_avg ** cfg.alpha) * (c_min ** cfg.beta)
+
+
+# ----------------------------------------------------------------------------------------------
+# one epoch-mode environment step, per environment (the simple reference of benchmarks/env.py)
+
+
+def _separated(points, min_sep) -> bool:
+    return all(math.dist(p, q) >= min_sep for i, p in enumerate(points) for q in points[i + 1 :])
+
+
+def _closest_on_segments(p0, p1, q0, q1) -> float:
+    """Closest approach of two points moving linearly from (p0, q0) to (p1, q1)."""
+    rx0, ry0 = q0[0] - p0[0], q0[1] - p0[1]
+    vx, vy = (q1[0] - p1[0]) - rx0, (q1[1] - p1[1]) - ry0
+    vv = vx * vx + vy * vy
+    s = 0.0 if vv == 0 else min(1.0, max(0.0, -(rx0 * vx + ry0 * vy) / vv))
+    return math.hypot(rx0 + s * vx, ry0 + s * vy)
+
+
+def epoch_env_step(starts, jammer, action, cfg, rng, rule=2, timeslots=6, min_sep=20.0):
+    """One epoch-mode step of one environment, then its reset and next observation's link budget.
+
+    starts [(x, y)] * N in the start cell, action [2N] in [-1, 1] (finals in the target cell
+    60..120 x 0..60 m), nulls at the jammer at every timeslot, reward log10(1 + mean_t F_t), 0 on
+    a violation of the rule. ``rng``: a ``random.Random`` for the new start (exact rejection
+    sampling) and jammer. Returns (reward, new starts, new jammer, capacities of the new start).
+    """
+    n = len(starts)
+    finals = [(60.0 + (action[2 * i] + 1.0) * 30.0, (action[2 * i + 1] + 1.0) * 30.0) for i in range(n)]
+    total = 0.0
+    for t in range(timeslots):
+        u = t / (timeslots - 1)
+        pos = [(s[0] + u * (f[0] - s[0]), s[1] + u * (f[1] - s[1])) for s, f in zip(starts, finals)]
+        nulls = [bearing(p, jammer) for p in pos]
+        total += link_metrics(pos, nulls, jammer, cfg)[4]
+    feasible = True
+    if rule == 2:
+        feasible = _separated(finals, min_sep * (1 - 1e-6))
+    elif rule == 3:
+        feasible = all(_closest_on_segments(starts[i], finals[i], starts[j], finals[j]) >= min_sep * (1 - 1e-6)
+                       for i in range(n) for j in range(i + 1, n))
+    reward = math.log10(1.0 + total / timeslots) if feasible else 0.0
+    while True:
+        new = [(rng.uniform(0.0, 60.0), rng.uniform(0.0, 60.0)) for _ in range(n)]
+        if _separated(new, min_sep):
+            break
+    jam = (rng.uniform(0.0, 120.0), 500.0)
+    cap = link_metrics(new, [bearing(p, jam) for p in new], jam, cfg)[0]
+    return reward, new, jam, cap

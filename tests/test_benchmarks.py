@@ -48,4 +48,6 @@ def test_env_benchmark_quick_prints_a_json_line():
                          capture_output=True, text=True, timeout=600, check=True).stdout
     figures = json.loads(out.strip().splitlines()[-1])
     assert set(figures["env_steps_per_s"]) == {"cpu_1", "cpu_64", "cpu_1024"}
-    assert figures["ppo_steps_per_s"]["cpu_256"] > 0
+    assert figures["ppo_steps_per_s"]["cpu_256"] > 0 and figures["reference_steps_per_s"] > 0
+    # the batched environment beats the per-environment Python step once it has a batch
+    assert figures["env_steps_per_s"]["cpu_1024"] > 10 * figures["reference_steps_per_s"]

@@ -44,6 +44,30 @@ def test_reward_is_log10_one_plus_F_from_the_kernel():
             assert bool((~ok).any()) and torch.all(reward[~ok] == 0)  # a violation zeroes the reward
 
 
+def test_step_agrees_with_the_per_environment_python_reference():
+    """The batched step against benchmarks/reference.epoch_env_step (plain math, scalar loops,
+    Dijkstra routing): same reward for the same start, jammer and action under rules 1-3."""
+    import random
+
+    from benchmarks import reference
+
+    cfg = RadioConfig.preset("standard")
+    for rule in (1, 2, 3):
+        core = SwarmEnvCore(EnvConfig(num_envs=40, rule=rule, seed=10 + rule))
+        core.observations()
+        starts, jam = core.starts.double().tolist(), core.jammer.double().tolist()
+        a = torch.rand(40, 8, generator=torch.Generator().manual_seed(rule)) * 2 - 1
+        reward = core.step(a)[0]
+        rng = random.Random(0)
+        ref = [reference.epoch_env_step([tuple(p) for p in starts[i]], tuple(jam[i]), a[i].double().tolist(), cfg, rng,
+                                        rule=rule)[0] for i in range(40)]
+        ref = torch.tensor(ref, dtype=torch.float32)
+        assert torch.equal(reward == 0, ref == 0), rule  # the same plans violate the rule
+        assert torch.allclose(reward, ref, rtol=2e-5), rule
+        if rule > 1:
+            assert bool((ref == 0).any())
+
+
 def test_determinism_under_a_seed_and_fixed_scenarios():
     a = RslRlVecEnv(EnvConfig(num_envs=32, seed=7))
     b = RslRlVecEnv(EnvConfig(num_envs=32, seed=7))
@@ -139,3 +163,24 @@ def test_bad_actions_and_config():
         EnvConfig(mode="swarm")
     with pytest.raises(ValueError, match="collision rule must be 1, 2 or 3, got 0"):
         EnvConfig(rule=0)
+
+
+@pytest.mark.parametrize("rule", [2, 3])
+def test_safety_layer_executes_the_repaired_plan(rule):
+    """With the safety layer no executed plan violates the rule, and the reward is that of
+    geometry.repair_finals applied to the planned finals."""
+    from uavswarm.geometry import GeometryConfig, repair_finals
+
+    core = SwarmEnvCore(EnvConfig(num_envs=300, rule=rule, seed=5, safety_layer=True))
+    core.observations()
+    starts, jam = core.starts.clone(), core.jammer.clone()
+    a = torch.rand(300, 8, generator=torch.Generator().manual_seed(1)) * 2 - 1
+    reward, _, _, info = core.step(a)
+    assert not bool(info["violation"].any()) and bool((reward > 0).all())
+    raw = core.finals_from_action(a)
+    assert bool(check_collisions(interpolate(starts, raw), rule).violated.any())  # the raw plans do collide
+    fixed = repair_finals(starts, raw, rule, GeometryConfig().target_cell)
+    f = epoch_fitness(interpolate(starts, fixed), "jammer", jam, RadioConfig.preset("standard")).fitness
+    assert torch.allclose(reward, torch.log10(1 + f), rtol=1e-5)
+    with pytest.raises(ValueError, match="safety_layer"):
+        EnvConfig(mode="timeslot", safety_layer=True)

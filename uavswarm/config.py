@@ -157,10 +157,12 @@ def build_run_config(cfg: Mapping[str, Any]) -> RunConfig:
                                                 "device": "cuda" if device.startswith("cuda") else "cpu"}, f"algo({name})")
     elif name == "ppo":
         keys = {f.name for f in dataclasses.fields(PPOConfig)}
-        env_keys = {"num_envs", "bc", "bc_rows"}
+        env_keys = {"num_envs", "bc", "bc_rows", "safety_layer"}
         extra = sorted(set(algo) - keys - env_keys)
         if extra:
             raise ConfigError(f"algo(ppo): unknown key(s) {extra}; expected some of {sorted(keys | env_keys)}")
+        if not isinstance(algo.get("safety_layer", False), bool):
+            raise ConfigError(f"algo.safety_layer: expected true or false, got {algo['safety_layer']!r}")
         run.ppo = make_dataclass_from(PPOConfig, {k: v for k, v in algo.items() if k in keys}, "algo(ppo)")
     elif name == "random":
         extra = sorted(set(algo) - {"nulls"})

@@ -9,6 +9,9 @@ Modes (``EnvConfig.mode``):
 - ``epoch`` (as released): one decision per episode. Action: the N final positions in the
   target cell, normalised to [-1, 1]; the plan is the linear blend over the 6 timeslots with
   the nulls at the jammer; reward log10(1 + F) of the epoch, 0 on a violation of the rule.
+  With ``safety_layer=True`` (rules 2-3) the planned finals pass through
+  :func:`uavswarm.geometry.repair_finals` first, so no executed plan violates the rule (the
+  starts are drawn 20 m apart, which makes the repair always succeed).
 - ``timeslot`` (closed loop): one step per timeslot. Action: a displacement per UAV in
   [-1, 1]^2 times the speed limit's step (44.6 m; the vector is clipped to that length),
   optionally the null directions too (``control_nulls``); reward log10(1 + F_t) at the new
@@ -43,7 +46,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from .geometry import GeometryConfig, check_collisions, check_rule
+from .geometry import GeometryConfig, check_collisions, check_rule, repair_finals
 from .radio import RadioConfig, link_metrics, nulls_toward
 from .scenarios import EpochProblem, score_finals
 
@@ -70,6 +73,9 @@ class EnvConfig:
     start_min_separation: float = 20.0
     epochs_per_episode: int = 1
     control_nulls: bool = False
+    #: epoch mode, rules 2-3: execute every plan through ``geometry.repair_finals`` (the safety
+    #: layer the evaluation's "+repair" rows apply), so the policy learns inside it
+    safety_layer: bool = False
     seed: int = 0
     device: str = "cpu"
 
@@ -82,6 +88,8 @@ class EnvConfig:
             raise ValueError(f"EnvConfig.num_envs must be an int >= 1, got {self.num_envs!r}")
         if not (isinstance(self.epochs_per_episode, int) and self.epochs_per_episode >= 1):
             raise ValueError(f"EnvConfig.epochs_per_episode must be an int >= 1, got {self.epochs_per_episode!r}")
+        if self.safety_layer and self.mode != "epoch":
+            raise ValueError("safety_layer=True needs mode='epoch' (it repairs whole-epoch plans)")
         if self.control_nulls and self.mode != "timeslot":
             raise ValueError("control_nulls=True needs mode='timeslot' (the epoch mode points the nulls at the jammer)")
 
@@ -229,6 +237,10 @@ class SwarmEnvCore:
 
     def _step_epoch(self, actions):
         finals = self.finals_from_action(actions)
+        if self.cfg.safety_layer and self.cfg.rule > 1:
+            finals = repair_finals(self.starts, finals, self.cfg.rule, self.geometry.target_cell,
+                                   self.radio.min_separation_m, timeslots=self.geometry.timeslots,
+                                   continuous=self.cfg.continuous_rule3)
         prob = EpochProblem(self.starts, self.jammer, self.cfg.rule, self.radio, self.geometry,
                             continuous_rule3=self.cfg.continuous_rule3, links=self.cfg.links)
         sc = score_finals(prob, finals, first=self._first)

@@ -220,7 +220,8 @@ def _train_ppo(run: RunConfig, run_dir: str, log, small: bool, rule: int | None 
         if not device.startswith("cuda"):
             raise ValueError(f"multi-GPU PPO (WORLD_SIZE={world}) needs device=cuda, got device={device!r}")
         device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"
-    env_cfg = EnvConfig(num_envs=n_envs, rule=rule, radio=run.radio.name, device=device, seed=run.seed + rank)
+    env_cfg = EnvConfig(num_envs=n_envs, rule=rule, radio=run.radio.name, device=device, seed=run.seed + rank,
+                        safety_layer=bool(p.get("safety_layer", False)))
     bc = training_set(run, rule, log, small=small or None) if p.get("bc", True) else None
     log_dir = os.path.join(run_dir, f"ppo_rule{rule}") if rank == 0 else None  # rank 0 logs and saves
     res = train_ppo(env_cfg, ppo, bc_data=bc, log_dir=log_dir, bc_rows=int(p.get("bc_rows", 300_000)),
