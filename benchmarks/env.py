@@ -21,6 +21,8 @@ authors' 100 inputs x 24 orderings) every few iterations. Prints a table, then o
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import os
 import platform
@@ -75,10 +77,16 @@ def reference_rate(n_envs: int = 100, seed: int = 0) -> float:
     return n_envs / (time.perf_counter() - t0)
 
 
+def quiet_runner(env, cfg):
+    """rsl-rl's runner, without its printout of the networks (it would split the table)."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        return make_runner(env, cfg)
+
+
 def ppo_rate(n_envs: int, device: str, iterations: int, cfg: PPOConfig | None = None) -> float:
     env = RslRlVecEnv(EnvConfig(num_envs=n_envs, device=device))
     cfg = cfg or PPOConfig(logger="none")
-    runner = make_runner(env, cfg)
+    runner = quiet_runner(env, cfg)
     runner.learn(1)  # warm-up
     t0 = time.perf_counter()
     runner.learn(iterations)
@@ -99,7 +107,7 @@ def time_to_quality(budget_s: float, device: str, n_envs: int = 4096, eval_every
     cfg = cfg or PPOConfig(logger="none", init_std=0.1)
     t0 = time.perf_counter()
     env = RslRlVecEnv(env_cfg)
-    runner = make_runner(env, cfg)
+    runner = quiet_runner(env, cfg)
     obs, actions = bc_targets(train, env.core, max_rows=300_000)
     losses = behaviour_clone(runner.alg.actor, obs, actions, epochs=cfg.bc_epochs, lr=cfg.bc_lr, batch=cfg.bc_batch)
     check_warm_start(runner, obs, actions, losses[-1])
@@ -143,6 +151,9 @@ def main(argv=None) -> dict:
     for dev in devices:
         if dev == "cuda":
             out["gpu"] = torch.cuda.get_device_name()
+        n_ppo = 256 if args.quick else 4096
+        # eager rows, eager PPO and time to quality first (measured here: eager PPO run after the
+        # compiled rows in the same process was about 20 % slower)
         for kernel in kernels:
             radio.set_compile(kernel == "compiled")
             try:
@@ -150,17 +161,16 @@ def main(argv=None) -> dict:
                     r = env_rate(n, dev)
                     out["env_steps_per_s"][f"{dev}_{n}" if kernel == "eager" else f"{dev}_compiled_{n}"] = r
                     print(f"{dev:<8}{kernel:<10}{n:>8}{r:>16,.0f}{r / ref:>14,.0f}", flush=True)
+                r = ppo_rate(n_ppo, dev, 2 if args.quick else 10)
+                out["ppo_steps_per_s"][f"{dev}_{n_ppo}" if kernel == "eager" else f"{dev}_compiled_{n_ppo}"] = r
+                print(f"{dev:<8}{kernel:<10}{n_ppo:>8}{r:>16,.0f}  PPO steps/s, learning included", flush=True)
+                if kernel == "eager" and args.quality > 0 and dev == devices[-1]:
+                    print(f"time to quality (rule 2, budget {args.quality:.0f} s):")
+                    q = time_to_quality(args.quality, dev)
+                    out["time_to_quality"] = q
+                    print(f"reached: {q['reached_s']:.1f} s" if q["reached_s"] else f"not reached within {args.quality:.0f} s")
             finally:
                 radio.set_compile(False)
-        n_ppo = 256 if args.quick else 4096
-        r = ppo_rate(n_ppo, dev, 2 if args.quick else 10)
-        out["ppo_steps_per_s"][f"{dev}_{n_ppo}"] = r
-        print(f"{dev:<8}{'eager':<10}{n_ppo:>8}{r:>16,.0f}  PPO steps/s, learning included", flush=True)
-    if args.quality > 0:
-        print(f"time to quality (rule 2, budget {args.quality:.0f} s):")
-        q = time_to_quality(args.quality, devices[-1])
-        out["time_to_quality"] = q
-        print(f"reached: {q['reached_s']:.1f} s" if q["reached_s"] else f"not reached within {args.quality:.0f} s")
     print(json.dumps(out))
     return out
 

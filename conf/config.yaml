@@ -10,6 +10,7 @@ rule: 2            # collision rule: 1, 2 or 3 (an int key, not a config group)
 seed: 0
 device: cpu        # cpu | cuda | cuda:k
 dtype: float32     # float32 | float64
+compile: false     # radio kernel through torch.compile: ~2x kernel and env throughput, after seconds of compiling
 out_dir: results   # where evaluate.py writes its tables, samples and figures
 artifacts_dir: artifacts   # data sets, models and policies that evaluate.py finds
 dataset: full      # full: the 305,760-row GA data sets (generated when missing); small: the shipped ones

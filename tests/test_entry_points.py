@@ -45,7 +45,9 @@ def test_every_algo_and_scenario_composes_with_every_rule():
     (["dtype=float16"], "dtype: expected one of"),
     (["radio.preset=paper"], "unknown radio preset 'paper'"),
     (["eval.rules=[1,5]"], "eval.rules: collision rule must be 1, 2 or 3, got 5"),
-    (["algo=ppo", "algo.safety_layer=maybe"], "algo.safety_layer: expected true or false, got 'maybe'"),
+    (["algo=ppo", "algo.safety_rules=[2,4]"], "algo.safety_rules: expected a list of collision rules"),
+    (["compile=sometimes"], "compile: expected true or false, got 'sometimes'"),
+    (["algo=ppo", "algo.safety_rules=yes"], "algo.safety_rules: expected a list of collision rules"),
 ])
 def test_bad_values_fail_with_a_message_naming_them(overrides, match):
     with pytest.raises(ConfigError, match=match):

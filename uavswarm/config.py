@@ -64,6 +64,8 @@ class RunConfig:
     out_dir: str
     artifacts_dir: str
     dataset: str = "full"
+    #: run the radio kernel through torch.compile (radio.set_compile) for the whole job
+    compile: bool = False
     eval: dict = field(default_factory=dict)
     ga: GAConfig = field(default_factory=GAConfig)
     sl: SLConfig | None = None
@@ -129,6 +131,9 @@ def build_run_config(cfg: Mapping[str, Any]) -> RunConfig:
         out_dir=str(cfg.get("out_dir", "results")), artifacts_dir=str(cfg.get("artifacts_dir", "artifacts")),
         dataset=str(cfg.get("dataset", "full")), eval=dict(cfg.get("eval") or {}),
     )
+    run.compile = cfg.get("compile", False)
+    if not isinstance(run.compile, bool):
+        raise ConfigError(f"compile: expected true or false, got {run.compile!r}")
     if run.dataset not in ("full", "small"):
         raise ConfigError(f"dataset: expected 'full' or 'small', got {run.dataset!r}")
     eval_keys = {"rules", "algorithms", "repair", "test_inputs", "max_inputs", "small_ppo_iterations", "small_ppo_envs",
@@ -157,12 +162,13 @@ def build_run_config(cfg: Mapping[str, Any]) -> RunConfig:
                                                 "device": "cuda" if device.startswith("cuda") else "cpu"}, f"algo({name})")
     elif name == "ppo":
         keys = {f.name for f in dataclasses.fields(PPOConfig)}
-        env_keys = {"num_envs", "bc", "bc_rows", "safety_layer"}
+        env_keys = {"num_envs", "bc", "bc_rows", "safety_rules"}
         extra = sorted(set(algo) - keys - env_keys)
         if extra:
             raise ConfigError(f"algo(ppo): unknown key(s) {extra}; expected some of {sorted(keys | env_keys)}")
-        if not isinstance(algo.get("safety_layer", False), bool):
-            raise ConfigError(f"algo.safety_layer: expected true or false, got {algo['safety_layer']!r}")
+        rules = algo.get("safety_rules", [3])
+        if not (isinstance(rules, (list, tuple)) and all(isinstance(r, int) and r in (1, 2, 3) for r in rules)):
+            raise ConfigError(f"algo.safety_rules: expected a list of collision rules (1, 2, 3), got {rules!r}")
         run.ppo = make_dataclass_from(PPOConfig, {k: v for k, v in algo.items() if k in keys}, "algo(ppo)")
     elif name == "random":
         extra = sorted(set(algo) - {"nulls"})

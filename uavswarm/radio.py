@@ -470,6 +470,13 @@ def compile_enabled() -> bool:
 
 def _compiled_kernel():
     if _COMPILE["fn"] is None:
+        # one graph per (chunk width, keep_links, nulls given or at the jammer, config): more than
+        # dynamo's default of 8 recompilations, after which it would silently fall back to eager
+        import torch._dynamo
+
+        for key in ("recompile_limit", "cache_size_limit"):  # the name changed across torch versions
+            if hasattr(torch._dynamo.config, key):
+                setattr(torch._dynamo.config, key, max(getattr(torch._dynamo.config, key), 64))
         _COMPILE["fn"] = torch.compile(_kernel, dynamic=False)
     return _COMPILE["fn"]
 

@@ -42,8 +42,10 @@ class PPOConfig:
     activation: str = "elu"
     init_std: float = 0.3
     learning_rate: float = 3e-4
-    num_learning_epochs: int = 5
-    num_mini_batches: int = 4
+    #: 4 epochs x 2 mini-batches (rsl-rl's default is 5 x 4): the same time to quality in fewer
+    #: gradient steps, ~1.4x the PPO steps/s on 2 CPU cores (benchmarks/env.py)
+    num_learning_epochs: int = 4
+    num_mini_batches: int = 2
     clip_param: float = 0.2
     entropy_coef: float = 0.0
     gamma: float = 0.99

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 
 from . import datasets as ds
+from . import radio
 from .config import RunConfig
 from .env import EnvConfig
 from .geometry import GeometryConfig, interpolate, repair_finals
@@ -111,6 +112,7 @@ def train(run: RunConfig, run_dir: str, log: Callable = print) -> dict:
     """Train / run the configured algorithm; returns a summary (also written to run_dir)."""
     os.makedirs(run_dir, exist_ok=True)
     t0 = time.perf_counter()
+    radio.set_compile(run.compile)
     if run.algo == "ga":
         out = _train_ga(run, run_dir, log)
     elif run.algo in ("knn", "rf", "xgb"):
@@ -221,7 +223,7 @@ def _train_ppo(run: RunConfig, run_dir: str, log, small: bool, rule: int | None 
             raise ValueError(f"multi-GPU PPO (WORLD_SIZE={world}) needs device=cuda, got device={device!r}")
         device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"
     env_cfg = EnvConfig(num_envs=n_envs, rule=rule, radio=run.radio.name, device=device, seed=run.seed + rank,
-                        safety_layer=bool(p.get("safety_layer", False)))
+                        safety_layer=rule in list(p.get("safety_rules", [3])))
     bc = training_set(run, rule, log, small=small or None) if p.get("bc", True) else None
     log_dir = os.path.join(run_dir, f"ppo_rule{rule}") if rank == 0 else None  # rank 0 logs and saves
     res = train_ppo(env_cfg, ppo, bc_data=bc, log_dir=log_dir, bc_rows=int(p.get("bc_rows", 300_000)),
@@ -287,6 +289,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     from . import plots
     from .rl import policy_finals
 
+    radio.set_compile(run.compile)
     out_dir = run.out_dir
     os.makedirs(out_dir, exist_ok=True)
     rules = list(run.eval.get("rules", [1, 2, 3]))

@@ -3,7 +3,7 @@ num_envs: 4096
 bc: true             # behaviour-cloning warm start on the GA data set
 bc_rows: 300000
 bc_epochs: 30
-safety_layer: false  # rules 2-3: learn with every plan executed through the collision repair
+safety_rules: [3]    # rules on which PPO learns with every plan executed through the collision repair
 iterations_fixed: 50   # phase 1: fixed start and jammer
 iterations_random: 200 # phase 2: random starts and jammers
 num_steps_per_env: 4
