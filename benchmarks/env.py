@@ -156,13 +156,14 @@ def main(argv=None) -> dict:
         # compiled rows in the same process was about 20 % slower)
         for kernel in kernels:
             radio.set_compile(kernel == "compiled")
+            key = (lambda n: f"{dev}_{n}") if kernel == "eager" else (lambda n: f"{dev}_compiled_{n}")
             try:
                 for n in sizes:
                     r = env_rate(n, dev)
-                    out["env_steps_per_s"][f"{dev}_{n}" if kernel == "eager" else f"{dev}_compiled_{n}"] = r
+                    out["env_steps_per_s"][key(n)] = r
                     print(f"{dev:<8}{kernel:<10}{n:>8}{r:>16,.0f}{r / ref:>14,.0f}", flush=True)
                 r = ppo_rate(n_ppo, dev, 2 if args.quick else 10)
-                out["ppo_steps_per_s"][f"{dev}_{n_ppo}" if kernel == "eager" else f"{dev}_compiled_{n_ppo}"] = r
+                out["ppo_steps_per_s"][key(n_ppo)] = r
                 print(f"{dev:<8}{kernel:<10}{n_ppo:>8}{r:>16,.0f}  PPO steps/s, learning included", flush=True)
                 if kernel == "eager" and args.quality > 0 and dev == devices[-1]:
                     print(f"time to quality (rule 2, budget {args.quality:.0f} s):")

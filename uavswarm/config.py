@@ -23,6 +23,8 @@ from .sl import SLConfig
 
 __all__ = ["ALGORITHMS", "SCENARIOS", "RunConfig", "build_run_config", "from_hydra", "ConfigError", "make_dataclass_from"]
 
+#: the rules on which PPO trains inside the safety layer when ``algo.safety_rules`` is not given
+DEFAULT_SAFETY_RULES = (3,)
 ALGORITHMS = ("ga", "knn", "rf", "xgb", "ppo", "random", "null_to_jammer")
 SCENARIOS = ("static_antenna", "static_formation", "progressing", "mission", "adaptive")
 
@@ -166,7 +168,7 @@ def build_run_config(cfg: Mapping[str, Any]) -> RunConfig:
         extra = sorted(set(algo) - keys - env_keys)
         if extra:
             raise ConfigError(f"algo(ppo): unknown key(s) {extra}; expected some of {sorted(keys | env_keys)}")
-        rules = algo.get("safety_rules", [3])
+        rules = algo.get("safety_rules", list(DEFAULT_SAFETY_RULES))
         if not (isinstance(rules, (list, tuple)) and all(isinstance(r, int) and r in (1, 2, 3) for r in rules)):
             raise ConfigError(f"algo.safety_rules: expected a list of collision rules (1, 2, 3), got {rules!r}")
         run.ppo = make_dataclass_from(PPOConfig, {k: v for k, v in algo.items() if k in keys}, "algo(ppo)")

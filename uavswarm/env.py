@@ -143,7 +143,7 @@ class SwarmEnvCore:
         return torch.stack([x, torch.full_like(x, self.geometry.jammer_y_m)], -1)
 
     def reset(self, env_ids: torch.Tensor | None = None) -> None:
-        """Reset the given environments (all when None)."""
+        """Reset the given environments (distinct ids; all when None)."""
         if env_ids is None:
             env_ids = torch.arange(self.num_envs, device=self.device)
         if env_ids.numel() == 0:

@@ -27,7 +27,7 @@ import torch
 
 from . import datasets as ds
 from . import radio
-from .config import RunConfig
+from .config import DEFAULT_SAFETY_RULES, RunConfig
 from .env import EnvConfig
 from .geometry import GeometryConfig, interpolate, repair_finals
 from .metrics import plan_metrics
@@ -223,7 +223,7 @@ def _train_ppo(run: RunConfig, run_dir: str, log, small: bool, rule: int | None 
             raise ValueError(f"multi-GPU PPO (WORLD_SIZE={world}) needs device=cuda, got device={device!r}")
         device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"
     env_cfg = EnvConfig(num_envs=n_envs, rule=rule, radio=run.radio.name, device=device, seed=run.seed + rank,
-                        safety_layer=rule in list(p.get("safety_rules", [3])))
+                        safety_layer=rule in list(p.get("safety_rules", DEFAULT_SAFETY_RULES)))
     bc = training_set(run, rule, log, small=small or None) if p.get("bc", True) else None
     log_dir = os.path.join(run_dir, f"ppo_rule{rule}") if rank == 0 else None  # rank 0 logs and saves
     res = train_ppo(env_cfg, ppo, bc_data=bc, log_dir=log_dir, bc_rows=int(p.get("bc_rows", 300_000)),
