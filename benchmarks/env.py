@@ -37,12 +37,15 @@ sys.path.insert(0, ROOT)
 os.environ.setdefault("WANDB_MODE", "disabled")
 
 from benchmarks import reference  # noqa: E402
+from uavswarm import set_threads  # noqa: E402
 from uavswarm import datasets as ds  # noqa: E402
 from uavswarm import radio  # noqa: E402
 from uavswarm.env import EnvConfig, RslRlVecEnv  # noqa: E402
 from uavswarm.metrics import plan_metrics  # noqa: E402
 from uavswarm.rl import PPOConfig, bc_targets, behaviour_clone, check_warm_start, make_runner, policy_finals  # noqa: E402
-from uavswarm.scenarios import EpochProblem  # noqa: E402
+from uavswarm.config import RunConfig  # noqa: E402
+from uavswarm.workflows import artifacts  # noqa: E402
+from uavswarm.workflows.artifacts import shipped_dataset  # noqa: E402
 
 
 def env_rate(n_envs: int, device: str, repeats: int = 5) -> float:
@@ -96,15 +99,15 @@ def ppo_rate(n_envs: int, device: str, iterations: int, cfg: PPOConfig | None = 
 def time_to_quality(budget_s: float, device: str, n_envs: int = 4096, eval_every: int = 5,
                     cfg: PPOConfig | None = None) -> dict:
     rule = 2
-    test = ds.load(os.path.join(ROOT, "assets", f"ga_continuous_rule{rule}.npz"))
-    full = os.path.join(ROOT, "artifacts", "datasets", f"discrete_rule{rule}_standard.npz")
-    train = ds.load(full if os.path.exists(full) else os.path.join(ROOT, "assets", f"ga_discrete_small_rule{rule}.npz"))
-    f = torch.as_tensor(test.features)
-    prob = EpochProblem(f[:, 2:].reshape(-1, 4, 2), f[:, :2], rule)
+    run = RunConfig(rule=rule, artifacts_dir=os.path.join(ROOT, "artifacts"))
+    test = ds.load(shipped_dataset("continuous", rule))
+    full = artifacts.dataset_path(run, artifacts.dataset_spec(run, rule, "discrete"))
+    train = ds.load(full if os.path.exists(full) else shipped_dataset("discrete", rule, small=True))
+    prob, _ = test.to_problem()
     ga_log = float(np.log10(1 + np.asarray(test.fitness)).mean())
     goal = 0.9 * ga_log
     env_cfg = EnvConfig(num_envs=n_envs, rule=rule, device=device)
-    cfg = cfg or PPOConfig(logger="none", init_std=0.1)
+    cfg = cfg or PPOConfig(logger="none")
     t0 = time.perf_counter()
     env = RslRlVecEnv(env_cfg)
     runner = quiet_runner(env, cfg)
@@ -138,7 +141,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--quality", type=float, default=0.0, help="time-to-quality budget in seconds (0: skip)")
     ap.add_argument("--devices", default="auto")
     ap.add_argument("--no-compile", action="store_true", help="skip the compiled-kernel rows")
+    ap.add_argument("--threads", default="auto", help="torch threads: auto (uavswarm.threads) or an int")
     args = ap.parse_args(argv)
+    threads = set_threads(args.threads)
     devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else []) if args.devices == "auto" else args.devices.split(",")
     sizes = [1, 64, 1024] if args.quick else [1, 64, 1024, 4096, 16384, 65536]
     kernels = ["eager"] if args.quick or args.no_compile else ["eager", "compiled"]
@@ -147,7 +152,9 @@ def main(argv=None) -> dict:
     print(f"uavswarm environment (epoch mode, rule 2, 6 timeslots per step); machine: {machine}")
     print(f"per-environment Python reference: {ref:,.0f} steps/s")
     print(f"{'device':<8}{'kernel':<10}{'envs':>8}{'env steps/s':>16}{'x reference':>14}")
-    out = {"machine": machine, "reference_steps_per_s": ref, "env_steps_per_s": {}, "ppo_steps_per_s": {}}
+    print(f"torch threads: {threads} ({args.threads})")
+    out = {"machine": machine, "threads": threads, "reference_steps_per_s": ref, "env_steps_per_s": {},
+           "ppo_steps_per_s": {}}
     for dev in devices:
         if dev == "cuda":
             out["gpu"] = torch.cuda.get_device_name()

@@ -28,6 +28,7 @@ import torch
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from benchmarks import reference  # noqa: E402
+from uavswarm import set_threads  # noqa: E402
 from uavswarm import RadioConfig  # noqa: E402
 from uavswarm.datasets import DatasetSpec, generate, load  # noqa: E402
 from uavswarm.ga import GAConfig  # noqa: E402
@@ -84,7 +85,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--quick", action="store_true", help="1/20 of the runs, 1 reference run, 8 exhaustive runs")
     ap.add_argument("--reference-runs", type=int, default=None)
     ap.add_argument("--exhaustive-runs", type=int, default=None)
+    ap.add_argument("--threads", default="auto", help="torch threads: auto (uavswarm.threads) or an int")
     args = ap.parse_args(argv)
+    threads = set_threads(args.threads)
 
     cfg = GAConfig()
     radio = RadioConfig.preset(args.preset)

@@ -25,6 +25,7 @@ import torch
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from benchmarks import reference  # noqa: E402
+from uavswarm import set_threads  # noqa: E402
 from uavswarm import RadioConfig, link_metrics, nulls_toward, radio  # noqa: E402
 
 
@@ -107,7 +108,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--dtype", default="float32", choices=["float32", "float64"])
     ap.add_argument("--devices", default="auto", help="comma list (cpu,cuda) or auto")
     ap.add_argument("--no-compile", action="store_true", help="skip the torch.compile rows")
+    ap.add_argument("--threads", default="auto", help="torch threads: auto (uavswarm.threads) or an int")
     args = ap.parse_args(argv)
+    threads = set_threads(args.threads)
 
     cfg = RadioConfig.preset(args.preset)
     dtype = getattr(torch, args.dtype)

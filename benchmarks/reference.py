@@ -41,7 +41,7 @@ def bearing(src, dst) -> float:
 
 
 def received_dbm(power, g_tx, g_rx, d, cfg) -> float:
-    d = max(d, cfg.d0_m)
+    d = max(d, cfg.floor_m())
     loss = cfg.pl_d0_db + 10.0 * cfg.pl_exponent * math.log10(d / cfg.d0_m)
     p = power + g_tx + g_rx - loss
     if cfg.released_friis:
@@ -70,6 +70,18 @@ def shortest_path(w, s, t):
     return path[::-1]
 
 
+def uav_gain_db(delta: float, cfg) -> float:
+    """The UAV antenna of the config: the paper's null-steering pattern (its defaults) or an
+    isotropic one; any other pattern is not modelled here."""
+    from uavswarm.antenna import NullSteeringPattern, OmniPattern
+
+    if isinstance(cfg.uav_antenna, OmniPattern):
+        return cfg.uav_antenna.gain
+    if cfg.uav_antenna != NullSteeringPattern():
+        raise NotImplementedError(f"the reference models the paper's pattern and omni, not {cfg.uav_antenna!r}")
+    return null_gain_db(delta)
+
+
 def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jammer=None):
     """One swarm: positions [(x, y)] * N, nulls [deg] * N, jammer (x, y).
 
@@ -85,7 +97,7 @@ def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jamm
     interf = []
     for j in range(n):
         g_j = jammer_gain_db(angle_between(bearing(jammer, positions[j]), lobe)) if directional_jammer else 0.0
-        g_u = null_gain_db(angle_between(bearing(positions[j], jammer), nulls[j]))
+        g_u = uav_gain_db(angle_between(bearing(positions[j], jammer), nulls[j]), cfg)
         i_dbm = received_dbm(cfg.jammer_power_dbm, g_j, g_u, math.dist(jammer, positions[j]), cfg)
         if cfg.truncate_interference:
             i_dbm = float(math.trunc(i_dbm))
@@ -96,8 +108,8 @@ def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jamm
         for j in range(n):
             if i == j:
                 continue
-            g_t = null_gain_db(angle_between(bearing(positions[i], positions[j]), nulls[i]))
-            g_r = null_gain_db(angle_between(bearing(positions[j], positions[i]), nulls[j]))
+            g_t = uav_gain_db(angle_between(bearing(positions[i], positions[j]), nulls[i]), cfg)
+            g_r = uav_gain_db(angle_between(bearing(positions[j], positions[i]), nulls[j]), cfg)
             s = received_dbm(cfg.uav_power_dbm, g_t, g_r, math.dist(positions[i], positions[j]), cfg)
             k = j if cfg.interference_at == "receiver" else i
             sinr = 10.0 ** (s / 10.0) / (10.0 ** (interf[k] / 10.0) + noise)

@@ -23,8 +23,12 @@ import torch
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
+from uavswarm import set_threads  # noqa: E402
 from uavswarm import datasets as ds  # noqa: E402
+from uavswarm.config import RunConfig  # noqa: E402
 from uavswarm.sl import LEARNERS, SLConfig, SwarmRegressor, evaluate_learner  # noqa: E402
+from uavswarm.workflows import artifacts  # noqa: E402
+from uavswarm.workflows.artifacts import shipped_dataset  # noqa: E402
 
 
 def main(argv=None) -> dict:
@@ -35,16 +39,20 @@ def main(argv=None) -> dict:
     ap.add_argument("--test", default=None, help="continuous test set (.npz); default: the shipped one")
     ap.add_argument("--learners", default=",".join(LEARNERS))
     ap.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
+    ap.add_argument("--threads", default="auto", help="torch threads: auto (uavswarm.threads) or an int")
     args = ap.parse_args(argv)
+    threads = set_threads(args.threads)
 
+    run = RunConfig(rule=args.rule, artifacts_dir=os.path.join(ROOT, "artifacts"))
     if args.quick:
-        train_path = os.path.join(ROOT, "assets", f"ga_discrete_small_rule{args.rule}.npz")
+        train_path = shipped_dataset("discrete", args.rule, small=True)
     else:
-        train_path = args.data or os.path.join(ROOT, "artifacts", "datasets", f"discrete_rule{args.rule}_standard.npz")
+        spec = artifacts.dataset_spec(run, args.rule, "discrete")
+        train_path = args.data or artifacts.dataset_path(run, spec)
         if not os.path.exists(train_path):
             print(f"generating the full discrete data set for rule {args.rule} into {train_path} ...", flush=True)
-            ds.generate(ds.DatasetSpec(kind="discrete", rule=args.rule), train_path)
-    test_path = args.test or os.path.join(ROOT, "assets", f"ga_continuous_rule{args.rule}.npz")
+            ds.generate(spec, train_path)
+    test_path = args.test or shipped_dataset("continuous", args.rule)
     train, test = ds.load(train_path), ds.load(test_path)
     machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}"
     print(f"uavswarm supervised learners: rule {args.rule}, train {len(train):,} rows ({os.path.basename(train_path)}), "

@@ -9,19 +9,35 @@ defaults:
 rule: 2            # collision rule: 1, 2 or 3 (an int key, not a config group)
 seed: 0
 device: cpu        # cpu | cuda | cuda:k
-dtype: float32     # float32 | float64
+dtype: float32     # float32 | float64 (not for ppo: its environment is float32)
+links: routed      # routed (as released: edges on the all-pairs shortest paths) | all
+continuous_rule3: true   # rule 3 by the continuous closest approach (false: at the timeslots, as released)
 compile: false     # radio kernel through torch.compile: ~2x kernel and env throughput, after seconds of compiling
+threads: auto      # torch intra-op threads: auto (the usable cores divided among the uavswarm processes and
+                   # the launcher's parallel jobs) or an int (uavswarm.threads)
 out_dir: results   # where evaluate.py writes its tables, samples and figures
 artifacts_dir: artifacts   # data sets, models and policies that evaluate.py finds
 dataset: full      # full: the 305,760-row GA data sets (generated when missing); small: the shipped ones
 
-eval:
+geometry:          # uavswarm.geometry.GeometryConfig (values = its defaults, tested)
+  timeslots: 6
+  timeslot_s: 2.23
+  max_speed_mps: 20.0
+  start_cell: {x_min: 0.0, x_max: 60.0, y_min: 0.0, y_max: 60.0}
+  target_cell: {x_min: 60.0, x_max: 120.0, y_min: 0.0, y_max: 60.0}
+  corridor_shift_m: 60.0
+  grid_n: 4
+  jammer_y_m: 500.0
+  jammer_x_range_m: [0.0, 120.0]
+
+eval:              # uavswarm.config.EvalConfig (values = its defaults, tested)
   rules: [1, 2, 3]
   algorithms: [ga, knn, rf, xgb, ppo, random]
-  repair: true               # supervised learners also with the collision repair, as separate rows
+  repair: true               # supervised learners and PPO also with the collision repair, as separate rows
   test_inputs: null          # csv of test inputs; null: the authors' (assets/paper_test_inputs.csv)
   max_inputs: null           # use only the first k test inputs (tiny runs)
-  small_ppo_iterations: 40   # PPO iterations per phase when evaluate.py trains a small policy itself
+  quick: false               # smoke run: learners fit on the shipped small data sets (about 2 minutes)
+  small_ppo_iterations: 40   # PPO iterations per phase when evaluate.py trains a stand-in policy itself
   small_ppo_envs: 1024
   figures: true
 

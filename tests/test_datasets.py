@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from uavswarm import datasets as ds
+from uavswarm.workflows.artifacts import shipped_dataset
 from uavswarm.ga import GAConfig
 from uavswarm.scenarios import discrete_jammers, discrete_runs, discrete_start_sets, load_paper_test_inputs
 
@@ -106,18 +107,18 @@ def test_continuous_test_set_from_the_paper_inputs(tmp_path):
     d = ds.load(ds.generate(spec, str(tmp_path / "c.npz"), progress=False))
     assert len(d) == 2400
     assert np.all((d.targets[:, 0::2] >= 60) & (d.targets[:, 0::2] <= 120))
-    with pytest.raises(FileNotFoundError, match="paper test inputs not found"):
+    with pytest.raises(FileNotFoundError, match="test inputs not found"):
         load_paper_test_inputs(str(tmp_path / "missing.csv"))
 
 
 def test_shipped_small_data_sets_load():
     for rule in (1, 2, 3):
-        d = ds.load(os.path.join(ROOT, "assets", f"ga_discrete_small_rule{rule}.npz"))
+        d = ds.load(shipped_dataset("discrete", rule, small=True))
         assert d.rule == rule and d.features.shape[1] == 10 and d.targets.shape[1] == 8
         assert len(d) == d.features.shape[0] == 24 * len(np.unique(d.run_index))
         if rule > 1:
             assert d.feasible.all()
-        c = ds.load(os.path.join(ROOT, "assets", f"ga_continuous_rule{rule}.npz"))
+        c = ds.load(shipped_dataset("continuous", rule))
         assert len(c) == 2400 and c.spec.kind == "continuous"
 
 

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
+from uavswarm import registry
 from uavswarm.config import ALGORITHMS, SCENARIOS, ConfigError, build_run_config
-from uavswarm.workflows import COLUMNS
+from uavswarm.workflows.evaluation import COLUMNS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONF = os.path.join(ROOT, "conf")
@@ -30,11 +31,22 @@ def test_every_algo_and_scenario_composes_with_every_rule():
     for algo in ALGORITHMS:
         for scenario in SCENARIOS:
             for rule in (1, 2, 3):
-                run = build_run_config(composed(f"algo={algo}", f"scenario={scenario}", f"rule={rule}"))
-                assert (run.algo, run.scenario, run.rule) == (algo, scenario, rule)
-    run = build_run_config(composed("algo=ppo", "radio=released", "antenna=omni", "dtype=float64"))
-    assert run.radio.name == "released" and run.radio.interference_at == "transmitter" and run.ppo is not None
-    assert build_run_config(composed("algo=knn", "algo.k=7")).sl.k == 7
+                overrides = (f"algo={algo}", f"scenario={scenario}", f"rule={rule}")
+                if scenario in registry.algorithm(algo).scenarios:
+                    run = build_run_config(composed(*overrides))
+                    assert (run.algo, run.scenario, run.rule) == (algo, scenario, rule)
+                    assert isinstance(run.params, registry.algorithm(algo).params)
+                    assert isinstance(run.scenario_params, registry.scenario(scenario).params)
+                else:  # only the GA runs the other scenarios: refused, not ignored
+                    with pytest.raises(ConfigError, match=f"algo={algo} runs under"):
+                        build_run_config(composed(*overrides))
+    run = build_run_config(composed("algo=ppo", "radio=released", "antenna=omni"))
+    assert run.radio.name == "released" and run.radio.interference_at == "transmitter"
+    assert run.radio.uav_antenna.gain_db.__self__.__class__.__name__ == "OmniPattern"
+    assert run.params.num_envs == 4096 and run.params.bc_rows == 300_000
+    assert build_run_config(composed("algo=knn", "algo.k=7")).params.k == 7
+    assert build_run_config(composed("radio.pl_exponent=3.5")).radio.pl_exponent == 3.5
+    assert build_run_config(composed("algo=random", "algo.nulls=random")).params.nulls == "random"
 
 
 @pytest.mark.parametrize("overrides, match", [
@@ -45,9 +57,24 @@ def test_every_algo_and_scenario_composes_with_every_rule():
     (["dtype=float16"], "dtype: expected one of"),
     (["radio.preset=paper"], "unknown radio preset 'paper'"),
     (["eval.rules=[1,5]"], "eval.rules: collision rule must be 1, 2 or 3, got 5"),
-    (["algo=ppo", "algo.safety_rules=[2,4]"], "algo.safety_rules: expected a list of collision rules"),
+    (["algo=ppo", "algo.safety_rules=[2,4]"], "algo\\(ppo\\).safety_rules: expected a list of collision rules"),
     (["compile=sometimes"], "compile: expected true or false, got 'sometimes'"),
-    (["algo=ppo", "algo.safety_rules=yes"], "algo.safety_rules: expected a list of collision rules"),
+    (["algo=ppo", "algo.safety_rules=yes"], "safety_rules: expected a list of collision rules"),
+    (["eval.rules=[]"], "eval.rules: expected a non-empty list"),
+    (["eval.algorithms=[]"], "eval.algorithms: expected a non-empty list"),
+    (["eval.repair=maybe"], "eval.repair: expected true or false, got 'maybe'"),
+    (["eval.max_inputs=-1"], "eval.max_inputs: expected an int >= 1 or null, got -1"),
+    (["algo=ppo", "algo.bc_rows=-5"], "PPOConfig.bc_rows must be an int >= 1 or None, got -5"),
+    (["+foo=1"], "unknown top-level key\\(s\\) \\['foo'\\]"),
+    (["algo=ppo", "dtype=float64"], "dtype: algo=ppo runs in float32 only"),
+    (["algo=knn", "scenario=mission"], "algo=knn runs under \\['progressing'\\]"),
+    (["algo=knn", "scenario.discrete=true"], "\\['discrete'\\] only apply to algo=ga algo.task=scenario"),
+    (["algo=random", "algo.nulls=sideways"], "nulls must be one of \\['jammer', 'random'\\]"),
+    (["threads=0"], "threads: threads must be 'auto' or an int >= 1, got 0"),
+    (["links=some"], "links: expected one of \\['routed', 'all'\\]"),
+    (["geometry.timeslots=1"], "geometry: GeometryConfig.timeslots must be an int >= 2"),
+    (["algo=ppo", "+algo.seed=3"], "algo.seed: the run's seed is the top-level key"),
+    (["radio.distance_floor_m=-1"], "distance_floor_m must be a finite number > 0 or None"),
 ])
 def test_bad_values_fail_with_a_message_naming_them(overrides, match):
     with pytest.raises(ConfigError, match=match):
@@ -97,16 +124,19 @@ def test_sharded_data_set_generation_across_jobs(tmp_path):
     assert out.returncode == 0, out.stderr[-3000:]
     from uavswarm import datasets as ds
 
-    d = ds.load(str(tmp_path / "a" / "datasets" / "continuous_rule1_standard.npz"))
-    assert len(d) == 2400 and not os.path.exists(str(tmp_path / "a" / "datasets" / "continuous_rule1_standard.npz.parts"))
+    made = sorted(os.listdir(tmp_path / "a" / "datasets"))
+    assert len(made) == 1 and made[0].startswith("continuous_rule1_standard-") and made[0].endswith(".npz"), made
+    d = ds.load(str(tmp_path / "a" / "datasets" / made[0]))
+    assert len(d) == 2400 and d.spec.ga.population == 6 and d.spec.ga.generations == 2
 
 
 def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
     out = run_cli("evaluate.py", "eval.max_inputs=2", "eval.small_ppo_iterations=2", "eval.small_ppo_envs=128",
+                  "antenna=two_element", "dataset=small",
                   f"out_dir={tmp_path}/results", f"artifacts_dir={tmp_path}/a", f"hydra.run.dir={tmp_path}/run")
     assert out.returncode == 0, out.stderr[-3000:]
     res = tmp_path / "results"
-    assert "training a small one" in out.stdout  # it says when it makes missing artefacts
+    assert "training a small stand-in" in out.stdout  # it says when it makes missing artefacts
     with open(res / "comparison.csv") as f:
         rows = list(csv.DictReader(f))
     assert list(rows[0]) == COLUMNS

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 import uavswarm  # noqa: F401  (registers UAVSwarm-v0)
-from uavswarm import RadioConfig, epoch_fitness
+from uavswarm import RadioConfig
 from uavswarm.env import EnvConfig, RslRlVecEnv, SwarmEnvCore, SwarmVectorEnv
 from uavswarm.geometry import check_collisions, interpolate
 
@@ -21,27 +21,12 @@ def test_rsl_rl_contract_shapes_dtypes_and_autoreset():
     obs2, rew, done, extras = env.step(a)
     assert rew.shape == (64,) and rew.dtype == torch.float32 and done.dtype == torch.bool and bool(done.all())
     assert extras["time_outs"].shape == (64,) and extras["time_outs"].dtype == torch.bool
-    assert set(extras["log"]) == {"/fitness", "/log10_fitness", "/c_avg", "/c_min", "/collision_rate"}
+    assert set(extras["log"]) == {"Episode/fitness", "Episode/log10_fitness", "Episode/c_avg", "Episode/c_min",
+                                  "Episode/collision_rate"}
     # auto-reset inside step: new starts, and the returned observation is the post-reset one
     assert not torch.equal(env.core.starts, starts_before)
     assert torch.equal(obs2["policy"], env.get_observations()["policy"])
     assert torch.all(env.episode_length_buf == 0) and env.max_episode_length == 1
-
-
-def test_reward_is_log10_one_plus_F_from_the_kernel():
-    for rule in (1, 2, 3):
-        core = SwarmEnvCore(EnvConfig(num_envs=256, rule=rule, seed=rule))
-        core.observations()  # caches timeslot 0, as the front ends do
-        starts, jam = core.starts.clone(), core.jammer.clone()
-        a = torch.rand(256, 8, generator=torch.Generator().manual_seed(0)) * 2 - 1
-        reward, term, trunc, info = core.step(a)
-        finals = torch.tensor([60.0, 0.0]) + (a.view(256, 4, 2) + 1) / 2 * 60.0
-        traj = interpolate(starts, finals)
-        f = epoch_fitness(traj, "jammer", jam, RadioConfig.preset("standard")).fitness
-        ok = ~check_collisions(traj, rule).violated
-        assert torch.allclose(reward, torch.log10(1 + f) * ok, rtol=1e-5)
-        if rule > 1:
-            assert bool((~ok).any()) and torch.all(reward[~ok] == 0)  # a violation zeroes the reward
 
 
 def test_step_agrees_with_the_per_environment_python_reference():
@@ -111,7 +96,7 @@ def test_timeslot_mode_speed_limit_rewards_and_time_outs():
 
 def test_gymnasium_make_vec_spaces_and_numpy_path():
     env = gym.make_vec("UAVSwarm-v0", num_envs=6, rule=2)
-    assert isinstance(env.unwrapped, SwarmVectorEnv) if hasattr(env, "unwrapped") else True
+    assert isinstance(env.unwrapped, SwarmVectorEnv)
     assert env.single_observation_space.dtype == np.float32 and env.single_action_space.shape == (8,)
     assert env.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
     obs, info = env.reset(seed=3)
@@ -180,7 +165,76 @@ def test_safety_layer_executes_the_repaired_plan(rule):
     raw = core.finals_from_action(a)
     assert bool(check_collisions(interpolate(starts, raw), rule).violated.any())  # the raw plans do collide
     fixed = repair_finals(starts, raw, rule, GeometryConfig().target_cell)
-    f = epoch_fitness(interpolate(starts, fixed), "jammer", jam, RadioConfig.preset("standard")).fitness
-    assert torch.allclose(reward, torch.log10(1 + f), rtol=1e-5)
+    # the executed plan's reward, from the per-sample reference's link budget (plain math)
+    from benchmarks import reference
+
+    cfg = RadioConfig.preset("standard")
+    for i in range(0, 300, 15):
+        st, fi, jm = starts[i].double().tolist(), fixed[i].double().tolist(), tuple(jam[i].double().tolist())
+        total = 0.0
+        for t in range(6):
+            pos = [(s0[0] + t / 5 * (f0[0] - s0[0]), s0[1] + t / 5 * (f0[1] - s0[1])) for s0, f0 in zip(st, fi)]
+            total += reference.link_metrics(pos, [reference.bearing(p, jm) for p in pos], jm, cfg)[4]
+        assert float(reward[i]) == pytest.approx(math.log10(1 + total / 6), rel=2e-5), i
     with pytest.raises(ValueError, match="safety_layer"):
         EnvConfig(mode="timeslot", safety_layer=True)
+
+
+def test_observation_values_against_a_hand_computed_scene():
+    """The policy observation of one scene, each part computed here with plain math and the
+    per-sample reference's link budget (benchmarks/reference.py), not with the library."""
+    from benchmarks import reference
+
+    starts = [(10.0, 10.0), (10.0, 50.0), (50.0, 10.0), (50.0, 50.0)]
+    jam = (60.0, 500.0)
+    core = SwarmEnvCore(EnvConfig(num_envs=2, random_starts=False, random_jammer=False, fixed_starts=tuple(starts),
+                                  fixed_jammer=jam))
+    obs = core.observations()["policy"][0].double()
+    nulls = [math.degrees(math.atan2(jam[1] - y, jam[0] - x)) for x, y in starts]
+    cap = reference.link_metrics(starts, nulls, jam, RadioConfig.preset("standard"))[0]
+    expected = [x / 120 * 2 - 1 for x, _ in starts] + [y / 60 * 2 - 1 for _, y in starts]
+    expected += [math.cos(math.radians(t)) for t in nulls] + [math.sin(math.radians(t)) for t in nulls]
+    expected += [(jam[0] - 30.0) / 1000, (jam[1] - 30.0) / 1000]
+    expected += [math.log10(1 + cap[i][j]) / 10 for i in range(4) for j in range(4) if i != j]
+    assert obs.shape == (len(expected),)
+    assert obs.tolist() == pytest.approx(expected, abs=2e-6)
+
+
+def test_partial_resets_reset_only_the_finished_environments():
+    """Timeslot mode, 8 environments: the first 4 stand still (short of the target cell at the
+    epoch's end: terminated), the others fly forward. Only the first 4 get new starts."""
+    env = RslRlVecEnv(EnvConfig(num_envs=8, mode="timeslot", rule=1, epochs_per_episode=2, seed=4))
+    act = torch.zeros(8, 8)
+    act[4:, 0::2] = 12.0 / 44.6  # 12 m per timeslot along +x: one cell per epoch
+    starts0 = env.core.starts.clone()
+    for _ in range(4):
+        env.step(act)
+    pos_before = env.core.pos.clone()
+    _, rew, done, extras = env.step(act)  # the 5th step ends the first epoch
+    assert done.tolist() == [True] * 4 + [False] * 4 and not bool(extras["time_outs"].any())
+    assert bool((rew[:4] == 0).all()) and bool((rew[4:] > 0).all())
+    assert torch.all(env.episode_length_buf[:4] == 0) and torch.all(env.episode_length_buf[4:] == 5)
+    assert torch.all(env.core.t[:4] == 0) and torch.all(env.core.t[4:] == 5)
+    assert not torch.equal(env.core.starts[:4], starts0[:4])  # redrawn
+    assert torch.equal(env.core.pos[:4], env.core.starts[:4])
+    # the others advanced 12 m along +x from where they were, and carry on into epoch 2
+    assert torch.allclose(env.core.pos[4:], pos_before[4:] + torch.tensor([12.0, 0.0]), atol=1e-4)
+    assert torch.equal(env.core.starts[4:], env.core.pos[4:])  # epoch 2 starts where epoch 1 ended
+
+
+def test_gymnasium_single_environment_passes_check_env():
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("UAVSwarm-v0", rule=3)
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=5)
+    assert obs.shape == (30,) and obs.dtype == np.float32
+    obs2, r, term, trunc, info = env.step(np.zeros(8, np.float32))
+    assert term and not trunc and isinstance(r, float) and set(info) == {"fitness", "violation"}
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(np.zeros(8, np.float32))
+    assert np.array_equal(gym.make("UAVSwarm-v0").reset(seed=5)[0], gym.make("UAVSwarm-v0").reset(seed=5)[0])
+    with pytest.raises(ValueError, match="max_episode_steps=3: an epoch-mode episode is one decision"):
+        gym.make_vec("UAVSwarm-v0", num_envs=2, max_episode_steps=3)
+    v = gym.make_vec("UAVSwarm-v0", num_envs=2, mode="timeslot", max_episode_steps=15)
+    assert v.unwrapped.core.max_episode_length == 15

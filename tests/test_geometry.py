@@ -186,3 +186,30 @@ def test_sample_separated_is_uniform_over_the_feasible_set():
     # redraws only the last point until it fits would fail this)
     r = np.linalg.norm(ours - 30.0, axis=-1)
     assert _ks(r[:, 0], r[:, 3]) < crit
+
+
+def test_rule3_continuous_check_against_a_brute_force_oracle():
+    """Random multi-segment trajectories (six random waypoints per UAV, not linear blends): the
+    continuous closest approach of every pair equals a brute-force minimum over 4,001 points per
+    segment, to the sampling error, and the violations agree away from the threshold."""
+    g = torch.Generator().manual_seed(11)
+    traj = torch.rand(300, 6, 4, 2, generator=g, dtype=torch.float64) * torch.tensor([120.0, 60.0], dtype=torch.float64)
+    sep = 3.0  # a smaller separation than 20 m, so that both outcomes occur on random waypoints
+    rep = check_collisions(traj, 3, sep, continuous=True)
+    s = torch.linspace(0, 1, 4001, dtype=torch.float64).view(1, 1, -1, 1, 1)
+    a, b = traj[:, :-1].unsqueeze(2), traj[:, 1:].unsqueeze(2)
+    dense = (a + s * (b - a)).flatten(1, 2)  # [B, 5 * 4001, N, 2]
+    brute = []
+    for i in range(4):
+        for j in range(i + 1, 4):
+            brute.append(torch.linalg.vector_norm(dense[:, :, i] - dense[:, :, j], dim=-1).amin(1))
+    brute = torch.stack(brute, -1)  # [B, P] in triu order
+    # the sampled minimum is never below the exact one, and above it by at most the step's reach
+    step = 2 * torch.linalg.vector_norm(traj[:, 1:] - traj[:, :-1], dim=-1).amax(-1).amax(-1) / 4000
+    assert bool((brute >= rep.pair_rows - 1e-9).all())
+    assert bool((brute - rep.pair_rows <= step.unsqueeze(-1) + 1e-9).all())
+    oracle = (brute < sep).any(-1)
+    clear = ((brute - sep).abs() > step.unsqueeze(-1)).all(-1)
+    assert bool(clear.sum() > 250)
+    assert torch.equal(rep.violated[clear], oracle[clear])
+    assert 0.2 < float(oracle.double().mean()) < 1.0  # both outcomes occur

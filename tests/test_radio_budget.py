@@ -184,3 +184,36 @@ def test_square_with_omni_antennas_and_isotropic_jammer():
     m = link_metrics(t64(SQUARE), t64([0.0] * 4), t64(CENTRE), cfg)
     assert m.fitness.item() == pytest.approx(c_side**2, rel=1e-10)
     assert m.capacity[0, 1].item() == pytest.approx(c_side, rel=1e-10)
+
+
+def test_released_preset_takes_the_true_distance_down_to_centimetres():
+    """MODEL.md 1(d): ``released`` does not clamp distances at d0; two UAVs 3.3 cm apart get
+    the link budget of 0.033 m (standard clamps at 1 m). Hand-computed with the released rule."""
+    cfg = RadioConfig.preset("released")
+    assert cfg.distance_floor_m == 1e-6 and RadioConfig.preset("standard").floor_m() == 1.0
+    d = 0.033
+    a, b, jam = (50.0, 0.0), (50.0 + d, 0.0), (0.0, 500.0)
+
+    def rx(p, g_sum, dist):  # (a) with the unclamped distance: 30 + 27 log10(d) may go below 30 dB
+        return p + g_sum - 21.98 - 20 * math.log10(0.125 / dist) - (30 + 27 * math.log10(dist))
+
+    # both nulls at +y: the link runs at 0 / 180 deg, 90 deg off the null, gain -15 + 25 tanh(1)
+    g = -15 + 25 * math.tanh(1.0)
+    s = rx(20, 2 * g, d)
+    assert s == pytest.approx(20 + 2 * g - 21.98 + 20 * math.log10(d / 0.125) - 30 - 27 * math.log10(d), abs=1e-12)
+    assert s > rx(20, 2 * g, 1.0) + 10  # far stronger than at the 1 m clamp
+    i_a = math.trunc(rx(100, g_null(math.degrees(math.atan2(500, -50)) - 90), math.hypot(50, 500)))
+    i_b = math.trunc(rx(100, g_null(math.degrees(math.atan2(500, -50 - d)) - 90), math.hypot(50 + d, 500)))
+    c_ab = cap(s - dbm(mw(i_a) + mw(-100)))  # (b) interference at the transmitter
+    c_ba = cap(s - dbm(mw(i_b) + mw(-100)))
+    m = link_metrics(t64([a, b]), t64([90.0, 90.0]), t64(jam), cfg)
+    assert m.interference_dbm.tolist() == [float(i_a), float(i_b)]
+    assert m.capacity[0, 1].item() == pytest.approx(c_ab, rel=1e-10)
+    assert m.capacity[1, 0].item() == pytest.approx(c_ba, rel=1e-10)
+    # d = 0 stays finite (the floor), and standard still clamps at d0 = 1 m
+    same = link_metrics(t64([a, a]), t64([90.0, 90.0]), t64(jam), cfg)
+    assert bool(torch.isfinite(same.fitness)) and same.fitness.item() > m.fitness.item()
+    std = link_metrics(t64([a, b]), t64([90.0, 90.0]), t64(jam), RadioConfig.preset("standard"))
+    s_clamped = 20 + 2 * g - 30.0  # L(d) = L(d0) = 30 dB for d <= 1 m
+    i_rx = std.interference_dbm[1].item()  # standard: interference at the receiver B
+    assert std.capacity[0, 1].item() == pytest.approx(cap(s_clamped - dbm(mw(i_rx) + mw(-100))), rel=1e-10)

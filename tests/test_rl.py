@@ -5,6 +5,7 @@ import pytest
 import torch
 
 from uavswarm import datasets as ds
+from uavswarm.workflows.artifacts import shipped_dataset
 from uavswarm.env import EnvConfig, RslRlVecEnv
 from uavswarm.rl import (
     PPOConfig,
@@ -23,7 +24,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def small(rule=2):
-    return ds.load(os.path.join(ROOT, "assets", f"ga_discrete_small_rule{rule}.npz"))
+    return ds.load(shipped_dataset("discrete", rule, small=True))
 
 
 def test_bc_lowers_the_loss_and_ppo_starts_from_those_weights():
@@ -56,10 +57,13 @@ def test_short_seeded_ppo_on_a_fixed_scenario_raises_the_reward(tmp_path):
     for name in ("model_final.pt", "policy.pt", "reward_curve.png", "history.json"):
         assert os.path.exists(os.path.join(tmp_path, "run", name)), name
     assert any(f.startswith("events.out.tfevents") for f in os.listdir(tmp_path / "run"))
-    # resume continues from the checkpoint's iteration
+    # resume continues after the checkpoint's iteration (24: iterations 0..24 ran), numbering on
+    ckpt_iter = torch.load(res.checkpoint, weights_only=False)["iter"]
+    assert ckpt_iter == res.runner.current_learning_iteration == 24
     again = train_ppo(env_cfg, PPOConfig(**{**cfg.__dict__, "iterations_fixed": 2}), resume=res.checkpoint,
                       log_dir=str(tmp_path / "resumed"), progress=lambda *a: None)
-    assert again.runner.current_learning_iteration >= res.runner.current_learning_iteration
+    assert again.runner.current_learning_iteration == ckpt_iter + 2  # iterations 25 and 26 ran
+    assert torch.load(again.checkpoint, weights_only=False)["iter"] == 26
     # the exported policy plans finals in the target cell
     policy = load_policy(res.policy_path)
     starts = torch.tensor([env_cfg.fixed_starts] * 3)
@@ -69,3 +73,22 @@ def test_short_seeded_ppo_on_a_fixed_scenario_raises_the_reward(tmp_path):
     assert bool(((finals[..., 0] >= 60) & (finals[..., 0] <= 120)).all())
     with pytest.raises(FileNotFoundError, match="checkpoint to resume from not found"):
         train_ppo(env_cfg, cfg, resume=str(tmp_path / "nope.pt"))
+
+
+def test_wandb_offline_logs_both_phases_to_one_run_under_the_log_dir(tmp_path, monkeypatch):
+    pytest.importorskip("wandb")
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    monkeypatch.setenv("WANDB_SILENT", "true")
+    monkeypatch.chdir(tmp_path)  # nothing may land in the working directory
+    env_cfg = EnvConfig(num_envs=64, rule=2, seed=0)
+    cfg = PPOConfig(iterations_fixed=1, iterations_random=2, logger="wandb", save_interval=50)
+    log_dir = tmp_path / "hydra_run" / "ppo_rule2"
+    res = train_ppo(env_cfg, cfg, log_dir=str(log_dir), progress=lambda *a: None)
+    # iterations number on across the phases: 0 in phase 1, then 1 and 2
+    assert res.runner.current_learning_iteration == 2
+    runs = [d for d in os.listdir(log_dir / "wandb") if d.startswith("offline-run-")]
+    assert len(runs) == 1, runs  # one W&B run for the whole training
+    assert sorted(os.listdir(tmp_path)) == ["hydra_run"]
+    import wandb
+
+    assert wandb.run is None  # finished by train_ppo

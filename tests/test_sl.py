@@ -5,6 +5,7 @@ import pytest
 import torch
 
 from uavswarm import datasets as ds
+from uavswarm.workflows.artifacts import shipped_dataset
 from uavswarm.geometry import GeometryConfig, check_collisions, interpolate
 from uavswarm.metrics import bootstrap_ci, plan_metrics
 from uavswarm.sl import SLConfig, SwarmRegressor, evaluate_learner, sweep_knn
@@ -16,11 +17,11 @@ FAST = {"knn": SLConfig(learner="knn", k=2), "rf": SLConfig(learner="rf", rf_tre
 
 
 def small(rule):
-    return ds.load(os.path.join(ROOT, "assets", f"ga_discrete_small_rule{rule}.npz"))
+    return ds.load(shipped_dataset("discrete", rule, small=True))
 
 
 def continuous(rule):
-    return ds.load(os.path.join(ROOT, "assets", f"ga_continuous_rule{rule}.npz"))
+    return ds.load(shipped_dataset("continuous", rule))
 
 
 def test_knn_with_k1_returns_the_training_targets():
@@ -96,7 +97,23 @@ def test_learner_errors():
 
 
 def test_knn_sweep_and_bootstrap():
-    rows = sweep_knn(small(2), continuous(2), ks=[1, 3])
-    assert [r["k"] for r in rows] == [1, 3] and all(r["fitness_mean"] > 0 for r in rows)
+    train, test = small(2), continuous(2)
+    rows = sweep_knn(train, test, ks=[1, 3])
+    assert [r["k"] for r in rows] == [1, 3]
+    # k = 1 plans the finals of the nearest training row in standardised feature space: found
+    # here by brute force in numpy, then scored
+    x = train.features.astype(np.float64)
+    mu, sd = x.mean(0), x.std(0)
+    sd[sd == 0] = 1.0  # jammer_y is 500 in every row: a constant feature is left unscaled
+    q = (test.features.astype(np.float64) - mu) / sd
+    z = (x - mu) / sd
+    nearest = np.argmin(((q[:, None, :] - z[None, :, :]) ** 2).sum(-1), axis=1)
+    prob, _ = test.to_problem()
+    finals = GeometryConfig().target_cell.clip(torch.as_tensor(train.targets[nearest]).view(-1, 4, 2))
+    expected = plan_metrics(prob, finals)["summary"]
+    assert rows[0]["fitness_mean"] == pytest.approx(expected["fitness_mean"], rel=1e-6)
+    assert rows[0]["collision_pct"] == pytest.approx(expected["collision_pct"])
+    assert rows[1]["fitness_mean"] != pytest.approx(rows[0]["fitness_mean"], rel=1e-3)  # k matters
+    # the percentile bootstrap of the mean of 0..99: about mean +- 1.96 sd / sqrt(n) = 49.5 +- 5.66
     lo, hi = bootstrap_ci(np.arange(100.0))
-    assert lo < 49.5 < hi and hi - lo < 20
+    assert lo == pytest.approx(49.5 - 5.66, abs=0.8) and hi == pytest.approx(49.5 + 5.66, abs=0.8)

@@ -7,8 +7,9 @@ The library is importable without Hydra. Main modules:
 - :mod:`uavswarm.geometry`: cells, grids, timeslot interpolation, rotation, collision rules.
 """
 
-from . import antenna, geometry, radio
+from . import antenna, geometry, radio, threads
 from .radio import EpochMetrics, LinkMetrics, RadioConfig, epoch_fitness, link_metrics, nulls_toward
+from .threads import set_threads
 
 __version__ = "0.1.0"
 
@@ -18,7 +19,8 @@ def _register_gymnasium() -> None:
     from gymnasium.envs.registration import register, registry
 
     if "UAVSwarm-v0" not in registry:
-        register(id="UAVSwarm-v0", vector_entry_point="uavswarm.env:make_gym_vector_env")
+        register(id="UAVSwarm-v0", entry_point="uavswarm.env:SwarmGymEnv",
+                 vector_entry_point="uavswarm.env:make_gym_vector_env")
 
 
 _register_gymnasium()
@@ -27,6 +29,8 @@ __all__ = [
     "antenna",
     "geometry",
     "radio",
+    "threads",
+    "set_threads",
     "RadioConfig",
     "LinkMetrics",
     "EpochMetrics",

@@ -29,3 +29,39 @@ def atomic_write(path: str, write: Callable[[IO], None], *, binary: bool = True,
             os.remove(tmp)
         raise
     return path
+
+
+def atomic_json(path: str, obj, *, indent: int | None = 1) -> str:
+    """Write ``obj`` as JSON atomically (values json cannot encode are written with ``str``)."""
+    import json
+
+    return atomic_write(path, lambda f: json.dump(obj, f, indent=indent, default=str), binary=False, suffix=".json")
+
+
+def atomic_torch_save(path: str, obj) -> str:
+    import torch
+
+    return atomic_write(path, lambda f: torch.save(obj, f), suffix=".pt")
+
+
+class ArtifactError(ValueError):
+    """An artefact file is unreadable (truncated, garbage) or was made under another configuration."""
+
+
+def read_artifact(path: str, what: str, loader: Callable[[str], object]):
+    """``loader(path)``, with a missing file and every way an unreadable file fails (a truncated
+    zip or pickle, garbage bytes) reported as one error that names the file and what it was."""
+    import os
+    import pickle
+    import zipfile
+
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{what} not found: {path!r}")
+    try:
+        return loader(path)
+    except (EOFError, pickle.UnpicklingError, zipfile.BadZipFile, UnicodeDecodeError, OSError, KeyError, IndexError,
+            RuntimeError, ValueError, TypeError, AttributeError, ImportError) as exc:
+        if isinstance(exc, ArtifactError):
+            raise
+        raise ArtifactError(f"{what} {path!r} is unreadable ({type(exc).__name__}: {str(exc)[:200]}); "
+                            f"delete it to have it made again") from exc

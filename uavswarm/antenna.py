@@ -25,6 +25,8 @@ __all__ = [
     "JAMMER_TABLE",
     "wrapped_angle_deg",
     "pattern_from_name",
+    "pattern_to_dict",
+    "pattern_from_dict",
 ]
 
 
@@ -174,7 +176,7 @@ class TwoElementNullPattern:
 _PATTERNS = {
     "null_steering": NullSteeringPattern,
     "table": TablePattern,
-    "jammer_table": TablePattern,
+    "jammer_table": TablePattern,  # an alias: to_dict writes "table"
     "omni": OmniPattern,
     "two_element": TwoElementNullPattern,
 }
@@ -187,3 +189,24 @@ def pattern_from_name(name: str, **params) -> AntennaPattern:
     except KeyError:
         raise ValueError(f"unknown antenna pattern {name!r}; expected one of {sorted(_PATTERNS)}") from None
     return cls(**params)
+
+
+def _tuples(v):
+    return tuple(_tuples(x) for x in v) if isinstance(v, (list, tuple)) else v
+
+
+def pattern_to_dict(pattern) -> dict:
+    """``{"pattern": name, **fields}`` of a registered pattern (the inverse of :func:`pattern_from_dict`)."""
+    import dataclasses
+
+    for name, cls in _PATTERNS.items():
+        if type(pattern) is cls:
+            return {"pattern": name, **{f.name: getattr(pattern, f.name) for f in dataclasses.fields(cls)}}
+    raise TypeError(f"antenna pattern {pattern!r} is not registered in uavswarm.antenna._PATTERNS, so it cannot be "
+                    f"stored with an artefact; register its class under a name")
+
+
+def pattern_from_dict(d: dict):
+    d = dict(d)
+    name = d.pop("pattern", None)
+    return pattern_from_name(name, **{k: _tuples(v) for k, v in d.items()})

@@ -1,9 +1,12 @@
-"""uavswarm.config: typed run configuration, built from a plain mapping (e.g. a Hydra config).
+"""uavswarm.config: the one run configuration, built from a plain mapping (e.g. a Hydra config).
 
-The Hydra files under ``conf/`` only hold values; this module checks them and turns them into
-the library's own dataclasses (``RadioConfig``, ``GAConfig``, ``SLConfig``, ``PPOConfig``, ...),
-so that a typo or a bad value fails at start-up with a message that names it, and so that the
-library stays usable without Hydra (``build_run_config({...})`` takes any mapping).
+The Hydra files under ``conf/`` only hold values; :func:`build_run_config` checks every key and
+turns them into the library's own objects (``RadioConfig`` with its antenna, ``GeometryConfig``,
+the algorithm's and the scenario's parameter dataclasses from :mod:`uavswarm.registry`, an
+:class:`EvalConfig`), so that a typo or a bad value fails at start-up with a message that names
+it, and so that the library stays usable without Hydra (``build_run_config({...})`` takes any
+mapping). The resulting :class:`RunConfig` is what travels to every stage: data sets, test sets,
+environment, PPO, learners and evaluation all read their models from it.
 """
 
 from __future__ import annotations
@@ -14,19 +17,19 @@ from typing import Any, Mapping
 
 import torch
 
+from . import registry
+from ._fingerprint import fingerprint
 from .antenna import pattern_from_name
-from .ga import GAConfig
-from .geometry import check_rule
-from .radio import RadioConfig
-from .rl import PPOConfig
-from .sl import SLConfig
+from .geometry import GeometryConfig, check_rule
+from .radio import LINK_MODES, RadioConfig
+from .threads import parse_threads
 
-__all__ = ["ALGORITHMS", "SCENARIOS", "RunConfig", "build_run_config", "from_hydra", "ConfigError", "make_dataclass_from"]
+__all__ = ["RunConfig", "EvalConfig", "build_run_config", "from_hydra", "ConfigError", "make_dataclass_from",
+           "ALGORITHMS", "SCENARIOS", "TOP_LEVEL_KEYS"]
 
-#: the rules on which PPO trains inside the safety layer when ``algo.safety_rules`` is not given
-DEFAULT_SAFETY_RULES = (3,)
-ALGORITHMS = ("ga", "knn", "rf", "xgb", "ppo", "random", "null_to_jammer")
-SCENARIOS = ("static_antenna", "static_formation", "progressing", "mission", "adaptive")
+ALGORITHMS = tuple(registry.ALGORITHMS)
+SCENARIOS = tuple(registry.SCENARIOS)
+DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
 
 class ConfigError(ValueError):
@@ -39,39 +42,130 @@ def make_dataclass_from(cls, values: Mapping[str, Any], where: str):
     unknown = sorted(set(values) - names)
     if unknown:
         raise ConfigError(f"{where}: unknown key(s) {unknown}; expected some of {sorted(names)}")
-    kw = {}
-    for f in dataclasses.fields(cls):
-        if f.name in values:
-            v = values[f.name]
-            kw[f.name] = tuple(v) if isinstance(v, list) else v
+    kw = {k: _tuples(v) for k, v in values.items()}
     try:
         return cls(**kw)
     except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{where}: {exc}") from None
+        msg = str(exc)
+        head = msg.split(":", 1)[0]
+        if head in names:  # "rules: ..." from the dataclass -> "eval.rules: ..."
+            raise ConfigError(f"{where}.{msg}") from None
+        raise ConfigError(f"{where}: {msg}") from None
+
+
+def _tuples(v):
+    return tuple(_tuples(x) for x in v) if isinstance(v, (list, tuple)) else v
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """What ``python evaluate.py`` scores (the ``eval`` section of the Hydra config)."""
+
+    rules: tuple = (1, 2, 3)
+    algorithms: tuple = ("ga", "knn", "rf", "xgb", "ppo", "random")
+    #: supervised learners and PPO also through the collision repair, as separate rows
+    repair: bool = True
+    #: csv of test inputs (header jammer_x, jammer_y, start_x1, ...); None: the authors' 100
+    test_inputs: str | None = None
+    #: use only the first k test inputs (tiny runs); None: all
+    max_inputs: int | None = None
+    #: a smoke run: learners fit on the shipped small data sets instead of the full ones
+    quick: bool = False
+    #: PPO iterations per phase and environments when evaluate.py must train a stand-in policy
+    small_ppo_iterations: int = 40
+    small_ppo_envs: int = 1024
+    figures: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.rules, (list, tuple)) or not self.rules:
+            raise ValueError(f"rules: expected a non-empty list of collision rules (1, 2, 3), got {self.rules!r}")
+        for r in self.rules:
+            try:
+                check_rule(r)
+            except ValueError as exc:
+                raise ValueError(f"rules: {exc}") from None
+        if len(set(self.rules)) != len(self.rules):
+            raise ValueError(f"rules: each rule once, got {list(self.rules)}")
+        if not isinstance(self.algorithms, (list, tuple)) or not self.algorithms:
+            raise ValueError(f"algorithms: expected a non-empty list of algorithms, got {self.algorithms!r}")
+        bad = [a for a in self.algorithms if a not in registry.ALGORITHMS]
+        if bad:
+            raise ValueError(f"algorithms: unknown algorithm(s) {bad}; expected some of {list(registry.ALGORITHMS)}")
+        for key in ("repair", "quick", "figures"):
+            if not isinstance(getattr(self, key), bool):
+                raise ValueError(f"{key}: expected true or false, got {getattr(self, key)!r}")
+        if self.max_inputs is not None and not (isinstance(self.max_inputs, int) and not isinstance(self.max_inputs, bool)
+                                                and self.max_inputs >= 1):
+            raise ValueError(f"max_inputs: expected an int >= 1 or null, got {self.max_inputs!r}")
+        for key in ("small_ppo_iterations", "small_ppo_envs"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{key}: expected an int >= 1, got {v!r}")
+        if self.test_inputs is not None and not isinstance(self.test_inputs, str):
+            raise ValueError(f"test_inputs: expected a csv path or null, got {self.test_inputs!r}")
 
 
 @dataclass
 class RunConfig:
-    """Everything an entry point needs, validated."""
+    """Everything a stage needs, validated: the algorithm and its parameters, the scenario and
+    its parameters, the collision rule, the seed, the device and dtype, the models (radio with
+    its antenna, geometry, link mode, rule-3 check), where artefacts and results go, the thread
+    policy and the evaluation's settings."""
 
-    algo: str
-    algo_params: dict
-    scenario: str
-    scenario_params: dict
-    rule: int
-    seed: int
-    device: str
-    dtype: torch.dtype
-    radio: RadioConfig
-    out_dir: str
-    artifacts_dir: str
+    algo: str = "ga"
+    params: Any = None
+    scenario: str = "progressing"
+    scenario_params: Any = None
+    rule: int = 2
+    seed: int = 0
+    device: str = "cpu"
+    dtype: torch.dtype = torch.float32
+    radio: RadioConfig = field(default_factory=lambda: RadioConfig.preset("standard"))
+    geometry: GeometryConfig = field(default_factory=GeometryConfig)
+    links: str = "routed"
+    continuous_rule3: bool = True
+    out_dir: str = "results"
+    artifacts_dir: str = "artifacts"
     dataset: str = "full"
     #: run the radio kernel through torch.compile (radio.set_compile) for the whole job
     compile: bool = False
-    eval: dict = field(default_factory=dict)
-    ga: GAConfig = field(default_factory=GAConfig)
-    sl: SLConfig | None = None
-    ppo: PPOConfig | None = None
+    threads: int | str = "auto"
+    #: parallel jobs of the launcher on this machine and a per-job core cap (see uavswarm.threads)
+    launcher_jobs: int = 1
+    launcher_cap: int | None = None
+    eval: EvalConfig = field(default_factory=EvalConfig)
+
+    def __post_init__(self) -> None:
+        if self.params is None:
+            self.params = registry.algorithm(self.algo).params()
+        if self.scenario_params is None:
+            self.scenario_params = registry.scenario(self.scenario).params()
+
+    # --- the models every stage shares -------------------------------------------------------
+    def world(self) -> dict:
+        """The radio, geometry, link mode and rule-3 check as a plain dict (artefacts store it)."""
+        return world_dict(self.radio, self.geometry, self.links, self.continuous_rule3)
+
+    def world_fingerprint(self) -> str:
+        return fingerprint(self.world())
+
+    def params_for(self, algo: str):
+        """The parameters of ``algo`` in this run: the configured ones for ``run.algo``, the
+        registry's defaults (the yaml's) for the others."""
+        return self.params if algo == self.algo else registry.algorithm(algo).params()
+
+    @property
+    def dtype_name(self) -> str:
+        return {v: k for k, v in DTYPES.items()}[self.dtype]
+
+
+def world_dict(radio: RadioConfig, geometry: GeometryConfig, links: str, continuous_rule3: bool) -> dict:
+    return {"radio": radio.to_dict(), "geometry": geometry.to_dict(), "links": links,
+            "continuous_rule3": bool(continuous_rule3)}
+
+
+TOP_LEVEL_KEYS = ("algo", "scenario", "radio", "antenna", "geometry", "links", "continuous_rule3", "rule", "seed",
+                  "device", "dtype", "compile", "threads", "out_dir", "artifacts_dir", "dataset", "eval")
 
 
 def _radio(radio: Mapping, antenna: Mapping | None) -> RadioConfig:
@@ -97,88 +191,116 @@ def _radio(radio: Mapping, antenna: Mapping | None) -> RadioConfig:
         raise ConfigError(f"radio: {exc}") from None
 
 
-def build_run_config(cfg: Mapping[str, Any]) -> RunConfig:
-    """Validate a composed configuration (a mapping with keys algo, scenario, radio, antenna,
-    rule, seed, device, dtype, out_dir, artifacts_dir, eval) and build the typed objects."""
+def _as_int(value, key: str) -> int:
+    if isinstance(value, str) and value.strip().lstrip("-").isdigit():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{key}: expected an int, got {value!r}")
+    return value
+
+
+def build_run_config(cfg: Mapping[str, Any], *, launcher_jobs: int = 1, launcher_cap: int | None = None) -> RunConfig:
+    """Validate a composed configuration and build the typed objects. Every key is checked:
+    unknown ones raise, and so do values that a stage would ignore."""
     cfg = dict(cfg)
-    rule = cfg.get("rule")
+    unknown = sorted(set(cfg) - set(TOP_LEVEL_KEYS))
+    if unknown:
+        raise ConfigError(f"unknown top-level key(s) {unknown}; expected some of {list(TOP_LEVEL_KEYS)}")
+    rule = cfg.get("rule", 2)
     if isinstance(rule, str) and rule.strip().isdigit():
         rule = int(rule)
     try:
         rule = check_rule(rule)
     except ValueError as exc:
         raise ConfigError(f"rule: {exc}") from None
-    algo = dict(cfg.get("algo") or {})
+
+    algo = dict(cfg.get("algo") or {"name": "ga"})
     name = algo.pop("name", None)
-    if name not in ALGORITHMS:
-        raise ConfigError(f"algo.name: unknown algorithm {name!r}; expected one of {list(ALGORITHMS)}")
-    scen = dict(cfg.get("scenario") or {})
+    try:
+        entry = registry.algorithm(name)
+    except ValueError as exc:
+        raise ConfigError(f"algo.name: {exc}") from None
+    if "seed" in algo:
+        raise ConfigError(f"algo.seed: the run's seed is the top-level key `seed` (got algo.seed={algo['seed']!r})")
+    params = make_dataclass_from(entry.params, algo, f"algo({name})")
+
+    scen = dict(cfg.get("scenario") or {"name": "progressing"})
     sname = scen.pop("name", None)
-    if sname not in SCENARIOS:
-        raise ConfigError(f"scenario.name: unknown scenario {sname!r}; expected one of {list(SCENARIOS)}")
+    try:
+        sentry = registry.scenario(sname)
+    except ValueError as exc:
+        raise ConfigError(f"scenario.name: {exc}") from None
+    sparams = make_dataclass_from(sentry.params, scen, f"scenario({sname})")
+    if sname not in entry.scenarios:
+        raise ConfigError(f"scenario: algo={name} runs under {list(entry.scenarios)}, got scenario={sname}")
+    uses_scenario = name == "ga" and getattr(params, "task", "scenario") == "scenario"
+    if not uses_scenario and sparams != sentry.params():
+        changed = sorted(k for k, v in dataclasses.asdict(sparams).items() if v != getattr(sentry.params(), k))
+        raise ConfigError(f"scenario: {changed} only apply to algo=ga algo.task=scenario; algo={name} would ignore them")
+
     device = str(cfg.get("device", "cpu"))
     if device not in ("cpu", "cuda") and not device.startswith("cuda:"):
         raise ConfigError(f"device: expected 'cpu' or 'cuda[:k]', got {device!r}")
     if device.startswith("cuda") and not torch.cuda.is_available():
         raise ConfigError(f"device: {device!r} asked for, but torch sees no CUDA device")
-    dtypes = {"float32": torch.float32, "float64": torch.float64}
-    if cfg.get("dtype", "float32") not in dtypes:
-        raise ConfigError(f"dtype: expected one of {list(dtypes)}, got {cfg.get('dtype')!r}")
-    seed = cfg.get("seed", 0)
-    if not isinstance(seed, int) or isinstance(seed, bool):
-        raise ConfigError(f"seed: expected an int, got {seed!r}")
-    run = RunConfig(
-        algo=name, algo_params=algo, scenario=sname, scenario_params=scen, rule=rule, seed=seed, device=device,
-        dtype=dtypes[cfg.get("dtype", "float32")], radio=_radio(cfg.get("radio") or {"preset": "standard"}, cfg.get("antenna")),
+    dname = cfg.get("dtype", "float32")
+    if dname not in DTYPES:
+        raise ConfigError(f"dtype: expected one of {list(DTYPES)}, got {dname!r}")
+    if dname == "float64" and not entry.float64:
+        raise ConfigError(f"dtype: algo={name} runs in float32 only (its environment and policy), got dtype=float64")
+    seed = _as_int(cfg.get("seed", 0), "seed")
+    if seed < 0:
+        raise ConfigError(f"seed: expected an int >= 0, got {seed}")
+    links = cfg.get("links", "routed")
+    if links not in LINK_MODES:
+        raise ConfigError(f"links: expected one of {list(LINK_MODES)}, got {links!r}")
+    for key in ("compile", "continuous_rule3"):
+        if not isinstance(cfg.get(key, key == "continuous_rule3"), bool):
+            raise ConfigError(f"{key}: expected true or false, got {cfg.get(key)!r}")
+    try:
+        geometry = GeometryConfig.from_dict(dict(cfg.get("geometry") or {}))
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"geometry: {exc}") from None
+    dataset = str(cfg.get("dataset", "full"))
+    if dataset not in ("full", "small"):
+        raise ConfigError(f"dataset: expected 'full' or 'small', got {dataset!r}")
+    try:
+        threads = parse_threads(cfg.get("threads", "auto"))
+    except ValueError as exc:
+        raise ConfigError(f"threads: {exc}") from None
+    evc = make_dataclass_from(EvalConfig, dict(cfg.get("eval") or {}), "eval")
+    return RunConfig(
+        algo=name, params=params, scenario=sname, scenario_params=sparams, rule=rule, seed=seed, device=device,
+        dtype=DTYPES[dname], radio=_radio(cfg.get("radio") or {"preset": "standard"}, cfg.get("antenna")),
+        geometry=geometry, links=links, continuous_rule3=cfg.get("continuous_rule3", True),
         out_dir=str(cfg.get("out_dir", "results")), artifacts_dir=str(cfg.get("artifacts_dir", "artifacts")),
-        dataset=str(cfg.get("dataset", "full")), eval=dict(cfg.get("eval") or {}),
+        dataset=dataset, compile=cfg.get("compile", False), threads=threads, launcher_jobs=launcher_jobs,
+        launcher_cap=launcher_cap, eval=evc,
     )
-    run.compile = cfg.get("compile", False)
-    if not isinstance(run.compile, bool):
-        raise ConfigError(f"compile: expected true or false, got {run.compile!r}")
-    if run.dataset not in ("full", "small"):
-        raise ConfigError(f"dataset: expected 'full' or 'small', got {run.dataset!r}")
-    eval_keys = {"rules", "algorithms", "repair", "test_inputs", "max_inputs", "small_ppo_iterations", "small_ppo_envs",
-                 "figures"}
-    extra = sorted(set(run.eval) - eval_keys)
-    if extra:
-        raise ConfigError(f"eval: unknown key(s) {extra}; expected some of {sorted(eval_keys)}")
-    for r in run.eval.get("rules", []):
-        try:
-            check_rule(r)
-        except ValueError as exc:
-            raise ConfigError(f"eval.rules: {exc}") from None
-    bad = sorted(set(run.eval.get("algorithms", [])) - set(ALGORITHMS))
-    if bad:
-        raise ConfigError(f"eval.algorithms: unknown algorithm(s) {bad}; expected some of {list(ALGORITHMS)}")
-    ga_keys = {f.name for f in dataclasses.fields(GAConfig)}
-    if name == "ga":
-        run.ga = make_dataclass_from(GAConfig, {k: v for k, v in algo.items() if k in ga_keys}, "algo(ga)")
-        extra = sorted(set(algo) - ga_keys - {"task", "shard", "num_shards", "kind"})
-        if extra:
-            raise ConfigError(f"algo(ga): unknown key(s) {extra}")
-        if algo.get("task", "scenario") not in ("scenario", "dataset"):
-            raise ConfigError(f"algo.task: expected 'scenario' or 'dataset', got {algo.get('task')!r}")
-    elif name in ("knn", "rf", "xgb"):
-        run.sl = make_dataclass_from(SLConfig, {**algo, "learner": name,
-                                                "device": "cuda" if device.startswith("cuda") else "cpu"}, f"algo({name})")
-    elif name == "ppo":
-        keys = {f.name for f in dataclasses.fields(PPOConfig)}
-        env_keys = {"num_envs", "bc", "bc_rows", "safety_rules"}
-        extra = sorted(set(algo) - keys - env_keys)
-        if extra:
-            raise ConfigError(f"algo(ppo): unknown key(s) {extra}; expected some of {sorted(keys | env_keys)}")
-        rules = algo.get("safety_rules", list(DEFAULT_SAFETY_RULES))
-        if not (isinstance(rules, (list, tuple)) and all(isinstance(r, int) and r in (1, 2, 3) for r in rules)):
-            raise ConfigError(f"algo.safety_rules: expected a list of collision rules (1, 2, 3), got {rules!r}")
-        run.ppo = make_dataclass_from(PPOConfig, {k: v for k, v in algo.items() if k in keys}, "algo(ppo)")
-    elif name == "random":
-        extra = sorted(set(algo) - {"nulls"})
-        if extra or algo.get("nulls", "jammer") not in ("jammer", "random"):
-            raise ConfigError(f"algo(random): expected only nulls: jammer|random, got {algo}")
-    elif algo:
-        raise ConfigError(f"algo(null_to_jammer): takes no parameters, got {sorted(algo)}")
-    return run
+
+
+def _launcher_share() -> tuple[int, int | None]:
+    """(parallel jobs on this machine, per-job core cap) of the Hydra launcher running this job."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    try:
+        hc = HydraConfig.get()
+    except ValueError:
+        return 1, None
+    if hc.mode != RunMode.MULTIRUN:
+        return 1, None
+    launcher = hc.launcher
+    target = str(launcher.get("_target_", ""))
+    if "Joblib" in target:
+        from .threads import usable_cores
+
+        n = int(launcher.get("n_jobs", 1) or 1)
+        return (usable_cores() if n < 0 else max(1, n)), None
+    if "submitit" in target.lower():
+        cpus = launcher.get("cpus_per_task")
+        return 1, int(cpus) if cpus else None
+    return 1, None
 
 
 def from_hydra(cfg) -> RunConfig:
@@ -188,8 +310,9 @@ def from_hydra(cfg) -> RunConfig:
 
     from omegaconf import OmegaConf
 
+    jobs, cap = _launcher_share()
     try:
-        return build_run_config(OmegaConf.to_container(cfg, resolve=True))
+        return build_run_config(OmegaConf.to_container(cfg, resolve=True), launcher_jobs=jobs, launcher_cap=cap)
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr)
         sys.exit(2)

@@ -21,7 +21,6 @@ the work was split or interrupted.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import itertools
 import json
 import os
@@ -33,10 +32,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from ._io import atomic_write
+from ._fingerprint import fingerprint
+from ._io import ArtifactError, atomic_write, read_artifact
 from .ga import GAConfig
 from .geometry import GeometryConfig, check_rule
-from .radio import RadioConfig
+from .radio import LINK_MODES, RadioConfig
 from .scenarios import EpochProblem, continuous_test_inputs, discrete_runs, load_paper_test_inputs
 from .solvers import progressing
 
@@ -60,7 +60,10 @@ def default_test_inputs_path() -> str:
 
 @dataclass(frozen=True)
 class DatasetSpec:
-    """Everything that determines a data set's content.
+    """Everything that determines a data set's content: the kind, the rule, the models it is
+    scored under (the full ``RadioConfig`` with its antenna, a preset name being shorthand for
+    one; the ``GeometryConfig``; the link mode; the rule-3 check), the GA settings, the seed,
+    the dtype and which runs.
 
     ``runs``: None for all runs of the kind, or (start, stop, step) to take a slice of them (for
     small sets). ``test_inputs``: for ``continuous``, a csv path (default: the authors' inputs)
@@ -69,7 +72,7 @@ class DatasetSpec:
 
     kind: str = "discrete"
     rule: int = 1
-    radio: str = "standard"
+    radio: RadioConfig | str = "standard"
     ga: GAConfig = field(default_factory=GAConfig)
     seed: int = 0
     chunk_runs: int = 1820
@@ -78,17 +81,26 @@ class DatasetSpec:
     orderings: bool = True
     continuous_rule3: bool = True
     links: str = "routed"
+    geometry: GeometryConfig = field(default_factory=GeometryConfig)
+    dtype: str = "float32"
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"unknown data-set kind {self.kind!r}; expected one of {list(KINDS)}")
         check_rule(self.rule)
-        RadioConfig.preset(self.radio)  # validates the name
+        object.__setattr__(self, "radio", RadioConfig.from_dict(self.radio))
+        object.__setattr__(self, "geometry", GeometryConfig.from_dict(self.geometry))
         if not (isinstance(self.chunk_runs, int) and self.chunk_runs >= 1):
             raise ValueError(f"chunk_runs must be an int >= 1, got {self.chunk_runs!r}")
+        if self.dtype not in ("float32", "float64"):
+            raise ValueError(f"DatasetSpec.dtype must be 'float32' or 'float64', got {self.dtype!r}")
+        if self.links not in LINK_MODES:
+            raise ValueError(f"DatasetSpec.links must be one of {list(LINK_MODES)}, got {self.links!r}")
 
     def to_dict(self) -> dict:
-        d = dataclasses.asdict(self)
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["ga"] = dataclasses.asdict(self.ga)
+        d["radio"], d["geometry"] = self.radio.to_dict(), self.geometry.to_dict()
         d["runs"] = list(self.runs) if self.runs is not None else None
         return d
 
@@ -99,16 +111,26 @@ class DatasetSpec:
         d["runs"] = tuple(d["runs"]) if d.get("runs") is not None else None
         return cls(**d)
 
+    def world(self) -> dict:
+        """The models the set was scored under (compare with ``RunConfig.world()``)."""
+        return {"radio": self.radio.to_dict(), "geometry": self.geometry.to_dict(), "links": self.links,
+                "continuous_rule3": self.continuous_rule3}
+
     def fingerprint(self) -> str:
-        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+        return fingerprint(self.to_dict(), 16)
+
+    def problem(self, starts, jammer, device=None) -> EpochProblem:
+        dt = torch.float64 if self.dtype == "float64" else torch.float32
+        return EpochProblem(starts.to(device, dt), jammer.to(device, dt), self.rule, self.radio, self.geometry,
+                            continuous_rule3=self.continuous_rule3, links=self.links)
 
 
 def run_inputs(spec: DatasetSpec):
     """(starts [R, N, 2], jammer [R, 2]) of the spec's GA runs, in run order."""
     if spec.kind == "discrete":
-        starts, jam = discrete_runs()
+        starts, jam = discrete_runs(spec.geometry)
     elif spec.test_inputs == "random":
-        starts, jam = continuous_test_inputs(generator=torch.Generator().manual_seed(spec.seed))
+        starts, jam = continuous_test_inputs(generator=torch.Generator().manual_seed(spec.seed), geometry=spec.geometry)
     else:
         starts, jam = load_paper_test_inputs(spec.test_inputs or default_test_inputs_path())
     if spec.runs is not None:
@@ -160,12 +182,10 @@ def _check_parts(parts: str, spec: DatasetSpec) -> None:
 
 
 def _solve_chunk(spec: DatasetSpec, starts, jam, i: int, device) -> dict:
-    radio = RadioConfig.preset(spec.radio)
-    prob = EpochProblem(starts.to(device), jam.to(device), spec.rule, radio, GeometryConfig(),
-                        continuous_rule3=spec.continuous_rule3, links=spec.links)
+    prob = spec.problem(starts, jam, device)
     gen = torch.Generator(device=device).manual_seed(_chunk_seed(spec.seed, i))
     t0 = time.perf_counter()
-    sol = progressing(prob, spec.ga, generator=gen, discrete=spec.kind == "discrete")
+    sol = progressing(prob, spec.ga, generator=gen, discrete=spec.kind == "discrete", dtype=prob.starts.dtype)
     seconds = time.perf_counter() - t0
     sc = sol.score
     return {
@@ -177,7 +197,33 @@ def _solve_chunk(spec: DatasetSpec, starts, jam, i: int, device) -> dict:
         "c_min": sc.c_min.cpu().numpy().astype(np.float64),
         "feasible": sc.feasible.cpu().numpy(),
         "seconds": np.full(starts.shape[0], seconds / starts.shape[0]),  # GA wall time per run
+        "chunk_index": np.int64(i),
+        "spec_fingerprint": np.array(spec.fingerprint()),
     }
+
+
+_CHUNK_KEYS = ("starts", "jammer", "finals", "fitness", "c_avg", "c_min", "feasible", "seconds")
+
+
+def _chunk_problem(path: str, i: int, spec: DatasetSpec, rows: int) -> str | None:
+    """Why the chunk file cannot be merged as chunk ``i`` of ``spec`` with ``rows`` runs (None: it can)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if "chunk_index" not in z.files or "spec_fingerprint" not in z.files:
+                return "it carries no chunk index or spec fingerprint"
+            if int(z["chunk_index"]) != i:
+                return f"it holds chunk {int(z['chunk_index'])}, not chunk {i}"
+            if str(z["spec_fingerprint"]) != spec.fingerprint():
+                return f"it belongs to data-set spec {str(z['spec_fingerprint'])}, not {spec.fingerprint()}"
+            missing = [k for k in _CHUNK_KEYS if k not in z.files]
+            if missing:
+                return f"it lacks {missing}"
+            short = [k for k in _CHUNK_KEYS if z[k].shape[0] != rows]
+            if short:
+                return f"{short} hold {z[short[0]].shape[0]} runs, not {rows}"
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is reported by name
+        return f"it is unreadable ({type(exc).__name__}: {str(exc)[:120]})"
+    return None
 
 
 def _progress_bar(total: int, desc: str, enabled: bool):
@@ -216,6 +262,13 @@ def generate(spec: DatasetSpec, out_path: str, *, shard: int | None = None, num_
     os.makedirs(parts, exist_ok=True)
     _check_parts(parts, spec)
     mine = [i for i in range(n_chunks) if shard is None or i % num_shards == shard]
+    rows = lambda i: min(spec.chunk_runs, r - i * spec.chunk_runs)  # noqa: E731
+    for i in mine:  # resume trusts only chunks that prove they are this spec's chunk i
+        path = _chunk_path(parts, i)
+        why = _chunk_problem(path, i, spec, rows(i)) if os.path.exists(path) else None
+        if why is not None:
+            print(f"[data] {path} is not chunk {i} of this data set ({why}): solving it again", file=sys.stderr)
+            os.remove(path)
     todo = [i for i in mine if not os.path.exists(_chunk_path(parts, i))]
     bar = _progress_bar(sum(min(spec.chunk_runs, r - i * spec.chunk_runs) for i in mine),
                         f"GA data set {spec.kind} rule {spec.rule}", progress)
@@ -281,9 +334,15 @@ def merge(spec: DatasetSpec, out_path: str, *, keep_parts: bool = False) -> str:
                                 f"of {n_chunks} are missing in {parts}")
     _check_parts(parts, spec)
     cols: dict[str, list] = {}
+    r = starts.shape[0]
     for i in range(n_chunks):
-        with np.load(_chunk_path(parts, i)) as z:
-            for k in z.files:
+        path = _chunk_path(parts, i)
+        why = _chunk_problem(path, i, spec, min(spec.chunk_runs, r - i * spec.chunk_runs))
+        if why is not None:
+            raise ArtifactError(f"cannot merge {out_path}: {path} is not chunk {i} of this data set ({why}); "
+                                f"delete it and run the generation again to re-solve it")
+        with np.load(path) as z:
+            for k in _CHUNK_KEYS:
                 cols.setdefault(k, []).append(z[k])
     runs = {k: np.concatenate(v) for k, v in cols.items()}
     arrays = expand_orderings(runs, spec.orderings)
@@ -346,15 +405,19 @@ class GADataset:
     def __len__(self) -> int:
         return len(self.fitness)
 
-    def to_problem(self, radio: RadioConfig | None = None, geometry: GeometryConfig | None = None,
-                   continuous_rule3: bool = True):
-        """(EpochProblem over every row, the GA's finals [R, N, 2]) for scoring plans on this set;
-        the radio defaults to the preset the set was made with."""
-        f = torch.as_tensor(np.asarray(self.features), dtype=torch.float32)
+    def to_problem(self, dtype=None):
+        """(EpochProblem over every row, the GA's finals [R, N, 2]) for scoring plans on this set,
+        under the models the set was made with (its spec's radio, geometry, links, rule-3 check)."""
+        dt = dtype or (torch.float64 if self.spec.dtype == "float64" else torch.float32)
+        f = torch.as_tensor(np.asarray(self.features), dtype=dt)
         n = (f.shape[1] - 2) // 2
-        prob = EpochProblem(f[:, 2:].reshape(-1, n, 2), f[:, :2], self.rule, radio or RadioConfig.preset(self.spec.radio),
-                            geometry or GeometryConfig(), continuous_rule3=continuous_rule3)
-        return prob, torch.as_tensor(np.asarray(self.targets), dtype=torch.float32).reshape(-1, n, 2)
+        prob = self.spec.problem(f[:, 2:].reshape(-1, n, 2), f[:, :2])
+        prob.starts, prob.jammer = prob.starts.to(dt), prob.jammer.to(dt)
+        return prob, torch.as_tensor(np.asarray(self.targets), dtype=dt).reshape(-1, n, 2)
+
+    def check_world(self, world: dict, where: str = "this run") -> None:
+        """Raise naming both when the set was made under other models than ``world``."""
+        check_same_world(self.spec.world(), world, f"GA data set {self.path!r}", where)
 
     def subset(self, rows) -> "GADataset":
         """The rows selected by an index or boolean mask (e.g. ``d.subset(d.run_index % 5 == 0)``)."""
@@ -366,19 +429,36 @@ def load(path: str, *, as_tensors: bool = False) -> GADataset:
     """Load a data set written by :func:`generate` (numpy arrays, or torch tensors)."""
     if not os.path.exists(path):
         raise FileNotFoundError(f"GA data set not found: {path!r} (generate it with uavswarm.datasets.generate)")
-    with np.load(path, allow_pickle=False) as z:
-        version = int(z["format_version"]) if "format_version" in z.files else None
-        if version != FORMAT_VERSION:
-            raise ValueError(f"{path!r} has data-set format version {version}, this uavswarm reads {FORMAT_VERSION}")
-        meta = json.loads(str(z["meta"]))
-        cols = {k: z[k] for k in ("features", "targets", "fitness", "c_avg", "c_min", "feasible", "run_index", "perm_index")}
-        names = (list(z["feature_names"]), list(z["target_names"]))
-        rule, seed = int(z["rule"]), int(z["seed"])
+
+    def read(p):
+        with np.load(p, allow_pickle=False) as z:
+            version = int(z["format_version"]) if "format_version" in z.files else None
+            if version != FORMAT_VERSION:
+                raise ArtifactError(f"{p!r} has data-set format version {version}, this uavswarm reads {FORMAT_VERSION}")
+            meta = json.loads(str(z["meta"]))
+            cols = {k: z[k] for k in ("features", "targets", "fitness", "c_avg", "c_min", "feasible", "run_index",
+                                      "perm_index")}
+            return meta, cols, (list(z["feature_names"]), list(z["target_names"])), int(z["rule"]), int(z["seed"])
+
+    meta, cols, names, rule, seed = read_artifact(path, "GA data set", read)
     if as_tensors:
         cols = {k: torch.from_numpy(v) for k, v in cols.items()}
     return GADataset(**cols, rule=rule, seed=seed, spec=DatasetSpec.from_dict(meta["spec"]),
                      feature_names=[str(s) for s in names[0]], target_names=[str(s) for s in names[1]], path=path,
                      meta=meta)
+
+
+def describe_world(world: dict) -> str:
+    radio = RadioConfig.from_dict(world["radio"])
+    return (f"{radio.describe()}, geometry {fingerprint(world['geometry'])}, links={world['links']}, "
+            f"continuous_rule3={world['continuous_rule3']}")
+
+
+def check_same_world(stored: dict, expected: dict, what: str, where: str = "this run") -> None:
+    """Raise :class:`ArtifactError` naming both configurations when ``stored != expected``."""
+    if fingerprint(stored) != fingerprint(expected):
+        raise ArtifactError(f"{what} was made under {describe_world(stored)} [world {fingerprint(stored)}], "
+                            f"but {where} uses {describe_world(expected)} [world {fingerprint(expected)}]")
 
 
 def main(argv=None) -> None:

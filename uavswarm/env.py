@@ -31,7 +31,8 @@ information: log10(1 + F) of the current formation / 20 and each UAV's received 
 Front ends: :class:`RslRlVecEnv` (rsl-rl's ``VecEnv``: TensorDict observations, resets in the
 constructor, auto-resets inside ``step``) and :class:`SwarmVectorEnv` (a gymnasium 1.x
 ``VectorEnv``, numpy in and out, registered as ``UAVSwarm-v0``: ``gymnasium.make_vec(
-"UAVSwarm-v0", num_envs=N)`` after ``import uavswarm``).
+"UAVSwarm-v0", num_envs=N)`` after ``import uavswarm``) and :class:`SwarmGymEnv` (one
+environment, ``gymnasium.make("UAVSwarm-v0")``, which passes gymnasium's ``check_env``).
 """
 
 from __future__ import annotations
@@ -47,10 +48,11 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from .geometry import GeometryConfig, check_collisions, check_rule, repair_finals
-from .radio import RadioConfig, link_metrics, nulls_toward
+from . import threads
+from .radio import LINK_MODES, RadioConfig, link_metrics, nulls_toward
 from .scenarios import EpochProblem, score_finals
 
-__all__ = ["EnvConfig", "SwarmEnvCore", "RslRlVecEnv", "SwarmVectorEnv", "MODES"]
+__all__ = ["EnvConfig", "SwarmEnvCore", "RslRlVecEnv", "SwarmVectorEnv", "SwarmGymEnv", "MODES"]
 
 MODES = ("epoch", "timeslot")
 DEFAULT_FIXED_STARTS = ((10.0, 10.0), (10.0, 50.0), (50.0, 10.0), (50.0, 50.0))
@@ -63,7 +65,9 @@ class EnvConfig:
     num_envs: int = 4096
     mode: str = "epoch"
     rule: int = 2
-    radio: str = "standard"
+    #: the radio model: a RadioConfig, or a preset name as shorthand (resolved here)
+    radio: RadioConfig | str = "standard"
+    geometry: GeometryConfig = dataclasses.field(default_factory=GeometryConfig)
     links: str = "routed"
     continuous_rule3: bool = True
     random_starts: bool = True
@@ -83,7 +87,10 @@ class EnvConfig:
         if self.mode not in MODES:
             raise ValueError(f"unknown env mode {self.mode!r}; expected one of {list(MODES)}")
         check_rule(self.rule)
-        RadioConfig.preset(self.radio)
+        self.radio = RadioConfig.from_dict(self.radio)
+        self.geometry = GeometryConfig.from_dict(self.geometry)
+        if self.links not in LINK_MODES:
+            raise ValueError(f"EnvConfig.links must be one of {list(LINK_MODES)}, got {self.links!r}")
         if not (isinstance(self.num_envs, int) and self.num_envs >= 1):
             raise ValueError(f"EnvConfig.num_envs must be an int >= 1, got {self.num_envs!r}")
         if not (isinstance(self.epochs_per_episode, int) and self.epochs_per_episode >= 1):
@@ -98,16 +105,20 @@ class EnvConfig:
         return len(self.fixed_starts)
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["radio"], d["geometry"] = self.radio.to_dict(), self.geometry.to_dict()
+        d["fixed_starts"], d["fixed_jammer"] = [list(p) for p in self.fixed_starts], list(self.fixed_jammer)
+        return d
 
 
 class SwarmEnvCore:
     """The batched environment: E swarms, torch tensors in and out (no front-end conventions)."""
 
-    def __init__(self, cfg: EnvConfig, geometry: GeometryConfig | None = None):
+    def __init__(self, cfg: EnvConfig):
+        threads.ensure()
         self.cfg = cfg
-        self.geometry = geometry or GeometryConfig()
-        self.radio = RadioConfig.preset(cfg.radio)
+        self.geometry = cfg.geometry
+        self.radio = cfg.radio
         self.device = torch.device(cfg.device)
         self.num_envs, self.n = cfg.num_envs, cfg.n_uavs
         self.steps_per_epoch = self.geometry.timeslots - 1
@@ -302,8 +313,8 @@ class RslRlVecEnv(VecEnv):
     """rsl-rl ``VecEnv`` over the core: resets in the constructor, auto-resets inside ``step``
     (the returned observations are post-reset), ``extras["time_outs"]`` and ``extras["log"]``."""
 
-    def __init__(self, cfg: EnvConfig, geometry: GeometryConfig | None = None):
-        self.core = SwarmEnvCore(cfg, geometry)
+    def __init__(self, cfg: EnvConfig):
+        self.core = SwarmEnvCore(cfg)
         self.cfg = cfg
         self.num_envs = cfg.num_envs
         self.num_actions = self.core.num_actions
@@ -317,6 +328,7 @@ class RslRlVecEnv(VecEnv):
         return TensorDict(self.core.observations(), batch_size=[self.num_envs], device=self.device)
 
     def step(self, actions: torch.Tensor):
+        threads.rebalance()
         reward, terminated, truncated, info = self.core.step(actions)
         done = terminated | truncated
         self.episode_length_buf += 1
@@ -328,11 +340,11 @@ class RslRlVecEnv(VecEnv):
         extras = {
             "time_outs": truncated,
             "log": {
-                "/fitness": info["fitness"].mean(),
-                "/log10_fitness": torch.log10(1.0 + info["fitness"]).mean(),
-                "/c_avg": info["c_avg"].mean(),
-                "/c_min": info["c_min"].mean(),
-                "/collision_rate": info["violation"].float().mean(),
+                "Episode/fitness": info["fitness"].mean(),
+                "Episode/log10_fitness": torch.log10(1.0 + info["fitness"]).mean(),
+                "Episode/c_avg": info["c_avg"].mean(),
+                "Episode/c_min": info["c_min"].mean(),
+                "Episode/collision_rate": info["violation"].float().mean(),
             },
         }
         return self.get_observations(), reward, done, extras
@@ -360,7 +372,7 @@ class SwarmVectorEnv(VectorEnv):
         if mode is None:
             raise ValueError(f"autoreset_mode must be 'next_step' or 'same_step', got {autoreset_mode!r}")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
-        cfg_kwargs.pop("max_episode_steps", None)
+        _episode_steps(cfg_kwargs)
         self.core = SwarmEnvCore(EnvConfig(num_envs=num_envs, **cfg_kwargs))
         self.num_envs = num_envs
         dims = self.core.obs_dims["policy"]
@@ -409,6 +421,66 @@ class SwarmVectorEnv(VectorEnv):
                 infos["final_obs"] = np.where(done[:, None], final, np.nan).astype(np.float32)
                 infos["_final_obs"] = done.copy()
         return obs, reward, term, trunc, infos
+
+
+def _episode_steps(cfg_kwargs: dict) -> None:
+    """gymnasium's ``max_episode_steps`` in terms of the environment's own horizon: 1 in epoch
+    mode (one decision per episode); in timeslot mode a multiple of the 5 steps of an epoch,
+    which sets ``epochs_per_episode``. Anything else raises, naming the value (in place)."""
+    steps = cfg_kwargs.pop("max_episode_steps", None)
+    if steps is None:
+        return
+    mode = cfg_kwargs.get("mode", "epoch")
+    per_epoch = GeometryConfig.from_dict(cfg_kwargs.get("geometry", GeometryConfig())).timeslots - 1
+    if mode == "epoch":
+        if steps != 1:
+            raise ValueError(f"max_episode_steps={steps!r}: an epoch-mode episode is one decision (1 step)")
+        return
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < per_epoch or steps % per_epoch:
+        raise ValueError(f"max_episode_steps={steps!r}: timeslot-mode episodes last whole epochs of {per_epoch} steps")
+    if cfg_kwargs.setdefault("epochs_per_episode", steps // per_epoch) != steps // per_epoch:
+        raise ValueError(f"max_episode_steps={steps} disagrees with epochs_per_episode={cfg_kwargs['epochs_per_episode']}")
+
+
+class SwarmGymEnv(gym.Env):
+    """One swarm as a plain gymnasium ``Env`` (``gymnasium.make("UAVSwarm-v0")``): the same core
+    with a single environment, numpy in and out, no auto-reset (call ``reset`` after an episode
+    ends). Takes :class:`EnvConfig`'s keywords; ``num_envs`` is 1."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, **cfg_kwargs):
+        if cfg_kwargs.pop("num_envs", 1) != 1:
+            raise ValueError("SwarmGymEnv is a single environment; use gymnasium.make_vec for a batch")
+        _episode_steps(cfg_kwargs)
+        self.core = SwarmEnvCore(EnvConfig(num_envs=1, **cfg_kwargs))
+        dims = self.core.obs_dims["policy"]
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (dims,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (self.core.num_actions,), np.float32)
+        self._done = True
+
+    def _obs(self) -> np.ndarray:
+        return self.core.observations()["policy"][0].cpu().numpy().astype(np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self.core.seed(int(seed))
+        self.core.reset()
+        self._done = False
+        return self._obs(), {}
+
+    def step(self, action):
+        if self._done:
+            raise RuntimeError("the episode is over: call reset() first")
+        a = torch.as_tensor(np.asarray(action, dtype=np.float32), device=self.core.device).reshape(1, -1)
+        if a.shape[1] != self.core.num_actions:
+            raise ValueError(f"action must have shape ({self.core.num_actions},), got {np.shape(action)}")
+        reward, term, trunc, info = self.core.step(a)
+        term, trunc = bool(term[0]), bool(trunc[0])
+        self._done = term or trunc
+        infos = {"fitness": float(info["fitness"][0]), "violation": bool(info["violation"][0])}
+        return self._obs(), float(reward[0]), term, trunc, infos
 
 
 def make_gym_vector_env(num_envs: int = 16, **kwargs):

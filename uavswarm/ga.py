@@ -22,6 +22,7 @@ from typing import Callable
 
 import torch
 
+from . import threads
 from .scenarios import Score
 
 __all__ = ["GAConfig", "GeneSpace", "GAResult", "evolve", "CROSSOVERS", "MUTATIONS"]
@@ -247,7 +248,9 @@ def evolve(
     stale = 0
     gen = 0
     half = p // 2
+    threads.ensure()
     for gen in range(1, cfg.generations + 1):
+        threads.rebalance()
         parents = _gather_genes(pop, tournament(key, cfg.tournament_size, p, generator))
         a, b = crossover(parents[:, 0 : 2 * half : 2], parents[:, 1 : 2 * half : 2], cfg, generator)
         children = torch.stack([a, b], dim=2).reshape(s, 2 * half, g)

@@ -7,12 +7,14 @@ Trajectories are ``[..., T, N, 2]`` (timeslot, UAV, xy) in metres.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import torch
 
-from .radio import RadioConfig, _pair_list
+from ._fingerprint import fingerprint
+from .radio import RadioConfig, _pair_list, check_coordinates
 
 __all__ = [
     "Cell",
@@ -169,6 +171,39 @@ class GeometryConfig:
             raise ValueError(
                 f"GeometryConfig needs timeslot_s > 0 and max_speed_mps > 0, got {self.timeslot_s!r}, {self.max_speed_mps!r}"
             )
+
+    def to_dict(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        for key in ("start_cell", "target_cell"):
+            d[key] = dataclasses.asdict(d[key])
+        d["jammer_x_range_m"] = list(self.jammer_x_range_m)
+        return d
+
+    @classmethod
+    def from_dict(cls, d) -> "GeometryConfig":
+        """The inverse of :meth:`to_dict` (cells as dicts or [x_min, x_max, y_min, y_max]); a
+        GeometryConfig passes through. Unknown keys raise, naming them."""
+        if isinstance(d, GeometryConfig):
+            return d
+        if not isinstance(d, dict):
+            raise TypeError(f"a geometry configuration must be a GeometryConfig or a dict, got {type(d).__name__}")
+        d = dict(d)
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown GeometryConfig key(s) {unknown}; expected some of {sorted(names)}")
+        for key in ("start_cell", "target_cell"):
+            c = d.get(key)
+            if isinstance(c, dict):
+                d[key] = Cell(**c)
+            elif isinstance(c, (list, tuple)):
+                d[key] = Cell(*c)
+        if "jammer_x_range_m" in d:
+            d["jammer_x_range_m"] = tuple(d["jammer_x_range_m"])
+        return cls(**d)
+
+    def fingerprint(self) -> str:
+        return fingerprint(self.to_dict())
 
     @property
     def max_step_m(self) -> float:
@@ -423,6 +458,7 @@ def check_collisions(
     *,
     continuous: bool = True,
     rtol: float = 1e-6,
+    validate: bool = True,
 ) -> CollisionReport:
     """Check a trajectory [..., T, N, 2] against a collision rule.
 
@@ -436,6 +472,9 @@ def check_collisions(
     (float32: about 1e-5 m at 100 m), so a pair is a violation only when it is closer than
     ``min_separation * (1 - rtol)`` (20 um for the defaults): a formation translated at a
     constant 20 m does not collide with itself through rounding.
+
+    NaN or infinite positions, and positions too large for their dtype's resolution, raise
+    (``validate=False`` skips that scan, for callers that checked already).
     """
     rule = check_rule(rule)
     traj = torch.as_tensor(trajectory)
@@ -443,6 +482,8 @@ def check_collisions(
         raise ValueError(f"trajectory must have shape [..., T, N, 2], got {tuple(traj.shape)}")
     if not traj.is_floating_point():
         traj = traj.to(torch.float32)
+    if validate:
+        check_coordinates(traj, "trajectory")
     if not (math.isfinite(min_separation) and min_separation >= 0):
         raise ValueError(f"min_separation must be a finite number >= 0, got {min_separation!r}")
     n = traj.shape[-2]

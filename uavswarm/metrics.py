@@ -34,9 +34,10 @@ def bootstrap_ci(x, n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> t
 
 
 def plan_metrics(problem: EpochProblem, finals: torch.Tensor, *, reference_finals: torch.Tensor | None = None,
-                 seconds: float | None = None) -> dict:
-    """Per-sample arrays and the summary of planned finals [S, N, 2] for the problems."""
-    sc = score_finals(problem, finals)
+                 seconds: float | None = None, nulls: torch.Tensor | None = None) -> dict:
+    """Per-sample arrays and the summary of planned finals [S, N, 2] for the problems (scored in
+    the problems' dtype; ``nulls`` [S, T, N] degrees, None: at the jammer)."""
+    sc = score_finals(problem, finals.to(problem.starts.dtype), nulls=nulls)
     s = problem.n_scenarios
     out = {
         "fitness": sc.fitness.double().cpu().numpy(),

@@ -20,9 +20,13 @@ def _plt():
 
 
 def save(fig, path: str) -> str:
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    fig.savefig(path, dpi=110)
-    _plt().close(fig)
+    """Write the figure as a PNG atomically (a reader never sees half a file) and close it."""
+    from ._io import atomic_write
+
+    try:
+        atomic_write(path, lambda f: fig.savefig(f, dpi=110, format="png"), suffix=".png")
+    finally:
+        _plt().close(fig)
     return path
 
 

@@ -21,11 +21,14 @@ from typing import Literal
 
 import torch
 
+from ._fingerprint import fingerprint
 from .antenna import (
     AntennaPattern,
     NullSteeringPattern,
     OmniPattern,
     TablePattern,
+    pattern_from_dict,
+    pattern_to_dict,
     wrapped_angle_deg,
 )
 
@@ -62,6 +65,10 @@ class RadioConfig:
     jammer_power_dbm: float = 100.0
     noise_dbm: float = -100.0
     d0_m: float = 1.0
+    #: distances are clamped to at least this before the path loss; None: d0_m (``standard``, as
+    #: MODEL.md writes L(d)); ``released`` takes the true distance with a 1e-6 m floor so that d = 0
+    #: stays finite (MODEL.md 1(d): the released code takes log10 of the unclamped distance)
+    distance_floor_m: float | None = None
     pl_d0_db: float = 30.0
     pl_exponent: float = 2.7
     min_separation_m: float = 20.0
@@ -91,6 +98,10 @@ class RadioConfig:
             value = getattr(self, key)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"RadioConfig.{key} must be a finite number, got {value!r}")
+        if self.distance_floor_m is not None and not (
+                isinstance(self.distance_floor_m, (int, float)) and math.isfinite(self.distance_floor_m)
+                and self.distance_floor_m > 0):
+            raise ValueError(f"RadioConfig.distance_floor_m must be a finite number > 0 or None, got {self.distance_floor_m!r}")
         if not (math.isfinite(self.shadowing_sigma_db) and self.shadowing_sigma_db >= 0):
             raise ValueError(f"RadioConfig.shadowing_sigma_db must be >= 0, got {self.shadowing_sigma_db!r}")
         if self.min_separation_m < 0:
@@ -112,7 +123,8 @@ class RadioConfig:
         """``standard``: the paper's link budget with the directional jammer.
 
         ``released``: the authors' code: isotropic 0 dB jammer, (a) the released Friis term,
-        (b) interference taken at the transmitter, (c) interference truncated to integer dBm.
+        (b) interference taken at the transmitter, (c) interference truncated to integer dBm,
+        (d) no clamp of the distance at d0 (a 1e-6 m floor keeps d = 0 finite).
         """
         if name == "standard":
             base = cls(name="standard")
@@ -123,6 +135,7 @@ class RadioConfig:
                 released_friis=True,
                 interference_at="transmitter",
                 truncate_interference=True,
+                distance_floor_m=1e-6,
             )
         else:
             raise ValueError(f"unknown radio preset {name!r}; expected one of {list(cls.PRESETS)}")
@@ -134,6 +147,47 @@ class RadioConfig:
     # derived constants, in one place
     def noise_mw(self) -> float:
         return 10.0 ** (self.noise_dbm / 10.0)
+
+    def floor_m(self) -> float:
+        """The distance below which the path loss is held constant."""
+        return self.d0_m if self.distance_floor_m is None else self.distance_floor_m
+
+    # serialisation: every artefact stores the configuration that made it
+    def to_dict(self) -> dict:
+        """A JSON-able dict of every field (antennas as ``{"pattern": name, ...}``); the inverse
+        of :meth:`from_dict`."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["uav_antenna"], d["jammer_antenna"] = pattern_to_dict(self.uav_antenna), pattern_to_dict(self.jammer_antenna)
+        return d
+
+    @classmethod
+    def from_dict(cls, d) -> "RadioConfig":
+        """A RadioConfig from :meth:`to_dict`'s output, or a preset name (the shorthand)."""
+        if isinstance(d, RadioConfig):
+            return d
+        if isinstance(d, str):
+            return cls.preset(d)
+        if not isinstance(d, dict):
+            raise TypeError(f"a radio configuration must be a RadioConfig, a preset name or a dict, got {type(d).__name__}")
+        d = dict(d)
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown RadioConfig key(s) {unknown}; expected some of {sorted(names)}")
+        for key in ("uav_antenna", "jammer_antenna"):
+            if isinstance(d.get(key), dict):
+                d[key] = pattern_from_dict(d[key])
+        return cls(**d)
+
+    def fingerprint(self) -> str:
+        """A short hash of every field: equal configurations, equal fingerprints."""
+        return fingerprint(self.to_dict())
+
+    def describe(self) -> str:
+        """``name`` plus the fields that differ from that preset (for messages)."""
+        base = RadioConfig.preset(self.name) if self.name in self.PRESETS else RadioConfig()
+        diff = [f"{k}={v}" for k, v in self.to_dict().items() if base.to_dict()[k] != v and k != "name"]
+        return f"radio={self.name}" + (f" ({', '.join(diff)})" if diff else "") + f" [fingerprint {self.fingerprint()}]"
 
 
 class LinkMetrics:
@@ -222,6 +276,24 @@ def _check_finite(x: torch.Tensor, name: str) -> None:
         raise ValueError(f"{name} contains NaN or infinite values (first at index {idx}: {x[idx].item()})")
 
 
+#: the coarsest rounding of a UAV coordinate the model accepts (metres): float32 resolves it up
+#: to |x| ~ 84 km, float64 far beyond; a scene further out must be float64 or re-centred
+COORDINATE_RESOLUTION_M = 1e-2
+
+
+def check_coordinates(x: torch.Tensor, name: str) -> None:
+    """Raise ValueError (naming ``name``) for NaN / infinite coordinates, or for coordinates so
+    large that their dtype rounds them coarser than :data:`COORDINATE_RESOLUTION_M`."""
+    _check_finite(x, name)
+    if x.numel() and x.is_floating_point():
+        big = float(x.abs().amax())
+        ulp = big * torch.finfo(x.dtype).eps
+        if ulp > COORDINATE_RESOLUTION_M:
+            raise ValueError(
+                f"{name} reach |{big:.4g}| m, where {x.dtype} rounds to {ulp:.3g} m (the model needs "
+                f"{COORDINATE_RESOLUTION_M} m): pass float64 or coordinates relative to the scene (e.g. minus its centroid)")
+
+
 def _result_dtype(dtype, *xs) -> torch.dtype:
     if dtype is not None:
         if dtype not in (torch.float32, torch.float64):
@@ -271,7 +343,7 @@ def _prepare(positions, nulls_deg, jammer, multi_jammer: bool, dtype, validate: 
             f"{tuple(pos.shape[:-2])}, nulls_deg {tuple(nul.shape[:-1])}, jammer {tuple(jam.shape[:-2])}"
         ) from None
     if validate:
-        _check_finite(pos, "positions")
+        check_coordinates(pos, "positions")
         if not at_jammer:
             _check_finite(nul, "nulls_deg")
         _check_finite(jam, "jammer")
@@ -351,7 +423,7 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     uav_pat, jam_pat = cfg.uav_antenna, cfg.jammer_antenna
     ten_n = 10.0 * cfg.pl_exponent
     pl0 = cfg.pl_d0_db - ten_n * math.log10(cfg.d0_m)
-    d0_sq = cfg.d0_m * cfg.d0_m
+    d0_sq = cfg.floor_m() ** 2  # distances clamp to the floor (d0 in standard, 1e-6 m in released)
     friis = -cfg.friis_db - 20.0 * math.log10(cfg.wavelength_m)
     slope = 0.5 * (20.0 - ten_n if cfg.released_friis else -ten_n)  # dB per log10(d^2)
     const = cfg.uav_power_dbm - pl0 + (friis if cfg.released_friis else 0.0)

@@ -14,7 +14,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import time
 from dataclasses import dataclass, field
@@ -22,10 +21,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils.wandb_log_writer import WandbLogWriter
 from tensordict import TensorDict
 
+from . import plots
+from ._io import ArtifactError, atomic_json, atomic_torch_save, atomic_write, read_artifact
+
 from .datasets import GADataset
-from .plots import reward_curve
 from .env import EnvConfig, RslRlVecEnv, SwarmEnvCore
 from .radio import nulls_toward
 from .scenarios import EpochProblem
@@ -40,7 +42,7 @@ class PPOConfig:
 
     hidden_dims: tuple = (128, 128)
     activation: str = "elu"
-    init_std: float = 0.3
+    init_std: float = 0.1
     learning_rate: float = 3e-4
     #: 4 epochs x 2 mini-batches (rsl-rl's default is 5 x 4): the same time to quality in fewer
     #: gradient steps, ~1.4x the PPO steps/s on 2 CPU cores (benchmarks/env.py)
@@ -61,17 +63,34 @@ class PPOConfig:
     bc_epochs: int = 30
     bc_lr: float = 1e-3
     bc_batch: int = 4096
+    #: behaviour cloning on at most this many rows of the data set (drawn with the seed); None: all
+    bc_rows: int | None = 300_000
     seed: int = 0
 
     def __post_init__(self) -> None:
         if self.logger not in ("tensorboard", "wandb", "none"):
             raise ValueError(f"PPOConfig.logger must be 'tensorboard', 'wandb' or 'none', got {self.logger!r}")
+        for key in ("iterations_fixed", "iterations_random", "bc_epochs"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"PPOConfig.{key} must be an int >= 0, got {v!r}")
+        for key in ("num_steps_per_env", "num_learning_epochs", "num_mini_batches", "save_interval", "bc_batch"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"PPOConfig.{key} must be an int >= 1, got {v!r}")
+        if self.bc_rows is not None and (isinstance(self.bc_rows, bool) or not isinstance(self.bc_rows, int)
+                                         or self.bc_rows < 1):
+            raise ValueError(f"PPOConfig.bc_rows must be an int >= 1 or None, got {self.bc_rows!r}")
+        for key in ("init_std", "learning_rate", "bc_lr"):
+            v = getattr(self, key)
+            if not (isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0):
+                raise ValueError(f"PPOConfig.{key} must be a number > 0, got {v!r}")
 
 
 def train_cfg(cfg: PPOConfig) -> dict:
     """rsl-rl's runner configuration (a plain dict)."""
     logger = {"tensorboard": "tensorboard", "none": "tensorboard",
-              "wandb": {"class_name": "WandbLogWriter", "project_name": cfg.wandb_project}}[cfg.logger]
+              "wandb": {"class_name": "uavswarm.rl:RunWandbWriter", "project_name": cfg.wandb_project}}[cfg.logger]
     return {
         "num_steps_per_env": cfg.num_steps_per_env,
         "save_interval": cfg.save_interval,
@@ -90,6 +109,34 @@ def train_cfg(cfg: PPOConfig) -> dict:
         "critic": {"class_name": "MLPModel", "hidden_dims": list(cfg.hidden_dims), "activation": cfg.activation,
                    "obs_normalization": False},
     }
+
+
+class RunWandbWriter(WandbLogWriter):
+    """rsl-rl's W&B writer, made to span both PPO phases: one W&B run per training, its files
+    under the training's log folder (the Hydra run directory). rsl-rl opens a writer at the start
+    of every ``learn`` and stops it at the end; this one joins the run already open and leaves
+    it open, and :func:`train_ppo` finishes it."""
+
+    def __init__(self, log_dir: str, project_name: str) -> None:
+        import wandb
+        from torch.utils.tensorboard import SummaryWriter
+
+        SummaryWriter.__init__(self, log_dir, flush_secs=10)
+        self.logged_videos: set[str] = set()
+        if wandb.run is None:
+            os.makedirs(log_dir, exist_ok=True)
+            wandb.init(project=project_name, entity=os.environ.get("WANDB_USERNAME"), dir=log_dir,
+                       name=os.path.basename(os.path.normpath(log_dir)), config={"log_dir": log_dir})
+
+    def stop(self) -> None:
+        self.flush()
+
+    @staticmethod
+    def finish() -> None:
+        import wandb
+
+        if wandb.run is not None:
+            wandb.finish()
 
 
 def make_runner(env: RslRlVecEnv, cfg: PPOConfig, log_dir: str | None = None) -> OnPolicyRunner:
@@ -182,12 +229,12 @@ def _phase_env(env_cfg: EnvConfig, fixed: bool) -> RslRlVecEnv:
 
 
 def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADataset | None = None,
-              log_dir: str | None = None, resume: str | None = None, bc_rows: int | None = 200_000,
-              progress=print) -> TrainResult:
+              log_dir: str | None = None, resume: str | None = None, progress=print) -> TrainResult:
     """Two-phase PPO (fixed start/jammer, then random), optionally warm-started by behaviour
     cloning on a GA data set. Writes checkpoints (``model_<it>.pt``), the TorchScript policy
     (``policy.pt``), ``reward_curve.png`` and ``history.json`` to ``log_dir`` when given.
-    ``resume``: a checkpoint to continue from (skips behaviour cloning)."""
+    ``resume``: a checkpoint to continue from (skips behaviour cloning). Every file is written
+    atomically; with ``logger="wandb"`` both phases log to one W&B run under ``log_dir``."""
     t0 = time.perf_counter()
     if env_cfg.mode != "epoch":
         raise ValueError("train_ppo trains the epoch mode (as released); use the env directly for timeslot mode")
@@ -198,51 +245,67 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADa
         if not os.path.exists(resume):
             raise FileNotFoundError(f"checkpoint to resume from not found: {resume!r}")
         runner.load(resume)
-        progress(f"resumed from {resume} at iteration {runner.current_learning_iteration}")
+        runner.current_learning_iteration += 1  # the checkpoint's iteration is done: go on with the next one
+        progress(f"resumed from {resume}: continuing at iteration {runner.current_learning_iteration}")
     elif bc_data is not None:
-        obs, actions = bc_targets(bc_data, env.core, max_rows=bc_rows, seed=cfg.seed)
+        obs, actions = bc_targets(bc_data, env.core, max_rows=cfg.bc_rows, seed=cfg.seed)
         actor = runner.alg.actor
         bc_losses = behaviour_clone(actor, obs, actions, epochs=cfg.bc_epochs, lr=cfg.bc_lr, batch=cfg.bc_batch,
                                     seed=cfg.seed, progress=lambda e, n, l: progress(f"BC epoch {e}/{n}: MSE {l:.5f}"))
         check_warm_start(runner, obs, actions, bc_losses[-1])
         progress(f"behaviour cloning: MSE {bc_losses[0]:.4f} -> {bc_losses[-1]:.4f}; PPO starts from these weights")
     history = env.history
-    if cfg.iterations_fixed > 0:
-        progress(f"PPO phase 1 (fixed start and jammer): {cfg.iterations_fixed} iterations")
-        runner.learn(cfg.iterations_fixed)
-    if cfg.iterations_random > 0:
-        env2 = _phase_env(env_cfg, fixed=False)
-        env2.history = history
-        runner.env = env2
-        progress(f"PPO phase 2 (random starts and jammers): {cfg.iterations_random} iterations")
-        runner.learn(cfg.iterations_random)
-    ckpt = policy_path = curve = None
-    if log_dir is not None:
-        os.makedirs(log_dir, exist_ok=True)
-        ckpt = os.path.join(log_dir, "model_final.pt")
-        runner.save(ckpt)
-        runner.export_policy_to_jit(log_dir, "policy.pt")
-        policy_path = os.path.join(log_dir, "policy.pt")
-        with open(os.path.join(log_dir, "history.json"), "w") as f:
-            json.dump({"history": history, "bc_losses": bc_losses, "steps_per_iteration": cfg.num_steps_per_env,
-                       "env": env_cfg.to_dict(), "ppo": dataclasses.asdict(cfg)}, f)
-        curve = reward_curve(history, os.path.join(log_dir, "reward_curve.png"), cfg.num_steps_per_env,
-                                  phase_split=cfg.iterations_fixed)
+    try:
+        if cfg.iterations_fixed > 0:
+            progress(f"PPO phase 1 (fixed start and jammer): {cfg.iterations_fixed} iterations")
+            runner.learn(cfg.iterations_fixed)
+        if cfg.iterations_random > 0:
+            env2 = _phase_env(env_cfg, fixed=False)
+            env2.history = history
+            runner.env = env2
+            if cfg.iterations_fixed > 0:  # phase 1 ended on its last iteration: phase 2 numbers on from the next
+                runner.current_learning_iteration += 1
+            progress(f"PPO phase 2 (random starts and jammers): {cfg.iterations_random} iterations")
+            runner.learn(cfg.iterations_random)
+        ckpt = policy_path = curve = None
+        if log_dir is not None:
+            os.makedirs(log_dir, exist_ok=True)
+            ckpt = os.path.join(log_dir, "model_final.pt")
+            saved = runner.alg.save()
+            saved["iter"], saved["infos"] = runner.current_learning_iteration, None
+            atomic_torch_save(ckpt, saved)
+            policy_path = export_policy(runner, os.path.join(log_dir, "policy.pt"))
+            atomic_json(os.path.join(log_dir, "history.json"),
+                        {"history": history, "bc_losses": bc_losses, "steps_per_iteration": cfg.num_steps_per_env,
+                         "env": env_cfg.to_dict(), "ppo": dataclasses.asdict(cfg)}, indent=None)
+            curve = plots.reward_curve(history, os.path.join(log_dir, "reward_curve.png"), cfg.num_steps_per_env,
+                                       phase_split=cfg.iterations_fixed)
+    finally:
+        if cfg.logger == "wandb":
+            RunWandbWriter.finish()
     return TrainResult(runner, history, bc_losses, ckpt, policy_path, curve, time.perf_counter() - t0)
 
 
+def export_policy(runner: OnPolicyRunner, path: str) -> str:
+    """The TorchScript inference policy (rsl-rl's ``as_jit``), written atomically."""
+    jit_model = runner.alg.get_policy().as_jit()
+    jit_model.to("cpu")
+    scripted = torch.jit.script(jit_model)
+    return atomic_write(path, lambda f: torch.jit.save(scripted, f), suffix=".pt")
+
+
 def load_policy(path: str):
-    """A TorchScript policy exported by :func:`train_ppo` (``policy.pt``)."""
-    if not os.path.exists(path):
-        raise FileNotFoundError(f"policy not found: {path!r} (train one with train.py algo=ppo)")
-    return torch.jit.load(path, map_location="cpu")
+    """A TorchScript policy exported by :func:`train_ppo` (``policy.pt``); a missing or
+    unreadable file raises an error that names it."""
+    return read_artifact(path, "PPO policy", lambda p: torch.jit.load(p, map_location="cpu"))
 
 
 def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = None) -> tuple[torch.Tensor, float]:
     """Plan the finals of one-epoch problems with a policy (TorchScript module or rsl-rl model
     taking the ``policy`` observation group). Returns (finals [S, N, 2], seconds per decision)."""
     cfg = dataclasses.replace(env_cfg or EnvConfig(), num_envs=1, rule=problem.rule, random_starts=False,
-                              random_jammer=False)
+                              random_jammer=False, radio=problem.radio, geometry=problem.geometry,
+                              links=problem.links, continuous_rule3=problem.continuous_rule3)
     core = SwarmEnvCore(cfg)
     starts, jam = problem.starts.float(), problem.jammer.float()
     t0 = time.perf_counter()

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import torch
 
 from .geometry import Cell, GeometryConfig, check_collisions, check_rule, interpolate
-from .radio import RadioConfig, link_metrics
+from .radio import RadioConfig, check_coordinates, link_metrics
 
 __all__ = [
     "EpochProblem",
@@ -32,6 +32,7 @@ __all__ = [
     "discrete_jammers",
     "discrete_runs",
     "load_paper_test_inputs",
+    "test_input_columns",
     "continuous_test_inputs",
     "FORMATIONS",
     "sample_disc",
@@ -75,9 +76,9 @@ class EpochProblem:
             raise ValueError(f"starts must have shape [S, N, 2], got {tuple(self.starts.shape)}")
         if self.jammer.shape != (self.starts.shape[0], 2):
             raise ValueError(f"jammer must have shape [S, 2] = {(self.starts.shape[0], 2)}, got {tuple(self.jammer.shape)}")
-        for name in ("starts", "jammer"):
-            if not bool(torch.isfinite(getattr(self, name)).all()):
-                raise ValueError(f"{name} contains NaN or infinite values")
+        check_coordinates(self.starts, "starts")
+        if not bool(torch.isfinite(self.jammer).all()):
+            raise ValueError("jammer contains NaN or infinite values")
         if self.target_cell is None:
             self.target_cell = self.geometry.target_cell
 
@@ -106,6 +107,7 @@ def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torc
     its continuous closest approach over the epoch is that of the single segment start -> final.
     """
     s, p, t = traj.shape[:3]
+    check_coordinates(traj, "trajectories")
     jam = problem.jammer.to(traj.device, traj.dtype).view(s, 1, 1, 2)
     if skip_first is not None and nulls is not None:
         raise ValueError("skip_first assumes the nulls point at the jammer; pass one or the other")
@@ -118,7 +120,8 @@ def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torc
     else:
         fit, ca, cm = m.fitness.mean(-1), m.c_avg.mean(-1), m.c_min.mean(-1)
     span = traj[:, :, [0, -1]] if linear and problem.rule == 3 and problem.continuous_rule3 else traj
-    rep = check_collisions(span, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3)
+    rep = check_collisions(span, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3,
+                           validate=False)
     return Score(fit, ca, cm, ~rep.violated, rep.shortfall())
 
 
@@ -129,11 +132,12 @@ def _start_metrics(problem: EpochProblem, dtype, device) -> tuple[torch.Tensor, 
     return m.fitness, m.c_avg, m.c_min
 
 
-def score_finals(problem: EpochProblem, finals: torch.Tensor, *, first=None) -> Score:
+def score_finals(problem: EpochProblem, finals: torch.Tensor, *, first=None, nulls: torch.Tensor | None = None) -> Score:
     """Score candidate finals [S, P, N, 2] (or [S, N, 2]) of the one-epoch problems.
 
     ``first``: (fitness, c_avg, c_min) [S] of the start formation with the nulls at the jammer,
-    when the caller has them already (the environment's observation computes them).
+    when the caller has them already (the environment's observation computes them). ``nulls``:
+    the null directions [S, P, T, N] (or [S, T, N]) in degrees; None points them at the jammer.
     """
     squeeze = finals.dim() == 3
     if squeeze:
@@ -143,8 +147,12 @@ def score_finals(problem: EpochProblem, finals: torch.Tensor, *, first=None) -> 
             f"finals must have shape [S, P, N, 2] with S = {problem.n_scenarios}, N = {problem.n_uavs}, got {tuple(finals.shape)}"
         )
     traj = interpolate(problem.starts.to(finals.device, finals.dtype).unsqueeze(1), finals, problem.geometry.timeslots)
-    sc = score_trajectories(problem, traj, skip_first=first or _start_metrics(problem, finals.dtype, finals.device),
-                            linear=True)
+    if nulls is not None:
+        nulls = nulls.to(traj.device, traj.dtype)
+        sc = score_trajectories(problem, traj, nulls=nulls.unsqueeze(1) if squeeze else nulls, linear=True)
+    else:
+        sc = score_trajectories(problem, traj, skip_first=first or _start_metrics(problem, finals.dtype, finals.device),
+                                linear=True)
     if squeeze:
         sc = Score(*(x.squeeze(1) for x in (sc.fitness, sc.c_avg, sc.c_min, sc.feasible, sc.violation)))
     return sc
@@ -183,17 +191,46 @@ def discrete_runs(geometry: GeometryConfig | None = None, n_uavs: int = 4, dtype
     return r_starts, r_jams
 
 
+def test_input_columns(n_uavs: int) -> list[str]:
+    """The header of a test-input csv: jammer_x, jammer_y, start_x1, start_y1, ..., start_yN."""
+    return ["jammer_x", "jammer_y"] + [f"start_{c}{i}" for i in range(1, n_uavs + 1) for c in "xy"]
+
+
 def load_paper_test_inputs(path: str, dtype=torch.float32):
-    """The authors' 100 continuous test inputs (csv: jammer_x, jammer_y, start_x1, start_y1, ...)."""
-    import numpy as np
+    """Continuous test inputs from a csv with the header ``jammer_x,jammer_y,start_x1,start_y1,
+    ...`` (the authors' 100 inputs by default): (starts [R, N, 2], jammer [R, 2]). A missing or
+    misnamed header, a row of another length, or a value that is not a finite number raises,
+    naming the file, the line and what was expected."""
+    import csv
 
     try:
-        arr = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
     except OSError as exc:
-        raise FileNotFoundError(f"paper test inputs not found at {path!r}") from exc
-    if arr.shape[1] < 4 or (arr.shape[1] - 2) % 2:
-        raise ValueError(f"{path!r}: expected columns jammer_x, jammer_y, then x, y per UAV; got {arr.shape[1]} columns")
-    t = torch.as_tensor(arr, dtype=dtype)
+        raise FileNotFoundError(f"test inputs not found at {path!r}") from exc
+    if not rows:
+        raise ValueError(f"{path!r}: empty file; expected a header {test_input_columns(4)} and one row per input")
+    header = [h.strip() for h in rows[0]]
+    n = (len(header) - 2) // 2
+    if len(header) < 6 or len(header) % 2 or header != test_input_columns(n):
+        raise ValueError(f"{path!r}: line 1 must be the header {','.join(test_input_columns(max(n, 2)))}; "
+                         f"got {','.join(header)!r}")
+    values = []
+    for k, row in enumerate(rows[1:], start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) != len(header):
+            raise ValueError(f"{path!r} line {k}: expected {len(header)} values ({','.join(header)}), got {len(row)}")
+        try:
+            vals = [float(c) for c in row]
+        except ValueError:
+            raise ValueError(f"{path!r} line {k}: expected numbers, got {row!r}") from None
+        if not all(math.isfinite(v) for v in vals):
+            raise ValueError(f"{path!r} line {k}: values must be finite, got {row!r}")
+        values.append(vals)
+    if not values:
+        raise ValueError(f"{path!r}: no test inputs below the header")
+    t = torch.tensor(values, dtype=dtype)
     return t[:, 2:].reshape(t.shape[0], -1, 2), t[:, :2]
 
 

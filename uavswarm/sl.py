@@ -24,11 +24,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from ._io import atomic_write
-from .datasets import GADataset
-from .geometry import GeometryConfig, check_rule, repair_finals
+from ._io import ArtifactError, atomic_write, read_artifact
+from .datasets import GADataset, check_same_world
+from .geometry import repair_finals
 from .metrics import plan_metrics
-from .radio import RadioConfig
+from .scenarios import EpochProblem
 
 
 __all__ = ["SLConfig", "SwarmRegressor", "LEARNERS", "evaluate_learner", "sweep_knn", "MODEL_FORMAT_VERSION"]
@@ -51,7 +51,8 @@ class SLConfig:
     xgb_max_depth: int = 8
     xgb_learning_rate: float = 0.1
     device: str = "cpu"
-    n_jobs: int = -1
+    #: worker threads of scikit-learn / XGBoost; None: uavswarm's thread policy (uavswarm.threads)
+    n_jobs: int | None = None
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -61,6 +62,15 @@ class SLConfig:
             raise ValueError(f"SLConfig.k must be an int >= 1, got {self.k!r}")
         if self.device not in ("cpu", "cuda"):
             raise ValueError(f"SLConfig.device must be 'cpu' or 'cuda', got {self.device!r}")
+        for key in ("rf_trees", "rf_min_samples_leaf", "xgb_trees", "xgb_max_depth"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"SLConfig.{key} must be an int >= 1, got {v!r}")
+        if self.rf_max_depth is not None and (isinstance(self.rf_max_depth, bool) or not isinstance(self.rf_max_depth, int)
+                                              or self.rf_max_depth < 1):
+            raise ValueError(f"SLConfig.rf_max_depth must be an int >= 1 or None, got {self.rf_max_depth!r}")
+        if not (isinstance(self.xgb_learning_rate, (int, float)) and 0 < self.xgb_learning_rate <= 1):
+            raise ValueError(f"SLConfig.xgb_learning_rate must lie in (0, 1], got {self.xgb_learning_rate!r}")
 
 
 def _versions() -> dict:
@@ -72,6 +82,10 @@ def _versions() -> dict:
 
 
 def _build(cfg: SLConfig):
+    from . import threads
+
+    threads.ensure()
+    cfg = dataclasses.replace(cfg, n_jobs=threads.current()) if cfg.n_jobs is None else cfg
     if cfg.learner == "knn":
         from sklearn.neighbors import KNeighborsRegressor
         from sklearn.pipeline import make_pipeline
@@ -89,6 +103,44 @@ def _build(cfg: SLConfig):
                         tree_method="hist", device=cfg.device, n_jobs=cfg.n_jobs, random_state=cfg.seed)
 
 
+def _fit(model, cfg: SLConfig, x, y, progress: bool):
+    """model.fit(x, y), with a progress bar over the trees: RF grows them in steps with
+    ``warm_start`` (the same forest as one fit: sklearn draws every tree's seed from one stream),
+    XGBoost reports each boosting round through a callback."""
+    if not progress or cfg.learner == "knn":
+        return model.fit(x, y)
+    import sys
+
+    from tqdm.auto import tqdm
+
+    total = cfg.rf_trees if cfg.learner == "rf" else cfg.xgb_trees
+    bar = tqdm(total=total, desc=f"fit {cfg.learner}", unit="tree", file=sys.stderr, dynamic_ncols=True)
+    try:
+        if cfg.learner == "rf":
+            model.set_params(warm_start=True)
+            for n in range(min(10, total), total + 10, 10):
+                model.set_params(n_estimators=min(n, total))
+                model.fit(x, y)
+                bar.update(model.n_estimators - bar.n)
+                if model.n_estimators >= total:
+                    break
+            model.set_params(warm_start=False)
+            return model
+        from xgboost.callback import TrainingCallback
+
+        class _Bar(TrainingCallback):
+            def after_iteration(self, m, epoch, evals_log):
+                bar.update(1)
+                return False
+
+        model.set_params(callbacks=[_Bar()])
+        model.fit(x, y)
+        model.set_params(callbacks=None)  # the fitted model is pickled without the bar
+        return model
+    finally:
+        bar.close()
+
+
 def _numpy(x) -> np.ndarray:
     if isinstance(x, torch.Tensor):
         return x.detach().cpu().numpy()
@@ -104,17 +156,18 @@ class SwarmRegressor:
     meta: dict = field(default_factory=dict)
 
     # -- fitting and prediction ------------------------------------------------------------
-    def fit(self, data: GADataset) -> "SwarmRegressor":
+    def fit(self, data: GADataset, progress: bool = False) -> "SwarmRegressor":
+        """Fit on every row of the data set; ``progress`` shows a bar over the trees (RF, XGBoost)."""
         if len(data) == 0:
             raise ValueError(f"cannot fit {self.cfg.learner} on an empty data set ({data.path})")
         x, y = _numpy(data.features).astype(np.float32), _numpy(data.targets).astype(np.float32)
         t0 = time.perf_counter()
-        self.model = _build(self.cfg).fit(x, y)
+        self.model = _fit(_build(self.cfg), self.cfg, x, y, progress)
         self.meta = {"format_version": MODEL_FORMAT_VERSION, "learner": self.cfg.learner,
                      "config": dataclasses.asdict(self.cfg), "rule": data.rule, "dataset": data.spec.fingerprint(),
                      "dataset_path": os.path.abspath(data.path), "rows": len(data), "feature_names": list(data.feature_names),
                      "target_names": list(data.target_names), "versions": _versions(),
-                     "fit_seconds": time.perf_counter() - t0}
+                     "world": data.spec.world(), "fit_seconds": time.perf_counter() - t0}
         return self
 
     @property
@@ -138,19 +191,17 @@ class SwarmRegressor:
             raise ValueError(f"features must have shape [M, {n_feat}] ({self.meta['feature_names']}), got {x.shape}")
         return np.asarray(self.model.predict(x), dtype=np.float32).reshape(x.shape[0], self.n_uavs, 2)
 
-    def plan(self, starts: torch.Tensor, jammer: torch.Tensor, *, rule: int | None = None, repair: bool = False,
-             geometry: GeometryConfig | None = None, continuous_rule3: bool = True, min_separation: float = 20.0):
-        """Finals [S, N, 2] for starts [S, N, 2] and jammer [S, 2]: predicted, clipped to the
-        target cell and, with ``repair=True``, moved apart to satisfy the rule (default: the
-        model's). Returns (finals, seconds per decision)."""
-        geometry = geometry or GeometryConfig()
-        rule = check_rule(self.meta["rule"] if rule is None else rule)
+    def plan(self, problem: EpochProblem, *, repair: bool = False):
+        """Finals [S, N, 2] for the problems' starts and jammers: predicted, clipped to the
+        target cell and, with ``repair=True``, moved apart to satisfy the problems' rule (under
+        their geometry and rule-3 check). Returns (finals, seconds per decision)."""
+        starts, jammer = problem.starts, problem.jammer
         feats = torch.cat([jammer, starts.reshape(starts.shape[0], -1)], dim=-1)
         t0 = time.perf_counter()
-        finals = geometry.target_cell.clip(torch.from_numpy(self.predict(feats)))
+        finals = problem.target_cell.clip(torch.from_numpy(self.predict(feats)).to(starts.dtype))
         if repair:
-            finals = repair_finals(starts.to(finals.dtype), finals, rule, geometry.target_cell, min_separation,
-                                   timeslots=geometry.timeslots, continuous=continuous_rule3)
+            finals = repair_finals(starts, finals, problem.rule, problem.target_cell, problem.radio.min_separation_m,
+                                   timeslots=problem.geometry.timeslots, continuous=problem.continuous_rule3)
         return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
 
     # -- persistence -------------------------------------------------------------------------
@@ -162,16 +213,25 @@ class SwarmRegressor:
         return atomic_write(path, lambda f: pickle.dump(blob, f))
 
     @classmethod
-    def load(cls, path: str, *, expect_features=None, expect_rule: int | None = None) -> "SwarmRegressor":
-        if not os.path.exists(path):
-            raise FileNotFoundError(f"model file not found: {path!r}")
-        with open(path, "rb") as f:
-            blob = pickle.load(f)
+    def load(cls, path: str, *, expect_features=None, expect_rule: int | None = None,
+             expect_world: dict | None = None) -> "SwarmRegressor":
+        """A saved model; a missing or unreadable file, another format version, another feature
+        layout, rule or set of models (``expect_world``) raise, naming the file."""
+        def read(p):
+            with open(p, "rb") as f:
+                blob = pickle.load(f)
+            if not isinstance(blob, dict) or "meta" not in blob or "model" not in blob:
+                raise ArtifactError(f"{p!r} is not a uavswarm model file")
+            return blob
+
+        blob = read_artifact(path, "model file", read)
         meta = blob.get("meta", {})
         if meta.get("format_version") != MODEL_FORMAT_VERSION:
-            raise ValueError(f"{path!r} has model format version {meta.get('format_version')}, "
-                             f"this uavswarm reads {MODEL_FORMAT_VERSION}")
+            raise ArtifactError(f"{path!r} has model format version {meta.get('format_version')}, "
+                                f"this uavswarm reads {MODEL_FORMAT_VERSION}")
         obj = cls(SLConfig(**blob["cfg"]), blob["model"], meta)
+        if expect_world is not None:
+            check_same_world(meta.get("world", {}), expect_world, f"model {path!r}")
         if expect_features is not None:
             obj.check_features(expect_features)
         if expect_rule is not None and meta["rule"] != expect_rule:
@@ -179,17 +239,14 @@ class SwarmRegressor:
         return obj
 
 
-def evaluate_learner(model: SwarmRegressor, test: GADataset, *, radio: RadioConfig | None = None,
-                     geometry: GeometryConfig | None = None, repair: bool = False, continuous_rule3: bool = True) -> dict:
+def evaluate_learner(model: SwarmRegressor, test: GADataset, *, repair: bool = False) -> dict:
     """The paper's metrics of a learner's plans on every row of a test set (e.g. the continuous
-    GA test set, 2,400 rows): fitness, C_avg, C_min, collision %, MED against the GA's finals
-    (the row's targets) and inference time per decision. Returns :func:`plan_metrics`' dict."""
+    GA test set, 2,400 rows), under the models the test set was made with: fitness, C_avg,
+    C_min, collision %, MED against the GA's finals (the row's targets) and inference time per
+    decision. Returns :func:`plan_metrics`' dict."""
     model.check_features(test.feature_names)
-    radio = radio or RadioConfig.preset(test.spec.radio)
-    geometry = geometry or GeometryConfig()
-    prob, ga_finals = test.to_problem(radio, geometry, continuous_rule3)
-    finals, per_decision = model.plan(prob.starts, prob.jammer, rule=test.rule, repair=repair, geometry=geometry,
-                                      continuous_rule3=continuous_rule3, min_separation=radio.min_separation_m)
+    prob, ga_finals = test.to_problem()
+    finals, per_decision = model.plan(prob, repair=repair)
     out = plan_metrics(prob, finals, reference_finals=ga_finals, seconds=per_decision * prob.n_scenarios)
     out["finals"] = finals
     return out

@@ -1,1 +1,2 @@
+# algo=null_to_jammer: no parameters
 name: null_to_jammer

@@ -1,3 +1,4 @@
+# algo=rf: uavswarm.workflows.algorithms.rf.Params (tested equal to the dataclass defaults)
 name: rf
 rf_trees: 60
 rf_max_depth: 24

@@ -1,1 +1,3 @@
+# an isotropic UAV antenna (uavswarm.antenna.OmniPattern)
 pattern: omni
+gain: 0.0

@@ -1,0 +1,62 @@
+"""Rebuild what ships in assets/ for the default configuration (`python scripts/make_assets.py`).
+
+- assets/datasets/: the small discrete GA data sets (every 28th of the 12,740 runs) and the
+  continuous GA test sets (the authors' 100 inputs), rules 1-3;
+- assets/ppo/ (with --ppo): the PPO policies `python train.py algo=ppo rule=R` trains, with their
+  provenance (configuration fingerprint, command, seed) and reward history.
+
+Everything is named after the fingerprint of the configuration that made it, so the files are
+exactly those `python evaluate.py` looks for. Data sets are deterministic: a rebuild on the same
+torch version gives the same files. PPO training takes a few minutes per rule on 2 CPU cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from uavswarm import datasets as ds  # noqa: E402
+from uavswarm.config import RunConfig  # noqa: E402
+from uavswarm.workflows import artifacts, prepare  # noqa: E402
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rules", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--ppo", action="store_true", help="also train and ship the PPO policies")
+    ap.add_argument("--no-datasets", action="store_true", help="keep the shipped data sets")
+    ap.add_argument("--work", default=os.path.join(ROOT, "artifacts"), help="artifacts_dir for the full data sets")
+    a = ap.parse_args(argv)
+    out = os.path.join(artifacts.ASSETS, "datasets")
+    os.makedirs(out, exist_ok=True)
+    for rule in a.rules:
+        run = RunConfig(rule=rule, artifacts_dir=a.work)
+        prepare(run)
+        for spec in (() if a.no_datasets else (artifacts.dataset_spec(run, rule, "discrete", small=True),
+                                                artifacts.dataset_spec(run, rule, "continuous"))):
+            path = os.path.join(out, artifacts.dataset_name(spec))
+            if os.path.exists(path):
+                os.remove(path)
+            ds.generate(spec, path)
+            print(f"wrote {path}")
+        if a.ppo:
+            from uavswarm.workflows.algorithms import ppo
+
+            run = RunConfig(algo="ppo", rule=rule, artifacts_dir=a.work)
+            res = ppo.train(run, os.path.join(a.work, "ppo_runs"), print)
+            src = os.path.dirname(res["policy"])
+            dest = os.path.join(artifacts.ASSETS, "ppo", os.path.basename(src))
+            shutil.rmtree(dest, ignore_errors=True)
+            os.makedirs(dest)
+            for name in ("policy.pt", "provenance.json", "history.json"):
+                shutil.copy2(os.path.join(src, name), os.path.join(dest, name))
+            print(f"shipped {dest}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,191 @@
+"""One configuration reaches every stage: a changed antenna or path-loss exponent changes the
+data sets, the environment, the artefact names; loading under another configuration fails;
+and the YAML files cannot drift from the dataclasses they mirror."""
+
+import dataclasses
+import math
+import os
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from benchmarks import reference
+from uavswarm import RadioConfig, registry
+from uavswarm._io import ArtifactError
+from uavswarm.antenna import OmniPattern, pattern_from_name
+from uavswarm.config import EvalConfig, RunConfig, build_run_config
+from uavswarm.env import EnvConfig, SwarmEnvCore
+from uavswarm.geometry import GeometryConfig
+from uavswarm.sl import SLConfig, SwarmRegressor
+from uavswarm.workflows import artifacts
+from uavswarm.workflows.algorithms import ppo
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CONF = os.path.join(ROOT, "conf")
+STANDARD = RadioConfig.preset("standard")
+VARIANTS = {
+    "standard": STANDARD,
+    "omni": STANDARD.replace(uav_antenna=OmniPattern()),
+    "pl3.5": STANDARD.replace(pl_exponent=3.5),
+}
+
+
+def reference_epoch_fitness(starts, finals, jam, cfg, timeslots=6):
+    """Mean F over the linear blend, nulls at the jammer, from the per-sample reference."""
+    total = 0.0
+    for t in range(timeslots):
+        u = t / (timeslots - 1)
+        pos = [(s[0] + u * (f[0] - s[0]), s[1] + u * (f[1] - s[1])) for s, f in zip(starts, finals)]
+        total += reference.link_metrics(pos, [reference.bearing(p, jam) for p in pos], jam, cfg)[4]
+    return total / timeslots
+
+
+def tiny_run(tmp_path, radio, **kw):
+    params = registry.algorithm("ga").params(population=4, generations=1)
+    return RunConfig(algo="ga", params=params, radio=radio, rule=2, artifacts_dir=str(tmp_path / "a"), **kw)
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory):
+    """The small discrete data set of rule 2 under each radio variant (a 1-generation GA)."""
+    tmp = tmp_path_factory.mktemp("cfg")
+    out = {}
+    for name, radio in VARIANTS.items():
+        run = tiny_run(tmp, radio)
+        spec = artifacts.dataset_spec(run, 2, "discrete", small=True)
+        data = artifacts.find_or_make(run, spec, lambda *a: None, "test set", progress=False)
+        out[name] = (run, data)
+    return out
+
+
+def test_a_changed_radio_changes_the_stored_data_set_and_its_name(made):
+    names = {name: os.path.basename(d.path) for name, (_, d) in made.items()}
+    assert len(set(names.values())) == 3 and all(n.startswith("discrete_small_rule2_standard-") for n in names.values())
+    fits = {name: np.asarray(d.fitness) for name, (_, d) in made.items()}
+    assert not np.allclose(fits["standard"], fits["omni"]) and not np.allclose(fits["standard"], fits["pl3.5"])
+    # each stored fitness is that of the stored plan under that variant's model (independent
+    # reference); plans where two UAVs meet at a timeslot are skipped: the bearing of a pair at
+    # distance 0 is undefined, and the kernel and the reference break that tie differently
+    for name, (run, d) in made.items():
+        assert d.spec.radio == VARIANTS[name]
+        checked = 0
+        for row in range(0, len(d), 499):
+            f = d.features[row].astype(np.float64)
+            starts = [tuple(f[2 + 2 * i: 4 + 2 * i]) for i in range(4)]
+            finals = [tuple(d.targets[row, 2 * i: 2 * i + 2].astype(np.float64)) for i in range(4)]
+            traj = [[(s[0] + t / 5 * (e[0] - s[0]), s[1] + t / 5 * (e[1] - s[1])) for s, e in zip(starts, finals)]
+                    for t in range(6)]
+            if min(math.dist(p[i], p[j]) for p in traj for i in range(4) for j in range(i + 1, 4)) < 1e-3:
+                continue
+            ref = reference_epoch_fitness(starts, finals, tuple(f[:2]), VARIANTS[name])
+            assert float(d.fitness[row]) == pytest.approx(ref, rel=1e-4), (name, row)
+            checked += 1
+        assert checked >= 10, name
+
+
+def test_a_changed_radio_reaches_the_environment():
+    starts = ((5.0, 5.0), (5.0, 55.0), (55.0, 5.0), (55.0, 55.0))
+    obs, rewards = {}, {}
+    for name, radio in VARIANTS.items():
+        core = SwarmEnvCore(EnvConfig(num_envs=3, radio=radio, random_starts=False, random_jammer=False,
+                                      fixed_starts=starts, fixed_jammer=(30.0, 500.0)))
+        assert core.radio == radio
+        obs[name] = core.observations()["policy"][0]
+        a = torch.tensor([[-0.5, -0.8, -0.5, 0.8, 0.5, -0.8, 0.5, 0.8]] * 3)
+        rewards[name] = float(core.step(a)[0][0])
+        finals = [(60 + (a[0, 2 * i] + 1) * 30, (a[0, 2 * i + 1] + 1) * 30) for i in range(4)]
+        finals = [(float(x), float(y)) for x, y in finals]
+        ref = math.log10(1 + reference_epoch_fitness(list(starts), finals, (30.0, 500.0), radio))
+        assert rewards[name] == pytest.approx(ref, rel=2e-5), name
+    for name in ("omni", "pl3.5"):
+        assert rewards[name] != pytest.approx(rewards["standard"], rel=1e-3)
+        assert not torch.allclose(obs[name][-12:], obs["standard"][-12:])  # the link-capacity features
+    assert EnvConfig(radio="released").radio == RadioConfig.preset("released")  # a name is shorthand
+
+
+def test_model_and_policy_paths_follow_the_configuration(made):
+    paths, keys = set(), set()
+    for name, (run, d) in made.items():
+        paths.add(artifacts.model_path(run, "knn", 2, d))
+        keys.add(ppo.policy_key(run, 2, ppo.Params(), d.spec.fingerprint()))
+    assert len(paths) == 3 and len(keys) == 3
+    run, d = made["standard"]
+    # the seed and the learner's parameters are part of the key too
+    assert artifacts.model_path(dataclasses.replace(run, seed=1), "knn", 2, d) != artifacts.model_path(run, "knn", 2, d)
+    knn5 = dataclasses.replace(run, algo="knn", params=registry.algorithm("knn").params(k=5))
+    assert artifacts.model_path(knn5, "knn", 2, d) != artifacts.model_path(run, "knn", 2, d)
+
+
+def test_loading_under_another_configuration_fails_naming_both(made, tmp_path):
+    run_omni, d_omni = made["omni"]
+    model = SwarmRegressor(SLConfig(learner="knn", k=2)).fit(d_omni)
+    path = model.save(str(tmp_path / "knn.pkl"))
+    SwarmRegressor.load(path, expect_world=run_omni.world())  # its own configuration: fine
+    run_std, d_std = made["standard"]
+    with pytest.raises(ArtifactError, match=r"made under radio=standard \(uav_antenna=\{'pattern': 'omni'.*"
+                                            r"but this run uses radio=standard \[fingerprint"):
+        SwarmRegressor.load(path, expect_world=run_std.world())
+    with pytest.raises(ArtifactError, match="GA data set .* was made under .*pl_exponent=3.5"):
+        made["pl3.5"][1].check_world(run_std.world())
+
+
+def test_the_run_seed_and_dtype_reach_the_stages(tmp_path):
+    run = build_run_config({"algo": {"name": "ppo"}, "seed": 7, "rule": 3})
+    assert run.params.ppo_config(run.seed).seed == 7
+    assert ppo.env_config(run, 3, run.params).seed == 7 and ppo.env_config(run, 3, run.params).safety_layer
+    from uavswarm.workflows.learners import sl_config
+
+    knn = build_run_config({"algo": {"name": "knn", "k": 3}, "seed": 4})
+    assert sl_config(knn, "knn") == SLConfig(learner="knn", k=3, seed=4)
+    f64 = build_run_config({"dtype": "float64"})
+    spec = artifacts.dataset_spec(f64, 2, "continuous")
+    assert spec.dtype == "float64" and spec.fingerprint() != artifacts.dataset_spec(RunConfig(), 2, "continuous").fingerprint()
+    prob = spec.problem(torch.zeros(1, 4, 2), torch.zeros(1, 2))
+    assert prob.starts.dtype == torch.float64
+
+
+# ----------------------------------------------------------------------------------------------
+# the YAML files mirror the dataclasses
+
+
+def _yaml(*parts):
+    with open(os.path.join(CONF, *parts)) as f:
+        return yaml.safe_load(f)
+
+
+def _plain(v):
+    return [_plain(x) for x in v] if isinstance(v, (list, tuple)) else v
+
+
+def _defaults(cls, skip=("seed",)):
+    return {f.name: _plain(getattr(cls(), f.name)) for f in dataclasses.fields(cls) if f.name not in skip}
+
+
+@pytest.mark.parametrize("kind, table", [("algo", registry.ALGORITHMS), ("scenario", registry.SCENARIOS)])
+def test_every_yaml_equals_its_dataclass_defaults(kind, table):
+    files = {f[:-5] for f in os.listdir(os.path.join(CONF, kind)) if f.endswith(".yaml")}
+    assert files == set(table), "one yaml per registry entry, and one entry per yaml"
+    for name, entry in table.items():
+        values = _yaml(kind, f"{name}.yaml")
+        assert values.pop("name") == name
+        assert values == _defaults(entry.params), f"conf/{kind}/{name}.yaml drifted from {entry.params.__qualname__}"
+
+
+def test_radio_antenna_geometry_and_eval_yaml_equal_the_code():
+    for preset in RadioConfig.PRESETS:
+        values = _yaml("radio", f"{preset}.yaml")
+        assert values.pop("preset") == preset
+        full = RadioConfig.preset(preset).to_dict()
+        assert values == {k: full[k] for k in values}, preset
+        assert RadioConfig.preset(preset, **values) == RadioConfig.preset(preset)
+    for f in os.listdir(os.path.join(CONF, "antenna")):
+        values = _yaml("antenna", f)
+        name = values.pop("pattern")
+        assert values == _defaults(type(pattern_from_name(name)), skip=()), f
+    top = _yaml("config.yaml")
+    assert GeometryConfig.from_dict(top["geometry"]) == GeometryConfig()
+    assert top["geometry"] == GeometryConfig().to_dict()
+    assert top["eval"] == _defaults(EvalConfig, skip=())
+    assert build_run_config({k: v for k, v in top.items() if k not in ("defaults", "hydra")}).eval == EvalConfig()

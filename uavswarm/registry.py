@@ -1,0 +1,71 @@
+"""uavswarm.registry: the one place where an algorithm or a scenario name becomes code.
+
+Each entry maps a name to its parameter dataclass (what ``conf/algo/<name>.yaml`` or
+``conf/scenario/<name>.yaml`` holds: the YAML repeats the dataclass defaults, and a test keeps
+them equal) and to the module with its functions:
+
+- an algorithm's module has ``train(run, run_dir, log) -> dict`` (``python train.py algo=<name>``)
+  and ``plan(ctx) -> {row name: Plan}`` (its rows of ``python evaluate.py``'s table);
+- a scenario's module function ``run(run, run_dir, log) -> dict`` (``python train.py algo=ga
+  scenario=<name>``).
+
+Adding an algorithm: one module with ``Params``, ``train`` and ``plan``, one yaml, one line below.
+Unknown names raise, naming the known ones; nothing falls back to another entry.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Entry:
+    name: str
+    module: str  # the module that holds Params and the entry's functions
+    label: str = ""  # how tables name it
+    #: the scenarios an algorithm runs under (evaluation plans one-epoch progressing problems)
+    scenarios: tuple[str, ...] = ("progressing",)
+    #: whether a float64 run is possible (PPO's environment is float32 only)
+    float64: bool = True
+
+    def load(self):
+        return importlib.import_module(self.module)
+
+    @property
+    def params(self) -> type:
+        return self.load().Params
+
+    def function(self, name: str):
+        return getattr(self.load(), name)
+
+
+_ALL_SCENARIOS = ("static_antenna", "static_formation", "progressing", "mission", "adaptive")
+
+_A, _S = "uavswarm.workflows.algorithms.", "uavswarm.workflows.scenarios."
+ALGORITHMS: dict[str, Entry] = {
+    "ga": Entry("ga", _A + "ga", "GA", scenarios=_ALL_SCENARIOS),
+    "knn": Entry("knn", _A + "knn", "KNN"),
+    "rf": Entry("rf", _A + "rf", "RF"),
+    "xgb": Entry("xgb", _A + "xgb", "XGBoost"),
+    "ppo": Entry("ppo", _A + "ppo", "PPO", float64=False),
+    "random": Entry("random", _A + "random_baseline", "random"),
+    "null_to_jammer": Entry("null_to_jammer", _A + "null_to_jammer", "null_to_jammer"),
+}
+
+SCENARIOS: dict[str, Entry] = {name: Entry(name, _S + name) for name in _ALL_SCENARIOS}
+
+
+def _get(table: dict[str, Entry], kind: str, name) -> Entry:
+    try:
+        return table[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown {kind} {name!r}; expected one of {list(table)}") from None
+
+
+def algorithm(name: str) -> Entry:
+    return _get(ALGORITHMS, "algorithm", name)
+
+
+def scenario(name: str) -> Entry:
+    return _get(SCENARIOS, "scenario", name)

@@ -1,0 +1,177 @@
+"""algo=ppo: PPO from rsl-rl with a behaviour-cloning warm start, in the paper's two phases.
+
+``train`` trains under the run's models (radio with its antenna, geometry, links, rule-3 check)
+and saves the policy under a fingerprint of everything that made it (``provenance.json`` beside
+it). ``plan`` finds the policy of this configuration: trained here, or shipped in ``assets/ppo/``
+for the default one; otherwise it trains a small stand-in and says so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+from dataclasses import dataclass
+
+import torch
+
+from ..._fingerprint import fingerprint
+from ..._io import ArtifactError
+from ...datasets import check_same_world
+from ...env import EnvConfig
+from ...rl import PPOConfig
+from .. import artifacts
+from ..evaluation import Plan
+
+#: the rules on which PPO trains inside the safety layer by default
+DEFAULT_SAFETY_RULES = (3,)
+
+
+@dataclass
+class Params(PPOConfig):
+    """PPO's settings (``PPOConfig``) and the environment's: how many, behaviour cloning or
+    not, and the rules trained inside the collision-repair safety layer."""
+
+    num_envs: int = 4096
+    #: behaviour-cloning warm start on the rule's discrete GA data set
+    bc: bool = True
+    safety_rules: tuple = DEFAULT_SAFETY_RULES
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if isinstance(self.num_envs, bool) or not isinstance(self.num_envs, int) or self.num_envs < 1:
+            raise ValueError(f"num_envs must be an int >= 1, got {self.num_envs!r}")
+        if not isinstance(self.bc, bool):
+            raise ValueError(f"bc must be true or false, got {self.bc!r}")
+        rules = self.safety_rules
+        if not (isinstance(rules, (list, tuple)) and all(isinstance(r, int) and r in (1, 2, 3) for r in rules)):
+            raise ValueError(f"safety_rules: expected a list of collision rules (1, 2, 3), got {rules!r}")
+        self.safety_rules = tuple(rules)
+
+    def ppo_config(self, seed: int) -> PPOConfig:
+        """The PPOConfig part, with the run's seed."""
+        return PPOConfig(**{f.name: getattr(self, f.name) for f in dataclasses.fields(PPOConfig) if f.name != "seed"},
+                         seed=seed)
+
+
+def small_params(run) -> Params:
+    """The stand-in evaluate.py trains when no policy of this configuration exists."""
+    it = run.eval.small_ppo_iterations
+    return Params(iterations_fixed=it, iterations_random=it, logger="none", bc_epochs=20,
+                  num_envs=run.eval.small_ppo_envs)
+
+
+def env_config(run, rule: int, p: Params, device: str | None = None, rank: int = 0) -> EnvConfig:
+    return EnvConfig(num_envs=p.num_envs, rule=rule, radio=run.radio, geometry=run.geometry, links=run.links,
+                     continuous_rule3=run.continuous_rule3, device=device or run.device, seed=run.seed + rank,
+                     safety_layer=rule in p.safety_rules)
+
+
+def policy_key(run, rule: int, p: Params, bc_fingerprint: str | None) -> str:
+    """Everything that determines the trained policy (the logger excepted)."""
+    ppo = dataclasses.asdict(p)
+    ppo.pop("logger"), ppo.pop("wandb_project"), ppo.pop("save_interval")
+    env = env_config(run, rule, p, device="cpu").to_dict()
+    env.pop("device")
+    return fingerprint({"ppo": ppo, "seed": run.seed, "env": env, "bc_dataset": bc_fingerprint}, 10)
+
+
+def _bc_fingerprint(run, rule: int, p: Params, small: bool) -> str | None:
+    return artifacts.dataset_spec(run, rule, "discrete", small).fingerprint() if p.bc else None
+
+
+def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
+    from ...rl import train_ppo
+
+    # under torchrun (rsl-rl's multi-GPU mode) every rank steps its own environments on its GPU
+    world, rank = int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("RANK", "0"))
+    device = run.device
+    if world > 1:
+        if not device.startswith("cuda"):
+            raise ValueError(f"multi-GPU PPO (WORLD_SIZE={world}) needs device=cuda, got device={device!r}")
+        device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"
+    env_cfg = env_config(run, rule, p, device=device, rank=rank)
+    bc = artifacts.training_set(run, rule, log, small=small) if p.bc else None
+    if bc is not None:
+        bc.check_world(run.world())
+    log_dir = os.path.join(run_dir, f"ppo_rule{rule}") if rank == 0 else None  # rank 0 logs and saves
+    res = train_ppo(env_cfg, p.ppo_config(run.seed), bc_data=bc, log_dir=log_dir,
+                    progress=lambda msg: log(f"[ppo] {msg}"))
+    if log_dir is None:
+        return {"rank": rank, "train_s": res.seconds}
+    key = policy_key(run, rule, p, bc.spec.fingerprint() if bc is not None else None)
+    dest = os.path.join(run.artifacts_dir, "ppo", artifacts.ppo_dir_name(rule, run.radio.name, key))
+    os.makedirs(dest, exist_ok=True)
+    for name in ("policy.pt", "history.json", "reward_curve.png", "model_final.pt"):
+        shutil.copy2(os.path.join(log_dir, name), os.path.join(dest, name + ".tmp"))
+        os.replace(os.path.join(dest, name + ".tmp"), os.path.join(dest, name))
+    artifacts.write_provenance(dest, key=key, rule=rule, seed=run.seed, world=run.world(),
+                               params=dataclasses.asdict(p), bc_dataset=bc.spec.fingerprint() if bc else None,
+                               command=f"python train.py algo=ppo rule={rule} seed={run.seed}" if not small else
+                               "evaluate.py's stand-in (eval.small_ppo_*)", train_s=res.seconds,
+                               torch=torch.__version__)
+    log(f"[ppo] policy for rule {rule} -> {dest}")
+    return {"policy": os.path.join(dest, "policy.pt"), "train_s": res.seconds,
+            "bc_loss": res.bc_losses[-1] if res.bc_losses else None, "key": key}
+
+
+def train(run, run_dir: str, log) -> dict:
+    return _train(run, run.rule, run.params, run_dir, log, small=run.dataset == "small")
+
+
+def find_policy(run, rule: int, log):
+    """(policy folder, small) for this configuration; trains the stand-in when nothing is found."""
+    p = run.params_for("ppo")
+    small = run.dataset == "small"
+    key = policy_key(run, rule, p, _bc_fingerprint(run, rule, p, small))
+    folder = artifacts.find_ppo(run, rule, key)
+    if folder is not None:
+        return folder
+    sp = small_params(run)
+    skey = policy_key(run, rule, sp, _bc_fingerprint(run, rule, sp, True))
+    folder = artifacts.find_ppo(run, rule, skey)
+    if folder is not None:
+        log(f"[ppo] no policy of this configuration (key {key}) for rule {rule}: using the stand-in {folder}")
+        return folder
+    log(f"[ppo] no trained policy of this configuration (key {key}) for rule {rule}: training a small stand-in "
+        f"(BC on the small data set, {sp.iterations_fixed} PPO iterations per phase)")
+    out = _train(run, rule, sp, os.path.join(run.out_dir, "ppo_small"), log, small=True)
+    return os.path.dirname(out["policy"])
+
+
+def load(folder: str, run):
+    """The policy in ``folder``, after checking that it was made under the run's models."""
+    from ...rl import load_policy
+
+    prov_path = os.path.join(folder, "provenance.json")
+    try:
+        with open(prov_path) as f:
+            prov = json.load(f)
+    except (OSError, ValueError) as exc:
+        raise ArtifactError(f"PPO provenance {prov_path!r} is missing or unreadable ({exc})") from None
+    check_same_world(prov["world"], run.world(), f"PPO policy {folder!r}", "this evaluation")
+    return load_policy(os.path.join(folder, "policy.pt")), prov
+
+
+def plan(ctx) -> dict:
+    from ... import plots
+    from ...rl import policy_finals
+
+    run, rule = ctx.run, ctx.rule
+    folder = find_policy(run, rule, ctx.log)
+    policy, prov = load(folder, run)
+    p = Params(**{k: tuple(v) if isinstance(v, list) else v for k, v in prov["params"].items()})
+    safety = rule in p.safety_rules
+    finals, per = policy_finals(policy, ctx.problem, env_config(run, rule, p, device="cpu"))
+    out = {"ppo": Plan(finals, per)}
+    if ctx.repair_rows:  # the same safety layer as the learners' (what PPO trained in, with safety)
+        out["ppo+repair"] = ctx.repaired(out["ppo"])
+    hist = os.path.join(folder, "history.json")
+    if os.path.exists(hist) and run.eval.figures:
+        with open(hist) as f:
+            h = json.load(f)
+        plots.reward_curve(h["history"], os.path.join(ctx.out_dir, f"ppo_reward_rule{rule}.png"),
+                           h.get("steps_per_iteration", 1), h["ppo"].get("iterations_fixed"))
+    ctx.log(f"[ppo] rule {rule}: policy {folder}{' (trained inside the safety layer)' if safety else ''}")
+    return out

@@ -1,0 +1,20 @@
+"""algo=rf: a Random Forest (scikit-learn, multi-output), depth-limited."""
+
+from dataclasses import dataclass
+
+from ...sl import SLConfig
+from ..learners import make_plan, make_train
+
+
+@dataclass(frozen=True)
+class Params:
+    rf_trees: int = SLConfig.rf_trees
+    rf_max_depth: int | None = SLConfig.rf_max_depth
+    rf_min_samples_leaf: int = SLConfig.rf_min_samples_leaf
+
+    def __post_init__(self) -> None:
+        SLConfig(learner="rf", rf_trees=self.rf_trees, rf_max_depth=self.rf_max_depth,
+                 rf_min_samples_leaf=self.rf_min_samples_leaf)  # validates
+
+
+train, plan = make_train("rf"), make_plan("rf")

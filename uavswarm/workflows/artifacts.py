@@ -1,0 +1,127 @@
+"""Where the trained artefacts live, what they are named after, and how a run finds them.
+
+Every artefact is named after a fingerprint of the configuration that made it, and stores that
+configuration, so artefacts made under different models never overwrite or stand in for each
+other:
+
+    {artifacts}/datasets/{kind}[_small]_rule{r}_{radio}-{spec fingerprint}.npz
+    {artifacts}/models/{knn|rf|xgb}_rule{r}_{radio}-{key}.pkl
+    {artifacts}/ppo/rule{r}_{radio}-{key}/policy.pt  (+ provenance.json, history.json, reward_curve.png)
+
+A run looks in ``artifacts_dir`` first, then in the package's ``assets/`` (what ships: the small
+discrete data sets, the continuous GA test sets and the trained PPO policies of the default
+configuration, rebuilt by ``scripts/make_assets.py``), and makes what it finds in neither.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Callable
+
+from .. import datasets as ds
+from .._fingerprint import fingerprint
+from .._io import ArtifactError, atomic_json
+from ..config import RunConfig
+from ..ga import GAConfig
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ASSETS = os.path.join(ROOT, "assets")
+SMALL_RUNS = (0, 12740, 28)  # the shipped small discrete sets: every 28th run (455 runs)
+
+
+def ga_config(run: RunConfig) -> GAConfig:
+    """The GA that makes this run's data sets: the configured one for algo=ga, else the paper's."""
+    return run.params.ga_config() if run.algo == "ga" else GAConfig()
+
+
+def dataset_spec(run: RunConfig, rule: int, kind: str, small: bool = False) -> ds.DatasetSpec:
+    common = dict(rule=rule, radio=run.radio, geometry=run.geometry, links=run.links,
+                  continuous_rule3=run.continuous_rule3, dtype=run.dtype_name, seed=run.seed, ga=ga_config(run))
+    if kind == "discrete":
+        return ds.DatasetSpec(kind="discrete", runs=SMALL_RUNS if small else None, chunk_runs=455 if small else 1820,
+                              **common)
+    if kind != "continuous":
+        raise ValueError(f"unknown data-set kind {kind!r}; expected 'discrete' or 'continuous'")
+    k = run.eval.max_inputs
+    return ds.DatasetSpec(kind="continuous", test_inputs=run.eval.test_inputs, chunk_runs=100,
+                          runs=(0, k, 1) if k is not None else None, **common)
+
+
+def dataset_name(spec: ds.DatasetSpec) -> str:
+    small = "_small" if spec.kind == "discrete" and spec.runs is not None else ""
+    return f"{spec.kind}{small}_rule{spec.rule}_{spec.radio.name}-{spec.fingerprint()[:10]}.npz"
+
+
+def dataset_path(run: RunConfig, spec: ds.DatasetSpec) -> str:
+    return os.path.join(run.artifacts_dir, "datasets", dataset_name(spec))
+
+
+def shipped_dataset(kind: str, rule: int, small: bool = False) -> str:
+    """The path of a data set shipped in ``assets/`` for the default configuration."""
+    return os.path.join(ASSETS, "datasets", dataset_name(dataset_spec(RunConfig(), rule, kind, small)))
+
+
+def find_or_make(run: RunConfig, spec: ds.DatasetSpec, log: Callable, what: str, progress: bool = True) -> ds.GADataset:
+    """The data set of ``spec``: from artifacts_dir, from assets/, or generated (resumably) into artifacts_dir."""
+    name = dataset_name(spec)
+    for path in (os.path.join(run.artifacts_dir, "datasets", name), os.path.join(ASSETS, "datasets", name)):
+        if os.path.exists(path):
+            data = ds.load(path)
+            if data.spec.fingerprint() != spec.fingerprint():
+                raise ArtifactError(f"{path!r} holds data-set spec {data.spec.fingerprint()}, its name says "
+                                    f"{spec.fingerprint()}: delete it to have it made again")
+            return data
+    path = os.path.join(run.artifacts_dir, "datasets", name)
+    log(f"[data] {what} for rule {spec.rule} is not there yet: generating {path} ({_runs(spec):,} GA runs)")
+    ds.generate(spec, path, progress=progress, device=run.device)
+    return ds.load(path)
+
+
+def _runs(spec: ds.DatasetSpec) -> int:
+    return ds.run_inputs(spec)[0].shape[0]
+
+
+def training_set(run: RunConfig, rule: int, log: Callable = print, small: bool | None = None) -> ds.GADataset:
+    """The discrete GA data set for the rule: the full one, or the small one (``dataset=small``
+    or ``eval.quick``)."""
+    small = (run.dataset == "small") if small is None else small
+    spec = dataset_spec(run, rule, "discrete", small)
+    return find_or_make(run, spec, log, f"the {'small' if small else 'full'} discrete GA data set")
+
+
+def test_set(run: RunConfig, rule: int, log: Callable = print) -> ds.GADataset:
+    """The continuous GA test set (the authors' 100 inputs x 24 orderings unless eval says otherwise)."""
+    return find_or_make(run, dataset_spec(run, rule, "continuous"), log, "the continuous GA test set", progress=True)
+
+
+# ----------------------------------------------------------------------------------------------
+# trained models and policies
+
+
+def model_key(run: RunConfig, learner: str, data: ds.GADataset) -> str:
+    import dataclasses
+
+    return fingerprint({"learner": learner, "params": dataclasses.asdict(run.params_for(learner)), "seed": run.seed,
+                        "dataset": data.spec.fingerprint(), "world": run.world()}, 10)
+
+
+def model_path(run: RunConfig, learner: str, rule: int, data: ds.GADataset) -> str:
+    return os.path.join(run.artifacts_dir, "models",
+                        f"{learner}_rule{rule}_{run.radio.name}-{model_key(run, learner, data)}.pkl")
+
+
+def ppo_dir_name(rule: int, radio_name: str, key: str) -> str:
+    return f"rule{rule}_{radio_name}-{key}"
+
+
+def find_ppo(run: RunConfig, rule: int, key: str) -> str | None:
+    """The folder of a trained policy with this key: in artifacts_dir, else shipped in assets/."""
+    name = ppo_dir_name(rule, run.radio.name, key)
+    for base in (os.path.join(run.artifacts_dir, "ppo"), os.path.join(ASSETS, "ppo")):
+        if os.path.exists(os.path.join(base, name, "policy.pt")):
+            return os.path.join(base, name)
+    return None
+
+
+def write_provenance(folder: str, **info) -> str:
+    return atomic_json(os.path.join(folder, "provenance.json"), info)

@@ -1,0 +1,191 @@
+"""``python evaluate.py``: every algorithm of ``eval.algorithms`` on the continuous test set under
+every rule of ``eval.rules``, all scored by the one scorer under the run's models.
+
+Each algorithm's module gives its rows through ``plan(ctx) -> {row name: Plan}``; this module
+scores them (:func:`uavswarm.metrics.plan_metrics`), writes ``comparison.csv``,
+``comparison.md``, ``samples.npz`` and the figures into ``out_dir`` (every file atomically),
+and refuses to write an empty table.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import sys
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import torch
+
+from .. import registry
+from .._io import atomic_write
+from ..config import RunConfig
+from ..datasets import GADataset, default_test_inputs_path
+from ..geometry import interpolate, repair_finals
+from ..metrics import plan_metrics
+from ..scenarios import EpochProblem, load_paper_test_inputs, sample_disc
+from . import artifacts
+
+__all__ = ["evaluate", "Plan", "EvalContext", "COLUMNS", "write_tables"]
+
+COLUMNS = ["rule", "algorithm", "fitness_mean", "c_avg_mean", "c_min_mean", "collision_pct", "time_per_decision_s",
+           "med_m", "fitness_median", "fitness_ci_low", "fitness_ci_high", "log10_fitness_mean",
+           "fitness_feasible_mean", "n"]
+
+
+@dataclass
+class Plan:
+    """One row's plans: finals [S, N, 2], seconds per decision, and the nulls [S, T, N] when the
+    algorithm does not point them at the jammer."""
+
+    finals: torch.Tensor
+    seconds_per_decision: float
+    nulls: torch.Tensor | None = None
+
+
+@dataclass
+class EvalContext:
+    """What an algorithm's ``plan`` gets: the run, the rule, the test set and its problems
+    (under the run's models, in the run's dtype), the GA's finals, where results go, a logger."""
+
+    run: RunConfig
+    rule: int
+    test: GADataset
+    problem: EpochProblem
+    ga_finals: torch.Tensor
+    out_dir: str
+    log: Callable
+
+    @property
+    def repair_rows(self) -> bool:
+        """Whether repaired rows are added (rule 1 has nothing to repair)."""
+        return self.run.eval.repair and self.rule > 1
+
+    def repaired(self, plan: Plan) -> Plan:
+        """The same plans through the collision repair (the safety layer of the ``+repair`` rows)."""
+        import time
+
+        p = self.problem
+        t0 = time.perf_counter()
+        fixed = repair_finals(p.starts, plan.finals.to(p.starts.dtype), p.rule, p.target_cell, p.radio.min_separation_m,
+                              timeslots=p.geometry.timeslots, continuous=p.continuous_rule3)
+        return Plan(fixed, plan.seconds_per_decision + (time.perf_counter() - t0) / p.n_scenarios, plan.nulls)
+
+
+def _bar(total: int, desc: str):
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, unit="step", file=sys.stderr, dynamic_ncols=True)
+
+
+def evaluate(run: RunConfig, log: Callable = print) -> dict:
+    """Score every algorithm of ``run.eval.algorithms`` under every rule of ``run.eval.rules``;
+    write the tables, samples and figures into ``run.out_dir``. Returns {"rows", "figures"}."""
+    from .. import plots
+
+    ev = run.eval
+    # fail before any work on an input that cannot be read
+    load_paper_test_inputs(ev.test_inputs or default_test_inputs_path())
+    out_dir = run.out_dir
+    os.makedirs(out_dir, exist_ok=True)
+    rows, samples, examples = [], {}, {}
+    bar = _bar(len(ev.rules) * len(ev.algorithms), "evaluate (rule x algorithm)")
+    try:
+        for rule in ev.rules:
+            test = artifacts.test_set(run, rule, log)
+            test.check_world(run.world(), "this evaluation")
+            prob, ga_finals = test.to_problem(run.dtype)
+            ctx = EvalContext(run, rule, test, prob, ga_finals, out_dir, log)
+            log(f"[eval] rule {rule}: {prob.n_scenarios} test rows")
+            for algo in ev.algorithms:
+                bar.set_postfix_str(f"rule {rule}, {algo}")
+                plans = registry.algorithm(algo).function("plan")(ctx)
+                for name, plan in plans.items():
+                    rows.append(_score(ctx, name, plan, samples, examples))
+                bar.update(1)
+    finally:
+        bar.close()
+    write_tables(rows, out_dir)
+    atomic_write(os.path.join(out_dir, "samples.npz"), lambda f: np.savez_compressed(f, **samples), suffix=".npz")
+    figures = []
+    if ev.figures:
+        figures.append(plots.radiation_pattern(os.path.join(out_dir, "radiation_pattern.png")))
+        for rule, ex in examples.items():
+            figures.append(plots.trajectories(ex, os.path.join(out_dir, f"trajectories_rule{rule}.png"),
+                                              title=f"One test scene, every algorithm, rule {rule}"))
+        figures += _scenario_figures(run, out_dir)
+    log(f"[eval] wrote {os.path.join(out_dir, 'comparison.csv')}, comparison.md, samples.npz and {len(figures)} figures")
+    return {"rows": rows, "figures": figures}
+
+
+def _score(ctx: EvalContext, name: str, plan: Plan, samples: dict, examples: dict) -> dict:
+    prob, rule = ctx.problem, ctx.rule
+    finals = plan.finals.to(prob.starts.dtype)
+    m = plan_metrics(prob, finals, reference_finals=ctx.ga_finals, seconds=plan.seconds_per_decision * prob.n_scenarios,
+                     nulls=plan.nulls)
+    s = m["summary"]
+    key = name.replace("+", "_")
+    traj = interpolate(prob.starts, finals, prob.geometry.timeslots)
+    samples[f"{key}_rule{rule}_trajectories"] = traj.cpu().numpy().astype(np.float32)
+    samples[f"{key}_rule{rule}_jammer"] = prob.jammer.cpu().numpy().astype(np.float32)
+    samples[f"{key}_rule{rule}_fitness"] = m["fitness"]
+    examples.setdefault(rule, {})[name] = (traj[0].cpu().numpy(), prob.jammer[0].cpu().numpy(), float(m["fitness"][0]),
+                                           bool(m["collision"][0]))
+    ctx.log(f"[eval] rule {rule} {name:<12} F {s['fitness_mean']:.3e}  C_avg {s['c_avg_mean']:.3e}  "
+            f"C_min {s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  MED {s['med_m']:.1f} m")
+    return {"rule": rule, "algorithm": name, **{k: s[k] for k in COLUMNS[2:-1]}, "n": prob.n_scenarios}
+
+
+def write_tables(rows: list[dict], out_dir: str) -> None:
+    """``comparison.csv`` and ``comparison.md``, atomically; an empty table is refused."""
+    if not rows:
+        raise ValueError(f"no rows to write: the comparison in {out_dir!r} is left as it was")
+
+    def write_csv(f):
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+
+    buf = io.StringIO()
+    write_csv(buf)
+    atomic_write(os.path.join(out_dir, "comparison.csv"), lambda f: f.write(buf.getvalue()), binary=False)
+
+    def fmt(v):
+        if isinstance(v, float):
+            return "nan" if v != v else (f"{v:.3g}" if abs(v) < 1e4 and abs(v) >= 1e-2 or v == 0 else f"{v:.2e}")
+        return str(v)
+
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(fmt(r[c]) for c in COLUMNS) + " |" for r in rows]
+    atomic_write(os.path.join(out_dir, "comparison.md"), lambda f: f.write("\n".join(lines) + "\n"), binary=False)
+
+
+def _scenario_figures(run: RunConfig, out_dir: str) -> list[str]:
+    """GA fitness evolution, a multi-epoch mission and an adaptive-movement path (small GA runs),
+    under the run's models."""
+    from .. import plots
+    from ..ga import GAConfig
+    from ..solvers import adaptive, mission, progressing
+
+    g = torch.Generator().manual_seed(run.seed)
+    starts, jam = load_paper_test_inputs(run.eval.test_inputs or default_test_inputs_path())
+    k = min(20, starts.shape[0])
+    prob = EpochProblem(starts[:k], jam[:k], 2, run.radio, run.geometry, continuous_rule3=run.continuous_rule3,
+                        links=run.links)
+    sol = progressing(prob, artifacts.ga_config(run), generator=g)
+    figs = [plots.ga_fitness(sol.ga.history, os.path.join(out_dir, "ga_fitness.png"),
+                             f"GA fitness evolution (progressing swarm, rule 2, {k} test scenes)")]
+    small = GAConfig(population=30, generations=20)
+    kw = dict(continuous_rule3=run.continuous_rule3, links=run.links)
+    m = mission(starts[:1], jam[:1], 330.0, 2, run.radio, run.geometry, small, generator=g, **kw)
+    figs.append(plots.mission_path(m.trajectory[0].numpy(), int(m.epochs[0]), os.path.join(out_dir, "mission.png"),
+                                   jam[0].numpy(), title=f"Multi-epoch mission, rule 2: {int(m.epochs[0])} epochs"))
+    s = sample_disc(1, generator=g)
+    tgt, j = torch.tensor([[-250.0, 300.0]]), torch.tensor([[0.0, 500.0]])
+    a = adaptive(s, j, tgt, 2, run.radio, run.geometry, small, generator=g, **kw)
+    figs.append(plots.mission_path(a.trajectory[0].numpy(), int(a.epochs[0]), os.path.join(out_dir, "adaptive.png"),
+                                   j[0].numpy(), tgt[0].numpy(), f"Adaptive Movement Model: target at {tgt[0].tolist()}, "
+                                   f"rotation {float(a.angle_deg[0]):.1f} deg, {int(a.epochs[0])} epochs"))
+    return figs

@@ -1,0 +1,48 @@
+"""scenario=adaptive: the Adaptive Movement Model, a mission toward a target in any direction."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import torch
+
+from ...scenarios import sample_disc
+from ...solvers import adaptive
+from . import generator, save_npz
+
+
+@dataclass(frozen=True)
+class Params:
+    #: any direction: the scene is solved in the rotated corridor frame
+    target: tuple = (-250.0, 300.0)
+    jammer: tuple = (0.0, 500.0)
+    max_epochs: int = 20
+    #: how many swarms (starts drawn in the disc of radius 30 m about (30, 30))
+    swarms: int = 4
+
+    def __post_init__(self) -> None:
+        for key in ("max_epochs", "swarms"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{key} must be an int >= 1, got {v!r}")
+        for key in ("target", "jammer"):
+            if len(getattr(self, key)) != 2:
+                raise ValueError(f"{key} must be [x, y], got {getattr(self, key)!r}")
+
+
+def run(run, run_dir: str, log) -> dict:
+    from ... import plots
+
+    sp = run.scenario_params
+    g = generator(run)
+    starts = sample_disc(sp.swarms, generator=g, dtype=run.dtype)
+    tgt = torch.tensor(sp.target, dtype=run.dtype).expand(sp.swarms, 2)
+    jam = torch.tensor(sp.jammer, dtype=run.dtype).expand(sp.swarms, 2)
+    m = adaptive(starts, jam, tgt, run.rule, run.radio, run.geometry, run.params.ga_config(), generator=g,
+                 max_epochs=sp.max_epochs, dtype=run.dtype, continuous_rule3=run.continuous_rule3, links=run.links)
+    save_npz(os.path.join(run_dir, "adaptive.npz"), trajectory=m.trajectory.numpy(), angle_deg=m.angle_deg.numpy(),
+             epochs=m.epochs.numpy())
+    plots.mission_path(m.trajectory[0].numpy(), int(m.epochs[0]), os.path.join(run_dir, "adaptive.png"), jam[0].numpy(),
+                       tgt[0].numpy(), f"Adaptive Movement Model: rotation {float(m.angle_deg[0]):.1f} deg")
+    return {"angle_deg": m.angle_deg.tolist(), "epochs": m.epochs.tolist()}
