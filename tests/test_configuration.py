@@ -189,3 +189,23 @@ def test_radio_antenna_geometry_and_eval_yaml_equal_the_code():
     assert top["geometry"] == GeometryConfig().to_dict()
     assert top["eval"] == _defaults(EvalConfig, skip=())
     assert build_run_config({k: v for k, v in top.items() if k not in ("defaults", "hydra")}).eval == EvalConfig()
+
+
+@pytest.mark.parametrize("rule", [1, 2, 3])
+def test_the_shipped_policies_are_those_of_the_default_configuration(rule):
+    """evaluate.py finds a shipped policy for every rule without training (its key is the one the
+    default configuration computes), and its provenance names the command and the world."""
+    import json
+
+    run = RunConfig(rule=rule)
+    p = ppo.Params()
+    key = ppo.policy_key(run, rule, p, artifacts.dataset_spec(run, rule, "discrete").fingerprint())
+    folder = os.path.join(artifacts.ASSETS, "ppo", artifacts.ppo_dir_name(rule, "standard", key))
+    assert artifacts.find_ppo(dataclasses.replace(run, artifacts_dir="/nonexistent"), rule, key) == folder
+    with open(os.path.join(folder, "provenance.json")) as f:
+        prov = json.load(f)
+    assert prov["key"] == key and prov["command"] == f"python train.py algo=ppo rule={rule} seed=0"
+    assert prov["world"] == run.world() and ppo.Params(**{k: tuple(v) if isinstance(v, list) else v
+                                                          for k, v in prov["params"].items()}) == p
+    policy, _ = ppo.load(folder, run)
+    assert policy(torch.zeros(1, 30)).shape == (1, 8)

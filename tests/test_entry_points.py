@@ -64,7 +64,7 @@ def test_every_algo_and_scenario_composes_with_every_rule():
     (["eval.algorithms=[]"], "eval.algorithms: expected a non-empty list"),
     (["eval.repair=maybe"], "eval.repair: expected true or false, got 'maybe'"),
     (["eval.max_inputs=-1"], "eval.max_inputs: expected an int >= 1 or null, got -1"),
-    (["algo=ppo", "algo.bc_rows=-5"], "PPOConfig.bc_rows must be an int >= 1 or None, got -5"),
+    (["algo=ppo", "algo.bc_rows=-5"], "algo\\(ppo\\).bc_rows must be an int >= 1 or None, got -5"),
     (["+foo=1"], "unknown top-level key\\(s\\) \\['foo'\\]"),
     (["algo=ppo", "dtype=float64"], "dtype: algo=ppo runs in float32 only"),
     (["algo=knn", "scenario=mission"], "algo=knn runs under \\['progressing'\\]"),
@@ -115,6 +115,10 @@ def test_multirun_with_each_launcher(tmp_path, launcher):
                  for root, _, files in os.walk(tmp_path / "sweep") if "summary.json" in files]
     assert sorted((s["algo"], s["rule"]) for s in summaries) == [
         ("null_to_jammer", 1), ("null_to_jammer", 2), ("random", 1), ("random", 2)]
+    if launcher == "local_parallel":  # joblib runs 2 jobs at once: each gets at most half the cores
+        from uavswarm.threads import usable_cores
+
+        assert all(1 <= s["threads"] <= max(1, usable_cores() // 2) for s in summaries), summaries
 
 
 def test_sharded_data_set_generation_across_jobs(tmp_path):

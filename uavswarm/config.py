@@ -47,7 +47,7 @@ def make_dataclass_from(cls, values: Mapping[str, Any], where: str):
         return cls(**kw)
     except (TypeError, ValueError) as exc:
         msg = str(exc)
-        head = msg.split(":", 1)[0]
+        head = msg.replace(":", " ").split(" ", 1)[0]
         if head in names:  # "rules: ..." from the dataclass -> "eval.rules: ..."
             raise ConfigError(f"{where}.{msg}") from None
         raise ConfigError(f"{where}: {msg}") from None

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import torch
 
+from ._checks import check_keys
 from ._fingerprint import fingerprint
 from .radio import RadioConfig, _pair_list, check_coordinates
 
@@ -188,10 +189,7 @@ class GeometryConfig:
         if not isinstance(d, dict):
             raise TypeError(f"a geometry configuration must be a GeometryConfig or a dict, got {type(d).__name__}")
         d = dict(d)
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - names)
-        if unknown:
-            raise ValueError(f"unknown GeometryConfig key(s) {unknown}; expected some of {sorted(names)}")
+        check_keys(cls, d)
         for key in ("start_cell", "target_cell"):
             c = d.get(key)
             if isinstance(c, dict):

@@ -21,6 +21,7 @@ from typing import Literal
 
 import torch
 
+from ._checks import check_keys
 from ._fingerprint import fingerprint
 from .antenna import (
     AntennaPattern,
@@ -170,10 +171,7 @@ class RadioConfig:
         if not isinstance(d, dict):
             raise TypeError(f"a radio configuration must be a RadioConfig, a preset name or a dict, got {type(d).__name__}")
         d = dict(d)
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - names)
-        if unknown:
-            raise ValueError(f"unknown RadioConfig key(s) {unknown}; expected some of {sorted(names)}")
+        check_keys(cls, d)
         for key in ("uav_antenna", "jammer_antenna"):
             if isinstance(d.get(key), dict):
                 d[key] = pattern_from_dict(d[key])

@@ -25,6 +25,7 @@ from rsl_rl.utils.wandb_log_writer import WandbLogWriter
 from tensordict import TensorDict
 
 from . import plots
+from ._checks import require_ints
 from ._io import ArtifactError, atomic_json, atomic_torch_save, atomic_write, read_artifact
 
 from .datasets import GADataset
@@ -70,17 +71,9 @@ class PPOConfig:
     def __post_init__(self) -> None:
         if self.logger not in ("tensorboard", "wandb", "none"):
             raise ValueError(f"PPOConfig.logger must be 'tensorboard', 'wandb' or 'none', got {self.logger!r}")
-        for key in ("iterations_fixed", "iterations_random", "bc_epochs"):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ValueError(f"PPOConfig.{key} must be an int >= 0, got {v!r}")
-        for key in ("num_steps_per_env", "num_learning_epochs", "num_mini_batches", "save_interval", "bc_batch"):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"PPOConfig.{key} must be an int >= 1, got {v!r}")
-        if self.bc_rows is not None and (isinstance(self.bc_rows, bool) or not isinstance(self.bc_rows, int)
-                                         or self.bc_rows < 1):
-            raise ValueError(f"PPOConfig.bc_rows must be an int >= 1 or None, got {self.bc_rows!r}")
+        require_ints(self, ("iterations_fixed", "iterations_random", "bc_epochs"), 0)
+        require_ints(self, ("num_steps_per_env", "num_learning_epochs", "num_mini_batches", "save_interval", "bc_batch"))
+        require_ints(self, ("bc_rows",), allow_none=True)
         for key in ("init_std", "learning_rate", "bc_lr"):
             v = getattr(self, key)
             if not (isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0):

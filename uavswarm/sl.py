@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from ._checks import require_ints
 from ._io import ArtifactError, atomic_write, read_artifact
 from .datasets import GADataset, check_same_world
 from .geometry import repair_finals
@@ -62,13 +63,8 @@ class SLConfig:
             raise ValueError(f"SLConfig.k must be an int >= 1, got {self.k!r}")
         if self.device not in ("cpu", "cuda"):
             raise ValueError(f"SLConfig.device must be 'cpu' or 'cuda', got {self.device!r}")
-        for key in ("rf_trees", "rf_min_samples_leaf", "xgb_trees", "xgb_max_depth"):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"SLConfig.{key} must be an int >= 1, got {v!r}")
-        if self.rf_max_depth is not None and (isinstance(self.rf_max_depth, bool) or not isinstance(self.rf_max_depth, int)
-                                              or self.rf_max_depth < 1):
-            raise ValueError(f"SLConfig.rf_max_depth must be an int >= 1 or None, got {self.rf_max_depth!r}")
+        require_ints(self, ("rf_trees", "rf_min_samples_leaf", "xgb_trees", "xgb_max_depth"))
+        require_ints(self, ("rf_max_depth",), allow_none=True)
         if not (isinstance(self.xgb_learning_rate, (int, float)) and 0 < self.xgb_learning_rate <= 1):
             raise ValueError(f"SLConfig.xgb_learning_rate must lie in (0, 1], got {self.xgb_learning_rate!r}")
 

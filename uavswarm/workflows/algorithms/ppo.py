@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import torch
 
+from ..._checks import require_ints
 from ..._fingerprint import fingerprint
 from ..._io import ArtifactError
 from ...datasets import check_same_world
@@ -40,8 +41,7 @@ class Params(PPOConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if isinstance(self.num_envs, bool) or not isinstance(self.num_envs, int) or self.num_envs < 1:
-            raise ValueError(f"num_envs must be an int >= 1, got {self.num_envs!r}")
+        require_ints(self, ("num_envs",))
         if not isinstance(self.bc, bool):
             raise ValueError(f"bc must be true or false, got {self.bc!r}")
         rules = self.safety_rules

@@ -9,6 +9,7 @@ import torch
 
 from ...scenarios import sample_disc
 from ...solvers import adaptive
+from ..._checks import require_ints
 from . import generator, save_npz
 
 
@@ -22,10 +23,7 @@ class Params:
     swarms: int = 4
 
     def __post_init__(self) -> None:
-        for key in ("max_epochs", "swarms"):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{key} must be an int >= 1, got {v!r}")
+        require_ints(self, ("max_epochs", "swarms"))
         for key in ("target", "jammer"):
             if len(getattr(self, key)) != 2:
                 raise ValueError(f"{key} must be [x, y], got {getattr(self, key)!r}")

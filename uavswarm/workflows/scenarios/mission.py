@@ -6,6 +6,7 @@ import os
 from dataclasses import dataclass
 
 from ...solvers import mission
+from ..._checks import require_ints
 from . import generator, save_npz, test_inputs
 
 
@@ -18,10 +19,7 @@ class Params:
     swarms: int = 10
 
     def __post_init__(self) -> None:
-        for key in ("max_epochs", "swarms"):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{key} must be an int >= 1, got {v!r}")
+        require_ints(self, ("max_epochs", "swarms"))
 
 
 def run(run, run_dir: str, log) -> dict:
