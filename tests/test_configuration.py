@@ -205,7 +205,9 @@ def test_the_shipped_policies_are_those_of_the_default_configuration(rule):
     with open(os.path.join(folder, "provenance.json")) as f:
         prov = json.load(f)
     assert prov["key"] == key and prov["command"] == f"python train.py algo=ppo rule={rule} seed=0"
-    assert prov["world"] == run.world() and ppo.Params(**{k: tuple(v) if isinstance(v, list) else v
+    from uavswarm._fingerprint import fingerprint
+
+    assert fingerprint(prov["world"]) == run.world_fingerprint() and ppo.Params(**{k: tuple(v) if isinstance(v, list) else v
                                                           for k, v in prov["params"].items()}) == p
     policy, _ = ppo.load(folder, run)
     assert policy(torch.zeros(1, 30)).shape == (1, 8)
