@@ -1,6 +1,9 @@
 """The main job: `python evaluate.py`. Every algorithm (ga, knn, rf, xgb, ppo, random) on the
 continuous test set under rules 1, 2 and 3; tables, samples and figures in `out_dir`
-(default results/). Missing trained artefacts are made first (small ones), and it says so.
+(default results/). Trained artefacts are found by the fingerprint of this configuration, in
+artifacts_dir or shipped in assets/; what is missing is made first (the full GA data sets and
+learners; a small stand-in PPO policy for a configuration without one), and it says so.
+`eval.quick=true` is the smoke run (learners on the shipped small data sets).
 """
 
 import hydra

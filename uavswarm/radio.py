@@ -79,7 +79,7 @@ class RadioConfig:
     shadowing_sigma_db: float = 0.0
     uav_antenna: AntennaPattern = field(default_factory=NullSteeringPattern)
     jammer_antenna: AntennaPattern = field(default_factory=TablePattern)
-    # --- the three quirks of the released code (all off in ``standard``) ---------------------
+    # --- the switches of the released code (all off in ``standard``; quirk (d) is distance_floor_m) ----
     #: (a) add the released Friis term: P + G_tx + G_rx - friis_db - 20 log10(lambda / d) - L(d)
     released_friis: bool = False
     friis_db: float = 21.98

@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+import types
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -134,7 +135,17 @@ class RunWandbWriter(WandbLogWriter):
 
 def make_runner(env: RslRlVecEnv, cfg: PPOConfig, log_dir: str | None = None) -> OnPolicyRunner:
     torch.manual_seed(cfg.seed)
-    return OnPolicyRunner(env, train_cfg(cfg), log_dir=None if cfg.logger == "none" else log_dir, device=str(env.device))
+    runner = OnPolicyRunner(env, train_cfg(cfg), log_dir=None if cfg.logger == "none" else log_dir, device=str(env.device))
+    runner.save = types.MethodType(_atomic_save, runner)  # rsl-rl's periodic checkpoints, written atomically
+    return runner
+
+
+def _atomic_save(runner: OnPolicyRunner, path: str, infos: dict | None = None) -> None:
+    """``OnPolicyRunner.save`` with the checkpoint written to a temporary file and renamed."""
+    saved = runner.alg.save()
+    saved["iter"], saved["infos"] = runner.current_learning_iteration, infos
+    atomic_torch_save(path, saved)
+    runner.logger.save_model(path, runner.current_learning_iteration)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -264,9 +275,7 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADa
         if log_dir is not None:
             os.makedirs(log_dir, exist_ok=True)
             ckpt = os.path.join(log_dir, "model_final.pt")
-            saved = runner.alg.save()
-            saved["iter"], saved["infos"] = runner.current_learning_iteration, None
-            atomic_torch_save(ckpt, saved)
+            runner.save(ckpt)
             policy_path = export_policy(runner, os.path.join(log_dir, "policy.pt"))
             atomic_json(os.path.join(log_dir, "history.json"),
                         {"history": history, "bc_losses": bc_losses, "steps_per_iteration": cfg.num_steps_per_env,
