@@ -25,6 +25,7 @@ __all__ = [
     "JAMMER_TABLE",
     "wrapped_angle_deg",
     "pattern_from_name",
+    "needs_grad",
     "pattern_to_dict",
     "pattern_from_dict",
 ]
@@ -37,9 +38,17 @@ class AntennaPattern(Protocol):
     def gain_db(self, delta_deg: torch.Tensor) -> torch.Tensor: ...
 
 
+def needs_grad(*xs) -> bool:
+    """Whether autograd records these tensors: the kernel then takes its out-of-place path (the
+    in-place one is faster and allocates less, but autograd cannot differentiate through it)."""
+    return torch.is_grad_enabled() and any(isinstance(x, torch.Tensor) and x.requires_grad for x in xs)
+
+
 def wrapped_angle_deg(direction_deg: torch.Tensor, reference_deg: torch.Tensor) -> torch.Tensor:
     """Absolute angle in [0, 180] degrees between two directions given in degrees."""
     d = direction_deg - reference_deg
+    if needs_grad(d):
+        return torch.abs(d - torch.round(d * (1.0 / 360.0)) * 360.0)
     return d.sub_(torch.round(d * (1.0 / 360.0)).mul_(360.0)).abs_()
 
 
@@ -72,6 +81,9 @@ class NullSteeringPattern:
         # argument: no overflow, and several times faster than torch.tanh on CPU).
         slope = (self.knee_db - self.null_db) / self.knee_deg
         off = delta_deg - self.knee_deg  # a fresh tensor: the steps below work in place on it
+        if needs_grad(off):  # the same formula out of place, for autograd
+            e = torch.exp(torch.clamp_min(off, 0.0) * (-2.0 / self.tanh_scale_deg))
+            return (1.0 - e) / (1.0 + e) * self.tanh_amplitude_db + torch.clamp_max(off, 0.0) * slope + self.knee_db
         e = torch.clamp_min(off, 0.0).mul_(-2.0 / self.tanh_scale_deg).exp_()
         smooth = torch.neg(e).add_(1.0).div_(e.add_(1.0))
         return smooth.mul_(self.tanh_amplitude_db).add_(off.clamp_max_(0.0).mul_(slope)).add_(self.knee_db)

@@ -83,6 +83,10 @@ class DatasetSpec:
     links: str = "routed"
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
     dtype: str = "float32"
+    #: the teacher that plans each run: None for the GA of ``ga``; otherwise another planner's
+    #: configuration as ``uavswarm.optimize.planner_to_dict`` writes it (CMA-ES, a hybrid, the
+    #: gradient planner: ``{"kind": "gradient", ...}``)
+    planner: dict | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -102,7 +106,25 @@ class DatasetSpec:
         d["ga"] = dataclasses.asdict(self.ga)
         d["radio"], d["geometry"] = self.radio.to_dict(), self.geometry.to_dict()
         d["runs"] = list(self.runs) if self.runs is not None else None
+        if self.planner is None:  # the GA teacher: the spec (and its fingerprint) as before planners existed
+            d.pop("planner")
         return d
+
+    @property
+    def teacher(self) -> str:
+        return "ga" if self.planner is None else str(self.planner["kind"])
+
+    def planner_config(self):
+        """The teacher's configuration object (a GAConfig, CMAESConfig, HybridConfig or GradientConfig)."""
+        if self.planner is None:
+            return self.ga
+        if self.planner.get("kind") == "gradient":
+            from .gradient import GradientConfig
+
+            return GradientConfig(**{k: v for k, v in self.planner.items() if k != "kind"})
+        from .optimize import planner_from_dict
+
+        return planner_from_dict(self.planner)
 
     @classmethod
     def from_dict(cls, d: dict) -> "DatasetSpec":
@@ -185,7 +207,15 @@ def _solve_chunk(spec: DatasetSpec, starts, jam, i: int, device) -> dict:
     prob = spec.problem(starts, jam, device)
     gen = torch.Generator(device=device).manual_seed(_chunk_seed(spec.seed, i))
     t0 = time.perf_counter()
-    sol = progressing(prob, spec.ga, generator=gen, discrete=spec.kind == "discrete", dtype=prob.starts.dtype)
+    planner = spec.planner_config()
+    from .gradient import GradientConfig, gradient_plan
+
+    if isinstance(planner, GradientConfig):
+        if spec.kind == "discrete":
+            raise ValueError("the gradient planner plans continuous finals: it cannot teach the discrete set")
+        sol = gradient_plan(prob, planner, generator=gen, dtype=prob.starts.dtype)
+    else:
+        sol = progressing(prob, planner, generator=gen, discrete=spec.kind == "discrete", dtype=prob.starts.dtype)
     seconds = time.perf_counter() - t0
     sc = sol.score
     return {

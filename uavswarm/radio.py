@@ -284,7 +284,7 @@ def check_coordinates(x: torch.Tensor, name: str) -> None:
     large that their dtype rounds them coarser than :data:`COORDINATE_RESOLUTION_M`."""
     _check_finite(x, name)
     if x.numel() and x.is_floating_point():
-        big = float(x.abs().amax())
+        big = float(x.detach().abs().amax())
         ulp = big * torch.finfo(x.dtype).eps
         if ulp > COORDINATE_RESOLUTION_M:
             raise ValueError(

@@ -45,6 +45,8 @@ _ALL_SCENARIOS = ("static_antenna", "static_formation", "progressing", "mission"
 _A, _S = "uavswarm.workflows.algorithms.", "uavswarm.workflows.scenarios."
 ALGORITHMS: dict[str, Entry] = {
     "ga": Entry("ga", _A + "ga", "GA", scenarios=_ALL_SCENARIOS),
+    "cmaes": Entry("cmaes", _A + "cmaes", "CMA-ES", scenarios=_ALL_SCENARIOS),
+    "gradient": Entry("gradient", _A + "gradient", "gradient"),
     "knn": Entry("knn", _A + "knn", "KNN"),
     "rf": Entry("rf", _A + "rf", "RF"),
     "xgb": Entry("xgb", _A + "xgb", "XGBoost"),

@@ -22,7 +22,8 @@ from dataclasses import dataclass, field
 
 import torch
 
-from .ga import GAConfig, GAResult, GeneSpace, evolve
+from .ga import GAConfig, GAResult, GeneSpace
+from .optimize import optimize, optimizer_name
 from .geometry import (AdaptiveFrame, Cell, GeometryConfig, check_collisions, check_rule, interpolate, keep_formation,
                        limit_steps)
 from .radio import RadioConfig, link_metrics, nulls_toward
@@ -112,20 +113,22 @@ def progressing(
     starts = problem.starts.to(device, dtype)
     kept = keep_formation(starts, problem.target_cell, problem.geometry.corridor_shift_m)  # [S, N, 2]
 
-    def seeded(space, plan):  # a random population with the formation-keeping plan as individual 0
-        if not seed_formation:
-            return None
-        pop = space.sample((s, cfg.population), generator, dtype, device)
-        pop[:, 0] = plan
-        return pop
+    def seeded(plan):  # the formation-keeping plan as the search's starting point
+        return plan if seed_formation else None
 
     if not per_timeslot:
         space = _finals_space(problem, discrete, dtype, device)
-        res = evolve(lambda g: score_finals(problem, g.view(s, -1, n, 2)), space, cfg, s,
-                     generator=generator, dtype=dtype, device=device, progress=progress,
-                     init=seeded(space, kept.reshape(s, -1)))
-        traj = interpolate(starts, res.best_genes.view(s, n, 2), tt)
-        return _solution(problem, traj, "ga", t0, ga=res)
+        res = optimize(lambda g: score_finals(problem, g.view(s, -1, n, 2)), space, cfg, s,
+                       generator=generator, dtype=dtype, device=device, progress=progress,
+                       seed=seeded(kept.reshape(s, -1)))
+        finals = res.best_genes.view(s, n, 2)
+        polish = getattr(cfg, "polish", None)
+        if polish is not None and not discrete:  # the memetic step: gradient ascent from the best plan
+            from .gradient import gradient_plan
+
+            finals = gradient_plan(problem, polish, generator=generator, seed=finals, dtype=dtype).finals
+        traj = interpolate(starts, finals, tt)
+        return _solution(problem, traj, optimizer_name(cfg), t0, ga=res)
     if discrete:
         raise ValueError("per_timeslot=True takes continuous genes; discrete=True is for finals only")
     start_cell, target = problem.geometry.start_cell, problem.target_cell
@@ -143,11 +146,11 @@ def progressing(
         return limit_steps(full, max_step)
 
     space = GeneSpace(low, high)
-    res = evolve(lambda g: score_trajectories(problem, plan(g)), space, cfg, s,
-                 generator=generator, dtype=dtype, device=device, progress=progress,
-                 init=seeded(space, interpolate(starts, kept, tt)[:, 1:].reshape(s, -1)))
+    res = optimize(lambda g: score_trajectories(problem, plan(g)), space, cfg, s,
+                   generator=generator, dtype=dtype, device=device, progress=progress,
+                   seed=seeded(interpolate(starts, kept, tt)[:, 1:].reshape(s, -1)))
     traj = plan(res.best_genes.unsqueeze(1)).squeeze(1)
-    return _solution(problem, traj, "ga", t0, ga=res)
+    return _solution(problem, traj, optimizer_name(cfg), t0, ga=res)
 
 
 def null_to_jammer(problem: EpochProblem, *, generator=None, dtype=torch.float32, **_) -> EpochSolution:
@@ -175,11 +178,19 @@ def random_finals(problem: EpochProblem, *, generator: torch.Generator, nulls: s
     return _solution(problem, traj, "random", t0, nulls=angles)
 
 
-def _ga_solver(problem, *, generator, cfg: GAConfig = GAConfig(), **kw):
+def _ga_solver(problem, *, generator, cfg=GAConfig(), **kw):
     return progressing(problem, cfg, generator=generator, **kw)
 
 
-SOLVERS = {"ga": _ga_solver, "null_to_jammer": null_to_jammer, "random": random_finals}
+def _cmaes_solver(problem, *, generator, cfg=None, **kw):
+    from .cmaes import CMAESConfig
+
+    return progressing(problem, cfg or CMAESConfig(), generator=generator, **kw)
+
+
+SOLVERS = {"ga": _ga_solver, "cmaes": _cmaes_solver, "null_to_jammer": null_to_jammer, "random": random_finals}
+#: the solvers that take a population optimiser's ``cfg``
+PLANNERS = ("ga", "cmaes")
 
 
 def solve_epoch(algorithm: str, problem: EpochProblem, *, generator: torch.Generator, **kw) -> EpochSolution:
@@ -230,9 +241,8 @@ def static_antenna(positions, jammer, radio: RadioConfig | None = None, cfg: GAC
     def evaluate(g):
         return _static_score(pos.unsqueeze(1), g, jam.unsqueeze(1), radio, links, 1)
 
-    init = space.sample((s, cfg.population), generator, dtype, generator.device)
-    init[:, 0] = nulls_toward(pos, jam)
-    res = evolve(evaluate, space, cfg, s, generator=generator, dtype=dtype, progress=progress, init=init)
+    res = optimize(evaluate, space, cfg, s, generator=generator, dtype=dtype, progress=progress,
+                   seed=nulls_toward(pos, jam))
     return StaticSolution(pos, res.best_genes, res.score.fitness, res.score.c_avg, res.score.c_min, res.score.feasible, res)
 
 
@@ -261,7 +271,7 @@ def static_formation(jammer, cell: Cell | None = None, radio: RadioConfig | None
         pos, nulls = split(g)
         return _static_score(pos, nulls, jam.unsqueeze(1), radio, links, rule)
 
-    res = evolve(evaluate, space, cfg, s, generator=generator, dtype=dtype, progress=progress)
+    res = optimize(evaluate, space, cfg, s, generator=generator, dtype=dtype, progress=progress)
     pos, nulls = split(res.best_genes)
     return StaticSolution(pos, nulls, res.score.fitness, res.score.c_avg, res.score.c_min, res.score.feasible, res)
 
@@ -317,7 +327,7 @@ def mission(starts, jammer, goal_x, rule: int = 1, radio: RadioConfig | None = N
         prob = EpochProblem(cur[active], jam[active], rule, radio, geometry,
                             target_cell=geometry.target_cell.shifted(shift), **_problem_kw(solver_kw))
         kw = {k: v for k, v in solver_kw.items() if k not in ("continuous_rule3", "links")}
-        if algorithm == "ga":
+        if algorithm in PLANNERS:
             kw["cfg"] = cfg
         sol = solve_epoch(algorithm, prob, generator=generator, dtype=dtype, **kw)
         traj[active, e] = sol.trajectory

@@ -19,3 +19,5 @@ gaussian_sigma: 0.1
 elitism: 1
 early_stop_patience: null
 early_stop_rtol: 1.0e-06
+polish: false      # polish the best plan by gradient ascent through the kernel (one-epoch finals)
+polish_steps: 50

@@ -34,9 +34,31 @@ def ga_config(run: RunConfig) -> GAConfig:
     return run.params.ga_config() if run.algo == "ga" else GAConfig()
 
 
-def dataset_spec(run: RunConfig, rule: int, kind: str, small: bool = False) -> ds.DatasetSpec:
+def planner_of(run: RunConfig, algo: str):
+    """The planner configuration of algorithm ``algo`` in this run (its Params' ``planner_config``)."""
+    return run.params_for(algo).planner_config()
+
+
+def planner_spec(planner) -> dict | None:
+    """DatasetSpec.planner for a teacher: None for a plain GA (the ``ga`` field holds it)."""
+    from ..gradient import GradientConfig
+    from ..optimize import planner_to_dict
+
+    if planner is None or isinstance(planner, GAConfig):
+        return None
+    if isinstance(planner, GradientConfig):
+        import dataclasses
+
+        return {"kind": "gradient", **dataclasses.asdict(planner)}
+    return planner_to_dict(planner)
+
+
+def dataset_spec(run: RunConfig, rule: int, kind: str, small: bool = False, planner=None) -> ds.DatasetSpec:
+    """The spec of a data set of this run; ``planner``: the teacher (default: the GA)."""
+    ga = planner if isinstance(planner, GAConfig) else ga_config(run)
     common = dict(rule=rule, radio=run.radio, geometry=run.geometry, links=run.links,
-                  continuous_rule3=run.continuous_rule3, dtype=run.dtype_name, seed=run.seed, ga=ga_config(run))
+                  continuous_rule3=run.continuous_rule3, dtype=run.dtype_name, seed=run.seed, ga=ga,
+                  planner=planner_spec(planner))
     if kind == "discrete":
         return ds.DatasetSpec(kind="discrete", runs=SMALL_RUNS if small else None, chunk_runs=455 if small else 1820,
                               **common)
@@ -49,7 +71,8 @@ def dataset_spec(run: RunConfig, rule: int, kind: str, small: bool = False) -> d
 
 def dataset_name(spec: ds.DatasetSpec) -> str:
     small = "_small" if spec.kind == "discrete" and spec.runs is not None else ""
-    return f"{spec.kind}{small}_rule{spec.rule}_{spec.radio.name}-{spec.fingerprint()[:10]}.npz"
+    teacher = "" if spec.teacher == "ga" else f"_{spec.teacher}"
+    return f"{spec.kind}{small}{teacher}_rule{spec.rule}_{spec.radio.name}-{spec.fingerprint()[:10]}.npz"
 
 
 def dataset_path(run: RunConfig, spec: ds.DatasetSpec) -> str:

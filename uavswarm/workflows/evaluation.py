@@ -174,7 +174,7 @@ def _scenario_figures(run: RunConfig, out_dir: str) -> list[str]:
     k = min(20, starts.shape[0])
     prob = EpochProblem(starts[:k], jam[:k], 2, run.radio, run.geometry, continuous_rule3=run.continuous_rule3,
                         links=run.links)
-    sol = progressing(prob, artifacts.ga_config(run), generator=g)
+    sol = progressing(prob, artifacts.ga_config(run), generator=g)  # the GA's history: the paper's figure
     figs = [plots.ga_fitness(sol.ga.history, os.path.join(out_dir, "ga_fitness.png"),
                              f"GA fitness evolution (progressing swarm, rule 2, {k} test scenes)")]
     small = GAConfig(population=30, generations=20)

@@ -1,60 +1,46 @@
-"""algo=ga: the batched GA. ``train`` runs the configured scenario, or builds a GA data set
-(``algo.task=dataset``); ``plan`` gives the test set's own GA finals (the paper-budget GA row)."""
+"""algo=ga: the batched GA. ``train`` runs the configured scenario, or builds a data set with the
+GA as teacher (``algo.task=dataset``); ``plan`` gives the test set's own GA finals (the
+paper-budget GA row)."""
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
 
-from ... import datasets as ds
-from ... import registry
 from ...ga import GAConfig
-from .. import artifacts
+from ...gradient import GradientConfig
+from ...optimize import HybridConfig
+from .. import planners
 from ..evaluation import Plan
-
-TASKS = ("scenario", "dataset")
+from ..planners import TaskFields
 
 
 @dataclass(frozen=True)
-class Params(GAConfig):
-    """The GA's settings (``GAConfig``) and what to run with them."""
+class Params(GAConfig, TaskFields):
+    """The GA's settings (``GAConfig``), what to run with them, and the polish switch."""
 
-    #: scenario: run ``scenario=<name>``; dataset: build the GA data set of the rule
-    task: str = "scenario"
-    #: task=dataset: discrete (12,740 runs on the grids) | continuous (the test inputs)
-    kind: str = "discrete"
-    #: task=dataset: this job's shard (with num_shards > 1; the last one to finish merges)
-    shard: int | None = None
-    num_shards: int = 1
+    #: polish the GA's best plan by gradient ascent through the kernel (one-epoch finals problems)
+    polish: bool = False
+    polish_steps: int = 50
 
     def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.task not in TASKS:
-            raise ValueError(f"task must be one of {list(TASKS)}, got {self.task!r}")
-        if self.kind not in ds.KINDS:
-            raise ValueError(f"kind must be one of {list(ds.KINDS)}, got {self.kind!r}")
-        if isinstance(self.num_shards, bool) or not isinstance(self.num_shards, int) or self.num_shards < 1:
-            raise ValueError(f"num_shards must be an int >= 1, got {self.num_shards!r}")
-        if self.shard is not None and not (isinstance(self.shard, int) and 0 <= self.shard < self.num_shards):
-            raise ValueError(f"shard must be an int in [0, num_shards={self.num_shards}) or null, got {self.shard!r}")
-        if self.task == "scenario" and (self.shard is not None or self.num_shards != 1):
-            raise ValueError("shard and num_shards split a data set: they need task=dataset")
+        GAConfig.__post_init__(self)
+        self.check_task()
+        GradientConfig(starts=0, steps=self.polish_steps)  # validates
 
     def ga_config(self) -> GAConfig:
         return GAConfig(**{f.name: getattr(self, f.name) for f in dataclasses.fields(GAConfig)})
 
+    def planner_config(self):
+        if not self.polish:
+            return self.ga_config()
+        return HybridConfig(stages=(self.ga_config(),), polish=GradientConfig(starts=0, steps=self.polish_steps))
 
-def train(run, run_dir: str, log) -> dict:
-    p: Params = run.params
-    if p.task == "scenario":
-        return registry.scenario(run.scenario).function("run")(run, run_dir, log)
-    spec = artifacts.dataset_spec(run, run.rule, p.kind)
-    path = artifacts.dataset_path(run, spec)
-    log(f"[ga] building the {p.kind} data set for rule {run.rule} into {path}"
-        + (f" (shard {p.shard} of {p.num_shards})" if p.shard is not None else ""))
-    done = ds.generate(spec, path, shard=p.shard, num_shards=p.num_shards, device=run.device)
-    return {"dataset": done, "complete": done is not None, "fingerprint": spec.fingerprint()}
+
+train = planners.train
 
 
 def plan(ctx) -> dict:
+    if ctx.run.params_for("ga").polish:  # the polished GA plans the test set itself
+        return planners.make_plan("ga")(ctx)
     return {"ga": Plan(ctx.ga_finals, ctx.test.meta.get("ga_seconds_per_run") or float("nan"))}

@@ -1,0 +1,143 @@
+"""CMA-ES against known optima, the differentiable kernel against finite differences, and the
+planners (CMA-ES, the hybrid, gradient ascent) against the GA on the swarm problem."""
+
+import math
+
+import pytest
+import torch
+
+from uavswarm import RadioConfig, link_metrics
+from uavswarm.cmaes import CMAESConfig, cmaes, reflect
+from uavswarm.datasets import default_test_inputs_path
+from uavswarm.ga import GAConfig, GeneSpace
+from uavswarm.geometry import check_collisions, interpolate, keep_formation
+from uavswarm.gradient import GradientConfig, gradient_plan
+from uavswarm.optimize import HybridConfig, optimize, planner_from_dict, planner_to_dict
+from uavswarm.scenarios import EpochProblem, Score, load_paper_test_inputs, score_finals
+from uavswarm.solvers import progressing
+
+N = 8
+D64 = torch.float64
+
+
+def quadratic(kind: str, xopt: torch.Tensor, record=None):
+    q, _ = torch.linalg.qr(torch.randn(N, N, dtype=D64, generator=torch.Generator().manual_seed(1)))
+    scales = 1e6 ** (torch.arange(N, dtype=D64) / (N - 1))  # condition number 1e6
+
+    def ev(g):
+        if record is not None:
+            record.append(g.detach().clone())
+        d = g.double() - xopt
+        f = (scales * (d @ q.T) ** 2).sum(-1) if kind == "ellipsoid" else (d * d).sum(-1)
+        z = torch.zeros_like(f)
+        return Score(-f, z, z, torch.ones_like(f, dtype=torch.bool), z)
+
+    return ev
+
+
+def generations_to(res, target=1e-8) -> torch.Tensor:
+    best = -res.history["best"]  # [generations + 1, S]
+    reached = best < target
+    assert bool(reached[-1].all()), f"not every run reached {target}: {best[-1].tolist()}"
+    return reached.double().argmax(0)
+
+
+def test_cmaes_reaches_1e_8_on_the_sphere_and_a_rotated_ellipsoid_in_8_d():
+    """Default CMA-ES (lambda = 10 in 8-D) from sigma0 = 3 in [-5, 5]^8, 16 independent runs in one
+    batch. Expected: the sphere converges linearly in about 100-140 generations (about 0.15 n
+    decades per n evaluations), the rotated ellipsoid of condition 1e6 needs the covariance
+    learnt first (of the order of n^2 generations more): measured 109-133 and 413-587."""
+    space = GeneSpace(torch.full((N,), -5.0, dtype=D64), torch.full((N,), 5.0, dtype=D64))
+    xopt = torch.full((N,), 1.0, dtype=D64)
+    cfg = dict(restarts="none", sigma0=0.3)
+    sph = cmaes(quadratic("sphere", xopt), space, CMAESConfig(budget=3000, **cfg), 16,
+                generator=torch.Generator().manual_seed(0), dtype=D64)
+    ell = cmaes(quadratic("ellipsoid", xopt), space, CMAESConfig(budget=12000, **cfg), 16,
+                generator=torch.Generator().manual_seed(0), dtype=D64)
+    gs, ge = generations_to(sph), generations_to(ell)
+    assert 60 <= int(gs.min()) and int(gs.max()) <= 200, gs.tolist()
+    assert int(ge.min()) > int(gs.max()) and int(ge.max()) <= 900, ge.tolist()
+    assert sph.evaluations == 16 * (1 + sph.generations_run * 10)
+
+
+def test_bounds_are_a_reflection_and_an_optimum_on_a_bound_is_reached():
+    lo, hi = torch.full((N,), -5.0, dtype=D64), torch.full((N,), 5.0, dtype=D64)
+    x = torch.tensor([-5.0, 5.0, 6.0, -7.0, 16.0, 0.5, -15.5, 25.0], dtype=D64)
+    assert reflect(x, lo, hi).tolist() == [-5.0, 5.0, 4.0, -3.0, -4.0, 0.5, 4.5, 5.0]
+    xopt = torch.tensor([5.0, -5.0, 5.0, -5.0, 0.0, 1.0, 2.0, 3.0], dtype=D64)  # half on the bounds
+    seen = []
+    res = cmaes(quadratic("sphere", xopt, seen), GeneSpace(lo, hi), CMAESConfig(budget=3000, restarts="none", sigma0=0.3),
+                8, generator=torch.Generator().manual_seed(2), dtype=D64)
+    assert bool((-res.score.fitness < 1e-8).all())
+    allx = torch.cat([s.reshape(-1, N) for s in seen])
+    assert bool(((allx >= lo) & (allx <= hi)).all())  # every candidate evaluated inside the box
+
+
+def scenes(k=30):
+    starts, jam = load_paper_test_inputs(default_test_inputs_path())
+    return starts[:k], jam[:k]
+
+
+@pytest.mark.parametrize("rule", [1, 2, 3])
+def test_the_hybrid_beats_the_ga_at_the_same_budget(rule):
+    starts, jam = scenes()
+    prob = EpochProblem(starts, jam, rule)
+    hybrid = HybridConfig()
+    assert hybrid.budget == GAConfig().population * (GAConfig().generations + 1)  # 2,550 evaluations each
+    ga = progressing(prob, GAConfig(), generator=torch.Generator().manual_seed(0))
+    hy = progressing(prob, hybrid, generator=torch.Generator().manual_seed(0))
+    kept = score_finals(prob, keep_formation(starts, prob.target_cell, 60.0))
+    assert bool(hy.score.feasible.all())
+    assert not bool(check_collisions(interpolate(starts, hy.finals), rule, continuous=True).violated.any())
+    assert bool((hy.score.fitness >= kept.fitness * (1 - 1e-5)).all())  # never below the formation plan
+    assert float(hy.score.fitness.double().mean()) > 1.3 * float(ga.score.fitness.double().mean())
+    assert float((hy.score.fitness > ga.score.fitness).double().mean()) > 0.8
+    again = progressing(prob, hybrid, generator=torch.Generator().manual_seed(0))
+    assert torch.equal(again.finals, hy.finals)  # the generator makes it reproducible
+
+
+def test_planner_configurations_round_trip():
+    for cfg in (GAConfig(population=7), CMAESConfig(population=12), HybridConfig(),
+                HybridConfig(stages=(CMAESConfig(),), polish=GradientConfig(starts=0, steps=5))):
+        assert planner_from_dict(planner_to_dict(cfg)) == cfg
+    with pytest.raises(TypeError, match="no optimiser for a GradientConfig"):
+        optimize(lambda g: None, GeneSpace(torch.zeros(2), torch.ones(2)), GradientConfig(), 1,
+                 generator=torch.Generator())
+    with pytest.raises(ValueError, match="sigma0 must lie in"):
+        CMAESConfig(sigma0=0)
+
+
+@pytest.mark.parametrize("preset", ["standard", "released"])
+def test_log_fitness_passes_gradcheck_in_float64(preset):
+    cfg = RadioConfig.preset(preset)
+    g = torch.Generator().manual_seed(3)
+    pos = (torch.rand(3, 4, 2, generator=g, dtype=D64) * 60).requires_grad_()
+    nul = (torch.rand(3, 4, generator=g, dtype=D64) * 360 - 180).requires_grad_()
+    jam = torch.tensor([40.0, 500.0], dtype=D64)
+    assert torch.autograd.gradcheck(lambda p, n: torch.log(link_metrics(p, n, jam, cfg).fitness), (pos, nul),
+                                    eps=1e-6, atol=1e-6, rtol=1e-4)
+    assert torch.autograd.gradcheck(lambda p: torch.log(link_metrics(p, "jammer", jam, cfg).fitness), (pos,),
+                                    eps=1e-6, atol=1e-6, rtol=1e-4)
+    # the out-of-place path computes the same values as the in-place no-grad path
+    with torch.no_grad():
+        plain = link_metrics(pos, nul, jam, cfg).fitness
+    assert torch.allclose(link_metrics(pos, nul, jam, cfg).fitness.detach(), plain, rtol=1e-12)
+
+
+@pytest.mark.parametrize("rule", [2, 3])
+def test_gradient_planning_is_feasible_and_never_below_its_seed(rule):
+    starts, jam = scenes(20)
+    prob = EpochProblem(starts, jam, rule)
+    kept = keep_formation(starts, prob.target_cell, 60.0)
+    sol = gradient_plan(prob, GradientConfig(starts=4, steps=60), generator=torch.Generator().manual_seed(0))
+    assert bool(sol.score.feasible.all()) and bool(prob.target_cell.contains(sol.finals, atol=1e-5).all())
+    assert not bool(check_collisions(interpolate(starts, sol.finals), rule, continuous=True).violated.any())
+    base = score_finals(prob, kept).fitness
+    assert bool((sol.score.fitness >= base * (1 - 1e-5)).all())
+    assert float(sol.score.fitness.double().mean()) > 2 * float(base.double().mean())
+    # as a polish of the GA: never below the GA's plan
+    ga = progressing(prob, GAConfig(generations=10), generator=torch.Generator().manual_seed(0))
+    pol = gradient_plan(prob, GradientConfig(starts=0, steps=30), generator=torch.Generator().manual_seed(0),
+                        seed=ga.finals)
+    assert bool((pol.score.fitness >= ga.score.fitness * (1 - 1e-5)).all())
+    assert math.isfinite(float(pol.score.fitness.double().mean()))

@@ -1,0 +1,121 @@
+"""uavswarm.optimize: the one entry to the population optimisers over ``[S, P, G]`` genes.
+
+``optimize(evaluate, space, cfg, S, generator=..., seed=plan)`` runs the GA for a
+:class:`~uavswarm.ga.GAConfig` and CMA-ES for a :class:`~uavswarm.cmaes.CMAESConfig` (the
+configuration's type picks the optimiser, in the one table ``OPTIMIZERS``), with the same
+feasibility-first ranking, explicit generator and per-generation history. ``seed``: a plan
+[S, G] the search starts from (the GA puts it into its random initial population, CMA-ES takes
+it as its initial mean). Every scenario solver in :mod:`uavswarm.solvers` calls this.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+
+import dataclasses
+from dataclasses import dataclass
+
+from .cmaes import CMAESConfig, cmaes
+from .ga import GAConfig, GAResult, GeneSpace, evolve
+from .gradient import GradientConfig
+from .scenarios import Score
+
+__all__ = ["optimize", "OPTIMIZERS", "optimizer_name", "HybridConfig", "planner_to_dict", "planner_from_dict"]
+
+
+@dataclass(frozen=True)
+class HybridConfig:
+    """Stages run one after the other, each starting from the best plan so far: e.g. a short GA
+    for a global view, then CMA-ES from its best for the local climb, at the budget of the two
+    together. ``polish``: gradient ascent through the kernel from the final best (one-epoch
+    finals problems, :func:`uavswarm.solvers.progressing`): the memetic hybrid."""
+
+    stages: tuple = (GAConfig(generations=25), CMAESConfig(budget=1250, sigma0=0.05, restarts="none"))
+    polish: GradientConfig | None = None
+
+    def __post_init__(self) -> None:
+        if not self.stages:
+            raise ValueError("HybridConfig needs at least one stage")
+        for st in self.stages:
+            _entry(st)  # a known optimiser
+            if isinstance(st, HybridConfig):
+                raise ValueError("HybridConfig stages are single optimisers")
+
+    @property
+    def budget(self) -> int:
+        return sum(_budget(st) for st in self.stages)
+
+
+def _budget(cfg) -> int:
+    return cfg.population * (cfg.generations + 1) if isinstance(cfg, GAConfig) else cfg.budget
+
+
+def _ga(evaluate, space, cfg: GAConfig, s, *, generator, dtype, device, seed, progress) -> GAResult:
+    init = None
+    if seed is not None:
+        init = space.sample((s, cfg.population), generator, dtype, device)
+        init[:, 0] = seed.to(device, dtype)
+    return evolve(evaluate, space, cfg, s, generator=generator, dtype=dtype, device=device, init=init, progress=progress)
+
+
+def _cmaes(evaluate, space, cfg: CMAESConfig, s, *, generator, dtype, device, seed, progress) -> GAResult:
+    return cmaes(evaluate, space, cfg, s, generator=generator, dtype=dtype, device=device, init=seed, progress=progress)
+
+
+def _hybrid(evaluate, space, cfg: HybridConfig, s, *, generator, dtype, device, seed, progress) -> GAResult:
+    results = []
+    for st in cfg.stages:
+        res = _entry(st)[1](evaluate, space, st, s, generator=generator, dtype=dtype, device=device, seed=seed,
+                            progress=progress)
+        results.append(res)
+        seed = res.best_genes
+    best = results[-1]  # every stage starts from the previous best and keeps its best-so-far
+    history = {k: torch.cat([r.history[k] for r in results]) for k in best.history}
+    return GAResult(best.best_genes, best.score, history, sum(r.generations_run for r in results),
+                    sum(r.evaluations for r in results), population=best.population,
+                    extras={"stages": [optimizer_name(st) for st in cfg.stages]})
+
+
+#: configuration type -> (name, optimiser)
+OPTIMIZERS = {GAConfig: ("ga", _ga), CMAESConfig: ("cmaes", _cmaes), HybridConfig: ("hybrid", _hybrid)}
+
+
+def _entry(cfg):
+    for cls, entry in OPTIMIZERS.items():
+        if type(cfg) is cls or isinstance(cfg, cls):
+            return entry
+    raise TypeError(f"no optimiser for a {type(cfg).__name__}; expected one of {[c.__name__ for c in OPTIMIZERS]}")
+
+
+def optimizer_name(cfg) -> str:
+    return _entry(cfg)[0]
+
+
+def optimize(evaluate: Callable[[torch.Tensor], Score], space: GeneSpace, cfg, n_scenarios: int, *,
+             generator: torch.Generator, dtype=torch.float32, device=None, seed: torch.Tensor | None = None,
+             progress=None) -> GAResult:
+    device = torch.device(device) if device is not None else generator.device
+    return _entry(cfg)[1](evaluate, space, cfg, n_scenarios, generator=generator, dtype=dtype, device=device,
+                          seed=seed, progress=progress)
+
+
+def planner_to_dict(cfg) -> dict:
+    """A JSON-able dict of an optimiser configuration, with its kind (the inverse of planner_from_dict)."""
+    if isinstance(cfg, HybridConfig):
+        return {"kind": "hybrid", "stages": [planner_to_dict(st) for st in cfg.stages],
+                "polish": None if cfg.polish is None else dataclasses.asdict(cfg.polish)}
+    return {"kind": optimizer_name(cfg), **dataclasses.asdict(cfg)}
+
+
+def planner_from_dict(d: dict):
+    d = dict(d)
+    kind = d.pop("kind", None)
+    if kind == "hybrid":
+        return HybridConfig(stages=tuple(planner_from_dict(st) for st in d["stages"]),
+                            polish=None if d.get("polish") is None else GradientConfig(**d["polish"]))
+    for cls, (name, _) in OPTIMIZERS.items():
+        if name == kind:
+            return cls(**d)
+    raise ValueError(f"unknown planner kind {kind!r}; expected one of {[n for n, _ in OPTIMIZERS.values()]}")
