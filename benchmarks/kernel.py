@@ -75,6 +75,22 @@ def time_kernel(b, device, dtype, cfg, links, repeats):
     return b / best
 
 
+def time_grad(b, device, dtype, cfg, links, repeats):
+    """Forward and backward of log F with respect to positions and nulls (the out-of-place path)."""
+    pos, nul, jam = make_batch(b, device, dtype)
+    pos.requires_grad_(True)
+    nul.requires_grad_(True)
+    best = float("inf")
+    for k in range(repeats + 1):
+        t0 = time.perf_counter()
+        torch.log(link_metrics(pos, nul, jam, cfg, links).fitness).sum().backward()
+        _sync(device)
+        if k:  # the first is the warm-up
+            best = min(best, time.perf_counter() - t0)
+        pos.grad = nul.grad = None
+    return b / best
+
+
 def peak_memory_mib(b, device, dtype, cfg, links):
     """Extra peak memory of one call on a batch of b (inputs excluded)."""
     pos, nul, jam = make_batch(b, device, dtype)
@@ -141,6 +157,10 @@ def main(argv=None) -> dict:
                     print(f"{dev_name:<8}{mode:<10}{b:>10.0e}{rate:>16,.0f}{rate / ref_rate:>14,.0f}")
             finally:
                 radio.set_compile(False)
+        for b in [10**3, 10**4, 10**5]:  # the differentiable path: forward + backward per evaluation
+            rate = time_grad(b, device, dtype, cfg, args.links, repeats)
+            results["rates"][f"{dev_name}_grad_{b}"] = rate
+            print(f"{dev_name:<8}{'grad':<10}{b:>10.0e}{rate:>16,.0f}{rate / ref_rate:>14,.0f}  (forward + backward)")
         mem_b = batches[-1]
         mem = peak_memory_mib(mem_b, device, dtype, cfg, args.links)
         if mem is not None:

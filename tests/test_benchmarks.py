@@ -31,7 +31,8 @@ def test_kernel_benchmark_quick_prints_a_json_line():
     out, figures = kernel_quick()
     assert "evals/s" in out
     assert figures["links"] == "routed" and figures["reference_evals_per_s"] > 0
-    assert set(figures["rates"]) == {"cpu_1000", "cpu_10000", "cpu_100000"}
+    assert set(figures["rates"]) == {"cpu_1000", "cpu_10000", "cpu_100000", "cpu_grad_1000", "cpu_grad_10000",
+                                     "cpu_grad_100000"}
     assert all(rate > 0 for rate in figures["rates"].values())
 
 
@@ -73,3 +74,14 @@ def test_contention_keeps_the_batch_throughput():
     keeps the 1,024-env throughput at least 2x the 64-env one (issue: thread collapse)."""
     _, c = run_json(os.path.join(ROOT, "benchmarks", "contention.py"), "--policies", "auto")
     assert c["policies"]["auto"]["ratio_1024_64"] >= 2.0
+
+
+def test_planners_benchmark_quick_prints_a_json_line(tmp_path):
+    out, figures = run_json(os.path.join(ROOT, "benchmarks", "planners.py"), "--quick", "--rules", "2",
+                            "--figure", str(tmp_path / "planners.png"))
+    rows = {r["planner"]: r for r in figures["rows"]}
+    assert set(rows) == {"ga", "cmaes", "hybrid", "hybrid+polish", "gradient", "ga_time"}
+    assert figures["scenes"] == 20 and all(r["feasible"] == 1.0 for r in rows.values())
+    assert rows["ga"]["ratio_to_ga"] == 1.0 and rows["hybrid"]["ratio_to_ga"] > 1.0
+    assert all(0 < r["gap_to_best_mean"] <= 1.0 for r in rows.values())
+    assert (tmp_path / "planners.png").stat().st_size > 10_000

@@ -75,6 +75,9 @@ def test_every_algo_and_scenario_composes_with_every_rule():
     (["geometry.timeslots=1"], "geometry: GeometryConfig.timeslots must be an int >= 2"),
     (["algo=ppo", "+algo.seed=3"], "algo.seed: the run's seed is the top-level key"),
     (["radio.distance_floor_m=-1"], "distance_floor_m must be a finite number > 0 or None"),
+    (["teacher=gradient"], "teacher: expected one of \\['ga', 'cmaes'\\]"),
+    (["algo=cmaes", "algo.budget=1000"], "budget=1000 leaves nothing for CMA-ES after 25 GA generations"),
+    (["algo=gradient", "algo.task=scenario"], "the gradient planner plans one-epoch finals"),
 ])
 def test_bad_values_fail_with_a_message_naming_them(overrides, match):
     with pytest.raises(ConfigError, match=match):
@@ -160,3 +163,19 @@ def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
     for fig in ("radiation_pattern", "trajectories_rule1", "trajectories_rule3", "ga_fitness", "ppo_reward_rule2",
                 "mission", "adaptive"):
         assert (res / f"{fig}.png").stat().st_size > 10_000, fig
+
+
+def test_planner_rows_and_samples_in_the_evaluation(tmp_path):
+    out = run_cli("evaluate.py", "eval.max_inputs=2", "eval.rules=[2,3]", "eval.algorithms=[ga,cmaes,gradient]",
+                  "eval.figures=false", "algo=gradient", "algo.starts=2", "algo.steps=10",
+                  f"out_dir={tmp_path}/results", f"artifacts_dir={tmp_path}/a", f"hydra.run.dir={tmp_path}/run")
+    assert out.returncode == 0, out.stderr[-3000:]
+    with open(tmp_path / "results" / "comparison.csv") as f:
+        rows = {(int(r["rule"]), r["algorithm"]): r for r in csv.DictReader(f)}
+    assert set(rows) == {(r, a) for r in (2, 3) for a in ("ga", "cmaes", "gradient")}
+    assert all(float(r["collision_pct"]) == 0.0 for r in rows.values())
+    z = np.load(tmp_path / "results" / "samples.npz")
+    assert z["cmaes_rule2_trajectories"].shape == (48, 6, 4, 2) and z["cmaes_rule3_fitness"].shape == (48,)
+    made = os.listdir(tmp_path / "a" / "datasets")
+    assert any(m.startswith("continuous_hybrid_rule2_") for m in made)  # the cmaes row's own test set
+    assert any(m.startswith("continuous_gradient_rule3_") for m in made)

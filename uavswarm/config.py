@@ -127,6 +127,8 @@ class RunConfig:
     out_dir: str = "results"
     artifacts_dir: str = "artifacts"
     dataset: str = "full"
+    #: the planner that teaches the discrete training sets (KNN, RF, XGBoost, behaviour cloning)
+    teacher: str = "ga"
     #: run the radio kernel through torch.compile (radio.set_compile) for the whole job
     compile: bool = False
     threads: int | str = "auto"
@@ -165,7 +167,9 @@ def world_dict(radio: RadioConfig, geometry: GeometryConfig, links: str, continu
 
 
 TOP_LEVEL_KEYS = ("algo", "scenario", "radio", "antenna", "geometry", "links", "continuous_rule3", "rule", "seed",
-                  "device", "dtype", "compile", "threads", "out_dir", "artifacts_dir", "dataset", "eval")
+                  "device", "dtype", "compile", "threads", "out_dir", "artifacts_dir", "dataset", "teacher", "eval")
+#: the planners that can teach the discrete training sets (their Params have planner_config)
+TEACHERS = ("ga", "cmaes")
 
 
 def _radio(radio: Mapping, antenna: Mapping | None) -> RadioConfig:
@@ -264,6 +268,9 @@ def build_run_config(cfg: Mapping[str, Any], *, launcher_jobs: int = 1, launcher
     dataset = str(cfg.get("dataset", "full"))
     if dataset not in ("full", "small"):
         raise ConfigError(f"dataset: expected 'full' or 'small', got {dataset!r}")
+    teacher = cfg.get("teacher", "ga")
+    if teacher not in TEACHERS:
+        raise ConfigError(f"teacher: expected one of {list(TEACHERS)} (planners of discrete finals), got {teacher!r}")
     try:
         threads = parse_threads(cfg.get("threads", "auto"))
     except ValueError as exc:
@@ -274,7 +281,7 @@ def build_run_config(cfg: Mapping[str, Any], *, launcher_jobs: int = 1, launcher
         dtype=DTYPES[dname], radio=_radio(cfg.get("radio") or {"preset": "standard"}, cfg.get("antenna")),
         geometry=geometry, links=links, continuous_rule3=cfg.get("continuous_rule3", True),
         out_dir=str(cfg.get("out_dir", "results")), artifacts_dir=str(cfg.get("artifacts_dir", "artifacts")),
-        dataset=dataset, compile=cfg.get("compile", False), threads=threads, launcher_jobs=launcher_jobs,
+        dataset=dataset, teacher=teacher, compile=cfg.get("compile", False), threads=threads, launcher_jobs=launcher_jobs,
         launcher_cap=launcher_cap, eval=evc,
     )
 

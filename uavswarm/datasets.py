@@ -44,6 +44,10 @@ __all__ = ["FORMAT_VERSION", "DatasetSpec", "GADataset", "generate", "merge", "l
            "target_names", "default_test_inputs_path"]
 
 FORMAT_VERSION = 1
+#: the version of the scorer's results, part of every spec's fingerprint: bumped when scoring the
+#: same plans gives other results (2: collision checks on float64 pair differences), so that data
+#: sets made before are not found under the new names and are made again
+SCORER_VERSION = 2
 KINDS = ("discrete", "continuous")
 
 
@@ -106,8 +110,9 @@ class DatasetSpec:
         d["ga"] = dataclasses.asdict(self.ga)
         d["radio"], d["geometry"] = self.radio.to_dict(), self.geometry.to_dict()
         d["runs"] = list(self.runs) if self.runs is not None else None
-        if self.planner is None:  # the GA teacher: the spec (and its fingerprint) as before planners existed
+        if self.planner is None:  # the GA teacher: no planner entry
             d.pop("planner")
+        d["scorer"] = SCORER_VERSION
         return d
 
     @property
@@ -129,6 +134,7 @@ class DatasetSpec:
     @classmethod
     def from_dict(cls, d: dict) -> "DatasetSpec":
         d = dict(d)
+        d.pop("scorer", None)
         d["ga"] = GAConfig(**d["ga"])
         d["runs"] = tuple(d["runs"]) if d.get("runs") is not None else None
         return cls(**d)

@@ -491,18 +491,22 @@ def check_collisions(
         rows = torch.full((*batch, a.numel()), math.inf, dtype=traj.dtype, device=traj.device)
         return CollisionReport(1, continuous, torch.zeros(batch, dtype=torch.bool, device=traj.device), rows,
                                rows[..., 0] if a.numel() else torch.full(batch, math.inf), min_separation, n)
+    # pair differences in float64: a planner that converges onto the 20 m boundary must not be
+    # judged by float32 rounding of the differences (about 1e-5 m at 100 m, the size of rtol)
+    out_dtype = traj.dtype
+    exact = traj.double() if traj.device.type == "cpu" or traj.dtype == torch.float64 else traj
     if rule == 2:
-        dx, dy = _pair_diff_xy(traj[..., -1, :, :])
+        dx, dy = _pair_diff_xy(exact[..., -1, :, :])
         d2 = dx * dx + dy * dy
     else:
-        dx, dy = _pair_diff_xy(traj)  # [..., T, P]
+        dx, dy = _pair_diff_xy(exact)  # [..., T, P]
         if continuous and traj.shape[-3] >= 2:
             d2 = _closest_sq(dx[..., :-1, :], dy[..., :-1, :], dx[..., 1:, :], dy[..., 1:, :]).amin(dim=-2)
         else:
             d2 = (dx * dx + dy * dy).amin(dim=-2)
-    rows = torch.sqrt(d2)
     limit = min_separation * (1.0 - rtol)
     violated = (d2 < limit * limit).any(dim=-1)
+    rows = torch.sqrt(d2).to(out_dtype)
     return CollisionReport(rule, continuous, violated, rows, rows.amin(dim=-1), limit, n)
 
 

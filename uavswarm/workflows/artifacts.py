@@ -108,8 +108,8 @@ def training_set(run: RunConfig, rule: int, log: Callable = print, small: bool |
     """The discrete GA data set for the rule: the full one, or the small one (``dataset=small``
     or ``eval.quick``)."""
     small = (run.dataset == "small") if small is None else small
-    spec = dataset_spec(run, rule, "discrete", small)
-    return find_or_make(run, spec, log, f"the {'small' if small else 'full'} discrete GA data set")
+    spec = dataset_spec(run, rule, "discrete", small, planner=planner_of(run, run.teacher))
+    return find_or_make(run, spec, log, f"the {'small' if small else 'full'} discrete data set ({spec.teacher} teacher)")
 
 
 def test_set(run: RunConfig, rule: int, log: Callable = print) -> ds.GADataset:

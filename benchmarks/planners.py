@@ -1,0 +1,215 @@
+"""Planners against the paper's GA: quality at equal evaluation budgets and at equal wall time.
+
+On the authors' 100 test scenes (the progressing swarm, finals as genes, everything started from
+the formation-keeping plan) under rules 1-3 and the standard and released presets, each planner
+plans every scene in one batch:
+
+- ``ga``: the paper's GA (population 50, 50 generations: 2,550 evaluations per scene);
+- ``cmaes``: CMA-ES alone from the formation plan (sigma0 = 0.25 of the cell, local restarts);
+- ``hybrid``: 25 GA generations, then CMA-ES from the GA's best (sigma0 = 0.05): the default of
+  ``algo=cmaes``; ``hybrid+polish`` adds 50 steps of gradient ascent from its best;
+- ``gradient``: multi-start projected Adam alone (8 random starts + the formation plan, 100 steps;
+  a step is a forward and a backward pass, counted as 3 evaluations);
+- ``ga_time``: the GA with as many generations as fit into the hybrid's wall time.
+
+The budgets are 2,500 and 25,000 evaluations per scene (``--budgets``). Reported per planner:
+mean F, mean log10 F, the share of scenes better than the GA, feasibility (continuous rule-3
+check), seconds per decision (batched over the 100 scenes), evaluations/s, and the gap to the
+best known solution of each scene (the best any planner found here, at any budget). With
+``--exhaustive K`` the discrete grid is checked too: the hybrid and the GA on K discrete runs
+against the exact optimum (exhaustive search over the 16^4 grid plans, timed). A figure of quality
+against evaluations goes to ``--figure``. One command, a table, a JSON line last.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+
+import torch
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from uavswarm import RadioConfig, set_threads  # noqa: E402
+from uavswarm.cmaes import CMAESConfig  # noqa: E402
+from uavswarm.datasets import default_test_inputs_path  # noqa: E402
+from uavswarm.ga import GAConfig  # noqa: E402
+from uavswarm.geometry import check_collisions, interpolate  # noqa: E402
+from uavswarm.gradient import GradientConfig, gradient_plan  # noqa: E402
+from uavswarm.optimize import HybridConfig  # noqa: E402
+from uavswarm.scenarios import EpochProblem, discrete_runs, load_paper_test_inputs  # noqa: E402
+from uavswarm.solvers import exhaustive_discrete, progressing  # noqa: E402
+
+GRAD_EVALS_PER_STEP = 3  # a forward and a backward pass
+
+
+def planners(budget: int) -> dict:
+    """Planner configurations at about ``budget`` evaluations per scene."""
+    scale = budget / 2500
+    gens = max(1, round(50 * scale))
+    ga_hybrid = max(1, round(25 * scale))
+    cma_budget = budget - 50 * (ga_hybrid + 1)
+    steps = max(10, round(100 * scale / 1.0))
+    starts = max(1, round(budget / (steps * GRAD_EVALS_PER_STEP)) - 1)
+    return {
+        "ga": GAConfig(generations=gens),
+        "cmaes": CMAESConfig(budget=budget),
+        "hybrid": HybridConfig(stages=(GAConfig(generations=ga_hybrid),
+                                       CMAESConfig(budget=max(50, cma_budget), sigma0=0.05, restarts="none"))),
+        "hybrid+polish": HybridConfig(stages=(GAConfig(generations=ga_hybrid),
+                                              CMAESConfig(budget=max(50, cma_budget), sigma0=0.05, restarts="none")),
+                                      polish=GradientConfig(starts=0, steps=50)),
+        "gradient": GradientConfig(starts=starts, steps=steps),
+    }
+
+
+def eval_axis(cfg, n_genes: int = 8) -> list[int]:
+    """Evaluations per scene spent at each entry of an optimiser's history."""
+    if isinstance(cfg, GAConfig):
+        return [cfg.population * (g + 1) for g in range(cfg.generations + 1)]
+    if isinstance(cfg, CMAESConfig):
+        return [1 + cfg.lam(n_genes) * g for g in range(cfg.generations(n_genes) + 1)]
+    out = []
+    for st in cfg.stages:
+        off = out[-1] if out else 0
+        out += [off + e for e in eval_axis(st, n_genes)]
+    return out
+
+
+def run_planner(prob: EpochProblem, cfg, seed: int = 0) -> dict:
+    g = torch.Generator().manual_seed(seed)
+    t0 = time.perf_counter()
+    if isinstance(cfg, GradientConfig):
+        sol = gradient_plan(prob, cfg, generator=g)
+        evals = (cfg.starts + 1) * cfg.steps * GRAD_EVALS_PER_STEP
+        history = None
+    else:
+        sol = progressing(prob, cfg, generator=g)
+        evals = sol.ga.evaluations // prob.n_scenarios
+        if getattr(cfg, "polish", None) is not None:
+            evals += cfg.polish.steps * GRAD_EVALS_PER_STEP
+        history = sol.ga.history["best"].double()
+    seconds = time.perf_counter() - t0
+    # the continuous check, in float64 over every timeslot's segment (plans that converge onto the
+    # 20 m boundary are judged without float32 rounding)
+    ok = ~check_collisions(interpolate(prob.starts.double(), sol.finals.double()), prob.rule, continuous=True).violated
+    return {"fitness": sol.score.fitness.double(), "feasible": ok, "seconds": seconds,
+            "evals": evals, "history": history, "axis": None if history is None else eval_axis(cfg)}
+
+
+def summarise(res: dict, ga: dict, best: torch.Tensor, n: int) -> dict:
+    f = res["fitness"]
+    return {"fitness_mean": float(f.mean()), "log10_fitness_mean": float(torch.log10(1 + f).mean()),
+            "ratio_to_ga": float(f.mean() / ga["fitness"].mean()),
+            "better_than_ga": float((f > ga["fitness"] * (1 + 1e-6)).double().mean()),
+            "feasible": float(res["feasible"].double().mean()), "seconds_per_decision": res["seconds"] / n,
+            "evals_per_scene": res["evals"], "evals_per_s": res["evals"] * n / res["seconds"],
+            "gap_to_best_mean": float((f / best).mean()), "within_5pct_of_best": float((f >= 0.95 * best).double().mean())}
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="20 scenes, standard preset, budget 2,500 only")
+    ap.add_argument("--rules", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--presets", default="standard,released")
+    ap.add_argument("--budgets", type=int, nargs="+", default=[2500, 25000])
+    ap.add_argument("--exhaustive", type=int, default=0, help="discrete runs checked against the exact optimum")
+    ap.add_argument("--figure", default=os.path.join(ROOT, "results", "planners.png"))
+    ap.add_argument("--threads", default="auto", help="torch threads: auto (uavswarm.threads) or an int")
+    args = ap.parse_args(argv)
+    threads = set_threads(args.threads)
+    starts, jam = load_paper_test_inputs(default_test_inputs_path())
+    presets, budgets = args.presets.split(","), args.budgets
+    if args.quick:
+        starts, jam, presets, budgets = starts[:20], jam[:20], ["standard"], [2500]
+    n = starts.shape[0]
+    machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, threads {threads}"
+    print(f"uavswarm planners on {n} test scenes; machine: {machine}")
+    print(f"{'preset':<9}{'rule':>5}{'budget':>8} {'planner':<14}{'mean F':>11}{'x GA':>7}{'> GA':>7}{'feas':>6}"
+          f"{'s/dec':>9}{'evals/s':>11}{'gap':>6}{'<=5%':>6}")
+    out = {"machine": machine, "scenes": n, "rows": [], "curves": {}}
+    for preset in presets:
+        radio = RadioConfig.preset(preset)
+        for rule in args.rules:
+            prob = EpochProblem(starts, jam, rule, radio)
+            results = {}
+            for budget in budgets:
+                for name, cfg in planners(budget).items():
+                    results[(budget, name)] = run_planner(prob, cfg)
+                hy_s = results[(budget, "hybrid")]["seconds"]
+                ga_s = results[(budget, "ga")]["seconds"]
+                gens = max(1, round(planners(budget)["ga"].generations * hy_s / ga_s))
+                results[(budget, "ga_time")] = run_planner(prob, GAConfig(generations=gens))
+            best = torch.stack([r["fitness"] for r in results.values()]).amax(0)
+            for (budget, name), r in results.items():
+                s = summarise(r, results[(budget, "ga")], best, n)
+                out["rows"].append({"preset": preset, "rule": rule, "budget": budget, "planner": name, **s})
+                print(f"{preset:<9}{rule:>5}{budget:>8} {name:<14}{s['fitness_mean']:>11.3e}{s['ratio_to_ga']:>7.2f}"
+                      f"{s['better_than_ga']:>7.2f}{s['feasible']:>6.2f}{s['seconds_per_decision']:>9.1e}"
+                      f"{s['evals_per_s']:>11.3g}{s['gap_to_best_mean']:>6.2f}{s['within_5pct_of_best']:>6.2f}",
+                      flush=True)
+                if r["history"] is not None and budget == max(budgets):
+                    h = torch.log10(1 + r["history"]).mean(1)
+                    out["curves"][f"{preset}_rule{rule}_{name}"] = [r["axis"][: len(h)], h.tolist()]
+    if args.exhaustive:
+        out["discrete"] = discrete_check(args.exhaustive, args.rules)
+    if args.figure and out["curves"]:
+        _figure(out["curves"], args.figure)
+        out["figure"] = args.figure
+    print(json.dumps({k: v for k, v in out.items() if k != "curves"}))
+    return out
+
+
+def discrete_check(k: int, rules) -> dict:
+    """GA and hybrid on k discrete runs (finals on the target grid) against the exact optimum."""
+    starts, jam = discrete_runs()
+    pick = torch.linspace(0, starts.shape[0] - 1, k).long()
+    res = {}
+    for rule in rules:
+        prob = EpochProblem(starts[pick], jam[pick], rule)
+        t0 = time.perf_counter()
+        exact = torch.stack([exhaustive_discrete(prob.subset(slice(i, i + 1))).score.fitness[0] for i in range(k)])
+        t_ex = (time.perf_counter() - t0) / k
+        row = {"exhaustive_s_per_run": t_ex}
+        for name, cfg in (("ga", GAConfig()), ("hybrid", HybridConfig())):
+            sol = progressing(prob, cfg, generator=torch.Generator().manual_seed(0), discrete=True)
+            ratio = sol.score.fitness.double() / exact.double()
+            row[name] = {"mean_over_exact": float(sol.score.fitness.double().mean() / exact.double().mean()),
+                         "median_ratio": float(ratio.median())}
+        res[f"rule{rule}"] = row
+        print(f"discrete grid, rule {rule}: exhaustive {t_ex:.2f} s per run; GA {row['ga']['mean_over_exact']:.2f}, "
+              f"hybrid {row['hybrid']['mean_over_exact']:.2f} of the exact optimum's mean", flush=True)
+    return res
+
+
+def _figure(curves: dict, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from uavswarm.plots import save
+
+    keys = sorted({k.rsplit("_", 1)[0] for k in curves})
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 3.6), squeeze=False)
+    for ax, key in zip(axes[0], keys):
+        for name, (x, y) in curves.items():
+            if name.rsplit("_", 1)[0] == key:
+                ax.plot(x, y, label=name.rsplit("_", 1)[1])
+        ax.set_title(key.replace("_", ", "))
+        ax.set_xlabel("evaluations per scene")
+        ax.set_ylabel("mean log10(1 + best F)")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle("Planners on the authors' test scenes: quality against evaluations")
+    fig.tight_layout()
+    save(fig, path)
+
+
+if __name__ == "__main__":
+    main()
