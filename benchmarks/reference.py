@@ -73,13 +73,16 @@ def shortest_path(w, s, t):
 def uav_gain_db(delta: float, cfg) -> float:
     """The UAV antenna of the config: the paper's null-steering pattern (its defaults) or an
     isotropic one; any other pattern is not modelled here."""
-    from uavswarm.antenna import NullSteeringPattern, OmniPattern
-
     if isinstance(cfg.uav_antenna, OmniPattern):
         return cfg.uav_antenna.gain
-    if cfg.uav_antenna != NullSteeringPattern():
+    if cfg.uav_antenna != _PAPER_PATTERN:
         raise NotImplementedError(f"the reference models the paper's pattern and omni, not {cfg.uav_antenna!r}")
     return null_gain_db(delta)
+
+
+from uavswarm.antenna import NullSteeringPattern, OmniPattern  # noqa: E402  (types only)
+
+_PAPER_PATTERN = NullSteeringPattern()
 
 
 def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jammer=None):

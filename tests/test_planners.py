@@ -141,3 +141,26 @@ def test_gradient_planning_is_feasible_and_never_below_its_seed(rule):
                         seed=ga.finals)
     assert bool((pol.score.fitness >= ga.score.fitness * (1 - 1e-5)).all())
     assert math.isfinite(float(pol.score.fitness.double().mean()))
+
+
+def test_cmaes_and_the_hybrid_solve_the_other_scenarios():
+    """CMA-ES is a solver for every scenario the GA solves: static antenna (nulls only), static
+    formation, a multi-epoch mission; never below the baseline it starts from."""
+    from uavswarm.radio import nulls_toward
+    from uavswarm.scenarios import FORMATIONS
+    from uavswarm.solvers import mission, static_antenna, static_formation
+
+    g = torch.Generator().manual_seed(0)
+    pos = torch.tensor(list(FORMATIONS.values()))
+    jam = torch.tensor([[30.0, 500.0]]).expand(4, 2)
+    sa = static_antenna(pos, jam, None, CMAESConfig(budget=600), generator=g)
+    base = link_metrics(pos, nulls_toward(pos, jam), jam).fitness
+    assert bool((sa.fitness >= base * (1 - 1e-5)).all()) and float((sa.fitness / base).mean()) > 1.5
+    sf = static_formation(torch.tensor([[60.0, 500.0]]), None, None, HybridConfig(), generator=g, rule=2)
+    assert bool(sf.feasible.all())
+    starts, jm = scenes(3)
+    m = mission(starts, jm, 330.0, 3, cfg=HybridConfig(stages=(GAConfig(generations=5), CMAESConfig(budget=200))),
+                generator=g)
+    assert bool(m.reached.all())
+    flown = torch.arange(m.feasible.shape[1]).unsqueeze(0) < m.epochs.unsqueeze(1)  # epochs before arrival
+    assert bool(m.feasible[flown].all())
