@@ -38,7 +38,7 @@ import torch
 
 from . import threads
 from ._checks import require_ints
-from .ga import GAResult, GeneSpace, _gather_genes, _take, _where
+from .ga import GAResult, GeneSpace, _gather_genes, _take, _where, new_history, record_generation
 from .scenarios import Score
 
 __all__ = ["CMAESConfig", "cmaes", "reflect"]
@@ -203,15 +203,10 @@ def cmaes(
     best_genes, best = genes0.squeeze(1), score0
     best_key = score0.rank_key().squeeze(1)
     evaluations = s
-    hist = {k: [] for k in ("best", "mean", "min", "std", "feasible")}
+    hist = new_history()
 
     def record(score: Score):
-        hist["best"].append(best.fitness.squeeze(1).to(dtype))
-        hist["mean"].append(score.fitness.mean(1).to(dtype))
-        hist["min"].append(score.fitness.amin(1).to(dtype))
-        hist["std"].append(score.fitness.std(1).to(dtype) if score.fitness.shape[1] > 1
-                           else torch.zeros(s, device=device, dtype=dtype))
-        hist["feasible"].append(score.feasible.to(dtype).mean(1))
+        record_generation(hist, best, score, dtype)
 
     record(score0)
     total = cfg.generations(n)

@@ -150,6 +150,21 @@ def _where(mask: torch.Tensor, a: Score, b: Score) -> Score:
         (a.fitness, a.c_avg, a.c_min, a.feasible, a.violation), (b.fitness, b.c_avg, b.c_min, b.feasible, b.violation))))
 
 
+def new_history() -> dict[str, list]:
+    return {k: [] for k in ("best", "mean", "min", "std", "feasible")}
+
+
+def record_generation(hist: dict, best: Score, score: Score, dtype) -> None:
+    """Append one generation to a history: the best-so-far fitness [S] and the population's
+    mean, min, std fitness and feasible share [S] (a population of one has std 0)."""
+    f = score.fitness
+    hist["best"].append(best.fitness.squeeze(1).to(dtype))
+    hist["mean"].append(f.mean(1).to(dtype))
+    hist["min"].append(f.amin(1).to(dtype))
+    hist["std"].append(f.std(1).to(dtype) if f.shape[1] > 1 else torch.zeros_like(f[:, 0], dtype=dtype))
+    hist["feasible"].append(score.feasible.to(dtype).mean(1))
+
+
 def _gather_genes(genes: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     return genes.gather(1, idx.unsqueeze(-1).expand(-1, -1, genes.shape[-1]))
 
@@ -235,14 +250,10 @@ def evolve(
     best_genes = _gather_genes(pop, best_i).squeeze(1)
     best = _take(score, best_i)
     best_key = key.gather(1, best_i).squeeze(1)
-    hist = {k: [] for k in ("best", "mean", "min", "std", "feasible")}
+    hist = new_history()
 
     def record():
-        hist["best"].append(best.fitness.squeeze(1))
-        hist["mean"].append(score.fitness.mean(1))
-        hist["min"].append(score.fitness.amin(1))
-        hist["std"].append(score.fitness.std(1) if p > 1 else torch.zeros(s, device=device, dtype=dtype))
-        hist["feasible"].append(score.feasible.to(dtype).mean(1))
+        record_generation(hist, best, score, dtype)
 
     record()
     stale = 0
