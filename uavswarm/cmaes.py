@@ -171,7 +171,7 @@ def cmaes(
     init: torch.Tensor | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> GAResult:
-    """Minimise nothing, maximise the rank key: CMA-ES on S scenarios for ``cfg.budget``
+    """CMA-ES maximising the feasibility-first rank key on S scenarios for ``cfg.budget``
     evaluations each. ``evaluate(genes [S, P, G]) -> Score [S, P]`` as for the GA. ``init``: the
     initial mean [S, G] (e.g. the formation-keeping plan) or [S, P, G] (its first individual);
     otherwise the centre of the box. The state runs in float64 (the covariance update needs it

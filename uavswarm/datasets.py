@@ -307,7 +307,7 @@ def generate(spec: DatasetSpec, out_path: str, *, shard: int | None = None, num_
             os.remove(path)
     todo = [i for i in mine if not os.path.exists(_chunk_path(parts, i))]
     bar = _progress_bar(sum(min(spec.chunk_runs, r - i * spec.chunk_runs) for i in mine),
-                        f"GA data set {spec.kind} rule {spec.rule}", progress)
+                        f"data set {spec.kind} rule {spec.rule} ({spec.teacher})", progress)
     if bar is not None:
         bar.update(sum(min(spec.chunk_runs, r - i * spec.chunk_runs) for i in mine if i not in todo))
     solved = 0

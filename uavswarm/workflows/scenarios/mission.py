@@ -35,6 +35,6 @@ def run(run, run_dir: str, log) -> dict:
     save_npz(os.path.join(run_dir, "mission.npz"), trajectory=m.trajectory.numpy(), fitness=m.fitness.numpy(),
              epochs=m.epochs.numpy())
     plots.mission_path(m.trajectory[0].numpy(), int(m.epochs[0]), os.path.join(run_dir, "mission.png"), jam[0].numpy())
-    log(f"[ga] mission, rule {run.rule}: {float(m.epochs.double().mean()):.1f} epochs on average, "
+    log(f"[{run.algo}] mission, rule {run.rule}: {float(m.epochs.double().mean()):.1f} epochs on average, "
         f"{int(m.reached.sum())}/{k} reached the goal")
     return {"epochs_mean": float(m.epochs.double().mean()), "reached": bool(m.reached.all())}

@@ -32,6 +32,6 @@ def run(run, run_dir: str, log) -> dict:
              fitness=sol.score.fitness.numpy(), feasible=sol.score.feasible.numpy())
     plots.ga_fitness(sol.ga.history, os.path.join(run_dir, "ga_fitness.png"),
                      f"GA fitness evolution: progressing swarm, rule {run.rule}")
-    log(f"[ga] progressing swarm, rule {run.rule}: mean F {sol.score.fitness.double().mean():.3e}, "
+    log(f"[{run.algo}] progressing swarm, rule {run.rule}: mean F {sol.score.fitness.double().mean():.3e}, "
         f"feasible {sol.score.feasible.double().mean() * 100:.1f} %")
     return {"fitness_mean": float(sol.score.fitness.double().mean())}

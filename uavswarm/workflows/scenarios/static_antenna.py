@@ -30,7 +30,7 @@ def run(run, run_dir: str, log) -> dict:
                          dtype=run.dtype)
     base = link_metrics(pos, "jammer", jam, run.radio, run.links).fitness
     gain = (sol.fitness / base - 1) * 100
-    log(f"[ga] static antenna: GA vs nulls at the jammer: +{gain.min():.0f} % to +{gain.max():.0f} %")
+    log(f"[{run.algo}] static antenna: the planner vs nulls at the jammer: +{gain.min():.0f} % to +{gain.max():.0f} %")
     save_npz(os.path.join(run_dir, "static_antenna.npz"), positions=pos.numpy(), jammer=jam.numpy(),
              nulls=sol.nulls.numpy(), fitness=sol.fitness.numpy(), baseline=base.numpy())
     plots.ga_fitness(sol.ga.history, os.path.join(run_dir, "ga_fitness.png"), "GA fitness evolution: static antenna")

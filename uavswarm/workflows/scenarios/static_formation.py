@@ -30,5 +30,5 @@ def run(run, run_dir: str, log) -> dict:
     save_npz(os.path.join(run_dir, "static_formation.npz"), positions=sol.positions.numpy(), nulls=sol.nulls.numpy(),
              fitness=sol.fitness.numpy(), jammer=jam.numpy())
     plots.ga_fitness(sol.ga.history, os.path.join(run_dir, "ga_fitness.png"), "GA fitness evolution: static formation")
-    log(f"[ga] static formation, rule {run.rule}: mean F {float(sol.fitness.double().mean()):.3e}")
+    log(f"[{run.algo}] static formation, rule {run.rule}: mean F {float(sol.fitness.double().mean()):.3e}")
     return {"fitness_mean": float(sol.fitness.double().mean())}
