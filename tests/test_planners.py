@@ -58,6 +58,11 @@ def test_cmaes_reaches_1e_8_on_the_sphere_and_a_rotated_ellipsoid_in_8_d():
     assert 60 <= int(gs.min()) and int(gs.max()) <= 200, gs.tolist()
     assert int(ge.min()) > int(gs.max()) and int(ge.max()) <= 900, ge.tolist()
     assert sph.evaluations == 16 * (1 + sph.generations_run * 10)
+    # the active covariance update learns the ellipsoid's shape faster (measured 296-518 generations)
+    act = cmaes(quadratic("ellipsoid", xopt), space, CMAESConfig(budget=12000, active=True, **cfg), 16,
+                generator=torch.Generator().manual_seed(0), dtype=D64)
+    ga_ = generations_to(act)
+    assert float(ga_.double().mean()) < 0.9 * float(ge.double().mean()), (ga_.tolist(), ge.tolist())
 
 
 def test_bounds_are_a_reflection_and_an_optimum_on_a_bound_is_reached():

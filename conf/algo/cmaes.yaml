@@ -11,6 +11,7 @@ sigma0: 0.05       # initial step, a fraction of the cell
 restarts: none     # none | local (restart a stalled scene from a random mean)
 tol_sigma: 0.0001
 stall_generations: 60
+active: false      # active covariance update (negative weights for the worst half)
 ga_generations: 25 # GA generations (population 50) before CMA-ES; 0: CMA-ES from the formation plan
 polish: false      # gradient ascent from the best plan (one-epoch finals)
 polish_steps: 50
