@@ -1,4 +1,4 @@
-"""The main job: `python evaluate.py`. Every algorithm (ga, knn, rf, xgb, ppo, random) on the
+"""The main job: `python evaluate.py`. Every algorithm (ga, cmaes, knn, rf, xgb, ppo, random) on the
 continuous test set under rules 1, 2 and 3; tables, samples and figures in `out_dir`
 (default results/). Trained artefacts are found by the fingerprint of this configuration, in
 artifacts_dir or shipped in assets/; what is missing is made first (the full GA data sets and

@@ -33,7 +33,7 @@ geometry:          # uavswarm.geometry.GeometryConfig (values = its defaults, te
 
 eval:              # uavswarm.config.EvalConfig (values = its defaults, tested)
   rules: [1, 2, 3]
-  algorithms: [ga, knn, rf, xgb, ppo, random]
+  algorithms: [ga, cmaes, knn, rf, xgb, ppo, random]
   repair: true               # supervised learners and PPO also with the collision repair, as separate rows
   test_inputs: null          # csv of test inputs; null: the authors' (assets/paper_test_inputs.csv)
   max_inputs: null           # use only the first k test inputs (tiny runs)

@@ -62,7 +62,7 @@ class EvalConfig:
     """What ``python evaluate.py`` scores (the ``eval`` section of the Hydra config)."""
 
     rules: tuple = (1, 2, 3)
-    algorithms: tuple = ("ga", "knn", "rf", "xgb", "ppo", "random")
+    algorithms: tuple = ("ga", "cmaes", "knn", "rf", "xgb", "ppo", "random")
     #: supervised learners and PPO also through the collision repair, as separate rows
     repair: bool = True
     #: csv of test inputs (header jammer_x, jammer_y, start_x1, ...); None: the authors' 100
