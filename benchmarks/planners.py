@@ -155,7 +155,8 @@ def main(argv=None) -> dict:
                       flush=True)
                 if r["history"] is not None and budget == max(budgets):
                     h = torch.log10(1 + r["history"]).mean(1)
-                    out["curves"][f"{preset}_rule{rule}_{name}"] = [r["axis"][: len(h)], h.tolist()]
+                    panel = out["curves"].setdefault(f"{preset}, rule {rule}", {})
+                    panel[name] = [r["axis"][: len(h)], h.tolist()]
     if args.exhaustive:
         out["discrete"] = discrete_check(args.exhaustive, args.rules)
     if args.figure and out["curves"]:
@@ -188,6 +189,7 @@ def discrete_check(k: int, rules) -> dict:
 
 
 def _figure(curves: dict, path: str) -> None:
+    """One panel per (preset, rule): mean log10(1 + best F) against evaluations, per planner."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -195,18 +197,21 @@ def _figure(curves: dict, path: str) -> None:
 
     from uavswarm.plots import save
 
-    keys = sorted({k.rsplit("_", 1)[0] for k in curves})
-    fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 3.6), squeeze=False)
-    for ax, key in zip(axes[0], keys):
-        for name, (x, y) in curves.items():
-            if name.rsplit("_", 1)[0] == key:
-                ax.plot(x, y, label=name.rsplit("_", 1)[1])
-        ax.set_title(key.replace("_", ", "))
+    panels = list(curves)
+    cols = min(3, len(panels))
+    rows = -(-len(panels) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.6 * rows), squeeze=False)
+    for ax, key in zip(axes.flat, panels):
+        for name, (x, y) in curves[key].items():
+            ax.plot(x, y, label=name)
+        ax.set_title(key)
         ax.set_xlabel("evaluations per scene")
         ax.set_ylabel("mean log10(1 + best F)")
         ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.set_visible(False)
     axes[0][0].legend(fontsize=8)
-    fig.suptitle("Planners on the authors' test scenes: quality against evaluations")
+    fig.suptitle("Planners on the authors' test scenes: quality against evaluations (the largest budget)")
     fig.tight_layout()
     save(fig, path)
 
