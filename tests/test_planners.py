@@ -103,7 +103,7 @@ def test_the_hybrid_beats_the_ga_at_the_same_budget(rule):
 
 def test_planner_configurations_round_trip():
     for cfg in (GAConfig(population=7), CMAESConfig(population=12), HybridConfig(),
-                HybridConfig(stages=(CMAESConfig(),), polish=GradientConfig(starts=0, steps=5))):
+                HybridConfig(stages=(CMAESConfig(),), polish=GradientConfig(starts=0, steps=5)), GradientConfig(starts=3)):
         assert planner_from_dict(planner_to_dict(cfg)) == cfg
     with pytest.raises(TypeError, match="no optimiser for a GradientConfig"):
         optimize(lambda g: None, GeneSpace(torch.zeros(2), torch.ones(2)), GradientConfig(), 1,

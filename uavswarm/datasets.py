@@ -123,10 +123,6 @@ class DatasetSpec:
         """The teacher's configuration object (a GAConfig, CMAESConfig, HybridConfig or GradientConfig)."""
         if self.planner is None:
             return self.ga
-        if self.planner.get("kind") == "gradient":
-            from .gradient import GradientConfig
-
-            return GradientConfig(**{k: v for k, v in self.planner.items() if k != "kind"})
         from .optimize import planner_from_dict
 
         return planner_from_dict(self.planner)
@@ -147,8 +143,10 @@ class DatasetSpec:
     def fingerprint(self) -> str:
         return fingerprint(self.to_dict(), 16)
 
-    def problem(self, starts, jammer, device=None) -> EpochProblem:
-        dt = torch.float64 if self.dtype == "float64" else torch.float32
+    def problem(self, starts, jammer, device=None, dtype=None) -> EpochProblem:
+        """The spec's one-epoch problems for these starts and jammers (in the spec's dtype unless
+        ``dtype`` says otherwise)."""
+        dt = dtype or (torch.float64 if self.dtype == "float64" else torch.float32)
         return EpochProblem(starts.to(device, dt), jammer.to(device, dt), self.rule, self.radio, self.geometry,
                             continuous_rule3=self.continuous_rule3, links=self.links)
 
@@ -189,6 +187,11 @@ def _parts_dir(out_path: str) -> str:
 
 def _chunk_path(parts: str, i: int) -> str:
     return os.path.join(parts, f"chunk_{i:05d}.npz")
+
+
+def _chunk_rows(spec: DatasetSpec, runs: int, i: int) -> int:
+    """How many of the ``runs`` runs chunk ``i`` holds."""
+    return min(spec.chunk_runs, runs - i * spec.chunk_runs)
 
 
 def _chunk_seed(seed: int, i: int) -> int:
@@ -298,18 +301,17 @@ def generate(spec: DatasetSpec, out_path: str, *, shard: int | None = None, num_
     os.makedirs(parts, exist_ok=True)
     _check_parts(parts, spec)
     mine = [i for i in range(n_chunks) if shard is None or i % num_shards == shard]
-    rows = lambda i: min(spec.chunk_runs, r - i * spec.chunk_runs)  # noqa: E731
     for i in mine:  # resume trusts only chunks that prove they are this spec's chunk i
         path = _chunk_path(parts, i)
-        why = _chunk_problem(path, i, spec, rows(i)) if os.path.exists(path) else None
+        why = _chunk_problem(path, i, spec, _chunk_rows(spec, r, i)) if os.path.exists(path) else None
         if why is not None:
             print(f"[data] {path} is not chunk {i} of this data set ({why}): solving it again", file=sys.stderr)
             os.remove(path)
     todo = [i for i in mine if not os.path.exists(_chunk_path(parts, i))]
-    bar = _progress_bar(sum(min(spec.chunk_runs, r - i * spec.chunk_runs) for i in mine),
+    bar = _progress_bar(sum(_chunk_rows(spec, r, i) for i in mine),
                         f"data set {spec.kind} rule {spec.rule} ({spec.teacher})", progress)
     if bar is not None:
-        bar.update(sum(min(spec.chunk_runs, r - i * spec.chunk_runs) for i in mine if i not in todo))
+        bar.update(sum(_chunk_rows(spec, r, i) for i in mine if i not in todo))
     solved = 0
     for i in todo:
         if max_chunks is not None and solved >= max_chunks:
@@ -373,7 +375,7 @@ def merge(spec: DatasetSpec, out_path: str, *, keep_parts: bool = False) -> str:
     r = starts.shape[0]
     for i in range(n_chunks):
         path = _chunk_path(parts, i)
-        why = _chunk_problem(path, i, spec, min(spec.chunk_runs, r - i * spec.chunk_runs))
+        why = _chunk_problem(path, i, spec, _chunk_rows(spec, r, i))
         if why is not None:
             raise ArtifactError(f"cannot merge {out_path}: {path} is not chunk {i} of this data set ({why}); "
                                 f"delete it and run the generation again to re-solve it")
@@ -447,8 +449,7 @@ class GADataset:
         dt = dtype or (torch.float64 if self.spec.dtype == "float64" else torch.float32)
         f = torch.as_tensor(np.asarray(self.features), dtype=dt)
         n = (f.shape[1] - 2) // 2
-        prob = self.spec.problem(f[:, 2:].reshape(-1, n, 2), f[:, :2])
-        prob.starts, prob.jammer = prob.starts.to(dt), prob.jammer.to(dt)
+        prob = self.spec.problem(f[:, 2:].reshape(-1, n, 2), f[:, :2], dtype=dt)
         return prob, torch.as_tensor(np.asarray(self.targets), dtype=dt).reshape(-1, n, 2)
 
     def check_world(self, world: dict, where: str = "this run") -> None:

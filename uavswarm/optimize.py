@@ -102,10 +102,13 @@ def optimize(evaluate: Callable[[torch.Tensor], Score], space: GeneSpace, cfg, n
 
 
 def planner_to_dict(cfg) -> dict:
-    """A JSON-able dict of an optimiser configuration, with its kind (the inverse of planner_from_dict)."""
+    """A JSON-able dict of a planner configuration (an optimiser's, or the gradient planner's),
+    with its kind; the inverse of :func:`planner_from_dict`."""
     if isinstance(cfg, HybridConfig):
         return {"kind": "hybrid", "stages": [planner_to_dict(st) for st in cfg.stages],
                 "polish": None if cfg.polish is None else dataclasses.asdict(cfg.polish)}
+    if isinstance(cfg, GradientConfig):
+        return {"kind": "gradient", **dataclasses.asdict(cfg)}
     return {"kind": optimizer_name(cfg), **dataclasses.asdict(cfg)}
 
 
@@ -115,7 +118,10 @@ def planner_from_dict(d: dict):
     if kind == "hybrid":
         return HybridConfig(stages=tuple(planner_from_dict(st) for st in d["stages"]),
                             polish=None if d.get("polish") is None else GradientConfig(**d["polish"]))
+    if kind == "gradient":
+        return GradientConfig(**d)
     for cls, (name, _) in OPTIMIZERS.items():
         if name == kind:
             return cls(**d)
-    raise ValueError(f"unknown planner kind {kind!r}; expected one of {[n for n, _ in OPTIMIZERS.values()]}")
+    kinds = [n for n, _ in OPTIMIZERS.values()] + ["gradient"]
+    raise ValueError(f"unknown planner kind {kind!r}; expected one of {kinds}")

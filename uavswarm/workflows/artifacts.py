@@ -41,15 +41,10 @@ def planner_of(run: RunConfig, algo: str):
 
 def planner_spec(planner) -> dict | None:
     """DatasetSpec.planner for a teacher: None for a plain GA (the ``ga`` field holds it)."""
-    from ..gradient import GradientConfig
     from ..optimize import planner_to_dict
 
     if planner is None or isinstance(planner, GAConfig):
         return None
-    if isinstance(planner, GradientConfig):
-        import dataclasses
-
-        return {"kind": "gradient", **dataclasses.asdict(planner)}
     return planner_to_dict(planner)
 
 

@@ -16,9 +16,10 @@ def sl_config(run, learner: str) -> SLConfig:
                     **dataclasses.asdict(run.params_for(learner)))
 
 
-def fit(run, learner: str, rule: int, log, small: bool | None = None) -> tuple[SwarmRegressor, str]:
-    """Fit the learner on the rule's discrete data set and save it; returns (model, path)."""
-    data = artifacts.training_set(run, rule, log, small=small)
+def fit(run, learner: str, rule: int, log, data=None) -> tuple[SwarmRegressor, str]:
+    """Fit the learner on the rule's discrete data set (``data``, loaded when None) and save it;
+    returns (model, path)."""
+    data = artifacts.training_set(run, rule, log) if data is None else data
     data.check_world(run.world())
     path = artifacts.model_path(run, learner, rule, data)
     log(f"[{learner}] fitting on {len(data):,} rows ({os.path.basename(data.path)}) for rule {rule}")
@@ -37,7 +38,7 @@ def load_or_fit(run, learner: str, rule: int, log, small: bool | None = None) ->
     if os.path.exists(path):
         return SwarmRegressor.load(path, expect_rule=rule, expect_world=run.world())
     log(f"[{learner}] no trained model at {path}: fitting it with this configuration")
-    return fit(run, learner, rule, log, small=data_small)[0]
+    return fit(run, learner, rule, log, data)[0]
 
 
 def make_train(learner: str):

@@ -18,7 +18,7 @@ import torch
 
 from ..._checks import require_ints
 from ..._fingerprint import fingerprint
-from ..._io import ArtifactError
+from ..._io import ArtifactError, atomic_write
 from ...datasets import check_same_world
 from ...env import EnvConfig
 from ...rl import PPOConfig
@@ -104,8 +104,8 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
     dest = os.path.join(run.artifacts_dir, "ppo", artifacts.ppo_dir_name(rule, run.radio.name, key))
     os.makedirs(dest, exist_ok=True)
     for name in ("policy.pt", "history.json", "reward_curve.png", "model_final.pt"):
-        shutil.copy2(os.path.join(log_dir, name), os.path.join(dest, name + ".tmp"))
-        os.replace(os.path.join(dest, name + ".tmp"), os.path.join(dest, name))
+        with open(os.path.join(log_dir, name), "rb") as src:
+            atomic_write(os.path.join(dest, name), lambda f: shutil.copyfileobj(src, f))
     artifacts.write_provenance(dest, key=key, rule=rule, seed=run.seed, world=run.world(),
                                params=dataclasses.asdict(p), bc_dataset=bc.spec.fingerprint() if bc else None,
                                command=f"python train.py algo=ppo rule={rule} seed={run.seed}" if not small else
@@ -121,7 +121,8 @@ def train(run, run_dir: str, log) -> dict:
 
 
 def find_policy(run, rule: int, log):
-    """(policy folder, small) for this configuration; trains the stand-in when nothing is found."""
+    """The policy folder for this configuration (trained here or shipped); else that of the small
+    stand-in, trained first when it does not exist either."""
     p = run.params_for("ppo")
     small = run.dataset == "small"
     key = policy_key(run, rule, p, _bc_fingerprint(run, rule, p, small))
