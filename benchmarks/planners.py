@@ -17,7 +17,7 @@ mean F, mean log10 F, the share of scenes better than the GA, feasibility (conti
 check), seconds per decision (batched over the 100 scenes), evaluations/s, and the gap to the
 best known solution of each scene (the best any planner found here, at any budget). With
 ``--exhaustive K`` the discrete grid is checked too: the hybrid and the GA on K discrete runs
-against the exact optimum (exhaustive search over the 16^4 grid plans, timed). A figure of quality
+against the exact optimum (``uavswarm.exhaustive``: every one of the 16^4 grid plans, timed). A figure of quality
 against evaluations goes to ``--figure``. One command, a table, a JSON line last.
 """
 
@@ -167,24 +167,26 @@ def main(argv=None) -> dict:
 
 
 def discrete_check(k: int, rules) -> dict:
-    """GA and hybrid on k discrete runs (finals on the target grid) against the exact optimum."""
+    """GA, hybrid and the exhaustive search (the exact optimum, batched over the k runs) on k
+    discrete runs (finals on the target grid), with each one's seconds per run."""
     starts, jam = discrete_runs()
     pick = torch.linspace(0, starts.shape[0] - 1, k).long()
     res = {}
     for rule in rules:
         prob = EpochProblem(starts[pick], jam[pick], rule)
-        t0 = time.perf_counter()
-        exact = torch.stack([exhaustive_discrete(prob.subset(slice(i, i + 1))).score.fitness[0] for i in range(k)])
-        t_ex = (time.perf_counter() - t0) / k
-        row = {"exhaustive_s_per_run": t_ex}
+        ex = exhaustive_discrete(prob)
+        exact = ex.score.fitness.double()
+        row = {"exhaustive_s_per_run": ex.seconds / k}
         for name, cfg in (("ga", GAConfig()), ("hybrid", HybridConfig())):
             sol = progressing(prob, cfg, generator=torch.Generator().manual_seed(0), discrete=True)
-            ratio = sol.score.fitness.double() / exact.double()
-            row[name] = {"mean_over_exact": float(sol.score.fitness.double().mean() / exact.double().mean()),
-                         "median_ratio": float(ratio.median())}
+            ratio = sol.score.fitness.double() / exact
+            row[name] = {"mean_over_exact": float(sol.score.fitness.double().mean() / exact.mean()),
+                         "median_ratio": float(ratio.median()), "s_per_run": sol.seconds / k}
         res[f"rule{rule}"] = row
-        print(f"discrete grid, rule {rule}: exhaustive {t_ex:.2f} s per run; GA {row['ga']['mean_over_exact']:.2f}, "
-              f"hybrid {row['hybrid']['mean_over_exact']:.2f} of the exact optimum's mean", flush=True)
+        print(f"discrete grid, rule {rule}: GA {row['ga']['mean_over_exact']:.2f} of the exact optimum's mean "
+              f"({row['ga']['s_per_run']:.4f} s per run), hybrid {row['hybrid']['mean_over_exact']:.2f} "
+              f"({row['hybrid']['s_per_run']:.4f} s), exhaustive 1.00 ({row['exhaustive_s_per_run']:.4f} s per run)",
+              flush=True)
     return res
 
 

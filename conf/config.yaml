@@ -18,7 +18,7 @@ threads: auto      # torch intra-op threads: auto (the usable cores divided amon
 out_dir: results   # where evaluate.py writes its tables, samples and figures
 artifacts_dir: artifacts   # data sets, models and policies that evaluate.py finds
 dataset: full      # full: the 305,760-row GA data sets (generated when missing); small: the shipped ones
-teacher: ga        # the planner of the discrete training sets: ga (the paper's) | cmaes (uavswarm.workflows.algorithms.cmaes)
+teacher: ga        # the planner of the discrete training sets: ga (the paper's) | cmaes | exhaustive (the exact grid optimum)
 
 geometry:          # uavswarm.geometry.GeometryConfig (values = its defaults, tested)
   timeslots: 6

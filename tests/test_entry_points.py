@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 
 from uavswarm import registry
@@ -75,7 +76,8 @@ def test_every_algo_and_scenario_composes_with_every_rule():
     (["geometry.timeslots=1"], "geometry: GeometryConfig.timeslots must be an int >= 2"),
     (["algo=ppo", "+algo.seed=3"], "algo.seed: the run's seed is the top-level key"),
     (["radio.distance_floor_m=-1"], "distance_floor_m must be a finite number > 0 or None"),
-    (["teacher=gradient"], "teacher: expected one of \\['ga', 'cmaes'\\]"),
+    (["teacher=gradient"], "teacher: expected one of \\['ga', 'cmaes', 'exhaustive'\\]"),
+    (["algo=exhaustive", "algo.task=scenario"], "the exhaustive search plans one-epoch finals on the target grid"),
     (["algo=cmaes", "algo.budget=1000"], "budget=1000 leaves nothing for CMA-ES after 25 GA generations"),
     (["algo=gradient", "algo.task=scenario"], "the gradient planner plans one-epoch finals"),
 ])
@@ -166,16 +168,20 @@ def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
 
 
 def test_planner_rows_and_samples_in_the_evaluation(tmp_path):
-    out = run_cli("evaluate.py", "eval.max_inputs=2", "eval.rules=[2,3]", "eval.algorithms=[ga,cmaes,gradient]",
+    out = run_cli("evaluate.py", "eval.max_inputs=2", "eval.rules=[2,3]", "eval.algorithms=[ga,cmaes,gradient,exhaustive]",
                   "eval.figures=false", "algo=gradient", "algo.starts=2", "algo.steps=10",
                   f"out_dir={tmp_path}/results", f"artifacts_dir={tmp_path}/a", f"hydra.run.dir={tmp_path}/run")
     assert out.returncode == 0, out.stderr[-3000:]
     with open(tmp_path / "results" / "comparison.csv") as f:
         rows = {(int(r["rule"]), r["algorithm"]): r for r in csv.DictReader(f)}
-    assert set(rows) == {(r, a) for r in (2, 3) for a in ("ga", "cmaes", "gradient")}
+    assert set(rows) == {(r, a) for r in (2, 3) for a in ("ga", "cmaes", "gradient", "exhaustive")}
     assert all(float(r["collision_pct"]) == 0.0 for r in rows.values())
     z = np.load(tmp_path / "results" / "samples.npz")
+    grid = torch.tensor([[x, y] for y in (0.0, 20.0, 40.0, 60.0) for x in (60.0, 80.0, 100.0, 120.0)])
+    finals = torch.as_tensor(z["exhaustive_rule2_trajectories"][:, -1])  # [48, 4, 2]: on the target grid
+    assert float((finals.unsqueeze(-2) - grid).abs().sum(-1).amin(-1).max()) < 1e-3
     assert z["cmaes_rule2_trajectories"].shape == (48, 6, 4, 2) and z["cmaes_rule3_fitness"].shape == (48,)
     made = os.listdir(tmp_path / "a" / "datasets")
     assert any(m.startswith("continuous_hybrid_rule2_") for m in made)  # the cmaes row's own test set
     assert any(m.startswith("continuous_gradient_rule3_") for m in made)
+    assert any(m.startswith("continuous_exhaustive_rule3_") for m in made)

@@ -169,7 +169,7 @@ def world_dict(radio: RadioConfig, geometry: GeometryConfig, links: str, continu
 TOP_LEVEL_KEYS = ("algo", "scenario", "radio", "antenna", "geometry", "links", "continuous_rule3", "rule", "seed",
                   "device", "dtype", "compile", "threads", "out_dir", "artifacts_dir", "dataset", "teacher", "eval")
 #: the planners that can teach the discrete training sets (their Params have planner_config)
-TEACHERS = ("ga", "cmaes")
+TEACHERS = ("ga", "cmaes", "exhaustive")
 
 
 def _radio(radio: Mapping, antenna: Mapping | None) -> RadioConfig:

@@ -217,12 +217,15 @@ def _solve_chunk(spec: DatasetSpec, starts, jam, i: int, device) -> dict:
     gen = torch.Generator(device=device).manual_seed(_chunk_seed(spec.seed, i))
     t0 = time.perf_counter()
     planner = spec.planner_config()
+    from .exhaustive import ExhaustiveConfig, exhaustive_discrete
     from .gradient import GradientConfig, gradient_plan
 
     if isinstance(planner, GradientConfig):
         if spec.kind == "discrete":
             raise ValueError("the gradient planner plans continuous finals: it cannot teach the discrete set")
         sol = gradient_plan(prob, planner, generator=gen, dtype=prob.starts.dtype)
+    elif isinstance(planner, ExhaustiveConfig):  # the exact optimum on the target grid (for any inputs)
+        sol = exhaustive_discrete(prob, planner, dtype=prob.starts.dtype)
     else:
         sol = progressing(prob, planner, generator=gen, discrete=spec.kind == "discrete", dtype=prob.starts.dtype)
     seconds = time.perf_counter() - t0

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 from .cmaes import CMAESConfig, cmaes
 from .ga import GAConfig, GAResult, GeneSpace, evolve
+from .exhaustive import ExhaustiveConfig
 from .gradient import GradientConfig
 from .scenarios import Score
 
@@ -101,14 +102,19 @@ def optimize(evaluate: Callable[[torch.Tensor], Score], space: GeneSpace, cfg, n
                           seed=seed, progress=progress)
 
 
+#: planners that plan whole problems rather than optimise genes through an evaluate callback
+_PLAN_ONLY = {GradientConfig: "gradient", ExhaustiveConfig: "exhaustive"}
+
+
 def planner_to_dict(cfg) -> dict:
-    """A JSON-able dict of a planner configuration (an optimiser's, or the gradient planner's),
+    """A JSON-able dict of a planner configuration (an optimiser's, the gradient planner's or the exhaustive search's),
     with its kind; the inverse of :func:`planner_from_dict`."""
     if isinstance(cfg, HybridConfig):
         return {"kind": "hybrid", "stages": [planner_to_dict(st) for st in cfg.stages],
                 "polish": None if cfg.polish is None else dataclasses.asdict(cfg.polish)}
-    if isinstance(cfg, GradientConfig):
-        return {"kind": "gradient", **dataclasses.asdict(cfg)}
+    for cls, kind in _PLAN_ONLY.items():
+        if isinstance(cfg, cls):
+            return {"kind": kind, **dataclasses.asdict(cfg)}
     return {"kind": optimizer_name(cfg), **dataclasses.asdict(cfg)}
 
 
@@ -118,10 +124,11 @@ def planner_from_dict(d: dict):
     if kind == "hybrid":
         return HybridConfig(stages=tuple(planner_from_dict(st) for st in d["stages"]),
                             polish=None if d.get("polish") is None else GradientConfig(**d["polish"]))
-    if kind == "gradient":
-        return GradientConfig(**d)
+    for cls, name in _PLAN_ONLY.items():
+        if name == kind:
+            return cls(**d)
     for cls, (name, _) in OPTIMIZERS.items():
         if name == kind:
             return cls(**d)
-    kinds = [n for n, _ in OPTIMIZERS.values()] + ["gradient"]
+    kinds = [n for n, _ in OPTIMIZERS.values()] + list(_PLAN_ONLY.values())
     raise ValueError(f"unknown planner kind {kind!r}; expected one of {kinds}")

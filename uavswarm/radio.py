@@ -408,6 +408,102 @@ def _pair_list(n: int) -> tuple[tuple[int, int], ...]:
     return tuple((a, b) for a in range(n) for b in range(a + 1, n))
 
 
+class _Budget:
+    """The link-budget constants of a configuration (dB terms shared by every link)."""
+
+    __slots__ = ("uav_pat", "jam_pat", "omni", "d0_sq", "slope", "const", "jconst", "at_rx", "to_bps", "noise_mw",
+                 "truncate")
+
+    def __init__(self, cfg: RadioConfig):
+        ten_n = 10.0 * cfg.pl_exponent
+        pl0 = cfg.pl_d0_db - ten_n * math.log10(cfg.d0_m)
+        friis = -cfg.friis_db - 20.0 * math.log10(cfg.wavelength_m)
+        self.uav_pat, self.jam_pat = cfg.uav_antenna, cfg.jammer_antenna
+        self.omni = isinstance(self.jam_pat, OmniPattern)
+        self.d0_sq = cfg.floor_m() ** 2  # distances clamp to the floor (d0 in standard, 1e-6 m in released)
+        self.slope = 0.5 * (20.0 - ten_n if cfg.released_friis else -ten_n)  # dB per log10(d^2)
+        self.const = cfg.uav_power_dbm - pl0 + (friis if cfg.released_friis else 0.0)
+        self.jconst = cfg.jammer_power_dbm - pl0 + (friis if cfg.released_friis else 0.0)
+        self.at_rx = cfg.interference_at == "receiver"
+        # log2(1 + 10^(s/10)) = softplus(s ln10 / 10) / ln2: one fused op, exact for large SINR too
+        self.to_bps = cfg.bandwidth_hz / _LN2
+        self.noise_mw = cfg.noise_mw()
+        self.truncate = cfg.truncate_interference
+
+
+def _jammer_lobes(xs, ys, jxs, jys) -> list:
+    """Each jammer's main-lobe bearing (degrees): toward the swarm's centroid."""
+    n = len(xs)
+    cx, cy = sum(xs) / n, sum(ys) / n
+    return [torch.atan2(cy - jy, cx - jx) * _RAD2DEG for jx, jy in zip(jxs, jys)]
+
+
+def _jammer_at(bud: _Budget, x, y, null, jxs, jys, lobes, shadow=None):
+    """What one UAV at (x, y) receives from the jammers: (its null, the interference in dBm, the
+    interference plus noise in dB). ``null`` None points the null at the first jammer; ``lobes``
+    (one per jammer, ignored for an omni jammer) as :func:`_jammer_lobes` gives them; ``shadow``
+    [J, ...] or None. Elementwise: every argument broadcasts."""
+    rx = []
+    for k, (jx, jy) in enumerate(zip(jxs, jys)):
+        ex, ey = x - jx, y - jy  # jammer -> UAV
+        psi = torch.atan2(ey, ex) * _RAD2DEG
+        if null is None and k == 0:
+            null = psi + 180.0  # the reverse bearing: UAV -> jammer
+        g = bud.uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, null))
+        g = g + (bud.jam_pat.gain if bud.omni else bud.jam_pat.gain_db(wrapped_angle_deg(psi, lobes[k])))
+        p = torch.log10(torch.clamp_min(ex * ex + ey * ey, bud.d0_sq)) * bud.slope + bud.jconst + g
+        if shadow is not None:
+            p = p - shadow[k]
+        rx.append(p)
+    i_dbm = rx[0] if len(rx) == 1 else torch.log10(sum(torch.exp(p * _DB_TO_LN) for p in rx)) * 10.0  # mW sum
+    if bud.truncate:
+        i_dbm = torch.trunc(i_dbm)
+    return null, i_dbm, torch.log10(torch.exp(i_dbm * _DB_TO_LN) + bud.noise_mw) * 10.0
+
+
+def _pair_signal(bud: _Budget, xa, ya, xb, yb, th_a, th_b):
+    """Received UAV power (dBm) of the pair a -> b, before shadowing (symmetric: the same b -> a)."""
+    dx, dy = xb - xa, yb - ya  # a -> b
+    phi = torch.atan2(dy, dx) * _RAD2DEG
+    s = torch.log10(torch.clamp_min(dx * dx + dy * dy, bud.d0_sq)) * bud.slope + bud.const
+    return s + bud.uav_pat.gain_db(wrapped_angle_deg(phi, th_a)) + bud.uav_pat.gain_db(wrapped_angle_deg(phi + 180.0, th_b))
+
+
+def _capacity(bud: _Budget, sig, noise_in):
+    """Shannon capacity (bit/s) of a link with received power ``sig`` and interference plus noise ``noise_in`` (dB)."""
+    return torch.nn.functional.softplus((sig - noise_in) * _DB_TO_LN, threshold=30.0) * bud.to_bps
+
+
+def _count_links(cap: dict, n: int, routed: bool, dtype):
+    """(used per unordered pair as 0/1 floats or None, C_avg, C_min) of the capacities ``cap[(i, j)]``."""
+    pairs = _pair_list(n)
+    if not routed:
+        c_avg = sum(cap.values()) / (2 * len(pairs))
+        c_min = None
+        for c in cap.values():
+            c_min = c if c_min is None else torch.minimum(c_min, c)
+        return None, c_avg, c_min
+    # Floyd-Warshall on weights 1/C; an edge is on a shortest path iff the direct edge is one
+    order = [(a, b) for a, b in pairs] + [(b, a) for a, b in pairs]
+    w = {key: torch.reciprocal(c) for key, c in cap.items()}
+    dist = dict(w)
+    for k in range(n):
+        for i, j in order:
+            if k != i and k != j:
+                dist[(i, j)] = torch.minimum(dist[(i, j)], dist[(i, k)] + dist[(k, j)])
+    # dist <= w always holds, so >= means ==; an edge counts with its reverse (0/1 floats: bool ops are slow on CPU)
+    used_pair = [torch.maximum(torch.ge(dist[(a, b)], w[(a, b)]).to(dtype), torch.ge(dist[(b, a)], w[(b, a)]).to(dtype))
+                 for a, b in pairs]
+    big = torch.finfo(dtype).max
+    total = sum(u * (cap[(a, b)] + cap[(b, a)]) for u, (a, b) in zip(used_pair, pairs))
+    c_avg = total / (sum(used_pair) * 2.0)
+    c_min = None
+    for u, (a, b) in zip(used_pair, pairs):
+        m = torch.minimum(cap[(a, b)], cap[(b, a)]) + (1.0 - u) * big
+        c_min = m if c_min is None else torch.minimum(c_min, m)
+    return used_pair, c_avg, c_min
+
+
 def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True):
     """x, y, th: [N, B] (th None: nulls at the single jammer); jx, jy: [J, B]; shadow_uav
     [2P, B] / shadow_jam [J, N, B] or None.
@@ -415,88 +511,32 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     Returns capacity rows [2P, B], used rows [2P, B] (0/1 floats), interference_dbm [N, B], and
     c_avg, c_min, fitness [B] (the first three None with ``keep_links=False``).
     """
-    n, n_jam = x.shape[0], jx.shape[0]
+    bud = _Budget(cfg)
+    n = x.shape[0]
     pairs = _pair_list(n)
     n_pairs = len(pairs)
-    uav_pat, jam_pat = cfg.uav_antenna, cfg.jammer_antenna
-    ten_n = 10.0 * cfg.pl_exponent
-    pl0 = cfg.pl_d0_db - ten_n * math.log10(cfg.d0_m)
-    d0_sq = cfg.floor_m() ** 2  # distances clamp to the floor (d0 in standard, 1e-6 m in released)
-    friis = -cfg.friis_db - 20.0 * math.log10(cfg.wavelength_m)
-    slope = 0.5 * (20.0 - ten_n if cfg.released_friis else -ten_n)  # dB per log10(d^2)
-    const = cfg.uav_power_dbm - pl0 + (friis if cfg.released_friis else 0.0)
-    jconst = cfg.jammer_power_dbm - pl0 + (friis if cfg.released_friis else 0.0)
     xs, ys, jxs, jys = x.unbind(0), y.unbind(0), jx.unbind(0), jy.unbind(0)
-    ths = None if th is None else th.unbind(0)
-
+    lobes = None if bud.omni else _jammer_lobes(xs, ys, jxs, jys)
     # ---- jammer k -> UAV j: bearing, path loss, both antenna gains; the nulls at the jammer when th is None
-    omni = isinstance(jam_pat, OmniPattern)
-    if not omni:  # each jammer's main lobe points at the swarm's centroid
-        cx, cy = sum(xs) / n, sum(ys) / n
-        lobes = [torch.atan2(cy - jys[k], cx - jxs[k]) * _RAD2DEG for k in range(n_jam)]
-    nulls, interf = [], []
+    ths, interf, in_db = [], [], []
     for j in range(n):
-        rx = []
-        for k in range(n_jam):
-            ex, ey = xs[j] - jxs[k], ys[j] - jys[k]  # jammer -> UAV
-            psi = torch.atan2(ey, ex) * _RAD2DEG
-            if ths is None and k == 0:
-                nulls.append(psi + 180.0)  # the reverse bearing: UAV -> jammer
-            null_j = nulls[j] if ths is None else ths[j]
-            g = uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, null_j))
-            g = g + (jam_pat.gain if omni else jam_pat.gain_db(wrapped_angle_deg(psi, lobes[k])))
-            p = torch.log10(torch.clamp_min(ex * ex + ey * ey, d0_sq)) * slope + jconst + g
-            if shadow_jam is not None:
-                p = p - shadow_jam[k, j]
-            rx.append(p)
-        i_dbm = rx[0] if n_jam == 1 else torch.log10(sum(torch.exp(p * _DB_TO_LN) for p in rx)) * 10.0  # mW sum
-        if cfg.truncate_interference:
-            i_dbm = torch.trunc(i_dbm)
+        null, i_dbm, noise_j = _jammer_at(bud, xs[j], ys[j], None if th is None else th[j], jxs, jys, lobes,
+                                          None if shadow_jam is None else shadow_jam[:, j])
+        ths.append(null)
         interf.append(i_dbm)
-    ths = nulls if ths is None else ths
-    # interference + noise, in dB, as received by UAV j
-    in_db = [torch.log10(torch.exp(i * _DB_TO_LN) + cfg.noise_mw()) * 10.0 for i in interf]
-    at_rx = cfg.interference_at == "receiver"
+        in_db.append(noise_j)
 
     # ---- UAV <-> UAV: one received power per unordered pair (symmetric), two capacities
-    # log2(1 + 10^(s/10)) = softplus(s ln10 / 10) / ln2: one fused op, exact for large SINR too
-    to_bps = cfg.bandwidth_hz / _LN2
     cap: dict[tuple[int, int], torch.Tensor] = {}
     for r, (a, b) in enumerate(pairs):
-        dx, dy = xs[b] - xs[a], ys[b] - ys[a]  # a -> b
-        phi = torch.atan2(dy, dx) * _RAD2DEG
-        s = torch.log10(torch.clamp_min(dx * dx + dy * dy, d0_sq)) * slope + const
-        s = s + uav_pat.gain_db(wrapped_angle_deg(phi, ths[a])) + uav_pat.gain_db(wrapped_angle_deg(phi + 180.0, ths[b]))
+        s = _pair_signal(bud, xs[a], ys[a], xs[b], ys[b], ths[a], ths[b])
         for row, (i, j) in ((r, (a, b)), (r + n_pairs, (b, a))):
             sig = s if shadow_uav is None else s - shadow_uav[row]
-            noise_in = in_db[j] if at_rx else in_db[i]
-            cap[(i, j)] = torch.nn.functional.softplus((sig - noise_in) * _DB_TO_LN, threshold=30.0) * to_bps
+            cap[(i, j)] = _capacity(bud, sig, in_db[j] if bud.at_rx else in_db[i])
     order = [(a, b) for a, b in pairs] + [(b, a) for a, b in pairs]
 
     # ---- counted links
-    if routed:  # Floyd-Warshall on weights 1/C; an edge is on a shortest path iff the direct edge is one
-        w = {key: torch.reciprocal(c) for key, c in cap.items()}
-        dist = dict(w)
-        for k in range(n):
-            for i, j in order:
-                if k != i and k != j:
-                    dist[(i, j)] = torch.minimum(dist[(i, j)], dist[(i, k)] + dist[(k, j)])
-        # dist <= w always holds, so >= means ==; an edge counts with its reverse (0/1 floats: bool ops are slow on CPU)
-        used_pair = [torch.maximum(torch.ge(dist[(a, b)], w[(a, b)]).to(x.dtype), torch.ge(dist[(b, a)], w[(b, a)]).to(x.dtype))
-                     for a, b in pairs]
-        big = torch.finfo(x.dtype).max
-        total = sum(u * (cap[(a, b)] + cap[(b, a)]) for u, (a, b) in zip(used_pair, pairs))
-        c_avg = total / (sum(used_pair) * 2.0)
-        c_min = None
-        for u, (a, b) in zip(used_pair, pairs):
-            m = torch.minimum(cap[(a, b)], cap[(b, a)]) + (1.0 - u) * big
-            c_min = m if c_min is None else torch.minimum(c_min, m)
-    else:
-        used_pair = None
-        c_avg = sum(cap.values()) / (2 * n_pairs)
-        c_min = None
-        for c in cap.values():
-            c_min = c if c_min is None else torch.minimum(c_min, c)
+    used_pair, c_avg, c_min = _count_links(cap, n, routed, x.dtype)
     fitness = _fitness(c_avg, c_min, cfg)
     if not keep_links:  # nothing per link leaves the kernel (a compiled graph then never writes them out)
         return None, None, None, c_avg, c_min, fitness

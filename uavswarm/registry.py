@@ -47,6 +47,7 @@ ALGORITHMS: dict[str, Entry] = {
     "ga": Entry("ga", _A + "ga", "GA", scenarios=_ALL_SCENARIOS),
     "cmaes": Entry("cmaes", _A + "cmaes", "CMA-ES", scenarios=_ALL_SCENARIOS),
     "gradient": Entry("gradient", _A + "gradient", "gradient"),
+    "exhaustive": Entry("exhaustive", _A + "exhaustive", "exhaustive (grid)"),
     "knn": Entry("knn", _A + "knn", "KNN"),
     "rf": Entry("rf", _A + "rf", "RF"),
     "xgb": Entry("xgb", _A + "xgb", "XGBoost"),

@@ -24,6 +24,7 @@ import torch
 
 from .ga import GAConfig, GAResult, GeneSpace
 from .optimize import optimize, optimizer_name
+from .exhaustive import ExhaustiveConfig, exhaustive_discrete  # noqa: F401 - part of the solvers API
 from .geometry import (AdaptiveFrame, Cell, GeometryConfig, check_collisions, check_rule, interpolate, keep_formation,
                        limit_steps)
 from .radio import RadioConfig, link_metrics, nulls_toward
@@ -367,32 +368,3 @@ def adaptive(starts, jammer, target, rule: int = 1, radio: RadioConfig | None = 
     m.nulls = m.nulls + frame.angle_deg.view(s, 1, 1, 1)
     m.angle_deg = frame.angle_deg
     return m
-
-
-# ----------------------------------------------------------------------------------------------
-# exhaustive search on the discrete target grid (the GA's yardstick)
-
-
-def exhaustive_discrete(problem: EpochProblem, *, batch: int = 1 << 14, dtype=torch.float32) -> EpochSolution:
-    """The exact optimum over the target grid (16^N combinations for the 4 x 4 grid), feasibility
-    first as the GA ranks. Batched over combinations; one scenario at a time is enough to test
-    the GA's gap (65,536 candidates x 5 timeslots per scenario for N = 4)."""
-    t0 = time.perf_counter()
-    grid = problem.target_cell.grid(problem.geometry.grid_n, dtype=dtype)  # [K, 2]
-    k, n, s = grid.shape[0], problem.n_uavs, problem.n_scenarios
-    total = k**n
-    best_key = torch.full((s,), -float("inf"), dtype=dtype)
-    best_idx = torch.zeros(s, dtype=torch.long)
-    base = k ** torch.arange(n - 1, -1, -1)
-    for lo in range(0, total, batch):
-        idx = torch.arange(lo, min(total, lo + batch))
-        digits = (idx.unsqueeze(-1) // base) % k  # [B, N]
-        finals = grid[digits].unsqueeze(0).expand(s, -1, -1, -1)
-        key = score_finals(problem, finals).rank_key()
-        kmax, kidx = key.max(dim=1)
-        better = kmax > best_key
-        best_key = torch.where(better, kmax, best_key)
-        best_idx = torch.where(better, idx[kidx], best_idx)
-    digits = (best_idx.unsqueeze(-1) // base) % k
-    traj = interpolate(problem.starts.to(dtype), grid[digits], problem.geometry.timeslots)
-    return _solution(problem, traj, "exhaustive", t0)

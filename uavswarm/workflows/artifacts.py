@@ -99,11 +99,16 @@ def _runs(spec: ds.DatasetSpec) -> int:
     return ds.run_inputs(spec)[0].shape[0]
 
 
+def training_spec(run: RunConfig, rule: int, small: bool) -> ds.DatasetSpec:
+    """The spec of the discrete training set of the rule, planned by the run's teacher."""
+    return dataset_spec(run, rule, "discrete", small, planner=planner_of(run, run.teacher))
+
+
 def training_set(run: RunConfig, rule: int, log: Callable = print, small: bool | None = None) -> ds.GADataset:
     """The discrete GA data set for the rule: the full one, or the small one (``dataset=small``
     or ``eval.quick``)."""
     small = (run.dataset == "small") if small is None else small
-    spec = dataset_spec(run, rule, "discrete", small, planner=planner_of(run, run.teacher))
+    spec = training_spec(run, rule, small)
     return find_or_make(run, spec, log, f"the {'small' if small else 'full'} discrete data set ({spec.teacher} teacher)")
 
 

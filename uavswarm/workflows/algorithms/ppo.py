@@ -78,7 +78,9 @@ def policy_key(run, rule: int, p: Params, bc_fingerprint: str | None) -> str:
 
 
 def _bc_fingerprint(run, rule: int, p: Params, small: bool) -> str | None:
-    return artifacts.dataset_spec(run, rule, "discrete", small).fingerprint() if p.bc else None
+    if not p.bc:
+        return None
+    return artifacts.training_spec(run, rule, small).fingerprint()
 
 
 def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:

@@ -1,0 +1,87 @@
+"""The table-based exhaustive search against scoring every grid plan with the kernel."""
+
+import itertools
+
+import pytest
+import torch
+
+from uavswarm import RadioConfig
+from uavswarm.exhaustive import MAX_PLANS, ExhaustiveConfig, exhaustive_discrete, plan_count
+from uavswarm.geometry import GeometryConfig
+from uavswarm.scenarios import EpochProblem, discrete_runs, score_finals
+
+
+def brute_force(prob: EpochProblem) -> torch.Tensor:
+    """The best rank key of every scene, every grid plan scored by the kernel (score_finals)."""
+    grid = prob.target_cell.grid(prob.geometry.grid_n)
+    combos = torch.tensor(list(itertools.product(range(grid.shape[0]), repeat=prob.n_uavs)))
+    keys = [score_finals(prob, grid[c].unsqueeze(0).expand(prob.n_scenarios, -1, -1, -1)).rank_key()
+            for c in combos.split(4096)]
+    return torch.cat(keys, 1).amax(1)
+
+
+def scenes(n_uavs, k, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    starts = torch.rand(k, n_uavs, 2, generator=g) * 60
+    jam = torch.stack([torch.rand(k, generator=g) * 1000 - 200, 500 * torch.rand(k, generator=g) + 30], -1)
+    return starts, jam
+
+
+@pytest.mark.parametrize("preset", ["standard", "released"])
+@pytest.mark.parametrize("links", ["routed", "all"])
+@pytest.mark.parametrize("rule", [1, 2, 3])
+def test_exhaustive_equals_scoring_every_plan(preset, links, rule):
+    # 3 UAVs (4,096 plans) on random starts and jammers anywhere, near and far
+    starts, jam = scenes(3, 5, seed=rule)
+    prob = EpochProblem(starts, jam, rule, RadioConfig.preset(preset), links=links)
+    sol = exhaustive_discrete(prob, elements=4096)  # small batches: several plan and scene groups
+    best = brute_force(prob)
+    torch.testing.assert_close(sol.score.rank_key(), best, rtol=2e-6, atol=0.0)
+    on_grid = (sol.finals.unsqueeze(-2) - prob.target_cell.grid(4)).abs().sum(-1).amin(-1)
+    assert float(on_grid.max()) < 1e-4  # every final is a grid point
+
+
+def test_exhaustive_equals_scoring_every_plan_for_the_paper_swarm():
+    starts, jam = discrete_runs()
+    pick = torch.tensor([0, 5000, 12739])
+    for rule in (1, 3):
+        prob = EpochProblem(starts[pick], jam[pick], rule)
+        torch.testing.assert_close(exhaustive_discrete(prob).score.rank_key(), brute_force(prob), rtol=2e-6, atol=0.0)
+
+
+def test_exhaustive_on_another_grid_and_cell():
+    # a 3 x 3 grid on a shifted, non-square target cell: the centroid table follows the lattice
+    geo = GeometryConfig.from_dict({"grid_n": 3, "target_cell": {"x_min": 70.0, "x_max": 130.0, "y_min": -10.0,
+                                                                 "y_max": 80.0}})
+    starts, jam = scenes(4, 3, seed=7)
+    prob = EpochProblem(starts, jam, 2, geometry=geo)
+    assert plan_count(prob) == 9**4
+    torch.testing.assert_close(exhaustive_discrete(prob).score.rank_key(), brute_force(prob), rtol=2e-6, atol=0.0)
+
+
+def test_exhaustive_refuses_what_does_not_scale():
+    starts, jam = scenes(8, 1)
+    prob = EpochProblem(starts, jam, 1)
+    assert plan_count(prob) == 16**8 > MAX_PLANS
+    with pytest.raises(ValueError, match="does not scale"):
+        exhaustive_discrete(prob)
+    shadowed = EpochProblem(*scenes(4, 1), 1, RadioConfig.preset("standard", shadowing_sigma_db=4.0))
+    with pytest.raises(ValueError, match="shadowing_sigma_db"):
+        exhaustive_discrete(shadowed)
+    with pytest.raises(TypeError, match="ExhaustiveConfig"):
+        exhaustive_discrete(EpochProblem(*scenes(4, 1), 1), "exhaustive")
+    with pytest.raises(ValueError, match="elements"):
+        exhaustive_discrete(EpochProblem(*scenes(4, 1), 1), elements=10)
+
+
+def test_exhaustive_is_the_teacher_of_a_data_set(tmp_path):
+    from uavswarm import datasets as ds
+    from uavswarm.optimize import planner_to_dict
+
+    spec = ds.DatasetSpec(kind="discrete", rule=2, runs=(0, 12740, 3185), chunk_runs=2, orderings=False,
+                          planner=planner_to_dict(ExhaustiveConfig()))
+    assert spec.teacher == "exhaustive"
+    data = ds.load(ds.generate(spec, str(tmp_path / "d.npz"), progress=False))
+    starts, jam = ds.run_inputs(spec)
+    prob = spec.problem(starts, jam)
+    torch.testing.assert_close(torch.as_tensor(data.fitness), brute_force(prob).double(), rtol=2e-6, atol=0.0)
