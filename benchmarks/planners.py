@@ -6,8 +6,10 @@ plans every scene in one batch:
 
 - ``ga``: the paper's GA (population 50, 50 generations: 2,550 evaluations per scene);
 - ``cmaes``: CMA-ES alone from the formation plan (sigma0 = 0.25 of the cell, local restarts);
-- ``hybrid``: 25 GA generations, then CMA-ES from the GA's best (sigma0 = 0.05): the default of
-  ``algo=cmaes``; ``hybrid+polish`` adds 50 steps of gradient ascent from its best;
+- ``hybrid``: the default of ``algo=cmaes`` for the rule: a short GA, then CMA-ES from the GA's
+  best (rules 1 and 3: 10 GA generations, then sigma0 = 0.15, lambda = 20, active; rule 2: 35
+  generations, then sigma0 = 0.05), the GA's generations scaled with the budget;
+  ``hybrid+polish`` adds 50 steps of gradient ascent from its best;
 - ``gradient``: multi-start projected Adam alone (8 random starts + the formation plan, 100 steps;
   a step is a forward and a backward pass, counted as 3 evaluations);
 - ``ga_time``: the GA with as many generations as fit into the hybrid's wall time.
@@ -24,6 +26,7 @@ against evaluations goes to ``--figure``. One command, a table, a JSON line last
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -41,29 +44,31 @@ from uavswarm.datasets import default_test_inputs_path  # noqa: E402
 from uavswarm.ga import GAConfig  # noqa: E402
 from uavswarm.geometry import check_collisions, interpolate  # noqa: E402
 from uavswarm.gradient import GradientConfig, gradient_plan  # noqa: E402
-from uavswarm.optimize import HybridConfig  # noqa: E402
 from uavswarm.scenarios import EpochProblem, discrete_runs, load_paper_test_inputs  # noqa: E402
 from uavswarm.solvers import exhaustive_discrete, progressing  # noqa: E402
+from uavswarm.workflows.algorithms.cmaes import Params as CMAESParams  # noqa: E402
 
 GRAD_EVALS_PER_STEP = 3  # a forward and a backward pass
 
 
-def planners(budget: int) -> dict:
+def hybrid(budget: int, rule: int, polish: bool = False):
+    """``algo=cmaes``'s default planner for the rule, its GA warm start and CMA-ES budget scaled to ``budget``."""
+    p = CMAESParams().for_rule(rule)
+    gens = max(1, round(p.ga_generations * budget / 2500)) if p.ga_generations else 0
+    return dataclasses.replace(p, budget=budget + 50, ga_generations=gens, polish=polish).planner_config(rule)
+
+
+def planners(budget: int, rule: int) -> dict:
     """Planner configurations at about ``budget`` evaluations per scene."""
     scale = budget / 2500
     gens = max(1, round(50 * scale))
-    ga_hybrid = max(1, round(25 * scale))
-    cma_budget = budget - 50 * (ga_hybrid + 1)
     steps = max(10, round(100 * scale / 1.0))
     starts = max(1, round(budget / (steps * GRAD_EVALS_PER_STEP)) - 1)
     return {
         "ga": GAConfig(generations=gens),
         "cmaes": CMAESConfig(budget=budget),
-        "hybrid": HybridConfig(stages=(GAConfig(generations=ga_hybrid),
-                                       CMAESConfig(budget=max(50, cma_budget), sigma0=0.05, restarts="none"))),
-        "hybrid+polish": HybridConfig(stages=(GAConfig(generations=ga_hybrid),
-                                              CMAESConfig(budget=max(50, cma_budget), sigma0=0.05, restarts="none")),
-                                      polish=GradientConfig(starts=0, steps=50)),
+        "hybrid": hybrid(budget, rule),
+        "hybrid+polish": hybrid(budget, rule, polish=True),
         "gradient": GradientConfig(starts=starts, steps=steps),
     }
 
@@ -139,11 +144,11 @@ def main(argv=None) -> dict:
             prob = EpochProblem(starts, jam, rule, radio)
             results = {}
             for budget in budgets:
-                for name, cfg in planners(budget).items():
+                for name, cfg in planners(budget, rule).items():
                     results[(budget, name)] = run_planner(prob, cfg)
                 hy_s = results[(budget, "hybrid")]["seconds"]
                 ga_s = results[(budget, "ga")]["seconds"]
-                gens = max(1, round(planners(budget)["ga"].generations * hy_s / ga_s))
+                gens = max(1, round(planners(budget, rule)["ga"].generations * hy_s / ga_s))
                 results[(budget, "ga_time")] = run_planner(prob, GAConfig(generations=gens))
             best = torch.stack([r["fitness"] for r in results.values()]).amax(0)
             for (budget, name), r in results.items():
@@ -177,7 +182,7 @@ def discrete_check(k: int, rules) -> dict:
         ex = exhaustive_discrete(prob)
         exact = ex.score.fitness.double()
         row = {"exhaustive_s_per_run": ex.seconds / k}
-        for name, cfg in (("ga", GAConfig()), ("hybrid", HybridConfig())):
+        for name, cfg in (("ga", GAConfig()), ("hybrid", hybrid(2500, rule))):
             sol = progressing(prob, cfg, generator=torch.Generator().manual_seed(0), discrete=True)
             ratio = sol.score.fitness.double() / exact
             row[name] = {"mean_over_exact": float(sol.score.fitness.double().mean() / exact.mean()),

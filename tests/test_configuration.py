@@ -211,3 +211,26 @@ def test_the_shipped_policies_are_those_of_the_default_configuration(rule):
                                                           for k, v in prov["params"].items()}) == p
     policy, _ = ppo.load(folder, run)
     assert policy(torch.zeros(1, 30)).shape == (1, 8)
+
+
+def test_the_cmaes_settings_follow_the_rule_and_every_field_reaches_the_planner():
+    from uavswarm.cmaes import CMAESConfig
+    from uavswarm.ga import GAConfig
+    from uavswarm.optimize import HybridConfig
+
+    run = build_run_config({"algo": {"name": "cmaes"}})
+    by_rule = {r: artifacts.planner_of(run, "cmaes", r) for r in (1, 2, 3)}
+    assert all(isinstance(c, HybridConfig) and isinstance(c.stages[0], GAConfig) for c in by_rule.values())
+    assert [c.stages[0].generations for c in by_rule.values()] == [10, 35, 10]
+    assert by_rule[1].stages[1] == CMAESConfig(budget=2550 - 550, population=20, sigma0=0.15, restarts="none",
+                                               active=True)
+    assert by_rule[2].stages[1] == CMAESConfig(budget=2550 - 1800, population=None, sigma0=0.05, restarts="none",
+                                               active=False)
+    assert all(c.budget == 2550 for c in by_rule.values())  # the GA's budget under every rule
+    # one table for every rule, and a per-rule change from the command line's keys
+    flat = build_run_config({"algo": {"name": "cmaes", "by_rule": {}}})
+    assert artifacts.planner_of(flat, "cmaes", 2) == artifacts.planner_of(flat, "cmaes", 1) == by_rule[1]
+    mine = build_run_config({"algo": {"name": "cmaes", "active": False, "by_rule": {"rule3": {"sigma0": 0.2}}}})
+    assert artifacts.planner_of(mine, "cmaes", 3).stages[1].sigma0 == 0.2
+    assert artifacts.planner_of(mine, "cmaes", 3).stages[1].active is False  # algo.active reaches CMA-ES
+    assert artifacts.planner_of(mine, "cmaes", 2).stages[0].generations == 10  # rule 2's table was replaced

@@ -34,9 +34,10 @@ def ga_config(run: RunConfig) -> GAConfig:
     return run.params.ga_config() if run.algo == "ga" else GAConfig()
 
 
-def planner_of(run: RunConfig, algo: str):
-    """The planner configuration of algorithm ``algo`` in this run (its Params' ``planner_config``)."""
-    return run.params_for(algo).planner_config()
+def planner_of(run: RunConfig, algo: str, rule: int):
+    """The planner configuration of algorithm ``algo`` in this run for a collision rule (its
+    Params' ``planner_config``)."""
+    return run.params_for(algo).planner_config(rule)
 
 
 def planner_spec(planner) -> dict | None:
@@ -101,7 +102,7 @@ def _runs(spec: ds.DatasetSpec) -> int:
 
 def training_spec(run: RunConfig, rule: int, small: bool) -> ds.DatasetSpec:
     """The spec of the discrete training set of the rule, planned by the run's teacher."""
-    return dataset_spec(run, rule, "discrete", small, planner=planner_of(run, run.teacher))
+    return dataset_spec(run, rule, "discrete", small, planner=planner_of(run, run.teacher, rule))
 
 
 def training_set(run: RunConfig, rule: int, log: Callable = print, small: bool | None = None) -> ds.GADataset:

@@ -41,7 +41,7 @@ def train(run, run_dir: str, log) -> dict:
     p = run.params
     if p.task == "scenario":
         return registry.scenario(run.scenario).function("run")(run, run_dir, log)
-    spec = artifacts.dataset_spec(run, run.rule, p.kind, planner=artifacts.planner_of(run, run.algo))
+    spec = artifacts.dataset_spec(run, run.rule, p.kind, planner=artifacts.planner_of(run, run.algo, run.rule))
     path = artifacts.dataset_path(run, spec)
     log(f"[{run.algo}] building the {p.kind} data set for rule {run.rule} ({spec.teacher} teacher) into {path}"
         + (f" (shard {p.shard} of {p.num_shards})" if p.shard is not None else ""))
@@ -52,7 +52,7 @@ def train(run, run_dir: str, log) -> dict:
 def make_plan(name: str):
     """The evaluation row of a planner: its plans for the test inputs (the continuous set it teaches)."""
     def plan(ctx) -> dict:
-        spec = artifacts.dataset_spec(ctx.run, ctx.rule, "continuous", planner=artifacts.planner_of(ctx.run, name))
+        spec = artifacts.dataset_spec(ctx.run, ctx.rule, "continuous", planner=artifacts.planner_of(ctx.run, name, ctx.rule))
         test = artifacts.find_or_make(ctx.run, spec, ctx.log, f"the {name}-planned test set")
         if test.features.shape != ctx.test.features.shape or (test.features != ctx.test.features).any():
             raise ValueError(f"the {name} test set's rows are not the GA test set's: {test.path!r}")

@@ -1,10 +1,21 @@
 """algo=cmaes: batched CMA-ES (uavswarm.cmaes), warm-started by a short GA at the same total
 budget by default, optionally polished by gradient ascent: the ``cmaes`` row of evaluate.py and
-a teacher for the data sets (``algo.task=dataset``)."""
+a teacher for the data sets (``algo.task=dataset``).
+
+The best settings depend on the collision rule (``benchmarks/planners.py``, the authors' 100
+scenes at the GA's budget): under rules 1 and 3 a short GA (10 generations) and then CMA-ES
+with a wide step and a large population (sigma0 = 0.15 of the cell, lambda = 20, active
+update); under rule 2, whose best plans cross paths mid-epoch and which CMA-ES alone does not
+find (0.3x the GA), a longer GA (35 generations) polished by a narrow CMA-ES (sigma0 = 0.05).
+``by_rule`` holds the rule-2 differences; ``algo.by_rule={}`` uses the top-level values for
+every rule, ``algo.by_rule.rule2.sigma0=0.1`` changes one of rule 2's, and
+``+algo.by_rule.rule3.sigma0=0.2`` adds one for rule 3.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+from dataclasses import dataclass, field
 
 from ..._checks import require_ints
 from ...cmaes import CMAESConfig
@@ -15,26 +26,60 @@ from .. import planners
 from ..planners import TaskFields
 
 
+RULE_KEYS = ("rule1", "rule2", "rule3")
+
+
+def _rule2_defaults() -> dict:
+    return {"rule2": {"ga_generations": 35, "sigma0": 0.05, "population": None, "active": False}}
+
+
 @dataclass(frozen=True)
 class Params(CMAESConfig, TaskFields):
     """CMA-ES's settings (``CMAESConfig``; ``budget`` is the whole run's, warm start included),
-    the GA warm start and the polish switch. The defaults are the best measured at the GA's
-    budget of 2,500 evaluations per scene (benchmarks/planners.py): 25 GA generations (1,300
-    evaluations), then CMA-ES from the GA's best with a small step (sigma0 = 0.05 of the cell)."""
+    the GA warm start, the polish switch and the per-rule differences (``by_rule``: rule ->
+    {field: value}). The defaults are the best measured at the GA's budget of 2,500 evaluations
+    per scene (benchmarks/planners.py)."""
 
     budget: int = 2550
-    sigma0: float = 0.05
+    population: int | None = 20
+    sigma0: float = 0.15
     restarts: str = "none"
+    active: bool = True
     #: generations of the paper's GA (population 50) before CMA-ES, which starts from its best; 0: none
-    ga_generations: int = 25
+    ga_generations: int = 10
     polish: bool = False
     polish_steps: int = 50
+    #: per collision rule ("rule1" .. "rule3"), the fields that differ from the values above
+    by_rule: dict = field(default_factory=_rule2_defaults)
 
     def __post_init__(self) -> None:
         CMAESConfig.__post_init__(self)
         self.check_task()
         require_ints(self, ("ga_generations",), 0)
         GradientConfig(starts=0, steps=self.polish_steps)  # validates
+        if not isinstance(self.by_rule, dict):
+            raise ValueError(f"by_rule must map collision rules to settings, got {self.by_rule!r}")
+        fixed = {}
+        names = {f.name for f in dataclasses.fields(self)} - {"by_rule", "task", "kind", "shard", "num_shards"}
+        for key, changes in self.by_rule.items():
+            if key not in RULE_KEYS:
+                raise ValueError(f"by_rule: keys are {list(RULE_KEYS)}, got {key!r}")
+            if not isinstance(changes, dict) or set(changes) - names:
+                bad = sorted(set(changes) - names) if isinstance(changes, dict) else changes
+                raise ValueError(f"by_rule.{key}: unknown setting(s) {bad}; expected some of {sorted(names)}")
+            fixed[key] = dict(changes)
+        object.__setattr__(self, "by_rule", fixed)
+        if fixed:
+            for r in (1, 2, 3):  # every rule's settings are valid
+                self.for_rule(r)
+        else:
+            self._check_budget()
+
+    def for_rule(self, rule: int) -> "Params":
+        """These settings with the rule's differences applied (and no more per-rule table)."""
+        return dataclasses.replace(self, **self.by_rule.get(f"rule{rule}", {}), by_rule={})
+
+    def _check_budget(self) -> None:
         if self.budget <= self._ga_budget():
             raise ValueError(f"budget={self.budget} leaves nothing for CMA-ES after {self.ga_generations} GA "
                              f"generations ({self._ga_budget()} evaluations)")
@@ -44,11 +89,13 @@ class Params(CMAESConfig, TaskFields):
 
     def cmaes_config(self) -> CMAESConfig:
         return CMAESConfig(budget=self.budget - self._ga_budget(), population=self.population, sigma0=self.sigma0,
-                           restarts=self.restarts, tol_sigma=self.tol_sigma, stall_generations=self.stall_generations)
+                           restarts=self.restarts, tol_sigma=self.tol_sigma, stall_generations=self.stall_generations,
+                           active=self.active)
 
-    def planner_config(self):
-        stages = ((GAConfig(generations=self.ga_generations),) if self.ga_generations else ()) + (self.cmaes_config(),)
-        polish = GradientConfig(starts=0, steps=self.polish_steps) if self.polish else None
+    def planner_config(self, rule: int):
+        p = self.for_rule(rule)
+        stages = ((GAConfig(generations=p.ga_generations),) if p.ga_generations else ()) + (p.cmaes_config(),)
+        polish = GradientConfig(starts=0, steps=p.polish_steps) if p.polish else None
         if len(stages) == 1 and polish is None:
             return stages[0]
         return HybridConfig(stages=stages, polish=polish)

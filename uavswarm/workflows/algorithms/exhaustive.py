@@ -23,7 +23,7 @@ class Params(TaskFields):
             raise ValueError("task: the exhaustive search plans one-epoch finals on the target grid: use "
                              "task=dataset (or evaluate.py's exhaustive row)")
 
-    def planner_config(self) -> ExhaustiveConfig:
+    def planner_config(self, rule: int) -> ExhaustiveConfig:
         return ExhaustiveConfig()
 
 

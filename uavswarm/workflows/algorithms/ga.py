@@ -31,7 +31,7 @@ class Params(GAConfig, TaskFields):
     def ga_config(self) -> GAConfig:
         return GAConfig(**{f.name: getattr(self, f.name) for f in dataclasses.fields(GAConfig)})
 
-    def planner_config(self):
+    def planner_config(self, rule: int):
         if not self.polish:
             return self.ga_config()
         return HybridConfig(stages=(self.ga_config(),), polish=GradientConfig(starts=0, steps=self.polish_steps))

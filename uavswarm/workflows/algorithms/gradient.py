@@ -27,7 +27,7 @@ class Params(GradientConfig, TaskFields):
             raise ValueError("task: the gradient planner plans one-epoch finals: use task=dataset "
                              "(or evaluate.py's gradient row)")
 
-    def planner_config(self) -> GradientConfig:
+    def planner_config(self, rule: int) -> GradientConfig:
         return GradientConfig(**{f.name: getattr(self, f.name) for f in dataclasses.fields(GradientConfig)})
 
 

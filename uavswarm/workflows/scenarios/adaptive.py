@@ -38,7 +38,7 @@ def run(run, run_dir: str, log) -> dict:
     starts = sample_disc(sp.swarms, generator=g, dtype=run.dtype)
     tgt = torch.tensor(sp.target, dtype=run.dtype).expand(sp.swarms, 2)
     jam = torch.tensor(sp.jammer, dtype=run.dtype).expand(sp.swarms, 2)
-    m = adaptive(starts, jam, tgt, run.rule, run.radio, run.geometry, planner_of(run, run.algo), generator=g,
+    m = adaptive(starts, jam, tgt, run.rule, run.radio, run.geometry, planner_of(run, run.algo, run.rule), generator=g,
                  max_epochs=sp.max_epochs, dtype=run.dtype, continuous_rule3=run.continuous_rule3, links=run.links)
     save_npz(os.path.join(run_dir, "adaptive.npz"), trajectory=m.trajectory.numpy(), angle_deg=m.angle_deg.numpy(),
              epochs=m.epochs.numpy())

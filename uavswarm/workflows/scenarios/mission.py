@@ -29,7 +29,7 @@ def run(run, run_dir: str, log) -> dict:
     sp = run.scenario_params
     starts, jam = test_inputs(run)
     k = min(sp.swarms, starts.shape[0])
-    m = mission(starts[:k], jam[:k], sp.goal_x, run.rule, run.radio, run.geometry, planner_of(run, run.algo),
+    m = mission(starts[:k], jam[:k], sp.goal_x, run.rule, run.radio, run.geometry, planner_of(run, run.algo, run.rule),
                 generator=generator(run), max_epochs=sp.max_epochs, dtype=run.dtype,
                 continuous_rule3=run.continuous_rule3, links=run.links)
     save_npz(os.path.join(run_dir, "mission.npz"), trajectory=m.trajectory.numpy(), fitness=m.fitness.numpy(),

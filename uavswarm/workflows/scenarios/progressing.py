@@ -26,7 +26,7 @@ def run(run, run_dir: str, log) -> dict:
     starts, jam = test_inputs(run)
     prob = EpochProblem(starts, jam, run.rule, run.radio, run.geometry, continuous_rule3=run.continuous_rule3,
                         links=run.links)
-    sol = progressing(prob, planner_of(run, run.algo), generator=generator(run), discrete=sp.discrete,
+    sol = progressing(prob, planner_of(run, run.algo, run.rule), generator=generator(run), discrete=sp.discrete,
                       per_timeslot=sp.per_timeslot, dtype=run.dtype)
     save_npz(os.path.join(run_dir, "progressing.npz"), trajectory=sol.trajectory.numpy(), jammer=jam.numpy(),
              fitness=sol.score.fitness.numpy(), feasible=sol.score.feasible.numpy())

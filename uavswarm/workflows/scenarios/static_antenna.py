@@ -26,7 +26,7 @@ def run(run, run_dir: str, log) -> dict:
     jammers = run.scenario_params.jammers
     pos = torch.tensor(list(FORMATIONS.values()), dtype=run.dtype).repeat(len(jammers), 1, 1)
     jam = torch.tensor(jammers, dtype=run.dtype).repeat_interleave(len(FORMATIONS), 0)
-    sol = static_antenna(pos, jam, run.radio, planner_of(run, run.algo), generator=generator(run), links=run.links,
+    sol = static_antenna(pos, jam, run.radio, planner_of(run, run.algo, run.rule), generator=generator(run), links=run.links,
                          dtype=run.dtype)
     base = link_metrics(pos, "jammer", jam, run.radio, run.links).fitness
     gain = (sol.fitness / base - 1) * 100

@@ -24,7 +24,7 @@ def run(run, run_dir: str, log) -> dict:
 
     sp = run.scenario_params
     jam = torch.tensor(sp.jammers, dtype=run.dtype)
-    sol = static_formation(jam, run.geometry.start_cell, run.radio, planner_of(run, run.algo), generator=generator(run),
+    sol = static_formation(jam, run.geometry.start_cell, run.radio, planner_of(run, run.algo, run.rule), generator=generator(run),
                            rule=run.rule, optimise_nulls=sp.optimise_nulls, links=run.links,
                            dtype=run.dtype)
     save_npz(os.path.join(run_dir, "static_formation.npz"), positions=sol.positions.numpy(), nulls=sol.nulls.numpy(),
