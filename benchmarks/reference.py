@@ -136,6 +136,71 @@ def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jamm
 
 
 # ----------------------------------------------------------------------------------------------
+# the plain eager torch kernel over all links (the baseline of benchmarks/kernel.py --scaling)
+
+
+def plain_all_links(positions, nulls, jammer, cfg):
+    """What a first batched torch implementation writes: batch-first ``[B, N, N]`` tensors of
+    every directed link, the formulas above in textbook form (dB -> mW with ``10 ** (x / 10)``,
+    ``log1p(SINR) / ln 2``), no routing (links=all). positions [B, N, 2], nulls [B, N] degrees,
+    jammer [B, 2]. Returns (capacity [B, N, N] with zeros on the diagonal, c_avg, c_min,
+    fitness [B]). Paper pattern (or omni) UAV antennas, as :func:`link_metrics`."""
+    import torch
+
+    def wrapped(a):  # absolute angle in [0, 180]
+        d = torch.remainder(a, 360.0)
+        return torch.minimum(d, 360.0 - d)
+
+    def uav_gain(delta):
+        if isinstance(cfg.uav_antenna, OmniPattern):
+            return torch.full_like(delta, cfg.uav_antenna.gain)
+        if cfg.uav_antenna != _PAPER_PATTERN:
+            raise NotImplementedError(f"the reference models the paper's pattern and omni, not {cfg.uav_antenna!r}")
+        return torch.where(delta <= 40.0, -30.0 + 15.0 * delta / 40.0, -15.0 + 25.0 * torch.tanh((delta - 40.0) / 50.0))
+
+    def jam_gain(delta):
+        if not hasattr(cfg.jammer_antenna, "table"):
+            return torch.zeros_like(delta)
+        xs = torch.tensor([a for a, _ in JAMMER_TABLE], dtype=delta.dtype)
+        gs = torch.tensor([g for _, g in JAMMER_TABLE], dtype=delta.dtype)
+        k = torch.clamp(torch.searchsorted(xs, delta.contiguous()), 1, len(xs) - 1)
+        x0, x1, g0, g1 = xs[k - 1], xs[k], gs[k - 1], gs[k]
+        return g0 + (g1 - g0) * (delta - x0) / (x1 - x0)
+
+    def received(power, g, d):
+        d = torch.clamp_min(d, cfg.floor_m())
+        p = power + g - (cfg.pl_d0_db + 10.0 * cfg.pl_exponent * torch.log10(d / cfg.d0_m))
+        if cfg.released_friis:
+            p = p - cfg.friis_db - 20.0 * torch.log10(cfg.wavelength_m / d)
+        return p
+
+    pos, jam = positions, jammer
+    b, n, _ = pos.shape
+    diff = pos[:, None, :, :] - pos[:, :, None, :]  # [B, i, j, 2]: i -> j
+    phi = torch.rad2deg(torch.atan2(diff[..., 1], diff[..., 0]))
+    g = uav_gain(wrapped(phi - nulls[:, :, None])) + uav_gain(wrapped(phi + 180.0 - nulls[:, None, :]))
+    s_dbm = received(cfg.uav_power_dbm, g, diff.norm(dim=-1))
+    to_uav = pos - jam[:, None, :]  # jammer -> UAV
+    psi = torch.rad2deg(torch.atan2(to_uav[..., 1], to_uav[..., 0]))
+    centroid = pos.mean(1) - jam
+    lobe = torch.rad2deg(torch.atan2(centroid[:, 1], centroid[:, 0]))
+    gj = jam_gain(wrapped(psi - lobe[:, None])) + uav_gain(wrapped(psi + 180.0 - nulls))
+    i_dbm = received(cfg.jammer_power_dbm, gj, to_uav.norm(dim=-1))  # [B, N]
+    if cfg.truncate_interference:
+        i_dbm = torch.trunc(i_dbm)
+    noise = 10.0 ** (cfg.noise_dbm / 10.0)
+    i_mw = 10.0 ** (i_dbm / 10.0)
+    at = i_mw[:, None, :] if cfg.interference_at == "receiver" else i_mw[:, :, None]
+    sinr = 10.0 ** (s_dbm / 10.0) / (at + noise)
+    cap = cfg.bandwidth_hz * torch.log1p(sinr) / math.log(2.0)  # log2(1 + sinr), exact for tiny sinr
+    off = ~torch.eye(n, dtype=torch.bool)
+    cap = torch.where(off, cap, torch.zeros_like(cap))
+    links = cap[:, off]  # [B, N (N - 1)]
+    c_avg, c_min = links.mean(-1), links.amin(-1)
+    return cap, c_avg, c_min, c_avg ** cfg.alpha * c_min ** cfg.beta
+
+
+# ----------------------------------------------------------------------------------------------
 # one epoch-mode environment step, per environment (the simple reference of benchmarks/env.py)
 
 

@@ -545,6 +545,59 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     return cap_rows, used_rows, torch.stack(interf), c_avg, c_min, fitness
 
 
+def _kernel_dense(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True):
+    """The same computation as :func:`_kernel`, tensorized over the UAVs and pairs instead of
+    unrolled in Python: link tensors ``[P, B]`` and a batched min-plus Floyd-Warshall over
+    ``[N, N, B]`` (N passes). Its graph does not grow with N, so it is the path for large
+    swarms (``_DENSE_FROM_N``); same arguments and results as :func:`_kernel`."""
+    bud = _Budget(cfg)
+    n = x.shape[0]
+    idx = _pairs(n, x.device)
+    a, b = idx.a, idx.b
+    lobes = None if bud.omni else _jammer_lobes([x.mean(0)], [y.mean(0)], list(jx.unbind(0)), list(jy.unbind(0)))
+    shadow = None if shadow_jam is None else list(shadow_jam.unbind(0))  # per jammer, [N, B]
+    ths, interf, in_db = _jammer_at(bud, x, y, th, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)),
+                                    None if lobes is None else [lo.unsqueeze(0) for lo in lobes], shadow)  # [N, B]
+    s = _pair_signal(bud, x[a], y[a], x[b], y[b], ths[a], ths[b])  # [P, B], a -> b (= b -> a)
+    sig = torch.cat([s, s]) if shadow_uav is None else torch.cat([s, s]) - shadow_uav  # directed rows a->b, then b->a
+    src, dst = idx.src, idx.dst
+    cap_rows = _capacity(bud, sig, in_db[dst] if bud.at_rx else in_db[src])  # [2P, B]
+    n_pairs = a.numel()
+    c_ab, c_ba = cap_rows[:n_pairs], cap_rows[n_pairs:]
+    if routed:
+        big = torch.finfo(x.dtype).max
+        w = torch.full((n * n, x.shape[1]), math.inf, dtype=x.dtype, device=x.device)
+        w[idx.flat] = torch.reciprocal(cap_rows)
+        w = w.view(n, n, -1)
+        dist = w.clone()
+        diag = torch.arange(n, device=x.device)
+        dist[diag, diag] = 0.0
+        needs_grad = torch.is_grad_enabled() and dist.requires_grad
+        for k in range(n):  # min-plus relaxation through node k, all pairs at once (row and column k stay)
+            via = dist[:, k:k + 1] + dist[k:k + 1]
+            dist = torch.minimum(dist, via) if needs_grad else torch.minimum(dist, via, out=dist)
+        on_path = torch.ge(dist.view(n * n, -1)[idx.flat], w.view(n * n, -1)[idx.flat]).to(x.dtype)  # [2P, B]
+        used = torch.maximum(on_path[:n_pairs], on_path[n_pairs:])  # [P, B]
+        c_avg = (used * (c_ab + c_ba)).sum(0) / (used.sum(0) * 2.0)
+        c_min = (torch.minimum(c_ab, c_ba) + (1.0 - used) * big).amin(0)
+    else:
+        used = None
+        c_avg = cap_rows.mean(0)
+        c_min = cap_rows.amin(0)
+    fitness = _fitness(c_avg, c_min, cfg)
+    if not keep_links:
+        return None, None, None, c_avg, c_min, fitness
+    used_rows = torch.ones_like(cap_rows) if used is None else torch.cat([used, used])
+    return cap_rows, used_rows, interf, c_avg, c_min, fitness
+
+
+#: swarms of this many UAVs and more take the tensorized kernel (benchmarks/kernel.py --scaling:
+#: the two are level at 16 UAVs; below, the unrolled one is up to 1.6x faster)
+_DENSE_FROM_N = 16
+#: samples per chunk of the tensorized kernel: N * N * chunk about this many values (1 MiB in float32)
+_DENSE_CHUNK_ELEMENTS = 1 << 18
+
+
 def _rows_to_matrix(rows: torch.Tensor, n: int) -> torch.Tensor:
     """[2P, B] link rows -> [N, N, B] with zeros (False) on the diagonal."""
     idx = _pairs(n, rows.device)
@@ -562,7 +615,7 @@ def _fitness(c_avg, c_min, cfg: RadioConfig):
 # ----------------------------------------------------------------------------------------------
 # optional torch.compile of the kernel
 
-_COMPILE = {"enabled": os.environ.get("UAVSWARM_COMPILE", "0") == "1", "fn": None}
+_COMPILE = {"enabled": os.environ.get("UAVSWARM_COMPILE", "0") == "1", "fn": None, "dense": None}
 
 
 def set_compile(enabled: bool = True) -> None:
@@ -578,7 +631,17 @@ def compile_enabled() -> bool:
     return _COMPILE["enabled"]
 
 
-def _compiled_kernel():
+def _kernel_for(n: int):
+    """The kernel for swarms of n UAVs: unrolled below ``_DENSE_FROM_N`` (faster there), tensorized from it."""
+    return _kernel_dense if n >= _DENSE_FROM_N else _kernel
+
+
+def _compiled_kernel(n: int = 4):
+    if n >= _DENSE_FROM_N:
+        if _COMPILE.get("dense") is None:
+            _compiled_kernel()  # the recompilation limit
+            _COMPILE["dense"] = torch.compile(_kernel_dense, dynamic=False)
+        return _COMPILE["dense"]
     if _COMPILE["fn"] is None:
         # one graph per (chunk width, keep_links, nulls given or at the jammer, config): more than
         # dynamo's default of 8 recompilations, after which it would silently fall back to eager
@@ -685,7 +748,9 @@ def link_metrics(
     b = x.shape[-1]
     routed = links == "routed"
 
-    kernel = _compiled_kernel() if _COMPILE["enabled"] else _kernel
+    kernel = _compiled_kernel(n) if _COMPILE["enabled"] else _kernel_for(n)
+    if n >= _DENSE_FROM_N:  # the tensorized kernel's [N, N, chunk] routing tensors stay in cache
+        chunk_size = min(chunk_size, max(64, _DENSE_CHUNK_ELEMENTS // (n * n)))
     parts = None
     for s in range(0, b, chunk_size):
         sl = slice(s, min(b, s + chunk_size))
