@@ -12,7 +12,10 @@ plans every scene in one batch:
   ``hybrid+polish`` adds 50 steps of gradient ascent from its best;
 - ``gradient``: multi-start projected Adam alone (8 random starts + the formation plan, 100 steps;
   a step is a forward and a backward pass, counted as 3 evaluations);
-- ``ga_time``: the GA with as many generations as fit into the hybrid's wall time.
+- ``ga_time``: the GA with as many generations as fit into the hybrid's wall time;
+- ``grid optimum``: the exhaustive search's exact optimum on the 4 x 4 target grid (65,536
+  plans; its "x GA" is against the paper-budget GA). Its plans are plans of the continuous
+  problem too, so it enters the best known solution of each scene.
 
 The budgets are 2,500 and 25,000 evaluations per scene (``--budgets``). Reported per planner:
 mean F, mean log10 F, the share of scenes better than the GA, feasibility (continuous rule-3
@@ -45,6 +48,7 @@ from uavswarm.ga import GAConfig  # noqa: E402
 from uavswarm.geometry import check_collisions, interpolate  # noqa: E402
 from uavswarm.gradient import GradientConfig, gradient_plan  # noqa: E402
 from uavswarm.scenarios import EpochProblem, discrete_runs, load_paper_test_inputs  # noqa: E402
+from uavswarm.exhaustive import plan_count  # noqa: E402
 from uavswarm.solvers import exhaustive_discrete, progressing  # noqa: E402
 from uavswarm.workflows.algorithms.cmaes import Params as CMAESParams  # noqa: E402
 
@@ -135,7 +139,7 @@ def main(argv=None) -> dict:
     n = starts.shape[0]
     machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, threads {threads}"
     print(f"uavswarm planners on {n} test scenes; machine: {machine}")
-    print(f"{'preset':<9}{'rule':>5}{'budget':>8} {'planner':<14}{'mean F':>11}{'x GA':>7}{'> GA':>7}{'feas':>6}"
+    print(f"{'preset':<9}{'rule':>5}{'budget':>8} {'planner':<14}{'mean F':>11}{'x GA':>8}{'> GA':>7}{'feas':>6}"
           f"{'s/dec':>9}{'evals/s':>11}{'gap':>6}{'<=5%':>6}")
     out = {"machine": machine, "scenes": n, "rows": [], "curves": {}}
     for preset in presets:
@@ -150,11 +154,16 @@ def main(argv=None) -> dict:
                 ga_s = results[(budget, "ga")]["seconds"]
                 gens = max(1, round(planners(budget, rule)["ga"].generations * hy_s / ga_s))
                 results[(budget, "ga_time")] = run_planner(prob, GAConfig(generations=gens))
+            ex = exhaustive_discrete(prob)  # the exact optimum on the target grid: a plan of the continuous space too
+            ok = ~check_collisions(interpolate(prob.starts.double(), ex.finals.double()), rule, continuous=True).violated
+            results[(plan_count(prob), "grid optimum")] = {"fitness": ex.score.fitness.double(), "feasible": ok,
+                                                           "seconds": ex.seconds, "evals": plan_count(prob),
+                                                           "history": None, "axis": None}
             best = torch.stack([r["fitness"] for r in results.values()]).amax(0)
             for (budget, name), r in results.items():
-                s = summarise(r, results[(budget, "ga")], best, n)
+                s = summarise(r, results.get((budget, "ga"), results[(budgets[0], "ga")]), best, n)
                 out["rows"].append({"preset": preset, "rule": rule, "budget": budget, "planner": name, **s})
-                print(f"{preset:<9}{rule:>5}{budget:>8} {name:<14}{s['fitness_mean']:>11.3e}{s['ratio_to_ga']:>7.2f}"
+                print(f"{preset:<9}{rule:>5}{budget:>8} {name:<14}{s['fitness_mean']:>11.3e}{s['ratio_to_ga']:>8.3g}"
                       f"{s['better_than_ga']:>7.2f}{s['feasible']:>6.2f}{s['seconds_per_decision']:>9.1e}"
                       f"{s['evals_per_s']:>11.3g}{s['gap_to_best_mean']:>6.2f}{s['within_5pct_of_best']:>6.2f}",
                       flush=True)

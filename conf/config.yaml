@@ -18,7 +18,7 @@ threads: auto      # torch intra-op threads: auto (the usable cores divided amon
 out_dir: results   # where evaluate.py writes its tables, samples and figures
 artifacts_dir: artifacts   # data sets, models and policies that evaluate.py finds
 dataset: full      # full: the 305,760-row GA data sets (generated when missing); small: the shipped ones
-teacher: ga        # the planner of the discrete training sets: ga (the paper's) | cmaes | exhaustive (the exact grid optimum)
+teacher: exhaustive   # the planner of the discrete training sets: exhaustive (the exact grid optimum) | ga (the paper's) | cmaes
 
 geometry:          # uavswarm.geometry.GeometryConfig (values = its defaults, tested)
   timeslots: 6
@@ -33,7 +33,7 @@ geometry:          # uavswarm.geometry.GeometryConfig (values = its defaults, te
 
 eval:              # uavswarm.config.EvalConfig (values = its defaults, tested)
   rules: [1, 2, 3]
-  algorithms: [ga, cmaes, knn, rf, xgb, ppo, random]
+  algorithms: [ga, cmaes, exhaustive, knn, rf, xgb, ppo, random]
   repair: true               # supervised learners and PPO also with the collision repair, as separate rows
   test_inputs: null          # csv of test inputs; null: the authors' (assets/paper_test_inputs.csv)
   max_inputs: null           # use only the first k test inputs (tiny runs)

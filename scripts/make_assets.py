@@ -1,7 +1,9 @@
 """Rebuild what ships in assets/ for the default configuration (`python scripts/make_assets.py`).
 
-- assets/datasets/: the small discrete GA data sets (every 28th of the 12,740 runs) and the
-  continuous GA test sets (the authors' 100 inputs), rules 1-3;
+- assets/datasets/: the small discrete GA data sets (every 28th of the 12,740 runs), the
+  continuous GA test sets (the authors' 100 inputs), and the default teacher's discrete training
+  sets, small and full (when that teacher is not the GA: the exhaustive search takes about 7
+  minutes per rule here, the GA's full sets are made at run time in 40 s), rules 1-3;
 - assets/ppo/ (with --ppo): the PPO policies `python train.py algo=ppo rule=R` trains, with their
   provenance (configuration fingerprint, command, seed) and reward history.
 
@@ -37,12 +39,19 @@ def main(argv=None) -> None:
     for rule in a.rules:
         run = RunConfig(rule=rule, artifacts_dir=a.work)
         prepare(run)
-        for spec in (() if a.no_datasets else (artifacts.dataset_spec(run, rule, "discrete", small=True),
-                                                artifacts.dataset_spec(run, rule, "continuous"))):
-            path = os.path.join(out, artifacts.dataset_name(spec))
+        specs = [artifacts.dataset_spec(run, rule, "discrete", small=True), artifacts.dataset_spec(run, rule, "continuous")]
+        if run.teacher != "ga":
+            specs += [artifacts.training_spec(run, rule, small=True), artifacts.training_spec(run, rule, small=False)]
+        for spec in ([] if a.no_datasets else specs):
+            name = artifacts.dataset_name(spec)
+            path = os.path.join(out, name)
+            made = os.path.join(a.work, "datasets", name)  # made already (e.g. by evaluate.py): the same file
             if os.path.exists(path):
                 os.remove(path)
-            ds.generate(spec, path)
+            if os.path.exists(made) and ds.load(made).spec.fingerprint() == spec.fingerprint():
+                shutil.copy2(made, path)
+            else:
+                ds.generate(spec, path)
             print(f"wrote {path}")
         if a.ppo:
             from uavswarm.workflows.algorithms import ppo

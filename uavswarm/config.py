@@ -62,7 +62,7 @@ class EvalConfig:
     """What ``python evaluate.py`` scores (the ``eval`` section of the Hydra config)."""
 
     rules: tuple = (1, 2, 3)
-    algorithms: tuple = ("ga", "cmaes", "knn", "rf", "xgb", "ppo", "random")
+    algorithms: tuple = ("ga", "cmaes", "exhaustive", "knn", "rf", "xgb", "ppo", "random")
     #: supervised learners and PPO also through the collision repair, as separate rows
     repair: bool = True
     #: csv of test inputs (header jammer_x, jammer_y, start_x1, ...); None: the authors' 100
@@ -127,8 +127,9 @@ class RunConfig:
     out_dir: str = "results"
     artifacts_dir: str = "artifacts"
     dataset: str = "full"
-    #: the planner that teaches the discrete training sets (KNN, RF, XGBoost, behaviour cloning)
-    teacher: str = "ga"
+    #: the planner that teaches the discrete training sets (KNN, RF, XGBoost, behaviour cloning):
+    #: the exhaustive search, the exact optimum on the grid (the paper's sets: "ga")
+    teacher: str = "exhaustive"
     #: run the radio kernel through torch.compile (radio.set_compile) for the whole job
     compile: bool = False
     threads: int | str = "auto"
@@ -268,7 +269,7 @@ def build_run_config(cfg: Mapping[str, Any], *, launcher_jobs: int = 1, launcher
     dataset = str(cfg.get("dataset", "full"))
     if dataset not in ("full", "small"):
         raise ConfigError(f"dataset: expected 'full' or 'small', got {dataset!r}")
-    teacher = cfg.get("teacher", "ga")
+    teacher = cfg.get("teacher", RunConfig.teacher)
     if teacher not in TEACHERS:
         raise ConfigError(f"teacher: expected one of {list(TEACHERS)} (planners of discrete finals), got {teacher!r}")
     try:

@@ -75,9 +75,12 @@ def dataset_path(run: RunConfig, spec: ds.DatasetSpec) -> str:
     return os.path.join(run.artifacts_dir, "datasets", dataset_name(spec))
 
 
-def shipped_dataset(kind: str, rule: int, small: bool = False) -> str:
-    """The path of a data set shipped in ``assets/`` for the default configuration."""
-    return os.path.join(ASSETS, "datasets", dataset_name(dataset_spec(RunConfig(), rule, kind, small)))
+def shipped_dataset(kind: str, rule: int, small: bool = False, teacher: str = "ga") -> str:
+    """The path of a data set shipped in ``assets/`` for the default configuration, planned by
+    ``teacher`` (the GA's small and continuous sets, the default teacher's discrete sets)."""
+    run = RunConfig(teacher=teacher)
+    spec = training_spec(run, rule, small) if kind == "discrete" else dataset_spec(run, rule, kind, small)
+    return os.path.join(ASSETS, "datasets", dataset_name(spec))
 
 
 def find_or_make(run: RunConfig, spec: ds.DatasetSpec, log: Callable, what: str, progress: bool = True) -> ds.GADataset:
