@@ -18,7 +18,8 @@ threads: auto      # torch intra-op threads: auto (the usable cores divided amon
 out_dir: results   # where evaluate.py writes its tables, samples and figures
 artifacts_dir: artifacts   # data sets, models and policies that evaluate.py finds
 dataset: full      # full: the 305,760-row GA data sets (generated when missing); small: the shipped ones
-teacher: exhaustive   # the planner of the discrete training sets: exhaustive (the exact grid optimum) | ga (the paper's) | cmaes
+teacher: auto      # the planner of the discrete training sets: auto (per rule: exhaustive, ga, exhaustive) |
+                   # exhaustive (the exact grid optimum) | ga (the paper's) | cmaes
 
 geometry:          # uavswarm.geometry.GeometryConfig (values = its defaults, tested)
   timeslots: 6

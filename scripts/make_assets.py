@@ -40,7 +40,7 @@ def main(argv=None) -> None:
         run = RunConfig(rule=rule, artifacts_dir=a.work)
         prepare(run)
         specs = [artifacts.dataset_spec(run, rule, "discrete", small=True), artifacts.dataset_spec(run, rule, "continuous")]
-        if run.teacher != "ga":
+        if run.teacher_for(rule) != "ga":
             specs += [artifacts.training_spec(run, rule, small=True), artifacts.training_spec(run, rule, small=False)]
         for spec in ([] if a.no_datasets else specs):
             name = artifacts.dataset_name(spec)

@@ -80,8 +80,18 @@ def test_planners_benchmark_quick_prints_a_json_line(tmp_path):
     out, figures = run_json(os.path.join(ROOT, "benchmarks", "planners.py"), "--quick", "--rules", "2",
                             "--figure", str(tmp_path / "planners.png"))
     rows = {r["planner"]: r for r in figures["rows"]}
-    assert set(rows) == {"ga", "cmaes", "hybrid", "hybrid+polish", "gradient", "ga_time"}
+    assert set(rows) == {"ga", "cmaes", "hybrid", "hybrid+polish", "gradient", "ga_time", "grid optimum"}
     assert figures["scenes"] == 20 and all(r["feasible"] == 1.0 for r in rows.values())
     assert rows["ga"]["ratio_to_ga"] == 1.0 and rows["hybrid"]["ratio_to_ga"] > 1.0
     assert all(0 < r["gap_to_best_mean"] <= 1.0 for r in rows.values())
     assert (tmp_path / "planners.png").stat().st_size > 10_000
+
+
+def test_scaling_benchmark_prints_a_json_line(tmp_path):
+    out, figures = run_json(os.path.join(ROOT, "benchmarks", "scaling.py"), "--quick", "--sizes", "4", "20",
+                            "--figure", str(tmp_path / "scaling.png"))
+    rows = {r["n"]: r for r in figures["rows"]}
+    assert set(rows) == {4, 20} and all(r["routed"] > 0 and r["plain_all"] > 0 for r in rows.values())
+    assert "unrolled" in rows[20] and "tensorized" in rows[4]  # both paths timed on both sides of the threshold
+    assert set(figures["cost_growth"]) == {"routed", "all", "plain_all"}
+    assert (tmp_path / "scaling.png").stat().st_size > 10_000

@@ -200,7 +200,8 @@ def test_the_shipped_policies_are_those_of_the_default_configuration(rule):
     run = RunConfig(rule=rule)
     p = ppo.Params()
     key = ppo.policy_key(run, rule, p, artifacts.training_spec(run, rule, small=False).fingerprint())
-    assert artifacts.training_spec(run, rule, small=False).teacher == run.teacher == "exhaustive"
+    assert artifacts.training_spec(run, rule, small=False).teacher == run.teacher_for(rule) == ("ga" if rule == 2 else
+                                                                                               "exhaustive")
     folder = os.path.join(artifacts.ASSETS, "ppo", artifacts.ppo_dir_name(rule, "standard", key))
     assert artifacts.find_ppo(dataclasses.replace(run, artifacts_dir="/nonexistent"), rule, key) == folder
     with open(os.path.join(folder, "provenance.json")) as f:

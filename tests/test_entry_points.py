@@ -76,7 +76,7 @@ def test_every_algo_and_scenario_composes_with_every_rule():
     (["geometry.timeslots=1"], "geometry: GeometryConfig.timeslots must be an int >= 2"),
     (["algo=ppo", "+algo.seed=3"], "algo.seed: the run's seed is the top-level key"),
     (["radio.distance_floor_m=-1"], "distance_floor_m must be a finite number > 0 or None"),
-    (["teacher=gradient"], "teacher: expected one of \\['ga', 'cmaes', 'exhaustive'\\]"),
+    (["teacher=gradient"], "teacher: expected one of \\['auto', 'ga', 'cmaes', 'exhaustive'\\]"),
     (["algo=exhaustive", "algo.task=scenario"], "the exhaustive search plans one-epoch finals on the target grid"),
     (["algo=cmaes", "algo.budget=500"], "budget=500 leaves nothing for CMA-ES after 10 GA generations"),
     (["algo=cmaes", "algo.budget=1500"], "budget=1500 leaves nothing for CMA-ES after 35 GA generations"),  # rule 2's

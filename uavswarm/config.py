@@ -128,8 +128,9 @@ class RunConfig:
     artifacts_dir: str = "artifacts"
     dataset: str = "full"
     #: the planner that teaches the discrete training sets (KNN, RF, XGBoost, behaviour cloning):
-    #: the exhaustive search, the exact optimum on the grid (the paper's sets: "ga")
-    teacher: str = "exhaustive"
+    #: "auto" (per rule, AUTO_TEACHER: the measured best), "exhaustive" (the exact optimum on the
+    #: grid), "ga" (the paper's), "cmaes"
+    teacher: str = "auto"
     #: run the radio kernel through torch.compile (radio.set_compile) for the whole job
     compile: bool = False
     threads: int | str = "auto"
@@ -152,6 +153,10 @@ class RunConfig:
     def world_fingerprint(self) -> str:
         return fingerprint(self.world())
 
+    def teacher_for(self, rule: int) -> str:
+        """The planner that teaches the rule's discrete training set (``teacher``, with "auto" resolved)."""
+        return AUTO_TEACHER[rule] if self.teacher == "auto" else self.teacher
+
     def params_for(self, algo: str):
         """The parameters of ``algo`` in this run: the configured ones for ``run.algo``, the
         registry's defaults (the yaml's) for the others."""
@@ -169,8 +174,12 @@ def world_dict(radio: RadioConfig, geometry: GeometryConfig, links: str, continu
 
 TOP_LEVEL_KEYS = ("algo", "scenario", "radio", "antenna", "geometry", "links", "continuous_rule3", "rule", "seed",
                   "device", "dtype", "compile", "threads", "out_dir", "artifacts_dir", "dataset", "teacher", "eval")
-#: the planners that can teach the discrete training sets (their Params have planner_config)
-TEACHERS = ("ga", "cmaes", "exhaustive")
+#: the planners that can teach the discrete training sets (their Params have planner_config), or "auto"
+TEACHERS = ("auto", "ga", "cmaes", "exhaustive")
+#: teacher=auto, per collision rule: what gave the best learners' rows (README, Results). The
+#: exact grid optimum under rules 1 and 3; under rule 2 the GA, from which PPO learns 6x better
+#: plans (the learners KNN, RF and XGBoost do 1.1-1.5x better from the exhaustive search)
+AUTO_TEACHER = {1: "exhaustive", 2: "ga", 3: "exhaustive"}
 
 
 def _radio(radio: Mapping, antenna: Mapping | None) -> RadioConfig:

@@ -591,8 +591,8 @@ def _kernel_dense(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     return cap_rows, used_rows, interf, c_avg, c_min, fitness
 
 
-#: swarms of this many UAVs and more take the tensorized kernel (benchmarks/kernel.py --scaling:
-#: the two are level at 16 UAVs; below, the unrolled one is up to 1.6x faster)
+#: swarms of this many UAVs and more take the tensorized kernel (benchmarks/scaling.py: the two
+#: are level at 8-12 UAVs; the unrolled one is 1.3-1.6x faster at 4, the tensorized 1.8x at 16)
 _DENSE_FROM_N = 16
 #: samples per chunk of the tensorized kernel: N * N * chunk about this many values (1 MiB in float32)
 _DENSE_CHUNK_ELEMENTS = 1 << 18

@@ -105,7 +105,7 @@ def _runs(spec: ds.DatasetSpec) -> int:
 
 def training_spec(run: RunConfig, rule: int, small: bool) -> ds.DatasetSpec:
     """The spec of the discrete training set of the rule, planned by the run's teacher."""
-    return dataset_spec(run, rule, "discrete", small, planner=planner_of(run, run.teacher, rule))
+    return dataset_spec(run, rule, "discrete", small, planner=planner_of(run, run.teacher_for(rule), rule))
 
 
 def training_set(run: RunConfig, rule: int, log: Callable = print, small: bool | None = None) -> ds.GADataset:
