@@ -38,7 +38,7 @@ eval:              # uavswarm.config.EvalConfig (values = its defaults, tested)
   repair: true               # supervised learners and PPO also with the collision repair, as separate rows
   test_inputs: null          # csv of test inputs; null: the authors' (assets/paper_test_inputs.csv)
   max_inputs: null           # use only the first k test inputs (tiny runs)
-  quick: false               # smoke run: learners fit on the shipped small data sets (about 2 minutes)
+  quick: false               # smoke run: learners fit on the shipped small data sets (about 40 s)
   small_ppo_iterations: 40   # PPO iterations per phase when evaluate.py trains a stand-in policy itself
   small_ppo_envs: 1024
   figures: true
