@@ -105,3 +105,18 @@ def test_large_swarm_shadowing_and_gradients():
     t = nulls[:1].clone().requires_grad_(True)
     assert torch.autograd.gradcheck(lambda q, u: torch.log(link_metrics(q, u, jam[:1], plain).fitness), (p, t),
                                     eps=1e-6, atol=1e-5, rtol=1e-4)
+
+
+@pytest.mark.slow
+def test_the_compiled_tensorized_kernel_agrees_with_eager():
+    """torch.compile of the large-swarm path (about 20 s of compilation: a slow test)."""
+    cfg = RadioConfig.preset("standard")
+    pos, nulls, jam = swarm(3000, 16, seed=2, dtype=torch.float32, spread=120.0)
+    eager = link_metrics(pos, nulls, jam, cfg)
+    radio.set_compile(True)
+    try:
+        comp = link_metrics(pos, nulls, jam, cfg)
+    finally:
+        radio.set_compile(False)
+    torch.testing.assert_close(comp.fitness, eager.fitness, rtol=1e-4, atol=0.0)
+    assert (comp.used != eager.used).flatten(1).any(1).float().mean() < 0.002

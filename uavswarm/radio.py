@@ -636,22 +636,23 @@ def _kernel_for(n: int):
     return _kernel_dense if n >= _DENSE_FROM_N else _kernel
 
 
-def _compiled_kernel(n: int = 4):
-    if n >= _DENSE_FROM_N:
-        if _COMPILE.get("dense") is None:
-            _compiled_kernel()  # the recompilation limit
-            _COMPILE["dense"] = torch.compile(_kernel_dense, dynamic=False)
-        return _COMPILE["dense"]
-    if _COMPILE["fn"] is None:
-        # one graph per (chunk width, keep_links, nulls given or at the jammer, config): more than
-        # dynamo's default of 8 recompilations, after which it would silently fall back to eager
-        import torch._dynamo
+def _raise_recompile_limit() -> None:
+    # one graph per (chunk width, keep_links, nulls given or at the jammer, config): more than
+    # dynamo's default of 8 recompilations, after which it would silently fall back to eager
+    import torch._dynamo as dynamo
 
-        for key in ("recompile_limit", "cache_size_limit"):  # the name changed across torch versions
-            if hasattr(torch._dynamo.config, key):
-                setattr(torch._dynamo.config, key, max(getattr(torch._dynamo.config, key), 64))
-        _COMPILE["fn"] = torch.compile(_kernel, dynamic=False)
-    return _COMPILE["fn"]
+    for key in ("recompile_limit", "cache_size_limit"):  # the name changed across torch versions
+        if hasattr(dynamo.config, key):
+            setattr(dynamo.config, key, max(getattr(dynamo.config, key), 64))
+
+
+def _compiled_kernel(n: int = 4):
+    """The kernel for n UAVs through torch.compile (one compiled function per path)."""
+    key = "dense" if n >= _DENSE_FROM_N else "fn"
+    if _COMPILE[key] is None:
+        _raise_recompile_limit()
+        _COMPILE[key] = torch.compile(_kernel_dense if key == "dense" else _kernel, dynamic=False)
+    return _COMPILE[key]
 
 
 def _padded_width(width: int, chunk: int) -> int:
