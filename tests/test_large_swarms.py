@@ -120,3 +120,27 @@ def test_the_compiled_tensorized_kernel_agrees_with_eager():
         radio.set_compile(False)
     torch.testing.assert_close(comp.fitness, eager.fitness, rtol=1e-4, atol=0.0)
     assert (comp.used != eager.used).flatten(1).any(1).float().mean() < 0.002
+
+
+@pytest.mark.parametrize("rule", [1, 2, 3])
+def test_the_planners_take_eight_uavs(rule):
+    """The GA and CMA-ES genes follow N: 8 UAVs on distinct start-grid points (20 m apart), both
+    planners feasible and never below the formation-keeping plan they start from."""
+    from uavswarm.cmaes import CMAESConfig
+    from uavswarm.ga import GAConfig
+    from uavswarm.geometry import GeometryConfig, keep_formation
+    from uavswarm.optimize import HybridConfig
+    from uavswarm.scenarios import EpochProblem, score_finals
+    from uavswarm.solvers import progressing
+
+    g = torch.Generator().manual_seed(rule)
+    geo = GeometryConfig()
+    grid = geo.start_cell.grid(4)
+    starts = torch.stack([grid[torch.randperm(16, generator=g)[:8]] for _ in range(3)])
+    prob = EpochProblem(starts, torch.tensor([[30.0, 500.0], [60.0, 500.0], [500.0, 30.0]]), rule)
+    kept = score_finals(prob, keep_formation(starts, prob.target_cell, geo.corridor_shift_m)).fitness
+    for cfg in (GAConfig(population=30, generations=8),
+                HybridConfig(stages=(GAConfig(population=30, generations=3), CMAESConfig(budget=400, restarts="none")))):
+        sol = progressing(prob, cfg, generator=g)
+        assert sol.finals.shape == (3, 8, 2) and bool(sol.score.feasible.all())
+        assert bool((sol.score.fitness >= kept * (1 - 1e-5)).all())
