@@ -48,7 +48,7 @@ def main(argv=None) -> None:
             made = os.path.join(a.work, "datasets", name)  # made already (e.g. by evaluate.py): the same file
             if os.path.exists(path):
                 os.remove(path)
-            if os.path.exists(made) and ds.load(made).spec.fingerprint() == spec.fingerprint():
+            if os.path.exists(made) and ds._file_fingerprint(made) == spec.fingerprint():
                 shutil.copy2(made, path)
             else:
                 ds.generate(spec, path)

@@ -21,7 +21,7 @@ Those tables are computed with the kernel's own link-budget functions (``radio._
 ``radio._pair_signal``, ``radio._capacity``, ``radio._count_links``: one set of formulas), and each
 plan then costs only gathers, 2P capacities and the routed-link count. The winner is re-scored by
 the kernel (:func:`uavswarm.scenarios.score_trajectories`), so the returned score is the kernel's.
-Tested against scoring every plan with the kernel (``tests/test_ga.py``).
+Tested against scoring every plan with the kernel (``tests/test_exhaustive.py``).
 
 The search grows as K^N: it refuses by name beyond ``MAX_PLANS`` plans (e.g. 8 UAVs on a 4 x 4 grid).
 """
@@ -41,7 +41,7 @@ from .scenarios import EpochProblem, _start_metrics
 
 __all__ = ["ExhaustiveConfig", "exhaustive_discrete", "MAX_PLANS", "plan_count"]
 
-#: the largest search this module accepts (16^5 plans: about a minute per scene here)
+#: the largest search this module accepts (16^5 plans: about half a second per scene here)
 MAX_PLANS = 16**5
 
 

@@ -60,7 +60,8 @@ class Params(CMAESConfig, TaskFields):
         if not isinstance(self.by_rule, dict):
             raise ValueError(f"by_rule must map collision rules to settings, got {self.by_rule!r}")
         fixed = {}
-        names = {f.name for f in dataclasses.fields(self)} - {"by_rule", "task", "kind", "shard", "num_shards"}
+        names = ({f.name for f in dataclasses.fields(self)} - {f.name for f in dataclasses.fields(TaskFields)}
+                 - {"by_rule"})
         for key, changes in self.by_rule.items():
             if key not in RULE_KEYS:
                 raise ValueError(f"by_rule: keys are {list(RULE_KEYS)}, got {key!r}")
