@@ -85,8 +85,38 @@ from uavswarm.antenna import NullSteeringPattern, OmniPattern  # noqa: E402  (ty
 _PAPER_PATTERN = NullSteeringPattern()
 
 
+def _jammer_list(jammer):
+    """(x, y) -> [(x, y)]; a list of (x, y) pairs stays as it is."""
+    return [tuple(jammer)] if not hasattr(jammer[0], "__len__") else [tuple(j) for j in jammer]
+
+
+def _jammer_terms(positions, jammers, cfg, directional_jammer):
+    """Per UAV j and jammer k: the bearing UAV -> jammer and the received power before the UAV's antenna."""
+    n = len(positions)
+    cx = sum(p[0] for p in positions) / n
+    cy = sum(p[1] for p in positions) / n
+    out = []
+    for pj in positions:
+        row = []
+        for jam in jammers:
+            lobe = bearing(jam, (cx, cy))
+            g_j = jammer_gain_db(angle_between(bearing(jam, pj), lobe)) if directional_jammer else 0.0
+            row.append((bearing(pj, jam), received_dbm(cfg.jammer_power_dbm, g_j, 0.0, math.dist(jam, pj), cfg)))
+        out.append(row)
+    return out
+
+
+def strongest_nulls(positions, jammer, cfg, directional_jammer=None) -> list:
+    """Each UAV's null at the jammer it receives most strongly before its own antenna (degrees)."""
+    if directional_jammer is None:
+        directional_jammer = hasattr(cfg.jammer_antenna, "table")
+    terms = _jammer_terms(positions, _jammer_list(jammer), cfg, directional_jammer)
+    return [max(row, key=lambda t: t[1])[0] for row in terms]
+
+
 def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jammer=None):
-    """One swarm: positions [(x, y)] * N, nulls [deg] * N, jammer (x, y).
+    """One swarm: positions [(x, y)] * N, nulls [deg] * N, jammer (x, y) or several [(x, y)] * J
+    (their powers summed in mW; each jammer's main lobe at the swarm's centroid).
 
     Returns (capacity N x N list, used N x N list of bool, c_avg, c_min, fitness).
     ``directional_jammer``: defaults to "the config's jammer is not isotropic" (the two presets).
@@ -94,14 +124,11 @@ def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jamm
     n = len(positions)
     if directional_jammer is None:
         directional_jammer = hasattr(cfg.jammer_antenna, "table")  # the table pattern; omni otherwise
-    cx = sum(p[0] for p in positions) / n
-    cy = sum(p[1] for p in positions) / n
-    lobe = bearing(jammer, (cx, cy))
+    terms = _jammer_terms(positions, _jammer_list(jammer), cfg, directional_jammer)
     interf = []
     for j in range(n):
-        g_j = jammer_gain_db(angle_between(bearing(jammer, positions[j]), lobe)) if directional_jammer else 0.0
-        g_u = uav_gain_db(angle_between(bearing(positions[j], jammer), nulls[j]), cfg)
-        i_dbm = received_dbm(cfg.jammer_power_dbm, g_j, g_u, math.dist(jammer, positions[j]), cfg)
+        mw = sum(10.0 ** ((p + uav_gain_db(angle_between(b, nulls[j]), cfg)) / 10.0) for b, p in terms[j])
+        i_dbm = 10.0 * math.log10(mw)
         if cfg.truncate_interference:
             i_dbm = float(math.trunc(i_dbm))
         interf.append(i_dbm)

@@ -139,6 +139,10 @@ def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = Exhaustiv
 
     if not isinstance(cfg, ExhaustiveConfig):
         raise TypeError(f"cfg must be an ExhaustiveConfig, got {type(cfg).__name__}")
+    if not problem.paper_jammer:
+        raise ValueError(f"the exhaustive search's tables assume one static jammer; this problem has "
+                         f"{problem.n_jammers} jammer(s) with motion {getattr(problem.jammer_motion, 'name', 'static')!r}: "
+                         "use algo=ga or algo=cmaes")
     total = plan_count(problem)
     if total > MAX_PLANS:
         raise ValueError(f"the exhaustive search over {problem.geometry.grid_n}^2 grid cells for {problem.n_uavs} UAVs "

@@ -203,6 +203,27 @@ class GeometryConfig:
     def fingerprint(self) -> str:
         return fingerprint(self.to_dict())
 
+    def for_swarm(self, n_uavs: int, reference_uavs: int = 4) -> "GeometryConfig":
+        """The geometry scaled for a swarm of ``n_uavs``: the cells, the corridor shift and the
+        jammers' x range stretched by sqrt(n_uavs / reference_uavs) about the start cell's lower
+        left corner, so the area per UAV stays that of the paper's 4 UAVs in 60 x 60 m (8 UAVs:
+        85 x 85 m cells). Swarms of ``reference_uavs`` or fewer keep this geometry; the grid
+        resolution, the jammers' y, the timeslots and the speed limit are kept."""
+        if isinstance(n_uavs, bool) or not isinstance(n_uavs, int) or n_uavs < 2:
+            raise ValueError(f"n_uavs must be an int >= 2, got {n_uavs!r}")
+        k = max(1.0, math.sqrt(n_uavs / reference_uavs))
+        if k == 1.0:
+            return self
+        ox, oy = self.start_cell.x_min, self.start_cell.y_min
+
+        def scaled(c: Cell) -> Cell:
+            return Cell(ox + k * (c.x_min - ox), ox + k * (c.x_max - ox), oy + k * (c.y_min - oy), oy + k * (c.y_max - oy))
+
+        lo, hi = self.jammer_x_range_m
+        return dataclasses.replace(self, start_cell=scaled(self.start_cell), target_cell=scaled(self.target_cell),
+                                   corridor_shift_m=k * self.corridor_shift_m,
+                                   jammer_x_range_m=(ox + k * (lo - ox), ox + k * (hi - ox)))
+
     @property
     def max_step_m(self) -> float:
         """Largest distance a UAV may cover in one timeslot (20 m/s x 2.23 s = 44.6 m)."""

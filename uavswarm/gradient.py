@@ -89,8 +89,8 @@ def plan_objective(problem: EpochProblem, finals: torch.Tensor, penalty: float) 
     s = problem.n_scenarios
     starts = problem.starts.to(finals.dtype).unsqueeze(1)
     traj = interpolate(starts, finals, problem.geometry.timeslots)  # [S, K, T, N, 2]
-    jam = problem.jammer.to(finals.dtype).view(s, 1, 1, 2)
-    m = link_metrics(traj, "jammer", jam, problem.radio, problem.links, validate=False, keep_links=False)
+    m = link_metrics(traj, "strongest", problem.jammers_at(traj), problem.radio, problem.links, multi_jammer=True,
+                     validate=False, keep_links=False)
     fit = m.fitness.mean(-1)
     return torch.log10(fit.clamp_min(1e-30)) - penalty * _shortfall(problem, starts, finals)
 

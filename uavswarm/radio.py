@@ -42,11 +42,17 @@ __all__ = [
     "nulls_toward",
     "draw_shadowing",
     "LINK_MODES",
+    "NULL_POLICIES",
+    "nulls_at_strongest",
     "set_compile",
     "compile_enabled",
 ]
 
 LINK_MODES = ("routed", "all")
+#: computed nulls: ``"jammer"`` (the one jammer) or ``"strongest"`` (per UAV, the jammer it receives
+#: most strongly before its own antenna: path loss, jammer antenna gain, shadowing; the same as
+#: ``"jammer"`` with one jammer)
+NULL_POLICIES = ("jammer", "strongest")
 _LN2 = math.log(2.0)
 _RAD2DEG = 180.0 / math.pi
 
@@ -440,21 +446,25 @@ def _jammer_lobes(xs, ys, jxs, jys) -> list:
 
 def _jammer_at(bud: _Budget, x, y, null, jxs, jys, lobes, shadow=None):
     """What one UAV at (x, y) receives from the jammers: (its null, the interference in dBm, the
-    interference plus noise in dB). ``null`` None points the null at the first jammer; ``lobes``
-    (one per jammer, ignored for an omni jammer) as :func:`_jammer_lobes` gives them; ``shadow``
-    [J, ...] or None. Elementwise: every argument broadcasts."""
-    rx = []
+    interference plus noise in dB). ``null`` None points the null at the strongest jammer (the
+    largest received power before the UAV's own antenna: path loss, the jammer's antenna gain and
+    shadowing; with one jammer, the jammer); ``lobes`` (one per jammer, ignored for an omni
+    jammer) as :func:`_jammer_lobes` gives them; ``shadow`` [J, ...] or None. Elementwise: every
+    argument broadcasts."""
+    psis, p0s = [], []
     for k, (jx, jy) in enumerate(zip(jxs, jys)):
         ex, ey = x - jx, y - jy  # jammer -> UAV
-        psi = torch.atan2(ey, ex) * _RAD2DEG
-        if null is None and k == 0:
-            null = psi + 180.0  # the reverse bearing: UAV -> jammer
-        g = bud.uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, null))
-        g = g + (bud.jam_pat.gain if bud.omni else bud.jam_pat.gain_db(wrapped_angle_deg(psi, lobes[k])))
+        psis.append(torch.atan2(ey, ex) * _RAD2DEG)
+        g = bud.jam_pat.gain if bud.omni else bud.jam_pat.gain_db(wrapped_angle_deg(psis[k], lobes[k]))
         p = torch.log10(torch.clamp_min(ex * ex + ey * ey, bud.d0_sq)) * bud.slope + bud.jconst + g
-        if shadow is not None:
-            p = p - shadow[k]
-        rx.append(p)
+        p0s.append(p if shadow is None else p - shadow[k])
+    if null is None:  # the reverse bearing (UAV -> jammer) of the strongest jammer
+        null, best = psis[0], p0s[0]
+        for psi, p in zip(psis[1:], p0s[1:]):
+            stronger = p > best
+            null, best = torch.where(stronger, psi, null), torch.maximum(best, p)
+        null = null + 180.0
+    rx = [p + bud.uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, null)) for psi, p in zip(psis, p0s)]
     i_dbm = rx[0] if len(rx) == 1 else torch.log10(sum(torch.exp(p * _DB_TO_LN) for p in rx)) * 10.0  # mW sum
     if bud.truncate:
         i_dbm = torch.trunc(i_dbm)
@@ -505,7 +515,7 @@ def _count_links(cap: dict, n: int, routed: bool, dtype):
 
 
 def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True):
-    """x, y, th: [N, B] (th None: nulls at the single jammer); jx, jy: [J, B]; shadow_uav
+    """x, y, th: [N, B] (th None: every null at the UAV's strongest jammer); jx, jy: [J, B]; shadow_uav
     [2P, B] / shadow_jam [J, N, B] or None.
 
     Returns capacity rows [2P, B], used rows [2P, B] (0/1 floats), interference_dbm [N, B], and
@@ -517,7 +527,7 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     n_pairs = len(pairs)
     xs, ys, jxs, jys = x.unbind(0), y.unbind(0), jx.unbind(0), jy.unbind(0)
     lobes = None if bud.omni else _jammer_lobes(xs, ys, jxs, jys)
-    # ---- jammer k -> UAV j: bearing, path loss, both antenna gains; the nulls at the jammer when th is None
+    # ---- jammer k -> UAV j: bearing, path loss, both antenna gains; the nulls at the strongest jammer when th is None
     ths, interf, in_db = [], [], []
     for j in range(n):
         null, i_dbm, noise_j = _jammer_at(bud, xs[j], ys[j], None if th is None else th[j], jxs, jys, lobes,
@@ -701,8 +711,10 @@ def link_metrics(
     """Score swarms: capacities of every directed link, the counted links, C_avg, C_min, fitness.
 
     positions [..., N, 2] m; nulls_deg [..., N] degrees, or ``"jammer"`` (every null points at the
-    single jammer; computed inside the kernel from the bearings it needs anyway); jammer [..., 2] m, or [..., J, 2] with
-    ``multi_jammer=True`` (interference of the J jammers summed in mW). Leading dims broadcast.
+    single jammer) or ``"strongest"`` (each UAV's null at the jammer it receives most strongly
+    before its own antenna; the same as "jammer" with one jammer): computed inside the kernel from
+    the bearings it needs anyway. jammer [..., 2] m, or [..., J, 2] with ``multi_jammer=True``
+    (interference of the J jammers summed in mW; each jammer's main lobe at the swarm's centroid). Leading dims broadcast.
     ``links``: ``"routed"`` (edges on the all-pairs shortest paths of weight 1/C, and their
     reverses) or ``"all"``. Float32 unless an input is float64 or ``dtype`` says otherwise; the
     device is the inputs'. With ``cfg.shadowing_sigma_db > 0`` pass ``generator`` (draws made by
@@ -718,10 +730,11 @@ def link_metrics(
     if not (isinstance(chunk_size, int) and chunk_size > 0):
         raise ValueError(f"chunk_size must be a positive int, got {chunk_size!r}")
     if isinstance(nulls_deg, str):
-        if nulls_deg != "jammer":
-            raise ValueError(f"nulls_deg must be a tensor of degrees or 'jammer', got {nulls_deg!r}")
-        if multi_jammer:
-            raise ValueError("nulls_deg='jammer' is ambiguous with several jammers: pass the null angles explicitly")
+        if nulls_deg not in NULL_POLICIES:
+            raise ValueError(f"nulls_deg must be a tensor of degrees or one of {list(NULL_POLICIES)}, got {nulls_deg!r}")
+        if multi_jammer and nulls_deg == "jammer":
+            raise ValueError("nulls_deg='jammer' is ambiguous with several jammers: pass 'strongest' (each UAV's "
+                             "strongest jammer) or the null angles")
         nulls_deg = None
     pos, nul, jam, batch, dtype, device = _prepare(positions, nulls_deg, jammer, multi_jammer, dtype, validate)
     n, n_jam = pos.shape[-2], jam.shape[-2]
@@ -788,6 +801,28 @@ def nulls_toward(positions, target) -> torch.Tensor:
         raise ValueError(f"target must have shape [..., 2], got {tuple(target.shape)}")
     d = target.unsqueeze(-2) - positions
     return torch.atan2(d[..., 1], d[..., 0]) * _RAD2DEG
+
+
+def nulls_at_strongest(positions, jammer, cfg: RadioConfig | None = None, *, shadowing_jam=None) -> torch.Tensor:
+    """Null direction (degrees, in [-180, 180)) of each UAV pointing at its strongest jammer:
+    positions [..., N, 2], jammer [..., J, 2] (leading dims broadcast), ``shadowing_jam`` [..., J, N]
+    dB or None. The strongest is the largest received power before the UAV's own antenna (path
+    loss, the jammer's antenna gain with its main lobe at the swarm's centroid, shadowing), the
+    choice the kernel makes with ``nulls_deg="strongest"``; with one jammer, the bearing to it."""
+    cfg = RadioConfig.preset("standard") if cfg is None else cfg
+    pos = torch.as_tensor(positions)
+    jam = torch.as_tensor(jammer, dtype=pos.dtype, device=pos.device)
+    if pos.dim() < 2 or pos.shape[-1] != 2:
+        raise ValueError(f"positions must have shape [..., N, 2], got {tuple(pos.shape)}")
+    if jam.dim() < 2 or jam.shape[-1] != 2:
+        raise ValueError(f"jammer must have shape [..., J, 2], got {tuple(jam.shape)}")
+    bud = _Budget(cfg)
+    x, y = pos[..., 0], pos[..., 1]  # [..., N]
+    jxs, jys = list(jam[..., 0:1].unbind(-2)), list(jam[..., 1:2].unbind(-2))  # per jammer [..., 1]
+    lobes = None if bud.omni else _jammer_lobes([x.mean(-1, keepdim=True)], [y.mean(-1, keepdim=True)], jxs, jys)
+    shadow = None if shadowing_jam is None else list(torch.as_tensor(shadowing_jam, dtype=pos.dtype).unbind(-2))
+    null, _, _ = _jammer_at(bud, x, y, None, jxs, jys, lobes, shadow)
+    return torch.remainder(null + 180.0, 360.0) - 180.0
 
 
 def epoch_fitness(

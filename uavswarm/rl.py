@@ -309,6 +309,9 @@ def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = Non
                               random_jammer=False, radio=problem.radio, geometry=problem.geometry,
                               links=problem.links, continuous_rule3=problem.continuous_rule3)
     core = SwarmEnvCore(cfg)
+    if not problem.paper_jammer:
+        raise ValueError(f"the policy's environment has one static jammer; the problems have {problem.n_jammers} "
+                         f"jammer(s) ({getattr(problem.jammer_motion, 'name', 'static')})")
     starts, jam = problem.starts.float(), problem.jammer.float()
     t0 = time.perf_counter()
     nulls = nulls_toward(starts, jam)

@@ -14,6 +14,7 @@ the four fixed formations of the static-antenna scenario.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -21,13 +22,15 @@ from dataclasses import dataclass, field
 import torch
 
 from .geometry import Cell, GeometryConfig, check_collisions, check_rule, interpolate
-from .radio import RadioConfig, check_coordinates, link_metrics
+from .jammers import Motion, Static
+from .radio import RadioConfig, check_coordinates, link_metrics, nulls_at_strongest
 
 __all__ = [
     "EpochProblem",
     "Score",
     "score_finals",
     "score_trajectories",
+    "computed_nulls",
     "discrete_start_sets",
     "discrete_jammers",
     "discrete_runs",
@@ -59,7 +62,16 @@ class Score:
 
 @dataclass
 class EpochProblem:
-    """S one-epoch problems: starts [S, N, 2], jammer [S, 2] (metres), the rule and the models."""
+    """S one-epoch problems: starts [S, N, 2] and the jammers, the rule and the models.
+
+    ``jammer`` is where the jammers are at t = 0: [S, 2] (one jammer, the paper) or [S, J, 2].
+    ``jammer_motion`` (a :mod:`uavswarm.jammers` model; None: they stay) moves them over the
+    epoch; ``jammer_path`` [S, T, J, 2] holds the positions at every timeslot of a motion drawn
+    at random (``motion.path(..., generator=g)``), and is computed here for the deterministic
+    models; a ``reactive`` motion's path follows each candidate plan and is computed when scored.
+    Every UAV's null points at its strongest jammer at every timeslot (``radio.nulls_at_strongest``;
+    with one jammer, at the jammer).
+    """
 
     starts: torch.Tensor
     jammer: torch.Tensor
@@ -69,18 +81,37 @@ class EpochProblem:
     target_cell: Cell | None = None  # defaults to geometry.target_cell
     continuous_rule3: bool = True
     links: str = "routed"
+    jammer_motion: Motion | None = None
+    jammer_path: torch.Tensor | None = None
 
     def __post_init__(self) -> None:
         self.rule = check_rule(self.rule)
         if self.starts.dim() != 3 or self.starts.shape[-1] != 2:
             raise ValueError(f"starts must have shape [S, N, 2], got {tuple(self.starts.shape)}")
-        if self.jammer.shape != (self.starts.shape[0], 2):
-            raise ValueError(f"jammer must have shape [S, 2] = {(self.starts.shape[0], 2)}, got {tuple(self.jammer.shape)}")
+        s, t = self.starts.shape[0], self.geometry.timeslots
+        if self.jammer.shape[:1] != (s,) or self.jammer.shape[-1:] != (2,) or self.jammer.dim() not in (2, 3) \
+                or self.jammer.dim() == 3 and self.jammer.shape[1] < 1:
+            raise ValueError(f"jammer must have shape [S, 2] or [S, J, 2] with S = {s}, got {tuple(self.jammer.shape)}")
         check_coordinates(self.starts, "starts")
         if not bool(torch.isfinite(self.jammer).all()):
             raise ValueError("jammer contains NaN or infinite values")
         if self.target_cell is None:
             self.target_cell = self.geometry.target_cell
+        motion = self.jammer_motion
+        if motion is not None and not isinstance(motion, Motion):
+            raise TypeError(f"jammer_motion must be a uavswarm.jammers motion model or None, got {type(motion).__name__}")
+        if self.jammer_path is None and motion is not None and not motion.reactive and not isinstance(motion, Static):
+            self.jammer_path = motion.path(self.jammers(), t, self.geometry.timeslot_s)  # random ones raise here
+        if self.jammer_path is not None:
+            if motion is not None and motion.reactive:
+                raise ValueError("a reactive jammer's path follows the plan: pass jammer_path=None")
+            want = (s, t, self.n_jammers, 2)
+            if tuple(self.jammer_path.shape) != want:
+                raise ValueError(f"jammer_path must have shape [S, T, J, 2] = {want}, got {tuple(self.jammer_path.shape)}")
+            if not bool(torch.isfinite(self.jammer_path).all()):
+                raise ValueError("jammer_path contains NaN or infinite values")
+            if not torch.allclose(self.jammer_path[:, 0], self.jammers().to(self.jammer_path.dtype), atol=1e-4):
+                raise ValueError("jammer_path[:, 0] must be the jammers' start positions (jammer)")
 
     @property
     def n_scenarios(self) -> int:
@@ -90,30 +121,59 @@ class EpochProblem:
     def n_uavs(self) -> int:
         return self.starts.shape[1]
 
+    @property
+    def n_jammers(self) -> int:
+        return 1 if self.jammer.dim() == 2 else self.jammer.shape[1]
+
+    @property
+    def paper_jammer(self) -> bool:
+        """One static jammer, as in the paper (what the exhaustive search and the learners assume)."""
+        return self.jammer.dim() == 2 and self.jammer_path is None and (
+            self.jammer_motion is None or isinstance(self.jammer_motion, Static))
+
+    def jammers(self) -> torch.Tensor:
+        """The jammers' start positions [S, J, 2]."""
+        return self.jammer.unsqueeze(1) if self.jammer.dim() == 2 else self.jammer
+
+    def jammers_at(self, traj: torch.Tensor) -> torch.Tensor:
+        """Where the jammers are while the candidate trajectories [S, P, T, N, 2] are flown:
+        [S, P, T, J, 2] for a reactive motion, [S, 1, T | 1, J, 2] otherwise (broadcasting)."""
+        s = self.n_scenarios
+        jam = self.jammers().to(traj.device, traj.dtype)
+        if self.jammer_motion is not None and self.jammer_motion.reactive:
+            return self.jammer_motion.path(jam, traj.shape[2], self.geometry.timeslot_s, swarm=traj)
+        if self.jammer_path is not None:
+            return self.jammer_path.to(traj.device, traj.dtype)[:, None, :traj.shape[2]]
+        return jam.view(s, 1, 1, -1, 2)
+
     def subset(self, index) -> "EpochProblem":
-        return EpochProblem(self.starts[index], self.jammer[index], self.rule, self.radio, self.geometry,
-                            self.target_cell, self.continuous_rule3, self.links)
+        return dataclasses.replace(self, starts=self.starts[index], jammer=self.jammer[index],
+                                   jammer_path=None if self.jammer_path is None else self.jammer_path[index])
 
 
 def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tensor | None = None,
                        skip_first=None, linear: bool = False) -> Score:
     """Score full trajectories [S, P, T, N, 2] under the problem's rule.
 
-    ``nulls`` [S, P, T, N] degrees; None points every null at the jammer. ``skip_first``: the
-    metrics (fitness, c_avg, c_min) of timeslot 0, [S] each, when every candidate shares the
-    start positions and nulls at the jammer; timeslot 0 is then not recomputed P times.
+    ``nulls`` [S, P, T, N] degrees; None points every null at the UAV's strongest jammer (with
+    one jammer, at the jammer). ``skip_first``: the metrics (fitness, c_avg, c_min) of timeslot
+    0, [S] each, when every candidate shares the start positions and the computed nulls (the
+    jammers are at their start positions at t = 0 whatever the plan); timeslot 0 is then not
+    recomputed P times.
     ``linear``: the trajectories are linear blends from start to final (every UAV moves at a
     constant velocity over the epoch), so the relative motion of every pair is linear too and
     its continuous closest approach over the epoch is that of the single segment start -> final.
     """
     s, p, t = traj.shape[:3]
     check_coordinates(traj, "trajectories")
-    jam = problem.jammer.to(traj.device, traj.dtype).view(s, 1, 1, 2)
+    jam = problem.jammers_at(traj)  # [S, P | 1, T | 1, J, 2]
     if skip_first is not None and nulls is not None:
-        raise ValueError("skip_first assumes the nulls point at the jammer; pass one or the other")
+        raise ValueError("skip_first assumes the computed nulls (at the strongest jammer); pass one or the other")
     body = traj[:, :, 1:] if skip_first is not None else traj
-    m = link_metrics(body, "jammer" if nulls is None else nulls, jam, problem.radio, problem.links, validate=False,
-                     keep_links=False)
+    if skip_first is not None and jam.shape[2] > 1:
+        jam = jam[:, :, 1:]
+    m = link_metrics(body, "strongest" if nulls is None else nulls, jam, problem.radio, problem.links,
+                     multi_jammer=True, validate=False, keep_links=False)
     if skip_first is not None:
         f0, a0, c0 = (x.view(s, 1) for x in skip_first)
         fit, ca, cm = ((x0 + x.sum(-1)) / t for x0, x in ((f0, m.fitness), (a0, m.c_avg), (c0, m.c_min)))
@@ -125,10 +185,17 @@ def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torc
     return Score(fit, ca, cm, ~rep.violated, rep.shortfall())
 
 
+def computed_nulls(problem: EpochProblem, traj: torch.Tensor) -> torch.Tensor:
+    """The nulls the scorer uses for trajectories [S, T, N, 2]: each UAV's strongest jammer, [S, T, N] degrees."""
+    jam = problem.jammers_at(traj.unsqueeze(1)).squeeze(1)  # [S, T | 1, J, 2]
+    return nulls_at_strongest(traj, jam, problem.radio)
+
+
 def _start_metrics(problem: EpochProblem, dtype, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     starts = problem.starts.to(device, dtype)
-    jam = problem.jammer.to(device, dtype)
-    m = link_metrics(starts, "jammer", jam, problem.radio, problem.links, validate=False)
+    jam = problem.jammers().to(device, dtype)  # at t = 0 every motion model is at its start
+    m = link_metrics(starts, "strongest", jam, problem.radio, problem.links, multi_jammer=True, validate=False,
+                     keep_links=False)
     return m.fitness, m.c_avg, m.c_min
 
 

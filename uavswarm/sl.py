@@ -191,6 +191,10 @@ class SwarmRegressor:
         """Finals [S, N, 2] for the problems' starts and jammers: predicted, clipped to the
         target cell and, with ``repair=True``, moved apart to satisfy the problems' rule (under
         their geometry and rule-3 check). Returns (finals, seconds per decision)."""
+        if not problem.paper_jammer or problem.n_uavs != self.n_uavs:
+            raise ValueError(f"this model was fitted on {self.n_uavs} UAVs and one static jammer; the problems have "
+                             f"{problem.n_uavs} UAVs and {problem.n_jammers} jammer(s) "
+                             f"({getattr(problem.jammer_motion, 'name', 'static')})")
         starts, jammer = problem.starts, problem.jammer
         feats = torch.cat([jammer, starts.reshape(starts.shape[0], -1)], dim=-1)
         t0 = time.perf_counter()

@@ -28,7 +28,7 @@ from .exhaustive import ExhaustiveConfig, exhaustive_discrete  # noqa: F401 - pa
 from .geometry import (AdaptiveFrame, Cell, GeometryConfig, check_collisions, check_rule, interpolate, keep_formation,
                        limit_steps)
 from .radio import RadioConfig, link_metrics, nulls_toward
-from .scenarios import EpochProblem, Score, score_finals, score_trajectories
+from .scenarios import EpochProblem, Score, computed_nulls, score_finals, score_trajectories
 
 __all__ = [
     "EpochSolution",
@@ -68,7 +68,7 @@ def _solution(problem: EpochProblem, traj, algorithm, t0, nulls=None, ga=None) -
     sc = score_trajectories(problem, traj.unsqueeze(1), nulls=None if nulls is None else nulls.unsqueeze(1))
     sc = Score(*(x.squeeze(1) for x in (sc.fitness, sc.c_avg, sc.c_min, sc.feasible, sc.violation)))
     if nulls is None:
-        nulls = nulls_toward(traj, problem.jammer.to(traj.dtype).view(s, 1, 2))
+        nulls = computed_nulls(problem, traj)
     return EpochSolution(traj[:, -1], traj, nulls, sc, algorithm, time.perf_counter() - t0, ga)
 
 
