@@ -15,7 +15,7 @@ from benchmarks import reference
 from uavswarm import RadioConfig, registry
 from uavswarm._io import ArtifactError
 from uavswarm.antenna import OmniPattern, pattern_from_name
-from uavswarm.config import EvalConfig, RunConfig, build_run_config
+from uavswarm.config import EvalConfig, RunConfig, build_run_config, make_dataclass_from
 from uavswarm.env import EnvConfig, SwarmEnvCore
 from uavswarm.geometry import GeometryConfig
 from uavswarm.sl import SLConfig, SwarmRegressor
@@ -166,11 +166,18 @@ def _defaults(cls, skip=("seed",)):
 @pytest.mark.parametrize("kind, table", [("algo", registry.ALGORITHMS), ("scenario", registry.SCENARIOS)])
 def test_every_yaml_equals_its_dataclass_defaults(kind, table):
     files = {f[:-5] for f in os.listdir(os.path.join(CONF, kind)) if f.endswith(".yaml")}
-    assert files == set(table), "one yaml per registry entry, and one entry per yaml"
+    assert set(table) <= files, "one yaml per registry entry"
     for name, entry in table.items():
         values = _yaml(kind, f"{name}.yaml")
         assert values.pop("name") == name
         assert values == _defaults(entry.params), f"conf/{kind}/{name}.yaml drifted from {entry.params.__qualname__}"
+    for preset in sorted(files - set(table)):  # presets: another entry's values (the worlds beyond the paper)
+        values = _yaml(kind, f"{preset}.yaml")
+        name = values.pop("name")
+        assert name in table, f"conf/{kind}/{preset}.yaml names {name!r}, not a registry entry"
+        assert sorted(values) == sorted(f.name for f in dataclasses.fields(table[name].params)), preset
+        assert make_dataclass_from(table[name].params, values, preset) != table[name].params(), preset
+        assert values.get("label", preset) == preset, f"{preset}.yaml: its label names its results folder"
 
 
 def test_radio_antenna_geometry_and_eval_yaml_equal_the_code():

@@ -7,7 +7,8 @@ import os
 import numpy as np
 import torch
 
-__all__ = ["radiation_pattern", "trajectories", "ga_fitness", "mission_path", "reward_curve", "save"]
+__all__ = ["radiation_pattern", "trajectories", "world_trajectories", "ga_fitness", "mission_path", "reward_curve",
+           "save"]
 
 
 def _plt():
@@ -91,6 +92,61 @@ def trajectories(samples: dict, path: str, index: int = 0, title: str = "") -> s
     for ax in list(axes.flat)[len(names):]:
         ax.axis("off")
     fig.suptitle(title or "Planned trajectories (squares: starts; red arrow: toward the jammer)", fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def world_trajectories(samples: dict, geometry, path: str, title: str = "") -> str:
+    """One scene of a world beyond the paper, planned by every algorithm:
+    {name: (trajectory [T, N, 2], jammer paths [T, J, 2], fitness, collision)}.
+
+    The first panel is the whole scene: the cells, the first algorithm's swarm and every
+    jammer's path over the epoch (a marker per timeslot, a cross at t = 0; a reactive jammer's
+    path follows each plan, so each algorithm's is drawn); the others zoom on each algorithm's
+    trajectories, with arrows from the swarm's centroid toward every jammer at the last timeslot."""
+    plt = _plt()
+    names = list(samples)
+    cols = min(4, len(names) + 1)
+    rows = -(-(len(names) + 1) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.0 * rows), squeeze=False)
+    ax = axes.flat[0]
+    _cells(ax, geometry)
+    first = samples[names[0]][0]
+    for i in range(first.shape[1]):
+        ax.plot(first[:, i, 0], first[:, i, 1], "-", lw=0.8, color="tab:blue")
+    styles = ["-", "--", ":", "-."]
+    for k, name in enumerate(names):
+        jp = samples[name][1]
+        for j in range(jp.shape[1]):
+            ax.plot(jp[:, j, 0], jp[:, j, 1], styles[k % len(styles)], marker="o", ms=2.5, lw=1, color="red",
+                    label="jammer paths" if k == 0 and j == 0 else None)
+            ax.plot(jp[0, j, 0], jp[0, j, 1], "kx", ms=5)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("scene: swarm (blue) and jammers (red; x at t = 0)", fontsize=8)
+    ax.tick_params(labelsize=6)
+    box = [min(geometry.start_cell.x_min, geometry.target_cell.x_min), max(geometry.start_cell.x_max, geometry.target_cell.x_max),
+           min(geometry.start_cell.y_min, geometry.target_cell.y_min), max(geometry.start_cell.y_max, geometry.target_cell.y_max)]
+    pad = 0.08 * (box[1] - box[0])
+    for ax, name in zip(list(axes.flat)[1:], names):
+        traj, jp, fit, coll = samples[name]
+        _cells(ax, geometry)
+        for i in range(traj.shape[1]):
+            ax.plot(traj[:, i, 0], traj[:, i, 1], "-o", ms=2.0, lw=0.9)
+            ax.plot(traj[0, i, 0], traj[0, i, 1], "ks", ms=2.5)
+        c = traj[-1].mean(0)
+        for j in range(jp.shape[1]):
+            d = jp[-1, j] - c
+            d = d / (np.linalg.norm(d) + 1e-9) * 0.2 * (box[1] - box[0])
+            ax.annotate("", xy=(c[0] + d[0], c[1] + d[1]), xytext=(c[0], c[1]),
+                        arrowprops=dict(arrowstyle="->", color="red", lw=1))
+        ax.set_title(f"{name}: F = {fit:.2e}" + (" (collision)" if coll else ""), fontsize=8)
+        ax.set_xlim(box[0] - pad, box[1] + pad)
+        ax.set_ylim(box[2] - pad, box[3] + pad)
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=6)
+    for ax in list(axes.flat)[len(names) + 1:]:
+        ax.axis("off")
+    fig.suptitle(title or "Planned trajectories against several or moving jammers", fontsize=10)
     fig.tight_layout()
     return save(fig, path)
 

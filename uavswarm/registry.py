@@ -6,8 +6,9 @@ them equal) and to the module with its functions:
 
 - an algorithm's module has ``train(run, run_dir, log) -> dict`` (``python train.py algo=<name>``)
   and ``plan(ctx) -> {row name: Plan}`` (its rows of ``python evaluate.py``'s table);
-- a scenario's module function ``run(run, run_dir, log) -> dict`` (``python train.py algo=ga
-  scenario=<name>``).
+- a scenario's module has ``run(run, run_dir, log) -> dict`` (``python train.py algo=ga
+  scenario=<name>``) and ``evaluate(run, log) -> dict`` (``python evaluate.py scenario=<name>``:
+  the paper's comparison for the paper's scenarios, the world's own table for ``world``).
 
 Adding an algorithm: one module with ``Params``, ``train`` and ``plan``, one yaml, one line below.
 Unknown names raise, naming the known ones; nothing falls back to another entry.
@@ -28,6 +29,9 @@ class Entry:
     scenarios: tuple[str, ...] = ("progressing",)
     #: whether a float64 run is possible (PPO's environment is float32 only)
     float64: bool = True
+    #: an algorithm that plans any one-epoch problem (several or moving jammers, any N): its
+    #: module has ``plan_problem(run, problem) -> Plan``, a row of the ``world`` scenario's table
+    worlds: bool = False
 
     def load(self):
         return importlib.import_module(self.module)
@@ -40,20 +44,22 @@ class Entry:
         return getattr(self.load(), name)
 
 
-_ALL_SCENARIOS = ("static_antenna", "static_formation", "progressing", "mission", "adaptive")
+_PAPER_SCENARIOS = ("static_antenna", "static_formation", "progressing", "mission", "adaptive")
+#: the paper's scenarios, and the world beyond it (uavswarm.worlds; presets in conf/scenario/)
+_ALL_SCENARIOS = _PAPER_SCENARIOS + ("world",)
 
 _A, _S = "uavswarm.workflows.algorithms.", "uavswarm.workflows.scenarios."
 ALGORITHMS: dict[str, Entry] = {
-    "ga": Entry("ga", _A + "ga", "GA", scenarios=_ALL_SCENARIOS),
-    "cmaes": Entry("cmaes", _A + "cmaes", "CMA-ES", scenarios=_ALL_SCENARIOS),
+    "ga": Entry("ga", _A + "ga", "GA", scenarios=_ALL_SCENARIOS, worlds=True),
+    "cmaes": Entry("cmaes", _A + "cmaes", "CMA-ES", scenarios=_ALL_SCENARIOS, worlds=True),
     "gradient": Entry("gradient", _A + "gradient", "gradient"),
     "exhaustive": Entry("exhaustive", _A + "exhaustive", "exhaustive (grid)"),
     "knn": Entry("knn", _A + "knn", "KNN"),
     "rf": Entry("rf", _A + "rf", "RF"),
     "xgb": Entry("xgb", _A + "xgb", "XGBoost"),
     "ppo": Entry("ppo", _A + "ppo", "PPO", float64=False),
-    "random": Entry("random", _A + "random_baseline", "random"),
-    "null_to_jammer": Entry("null_to_jammer", _A + "null_to_jammer", "null_to_jammer"),
+    "random": Entry("random", _A + "random_baseline", "random", worlds=True),
+    "null_to_jammer": Entry("null_to_jammer", _A + "null_to_jammer", "null_to_jammer", worlds=True),
 }
 
 SCENARIOS: dict[str, Entry] = {name: Entry(name, _S + name) for name in _ALL_SCENARIOS}

@@ -37,7 +37,7 @@ def train(run: RunConfig, run_dir: str, log: Callable = print) -> dict:
 
 
 def evaluate(run: RunConfig, log: Callable = print) -> dict:
-    from .evaluation import evaluate as _evaluate
-
+    """The configured scenario's evaluation: the paper's comparison table for the paper's
+    scenarios, the world's table for a world beyond it (``scenario=world`` and its presets)."""
     prepare(run)
-    return _evaluate(run, log)
+    return registry.scenario(run.scenario).function("evaluate")(run, log)

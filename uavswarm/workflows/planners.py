@@ -49,6 +49,21 @@ def train(run, run_dir: str, log) -> dict:
     return {"dataset": done, "complete": done is not None, "fingerprint": spec.fingerprint()}
 
 
+def make_plan_problem(name: str):
+    """Plan any one-epoch problems with this planner under the run's settings for their rule
+    (the rows of a world's table; ``Entry.worlds``)."""
+    def plan_problem(run, prob) -> Plan:
+        import torch
+
+        from ..solvers import progressing
+
+        g = torch.Generator(device=run.device).manual_seed(run.seed)
+        sol = progressing(prob, artifacts.planner_of(run, name, prob.rule), generator=g, dtype=prob.starts.dtype)
+        return Plan(sol.finals.to(prob.starts.dtype).cpu(), sol.seconds / prob.n_scenarios)
+
+    return plan_problem
+
+
 def make_plan(name: str):
     """The evaluation row of a planner: its plans for the test inputs (the continuous set it teaches)."""
     def plan(ctx) -> dict:

@@ -7,8 +7,8 @@ scenes at the GA's budget): under rules 1 and 3 a short GA (10 generations) and 
 with a wide step and a large population (sigma0 = 0.15 of the cell, lambda = 20, active
 update); under rule 2, whose best plans cross paths mid-epoch and which CMA-ES alone does not
 find (0.3x the GA), a longer GA (35 generations) polished by a narrow CMA-ES (sigma0 = 0.05).
-``by_rule`` holds the rule-2 differences; ``algo.by_rule={}`` uses the top-level values for
-every rule, ``algo.by_rule.rule2.sigma0=0.1`` changes one of rule 2's, and
+``by_rule`` holds the rule-2 differences; ``~algo.by_rule.rule2`` uses the top-level values for
+every rule (``algo.by_rule={}`` would merge into it and change nothing), ``algo.by_rule.rule2.sigma0=0.1`` changes one of rule 2's, and
 ``+algo.by_rule.rule3.sigma0=0.2`` adds one for rule 3.
 """
 
@@ -103,4 +103,5 @@ class Params(CMAESConfig, TaskFields):
 
 
 train = planners.train
+plan_problem = planners.make_plan_problem("cmaes")
 plan = planners.make_plan("cmaes")

@@ -38,6 +38,7 @@ class Params(GAConfig, TaskFields):
 
 
 train = planners.train
+plan_problem = planners.make_plan_problem("ga")
 
 
 def plan(ctx) -> dict:

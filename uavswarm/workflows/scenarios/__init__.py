@@ -1,5 +1,7 @@
-"""One module per scenario of the paper: ``Params`` (mirrored by ``conf/scenario/<name>.yaml``)
-and ``run(run, run_dir, log) -> dict``, run by ``python train.py algo=ga scenario=<name>``."""
+"""One module per scenario: ``Params`` (mirrored by ``conf/scenario/<name>.yaml``),
+``run(run, run_dir, log) -> dict``, run by ``python train.py algo=ga scenario=<name>``, and
+``evaluate(run, log) -> dict``, run by ``python evaluate.py scenario=<name>``: for the paper's
+five scenarios the paper's comparison table (:func:`paper_evaluation`), for ``world`` its own."""
 
 from __future__ import annotations
 
@@ -7,6 +9,13 @@ import numpy as np
 import torch
 
 from ..._io import atomic_write
+
+
+def paper_evaluation(run, log) -> dict:
+    """The paper's comparison (``workflows/evaluation.py``): every algorithm on the authors' test set."""
+    from ..evaluation import evaluate
+
+    return evaluate(run, log)
 
 
 def save_npz(path: str, **arrays) -> str:

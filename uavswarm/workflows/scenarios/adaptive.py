@@ -11,7 +11,7 @@ from ...scenarios import sample_disc
 from ...solvers import adaptive
 from ..._checks import require_ints
 from ..artifacts import planner_of
-from . import generator, save_npz
+from . import generator, save_npz, paper_evaluation
 
 
 @dataclass(frozen=True)
@@ -45,3 +45,6 @@ def run(run, run_dir: str, log) -> dict:
     plots.mission_path(m.trajectory[0].numpy(), int(m.epochs[0]), os.path.join(run_dir, "adaptive.png"), jam[0].numpy(),
                        tgt[0].numpy(), f"Adaptive Movement Model: rotation {float(m.angle_deg[0]):.1f} deg")
     return {"angle_deg": m.angle_deg.tolist(), "epochs": m.epochs.tolist()}
+
+
+evaluate = paper_evaluation

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from ...solvers import mission
 from ..._checks import require_ints
 from ..artifacts import planner_of
-from . import generator, save_npz, test_inputs
+from . import generator, save_npz, test_inputs, paper_evaluation
 
 
 @dataclass(frozen=True)
@@ -38,3 +38,6 @@ def run(run, run_dir: str, log) -> dict:
     log(f"[{run.algo}] mission, rule {run.rule}: {float(m.epochs.double().mean()):.1f} epochs on average, "
         f"{int(m.reached.sum())}/{k} reached the goal")
     return {"epochs_mean": float(m.epochs.double().mean()), "reached": bool(m.reached.all())}
+
+
+evaluate = paper_evaluation

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from ...scenarios import EpochProblem
 from ...solvers import progressing
 from ..artifacts import planner_of
-from . import generator, save_npz, test_inputs
+from . import generator, save_npz, test_inputs, paper_evaluation
 
 
 @dataclass(frozen=True)
@@ -35,3 +35,6 @@ def run(run, run_dir: str, log) -> dict:
     log(f"[{run.algo}] progressing swarm, rule {run.rule}: mean F {sol.score.fitness.double().mean():.3e}, "
         f"feasible {sol.score.feasible.double().mean() * 100:.1f} %")
     return {"fitness_mean": float(sol.score.fitness.double().mean())}
+
+
+evaluate = paper_evaluation

@@ -11,7 +11,7 @@ from ...radio import link_metrics
 from ...scenarios import FORMATIONS
 from ...solvers import static_antenna
 from ..artifacts import planner_of
-from . import generator, save_npz
+from . import generator, save_npz, paper_evaluation
 
 
 @dataclass(frozen=True)
@@ -35,3 +35,6 @@ def run(run, run_dir: str, log) -> dict:
              nulls=sol.nulls.numpy(), fitness=sol.fitness.numpy(), baseline=base.numpy())
     plots.ga_fitness(sol.ga.history, os.path.join(run_dir, "ga_fitness.png"), "GA fitness evolution: static antenna")
     return {"gain_pct_min": float(gain.min()), "gain_pct_max": float(gain.max())}
+
+
+evaluate = paper_evaluation

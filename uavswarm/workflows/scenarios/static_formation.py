@@ -9,7 +9,7 @@ import torch
 
 from ...solvers import static_formation
 from ..artifacts import planner_of
-from . import generator, save_npz
+from . import generator, save_npz, paper_evaluation
 
 
 @dataclass(frozen=True)
@@ -32,3 +32,6 @@ def run(run, run_dir: str, log) -> dict:
     plots.ga_fitness(sol.ga.history, os.path.join(run_dir, "ga_fitness.png"), "GA fitness evolution: static formation")
     log(f"[{run.algo}] static formation, rule {run.rule}: mean F {float(sol.fitness.double().mean()):.3e}")
     return {"fitness_mean": float(sol.fitness.double().mean())}
+
+
+evaluate = paper_evaluation

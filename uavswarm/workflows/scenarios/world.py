@@ -1,0 +1,125 @@
+"""scenario=world: scenes beyond the paper (``uavswarm.worlds.WorldConfig``: N UAVs, J jammers, a
+motion model). The presets in ``conf/scenario/`` (``swarm8_two_jammers``, ``swarm8_patrol``,
+``swarm8_reactive``) are this scenario with other values.
+
+- ``python train.py algo=ga|cmaes scenario=<preset> rule=R``: the planner on the world's test
+  scenes; trajectories, jammer paths and fitness into the run directory.
+- ``python evaluate.py scenario=<preset>``: every algorithm of ``eval.algorithms`` that plans such
+  worlds (registry ``Entry.worlds``: the planners and the baselines) under every rule of
+  ``eval.rules``, and the formation-keeping baseline ``null_to_jammer`` always; ``comparison.csv`` / ``.md``, ``samples.npz`` and one trajectory figure per rule
+  (with the jammers' paths) into ``<out_dir>/worlds/<label>``. The others are named and skipped
+  (the learners and PPO are trained on the paper's world; the exhaustive search refuses moving or
+  several jammers).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+import torch
+
+from ... import registry
+from ..._io import atomic_write
+from ...worlds import WorldConfig
+from . import save_npz
+
+
+class Params(WorldConfig):
+    """The world's description (:class:`uavswarm.worlds.WorldConfig`)."""
+
+
+def problems(run, rule: int):
+    return run.scenario_params.problems(rule, run.radio, run.geometry, seed=run.seed, dtype=run.dtype, links=run.links,
+                                        continuous_rule3=run.continuous_rule3)
+
+
+def jammer_paths(prob, traj: torch.Tensor) -> torch.Tensor:
+    """Where the jammers are while the plans [S, T, N, 2] are flown: [S, T, J, 2]."""
+    jam = prob.jammers_at(traj.unsqueeze(1)).squeeze(1)
+    return jam.expand(traj.shape[0], traj.shape[1], *jam.shape[-2:])
+
+
+def run(run, run_dir: str, log) -> dict:
+    from ... import plots
+    from ...metrics import plan_metrics
+
+    sp = run.scenario_params
+    prob = problems(run, run.rule)
+    plan = registry.algorithm(run.algo).function("plan_problem")(run, prob)
+    m = plan_metrics(prob, plan.finals, nulls=plan.nulls, seconds=plan.seconds_per_decision * prob.n_scenarios)
+    from ...geometry import interpolate
+
+    traj = interpolate(prob.starts, plan.finals.to(prob.starts.dtype), prob.geometry.timeslots)
+    save_npz(os.path.join(run_dir, "world.npz"), trajectory=traj.numpy(), jammer_path=jammer_paths(prob, traj).numpy(),
+             fitness=m["fitness"], collision=m["collision"])
+    plots.world_trajectories({run.algo: _example(prob, traj, m)}, prob.geometry, os.path.join(run_dir, "world.png"),
+                             title=f"{sp.label}: {sp.describe()}, rule {run.rule}")
+    s = m["summary"]
+    log(f"[{run.algo}] world {sp.label} ({sp.describe()}), rule {run.rule}: mean F {s['fitness_mean']:.3e}, "
+        f"collisions {s['collision_pct']:.1f} %")
+    return {"fitness_mean": s["fitness_mean"], "collision_pct": s["collision_pct"]}
+
+
+def _example(prob, traj, m, index: int = 0):
+    return (traj[index].cpu().numpy(), jammer_paths(prob, traj)[index].cpu().numpy(), float(m["fitness"][index]),
+            bool(m["collision"][index]))
+
+
+def evaluate(run, log) -> dict:
+    from tqdm.auto import tqdm
+
+    from ... import plots
+    from ...geometry import interpolate
+    from ...metrics import plan_metrics
+    from ..evaluation import COLUMNS, write_tables
+
+    sp, ev = run.scenario_params, run.eval
+    algos = [a for a in ev.algorithms if registry.algorithm(a).worlds]
+    skipped = [a for a in ev.algorithms if a not in algos]
+    if algos and "null_to_jammer" not in algos:  # every world's table has its no-planning baseline
+        algos.append("null_to_jammer")
+    if not algos:
+        raise ValueError(f"eval.algorithms {list(ev.algorithms)}: none plans a world beyond the paper; expected some of "
+                         f"{[n for n, e in registry.ALGORITHMS.items() if e.worlds]}")
+    if skipped:
+        log(f"[eval] world {sp.label}: skipping {skipped} (trained on the paper's world of 4 UAVs and one static "
+            "jammer, or an exhaustive search that assumes it)")
+    out_dir = os.path.join(run.out_dir, "worlds", sp.label)
+    os.makedirs(out_dir, exist_ok=True)
+    log(f"[eval] world {sp.label}: {sp.describe()}; results into {out_dir}")
+    rows, samples, figures = [], {}, []
+    bar = tqdm(total=len(ev.rules) * len(algos), desc=f"evaluate {sp.label} (rule x algorithm)", unit="step",
+               file=sys.stderr, dynamic_ncols=True)
+    try:
+        for rule in ev.rules:
+            prob = problems(run, rule)
+            examples, reference = {}, None
+            for algo in sorted(algos, key=lambda a: a != "ga"):  # the GA first: the other rows' MED reference
+                bar.set_postfix_str(f"rule {rule}, {algo}")
+                plan = registry.algorithm(algo).function("plan_problem")(run, prob)
+                finals = plan.finals.to(prob.starts.dtype)
+                reference = finals if reference is None else reference  # MED against the GA's plans (or the first row's)
+                m = plan_metrics(prob, finals, reference_finals=reference, nulls=plan.nulls,
+                                 seconds=plan.seconds_per_decision * prob.n_scenarios)
+                s = m["summary"]
+                traj = interpolate(prob.starts, finals, prob.geometry.timeslots)
+                samples[f"{algo}_rule{rule}_trajectories"] = traj.cpu().numpy().astype(np.float32)
+                samples[f"{algo}_rule{rule}_jammer"] = jammer_paths(prob, traj).cpu().numpy().astype(np.float32)
+                samples[f"{algo}_rule{rule}_fitness"] = m["fitness"]
+                examples[registry.algorithm(algo).label or algo] = _example(prob, traj, m)
+                rows.append({"rule": rule, "algorithm": algo, **{k: s[k] for k in COLUMNS[2:-1]}, "n": prob.n_scenarios})
+                log(f"[eval] {sp.label} rule {rule} {algo:<14} F {s['fitness_mean']:.3e}  C_min {s['c_min_mean']:.3e}  "
+                    f"collisions {s['collision_pct']:5.1f} %  {s['time_per_decision_s']:.2e} s/decision")
+                bar.update(1)
+            if ev.figures:
+                figures.append(plots.world_trajectories(
+                    examples, prob.geometry, os.path.join(out_dir, f"trajectories_rule{rule}.png"),
+                    title=f"{sp.label} ({sp.describe()}), rule {rule}: test scene 0"))
+    finally:
+        bar.close()
+    write_tables(rows, out_dir)
+    atomic_write(os.path.join(out_dir, "samples.npz"), lambda f: np.savez_compressed(f, **samples), suffix=".npz")
+    log(f"[eval] wrote {os.path.join(out_dir, 'comparison.csv')}, comparison.md, samples.npz and {len(figures)} figures")
+    return {"rows": rows, "figures": figures, "out_dir": out_dir, "skipped": skipped}

@@ -1,0 +1,117 @@
+"""uavswarm.worlds: scenes beyond the paper (swarms of any size, several and moving jammers), as
+one-epoch problems every planner and baseline solves.
+
+A :class:`WorldConfig` describes a world: the swarm size N, where each of the J jammers starts
+(a region per jammer, drawn uniformly), how the jammers move (a :mod:`uavswarm.jammers` motion
+model, the same for each), how many test scenes to draw, and whether the cells grow with N
+(``GeometryConfig.for_swarm``: the paper's area per UAV). :meth:`WorldConfig.problems` draws the
+test scenes for a seed (the same for every rule and every algorithm): starts uniform over the
+formations with every pair at least the minimum separation apart, jammers, and the jammers' paths
+when the motion is random.
+
+``python evaluate.py scenario=swarm8_two_jammers`` (a preset of ``conf/scenario/``) scores the
+planners and baselines on one (``uavswarm.workflows.scenarios.world``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+
+from .geometry import Cell, GeometryConfig
+from .jammers import Motion, motion_from_dict
+from .radio import RadioConfig
+from .scenarios import EpochProblem
+
+__all__ = ["WorldConfig"]
+
+
+def _cells(regions) -> tuple[Cell, ...]:
+    if not isinstance(regions, (list, tuple)) or not regions:
+        raise ValueError(f"jammers: expected a non-empty list of regions [x_min, x_max, y_min, y_max] (m), one per "
+                         f"jammer, got {regions!r}")
+    out = []
+    for k, r in enumerate(regions):
+        if not isinstance(r, (list, tuple)) or len(r) != 4:
+            raise ValueError(f"jammers[{k}]: expected [x_min, x_max, y_min, y_max] in metres, got {r!r}")
+        try:
+            out.append(Cell(*(float(v) for v in r)))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"jammers[{k}]: {exc}") from None
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """A world beyond the paper (the ``world`` scenario's parameters; presets in ``conf/scenario/``)."""
+
+    #: names the results folder (``<out_dir>/worlds/<label>``)
+    label: str = "world"
+    n_uavs: int = 8
+    #: where each jammer starts: one region [x_min, x_max, y_min, y_max] (m) per jammer, drawn uniformly
+    jammers: tuple = ((0.0, 170.0, 500.0, 500.0),)
+    #: how every jammer moves: {"model": static | constant_velocity | patrol | random_walk | reactive, ...}
+    motion: Any = field(default_factory=lambda: {"model": "static"})
+    #: test scenes drawn with the run's seed
+    scenes: int = 50
+    #: cells, corridor and jammer x range stretched by sqrt(N / 4) (the paper's area per UAV)
+    scale_cells: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.label, str) or not self.label or any(c in self.label for c in "/\\ "):
+            raise ValueError(f"label: expected a folder name (no spaces or slashes), got {self.label!r}")
+        for key, low in (("n_uavs", 2), ("scenes", 1)):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise ValueError(f"{key}: expected an int >= {low}, got {v!r}")
+        if not isinstance(self.scale_cells, bool):
+            raise ValueError(f"scale_cells: expected true or false, got {self.scale_cells!r}")
+        _cells(self.jammers)
+        try:
+            motion_from_dict(self.motion if not isinstance(self.motion, Motion) else self.motion)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"motion: {exc}") from None
+
+    @property
+    def n_jammers(self) -> int:
+        return len(self.jammers)
+
+    def jammer_motion(self) -> Motion:
+        return motion_from_dict(self.motion)
+
+    def geometry(self, base: GeometryConfig | None = None) -> GeometryConfig:
+        base = base or GeometryConfig()
+        return base.for_swarm(self.n_uavs) if self.scale_cells else base
+
+    def problems(self, rule: int, radio: RadioConfig | None = None, geometry: GeometryConfig | None = None, *,
+                 seed: int = 0, dtype=torch.float32, links: str = "routed", continuous_rule3: bool = True,
+                 min_separation_m: float | None = None) -> EpochProblem:
+        """The world's ``scenes`` test problems under ``rule``: the same scenes for every rule
+        (they depend on the seed only). ``geometry``: the base geometry (scaled with N unless
+        ``scale_cells`` is false)."""
+        radio = radio or RadioConfig.preset("standard")
+        geo = self.geometry(geometry)
+        g = torch.Generator().manual_seed(seed)
+        sep = radio.min_separation_m if min_separation_m is None else min_separation_m
+        starts = geo.start_cell.sample_separated(self.scenes, self.n_uavs, sep, generator=g, dtype=torch.float64)
+        jam = torch.stack([c.sample(self.scenes, generator=g, dtype=torch.float64) for c in _cells(self.jammers)], 1)
+        motion = self.jammer_motion()
+        path = motion.path(jam, geo.timeslots, geo.timeslot_s, generator=g) if motion.random else None
+        return EpochProblem(starts.to(dtype), jam.to(dtype), rule, radio, geo, continuous_rule3=continuous_rule3,
+                            links=links, jammer_motion=motion, jammer_path=None if path is None else path.to(dtype))
+
+    def describe(self) -> str:
+        m = self.jammer_motion()
+        extra = {k: v for k, v in m.to_dict().items() if k != "model"}
+        return (f"{self.n_uavs} UAVs, {self.n_jammers} jammer(s), motion {m.name}"
+                + (f" {extra}" if extra else "") + f", {self.scenes} scenes")
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["jammers"] = [list(r) for r in self.jammers]
+        d["motion"] = self.jammer_motion().to_dict()
+        return d
+
