@@ -144,22 +144,7 @@ def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jamm
             k = j if cfg.interference_at == "receiver" else i
             sinr = 10.0 ** (s / 10.0) / (10.0 ** (interf[k] / 10.0) + noise)
             cap[i][j] = cfg.bandwidth_hz * math.log1p(sinr) / math.log(2.0)  # log2(1 + sinr), exact for tiny sinr
-    used = [[False] * n for _ in range(n)]
-    if links == "all":
-        used = [[i != j for j in range(n)] for i in range(n)]
-    else:
-        w = [[(1.0 / cap[i][j] if cap[i][j] > 0 else math.inf) if i != j else 0.0 for j in range(n)] for i in range(n)]
-        for s_ in range(n):
-            for t in range(n):
-                if s_ == t:
-                    continue
-                path = shortest_path(w, s_, t)
-                for u, v in zip(path, path[1:]):
-                    used[u][v] = used[v][u] = True
-    vals = [cap[i][j] for i in range(n) for j in range(n) if used[i][j]]
-    c_avg = sum(vals) / len(vals)
-    c_min = min(vals)
-    return cap, used, c_avg, c_min, (c_avg ** cfg.alpha) * (c_min ** cfg.beta)
+    return _count(cap, n, links, cfg)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -274,3 +259,75 @@ def epoch_env_step(starts, jammer, action, cfg, rng, rule=2, timeslots=6, min_se
     jam = (rng.uniform(0.0, 120.0), 500.0)
     cap = link_metrics(new, [bearing(p, jam) for p in new], jam, cfg)[0]
     return reward, new, jam, cap
+
+
+# ----------------------------------------------------------------------------------------------
+# an adaptive array antenna (antenna.ArrayAntenna), per link, with numpy's projection matrices
+
+
+def _array_steering(arr, phi_deg):
+    import numpy as np
+
+    p = np.asarray(arr.positions())
+    u = np.array([math.cos(math.radians(phi_deg)), math.sin(math.radians(phi_deg))])
+    return np.exp(2j * math.pi * (p @ u))
+
+
+def array_link_metrics(positions, jammer, cfg, links="routed", directional_jammer=None):
+    """One swarm of UAVs with ``cfg.uav_antenna`` an ArrayAntenna: positions [(x, y)] * N, one
+    or several jammers. Each UAV projects out the steering vectors of its min(J, M - 1) strongest
+    jammers (P = I - A pinv(A)); link i -> j steers w = P_i a(phi_ij). Returns what
+    :func:`link_metrics` returns."""
+    import numpy as np
+
+    arr = cfg.uav_antenna
+    n = len(positions)
+    if directional_jammer is None:
+        directional_jammer = hasattr(cfg.jammer_antenna, "table")
+    jammers = _jammer_list(jammer)
+    terms = _jammer_terms(positions, jammers, cfg, directional_jammer)
+    proj = []
+    for row in terms:
+        strongest = sorted(range(len(row)), key=lambda k: -row[k][1])[:arr.elements - 1]
+        a = np.stack([_array_steering(arr, row[k][0]) for k in strongest], axis=1)  # [M, K]
+        proj.append(np.eye(arr.elements) - a @ np.linalg.pinv(a))
+
+    def gain_db(w, phi):
+        g = abs(np.vdot(w, _array_steering(arr, phi))) ** 2 / np.vdot(w, w).real
+        return max(10.0 * math.log10(max(g, 1e-30)), arr.floor_db)
+
+    w = [[proj[i] @ _array_steering(arr, bearing(positions[i], positions[j])) if i != j else None for j in range(n)]
+         for i in range(n)]
+    noise = 10.0 ** (cfg.noise_dbm / 10.0)
+    cap = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(n):
+            if i == j:
+                continue
+            g_t = gain_db(w[i][j], bearing(positions[i], positions[j]))
+            g_r = gain_db(w[j][i], bearing(positions[j], positions[i]))
+            s = received_dbm(cfg.uav_power_dbm, g_t, g_r, math.dist(positions[i], positions[j]), cfg)
+            k, wk = (j, w[j][i]) if cfg.interference_at == "receiver" else (i, w[i][j])
+            i_dbm = 10.0 * math.log10(sum(10.0 ** ((p + gain_db(wk, b)) / 10.0) for b, p in terms[k]))
+            if cfg.truncate_interference:
+                i_dbm = float(math.trunc(i_dbm))
+            sinr = 10.0 ** (s / 10.0) / (10.0 ** (i_dbm / 10.0) + noise)
+            cap[i][j] = cfg.bandwidth_hz * math.log1p(sinr) / math.log(2.0)
+    return _count(cap, n, links, cfg)
+
+
+def _count(cap, n, links, cfg):
+    used = [[False] * n for _ in range(n)]
+    if links == "all":
+        used = [[i != j for j in range(n)] for i in range(n)]
+    else:
+        w = [[(1.0 / cap[i][j] if cap[i][j] > 0 else math.inf) if i != j else 0.0 for j in range(n)] for i in range(n)]
+        for s_ in range(n):
+            for t in range(n):
+                if s_ != t:
+                    path = shortest_path(w, s_, t)
+                    for u, v in zip(path, path[1:]):
+                        used[u][v] = used[v][u] = True
+    vals = [cap[i][j] for i in range(n) for j in range(n) if used[i][j]]
+    c_avg, c_min = sum(vals) / len(vals), min(vals)
+    return cap, used, c_avg, c_min, (c_avg ** cfg.alpha) * (c_min ** cfg.beta)

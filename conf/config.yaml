@@ -1,9 +1,9 @@
 # uavswarm: the default configuration. `python train.py algo=ppo rule=2`, `python evaluate.py`.
 defaults:
   - algo: ga
-  - scenario: progressing
   - radio: standard
   - antenna: null_steering
+  - scenario: progressing   # after antenna: a scenario preset may choose the antenna (override /antenna)
   - _self_
 
 rule: 2            # collision rule: 1, 2 or 3 (an int key, not a config group)

@@ -173,6 +173,10 @@ def test_every_yaml_equals_its_dataclass_defaults(kind, table):
         assert values == _defaults(entry.params), f"conf/{kind}/{name}.yaml drifted from {entry.params.__qualname__}"
     for preset in sorted(files - set(table)):  # presets: another entry's values (the worlds beyond the paper)
         values = _yaml(kind, f"{preset}.yaml")
+        for d in values.pop("defaults", []):  # a preset may choose another group's option (the antenna)
+            (key, option), = d.items()
+            group = key.split()[-1].strip("/").split("@")[0]
+            assert os.path.exists(os.path.join(CONF, group, f"{option}.yaml")), (preset, d)
         name = values.pop("name")
         assert name in table, f"conf/{kind}/{preset}.yaml names {name!r}, not a registry entry"
         assert sorted(values) == sorted(f.name for f in dataclasses.fields(table[name].params)), preset
@@ -190,7 +194,11 @@ def test_radio_antenna_geometry_and_eval_yaml_equal_the_code():
     for f in os.listdir(os.path.join(CONF, "antenna")):
         values = _yaml("antenna", f)
         name = values.pop("pattern")
-        assert values == _defaults(type(pattern_from_name(name)), skip=()), f
+        if f == f"{name}.yaml":  # a pattern's own file holds its defaults; the others are presets of it
+            assert values == _defaults(type(pattern_from_name(name)), skip=()), f
+        else:
+            assert sorted(values) == sorted(_defaults(type(pattern_from_name(name)), skip=())), f
+            assert pattern_from_name(name, **values) != pattern_from_name(name), f
     top = _yaml("config.yaml")
     assert GeometryConfig.from_dict(top["geometry"]) == GeometryConfig()
     assert top["geometry"] == GeometryConfig().to_dict()

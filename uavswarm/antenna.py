@@ -22,6 +22,7 @@ __all__ = [
     "TablePattern",
     "OmniPattern",
     "TwoElementNullPattern",
+    "ArrayAntenna",
     "JAMMER_TABLE",
     "wrapped_angle_deg",
     "pattern_from_name",
@@ -185,17 +186,87 @@ class TwoElementNullPattern:
         return g.clamp_min(self.floor_db)
 
 
+ARRAY_LAYOUTS = ("ula", "uca")
+
+
+@dataclass(frozen=True)
+class ArrayAntenna:
+    """An adaptive array of ``elements`` isotropic elements in the horizontal plane: a uniform
+    linear array (``ula``, spacing ``spacing_wavelengths`` along the axis at ``orientation_deg``)
+    or a uniform circular one (``uca``, adjacent elements ``spacing_wavelengths`` apart, the
+    first at bearing ``orientation_deg``), fixed in the world frame.
+
+    Its weights are not one pattern: for every link the kernel steers toward the partner and
+    places nulls toward the ``elements - 1`` strongest jammers (or all of them, if fewer),
+    w = P a(phi), P the projection onto the orthogonal complement of the jammers' steering
+    vectors (:func:`uavswarm.radio.link_metrics`). The gain toward a direction u with weights w
+    is |w^H a(u)|^2 / |w|^2 (an unconstrained beam's peak is ``elements``, 10 log10 M dBi),
+    floored at ``floor_db`` (a real array's null depth is finite). Steering vector:
+    a_m(phi) = exp(j 2 pi p_m . (cos phi, sin phi)), p_m the element positions in wavelengths.
+    """
+
+    layout: str = "ula"
+    elements: int = 4
+    spacing_wavelengths: float = 0.5
+    orientation_deg: float = 0.0
+    floor_db: float = -40.0
+
+    def __post_init__(self) -> None:
+        if self.layout not in ARRAY_LAYOUTS:
+            raise ValueError(f"ArrayAntenna.layout must be one of {list(ARRAY_LAYOUTS)}, got {self.layout!r}")
+        if isinstance(self.elements, bool) or not isinstance(self.elements, int) or not 2 <= self.elements <= 64:
+            raise ValueError(f"ArrayAntenna.elements must be an int in [2, 64], got {self.elements!r}")
+        if not (isinstance(self.spacing_wavelengths, (int, float)) and 0.0 < self.spacing_wavelengths <= 4.0):
+            raise ValueError(f"ArrayAntenna.spacing_wavelengths must lie in (0, 4], got {self.spacing_wavelengths!r}")
+        if not (isinstance(self.orientation_deg, (int, float)) and math.isfinite(self.orientation_deg)):
+            raise ValueError(f"ArrayAntenna.orientation_deg must be a finite number, got {self.orientation_deg!r}")
+        if not (isinstance(self.floor_db, (int, float)) and -200.0 <= self.floor_db <= 0.0):
+            raise ValueError(f"ArrayAntenna.floor_db must lie in [-200, 0] dB, got {self.floor_db!r}")
+
+    @property
+    def max_nulls(self) -> int:
+        return self.elements - 1
+
+    def positions(self) -> list[tuple[float, float]]:
+        """Element positions (wavelengths), centred on the UAV."""
+        m, o = self.elements, math.radians(self.orientation_deg)
+        if self.layout == "ula":
+            return [((k - (m - 1) / 2) * self.spacing_wavelengths * math.cos(o),
+                     (k - (m - 1) / 2) * self.spacing_wavelengths * math.sin(o)) for k in range(m)]
+        r = self.spacing_wavelengths / (2.0 * math.sin(math.pi / m))  # adjacent chord = spacing
+        return [(r * math.cos(o + 2 * math.pi * k / m), r * math.sin(o + 2 * math.pi * k / m)) for k in range(m)]
+
+    def steering(self, phi_deg: torch.Tensor) -> torch.Tensor:
+        """a(phi): complex [..., M] for bearings phi [...] (degrees, world frame)."""
+        phi = torch.deg2rad(phi_deg)
+        p = torch.tensor(self.positions(), dtype=phi.dtype, device=phi.device)  # [M, 2]
+        phase = 2.0 * math.pi * (torch.cos(phi).unsqueeze(-1) * p[:, 0] + torch.sin(phi).unsqueeze(-1) * p[:, 1])
+        return torch.polar(torch.ones_like(phase), phase)
+
+    def gain_db(self, delta_deg: torch.Tensor) -> torch.Tensor:
+        raise TypeError("an ArrayAntenna has no fixed pattern: its gain follows its weights, which the radio kernel "
+                        "computes per link (uavswarm.radio.link_metrics); use ArrayAntenna.weight_gain_db")
+
+    def weight_gain_db(self, weights: torch.Tensor, phi_deg: torch.Tensor) -> torch.Tensor:
+        """10 log10(|w^H a(phi)|^2 / |w|^2), floored: weights [..., M] (complex), phi [...] degrees."""
+        a = self.steering(phi_deg)
+        num = (weights.conj() * a).sum(-1).abs().square()
+        den = weights.abs().square().sum(-1).clamp_min(1e-30)
+        return (10.0 * torch.log10((num / den).clamp_min(1e-30))).clamp_min(self.floor_db)
+
+
 _PATTERNS = {
     "null_steering": NullSteeringPattern,
     "table": TablePattern,
     "jammer_table": TablePattern,  # an alias: to_dict writes "table"
     "omni": OmniPattern,
     "two_element": TwoElementNullPattern,
+    "array": ArrayAntenna,
 }
 
 
 def pattern_from_name(name: str, **params) -> AntennaPattern:
-    """Build a pattern from its config name (``null_steering``, ``jammer_table``, ``omni``, ``two_element``)."""
+    """Build a pattern from its config name (``null_steering``, ``jammer_table``, ``omni``, ``two_element``, ``array``)."""
     try:
         cls = _PATTERNS[name]
     except KeyError:

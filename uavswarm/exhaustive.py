@@ -36,6 +36,7 @@ import torch
 
 from . import threads
 from .geometry import check_collisions, interpolate
+from .antenna import ArrayAntenna
 from .radio import _Budget, _capacity, _count_links, _fitness, _jammer_at, _pair_list, _pair_signal
 from .scenarios import EpochProblem, _start_metrics
 
@@ -139,6 +140,9 @@ def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = Exhaustiv
 
     if not isinstance(cfg, ExhaustiveConfig):
         raise TypeError(f"cfg must be an ExhaustiveConfig, got {type(cfg).__name__}")
+    if isinstance(problem.radio.uav_antenna, ArrayAntenna):
+        raise ValueError("the exhaustive search's tables hold one gain per UAV pair and cell; an ArrayAntenna's gains "
+                         "follow each link's weights: use algo=ga or algo=cmaes")
     if not problem.paper_jammer:
         raise ValueError(f"the exhaustive search's tables assume one static jammer; this problem has "
                          f"{problem.n_jammers} jammer(s) with motion {getattr(problem.jammer_motion, 'name', 'static')!r}: "

@@ -25,6 +25,7 @@ from ._checks import check_keys
 from ._fingerprint import fingerprint
 from .antenna import (
     AntennaPattern,
+    ArrayAntenna,
     NullSteeringPattern,
     OmniPattern,
     TablePattern,
@@ -444,13 +445,9 @@ def _jammer_lobes(xs, ys, jxs, jys) -> list:
     return [torch.atan2(cy - jy, cx - jx) * _RAD2DEG for jx, jy in zip(jxs, jys)]
 
 
-def _jammer_at(bud: _Budget, x, y, null, jxs, jys, lobes, shadow=None):
-    """What one UAV at (x, y) receives from the jammers: (its null, the interference in dBm, the
-    interference plus noise in dB). ``null`` None points the null at the strongest jammer (the
-    largest received power before the UAV's own antenna: path loss, the jammer's antenna gain and
-    shadowing; with one jammer, the jammer); ``lobes`` (one per jammer, ignored for an omni
-    jammer) as :func:`_jammer_lobes` gives them; ``shadow`` [J, ...] or None. Elementwise: every
-    argument broadcasts."""
+def _jammer_terms(bud: _Budget, x, y, jxs, jys, lobes, shadow=None):
+    """Per jammer k: the bearing jammer -> UAV (degrees) and the power the UAV at (x, y) receives
+    before its own antenna (dBm: path loss, the jammer's antenna gain, shadowing)."""
     psis, p0s = [], []
     for k, (jx, jy) in enumerate(zip(jxs, jys)):
         ex, ey = x - jx, y - jy  # jammer -> UAV
@@ -458,17 +455,38 @@ def _jammer_at(bud: _Budget, x, y, null, jxs, jys, lobes, shadow=None):
         g = bud.jam_pat.gain if bud.omni else bud.jam_pat.gain_db(wrapped_angle_deg(psis[k], lobes[k]))
         p = torch.log10(torch.clamp_min(ex * ex + ey * ey, bud.d0_sq)) * bud.slope + bud.jconst + g
         p0s.append(p if shadow is None else p - shadow[k])
-    if null is None:  # the reverse bearing (UAV -> jammer) of the strongest jammer
-        null, best = psis[0], p0s[0]
-        for psi, p in zip(psis[1:], p0s[1:]):
-            stronger = p > best
-            null, best = torch.where(stronger, psi, null), torch.maximum(best, p)
-        null = null + 180.0
+    return psis, p0s
+
+
+def _strongest_null(psis, p0s):
+    """The reverse bearing (UAV -> jammer, degrees in (0, 360]) of the strongest jammer."""
+    null, best = psis[0], p0s[0]
+    for psi, p in zip(psis[1:], p0s[1:]):
+        stronger = p > best
+        null, best = torch.where(stronger, psi, null), torch.maximum(best, p)
+    return null + 180.0
+
+
+def _jammer_at(bud: _Budget, x, y, null, jxs, jys, lobes, shadow=None):
+    """What one UAV at (x, y) receives from the jammers: (its null, the interference in dBm, the
+    interference plus noise in dB). ``null`` None points the null at the strongest jammer (the
+    largest received power before the UAV's own antenna: path loss, the jammer's antenna gain and
+    shadowing; with one jammer, the jammer); ``lobes`` (one per jammer, ignored for an omni
+    jammer) as :func:`_jammer_lobes` gives them; ``shadow`` [J, ...] or None. Elementwise: every
+    argument broadcasts."""
+    psis, p0s = _jammer_terms(bud, x, y, jxs, jys, lobes, shadow)
+    if null is None:
+        null = _strongest_null(psis, p0s)
     rx = [p + bud.uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, null)) for psi, p in zip(psis, p0s)]
     i_dbm = rx[0] if len(rx) == 1 else torch.log10(sum(torch.exp(p * _DB_TO_LN) for p in rx)) * 10.0  # mW sum
+    return null, *_with_noise(bud, i_dbm)
+
+
+def _with_noise(bud: _Budget, i_dbm):
+    """(the interference in dBm, truncated in the released preset; interference plus noise in dB)."""
     if bud.truncate:
         i_dbm = torch.trunc(i_dbm)
-    return null, i_dbm, torch.log10(torch.exp(i_dbm * _DB_TO_LN) + bud.noise_mw) * 10.0
+    return i_dbm, torch.log10(torch.exp(i_dbm * _DB_TO_LN) + bud.noise_mw) * 10.0
 
 
 def _pair_signal(bud: _Budget, xa, ya, xb, yb, th_a, th_b):
@@ -572,31 +590,99 @@ def _kernel_dense(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     sig = torch.cat([s, s]) if shadow_uav is None else torch.cat([s, s]) - shadow_uav  # directed rows a->b, then b->a
     src, dst = idx.src, idx.dst
     cap_rows = _capacity(bud, sig, in_db[dst] if bud.at_rx else in_db[src])  # [2P, B]
-    n_pairs = a.numel()
-    c_ab, c_ba = cap_rows[:n_pairs], cap_rows[n_pairs:]
-    if routed:
-        big = torch.finfo(x.dtype).max
-        w = torch.full((n * n, x.shape[1]), math.inf, dtype=x.dtype, device=x.device)
-        w[idx.flat] = torch.reciprocal(cap_rows)
-        w = w.view(n, n, -1)
-        dist = w.clone()
-        diag = torch.arange(n, device=x.device)
-        dist[diag, diag] = 0.0
-        needs_grad = torch.is_grad_enabled() and dist.requires_grad
-        for k in range(n):  # min-plus relaxation through node k, all pairs at once (row and column k stay)
-            via = dist[:, k:k + 1] + dist[k:k + 1]
-            dist = torch.minimum(dist, via) if needs_grad else torch.minimum(dist, via, out=dist)
-        on_path = torch.ge(dist.view(n * n, -1)[idx.flat], w.view(n * n, -1)[idx.flat]).to(x.dtype)  # [2P, B]
-        used = torch.maximum(on_path[:n_pairs], on_path[n_pairs:])  # [P, B]
-        c_avg = (used * (c_ab + c_ba)).sum(0) / (used.sum(0) * 2.0)
-        c_min = (torch.minimum(c_ab, c_ba) + (1.0 - used) * big).amin(0)
-    else:
-        used = None
-        c_avg = cap_rows.mean(0)
-        c_min = cap_rows.amin(0)
+    used, c_avg, c_min = _route_dense(cap_rows, idx, routed)
     fitness = _fitness(c_avg, c_min, cfg)
     if not keep_links:
         return None, None, None, c_avg, c_min, fitness
+    used_rows = torch.ones_like(cap_rows) if used is None else torch.cat([used, used])
+    return cap_rows, used_rows, interf, c_avg, c_min, fitness
+
+
+def _route_dense(cap_rows, idx: _PairIndex, routed: bool):
+    """(used per unordered pair [P, B] as 0/1 floats or None, C_avg, C_min) of the directed
+    capacity rows [2P, B]: a batched min-plus Floyd-Warshall over [N, N, B] on weights 1/C."""
+    n, n_pairs, dtype, device = idx.n, idx.a.numel(), cap_rows.dtype, cap_rows.device
+    c_ab, c_ba = cap_rows[:n_pairs], cap_rows[n_pairs:]
+    if not routed:
+        return None, cap_rows.mean(0), cap_rows.amin(0)
+    big = torch.finfo(dtype).max
+    w = torch.full((n * n, cap_rows.shape[1]), math.inf, dtype=dtype, device=device)
+    w[idx.flat] = torch.reciprocal(cap_rows)
+    w = w.view(n, n, -1)
+    dist = w.clone()
+    diag = torch.arange(n, device=device)
+    dist[diag, diag] = 0.0
+    needs_grad = torch.is_grad_enabled() and dist.requires_grad
+    for k in range(n):  # min-plus relaxation through node k, all pairs at once (row and column k stay)
+        via = dist[:, k:k + 1] + dist[k:k + 1]
+        dist = torch.minimum(dist, via) if needs_grad else torch.minimum(dist, via, out=dist)
+    on_path = torch.ge(dist.view(n * n, -1)[idx.flat], w.view(n * n, -1)[idx.flat]).to(dtype)  # [2P, B]
+    used = torch.maximum(on_path[:n_pairs], on_path[n_pairs:])  # [P, B]
+    c_avg = (used * (c_ab + c_ba)).sum(0) / (used.sum(0) * 2.0)
+    c_min = (torch.minimum(c_ab, c_ba) + (1.0 - used) * big).amin(0)
+    return used, c_avg, c_min
+
+
+def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True):
+    """The kernel for UAVs with an adaptive array (``antenna.ArrayAntenna``); same arguments and
+    results as :func:`_kernel_dense` (``th`` must be None: the array computes its weights).
+
+    Every UAV nulls its K = min(J, M - 1) strongest jammers (by the power received before its
+    antenna): Q_i, an orthonormal basis of their steering vectors (Gram-Schmidt, strongest first).
+    For the directed link i -> j it steers toward j inside their complement: w_ij = (I - Q_i Q_i^H)
+    a(phi_ij), whose gain toward j is |w_ij|^2. The link's received power uses both ends' gains
+    (|w_ij|^2 |w_ji|^2, symmetric); the interference of link i -> j is what the receiver j hears
+    through w_ji (the transmitter i through w_ij with ``interference_at="transmitter"``): every
+    jammer's power times |w^H a(beta)|^2 / |w|^2, floored at ``floor_db``. The interference per
+    UAV that ``keep_links`` returns is the largest over the links it receives on."""
+    if th is not None:
+        raise ValueError("an array antenna computes its own weights: pass nulls_deg='strongest' (or 'jammer')")
+    bud = _Budget(cfg)
+    arr = bud.uav_pat
+    n, b = x.shape
+    idx = _pairs(n, x.device)
+    src, dst, n_pairs = idx.src, idx.dst, idx.a.numel()
+    n_jam = jx.shape[0]
+    lobes = None if bud.omni else [lo.unsqueeze(0) for lo in
+                                   _jammer_lobes([x.mean(0)], [y.mean(0)], list(jx.unbind(0)), list(jy.unbind(0)))]
+    psis, p0s = _jammer_terms(bud, x, y, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)), lobes,
+                              None if shadow_jam is None else list(shadow_jam.unbind(0)))
+    beta = torch.stack(psis) + 180.0  # [J, N, B]: UAV -> jammer
+    p0 = torch.stack(p0s)  # [J, N, B]
+    k_null = min(n_jam, arr.max_nulls)
+    order = torch.argsort(p0, dim=0, descending=True)[:k_null]
+    basis = []
+    for v in arr.steering(beta.gather(0, order)).unbind(0):  # [N, B, M] each, strongest first
+        for q in basis:
+            v = v - q * (q.conj() * v).sum(-1, keepdim=True)
+        norm = v.abs().square().sum(-1, keepdim=True).sqrt()
+        basis.append(torch.where(norm > 1e-6, v / norm.clamp_min(1e-30), torch.zeros_like(v)))  # a repeated bearing: no new null
+    dx, dy = x[dst] - x[src], y[dst] - y[src]  # [2P, B]
+    r = arr.steering(torch.atan2(dy, dx) * _RAD2DEG)  # [2P, B, M]
+    for q in basis:
+        qs = q[src]
+        r = r - qs * (qs.conj() * r).sum(-1, keepdim=True)
+    g_lin = r.abs().square().sum(-1)  # [2P, B]: the gain toward the partner, |w|^2
+    floor = arr.floor_db
+    g_db = (torch.log10(g_lin.clamp_min(1e-30)) * 10.0).clamp_min(floor)
+    base = torch.log10(torch.clamp_min(dx[:n_pairs] ** 2 + dy[:n_pairs] ** 2, bud.d0_sq)) * bud.slope + bud.const
+    s = base + g_db[:n_pairs] + g_db[n_pairs:]  # [P, B], a -> b (= b -> a)
+    sig = torch.cat([s, s]) if shadow_uav is None else torch.cat([s, s]) - shadow_uav
+    hear = (r.conj().unsqueeze(0) * arr.steering(beta[:, src])).sum(-1).abs().square()  # [J, 2P, B]
+    g_jam = (torch.log10((hear / g_lin.clamp_min(1e-30)).clamp_min(1e-30)) * 10.0).clamp_min(floor)
+    p = p0[:, src] + g_jam
+    i_row = p[0] if n_jam == 1 else torch.log10(torch.exp(p * _DB_TO_LN).sum(0)) * 10.0  # at each row's src
+    i_row, in_row = _with_noise(bud, i_row)
+    flip = torch.cat([torch.arange(n_pairs, 2 * n_pairs), torch.arange(n_pairs)]).to(x.device)  # row i->j <-> j->i
+    cap_rows = _capacity(bud, sig, in_row[flip] if bud.at_rx else in_row)
+    used, c_avg, c_min = _route_dense(cap_rows, idx, routed)
+    fitness = _fitness(c_avg, c_min, cfg)
+    if not keep_links:
+        return None, None, None, c_avg, c_min, fitness
+    heard = i_row[flip] if bud.at_rx else i_row  # the interference of each link at its receiving (or sending) end
+    end = dst if bud.at_rx else src
+    interf = torch.full((n, b), -math.inf, dtype=x.dtype, device=x.device).scatter_reduce_(
+        0, end.unsqueeze(1).expand(-1, b), heard, reduce="amax")
     used_rows = torch.ones_like(cap_rows) if used is None else torch.cat([used, used])
     return cap_rows, used_rows, interf, c_avg, c_min, fitness
 
@@ -762,8 +848,16 @@ def link_metrics(
     b = x.shape[-1]
     routed = links == "routed"
 
-    kernel = _compiled_kernel(n) if _COMPILE["enabled"] else _kernel_for(n)
-    if n >= _DENSE_FROM_N:  # the tensorized kernel's [N, N, chunk] routing tensors stay in cache
+    array = isinstance(cfg.uav_antenna, ArrayAntenna)
+    if array:  # per-link weights: [J, 2P, chunk, M] complex temporaries (eager: not compiled)
+        if nul is not None:
+            raise ValueError("an array antenna computes its own weights (steered to each partner, nulls at the "
+                             "strongest jammers): pass nulls_deg='strongest', not null angles")
+        kernel = _kernel_array
+        chunk_size = min(chunk_size, max(64, _DENSE_CHUNK_ELEMENTS // (n * (n - 1) * cfg.uav_antenna.elements * n_jam)))
+    else:
+        kernel = _compiled_kernel(n) if _COMPILE["enabled"] else _kernel_for(n)
+    if n >= _DENSE_FROM_N and not array:  # the tensorized kernel's [N, N, chunk] routing tensors stay in cache
         chunk_size = min(chunk_size, max(64, _DENSE_CHUNK_ELEMENTS // (n * n)))
     parts = None
     for s in range(0, b, chunk_size):
@@ -771,7 +865,7 @@ def link_metrics(
         args = [x[:, sl], y[:, sl], None if th is None else th[:, sl], jx[:, sl], jy[:, sl],
                 None if shadow_uav is None else shadow_uav[..., sl], None if shadow_jam is None else shadow_jam[..., sl]]
         width = sl.stop - sl.start
-        pad = _padded_width(width, chunk_size) if _COMPILE["enabled"] else width
+        pad = _padded_width(width, chunk_size) if _COMPILE["enabled"] and not array else width
         if pad > width:  # compiled: pad to a few fixed widths, one graph per width rather than per batch size
             args = [None if a is None else torch.cat([a, a[..., :1].expand(*a.shape[:-1], pad - width)], -1)
                     for a in args]
@@ -821,7 +915,7 @@ def nulls_at_strongest(positions, jammer, cfg: RadioConfig | None = None, *, sha
     jxs, jys = list(jam[..., 0:1].unbind(-2)), list(jam[..., 1:2].unbind(-2))  # per jammer [..., 1]
     lobes = None if bud.omni else _jammer_lobes([x.mean(-1, keepdim=True)], [y.mean(-1, keepdim=True)], jxs, jys)
     shadow = None if shadowing_jam is None else list(torch.as_tensor(shadowing_jam, dtype=pos.dtype).unbind(-2))
-    null, _, _ = _jammer_at(bud, x, y, None, jxs, jys, lobes, shadow)
+    null = _strongest_null(*_jammer_terms(bud, x, y, jxs, jys, lobes, shadow))
     return torch.remainder(null + 180.0, 360.0) - 180.0
 
 

@@ -59,6 +59,9 @@ class WorldConfig:
     scenes: int = 50
     #: cells, corridor and jammer x range stretched by sqrt(N / 4) (the paper's area per UAV)
     scale_cells: bool = True
+    #: the scenes from a csv of test inputs instead of drawn (header jammer_x, jammer_y, start_x1, ...;
+    #: one jammer): "paper" (the authors' 100, assets/paper_test_inputs.csv) or a path; its first ``scenes`` rows
+    inputs: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.label, str) or not self.label or any(c in self.label for c in "/\\ "):
@@ -70,6 +73,8 @@ class WorldConfig:
         if not isinstance(self.scale_cells, bool):
             raise ValueError(f"scale_cells: expected true or false, got {self.scale_cells!r}")
         _cells(self.jammers)
+        if self.inputs is not None and not (isinstance(self.inputs, str) and self.inputs):
+            raise ValueError(f"inputs: expected 'paper', a csv path or null, got {self.inputs!r}")
         try:
             motion_from_dict(self.motion if not isinstance(self.motion, Motion) else self.motion)
         except (TypeError, ValueError) as exc:
@@ -95,19 +100,36 @@ class WorldConfig:
         radio = radio or RadioConfig.preset("standard")
         geo = self.geometry(geometry)
         g = torch.Generator().manual_seed(seed)
-        sep = radio.min_separation_m if min_separation_m is None else min_separation_m
-        starts = geo.start_cell.sample_separated(self.scenes, self.n_uavs, sep, generator=g, dtype=torch.float64)
-        jam = torch.stack([c.sample(self.scenes, generator=g, dtype=torch.float64) for c in _cells(self.jammers)], 1)
+        if self.inputs is not None:
+            starts, jam = self._read_inputs()
+        else:
+            sep = radio.min_separation_m if min_separation_m is None else min_separation_m
+            starts = geo.start_cell.sample_separated(self.scenes, self.n_uavs, sep, generator=g, dtype=torch.float64)
+            jam = torch.stack([c.sample(self.scenes, generator=g, dtype=torch.float64) for c in _cells(self.jammers)], 1)
         motion = self.jammer_motion()
         path = motion.path(jam, geo.timeslots, geo.timeslot_s, generator=g) if motion.random else None
         return EpochProblem(starts.to(dtype), jam.to(dtype), rule, radio, geo, continuous_rule3=continuous_rule3,
                             links=links, jammer_motion=motion, jammer_path=None if path is None else path.to(dtype))
 
+    def _read_inputs(self):
+        from .datasets import default_test_inputs_path
+        from .scenarios import load_paper_test_inputs
+
+        path = default_test_inputs_path() if self.inputs == "paper" else self.inputs
+        starts, jam = load_paper_test_inputs(path, dtype=torch.float64)
+        if starts.shape[1] != self.n_uavs or self.n_jammers != 1:
+            raise ValueError(f"inputs: {path!r} holds {starts.shape[1]} UAVs and one jammer per scene; this world has "
+                             f"n_uavs={self.n_uavs} and {self.n_jammers} jammer region(s)")
+        if starts.shape[0] < self.scenes:
+            raise ValueError(f"scenes: {path!r} holds {starts.shape[0]} scenes, fewer than scenes={self.scenes}")
+        return starts[:self.scenes], jam[:self.scenes].unsqueeze(1)
+
     def describe(self) -> str:
         m = self.jammer_motion()
         extra = {k: v for k, v in m.to_dict().items() if k != "model"}
         return (f"{self.n_uavs} UAVs, {self.n_jammers} jammer(s), motion {m.name}"
-                + (f" {extra}" if extra else "") + f", {self.scenes} scenes")
+                + (f" {extra}" if extra else "") + f", {self.scenes} scenes"
+                + (f" from {self.inputs}" if self.inputs else ""))
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)

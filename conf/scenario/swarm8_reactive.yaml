@@ -10,3 +10,4 @@ motion:
   speed_mps: 20.0
 scenes: 50
 scale_cells: true
+inputs: null

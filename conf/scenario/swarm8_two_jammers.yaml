@@ -10,3 +10,4 @@ motion:
   model: static
 scenes: 50
 scale_cells: true
+inputs: null
