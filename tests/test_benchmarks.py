@@ -95,3 +95,19 @@ def test_scaling_benchmark_prints_a_json_line(tmp_path):
     assert "unrolled" in rows[20] and "tensorized" in rows[4]  # both paths timed on both sides of the threshold
     assert set(figures["cost_growth"]) == {"routed", "all", "plain_all"}
     assert (tmp_path / "scaling.png").stat().st_size > 10_000
+
+
+def test_antenna_benchmark_quick_compares_every_antenna_in_both_scenes():
+    out, figures = run_json(os.path.join(ROOT, "benchmarks", "antennas.py"), "--quick", "--antennas",
+                            "paper (null-steering)", "ULA-4", "omni")
+    assert "| scene | rule | antenna |" in out
+    rows = {(r["scene"], r["antenna"]): r for r in figures["rows"]}
+    assert set(rows) == {(s, a) for s in ("paper", "two_jammers") for a in ("paper (null-steering)", "ULA-4", "omni")}
+    for r in figures["rows"]:
+        assert r["rule"] == 2 and r["ga_feasible_pct"] == 100.0 and r["evals_per_s"] > 0
+        assert r["ga_F"] >= r["formation_F"] * (1 - 1e-5)  # the GA starts from the formation plan
+    paper = rows[("paper", "paper (null-steering)")]
+    assert paper["ga_over_paper"] == 1.0 and paper["rate_over_paper"] == 1.0
+    # against two jammers a single null leaves one jamming at full gain; the array nulls both
+    assert rows[("two_jammers", "ULA-4")]["ga_over_paper"] > 100.0
+    assert rows[("paper", "omni")]["ga_over_paper"] < 1.0  # without a null the jammer wins

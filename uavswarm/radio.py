@@ -692,6 +692,9 @@ def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
 _DENSE_FROM_N = 16
 #: samples per chunk of the tensorized kernel: N * N * chunk about this many values (1 MiB in float32)
 _DENSE_CHUNK_ELEMENTS = 1 << 18
+#: samples per chunk of the array kernel: J * 2P * M * chunk about this many complex values (measured
+#: best of 2^14 .. 2^22 on 2 cores: 2^20, 8 MiB per temporary in complex64)
+_ARRAY_CHUNK_ELEMENTS = 1 << 20
 
 
 def _rows_to_matrix(rows: torch.Tensor, n: int) -> torch.Tensor:
@@ -854,7 +857,7 @@ def link_metrics(
             raise ValueError("an array antenna computes its own weights (steered to each partner, nulls at the "
                              "strongest jammers): pass nulls_deg='strongest', not null angles")
         kernel = _kernel_array
-        chunk_size = min(chunk_size, max(64, _DENSE_CHUNK_ELEMENTS // (n * (n - 1) * cfg.uav_antenna.elements * n_jam)))
+        chunk_size = min(chunk_size, max(64, _ARRAY_CHUNK_ELEMENTS // (n * (n - 1) * cfg.uav_antenna.elements * n_jam)))
     else:
         kernel = _compiled_kernel(n) if _COMPILE["enabled"] else _kernel_for(n)
     if n >= _DENSE_FROM_N and not array:  # the tensorized kernel's [N, N, chunk] routing tensors stay in cache
