@@ -20,6 +20,7 @@ from .radio import RadioConfig, _pair_list, check_coordinates
 __all__ = [
     "Cell",
     "GeometryConfig",
+    "sample_separated_box",
     "RULES",
     "interpolate",
     "step_lengths",
@@ -112,42 +113,62 @@ class Cell:
         about two thirds of the random numbers (joint acceptance is about 14 % for 4 UAVs 20 m
         apart in 60 x 60 m). Candidates are oversampled by the running acceptance rate.
         """
-        if not (isinstance(k, int) and k >= 0 and isinstance(n, int) and n >= 1):
-            raise ValueError(f"sample_separated needs ints k >= 0 and n >= 1, got k={k!r}, n={n!r}")
-        out = torch.empty(k, n, 2, dtype=dtype, device=device)
-        lo, hi = self.bounds(dtype, out.device)
-        span = hi - lo
-        s2 = float(min_separation) ** 2
-        filled = 0
-        for _ in range(100):
-            want = k - filled
-            if want == 0:
-                return out
-            m = int(want / accept * 1.3) + 16
-            xs: list[torch.Tensor] = []
-            ys: list[torch.Tensor] = []
-            for j in range(n):  # coordinate rows [m_j]: contiguous, so the pair tests vectorise
-                u = torch.rand(2, xs[0].numel() if xs else m, generator=generator, dtype=dtype, device=out.device)
-                xj, yj = u[0].mul_(span[0]).add_(lo[0]), u[1].mul_(span[1]).add_(lo[1])
-                if j:
-                    ok = None
-                    for xi, yi in zip(xs, ys):
-                        dx, dy = xj - xi, yj - yi
-                        good = dx.mul_(dx).add_(dy.mul_(dy)) >= s2
-                        ok = good if ok is None else ok.logical_and_(good)
-                    keep = ok.nonzero().squeeze(-1)
-                    xs = [x.index_select(0, keep) for x in xs] + [xj.index_select(0, keep)]
-                    ys = [y.index_select(0, keep) for y in ys] + [yj.index_select(0, keep)]
-                else:
-                    xs, ys = [xj], [yj]
-            got = min(want, xs[0].numel())
-            out[filled : filled + got] = torch.stack([torch.stack(xs, -1), torch.stack(ys, -1)], -1)[:got]
-            filled += got
-            if filled < k:
-                accept = max(0.01, 0.5 * accept + 0.5 * xs[0].numel() / m)
-        if filled == k:
+        return sample_separated_box(k, n, self.low, self.high, min_separation, generator=generator, dtype=dtype,
+                                    device=device, accept=accept, where=str(self))
+
+
+def sample_separated_box(k: int, n: int, low, high, min_separation: float, *, generator: torch.Generator | None = None,
+                         dtype=torch.float32, device=None, accept: float = 0.15, where: str | None = None) -> torch.Tensor:
+    """k formations of n points in the box [low, high] (2 or 3 coordinates: a cell, or a cell and
+    an altitude band), uniform over those with every pair >= min_separation apart: [k, n, D].
+
+    Exact rejection sampling, staged: point j is drawn only for the candidates whose first
+    j points are already separated, and a candidate is dropped as soon as one pair is too
+    close. Every accepted formation passed every pair test on independent uniform draws, so
+    accepted formations are uniform over the feasible set, as with joint rejection, at
+    about two thirds of the random numbers (joint acceptance is about 14 % for 4 UAVs 20 m
+    apart in 60 x 60 m). Candidates are oversampled by the running acceptance rate.
+    """
+    if not (isinstance(k, int) and k >= 0 and isinstance(n, int) and n >= 1):
+        raise ValueError(f"sample_separated needs ints k >= 0 and n >= 1, got k={k!r}, n={n!r}")
+    dims = len(low)
+    if dims not in (2, 3) or len(high) != dims:
+        raise ValueError(f"low and high must both hold 2 or 3 coordinates, got {low!r}, {high!r}")
+    out = torch.empty(k, n, dims, dtype=dtype, device=device)
+    lo = torch.tensor(low, dtype=dtype, device=out.device)
+    span = torch.tensor(high, dtype=dtype, device=out.device) - lo
+    s2 = float(min_separation) ** 2
+    filled = 0
+    for _ in range(100):
+        want = k - filled
+        if want == 0:
             return out
-        raise ValueError(f"could not place {n} points {min_separation} m apart in {self}")
+        m = int(want / accept * 1.3) + 16
+        cs: list[list[torch.Tensor]] = []  # per point, its coordinate rows [m_j]: contiguous, so the tests vectorise
+        for j in range(n):
+            u = torch.rand(dims, cs[0][0].numel() if cs else m, generator=generator, dtype=dtype, device=out.device)
+            pj = [u[c].mul_(span[c]).add_(lo[c]) for c in range(dims)]
+            if j:
+                ok = None
+                for pi in cs:
+                    d = [a - b for a, b in zip(pj, pi)]
+                    d2 = d[0].mul_(d[0])
+                    for c in d[1:]:
+                        d2 = d2.add_(c.mul_(c))
+                    good = d2 >= s2
+                    ok = good if ok is None else ok.logical_and_(good)
+                keep = ok.nonzero().squeeze(-1)
+                cs = [[c.index_select(0, keep) for c in pi] for pi in cs] + [[c.index_select(0, keep) for c in pj]]
+            else:
+                cs = [pj]
+        got = min(want, cs[0][0].numel())
+        out[filled : filled + got] = torch.stack([torch.stack(pi, -1) for pi in cs], -2)[:got]
+        filled += got
+        if filled < k:
+            accept = max(0.01, 0.5 * accept + 0.5 * cs[0][0].numel() / m)
+    if filled == k:
+        return out
+    raise ValueError(f"could not place {n} points {min_separation} m apart in {where or (tuple(low), tuple(high))}")
 
 
 @dataclass(frozen=True)
@@ -164,8 +185,20 @@ class GeometryConfig:
     grid_n: int = 4
     jammer_y_m: float = 500.0
     jammer_x_range_m: tuple[float, float] = (0.0, 120.0)
+    #: 3-D flight: the altitude band (z_min, z_max) in metres every UAV stays in; None: the
+    #: paper's plane (positions [..., N, 2]). The cells bound x and y either way.
+    altitude_m: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
+        if self.altitude_m is not None:
+            try:
+                lo, hi = (float(v) for v in self.altitude_m)
+            except (TypeError, ValueError):
+                raise ValueError(f"GeometryConfig.altitude_m must be [z_min, z_max] in metres or None, "
+                                 f"got {self.altitude_m!r}") from None
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi):
+                raise ValueError(f"GeometryConfig.altitude_m needs finite 0 <= z_min <= z_max, got {self.altitude_m!r}")
+            object.__setattr__(self, "altitude_m", (lo, hi))
         if not (isinstance(self.timeslots, int) and self.timeslots >= 2):
             raise ValueError(f"GeometryConfig.timeslots must be an int >= 2, got {self.timeslots!r}")
         if not (self.timeslot_s > 0 and self.max_speed_mps > 0):
@@ -178,6 +211,10 @@ class GeometryConfig:
         for key in ("start_cell", "target_cell"):
             d[key] = dataclasses.asdict(d[key])
         d["jammer_x_range_m"] = list(self.jammer_x_range_m)
+        if self.altitude_m is None:  # the plane: the paper's geometry, whose fingerprints name the shipped artefacts
+            del d["altitude_m"]
+        else:
+            d["altitude_m"] = list(self.altitude_m)
         return d
 
     @classmethod
@@ -202,6 +239,17 @@ class GeometryConfig:
 
     def fingerprint(self) -> str:
         return fingerprint(self.to_dict())
+
+    @property
+    def dims(self) -> int:
+        """2 (the plane) or 3 (with an altitude band): the last axis of every position."""
+        return 2 if self.altitude_m is None else 3
+
+    def bounds(self, cell: Cell) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(low, high) of a position in ``cell`` (and the altitude band in 3-D)."""
+        if self.altitude_m is None:
+            return cell.low, cell.high
+        return (*cell.low, self.altitude_m[0]), (*cell.high, self.altitude_m[1])
 
     def for_swarm(self, n_uavs: int, reference_uavs: int = 4) -> "GeometryConfig":
         """The geometry scaled for a swarm of ``n_uavs``: the cells, the corridor shift and the
@@ -236,8 +284,9 @@ class GeometryConfig:
 
 def interpolate(start: torch.Tensor, final: torch.Tensor, timeslots: int = 6) -> torch.Tensor:
     """Linear blend p_t = p_0 + (t / (T-1)) (p_final - p_0), t = 0..T-1: [..., N, 2] -> [..., T, N, 2]."""
-    if start.shape[-1] != 2 or final.shape[-1] != 2:
-        raise ValueError(f"start and final must have shape [..., N, 2], got {tuple(start.shape)}, {tuple(final.shape)}")
+    if start.shape[-1] not in (2, 3) or final.shape[-1] != start.shape[-1]:
+        raise ValueError(f"start and final must have shape [..., N, 2] (or [..., N, 3] in 3-D), got "
+                         f"{tuple(start.shape)}, {tuple(final.shape)}")
     if not (isinstance(timeslots, int) and timeslots >= 2):
         raise ValueError(f"timeslots must be an int >= 2, got {timeslots!r}")
     dtype = torch.promote_types(start.dtype, final.dtype)
@@ -276,9 +325,14 @@ def enforce_speed_limit(start: torch.Tensor, final: torch.Tensor, max_step_m: fl
     return start + disp * scale
 
 
-def keep_formation(starts: torch.Tensor, cell: Cell, shift_m: float) -> torch.Tensor:
+def keep_formation(starts: torch.Tensor, cell: Cell, shift_m: float, altitude_m=None) -> torch.Tensor:
     """The formation-keeping plan: the starts translated by ``shift_m`` along +x, clipped into
-    ``cell`` (with the released cells no clipping happens, and every start distance is kept)."""
+    ``cell`` (with the released cells no clipping happens, and every start distance is kept).
+    In 3-D (starts [..., N, 3]) the altitudes stay, clipped into ``altitude_m`` when given."""
+    if starts.shape[-1] == 3:
+        xy = cell.clip(starts[..., :2] + torch.tensor([shift_m, 0.0], dtype=starts.dtype, device=starts.device))
+        z = starts[..., 2:] if altitude_m is None else starts[..., 2:].clamp(*altitude_m)
+        return torch.cat([xy, z], -1)
     return cell.clip(starts + torch.tensor([shift_m, 0.0], dtype=starts.dtype, device=starts.device))
 
 
@@ -376,31 +430,50 @@ def _pair_index(n: int, device) -> tuple[torch.Tensor, torch.Tensor]:
     return a, b
 
 
-def _pair_diff_xy(points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Pair differences of points [..., N, 2] as (dx, dy) [..., P] (pair p = (a, b), a < b, in
-    the order of :func:`_pair_index`: point b minus point a).
+def _pair_diff_xy(points: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """Pair differences of points [..., N, D] as (dx, dy[, dz]) [..., P] (pair p = (a, b), a < b,
+    in the order of :func:`_pair_index`: point b minus point a).
 
     One subtraction per pair and coordinate on the strided column views, then one stack: much
     faster than a batched matmul with the [N, P] incidence matrix (tiny GEMMs) or a gather.
     """
-    x, y = points[..., 0], points[..., 1]
     pairs = _pair_list(points.shape[-2])
-    dx = torch.stack([x[..., j] - x[..., i] for i, j in pairs], -1)
-    dy = torch.stack([y[..., j] - y[..., i] for i, j in pairs], -1)
-    return dx, dy
+    out = []
+    for c in range(points.shape[-1]):
+        x = points[..., c]
+        out.append(torch.stack([x[..., j] - x[..., i] for i, j in pairs], -1))
+    return tuple(out)
 
 
-def _closest_sq(rx0, ry0, rx1, ry1) -> torch.Tensor:
-    """Squared minimum distance along r(s) = r0 + s (r1 - r0), s in [0, 1] (elementwise).
+def _sq(d: tuple) -> torch.Tensor:
+    """Squared norm of a tuple of coordinate tensors: dx * dx + dy * dy (+ dz * dz)."""
+    out = d[0] * d[0]
+    for c in d[1:]:
+        out = out + c * c
+    return out
+
+
+def _sq_fused(d: tuple) -> torch.Tensor:
+    """The same with fused multiply-adds (the closest approach's arithmetic, as it always was)."""
+    out = d[0] * d[0]
+    for c in d[1:]:
+        out = out.addcmul_(c, c)
+    return out
+
+
+def _closest_sq(r0: tuple, r1: tuple) -> torch.Tensor:
+    """Squared minimum distance along r(s) = r0 + s (r1 - r0), s in [0, 1] (elementwise; r0 and
+    r1 tuples of coordinate tensors).
 
     s* = clamp(-r0.v / v.v, 0, 1); where v = 0 the numerator is 0 too, so s* = 0.
     """
-    vx, vy = rx1 - rx0, ry1 - ry0
-    vv = (vx * vx).addcmul_(vy, vy).clamp_min_(1e-30)
-    s = (rx0 * vx).addcmul_(ry0, vy).neg_().div_(vv).clamp_(0.0, 1.0)
-    ex = vx.mul_(s).add_(rx0)
-    ey = vy.mul_(s).add_(ry0)
-    return ex.mul_(ex).addcmul_(ey, ey)
+    v = tuple(b - a for a, b in zip(r0, r1))
+    vv = _sq_fused(v).clamp_min_(1e-30)
+    num = r0[0] * v[0]
+    for a, b in zip(r0[1:], v[1:]):
+        num = num.addcmul_(a, b)
+    s = num.neg_().div_(vv).clamp_(0.0, 1.0)
+    return _sq_fused(tuple(vc.mul_(s).add_(a) for a, vc in zip(r0, v)))
 
 
 def closest_approach(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
@@ -410,7 +483,7 @@ def closest_approach(p0: torch.Tensor, p1: torch.Tensor) -> torch.Tensor:
     """
     n = p0.shape[-2]
     a, b = _pair_index(n, p0.device)
-    d2 = _closest_sq(*_pair_diff_xy(p0), *_pair_diff_xy(p1))
+    d2 = _closest_sq(_pair_diff_xy(p0), _pair_diff_xy(p1))
     return _pairs_to_matrix(torch.sqrt(d2), n, a, b, 0.0)
 
 
@@ -497,8 +570,8 @@ def check_collisions(
     """
     rule = check_rule(rule)
     traj = torch.as_tensor(trajectory)
-    if traj.dim() < 3 or traj.shape[-1] != 2:
-        raise ValueError(f"trajectory must have shape [..., T, N, 2], got {tuple(traj.shape)}")
+    if traj.dim() < 3 or traj.shape[-1] not in (2, 3):
+        raise ValueError(f"trajectory must have shape [..., T, N, 2] (or [..., T, N, 3] in 3-D), got {tuple(traj.shape)}")
     if not traj.is_floating_point():
         traj = traj.to(torch.float32)
     if validate:
@@ -517,14 +590,13 @@ def check_collisions(
     out_dtype = traj.dtype
     exact = traj.double() if traj.device.type == "cpu" or traj.dtype == torch.float64 else traj
     if rule == 2:
-        dx, dy = _pair_diff_xy(exact[..., -1, :, :])
-        d2 = dx * dx + dy * dy
+        d2 = _sq(_pair_diff_xy(exact[..., -1, :, :]))
     else:
-        dx, dy = _pair_diff_xy(exact)  # [..., T, P]
+        d = _pair_diff_xy(exact)  # [..., T, P] per coordinate
         if continuous and traj.shape[-3] >= 2:
-            d2 = _closest_sq(dx[..., :-1, :], dy[..., :-1, :], dx[..., 1:, :], dy[..., 1:, :]).amin(dim=-2)
+            d2 = _closest_sq(tuple(c[..., :-1, :] for c in d), tuple(c[..., 1:, :] for c in d)).amin(dim=-2)
         else:
-            d2 = (dx * dx + dy * dy).amin(dim=-2)
+            d2 = _sq(d).amin(dim=-2)
     limit = min_separation * (1.0 - rtol)
     violated = (d2 < limit * limit).any(dim=-1)
     rows = torch.sqrt(d2).to(out_dtype)

@@ -1,7 +1,8 @@
 """uavswarm.jammers: how jammers move over an epoch (one registry of motion models).
 
-A motion model turns the jammers' positions at t = 0, ``[S, J, 2]`` (metres), into their
-positions at every timeslot, ``[S, T, J, 2]``, so that an epoch's plan faces each jammer where
+A motion model turns the jammers' positions at t = 0, ``[S, J, 2]`` (metres; ``[S, J, 3]`` in
+3-D, where every model but ``reactive`` moves horizontally), into their positions at every
+timeslot, ``[S, T, J, 2 | 3]``, so that an epoch's plan faces each jammer where
 it is at each timeslot (:class:`uavswarm.scenarios.EpochProblem` scores with it). Timeslot t is
 ``t * dt`` seconds into the epoch (``GeometryConfig.timeslot_s``); t = 0 is the initial position.
 
@@ -61,8 +62,9 @@ class Motion:
              swarm: torch.Tensor | None = None) -> torch.Tensor:
         """initial [S, J, 2] -> [S, T, J, 2] (``reactive``: swarm [S, P, T, N, 2] -> [S, P, T, J, 2])."""
         initial = torch.as_tensor(initial)
-        if initial.dim() != 3 or initial.shape[-1] != 2:
-            raise ValueError(f"initial jammer positions must have shape [S, J, 2], got {tuple(initial.shape)}")
+        if initial.dim() != 3 or initial.shape[-1] not in (2, 3):
+            raise ValueError(f"initial jammer positions must have shape [S, J, 2] (or [S, J, 3] in 3-D), "
+                             f"got {tuple(initial.shape)}")
         if not (isinstance(timeslots, int) and timeslots >= 1):
             raise ValueError(f"timeslots must be an int >= 1, got {timeslots!r}")
         if self.random and generator is None:
@@ -80,6 +82,13 @@ class Motion:
 
 def _plain(v):
     return [_plain(x) for x in v] if isinstance(v, (list, tuple)) else v
+
+
+def _horizontal(v: torch.Tensor, initial: torch.Tensor) -> torch.Tensor:
+    """A horizontal offset [..., 2] as one of ``initial``'s coordinates ([..., 3] in 3-D: z = 0)."""
+    if initial.shape[-1] == 3:
+        return torch.cat([v, torch.zeros_like(v[..., :1])], -1)
+    return v
 
 
 def _times(initial: torch.Tensor, timeslots: int, dt: float) -> torch.Tensor:
@@ -103,7 +112,7 @@ class ConstantVelocity(Motion):
         object.__setattr__(self, "velocity_mps", _finite_pair(self.velocity_mps, "velocity_mps"))
 
     def _path(self, initial, timeslots, dt, generator, swarm):
-        v = torch.tensor(self.velocity_mps, dtype=initial.dtype, device=initial.device)
+        v = _horizontal(torch.tensor(self.velocity_mps, dtype=initial.dtype, device=initial.device), initial)
         return initial.unsqueeze(1) + _times(initial, timeslots, dt).view(1, -1, 1, 1) * v
 
 
@@ -139,8 +148,8 @@ class Patrol(Motion):
         k = torch.searchsorted(ends, s, right=True).clamp_max(seg.shape[0] - 1)  # the segment each s lies on
         before = ends[k] - seg_len[k]
         frac = ((s - before) / seg_len[k].clamp_min(1e-12)).unsqueeze(-1)
-        offset = c[k] + frac * seg[k]  # [T, 2]
-        return initial.unsqueeze(1) + offset.view(1, -1, 1, 2)
+        offset = _horizontal(c[k] + frac * seg[k], initial)  # [T, D]
+        return initial.unsqueeze(1) + offset.view(1, -1, 1, initial.shape[-1])
 
 
 @dataclass(frozen=True)
@@ -160,7 +169,7 @@ class RandomWalk(Motion):
         v = torch.randn(s, max(timeslots - 1, 0), j, 2, generator=generator, dtype=initial.dtype,
                         device=generator.device).to(initial.device) * self.sigma_mps
         speed = torch.linalg.vector_norm(v, dim=-1, keepdim=True)
-        v = v * (self.max_speed_mps / speed.clamp_min(1e-12)).clamp_max(1.0)
+        v = _horizontal(v * (self.max_speed_mps / speed.clamp_min(1e-12)).clamp_max(1.0), initial)
         steps = torch.cat([torch.zeros_like(initial).unsqueeze(1), v * dt], dim=1)
         return initial.unsqueeze(1) + torch.cumsum(steps, dim=1)
 
@@ -175,8 +184,9 @@ class Reactive(Motion):
         _positive(self.speed_mps, "speed_mps")
 
     def _path(self, initial, timeslots, dt, generator, swarm):
-        if swarm.dim() != 5 or swarm.shape[0] != initial.shape[0] or swarm.shape[2] != timeslots or swarm.shape[-1] != 2:
-            raise ValueError(f"swarm must have shape [S={initial.shape[0]}, P, T={timeslots}, N, 2], "
+        d = initial.shape[-1]
+        if swarm.dim() != 5 or swarm.shape[0] != initial.shape[0] or swarm.shape[2] != timeslots or swarm.shape[-1] != d:
+            raise ValueError(f"swarm must have shape [S={initial.shape[0]}, P, T={timeslots}, N, {d}], "
                              f"got {tuple(swarm.shape)}")
         centroid = swarm.mean(dim=-2)  # [S, P, T, 2]
         step = self.speed_mps * dt

@@ -324,20 +324,23 @@ def _prepare(positions, nulls_deg, jammer, multi_jammer: bool, dtype, validate: 
     at_jammer = nulls_deg is None
     nul = pos[..., 0] if at_jammer else _as_float(nulls_deg, "nulls_deg", dtype, device)
     jam = _as_float(jammer, "jammer", dtype, device)
-    if pos.dim() < 2 or pos.shape[-1] != 2:
-        raise ValueError(f"positions must have shape [..., N, 2] (metres), got {tuple(pos.shape)}")
+    if pos.dim() < 2 or pos.shape[-1] not in (2, 3):
+        raise ValueError(f"positions must have shape [..., N, 2] (metres; [..., N, 3] in 3-D), got {tuple(pos.shape)}")
+    dims = pos.shape[-1]
     n = pos.shape[-2]
     if n < 2:
         raise ValueError(f"positions must hold at least 2 UAVs (shape [..., N, 2]), got N = {n}")
     if nul.dim() < 1 or nul.shape[-1] != n:
         raise ValueError(f"nulls_deg must have shape [..., N] with N = {n} (from positions), got {tuple(nul.shape)}")
     if multi_jammer:
-        if jam.dim() < 2 or jam.shape[-1] != 2:
-            raise ValueError(f"with multi_jammer=True, jammer must have shape [..., J, 2], got {tuple(jam.shape)}")
+        if jam.dim() < 2 or jam.shape[-1] != dims:
+            raise ValueError(f"with multi_jammer=True, jammer must have shape [..., J, {dims}] (as the positions), "
+                             f"got {tuple(jam.shape)}")
     else:
-        if jam.dim() < 1 or jam.shape[-1] != 2:
+        if jam.dim() < 1 or jam.shape[-1] != dims:
             raise ValueError(
-                f"jammer must have shape [..., 2] (pass multi_jammer=True for [..., J, 2]), got {tuple(jam.shape)}"
+                f"jammer must have shape [..., {dims}] (as the positions; pass multi_jammer=True for "
+                f"[..., J, {dims}]), got {tuple(jam.shape)}"
             )
         jam = jam.unsqueeze(-2)
     try:
@@ -438,46 +441,91 @@ class _Budget:
         self.truncate = cfg.truncate_interference
 
 
-def _jammer_lobes(xs, ys, jxs, jys) -> list:
-    """Each jammer's main-lobe bearing (degrees): toward the swarm's centroid."""
+def _elevation(dx, dy, dz):
+    """Elevation (degrees) of the vector (dx, dy, dz): 0 exactly when dz is 0."""
+    return torch.atan2(dz, torch.sqrt(dx * dx + dy * dy)) * _RAD2DEG
+
+
+def _off_axis(az, el, ax_az, ax_el):
+    """Angle (degrees, [0, 180]) between the direction (az, el) and the axis (ax_az, ax_el); an
+    elevation None is 0. In the plane (both elevations 0) it is the plane's wrapped angle
+    exactly; otherwise atan2(|d x a|, d . a), accurate at every angle."""
+    flat = wrapped_angle_deg(az, ax_az)
+    if el is None and ax_el is None:
+        return flat
+    zero = torch.zeros_like(flat)
+    e = zero if el is None else torch.deg2rad(el)
+    a = zero if ax_el is None else torch.deg2rad(ax_el)
+    d = torch.deg2rad(flat)
+    ce, se, ca, sa, cd, sd = torch.cos(e), torch.sin(e), torch.cos(a), torch.sin(a), torch.cos(d), torch.sin(d)
+    cross = torch.sqrt((ce * sd * sa) ** 2 + (se * ca - ce * cd * sa) ** 2 + (ce * sd * ca) ** 2)
+    ang = torch.atan2(cross, ce * cd * ca + se * sa) * _RAD2DEG
+    return torch.where((e == 0) & (a == 0), flat, ang)
+
+
+def _jammer_lobes(xs, ys, jxs, jys, zs=None, jzs=None) -> list:
+    """Each jammer's main-lobe bearing (degrees): toward the swarm's centroid; in 3-D (``zs``,
+    ``jzs`` given) a pair (azimuth, elevation)."""
     n = len(xs)
     cx, cy = sum(xs) / n, sum(ys) / n
-    return [torch.atan2(cy - jy, cx - jx) * _RAD2DEG for jx, jy in zip(jxs, jys)]
+    if zs is None:
+        return [torch.atan2(cy - jy, cx - jx) * _RAD2DEG for jx, jy in zip(jxs, jys)]
+    cz = sum(zs) / n
+    return [(torch.atan2(cy - jy, cx - jx) * _RAD2DEG, _elevation(cx - jx, cy - jy, cz - jz))
+            for jx, jy, jz in zip(jxs, jys, jzs)]
 
 
-def _jammer_terms(bud: _Budget, x, y, jxs, jys, lobes, shadow=None):
-    """Per jammer k: the bearing jammer -> UAV (degrees) and the power the UAV at (x, y) receives
-    before its own antenna (dBm: path loss, the jammer's antenna gain, shadowing)."""
-    psis, p0s = [], []
+def _jammer_terms(bud: _Budget, x, y, jxs, jys, lobes, shadow=None, z=None, jzs=None):
+    """Per jammer k: the bearing jammer -> UAV (degrees), its elevation (3-D; None in the
+    plane) and the power the UAV at (x, y[, z]) receives before its own antenna (dBm: path
+    loss, the jammer's antenna gain, shadowing). Returns (bearings, elevations or None, powers)."""
+    psis, els, p0s = [], [], []
     for k, (jx, jy) in enumerate(zip(jxs, jys)):
         ex, ey = x - jx, y - jy  # jammer -> UAV
         psis.append(torch.atan2(ey, ex) * _RAD2DEG)
-        g = bud.jam_pat.gain if bud.omni else bud.jam_pat.gain_db(wrapped_angle_deg(psis[k], lobes[k]))
-        p = torch.log10(torch.clamp_min(ex * ex + ey * ey, bud.d0_sq)) * bud.slope + bud.jconst + g
+        d2 = ex * ex + ey * ey
+        if z is None:
+            g = bud.jam_pat.gain if bud.omni else bud.jam_pat.gain_db(wrapped_angle_deg(psis[k], lobes[k]))
+        else:
+            ez = z - jzs[k]
+            els.append(_elevation(ex, ey, ez))
+            d2 = d2 + ez * ez
+            g = bud.jam_pat.gain if bud.omni else bud.jam_pat.gain_db(_off_axis(psis[k], els[k], *lobes[k]))
+        p = torch.log10(torch.clamp_min(d2, bud.d0_sq)) * bud.slope + bud.jconst + g
         p0s.append(p if shadow is None else p - shadow[k])
-    return psis, p0s
+    return psis, (els if z is not None else None), p0s
 
 
-def _strongest_null(psis, p0s):
-    """The reverse bearing (UAV -> jammer, degrees in (0, 360]) of the strongest jammer."""
+def _strongest_null(psis, p0s, els=None):
+    """The reverse bearing (UAV -> jammer, degrees in (0, 360]) of the strongest jammer; in 3-D
+    (``els``) the pair (that bearing, the elevation UAV -> jammer)."""
     null, best = psis[0], p0s[0]
-    for psi, p in zip(psis[1:], p0s[1:]):
+    el = None if els is None else els[0]
+    for k, (psi, p) in enumerate(zip(psis[1:], p0s[1:]), start=1):
         stronger = p > best
         null, best = torch.where(stronger, psi, null), torch.maximum(best, p)
-    return null + 180.0
+        if els is not None:
+            el = torch.where(stronger, els[k], el)
+    return null + 180.0 if els is None else (null + 180.0, -el)
 
 
-def _jammer_at(bud: _Budget, x, y, null, jxs, jys, lobes, shadow=None):
+def _jammer_at(bud: _Budget, x, y, null, jxs, jys, lobes, shadow=None, z=None, jzs=None):
     """What one UAV at (x, y) receives from the jammers: (its null, the interference in dBm, the
     interference plus noise in dB). ``null`` None points the null at the strongest jammer (the
     largest received power before the UAV's own antenna: path loss, the jammer's antenna gain and
     shadowing; with one jammer, the jammer); ``lobes`` (one per jammer, ignored for an omni
     jammer) as :func:`_jammer_lobes` gives them; ``shadow`` [J, ...] or None. Elementwise: every
-    argument broadcasts."""
-    psis, p0s = _jammer_terms(bud, x, y, jxs, jys, lobes, shadow)
+    argument broadcasts. In 3-D (``z``, ``jzs``) a computed null points at the jammer in
+    azimuth and elevation and is returned as (azimuth, elevation); a given ``null`` is an
+    azimuth with a horizontal axis."""
+    psis, els, p0s = _jammer_terms(bud, x, y, jxs, jys, lobes, shadow, z, jzs)
     if null is None:
-        null = _strongest_null(psis, p0s)
-    rx = [p + bud.uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, null)) for psi, p in zip(psis, p0s)]
+        null = _strongest_null(psis, p0s, els)
+    if els is None:
+        rx = [p + bud.uav_pat.gain_db(wrapped_angle_deg(psi + 180.0, null)) for psi, p in zip(psis, p0s)]
+    else:
+        n_az, n_el = null if isinstance(null, tuple) else (null, None)
+        rx = [p + bud.uav_pat.gain_db(_off_axis(psi + 180.0, -el, n_az, n_el)) for psi, el, p in zip(psis, els, p0s)]
     i_dbm = rx[0] if len(rx) == 1 else torch.log10(sum(torch.exp(p * _DB_TO_LN) for p in rx)) * 10.0  # mW sum
     return null, *_with_noise(bud, i_dbm)
 
@@ -489,12 +537,19 @@ def _with_noise(bud: _Budget, i_dbm):
     return i_dbm, torch.log10(torch.exp(i_dbm * _DB_TO_LN) + bud.noise_mw) * 10.0
 
 
-def _pair_signal(bud: _Budget, xa, ya, xb, yb, th_a, th_b):
-    """Received UAV power (dBm) of the pair a -> b, before shadowing (symmetric: the same b -> a)."""
+def _pair_signal(bud: _Budget, xa, ya, xb, yb, th_a, th_b, za=None, zb=None):
+    """Received UAV power (dBm) of the pair a -> b, before shadowing (symmetric: the same b -> a).
+    In 3-D (``za``, ``zb``) the nulls may be (azimuth, elevation) pairs."""
     dx, dy = xb - xa, yb - ya  # a -> b
     phi = torch.atan2(dy, dx) * _RAD2DEG
-    s = torch.log10(torch.clamp_min(dx * dx + dy * dy, bud.d0_sq)) * bud.slope + bud.const
-    return s + bud.uav_pat.gain_db(wrapped_angle_deg(phi, th_a)) + bud.uav_pat.gain_db(wrapped_angle_deg(phi + 180.0, th_b))
+    if za is None:
+        s = torch.log10(torch.clamp_min(dx * dx + dy * dy, bud.d0_sq)) * bud.slope + bud.const
+        return s + bud.uav_pat.gain_db(wrapped_angle_deg(phi, th_a)) + bud.uav_pat.gain_db(wrapped_angle_deg(phi + 180.0, th_b))
+    dz = zb - za
+    e = _elevation(dx, dy, dz)
+    s = torch.log10(torch.clamp_min(dx * dx + dy * dy + dz * dz, bud.d0_sq)) * bud.slope + bud.const
+    (a_az, a_el), (b_az, b_el) = (t if isinstance(t, tuple) else (t, None) for t in (th_a, th_b))
+    return s + bud.uav_pat.gain_db(_off_axis(phi, e, a_az, a_el)) + bud.uav_pat.gain_db(_off_axis(phi + 180.0, -e, b_az, b_el))
 
 
 def _capacity(bud: _Budget, sig, noise_in):
@@ -573,20 +628,31 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     return cap_rows, used_rows, torch.stack(interf), c_avg, c_min, fitness
 
 
-def _kernel_dense(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True):
+def _kernel_dense(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True,
+                  z=None, jz=None):
     """The same computation as :func:`_kernel`, tensorized over the UAVs and pairs instead of
     unrolled in Python: link tensors ``[P, B]`` and a batched min-plus Floyd-Warshall over
     ``[N, N, B]`` (N passes). Its graph does not grow with N, so it is the path for large
-    swarms (``_DENSE_FROM_N``); same arguments and results as :func:`_kernel`."""
+    swarms (``_DENSE_FROM_N``) and for 3-D flight (``z`` [N, B], ``jz`` [J, B]); same
+    arguments and results as :func:`_kernel`."""
     bud = _Budget(cfg)
     n = x.shape[0]
     idx = _pairs(n, x.device)
     a, b = idx.a, idx.b
-    lobes = None if bud.omni else _jammer_lobes([x.mean(0)], [y.mean(0)], list(jx.unbind(0)), list(jy.unbind(0)))
+    three = z is not None
+    jzs = list(jz.unsqueeze(1).unbind(0)) if three else None
+    lobes = None if bud.omni else _jammer_lobes([x.mean(0)], [y.mean(0)], list(jx.unbind(0)), list(jy.unbind(0)),
+                                                [z.mean(0)] if three else None, list(jz.unbind(0)) if three else None)
+    if lobes is not None:
+        lobes = [tuple(c.unsqueeze(0) for c in lo) if three else lo.unsqueeze(0) for lo in lobes]
     shadow = None if shadow_jam is None else list(shadow_jam.unbind(0))  # per jammer, [N, B]
     ths, interf, in_db = _jammer_at(bud, x, y, th, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)),
-                                    None if lobes is None else [lo.unsqueeze(0) for lo in lobes], shadow)  # [N, B]
-    s = _pair_signal(bud, x[a], y[a], x[b], y[b], ths[a], ths[b])  # [P, B], a -> b (= b -> a)
+                                    lobes, shadow, z, jzs)  # [N, B]
+    if isinstance(ths, tuple):  # 3-D nulls at the jammer: (azimuth, elevation)
+        th_a, th_b = (ths[0][a], ths[1][a]), (ths[0][b], ths[1][b])
+    else:
+        th_a, th_b = ths[a], ths[b]
+    s = _pair_signal(bud, x[a], y[a], x[b], y[b], th_a, th_b, z[a] if three else None, z[b] if three else None)
     sig = torch.cat([s, s]) if shadow_uav is None else torch.cat([s, s]) - shadow_uav  # directed rows a->b, then b->a
     src, dst = idx.src, idx.dst
     cap_rows = _capacity(bud, sig, in_db[dst] if bud.at_rx else in_db[src])  # [2P, B]
@@ -645,8 +711,8 @@ def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     n_jam = jx.shape[0]
     lobes = None if bud.omni else [lo.unsqueeze(0) for lo in
                                    _jammer_lobes([x.mean(0)], [y.mean(0)], list(jx.unbind(0)), list(jy.unbind(0)))]
-    psis, p0s = _jammer_terms(bud, x, y, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)), lobes,
-                              None if shadow_jam is None else list(shadow_jam.unbind(0)))
+    psis, _, p0s = _jammer_terms(bud, x, y, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)), lobes,
+                                 None if shadow_jam is None else list(shadow_jam.unbind(0)))
     beta = torch.stack(psis) + 180.0  # [J, N, B]: UAV -> jammer
     p0 = torch.stack(p0s)  # [J, N, B]
     k_null = min(n_jam, arr.max_nulls)
@@ -845,14 +911,23 @@ def link_metrics(
         shadow_uav = _batch_last(s_u, batch, (n, n)).reshape(n * n, -1)[_pairs(n, device).flat]
         shadow_jam = _batch_last(s_j, batch, (n_jam, n))
 
-    x, y = _batch_last(pos.transpose(-1, -2), batch, (2, n)).unbind(0)  # [N, B] each
+    dims = pos.shape[-1]
+    xyz = _batch_last(pos.transpose(-1, -2), batch, (dims, n)).unbind(0)  # [N, B] each
+    x, y = xyz[0], xyz[1]
     th = None if nul is None else _batch_last(nul, batch, (n,))
-    jx, jy = _batch_last(jam.transpose(-1, -2), batch, (2, n_jam)).unbind(0)
+    jxyz = _batch_last(jam.transpose(-1, -2), batch, (dims, n_jam)).unbind(0)
+    jx, jy = jxyz[0], jxyz[1]
+    three = dims == 3
     b = x.shape[-1]
     routed = links == "routed"
 
     array = isinstance(cfg.uav_antenna, ArrayAntenna)
-    if array:  # per-link weights: [J, 2P, chunk, M] complex temporaries (eager: not compiled)
+    if array and three:
+        raise ValueError("an ArrayAntenna is a horizontal planar array of the plane's model: 3-D positions need a "
+                         "pattern antenna (antenna=null_steering, two_element or omni)")
+    if three:  # 3-D flight: the tensorized kernel, eager (its graph holds the elevation terms)
+        kernel = _kernel_dense
+    elif array:  # per-link weights: [J, 2P, chunk, M] complex temporaries (eager: not compiled)
         if nul is not None:
             raise ValueError("an array antenna computes its own weights (steered to each partner, nulls at the "
                              "strongest jammers): pass nulls_deg='strongest', not null angles")
@@ -860,19 +935,21 @@ def link_metrics(
         chunk_size = min(chunk_size, max(64, _ARRAY_CHUNK_ELEMENTS // (n * (n - 1) * cfg.uav_antenna.elements * n_jam)))
     else:
         kernel = _compiled_kernel(n) if _COMPILE["enabled"] else _kernel_for(n)
-    if n >= _DENSE_FROM_N and not array:  # the tensorized kernel's [N, N, chunk] routing tensors stay in cache
+    if (n >= _DENSE_FROM_N or three) and not array:  # the tensorized kernel's [N, N, chunk] tensors stay in cache
         chunk_size = min(chunk_size, max(64, _DENSE_CHUNK_ELEMENTS // (n * n)))
     parts = None
     for s in range(0, b, chunk_size):
         sl = slice(s, min(b, s + chunk_size))
         args = [x[:, sl], y[:, sl], None if th is None else th[:, sl], jx[:, sl], jy[:, sl],
                 None if shadow_uav is None else shadow_uav[..., sl], None if shadow_jam is None else shadow_jam[..., sl]]
+        if three:
+            args += [xyz[2][:, sl], jxyz[2][:, sl]]
         width = sl.stop - sl.start
-        pad = _padded_width(width, chunk_size) if _COMPILE["enabled"] and not array else width
+        pad = _padded_width(width, chunk_size) if _COMPILE["enabled"] and not (array or three) else width
         if pad > width:  # compiled: pad to a few fixed widths, one graph per width rather than per batch size
             args = [None if a is None else torch.cat([a, a[..., :1].expand(*a.shape[:-1], pad - width)], -1)
                     for a in args]
-        part = kernel(*args[:5], cfg, routed, args[5], args[6], keep_links)
+        part = kernel(*args[:5], cfg, routed, args[5], args[6], keep_links, *args[7:])
         if pad == width and b == width:  # one chunk, no padding: the kernel's tensors are the result
             parts = list(part)
             break
@@ -905,20 +982,28 @@ def nulls_at_strongest(positions, jammer, cfg: RadioConfig | None = None, *, sha
     positions [..., N, 2], jammer [..., J, 2] (leading dims broadcast), ``shadowing_jam`` [..., J, N]
     dB or None. The strongest is the largest received power before the UAV's own antenna (path
     loss, the jammer's antenna gain with its main lobe at the swarm's centroid, shadowing), the
-    choice the kernel makes with ``nulls_deg="strongest"``; with one jammer, the bearing to it."""
+    choice the kernel makes with ``nulls_deg="strongest"``; with one jammer, the bearing to it.
+    In 3-D (positions [..., N, 3], jammer [..., J, 3]) the azimuth of the null (the kernel points
+    it at the jammer in elevation too)."""
     cfg = RadioConfig.preset("standard") if cfg is None else cfg
     pos = torch.as_tensor(positions)
     jam = torch.as_tensor(jammer, dtype=pos.dtype, device=pos.device)
-    if pos.dim() < 2 or pos.shape[-1] != 2:
-        raise ValueError(f"positions must have shape [..., N, 2], got {tuple(pos.shape)}")
-    if jam.dim() < 2 or jam.shape[-1] != 2:
-        raise ValueError(f"jammer must have shape [..., J, 2], got {tuple(jam.shape)}")
+    if pos.dim() < 2 or pos.shape[-1] not in (2, 3):
+        raise ValueError(f"positions must have shape [..., N, 2] (or [..., N, 3]), got {tuple(pos.shape)}")
+    if jam.dim() < 2 or jam.shape[-1] != pos.shape[-1]:
+        raise ValueError(f"jammer must have shape [..., J, {pos.shape[-1]}], got {tuple(jam.shape)}")
     bud = _Budget(cfg)
+    three = pos.shape[-1] == 3
     x, y = pos[..., 0], pos[..., 1]  # [..., N]
+    z = pos[..., 2] if three else None
     jxs, jys = list(jam[..., 0:1].unbind(-2)), list(jam[..., 1:2].unbind(-2))  # per jammer [..., 1]
-    lobes = None if bud.omni else _jammer_lobes([x.mean(-1, keepdim=True)], [y.mean(-1, keepdim=True)], jxs, jys)
+    jzs = list(jam[..., 2:3].unbind(-2)) if three else None
+    lobes = None if bud.omni else _jammer_lobes([x.mean(-1, keepdim=True)], [y.mean(-1, keepdim=True)], jxs, jys,
+                                                [z.mean(-1, keepdim=True)] if three else None, jzs)
     shadow = None if shadowing_jam is None else list(torch.as_tensor(shadowing_jam, dtype=pos.dtype).unbind(-2))
-    null = _strongest_null(*_jammer_terms(bud, x, y, jxs, jys, lobes, shadow))
+    psis, els, p0s = _jammer_terms(bud, x, y, jxs, jys, lobes, shadow, z, jzs)
+    null = _strongest_null(psis, p0s, els)
+    null = null[0] if isinstance(null, tuple) else null
     return torch.remainder(null + 180.0, 360.0) - 180.0
 
 

@@ -86,12 +86,14 @@ class EpochProblem:
 
     def __post_init__(self) -> None:
         self.rule = check_rule(self.rule)
-        if self.starts.dim() != 3 or self.starts.shape[-1] != 2:
-            raise ValueError(f"starts must have shape [S, N, 2], got {tuple(self.starts.shape)}")
+        d = self.geometry.dims  # 3 with an altitude band (3-D flight), 2 in the plane
+        if self.starts.dim() != 3 or self.starts.shape[-1] != d:
+            raise ValueError(f"starts must have shape [S, N, {d}] (geometry.altitude_m = {self.geometry.altitude_m}), "
+                             f"got {tuple(self.starts.shape)}")
         s, t = self.starts.shape[0], self.geometry.timeslots
-        if self.jammer.shape[:1] != (s,) or self.jammer.shape[-1:] != (2,) or self.jammer.dim() not in (2, 3) \
+        if self.jammer.shape[:1] != (s,) or self.jammer.shape[-1:] != (d,) or self.jammer.dim() not in (2, 3) \
                 or self.jammer.dim() == 3 and self.jammer.shape[1] < 1:
-            raise ValueError(f"jammer must have shape [S, 2] or [S, J, 2] with S = {s}, got {tuple(self.jammer.shape)}")
+            raise ValueError(f"jammer must have shape [S, {d}] or [S, J, {d}] with S = {s}, got {tuple(self.jammer.shape)}")
         check_coordinates(self.starts, "starts")
         if not bool(torch.isfinite(self.jammer).all()):
             raise ValueError("jammer contains NaN or infinite values")
@@ -105,7 +107,7 @@ class EpochProblem:
         if self.jammer_path is not None:
             if motion is not None and motion.reactive:
                 raise ValueError("a reactive jammer's path follows the plan: pass jammer_path=None")
-            want = (s, t, self.n_jammers, 2)
+            want = (s, t, self.n_jammers, d)
             if tuple(self.jammer_path.shape) != want:
                 raise ValueError(f"jammer_path must have shape [S, T, J, 2] = {want}, got {tuple(self.jammer_path.shape)}")
             if not bool(torch.isfinite(self.jammer_path).all()):
@@ -144,7 +146,7 @@ class EpochProblem:
             return self.jammer_motion.path(jam, traj.shape[2], self.geometry.timeslot_s, swarm=traj)
         if self.jammer_path is not None:
             return self.jammer_path.to(traj.device, traj.dtype)[:, None, :traj.shape[2]]
-        return jam.view(s, 1, 1, -1, 2)
+        return jam.view(s, 1, 1, *jam.shape[-2:])
 
     def subset(self, index) -> "EpochProblem":
         return dataclasses.replace(self, starts=self.starts[index], jammer=self.jammer[index],
@@ -209,9 +211,11 @@ def score_finals(problem: EpochProblem, finals: torch.Tensor, *, first=None, nul
     squeeze = finals.dim() == 3
     if squeeze:
         finals = finals.unsqueeze(1)
-    if finals.dim() != 4 or finals.shape[0] != problem.n_scenarios or finals.shape[2:] != (problem.n_uavs, 2):
+    d = problem.geometry.dims
+    if finals.dim() != 4 or finals.shape[0] != problem.n_scenarios or finals.shape[2:] != (problem.n_uavs, d):
         raise ValueError(
-            f"finals must have shape [S, P, N, 2] with S = {problem.n_scenarios}, N = {problem.n_uavs}, got {tuple(finals.shape)}"
+            f"finals must have shape [S, P, N, {d}] with S = {problem.n_scenarios}, N = {problem.n_uavs}, "
+            f"got {tuple(finals.shape)}"
         )
     traj = interpolate(problem.starts.to(finals.device, finals.dtype).unsqueeze(1), finals, problem.geometry.timeslots)
     if nulls is not None:

@@ -73,12 +73,14 @@ def _solution(problem: EpochProblem, traj, algorithm, t0, nulls=None, ga=None) -
 
 
 def _finals_space(problem: EpochProblem, discrete: bool, dtype, device) -> GeneSpace:
-    cell = problem.target_cell
     n = problem.n_uavs
-    low = torch.tensor(cell.low, dtype=dtype, device=device).repeat(n)
-    high = torch.tensor(cell.high, dtype=dtype, device=device).repeat(n)
+    lo, hi = problem.geometry.bounds(problem.target_cell)  # the target cell (and the altitude band in 3-D)
+    low = torch.tensor(lo, dtype=dtype, device=device).repeat(n)
+    high = torch.tensor(hi, dtype=dtype, device=device).repeat(n)
     step = None
     if discrete:
+        if problem.geometry.dims == 3:
+            raise ValueError("discrete=True puts the finals on the target cell's grid, a plane: 3-D plans are continuous")
         k = problem.geometry.grid_n - 1
         step = ((high - low) / k).clamp_min(1e-9)
     return GeneSpace(low, high, step)
@@ -111,18 +113,20 @@ def progressing(
     t0 = time.perf_counter()
     device = generator.device
     s, n, tt = problem.n_scenarios, problem.n_uavs, problem.geometry.timeslots
+    dims = problem.geometry.dims
     starts = problem.starts.to(device, dtype)
-    kept = keep_formation(starts, problem.target_cell, problem.geometry.corridor_shift_m)  # [S, N, 2]
+    kept = keep_formation(starts, problem.target_cell, problem.geometry.corridor_shift_m,
+                          problem.geometry.altitude_m)  # [S, N, D]
 
     def seeded(plan):  # the formation-keeping plan as the search's starting point
         return plan if seed_formation else None
 
     if not per_timeslot:
         space = _finals_space(problem, discrete, dtype, device)
-        res = optimize(lambda g: score_finals(problem, g.view(s, -1, n, 2)), space, cfg, s,
+        res = optimize(lambda g: score_finals(problem, g.view(s, -1, n, dims)), space, cfg, s,
                        generator=generator, dtype=dtype, device=device, progress=progress,
                        seed=seeded(kept.reshape(s, -1)))
-        finals = res.best_genes.view(s, n, 2)
+        finals = res.best_genes.view(s, n, dims)
         polish = getattr(cfg, "polish", None)
         if polish is not None and not discrete:  # the memetic step: gradient ascent from the best plan
             from .gradient import gradient_plan
@@ -132,6 +136,8 @@ def progressing(
         return _solution(problem, traj, optimizer_name(cfg), t0, ga=res)
     if discrete:
         raise ValueError("per_timeslot=True takes continuous genes; discrete=True is for finals only")
+    if dims == 3:
+        raise ValueError("per_timeslot=True plans in the plane; 3-D plans take the finals as genes (per_timeslot=False)")
     start_cell, target = problem.geometry.start_cell, problem.target_cell
     box = Cell(min(start_cell.x_min, target.x_min), max(start_cell.x_max, target.x_max),
                min(start_cell.y_min, target.y_min), max(start_cell.y_max, target.y_max))
@@ -159,7 +165,7 @@ def null_to_jammer(problem: EpochProblem, *, generator=None, dtype=torch.float32
     null points at the jammer (finals clipped into the target cell)."""
     t0 = time.perf_counter()
     starts = problem.starts.to(dtype)
-    finals = keep_formation(starts, problem.target_cell, problem.geometry.corridor_shift_m)
+    finals = keep_formation(starts, problem.target_cell, problem.geometry.corridor_shift_m, problem.geometry.altitude_m)
     return _solution(problem, interpolate(starts, finals, problem.geometry.timeslots), "null_to_jammer", t0)
 
 
@@ -170,6 +176,9 @@ def random_finals(problem: EpochProblem, *, generator: torch.Generator, nulls: s
     t0 = time.perf_counter()
     s, n = problem.n_scenarios, problem.n_uavs
     finals = problem.target_cell.sample(s, n, generator=generator, dtype=dtype)
+    if problem.geometry.dims == 3:  # and an altitude uniform in the band
+        lo, hi = problem.geometry.altitude_m
+        finals = torch.cat([finals, lo + (hi - lo) * torch.rand(s, n, 1, generator=generator, dtype=dtype)], -1)
     traj = interpolate(problem.starts.to(dtype), finals, problem.geometry.timeslots)
     if nulls == "jammer":
         return _solution(problem, traj, "random", t0)

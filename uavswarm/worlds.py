@@ -16,12 +16,13 @@ planners and baselines on one (``uavswarm.workflows.scenarios.world``).
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import torch
 
-from .geometry import Cell, GeometryConfig
+from .geometry import Cell, GeometryConfig, sample_separated_box
 from .jammers import Motion, motion_from_dict
 from .radio import RadioConfig
 from .scenarios import EpochProblem
@@ -29,16 +30,22 @@ from .scenarios import EpochProblem
 __all__ = ["WorldConfig"]
 
 
-def _cells(regions) -> tuple[Cell, ...]:
+def _regions(regions) -> tuple[tuple[Cell, tuple[float, float]], ...]:
+    """Each jammer's start region: (its cell, its altitude range; (0, 0) for 4 values)."""
     if not isinstance(regions, (list, tuple)) or not regions:
         raise ValueError(f"jammers: expected a non-empty list of regions [x_min, x_max, y_min, y_max] (m), one per "
                          f"jammer, got {regions!r}")
     out = []
     for k, r in enumerate(regions):
-        if not isinstance(r, (list, tuple)) or len(r) != 4:
-            raise ValueError(f"jammers[{k}]: expected [x_min, x_max, y_min, y_max] in metres, got {r!r}")
+        if not isinstance(r, (list, tuple)) or len(r) not in (4, 6):
+            raise ValueError(f"jammers[{k}]: expected [x_min, x_max, y_min, y_max] or, in 3-D, [x_min, x_max, y_min, "
+                             f"y_max, z_min, z_max] in metres, got {r!r}")
         try:
-            out.append(Cell(*(float(v) for v in r)))
+            v = [float(c) for c in r]
+            z = (v[4], v[5]) if len(v) == 6 else (0.0, 0.0)
+            if not (math.isfinite(z[0]) and math.isfinite(z[1]) and z[0] <= z[1]):
+                raise ValueError(f"z_min <= z_max must be finite, got {z}")
+            out.append((Cell(*v[:4]), z))
         except (TypeError, ValueError) as exc:
             raise ValueError(f"jammers[{k}]: {exc}") from None
     return tuple(out)
@@ -59,6 +66,9 @@ class WorldConfig:
     scenes: int = 50
     #: cells, corridor and jammer x range stretched by sqrt(N / 4) (the paper's area per UAV)
     scale_cells: bool = True
+    #: 3-D flight: the altitude band [z_min, z_max] (m) the UAVs start and plan in (starts 20 m apart
+    #: in 3-D; jammer regions may then give [x_min, x_max, y_min, y_max, z_min, z_max]); null: the plane
+    altitude_m: tuple | None = None
     #: the scenes from a csv of test inputs instead of drawn (header jammer_x, jammer_y, start_x1, ...;
     #: one jammer): "paper" (the authors' 100, assets/paper_test_inputs.csv) or a path; its first ``scenes`` rows
     inputs: str | None = None
@@ -72,7 +82,12 @@ class WorldConfig:
                 raise ValueError(f"{key}: expected an int >= {low}, got {v!r}")
         if not isinstance(self.scale_cells, bool):
             raise ValueError(f"scale_cells: expected true or false, got {self.scale_cells!r}")
-        _cells(self.jammers)
+        regions = _regions(self.jammers)
+        if self.altitude_m is not None:
+            GeometryConfig(altitude_m=self.altitude_m)  # validates
+            object.__setattr__(self, "altitude_m", tuple(float(v) for v in self.altitude_m))
+        elif any(z != (0.0, 0.0) for _, z in regions):
+            raise ValueError("jammers: a jammer altitude range needs a 3-D world (altitude_m = [z_min, z_max])")
         if self.inputs is not None and not (isinstance(self.inputs, str) and self.inputs):
             raise ValueError(f"inputs: expected 'paper', a csv path or null, got {self.inputs!r}")
         try:
@@ -89,7 +104,8 @@ class WorldConfig:
 
     def geometry(self, base: GeometryConfig | None = None) -> GeometryConfig:
         base = base or GeometryConfig()
-        return base.for_swarm(self.n_uavs) if self.scale_cells else base
+        geo = base.for_swarm(self.n_uavs) if self.scale_cells else base
+        return geo if self.altitude_m is None else dataclasses.replace(geo, altitude_m=self.altitude_m)
 
     def problems(self, rule: int, radio: RadioConfig | None = None, geometry: GeometryConfig | None = None, *,
                  seed: int = 0, dtype=torch.float32, links: str = "routed", continuous_rule3: bool = True,
@@ -104,8 +120,16 @@ class WorldConfig:
             starts, jam = self._read_inputs()
         else:
             sep = radio.min_separation_m if min_separation_m is None else min_separation_m
-            starts = geo.start_cell.sample_separated(self.scenes, self.n_uavs, sep, generator=g, dtype=torch.float64)
-            jam = torch.stack([c.sample(self.scenes, generator=g, dtype=torch.float64) for c in _cells(self.jammers)], 1)
+            lo, hi = geo.bounds(geo.start_cell)
+            starts = sample_separated_box(self.scenes, self.n_uavs, lo, hi, sep, generator=g, dtype=torch.float64,
+                                          where=f"the start cell {geo.start_cell} and altitudes {geo.altitude_m}")
+            jam = []
+            for cell, (z0, z1) in _regions(self.jammers):
+                xy = cell.sample(self.scenes, generator=g, dtype=torch.float64)
+                if geo.dims == 3:
+                    xy = torch.cat([xy, z0 + (z1 - z0) * torch.rand(self.scenes, 1, generator=g, dtype=torch.float64)], -1)
+                jam.append(xy)
+            jam = torch.stack(jam, 1)
         motion = self.jammer_motion()
         path = motion.path(jam, geo.timeslots, geo.timeslot_s, generator=g) if motion.random else None
         return EpochProblem(starts.to(dtype), jam.to(dtype), rule, radio, geo, continuous_rule3=continuous_rule3,
@@ -117,9 +141,9 @@ class WorldConfig:
 
         path = default_test_inputs_path() if self.inputs == "paper" else self.inputs
         starts, jam = load_paper_test_inputs(path, dtype=torch.float64)
-        if starts.shape[1] != self.n_uavs or self.n_jammers != 1:
+        if starts.shape[1] != self.n_uavs or self.n_jammers != 1 or self.altitude_m is not None:
             raise ValueError(f"inputs: {path!r} holds {starts.shape[1]} UAVs and one jammer per scene; this world has "
-                             f"n_uavs={self.n_uavs} and {self.n_jammers} jammer region(s)")
+                             f"n_uavs={self.n_uavs}, {self.n_jammers} jammer region(s) and altitude_m={self.altitude_m}")
         if starts.shape[0] < self.scenes:
             raise ValueError(f"scenes: {path!r} holds {starts.shape[0]} scenes, fewer than scenes={self.scenes}")
         return starts[:self.scenes], jam[:self.scenes].unsqueeze(1)
@@ -127,13 +151,15 @@ class WorldConfig:
     def describe(self) -> str:
         m = self.jammer_motion()
         extra = {k: v for k, v in m.to_dict().items() if k != "model"}
-        return (f"{self.n_uavs} UAVs, {self.n_jammers} jammer(s), motion {m.name}"
+        return (f"{self.n_uavs} UAVs" + (f" in 3-D at {self.altitude_m[0]:g}-{self.altitude_m[1]:g} m" if self.altitude_m else "")
+                + f", {self.n_jammers} jammer(s), motion {m.name}"
                 + (f" {extra}" if extra else "") + f", {self.scenes} scenes"
                 + (f" from {self.inputs}" if self.inputs else ""))
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["jammers"] = [list(r) for r in self.jammers]
+        d["altitude_m"] = None if self.altitude_m is None else list(self.altitude_m)
         d["motion"] = self.jammer_motion().to_dict()
         return d
 

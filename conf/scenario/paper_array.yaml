@@ -12,4 +12,5 @@ motion:
   model: static
 scenes: 100
 scale_cells: true
+altitude_m: null
 inputs: paper

@@ -11,4 +11,5 @@ motion:
   speed_mps: 20.0
 scenes: 50
 scale_cells: true
+altitude_m: null
 inputs: null

@@ -10,4 +10,5 @@ motion:
   model: static
 scenes: 50
 scale_cells: true
+altitude_m: null
 inputs: null
