@@ -28,6 +28,19 @@ N = 4), and in timeslot mode the phase of the epoch. The ``critic`` group adds p
 information: log10(1 + F) of the current formation / 20 and each UAV's received jammer power
 (dBm / 100).
 
+**Worlds** (``EnvConfig.world``, a :class:`uavswarm.worlds.WorldConfig`; epoch mode): N UAVs,
+J jammers that move, 3-D. Each reset draws a scene of the world (starts 20 m apart, jammers from
+their regions, a random motion's paths); the action is the N finals [-1, 1]^D (D = 3 in 3-D,
+the last coordinate the altitude band); the reward scores the plan against the jammers where
+they are at each timeslot. Observation layout (``policy``), in this order: the UAVs' x (N), y
+(N) [and z (N) in 3-D, the band mapped to [-1, 1]]; their nulls' (cos, sin) (2N, azimuth, at the
+strongest jammer); then per jammer k = 1..J, with ``jammer_obs="position"``: its position
+relative to the swarm's centroid / 1000 m (D) and its velocity over the first timeslot / 50 m/s
+(D; a reactive jammer's as if the swarm hovered); with ``jammer_obs="bearing"`` (an unknown
+jammer position): for every UAV the bearing to jammer k as (cos, sin) with Gaussian noise of
+``bearing_noise_deg`` drawn at each observation (2N per jammer, UAV-major); then the per-link
+capacities log10(1 + C) / 10 (N (N - 1)). ``critic`` as above.
+
 Front ends: :class:`RslRlVecEnv` (rsl-rl's ``VecEnv``: TensorDict observations, resets in the
 constructor, auto-resets inside ``step``) and :class:`SwarmVectorEnv` (a gymnasium 1.x
 ``VectorEnv``, numpy in and out, registered as ``UAVSwarm-v0``: ``gymnasium.make_vec(
@@ -49,12 +62,13 @@ from tensordict import TensorDict
 
 from .geometry import GeometryConfig, check_collisions, check_rule, repair_finals
 from . import threads
-from .radio import LINK_MODES, RadioConfig, link_metrics, nulls_toward
+from .radio import LINK_MODES, RadioConfig, link_metrics, nulls_at_strongest, nulls_toward
 from .scenarios import EpochProblem, score_finals
 
 __all__ = ["EnvConfig", "SwarmEnvCore", "RslRlVecEnv", "SwarmVectorEnv", "SwarmGymEnv", "MODES"]
 
 MODES = ("epoch", "timeslot")
+JAMMER_OBS = ("position", "bearing")
 DEFAULT_FIXED_STARTS = ((10.0, 10.0), (10.0, 50.0), (50.0, 10.0), (50.0, 50.0))
 
 
@@ -80,6 +94,13 @@ class EnvConfig:
     #: epoch mode, rules 2-3: execute every plan through ``geometry.repair_finals`` (the safety
     #: layer the evaluation's "+repair" rows apply), so the policy learns inside it
     safety_layer: bool = False
+    #: a world beyond the paper (uavswarm.worlds.WorldConfig: N UAVs, J moving jammers, 3-D);
+    #: None: the paper's (4 UAVs, one static jammer, the plane). Epoch mode.
+    world: object = None
+    #: with a world: how the jammers are observed, "position" (relative position and velocity)
+    #: or "bearing" (each UAV's noisy bearing to each jammer: an unknown jammer position)
+    jammer_obs: str = "position"
+    bearing_noise_deg: float = 5.0
     seed: int = 0
     device: str = "cpu"
 
@@ -99,15 +120,41 @@ class EnvConfig:
             raise ValueError("safety_layer=True needs mode='epoch' (it repairs whole-epoch plans)")
         if self.control_nulls and self.mode != "timeslot":
             raise ValueError("control_nulls=True needs mode='timeslot' (the epoch mode points the nulls at the jammer)")
+        if self.jammer_obs not in JAMMER_OBS:
+            raise ValueError(f"EnvConfig.jammer_obs must be one of {list(JAMMER_OBS)}, got {self.jammer_obs!r}")
+        if not (isinstance(self.bearing_noise_deg, (int, float)) and 0.0 <= self.bearing_noise_deg <= 180.0):
+            raise ValueError(f"EnvConfig.bearing_noise_deg must lie in [0, 180], got {self.bearing_noise_deg!r}")
+        if self.world is not None:
+            from .worlds import WorldConfig
+
+            if isinstance(self.world, dict):
+                self.world = WorldConfig(**self.world)
+            if not isinstance(self.world, WorldConfig):
+                raise TypeError(f"EnvConfig.world must be a uavswarm.worlds.WorldConfig or None, got {type(self.world).__name__}")
+            if self.mode != "epoch":
+                raise ValueError("a world (EnvConfig.world) runs in mode='epoch' (the closed loop is the paper's only)")
+            if self.safety_layer or not (self.random_starts and self.random_jammer):
+                raise ValueError("a world draws its own scenes (random_starts=random_jammer=True) and has no safety layer")
+        elif self.jammer_obs != "position":
+            raise ValueError("jammer_obs='bearing' observes a world's jammers: set EnvConfig.world")
 
     @property
     def n_uavs(self) -> int:
-        return len(self.fixed_starts)
+        return len(self.fixed_starts) if self.world is None else self.world.n_uavs
+
+    def world_geometry(self) -> GeometryConfig:
+        """The geometry the environment flies: the configured one, or the world's (scaled with N, 3-D)."""
+        return self.geometry if self.world is None else self.world.geometry(self.geometry)
 
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["radio"], d["geometry"] = self.radio.to_dict(), self.geometry.to_dict()
         d["fixed_starts"], d["fixed_jammer"] = [list(p) for p in self.fixed_starts], list(self.fixed_jammer)
+        if self.world is None:  # the paper's environment: its settings (and the shipped policies' keys) as before
+            for key in ("world", "jammer_obs", "bearing_noise_deg"):
+                del d[key]
+        else:
+            d["world"] = self.world.to_dict()
         return d
 
 
@@ -117,19 +164,27 @@ class SwarmEnvCore:
     def __init__(self, cfg: EnvConfig):
         threads.ensure()
         self.cfg = cfg
-        self.geometry = cfg.geometry
+        self.world = cfg.world
+        self.geometry = cfg.world_geometry()
         self.radio = cfg.radio
         self.device = torch.device(cfg.device)
         self.num_envs, self.n = cfg.num_envs, cfg.n_uavs
+        self.dims = self.geometry.dims
         self.steps_per_epoch = self.geometry.timeslots - 1
         self.max_episode_length = 1 if cfg.mode == "epoch" else self.steps_per_epoch * cfg.epochs_per_episode
-        self.num_actions = 2 * self.n + (self.n if cfg.control_nulls else 0)
+        self.num_actions = self.dims * self.n + (self.n if cfg.control_nulls else 0)
         self.generator = torch.Generator(device=self.device).manual_seed(cfg.seed)
         e, n, dev = self.num_envs, self.n, self.device
-        self.starts = torch.zeros(e, n, 2, device=dev)  # start of the current epoch
-        self.pos = torch.zeros(e, n, 2, device=dev)  # current positions
+        self.starts = torch.zeros(e, n, self.dims, device=dev)  # start of the current epoch
+        self.pos = torch.zeros(e, n, self.dims, device=dev)  # current positions
         self.nulls = torch.zeros(e, n, device=dev)
-        self.jammer = torch.zeros(e, 2, device=dev)
+        if self.world is None:
+            self.jammer = torch.zeros(e, 2, device=dev)
+        else:  # [E, J, D], and a random motion's paths [E, T, J, D]
+            self.motion = self.world.jammer_motion()
+            self.jammer = torch.zeros(e, self.world.n_jammers, self.dims, device=dev)
+            self.jammer_path = (torch.zeros(e, self.geometry.timeslots, self.world.n_jammers, self.dims, device=dev)
+                                if self.motion.random else None)
         self.t = torch.zeros(e, dtype=torch.long, device=dev)  # step within the episode
         self._first = None
         self._fixed_starts = torch.tensor(cfg.fixed_starts, dtype=torch.float32, device=dev)
@@ -160,24 +215,46 @@ class SwarmEnvCore:
         if env_ids.numel() == 0:
             return
         k = env_ids.numel()
-        starts, jammer = self._sample_starts(k), self._sample_jammer(k)
         ids = slice(None) if k == self.num_envs else env_ids  # every env (each episode is one step): no scatter
+        if self.world is None:
+            starts, jammer = self._sample_starts(k), self._sample_jammer(k)
+            nulls = nulls_toward(starts, jammer)
+        else:
+            starts, jammer, path = self.world.draw(k, self.geometry, self.cfg.start_min_separation,
+                                                   generator=self.generator, device=self.device)
+            if path is not None:
+                self.jammer_path[ids] = path
+            nulls = nulls_at_strongest(starts, jammer, self.radio)
         self.starts[ids] = starts
         self.pos[ids] = starts
         self.jammer[ids] = jammer
         self.t[ids] = 0
-        self.nulls[ids] = nulls_toward(starts, jammer)
+        self.nulls[ids] = nulls
         self._first = None  # metrics of the current formation, cached by observations()
 
     _STATE = ("starts", "pos", "nulls", "jammer", "t")
 
+    def _state_keys(self) -> tuple[str, ...]:
+        return self._STATE + (("jammer_path",) if getattr(self, "jammer_path", None) is not None else ())
+
     def state(self, env_ids: torch.Tensor) -> dict[str, torch.Tensor]:
         """A copy of the given environments' state (see :meth:`set_state`)."""
-        return {k: getattr(self, k)[env_ids].clone() for k in self._STATE}
+        return {k: getattr(self, k)[env_ids].clone() for k in self._state_keys()}
 
     def set_state(self, env_ids: torch.Tensor, state: dict[str, torch.Tensor]) -> None:
-        for k in self._STATE:
+        for k in self._state_keys():
             getattr(self, k)[env_ids] = state[k]
+
+    def problem(self, env_ids=None) -> EpochProblem:
+        """The epoch problems the environments face now (their starts, jammers and the world's motion)."""
+        sl = slice(None) if env_ids is None else env_ids
+        if self.world is None:
+            return EpochProblem(self.starts[sl], self.jammer[sl], self.cfg.rule, self.radio, self.geometry,
+                                continuous_rule3=self.cfg.continuous_rule3, links=self.cfg.links)
+        return EpochProblem(self.starts[sl], self.jammer[sl], self.cfg.rule, self.radio, self.geometry,
+                            continuous_rule3=self.cfg.continuous_rule3, links=self.cfg.links,
+                            jammer_motion=self.motion,
+                            jammer_path=None if self.jammer_path is None else self.jammer_path[sl])
 
     # -- geometry of the current epoch ------------------------------------------------------------
     def _epoch_index(self) -> torch.Tensor:
@@ -189,6 +266,10 @@ class SwarmEnvCore:
     # -- observations ----------------------------------------------------------------------------
     def observations(self) -> dict[str, torch.Tensor]:
         """The ``policy`` and ``critic`` observation groups of every environment."""
+        if self.world is not None:
+            obs, first = self._observe_world()
+            self._first = first
+            return obs
         obs, first = self.observe(self.pos, self.nulls, self.jammer, self.t)
         if self.cfg.mode == "epoch":  # the nulls point at the jammer: these are timeslot 0 of the epoch
             self._first = first
@@ -215,22 +296,65 @@ class SwarmEnvCore:
         critic = torch.cat([policy, (torch.log10(1.0 + m.fitness) / 20.0).unsqueeze(-1), m.interference_dbm / 100.0], -1)
         return {"policy": policy, "critic": critic}, (m.fitness, m.c_avg, m.c_min)
 
+    def _observe_world(self):
+        """A world's observation groups (the layout of the module docstring) and the metrics of
+        the start formation (timeslot 0 of the epoch)."""
+        g, b, n, d = self.geometry, self.num_envs, self.n, self.dims
+        pos, jam = self.pos, self.jammer
+        span_x = g.target_cell.x_max - g.start_cell.x_min
+        span_y = g.start_cell.y_max - g.start_cell.y_min
+        parts = [(pos[..., 0] - g.start_cell.x_min) / span_x * 2 - 1, (pos[..., 1] - g.start_cell.y_min) / span_y * 2 - 1]
+        if d == 3:
+            z0, z1 = g.altitude_m
+            parts.append((pos[..., 2] - z0) / max(z1 - z0, 1e-9) * 2 - 1)
+        rad = torch.deg2rad(self.nulls)
+        parts += [torch.cos(rad), torch.sin(rad)]
+        if self.cfg.jammer_obs == "position":
+            prob = self.problem()
+            still = pos.view(b, 1, 1, n, d).expand(b, 1, g.timeslots, n, d)  # a reactive jammer's first step
+            path = prob.jammers_at(still)[:, 0]  # [E, T | 1, J, D]
+            vel = (path[:, 1] - path[:, 0]) / g.timeslot_s if path.shape[1] > 1 else torch.zeros_like(jam)
+            rel = (jam - pos.mean(1, keepdim=True)) / 1000.0
+            parts.append(torch.cat([rel, vel / 50.0], -1).reshape(b, -1))  # per jammer: relative position, velocity
+        else:
+            delta = jam.unsqueeze(1) - pos.unsqueeze(2)  # [E, N, J, D]: UAV -> jammer
+            bearing = torch.atan2(delta[..., 1], delta[..., 0])
+            noise = torch.randn(bearing.shape, generator=self.generator, device=self.device)
+            bearing = bearing + torch.deg2rad(torch.tensor(self.cfg.bearing_noise_deg, device=self.device)) * noise
+            parts.append(torch.stack([torch.cos(bearing), torch.sin(bearing)], -1).transpose(1, 2).reshape(b, -1))
+        m = link_metrics(pos, "strongest", jam, self.radio, self.cfg.links, multi_jammer=True, validate=False)
+        parts.append(torch.log10(1.0 + m.capacity_links) / 10.0)
+        policy = torch.cat([p.reshape(b, -1) for p in parts], dim=-1)
+        critic = torch.cat([policy, (torch.log10(1.0 + m.fitness) / 20.0).unsqueeze(-1), m.interference_dbm / 100.0], -1)
+        return {"policy": policy, "critic": critic}, (m.fitness, m.c_avg, m.c_min)
+
     @property
     def obs_dims(self) -> dict[str, int]:
         n = self.n
+        if self.world is not None:
+            j, d = self.world.n_jammers, self.dims
+            per_jammer = 2 * d if self.cfg.jammer_obs == "position" else 2 * n
+            pol = d * n + 2 * n + j * per_jammer + n * (n - 1)
+            return {"policy": pol, "critic": pol + 1 + n}
         pol = 4 * n + 2 + n * (n - 1) + (1 if self.cfg.mode == "timeslot" else 0)
         return {"policy": pol, "critic": pol + 1 + n}
 
     # -- stepping --------------------------------------------------------------------------------
+    def _action_bounds(self, dtype=torch.float32, device=None):
+        lo, hi = self.geometry.bounds(self.geometry.target_cell)  # the target cell (and the altitude band)
+        return (torch.tensor(lo, dtype=dtype, device=device or self.device),
+                torch.tensor(hi, dtype=dtype, device=device or self.device))
+
     def finals_from_action(self, actions: torch.Tensor) -> torch.Tensor:
-        """Epoch mode: actions [E, 2N] in [-1, 1] -> finals [E, N, 2] in the target cell."""
-        lo, hi = self.geometry.target_cell.bounds(device=self.device)
-        a = actions[:, : 2 * self.n].clamp(-1.0, 1.0).view(-1, self.n, 2)
+        """Epoch mode: actions [E, D N] in [-1, 1] -> finals [E, N, D] in the target cell (D = 2, or 3 in 3-D)."""
+        lo, hi = self._action_bounds()
+        d = self.dims
+        a = actions[:, : d * self.n].clamp(-1.0, 1.0).view(-1, self.n, d)
         return lo + (a + 1.0) * 0.5 * (hi - lo)
 
     def action_from_finals(self, finals: torch.Tensor) -> torch.Tensor:
-        """The inverse of :meth:`finals_from_action` (for behaviour cloning): [..., N, 2] -> [..., 2N]."""
-        lo, hi = self.geometry.target_cell.bounds(dtype=finals.dtype, device=finals.device)
+        """The inverse of :meth:`finals_from_action` (for behaviour cloning): [..., N, D] -> [..., D N]."""
+        lo, hi = self._action_bounds(finals.dtype, finals.device)
         return ((finals - lo) / (hi - lo) * 2.0 - 1.0).flatten(-2)
 
     def step(self, actions: torch.Tensor):
@@ -252,12 +376,13 @@ class SwarmEnvCore:
             finals = repair_finals(self.starts, finals, self.cfg.rule, self.geometry.target_cell,
                                    self.radio.min_separation_m, timeslots=self.geometry.timeslots,
                                    continuous=self.cfg.continuous_rule3)
-        prob = EpochProblem(self.starts, self.jammer, self.cfg.rule, self.radio, self.geometry,
-                            continuous_rule3=self.cfg.continuous_rule3, links=self.cfg.links)
+        prob = self.problem()
         sc = score_finals(prob, finals, first=self._first)
         reward = torch.log10(1.0 + sc.fitness) * sc.feasible
         self.pos[:] = finals
-        self.nulls[:] = nulls_toward(finals, self.jammer)
+        # (an epoch episode ends here: these nulls are only read through state(), at the start jammers)
+        self.nulls[:] = nulls_toward(finals, self.jammer) if self.world is None else nulls_at_strongest(
+            finals, self.jammer, self.radio)
         self.t += 1
         self._first = None
         done = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)

@@ -103,16 +103,8 @@ class Cell:
 
     def sample_separated(self, k: int, n: int, min_separation: float, *, generator: torch.Generator | None = None,
                          dtype=torch.float32, device=None, accept: float = 0.15) -> torch.Tensor:
-        """k formations of n points, uniform over those with every pair >= min_separation apart:
-        [k, n, 2].
-
-        Exact rejection sampling, staged: point j is drawn only for the candidates whose first
-        j points are already separated, and a candidate is dropped as soon as one pair is too
-        close. Every accepted formation passed every pair test on independent uniform draws, so
-        accepted formations are uniform over the feasible set, as with joint rejection, at
-        about two thirds of the random numbers (joint acceptance is about 14 % for 4 UAVs 20 m
-        apart in 60 x 60 m). Candidates are oversampled by the running acceptance rate.
-        """
+        """k formations of n points in the cell, uniform over those with every pair >=
+        min_separation apart: [k, n, 2] (exact staged rejection: :func:`sample_separated_box`)."""
         return sample_separated_box(k, n, self.low, self.high, min_separation, generator=generator, dtype=dtype,
                                     device=device, accept=accept, where=str(self))
 

@@ -31,7 +31,7 @@ from ._io import ArtifactError, atomic_json, atomic_torch_save, atomic_write, re
 
 from .datasets import GADataset
 from .env import EnvConfig, RslRlVecEnv, SwarmEnvCore
-from .radio import nulls_toward
+from .radio import nulls_at_strongest, nulls_toward
 from .scenarios import EpochProblem
 
 __all__ = ["PPOConfig", "train_cfg", "make_runner", "bc_targets", "behaviour_clone", "check_warm_start", "train_ppo",
@@ -242,6 +242,9 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADa
     t0 = time.perf_counter()
     if env_cfg.mode != "epoch":
         raise ValueError("train_ppo trains the epoch mode (as released); use the env directly for timeslot mode")
+    if env_cfg.world is not None and cfg.iterations_fixed > 0:
+        raise ValueError(f"a world draws a new scene every episode: it has no fixed phase (iterations_fixed="
+                         f"{cfg.iterations_fixed}; pass 0)")
     env = _phase_env(env_cfg, fixed=cfg.iterations_fixed > 0)
     runner = make_runner(env, cfg, log_dir)
     bc_losses: list[float] = []
@@ -288,6 +291,33 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADa
     return TrainResult(runner, history, bc_losses, ckpt, policy_path, curve, time.perf_counter() - t0)
 
 
+def _act(policy, obs: dict, b: int) -> torch.Tensor:
+    with torch.no_grad():
+        if isinstance(policy, torch.jit.ScriptModule):
+            return policy(obs["policy"])
+        return policy(TensorDict(obs, batch_size=[b]))
+
+
+def _world_policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig) -> tuple[torch.Tensor, float]:
+    s = problem.n_scenarios
+    cfg = dataclasses.replace(env_cfg, num_envs=s, rule=problem.rule, radio=problem.radio, links=problem.links,
+                              continuous_rule3=problem.continuous_rule3)
+    core = SwarmEnvCore(cfg)
+    if problem.geometry != core.geometry or problem.n_uavs != core.n or problem.n_jammers != core.world.n_jammers:
+        raise ValueError(f"the policy's world ({core.world.describe()}, {core.geometry}) is not the problems' "
+                         f"({problem.n_uavs} UAVs, {problem.n_jammers} jammer(s), {problem.geometry})")
+    t0 = time.perf_counter()
+    ids = torch.arange(s)
+    state = {"starts": problem.starts.float(), "pos": problem.starts.float(),
+             "nulls": nulls_at_strongest(problem.starts.float(), problem.jammers().float(), problem.radio),
+             "jammer": problem.jammers().float(), "t": torch.zeros(s, dtype=torch.long)}
+    if core.jammer_path is not None:
+        state["jammer_path"] = problem.jammer_path.float()
+    core.set_state(ids, state)
+    finals = core.finals_from_action(_act(policy, core.observations(), s))
+    return finals, (time.perf_counter() - t0) / max(1, s)
+
+
 def export_policy(runner: OnPolicyRunner, path: str) -> str:
     """The TorchScript inference policy (rsl-rl's ``as_jit``), written atomically."""
     jit_model = runner.alg.get_policy().as_jit()
@@ -304,7 +334,11 @@ def load_policy(path: str):
 
 def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = None) -> tuple[torch.Tensor, float]:
     """Plan the finals of one-epoch problems with a policy (TorchScript module or rsl-rl model
-    taking the ``policy`` observation group). Returns (finals [S, N, 2], seconds per decision)."""
+    taking the ``policy`` observation group). Returns (finals [S, N, 2], seconds per decision).
+    With a world's ``env_cfg`` (``EnvConfig.world``) the problems are that world's (N UAVs, J
+    moving jammers, 3-D: finals [S, N, D]); the environment observes them as it does in training."""
+    if env_cfg is not None and env_cfg.world is not None:
+        return _world_policy_finals(policy, problem, env_cfg)
     cfg = dataclasses.replace(env_cfg or EnvConfig(), num_envs=1, rule=problem.rule, random_starts=False,
                               random_jammer=False, radio=problem.radio, geometry=problem.geometry,
                               links=problem.links, continuous_rule3=problem.continuous_rule3)

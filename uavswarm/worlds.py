@@ -116,24 +116,40 @@ class WorldConfig:
         radio = radio or RadioConfig.preset("standard")
         geo = self.geometry(geometry)
         g = torch.Generator().manual_seed(seed)
+        sep = radio.min_separation_m if min_separation_m is None else min_separation_m
         if self.inputs is not None:
             starts, jam = self._read_inputs()
+            path = self.draw_paths(jam, geo, g)
         else:
-            sep = radio.min_separation_m if min_separation_m is None else min_separation_m
-            lo, hi = geo.bounds(geo.start_cell)
-            starts = sample_separated_box(self.scenes, self.n_uavs, lo, hi, sep, generator=g, dtype=torch.float64,
-                                          where=f"the start cell {geo.start_cell} and altitudes {geo.altitude_m}")
-            jam = []
-            for cell, (z0, z1) in _regions(self.jammers):
-                xy = cell.sample(self.scenes, generator=g, dtype=torch.float64)
-                if geo.dims == 3:
-                    xy = torch.cat([xy, z0 + (z1 - z0) * torch.rand(self.scenes, 1, generator=g, dtype=torch.float64)], -1)
-                jam.append(xy)
-            jam = torch.stack(jam, 1)
-        motion = self.jammer_motion()
-        path = motion.path(jam, geo.timeslots, geo.timeslot_s, generator=g) if motion.random else None
+            starts, jam, path = self.draw(self.scenes, geo, sep, generator=g, dtype=torch.float64)
         return EpochProblem(starts.to(dtype), jam.to(dtype), rule, radio, geo, continuous_rule3=continuous_rule3,
-                            links=links, jammer_motion=motion, jammer_path=None if path is None else path.to(dtype))
+                            links=links, jammer_motion=self.jammer_motion(),
+                            jammer_path=None if path is None else path.to(dtype))
+
+    def draw(self, k: int, geometry: GeometryConfig, min_separation_m: float, *, generator: torch.Generator,
+             dtype=torch.float32, device=None):
+        """k scenes of this world under ``geometry`` (this world's, :meth:`geometry`): starts
+        [k, N, D] uniform over the formations ``min_separation_m`` apart, jammers [k, J, D] from
+        their regions, and the jammers' paths [k, T, J, D] when the motion is random (else None)."""
+        lo, hi = geometry.bounds(geometry.start_cell)
+        starts = sample_separated_box(k, self.n_uavs, lo, hi, min_separation_m, generator=generator, dtype=dtype,
+                                      device=device,
+                                      where=f"the start cell {geometry.start_cell} and altitudes {geometry.altitude_m}")
+        jam = []
+        for cell, (z0, z1) in _regions(self.jammers):
+            xy = cell.sample(k, generator=generator, dtype=dtype, device=device)
+            if geometry.dims == 3:
+                z = torch.rand(k, 1, generator=generator, dtype=dtype, device=device)
+                xy = torch.cat([xy, z0 + (z1 - z0) * z], -1)
+            jam.append(xy)
+        jam = torch.stack(jam, 1)
+        return starts, jam, self.draw_paths(jam, geometry, generator)
+
+    def draw_paths(self, jam: torch.Tensor, geometry: GeometryConfig, generator: torch.Generator):
+        """The jammers' paths [k, T, J, D] when the motion is random (drawn now, so every planner
+        faces the same), else None (computed from the motion when scored)."""
+        motion = self.jammer_motion()
+        return motion.path(jam, geometry.timeslots, geometry.timeslot_s, generator=generator) if motion.random else None
 
     def _read_inputs(self):
         from .datasets import default_test_inputs_path

@@ -1,0 +1,124 @@
+"""The environment in worlds beyond the paper: N UAVs, several and moving jammers, 3-D; the
+documented observation layout (positions or noisy bearings of the jammers), the reward against
+the scorer, the rsl-rl front end, a short PPO run and its policy planning the world's scenes."""
+
+import math
+
+import pytest
+import torch
+
+from uavswarm.env import EnvConfig, RslRlVecEnv, SwarmEnvCore
+from uavswarm.jammers import Patrol
+from uavswarm.scenarios import score_finals
+from uavswarm.worlds import WorldConfig
+
+TWO = WorldConfig(n_uavs=6, jammers=((0.0, 150.0, 400.0, 400.0), (0.0, 150.0, -350.0, -350.0)),
+                  motion={"model": "patrol", "waypoints": [[150.0, 0.0]], "speed_mps": 20.0}, scenes=8)
+
+
+def _core(world=TWO, **kw):
+    return SwarmEnvCore(EnvConfig(num_envs=32, world=world, **kw))
+
+
+def test_a_worlds_environment_draws_its_scenes():
+    core = _core()
+    geo = TWO.geometry()
+    assert core.geometry == geo and core.n == 6 and core.num_actions == 12
+    assert core.starts.shape == (32, 6, 2) and core.jammer.shape == (32, 2, 2)
+    assert bool(geo.start_cell.contains(core.starts, atol=1e-4).all())
+    d = torch.cdist(core.starts, core.starts) + torch.eye(6) * 1e9
+    assert float(d.min()) >= 20.0 - 1e-3
+    assert bool((core.jammer[:, 0, 1] == 400.0).all() and (core.jammer[:, 1, 1] == -350.0).all())
+    again = _core()
+    assert torch.equal(again.starts, core.starts) and torch.equal(again.jammer, core.jammer)
+
+
+@pytest.mark.parametrize("jammer_obs", ["position", "bearing"])
+def test_the_observation_layout(jammer_obs):
+    core = _core(jammer_obs=jammer_obs, bearing_noise_deg=0.0)
+    obs = core.observations()
+    n, j, e = 6, 2, 32
+    per_jammer = 4 if jammer_obs == "position" else 2 * n
+    assert obs["policy"].shape == (e, core.obs_dims["policy"]) == (e, 2 * n + 2 * n + j * per_jammer + n * (n - 1))
+    assert obs["critic"].shape == (e, core.obs_dims["critic"])
+    block = obs["policy"][:, 4 * n: 4 * n + j * per_jammer].view(e, j, per_jammer)
+    if jammer_obs == "position":
+        rel = (core.jammer - core.starts.mean(1, keepdim=True)) / 1000.0
+        assert torch.allclose(block[..., :2], rel, atol=1e-6)
+        # the patrol flies +x at 20 m/s: velocity (20, 0) / 50
+        assert torch.allclose(block[..., 2:], torch.tensor([0.4, 0.0]).expand(e, j, 2), atol=1e-5)
+    else:
+        d = core.jammer.unsqueeze(1) - core.starts.unsqueeze(2)  # [E, N, J, 2]
+        b = torch.atan2(d[..., 1], d[..., 0]).transpose(1, 2)  # [E, J, N]
+        want = torch.stack([torch.cos(b), torch.sin(b)], -1).reshape(e, j, -1)
+        assert torch.allclose(block, want, atol=1e-6)
+    capacities = obs["policy"][:, -n * (n - 1):]
+    assert bool(torch.isfinite(capacities).all())
+
+
+def test_noisy_bearings_have_the_configured_spread():
+    core = SwarmEnvCore(EnvConfig(num_envs=2000, world=TWO, jammer_obs="bearing", bearing_noise_deg=8.0))
+    obs = core.observations()["policy"][:, 24: 24 + 24].reshape(2000, 2, 6, 2)
+    noisy = torch.atan2(obs[..., 1], obs[..., 0])
+    d = core.jammer.unsqueeze(1) - core.starts.unsqueeze(2)
+    exact = torch.atan2(d[..., 1], d[..., 0]).transpose(1, 2)
+    err = torch.rad2deg(torch.remainder(noisy - exact + math.pi, 2 * math.pi) - math.pi)
+    assert float(err.std()) == pytest.approx(8.0, rel=0.05)
+    assert abs(float(err.mean())) < 0.2
+
+
+def test_the_reward_is_the_scorers_against_the_moving_jammers():
+    core = _core(rule=2)
+    obs = core.observations()
+    prob = core.problem()
+    assert isinstance(prob.jammer_motion, Patrol) and prob.jammer_path.shape == (32, 6, 2, 2)
+    g = torch.Generator().manual_seed(0)
+    act = torch.rand(32, 12, generator=g) * 2 - 1
+    finals = core.finals_from_action(act)
+    want = score_finals(prob, finals)
+    reward, done, trunc, info = core.step(act)
+    assert torch.allclose(info["fitness"], want.fitness, rtol=1e-5)
+    assert torch.allclose(reward, torch.log10(1 + want.fitness) * want.feasible, rtol=1e-5)
+    assert bool(done.all()) and obs["policy"].shape[0] == 32
+    assert torch.allclose(core.action_from_finals(finals), act, atol=1e-5)
+
+
+def test_3d_worlds_act_in_three_coordinates():
+    w = WorldConfig(n_uavs=5, jammers=((0.0, 120.0, 500.0, 500.0, 10.0, 40.0),), altitude_m=(30.0, 90.0), scenes=4)
+    core = _core(world=w)
+    assert core.num_actions == 15 and core.starts.shape == (32, 5, 3)
+    obs = core.observations()["policy"]
+    assert obs.shape[1] == core.obs_dims["policy"] == 3 * 5 + 2 * 5 + 6 + 20
+    z = obs[:, 10:15]  # the altitudes, the band mapped to [-1, 1]
+    assert torch.allclose(z, (core.starts[..., 2] - 30.0) / 60.0 * 2 - 1, atol=1e-6)
+    fin = core.finals_from_action(torch.ones(32, 15))
+    assert torch.allclose(fin[..., 2], torch.full((32, 5), 90.0))
+
+
+def test_bad_world_environment_settings_are_refused():
+    with pytest.raises(ValueError, match="jammer_obs must be one of"):
+        EnvConfig(world=TWO, jammer_obs="radar")
+    with pytest.raises(ValueError, match="runs in mode='epoch'"):
+        EnvConfig(world=TWO, mode="timeslot")
+    with pytest.raises(ValueError, match="draws its own scenes"):
+        EnvConfig(world=TWO, random_starts=False)
+    with pytest.raises(ValueError, match="observes a world's jammers"):
+        EnvConfig(jammer_obs="bearing")
+    assert "world" not in EnvConfig().to_dict()  # the paper's environment (and the shipped policies' keys) unchanged
+    assert EnvConfig(world=TWO).to_dict()["world"]["n_uavs"] == 6
+
+
+def test_ppo_trains_in_a_world_and_its_policy_plans_the_worlds_scenes(tmp_path):
+    from uavswarm.rl import PPOConfig, load_policy, policy_finals, train_ppo
+
+    env_cfg = EnvConfig(num_envs=64, world=TWO, rule=1)
+    cfg = PPOConfig(hidden_dims=(32, 32), iterations_fixed=0, iterations_random=2, num_steps_per_env=2,
+                    logger="none", save_interval=10)
+    res = train_ppo(env_cfg, cfg, log_dir=str(tmp_path), progress=lambda *_: None)
+    assert len(res.history) == 4 and all(math.isfinite(h[0]) for h in res.history)
+    prob = TWO.problems(1)
+    finals, sec = policy_finals(load_policy(res.policy_path), prob, env_cfg)
+    assert finals.shape == (8, 6, 2) and sec > 0
+    assert bool(prob.target_cell.contains(finals, atol=1e-4).all())
+    with pytest.raises(ValueError, match="no fixed phase"):
+        train_ppo(env_cfg, PPOConfig(iterations_fixed=1, logger="none"))
