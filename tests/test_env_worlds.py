@@ -2,7 +2,9 @@
 documented observation layout (positions or noisy bearings of the jammers), the reward against
 the scorer, the rsl-rl front end, a short PPO run and its policy planning the world's scenes."""
 
+import json
 import math
+import os
 
 import pytest
 import torch
@@ -122,3 +124,32 @@ def test_ppo_trains_in_a_world_and_its_policy_plans_the_worlds_scenes(tmp_path):
     assert bool(prob.target_cell.contains(finals, atol=1e-4).all())
     with pytest.raises(ValueError, match="no fixed phase"):
         train_ppo(env_cfg, PPOConfig(iterations_fixed=1, logger="none"))
+
+
+def test_train_py_algo_ppo_in_a_world_and_its_row_in_the_worlds_table(tmp_path):
+    from uavswarm.config import build_run_config
+    from uavswarm.workflows import evaluate, train
+
+    cfg = {"algo": {"name": "ppo", "num_envs": 64, "iterations_random": 2, "num_steps_per_env": 2,
+                    "hidden_dims": [32, 32], "logger": "none"},
+           "scenario": {"name": "world", "label": "tiny", "n_uavs": 5, "scenes": 3,
+                        "jammers": [[0.0, 120.0, 300.0, 300.0]], "motion": {"model": "reactive", "speed_mps": 15.0},
+                        "jammer_obs": "bearing"},
+           "rule": 1, "artifacts_dir": str(tmp_path / "art"), "out_dir": str(tmp_path / "out"),
+           "eval": {"rules": [1, 2], "algorithms": ["ppo", "random"], "figures": False}}
+    run = build_run_config(cfg)
+    lines = []
+    out = train(run, str(tmp_path / "run"), log=lines.append)
+    assert os.path.basename(os.path.dirname(out["policy"])).startswith("tiny_rule1_standard-")
+    assert any("PPO from scratch" in x for x in lines)
+    with open(os.path.join(os.path.dirname(out["policy"]), "provenance.json")) as f:
+        prov = json.load(f)
+    assert prov["scenario"]["jammer_obs"] == "bearing" and "scenario=tiny rule=1" in prov["command"]
+    # another test-set size finds the same policy; rule 2 has none: its row is left out, the command named
+    run = build_run_config({**cfg, "scenario": {**cfg["scenario"], "scenes": 5}})
+    lines = []
+    res = evaluate(run, log=lines.append)
+    assert [(r["rule"], r["algorithm"]) for r in res["rows"]] == [(1, "ppo"), (1, "random"), (1, "null_to_jammer"),
+                                                                  (2, "random"), (2, "null_to_jammer")]
+    assert any("python train.py algo=ppo scenario=tiny rule=2 trains one" in x for x in lines)
+    assert res["rows"][0]["n"] == 5 and res["rows"][0]["collision_pct"] == 0.0

@@ -247,7 +247,8 @@ def build_run_config(cfg: Mapping[str, Any], *, launcher_jobs: int = 1, launcher
     sparams = make_dataclass_from(sentry.params, scen, f"scenario({sname})")
     if sname not in entry.scenarios:
         raise ConfigError(f"scenario: algo={name} runs under {list(entry.scenarios)}, got scenario={sname}")
-    uses_scenario = getattr(params, "task", None) == "scenario"  # a planner running a scenario
+    # a planner running a scenario, or an algorithm that trains in a world (PPO)
+    uses_scenario = getattr(params, "task", None) == "scenario" or (sname == "world" and "world" in entry.scenarios)
     if not uses_scenario and sparams != sentry.params():
         changed = sorted(k for k, v in dataclasses.asdict(sparams).items() if v != getattr(sentry.params(), k))
         raise ConfigError(f"scenario: {changed} only apply to a planner's algo.task=scenario; algo={name} would ignore them")

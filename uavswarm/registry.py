@@ -57,7 +57,7 @@ ALGORITHMS: dict[str, Entry] = {
     "knn": Entry("knn", _A + "knn", "KNN"),
     "rf": Entry("rf", _A + "rf", "RF"),
     "xgb": Entry("xgb", _A + "xgb", "XGBoost"),
-    "ppo": Entry("ppo", _A + "ppo", "PPO", float64=False),
+    "ppo": Entry("ppo", _A + "ppo", "PPO", scenarios=("progressing", "world"), float64=False, worlds=True),
     "random": Entry("random", _A + "random_baseline", "random", worlds=True),
     "null_to_jammer": Entry("null_to_jammer", _A + "null_to_jammer", "null_to_jammer", worlds=True),
 }

@@ -69,6 +69,10 @@ class WorldConfig:
     #: 3-D flight: the altitude band [z_min, z_max] (m) the UAVs start and plan in (starts 20 m apart
     #: in 3-D; jammer regions may then give [x_min, x_max, y_min, y_max, z_min, z_max]); null: the plane
     altitude_m: tuple | None = None
+    #: how an environment (and PPO) observes the jammers: "position" (relative position and velocity)
+    #: or "bearing" (each UAV's bearing to each jammer, with Gaussian noise of bearing_noise_deg)
+    jammer_obs: str = "position"
+    bearing_noise_deg: float = 5.0
     #: the scenes from a csv of test inputs instead of drawn (header jammer_x, jammer_y, start_x1, ...;
     #: one jammer): "paper" (the authors' 100, assets/paper_test_inputs.csv) or a path; its first ``scenes`` rows
     inputs: str | None = None
@@ -82,6 +86,11 @@ class WorldConfig:
                 raise ValueError(f"{key}: expected an int >= {low}, got {v!r}")
         if not isinstance(self.scale_cells, bool):
             raise ValueError(f"scale_cells: expected true or false, got {self.scale_cells!r}")
+        if self.jammer_obs not in ("position", "bearing"):
+            raise ValueError(f"jammer_obs: expected 'position' or 'bearing', got {self.jammer_obs!r}")
+        if isinstance(self.bearing_noise_deg, bool) or not isinstance(self.bearing_noise_deg, (int, float)) \
+                or not 0.0 <= self.bearing_noise_deg <= 180.0:
+            raise ValueError(f"bearing_noise_deg: expected a number in [0, 180], got {self.bearing_noise_deg!r}")
         regions = _regions(self.jammers)
         if self.altitude_m is not None:
             GeometryConfig(altitude_m=self.altitude_m)  # validates

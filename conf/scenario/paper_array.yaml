@@ -13,4 +13,6 @@ motion:
 scenes: 100
 scale_cells: true
 altitude_m: null
+jammer_obs: position
+bearing_noise_deg: 5.0
 inputs: paper

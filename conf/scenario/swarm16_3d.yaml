@@ -13,4 +13,6 @@ motion:
 scenes: 30
 scale_cells: true
 altitude_m: [30.0, 120.0]
+jammer_obs: position
+bearing_noise_deg: 5.0
 inputs: null

@@ -11,4 +11,6 @@ motion:
 scenes: 50
 scale_cells: true
 altitude_m: null
+jammer_obs: position
+bearing_noise_deg: 5.0
 inputs: null

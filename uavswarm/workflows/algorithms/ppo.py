@@ -62,18 +62,43 @@ def small_params(run) -> Params:
                   num_envs=run.eval.small_ppo_envs)
 
 
+def in_world(run) -> bool:
+    """Whether the run's scenario is a world beyond the paper (PPO then trains in that world)."""
+    return run.scenario == "world"
+
+
+def effective_params(run, p: Params) -> Params:
+    """In a world there is no data set to clone and no fixed scene: PPO trains from scratch on
+    drawn scenes (``bc`` off, ``iterations_fixed`` 0), outside a safety layer."""
+    return dataclasses.replace(p, bc=False, iterations_fixed=0, safety_rules=()) if in_world(run) else p
+
+
 def env_config(run, rule: int, p: Params, device: str | None = None, rank: int = 0) -> EnvConfig:
+    kw = {}
+    if in_world(run):
+        w = run.scenario_params
+        kw = dict(world=w, jammer_obs=w.jammer_obs, bearing_noise_deg=w.bearing_noise_deg)
     return EnvConfig(num_envs=p.num_envs, rule=rule, radio=run.radio, geometry=run.geometry, links=run.links,
                      continuous_rule3=run.continuous_rule3, device=device or run.device, seed=run.seed + rank,
-                     safety_layer=rule in p.safety_rules)
+                     safety_layer=rule in p.safety_rules, **kw)
+
+
+def _dir_name(run, rule: int, key: str) -> str:
+    name = artifacts.ppo_dir_name(rule, run.radio.name, key)
+    return f"{run.scenario_params.label}_{name}" if in_world(run) else name
 
 
 def policy_key(run, rule: int, p: Params, bc_fingerprint: str | None) -> str:
-    """Everything that determines the trained policy (the logger excepted)."""
+    """Everything that determines the trained policy (the logger excepted; in a world, the world
+    through the environment's settings)."""
+    p = effective_params(run, p)
     ppo = dataclasses.asdict(p)
     ppo.pop("logger"), ppo.pop("wandb_project"), ppo.pop("save_interval")
     env = env_config(run, rule, p, device="cpu").to_dict()
     env.pop("device")
+    if "world" in env:  # what the test scenes are (how many, from where) does not change the policy
+        for k in ("scenes", "inputs", "label"):
+            env["world"].pop(k)
     return fingerprint({"ppo": ppo, "seed": run.seed, "env": env, "bc_dataset": bc_fingerprint}, 10)
 
 
@@ -86,6 +111,10 @@ def _bc_fingerprint(run, rule: int, p: Params, small: bool) -> str | None:
 def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
     from ...rl import train_ppo
 
+    if in_world(run):
+        p = effective_params(run, p)
+        log(f"[ppo] world {run.scenario_params.label}: no data set to clone, no fixed scene: PPO from scratch for "
+            f"{p.iterations_random} iterations on drawn scenes")
     # under torchrun (rsl-rl's multi-GPU mode) every rank steps its own environments on its GPU
     world, rank = int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("RANK", "0"))
     device = run.device
@@ -103,16 +132,18 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
     if log_dir is None:
         return {"rank": rank, "train_s": res.seconds}
     key = policy_key(run, rule, p, bc.spec.fingerprint() if bc is not None else None)
-    dest = os.path.join(run.artifacts_dir, "ppo", artifacts.ppo_dir_name(rule, run.radio.name, key))
+    dest = os.path.join(run.artifacts_dir, "ppo", _dir_name(run, rule, key))
     os.makedirs(dest, exist_ok=True)
     for name in ("policy.pt", "history.json", "reward_curve.png", "model_final.pt"):
         with open(os.path.join(log_dir, name), "rb") as src:
             atomic_write(os.path.join(dest, name), lambda f: shutil.copyfileobj(src, f))
+    scene = f" scenario={run.scenario_params.label}" if in_world(run) else ""
     artifacts.write_provenance(dest, key=key, rule=rule, seed=run.seed, world=run.world(),
                                params=dataclasses.asdict(p), bc_dataset=bc.spec.fingerprint() if bc else None,
-                               command=f"python train.py algo=ppo rule={rule} seed={run.seed}" if not small else
+                               command=f"python train.py algo=ppo{scene} rule={rule} seed={run.seed}" if not small else
                                "evaluate.py's stand-in (eval.small_ppo_*)", train_s=res.seconds,
-                               torch=torch.__version__)
+                               torch=torch.__version__,
+                               **({"scenario": run.scenario_params.to_dict()} if in_world(run) else {}))
     log(f"[ppo] policy for rule {rule} -> {dest}")
     return {"policy": os.path.join(dest, "policy.pt"), "train_s": res.seconds,
             "bc_loss": res.bc_losses[-1] if res.bc_losses else None, "key": key}
@@ -155,6 +186,25 @@ def load(folder: str, run):
         raise ArtifactError(f"PPO provenance {prov_path!r} is missing or unreadable ({exc})") from None
     check_same_world(prov["world"], run.world(), f"PPO policy {folder!r}", "this evaluation")
     return load_policy(os.path.join(folder, "policy.pt")), prov
+
+
+def plan_problem(run, prob):
+    """A world's row: the trained policy of this world and rule (``python train.py algo=ppo
+    scenario=<label> rule=R``), or None (the row is skipped, and the command named)."""
+    from ...rl import policy_finals
+
+    if not in_world(run):
+        raise ValueError("ppo plans a world's problems with scenario=world (a preset); the paper's through plan(ctx)")
+    p = run.params_for("ppo")
+    key = policy_key(run, prob.rule, p, None)
+    name = _dir_name(run, prob.rule, key)
+    folder = next((os.path.join(b, name) for b in (os.path.join(run.artifacts_dir, "ppo"), os.path.join(artifacts.ASSETS, "ppo"))
+                   if os.path.exists(os.path.join(b, name, "policy.pt"))), None)
+    if folder is None:
+        return None
+    policy, _ = load(folder, run)
+    finals, per = policy_finals(policy, prob, env_config(run, prob.rule, effective_params(run, p), device="cpu"))
+    return Plan(finals.to(prob.starts.dtype), per)
 
 
 def plan(ctx) -> dict:

@@ -76,7 +76,7 @@ def evaluate(run, log) -> dict:
     from ..evaluation import COLUMNS, write_tables
 
     sp, ev = run.scenario_params, run.eval
-    algos = [a for a in ev.algorithms if registry.algorithm(a).worlds]
+    algos = [a for a in ev.algorithms if registry.algorithm(a).worlds]  # PPO's row where a policy is trained
     skipped = [a for a in ev.algorithms if a not in algos]
     if algos and "null_to_jammer" not in algos:  # every world's table has its no-planning baseline
         algos.append("null_to_jammer")
@@ -99,6 +99,11 @@ def evaluate(run, log) -> dict:
             for algo in sorted(algos, key=lambda a: a != "ga"):  # the GA first: the other rows' MED reference
                 bar.set_postfix_str(f"rule {rule}, {algo}")
                 plan = registry.algorithm(algo).function("plan_problem")(run, prob)
+                if plan is None:  # nothing trained for this world (PPO): named, and the row left out
+                    log(f"[eval] {sp.label} rule {rule} {algo}: no trained policy of this world; "
+                        f"python train.py algo={algo} scenario={sp.label} rule={rule} trains one")
+                    bar.update(1)
+                    continue
                 finals = plan.finals.to(prob.starts.dtype)
                 reference = finals if reference is None else reference  # MED against the GA's plans (or the first row's)
                 m = plan_metrics(prob, finals, reference_finals=reference, nulls=plan.nulls,
