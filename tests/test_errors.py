@@ -14,7 +14,8 @@ JAM = torch.tensor([60.0, 500.0])
 @pytest.mark.parametrize(
     "pos, nul, jam, match",
     [
-        (torch.zeros(5, 4, 3), NUL, JAM, r"positions must have shape \[..., N, 2\].*\(5, 4, 3\)"),
+        (torch.zeros(5, 4, 4), NUL, JAM, r"positions must have shape \[..., N, 2\].*\(5, 4, 4\)"),
+        (torch.zeros(5, 4, 3), NUL, JAM, r"jammer must have shape \[..., 3\] \(as the positions"),
         (torch.zeros(2), NUL, JAM, r"positions must have shape"),
         (torch.zeros(5, 1, 2), torch.zeros(5, 1), JAM, r"at least 2 UAVs.*N = 1"),
         (POS, torch.zeros(5, 3), JAM, r"nulls_deg must have shape \[..., N\] with N = 4.*\(5, 3\)"),
