@@ -251,3 +251,23 @@ def test_the_cmaes_settings_follow_the_rule_and_every_field_reaches_the_planner(
     assert artifacts.planner_of(mine, "cmaes", 3).stages[1].sigma0 == 0.2
     assert artifacts.planner_of(mine, "cmaes", 3).stages[1].active is False  # algo.active reaches CMA-ES
     assert artifacts.planner_of(mine, "cmaes", 2).stages[0].generations == 10  # rule 2's table was replaced
+
+
+@pytest.mark.parametrize("rule", [1, 2])
+def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
+    """``python evaluate.py scenario=swarm8_patrol`` has a ppo row under rules 1 and 2 on a fresh
+    clone: the shipped policy's key is the preset's, and it plans the world's scenes."""
+    import json
+
+    from tests.test_entry_points import composed
+
+    run = build_run_config(composed("scenario=swarm8_patrol", f"rule={rule}", "artifacts_dir=/nonexistent"))
+    prob = run.scenario_params.problems(rule, run.radio, run.geometry)
+    plan = ppo.plan_problem(run, prob)
+    assert plan is not None and plan.finals.shape == (50, 8, 2)
+    key = ppo.policy_key(run, rule, ppo.Params(), None)
+    folder = os.path.join(artifacts.ASSETS, "ppo", f"swarm8_patrol_{artifacts.ppo_dir_name(rule, 'standard', key)}")
+    with open(os.path.join(folder, "provenance.json")) as f:
+        prov = json.load(f)
+    assert prov["key"] == key and prov["command"] == f"python train.py algo=ppo scenario=swarm8_patrol rule={rule} seed=0"
+    assert prov["scenario"]["label"] == "swarm8_patrol" and prov["params"]["bc"] is False

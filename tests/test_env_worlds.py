@@ -153,3 +153,16 @@ def test_train_py_algo_ppo_in_a_world_and_its_row_in_the_worlds_table(tmp_path):
                                                                   (2, "random"), (2, "null_to_jammer")]
     assert any("python train.py algo=ppo scenario=tiny rule=2 trains one" in x for x in lines)
     assert res["rows"][0]["n"] == 5 and res["rows"][0]["collision_pct"] == 0.0
+
+
+def test_the_safety_layer_in_a_world_executes_only_feasible_plans():
+    core = SwarmEnvCore(EnvConfig(num_envs=64, world=TWO, rule=3, safety_layer=True))
+    core.observations()
+    act = torch.rand(64, 12, generator=torch.Generator().manual_seed(3)) * 2 - 1
+    reward, _, _, info = core.step(act)
+    assert not bool(info["violation"].any()) and bool((reward > 0).all())
+    bare = SwarmEnvCore(EnvConfig(num_envs=64, world=TWO, rule=3))
+    bare.observations()
+    assert bool(bare.step(act)[3]["violation"].any())  # the same actions without it collide
+    with pytest.raises(ValueError, match="repairs plans in the plane"):
+        EnvConfig(world=WorldConfig(altitude_m=(30.0, 90.0)), rule=2, safety_layer=True)

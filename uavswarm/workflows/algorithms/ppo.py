@@ -12,6 +12,7 @@ import dataclasses
 import json
 import os
 import shutil
+import time
 from dataclasses import dataclass
 
 import torch
@@ -20,6 +21,7 @@ from ..._checks import require_ints
 from ..._fingerprint import fingerprint
 from ..._io import ArtifactError, atomic_write
 from ...datasets import check_same_world
+from ...geometry import repair_finals
 from ...env import EnvConfig
 from ...rl import PPOConfig
 from .. import artifacts
@@ -69,8 +71,12 @@ def in_world(run) -> bool:
 
 def effective_params(run, p: Params) -> Params:
     """In a world there is no data set to clone and no fixed scene: PPO trains from scratch on
-    drawn scenes (``bc`` off, ``iterations_fixed`` 0), outside a safety layer."""
-    return dataclasses.replace(p, bc=False, iterations_fixed=0, safety_rules=()) if in_world(run) else p
+    drawn scenes (``bc`` off, ``iterations_fixed`` 0), and, with no teacher to learn feasible
+    plans from, inside the safety layer under rules 2 and 3 in the plane (none in 3-D)."""
+    if not in_world(run):
+        return p
+    safety = () if run.scenario_params.altitude_m is not None else (2, 3)
+    return dataclasses.replace(p, bc=False, iterations_fixed=0, safety_rules=safety)
 
 
 def env_config(run, rule: int, p: Params, device: str | None = None, rank: int = 0) -> EnvConfig:
@@ -203,7 +209,14 @@ def plan_problem(run, prob):
     if folder is None:
         return None
     policy, _ = load(folder, run)
-    finals, per = policy_finals(policy, prob, env_config(run, prob.rule, effective_params(run, p), device="cpu"))
+    pe = effective_params(run, p)
+    t0 = time.perf_counter()
+    finals, per = policy_finals(policy, prob, env_config(run, prob.rule, pe, device="cpu"))
+    if prob.rule in pe.safety_rules:  # the executed plans: through the safety layer it trained in
+        finals = repair_finals(prob.starts.float(), finals, prob.rule, prob.target_cell, prob.radio.min_separation_m,
+                               timeslots=prob.geometry.timeslots, continuous=prob.continuous_rule3,
+                               corridor_shift=prob.geometry.corridor_shift_m)
+        per = (time.perf_counter() - t0) / prob.n_scenarios
     return Plan(finals.to(prob.starts.dtype), per)
 
 
