@@ -151,7 +151,7 @@ def test_train_py_algo_ppo_in_a_world_and_its_row_in_the_worlds_table(tmp_path):
     res = evaluate(run, log=lines.append)
     assert [(r["rule"], r["algorithm"]) for r in res["rows"]] == [(1, "ppo"), (1, "random"), (1, "null_to_jammer"),
                                                                   (2, "random"), (2, "null_to_jammer")]
-    assert any("python train.py algo=ppo scenario=tiny rule=2 trains one" in x for x in lines)
+    assert any("python train.py algo=ppo scenario=tiny rule=2 trains it" in x for x in lines)
     assert res["rows"][0]["n"] == 5 and res["rows"][0]["collision_pct"] == 0.0
 
 

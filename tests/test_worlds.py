@@ -78,8 +78,8 @@ def test_bad_world_settings_are_refused_by_name(kw, match):
 def test_a_bad_world_value_from_the_configuration_names_the_key():
     with pytest.raises(ConfigError, match=r"scenario\(world\)\.motion: unknown key\(s\) \['speed'\]"):
         build_run_config({"scenario": {"name": "world", "motion": {"model": "patrol", "speed": 3}}})
-    with pytest.raises(ConfigError, match="algo=knn runs under"):
-        build_run_config({"algo": {"name": "knn"}, "scenario": {"name": "world"}})
+    with pytest.raises(ConfigError, match="algo=gradient runs under"):
+        build_run_config({"algo": {"name": "gradient"}, "scenario": {"name": "world"}})
 
 
 def test_evaluate_a_world_from_python(tmp_path):
@@ -90,11 +90,12 @@ def test_evaluate_a_world_from_python(tmp_path):
                      "jammers": [[0.0, 150.0, 400.0, 400.0], [0.0, 150.0, -400.0, -400.0]],
                      "motion": {"model": "constant_velocity", "velocity_mps": [-10.0, 0.0]}},
         "algo": {"name": "ga", "population": 12, "generations": 4},
-        "out_dir": str(tmp_path), "eval": {"rules": [2], "algorithms": ["ga", "knn", "random"]},
+        "out_dir": str(tmp_path), "eval": {"rules": [2], "algorithms": ["ga", "exhaustive", "knn", "random"]},
     })
     lines = []
     out = evaluate(run, log=lines.append)
-    assert out["skipped"] == ["knn"] and any("skipping ['knn']" in x for x in lines)
+    assert out["skipped"] == ["exhaustive"] and any("skipping ['exhaustive']" in x for x in lines)
+    assert any("python train.py algo=knn scenario=duo rule=2 trains it" in x for x in lines)  # no model: no row
     assert [r["algorithm"] for r in out["rows"]] == ["ga", "random", "null_to_jammer"]
     rows = {r["algorithm"]: r for r in out["rows"]}
     assert rows["ga"]["collision_pct"] == 0.0 and rows["null_to_jammer"]["collision_pct"] == 0.0

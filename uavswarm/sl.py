@@ -157,18 +157,38 @@ class SwarmRegressor:
         if len(data) == 0:
             raise ValueError(f"cannot fit {self.cfg.learner} on an empty data set ({data.path})")
         x, y = _numpy(data.features).astype(np.float32), _numpy(data.targets).astype(np.float32)
+        return self._fit_arrays(x, y, {"rule": data.rule, "dataset": data.spec.fingerprint(),
+                                       "dataset_path": os.path.abspath(data.path), "feature_names": list(data.feature_names),
+                                       "target_names": list(data.target_names), "world": data.spec.world()}, progress)
+
+    def fit_world(self, data, progress: bool = False) -> "SwarmRegressor":
+        """Fit on a world's data set (:class:`uavswarm.worlds.WorldDataset`: N UAVs, J jammers,
+        2-D or 3-D, UAVs in canonical order); its plans come from :meth:`plan_world`."""
+        from ._fingerprint import fingerprint
+
+        if len(data) == 0:
+            raise ValueError(f"cannot fit {self.cfg.learner} on an empty world data set")
+        m = data.meta
+        return self._fit_arrays(np.asarray(data.features, np.float32), np.asarray(data.targets, np.float32),
+                                {"rule": m["rule"], "dataset": fingerprint(m), "feature_names": m["feature_names"],
+                                 "target_names": m["target_names"], "world": m["models"], "scenario": m["world"],
+                                 "teacher": m["teacher"], "dims": m["dims"]}, progress)
+
+    def _fit_arrays(self, x, y, meta: dict, progress: bool) -> "SwarmRegressor":
         t0 = time.perf_counter()
         self.model = _fit(_build(self.cfg), self.cfg, x, y, progress)
         self.meta = {"format_version": MODEL_FORMAT_VERSION, "learner": self.cfg.learner,
-                     "config": dataclasses.asdict(self.cfg), "rule": data.rule, "dataset": data.spec.fingerprint(),
-                     "dataset_path": os.path.abspath(data.path), "rows": len(data), "feature_names": list(data.feature_names),
-                     "target_names": list(data.target_names), "versions": _versions(),
-                     "world": data.spec.world(), "fit_seconds": time.perf_counter() - t0}
+                     "config": dataclasses.asdict(self.cfg), "rows": int(x.shape[0]), **meta, "versions": _versions(),
+                     "fit_seconds": time.perf_counter() - t0}
         return self
 
     @property
+    def dims(self) -> int:
+        return self.meta.get("dims", 2)
+
+    @property
     def n_uavs(self) -> int:
-        return len(self.meta["target_names"]) // 2
+        return len(self.meta["target_names"]) // self.dims
 
     def check_features(self, names) -> None:
         """Raise if a data set's feature order differs from the one this model was fitted on."""
@@ -185,7 +205,7 @@ class SwarmRegressor:
         n_feat = len(self.meta["feature_names"])
         if x.ndim != 2 or x.shape[1] != n_feat:
             raise ValueError(f"features must have shape [M, {n_feat}] ({self.meta['feature_names']}), got {x.shape}")
-        return np.asarray(self.model.predict(x), dtype=np.float32).reshape(x.shape[0], self.n_uavs, 2)
+        return np.asarray(self.model.predict(x), dtype=np.float32).reshape(x.shape[0], self.n_uavs, self.dims)
 
     def plan(self, problem: EpochProblem, *, repair: bool = False):
         """Finals [S, N, 2] for the problems' starts and jammers: predicted, clipped to the
@@ -203,6 +223,29 @@ class SwarmRegressor:
             finals = repair_finals(starts, finals, problem.rule, problem.target_cell, problem.radio.min_separation_m,
                                    timeslots=problem.geometry.timeslots, continuous=problem.continuous_rule3)
         return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
+
+    def plan_world(self, problem: EpochProblem, *, repair: bool = False):
+        """Finals [S, N, D] for a world's problems (the model fitted by :meth:`fit_world` on that
+        world): predicted in canonical UAV order, put back in the problems' order, clipped to the
+        target cell (and altitude band), and with ``repair=True`` (rules 2-3, the plane) moved
+        apart by the safety layer. Returns (finals, seconds per decision)."""
+        from .worlds import world_features
+
+        if "scenario" not in self.meta:
+            raise ValueError(f"this {self.cfg.learner} model was fitted on the paper's data sets: use plan()")
+        t0 = time.perf_counter()
+        feats, order = world_features(problem)
+        pred = torch.from_numpy(self.predict(feats)).to(problem.starts.dtype)  # canonical order
+        finals = torch.empty_like(pred).scatter_(1, order.unsqueeze(-1).expand(*pred.shape), pred)
+        lo, hi = problem.geometry.bounds(problem.target_cell)
+        finals = torch.maximum(torch.minimum(finals, torch.tensor(hi, dtype=finals.dtype)), torch.tensor(lo, dtype=finals.dtype))
+        if repair:
+            if problem.geometry.dims == 3:
+                raise ValueError("the safety layer (geometry.repair_finals) repairs plans in the plane, not in 3-D")
+            finals = repair_finals(problem.starts, finals, problem.rule, problem.target_cell, problem.radio.min_separation_m,
+                                   timeslots=problem.geometry.timeslots, continuous=problem.continuous_rule3,
+                                   corridor_shift=problem.geometry.corridor_shift_m)
+        return finals, (time.perf_counter() - t0) / max(1, problem.n_scenarios)
 
     # -- persistence -------------------------------------------------------------------------
     def save(self, path: str) -> str:

@@ -27,7 +27,7 @@ from .jammers import Motion, motion_from_dict
 from .radio import RadioConfig
 from .scenarios import EpochProblem
 
-__all__ = ["WorldConfig"]
+__all__ = ["WorldConfig", "WorldDataset", "world_dataset", "world_features", "canonical_order"]
 
 
 def _regions(regions) -> tuple[tuple[Cell, tuple[float, float]], ...]:
@@ -69,6 +69,8 @@ class WorldConfig:
     #: 3-D flight: the altitude band [z_min, z_max] (m) the UAVs start and plan in (starts 20 m apart
     #: in 3-D; jammer regions may then give [x_min, x_max, y_min, y_max, z_min, z_max]); null: the plane
     altitude_m: tuple | None = None
+    #: scenes in a world data set (the supervised learners' training rows: drawn, taught by a planner)
+    train_scenes: int = 2000
     #: how an environment (and PPO) observes the jammers: "position" (relative position and velocity)
     #: or "bearing" (each UAV's bearing to each jammer, with Gaussian noise of bearing_noise_deg)
     jammer_obs: str = "position"
@@ -80,7 +82,7 @@ class WorldConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.label, str) or not self.label or any(c in self.label for c in "/\\ "):
             raise ValueError(f"label: expected a folder name (no spaces or slashes), got {self.label!r}")
-        for key, low in (("n_uavs", 2), ("scenes", 1)):
+        for key, low in (("n_uavs", 2), ("scenes", 1), ("train_scenes", 1)):
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise ValueError(f"{key}: expected an int >= {low}, got {v!r}")
@@ -188,3 +190,151 @@ class WorldConfig:
         d["motion"] = self.jammer_motion().to_dict()
         return d
 
+
+
+# ----------------------------------------------------------------------------------------------
+# data sets of a world: drawn scenes planned by a teacher, for the supervised learners
+
+
+def canonical_order(starts: torch.Tensor) -> torch.Tensor:
+    """[S, N] indices that sort each formation's UAVs by x, ties by y: the learners see (and
+    predict) UAVs in this order, so one row stands for all N! orderings of the same formation."""
+    by_y = torch.argsort(starts[..., 1], dim=-1, stable=True)
+    x = starts[..., 0].gather(-1, by_y)
+    return by_y.gather(-1, torch.argsort(x, dim=-1, stable=True))
+
+
+def world_features(problem: EpochProblem) -> tuple[torch.Tensor, torch.Tensor]:
+    """(features [S, F], canonical order [S, N]) of a world's problems. Layout: every jammer's
+    position (J x D), every jammer's velocity over the first timeslot (J x D, m/s; a reactive
+    jammer's as if the swarm hovered), then the starts in canonical order (N x D)."""
+    s, n, d = problem.n_scenarios, problem.n_uavs, problem.geometry.dims
+    starts = problem.starts
+    jam = problem.jammers().to(starts.dtype)
+    hover = starts.view(s, 1, 1, n, d).expand(s, 1, problem.geometry.timeslots, n, d)
+    path = problem.jammers_at(hover)[:, 0]
+    vel = (path[:, 1] - path[:, 0]) / problem.geometry.timeslot_s if path.shape[1] > 1 else torch.zeros_like(jam)
+    order = canonical_order(starts)
+    ordered = starts.gather(1, order.unsqueeze(-1).expand(s, n, d))
+    return torch.cat([jam.reshape(s, -1), vel.reshape(s, -1), ordered.reshape(s, -1)], -1), order
+
+
+def feature_names(world: "WorldConfig") -> list[str]:
+    axes = "xyz"[: 3 if world.altitude_m is not None else 2]
+    names = [f"jammer{k + 1}_{a}" for k in range(world.n_jammers) for a in axes]
+    names += [f"jammer{k + 1}_v{a}" for k in range(world.n_jammers) for a in axes]
+    return names + [f"start{i + 1}_{a}" for i in range(world.n_uavs) for a in axes]
+
+
+def target_names(world: "WorldConfig") -> list[str]:
+    axes = "xyz"[: 3 if world.altitude_m is not None else 2]
+    return [f"final{i + 1}_{a}" for i in range(world.n_uavs) for a in axes]
+
+
+@dataclass
+class WorldDataset:
+    """Rows of a world: features (:func:`world_features`), the teacher's finals in canonical
+    order [M, N D], and what made them (``meta``: world, rule, teacher, models, seed)."""
+
+    features: "np.ndarray"
+    targets: "np.ndarray"
+    meta: dict
+
+    def __len__(self) -> int:
+        return self.features.shape[0]
+
+    def save(self, path: str) -> str:
+        import json
+
+        import numpy as np
+
+        from ._io import atomic_write
+
+        return atomic_write(path, lambda f: np.savez(f, features=self.features, targets=self.targets,
+                                                     meta=np.array(json.dumps(self.meta))), suffix=".npz")
+
+    @classmethod
+    def load(cls, path: str) -> "WorldDataset":
+        import json
+
+        import numpy as np
+
+        from ._io import ArtifactError, read_artifact
+
+        def read(p):
+            with np.load(p) as z:
+                if set(z.files) != {"features", "targets", "meta"}:
+                    raise ArtifactError(f"{p!r} is not a uavswarm world data set (arrays {z.files})")
+                return cls(z["features"], z["targets"], json.loads(str(z["meta"])))
+
+        return read_artifact(path, "world data set", read)
+
+
+def world_dataset(world: "WorldConfig", rule: int, planner, *, rows: int, radio: RadioConfig, geometry: GeometryConfig,
+                  seed: int = 0, links: str = "routed", continuous_rule3: bool = True, batch: int = 500,
+                  path: str | None = None, teacher: str = "", progress: bool = True) -> WorldDataset:
+    """``rows`` scenes of the world (drawn with their own seed, apart from the test scenes) under
+    the base ``geometry`` (scaled with N and lifted to 3-D here, as :meth:`WorldConfig.geometry` does),
+    planned by ``planner`` (a GA / CMA-ES / hybrid configuration), in batches of ``batch``. With
+    ``path`` every finished batch is kept in ``<path>.parts/`` and a rerun resumes from them; the
+    data set itself is written atomically at the end."""
+    import os
+    import sys
+
+    import numpy as np
+    from tqdm.auto import tqdm
+
+    from ._fingerprint import fingerprint
+    from .solvers import progressing
+
+    if isinstance(rows, bool) or not isinstance(rows, int) or rows < 1:
+        raise ValueError(f"rows: expected an int >= 1, got {rows!r}")
+    geo = world.geometry(geometry)
+    parts = None if path is None else path + ".parts"
+    if parts is not None:
+        os.makedirs(parts, exist_ok=True)
+    feats, targs = [], []
+    n_batches = -(-rows // batch)
+    bar = tqdm(total=rows, desc=f"world data set {world.label} rule {rule}", unit="scene", file=sys.stderr,
+               dynamic_ncols=True, disable=not progress)
+    try:
+        for b in range(n_batches):
+            k = min(batch, rows - b * batch)
+            part = None if parts is None else os.path.join(parts, f"batch_{b:05d}.npz")
+            if part is not None and os.path.exists(part):
+                with np.load(part) as z:
+                    feats.append(z["features"])
+                    targs.append(z["targets"])
+                bar.update(k)
+                continue
+            bseed = int(fingerprint({"world_dataset": seed, "batch": b}, 12), 16)  # never the test scenes' stream
+            g = torch.Generator().manual_seed(bseed)
+            starts, jam, jpath = world.draw(k, geo, radio.min_separation_m, generator=g, dtype=torch.float64)
+            prob = EpochProblem(starts, jam, rule, radio, geo, continuous_rule3=continuous_rule3, links=links,
+                                jammer_motion=world.jammer_motion(), jammer_path=jpath)
+            sol = progressing(prob, planner, generator=torch.Generator().manual_seed(bseed + 1), dtype=torch.float64)
+            x, order = world_features(prob)
+            y = sol.finals.gather(1, order.unsqueeze(-1).expand(*sol.finals.shape))
+            fx, fy = x.numpy().astype(np.float32), y.reshape(k, -1).numpy().astype(np.float32)
+            if part is not None:
+                from ._io import atomic_write
+
+                atomic_write(part, lambda f: np.savez(f, features=fx, targets=fy), suffix=".npz")
+            feats.append(fx)
+            targs.append(fy)
+            bar.update(k)
+    finally:
+        bar.close()
+    meta = {"world": world.to_dict(), "rule": rule, "teacher": teacher, "rows": rows, "seed": seed,
+            "models": {"radio": radio.to_dict(), "geometry": geo.to_dict(), "links": links,
+                       "continuous_rule3": bool(continuous_rule3)},
+            "feature_names": feature_names(world), "target_names": target_names(world), "dims": geo.dims}
+    import json
+
+    data = WorldDataset(np.concatenate(feats), np.concatenate(targs), json.loads(json.dumps(meta)))  # as stored
+    if path is not None:
+        import shutil
+
+        data.save(path)
+        shutil.rmtree(parts, ignore_errors=True)
+    return data

@@ -11,6 +11,7 @@ motion:
 scenes: 50
 scale_cells: true
 altitude_m: null
+train_scenes: 2000
 jammer_obs: position
 bearing_noise_deg: 5.0
 inputs: null

@@ -41,8 +41,103 @@ def load_or_fit(run, learner: str, rule: int, log, small: bool | None = None) ->
     return fit(run, learner, rule, log, data)[0]
 
 
+# -- worlds beyond the paper ----------------------------------------------------------------------
+#: the teacher of a world's data set under teacher=auto: CMA-ES beats the GA in every world's table
+WORLD_AUTO_TEACHER = "cmaes"
+
+
+def world_teacher(run) -> str:
+    t = WORLD_AUTO_TEACHER if run.teacher == "auto" else run.teacher
+    if t == "exhaustive":
+        raise ValueError("teacher=exhaustive: the exhaustive search needs the paper's world (one static jammer, the "
+                         "grid); a world's data set is taught by ga or cmaes")
+    return t
+
+
+def world_dataset_path(run, rule: int) -> tuple[str, dict]:
+    """Where the world's data set of this rule lives, and the spec its name fingerprints."""
+    from .._fingerprint import fingerprint
+
+    w = run.scenario_params
+    teacher = world_teacher(run)
+    world = {k: v for k, v in w.to_dict().items() if k not in ("scenes", "inputs", "label", "jammer_obs",
+                                                                 "bearing_noise_deg")}
+    spec = {"world": world, "rule": rule, "teacher": teacher, "planner": artifacts.planner_spec(
+        artifacts.planner_of(run, teacher, rule)) or {"ga": "paper"}, "seed": run.seed, "models": run.world()}
+    name = f"{w.label}_rule{rule}_{teacher}-{fingerprint(spec, 10)}.npz"
+    return os.path.join(run.artifacts_dir, "worlds", name), spec
+
+
+def world_model_path(run, learner: str, rule: int) -> str:
+    from .._fingerprint import fingerprint
+
+    data_path, spec = world_dataset_path(run, rule)
+    key = fingerprint({"learner": learner, "params": dataclasses.asdict(run.params_for(learner)), "seed": run.seed,
+                       "dataset": os.path.basename(data_path)}, 10)
+    return os.path.join(run.artifacts_dir, "models", f"{run.scenario_params.label}_{learner}_rule{rule}-{key}.pkl")
+
+
+def world_training_set(run, rule: int, log):
+    """The world's data set of the rule (found by its fingerprint, else made: drawn scenes taught by
+    the planner, resumable from ``<path>.parts/``)."""
+    from ..worlds import WorldDataset, world_dataset
+
+    path, _ = world_dataset_path(run, rule)
+    if os.path.exists(path):
+        return WorldDataset.load(path)
+    w, teacher = run.scenario_params, world_teacher(run)
+    log(f"[world] building {path}: {w.train_scenes} scenes of {w.label} taught by {teacher} (rule {rule})")
+    return world_dataset(w, rule, artifacts.planner_of(run, teacher, rule), rows=w.train_scenes, radio=run.radio,
+                         geometry=run.geometry, seed=run.seed, links=run.links, continuous_rule3=run.continuous_rule3,
+                         path=path, teacher=teacher)
+
+
+def _train_world(run, learner: str, run_dir: str, log) -> dict:
+    from ..metrics import plan_metrics
+    from .scenarios.world import problems
+
+    data = world_training_set(run, run.rule, log)
+    path = world_model_path(run, learner, run.rule)
+    log(f"[{learner}] fitting on {len(data):,} scenes of {run.scenario_params.label} for rule {run.rule}")
+    model = SwarmRegressor(sl_config(run, learner)).fit_world(data, progress=True)
+    model.meta["key"] = os.path.basename(path)
+    model.save(path)
+    prob = problems(run, run.rule)
+    finals, per = model.plan_world(prob)
+    s = plan_metrics(prob, finals, seconds=per * prob.n_scenarios)["summary"]
+    log(f"[{learner}] {run.scenario_params.label} rule {run.rule} on its test scenes: mean F {s['fitness_mean']:.3e}, "
+        f"collisions {s['collision_pct']:.1f} % -> {path}")
+    return {"model": path, "fit_s": model.meta["fit_seconds"], **{"test_" + k: v for k, v in s.items()}}
+
+
+def make_plan_problem(learner: str):
+    """A world's rows: the model fitted on that world's data set (``python train.py algo=<learner>
+    scenario=<label> rule=R``) and, under rules 2-3 in the plane, the same through the safety layer;
+    None when no such model exists (the row is left out and the command named)."""
+    def plan_problem(run, prob):
+        from ..sl import SwarmRegressor as _SR
+
+        if run.scenario != "world":
+            raise ValueError(f"{learner} plans a world's problems with scenario=world (a preset)")
+        path = world_model_path(run, learner, prob.rule)
+        if not os.path.exists(path):
+            return None
+        from ..config import world_dict
+
+        world = world_dict(run.radio, run.scenario_params.geometry(run.geometry), run.links, run.continuous_rule3)
+        model = _SR.load(path, expect_rule=prob.rule, expect_world=world)  # the world's (scaled, 3-D) geometry
+        out = {learner: Plan(*model.plan_world(prob))}
+        if run.eval.repair and prob.rule > 1 and prob.geometry.dims == 2:
+            out[learner + "+repair"] = Plan(*model.plan_world(prob, repair=True))
+        return out
+
+    return plan_problem
+
+
 def make_train(learner: str):
     def train(run, run_dir: str, log) -> dict:
+        if run.scenario == "world":
+            return _train_world(run, learner, run_dir, log)
         model, path = fit(run, learner, run.rule, log)
         model.save(os.path.join(run_dir, os.path.basename(path)))
         test = artifacts.test_set(run, run.rule, log)

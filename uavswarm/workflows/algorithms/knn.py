@@ -3,7 +3,7 @@
 from dataclasses import dataclass
 
 from ...sl import SLConfig
-from ..learners import make_plan, make_train
+from ..learners import make_plan, make_plan_problem, make_train
 
 
 @dataclass(frozen=True)
@@ -14,4 +14,4 @@ class Params:
         SLConfig(learner="knn", k=self.k)  # validates
 
 
-train, plan = make_train("knn"), make_plan("knn")
+train, plan, plan_problem = make_train("knn"), make_plan("knn"), make_plan_problem("knn")

@@ -103,7 +103,7 @@ def policy_key(run, rule: int, p: Params, bc_fingerprint: str | None) -> str:
     env = env_config(run, rule, p, device="cpu").to_dict()
     env.pop("device")
     if "world" in env:  # what the test scenes are (how many, from where) does not change the policy
-        for k in ("scenes", "inputs", "label"):
+        for k in ("scenes", "inputs", "label", "train_scenes"):
             env["world"].pop(k)
     return fingerprint({"ppo": ppo, "seed": run.seed, "env": env, "bc_dataset": bc_fingerprint}, 10)
 

@@ -3,7 +3,7 @@
 from dataclasses import dataclass
 
 from ...sl import SLConfig
-from ..learners import make_plan, make_train
+from ..learners import make_plan, make_plan_problem, make_train
 
 
 @dataclass(frozen=True)
@@ -17,4 +17,4 @@ class Params:
                  rf_min_samples_leaf=self.rf_min_samples_leaf)  # validates
 
 
-train, plan = make_train("rf"), make_plan("rf")
+train, plan, plan_problem = make_train("rf"), make_plan("rf"), make_plan_problem("rf")

@@ -3,7 +3,7 @@
 from dataclasses import dataclass
 
 from ...sl import SLConfig
-from ..learners import make_plan, make_train
+from ..learners import make_plan, make_plan_problem, make_train
 
 
 @dataclass(frozen=True)
@@ -17,4 +17,4 @@ class Params:
                  xgb_learning_rate=self.xgb_learning_rate)  # validates
 
 
-train, plan = make_train("xgb"), make_plan("xgb")
+train, plan, plan_problem = make_train("xgb"), make_plan("xgb"), make_plan_problem("xgb")

@@ -6,10 +6,11 @@ motion model). The presets in ``conf/scenario/`` (``swarm8_two_jammers``, ``swar
   scenes; trajectories, jammer paths and fitness into the run directory.
 - ``python evaluate.py scenario=<preset>``: every algorithm of ``eval.algorithms`` that plans such
   worlds (registry ``Entry.worlds``: the planners and the baselines) under every rule of
-  ``eval.rules``, and the formation-keeping baseline ``null_to_jammer`` always; ``comparison.csv`` / ``.md``, ``samples.npz`` and one trajectory figure per rule
+  ``eval.rules``, and the formation-keeping baseline ``null_to_jammer`` always (PPO and the
+  learners where trained for this world: ``python train.py algo=ppo|knn|rf|xgb scenario=<preset>
+  rule=R``; a learner also through the safety layer, ``+repair``); ``comparison.csv`` / ``.md``, ``samples.npz`` and one trajectory figure per rule
   (with the jammers' paths) into ``<out_dir>/worlds/<label>``. The others are named and skipped
-  (the learners and PPO are trained on the paper's world; the exhaustive search refuses moving or
-  several jammers).
+  (the exhaustive search and the gradient planner plan the paper's world only).
 """
 
 from __future__ import annotations
@@ -84,8 +85,8 @@ def evaluate(run, log) -> dict:
         raise ValueError(f"eval.algorithms {list(ev.algorithms)}: none plans a world beyond the paper; expected some of "
                          f"{[n for n, e in registry.ALGORITHMS.items() if e.worlds]}")
     if skipped:
-        log(f"[eval] world {sp.label}: skipping {skipped} (trained on the paper's world of 4 UAVs and one static "
-            "jammer, or an exhaustive search that assumes it)")
+        log(f"[eval] world {sp.label}: skipping {skipped}: they plan the paper's world only (one static jammer, "
+            "the grid)")
     out_dir = os.path.join(run.out_dir, "worlds", sp.label)
     os.makedirs(out_dir, exist_ok=True)
     log(f"[eval] world {sp.label}: {sp.describe()}; results into {out_dir}")
@@ -98,25 +99,30 @@ def evaluate(run, log) -> dict:
             examples, reference = {}, None
             for algo in sorted(algos, key=lambda a: a != "ga"):  # the GA first: the other rows' MED reference
                 bar.set_postfix_str(f"rule {rule}, {algo}")
-                plan = registry.algorithm(algo).function("plan_problem")(run, prob)
-                if plan is None:  # nothing trained for this world (PPO): named, and the row left out
-                    log(f"[eval] {sp.label} rule {rule} {algo}: no trained policy of this world; "
-                        f"python train.py algo={algo} scenario={sp.label} rule={rule} trains one")
+                plans = registry.algorithm(algo).function("plan_problem")(run, prob)
+                if plans is None:  # nothing trained for this world (PPO, the learners): named, the row left out
+                    log(f"[eval] {sp.label} rule {rule} {algo}: nothing of this world trained; "
+                        f"python train.py algo={algo} scenario={sp.label} rule={rule} trains it")
                     bar.update(1)
                     continue
-                finals = plan.finals.to(prob.starts.dtype)
-                reference = finals if reference is None else reference  # MED against the GA's plans (or the first row's)
-                m = plan_metrics(prob, finals, reference_finals=reference, nulls=plan.nulls,
-                                 seconds=plan.seconds_per_decision * prob.n_scenarios)
-                s = m["summary"]
-                traj = interpolate(prob.starts, finals, prob.geometry.timeslots)
-                samples[f"{algo}_rule{rule}_trajectories"] = traj.cpu().numpy().astype(np.float32)
-                samples[f"{algo}_rule{rule}_jammer"] = jammer_paths(prob, traj).cpu().numpy().astype(np.float32)
-                samples[f"{algo}_rule{rule}_fitness"] = m["fitness"]
-                examples[registry.algorithm(algo).label or algo] = _example(prob, traj, m)
-                rows.append({"rule": rule, "algorithm": algo, **{k: s[k] for k in COLUMNS[2:-1]}, "n": prob.n_scenarios})
-                log(f"[eval] {sp.label} rule {rule} {algo:<14} F {s['fitness_mean']:.3e}  C_min {s['c_min_mean']:.3e}  "
-                    f"collisions {s['collision_pct']:5.1f} %  {s['time_per_decision_s']:.2e} s/decision")
+                for name, plan in (plans.items() if isinstance(plans, dict) else [(algo, plans)]):
+                    finals = plan.finals.to(prob.starts.dtype)
+                    reference = finals if reference is None else reference  # MED against the GA's plans (or the first row's)
+                    m = plan_metrics(prob, finals, reference_finals=reference, nulls=plan.nulls,
+                                     seconds=plan.seconds_per_decision * prob.n_scenarios)
+                    s = m["summary"]
+                    traj = interpolate(prob.starts, finals, prob.geometry.timeslots)
+                    key = name.replace("+", "_")
+                    samples[f"{key}_rule{rule}_trajectories"] = traj.cpu().numpy().astype(np.float32)
+                    samples[f"{key}_rule{rule}_jammer"] = jammer_paths(prob, traj).cpu().numpy().astype(np.float32)
+                    samples[f"{key}_rule{rule}_fitness"] = m["fitness"]
+                    label = registry.algorithm(algo).label or algo
+                    examples[label + name[len(algo):]] = _example(prob, traj, m)
+                    rows.append({"rule": rule, "algorithm": name, **{k: s[k] for k in COLUMNS[2:-1]},
+                                 "n": prob.n_scenarios})
+                    log(f"[eval] {sp.label} rule {rule} {name:<14} F {s['fitness_mean']:.3e}  C_min "
+                        f"{s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  "
+                        f"{s['time_per_decision_s']:.2e} s/decision")
                 bar.update(1)
             if ev.figures:
                 figures.append(plots.world_trajectories(
