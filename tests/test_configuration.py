@@ -271,3 +271,4 @@ def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
         prov = json.load(f)
     assert prov["key"] == key and prov["command"] == f"python train.py algo=ppo scenario=swarm8_patrol rule={rule} seed=0"
     assert prov["scenario"]["label"] == "swarm8_patrol" and prov["params"]["bc"] is False
+    assert prov["params"]["safety_rules"] == [2, 3]
