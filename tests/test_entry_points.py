@@ -68,7 +68,7 @@ def test_every_algo_and_scenario_composes_with_every_rule():
     (["algo=ppo", "algo.bc_rows=-5"], "algo\\(ppo\\).bc_rows must be an int >= 1 or None, got -5"),
     (["+foo=1"], "unknown top-level key\\(s\\) \\['foo'\\]"),
     (["algo=ppo", "dtype=float64"], "dtype: algo=ppo runs in float32 only"),
-    (["algo=knn", "scenario=mission"], "algo=knn runs under \\['progressing'\\]"),
+    (["algo=knn", "scenario=mission"], "algo=knn runs under \\['progressing', 'world'\\]"),
     (["algo=knn", "scenario.discrete=true"], "\\['discrete'\\] only apply to a planner's algo.task=scenario"),
     (["algo=random", "algo.nulls=sideways"], "nulls must be one of \\['jammer', 'random'\\]"),
     (["threads=0"], "threads: threads must be 'auto' or an int >= 1, got 0"),
