@@ -270,5 +270,6 @@ def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
     with open(os.path.join(folder, "provenance.json")) as f:
         prov = json.load(f)
     assert prov["key"] == key and prov["command"] == f"python train.py algo=ppo scenario=swarm8_patrol rule={rule} seed=0"
-    assert prov["scenario"]["label"] == "swarm8_patrol" and prov["params"]["bc"] is False
+    assert prov["scenario"]["label"] == "swarm8_patrol" and prov["params"]["bc"] is True
+    assert prov["bc_dataset"] == f"swarm8_patrol_rule{rule}_cmaes-" + prov["bc_dataset"].split("-")[1]
     assert prov["params"]["safety_rules"] == [2, 3]

@@ -131,7 +131,7 @@ def test_train_py_algo_ppo_in_a_world_and_its_row_in_the_worlds_table(tmp_path):
     from uavswarm.workflows import evaluate, train
 
     cfg = {"algo": {"name": "ppo", "num_envs": 64, "iterations_random": 2, "num_steps_per_env": 2,
-                    "hidden_dims": [32, 32], "logger": "none"},
+                    "hidden_dims": [32, 32], "logger": "none", "bc": False},
            "scenario": {"name": "world", "label": "tiny", "n_uavs": 5, "scenes": 3,
                         "jammers": [[0.0, 120.0, 300.0, 300.0]], "motion": {"model": "reactive", "speed_mps": 15.0},
                         "jammer_obs": "bearing"},
@@ -141,7 +141,7 @@ def test_train_py_algo_ppo_in_a_world_and_its_row_in_the_worlds_table(tmp_path):
     lines = []
     out = train(run, str(tmp_path / "run"), log=lines.append)
     assert os.path.basename(os.path.dirname(out["policy"])).startswith("tiny_rule1_standard-")
-    assert any("PPO from scratch" in x for x in lines)
+    assert any("from scratch, 2 PPO iterations" in x for x in lines)
     with open(os.path.join(os.path.dirname(out["policy"]), "provenance.json")) as f:
         prov = json.load(f)
     assert prov["scenario"]["jammer_obs"] == "bearing" and "scenario=tiny rule=1" in prov["command"]
@@ -166,3 +166,35 @@ def test_the_safety_layer_in_a_world_executes_only_feasible_plans():
     assert bool(bare.step(act)[3]["violation"].any())  # the same actions without it collide
     with pytest.raises(ValueError, match="repairs plans in the plane"):
         EnvConfig(world=WorldConfig(altitude_m=(30.0, 90.0)), rule=2, safety_layer=True)
+
+
+def test_ppo_in_a_world_clones_the_worlds_data_set_first(tmp_path):
+    from uavswarm.config import build_run_config
+    from uavswarm.rl import world_bc_targets
+    from uavswarm.workflows import train
+    from uavswarm.workflows.learners import world_training_set
+
+    cfg = {"algo": {"name": "ppo", "num_envs": 32, "iterations_random": 1, "num_steps_per_env": 2,
+                    "hidden_dims": [32, 32], "logger": "none", "bc_epochs": 40},
+           "teacher": "ga", "rule": 2, "artifacts_dir": str(tmp_path / "art"),
+           "scenario": {"name": "world", "label": "bcw", "n_uavs": 5, "scenes": 3, "train_scenes": 24,
+                        "jammers": [[0.0, 130.0, 350.0, 350.0], [0.0, 130.0, -300.0, -300.0]],
+                        "motion": {"model": "patrol", "waypoints": [[100.0, 0.0]], "speed_mps": 10.0}}}
+    run = build_run_config(cfg)
+    data = world_training_set(run, 2, log=lambda *_: None)
+    core = SwarmEnvCore(EnvConfig(num_envs=8, world=run.scenario_params, rule=2))
+    obs, act = world_bc_targets(data, core)
+    assert obs["policy"].shape == (24, core.obs_dims["policy"]) and act.shape == (24, 10)
+    assert float(act.abs().max()) <= 1.0
+    # the observed starts are the data set's (canonical order), the actions its teacher's finals
+    assert torch.allclose(core.finals_from_action(act), torch.as_tensor(data.targets).view(24, 5, 2), atol=1e-3)
+    lines = []
+    out = train(run, str(tmp_path / "run"), log=lines.append)
+    assert any("behaviour cloning on the world's data set" in x for x in lines)
+    assert any(x.startswith("[ppo] behaviour cloning: MSE") for x in lines)
+    with open(os.path.join(os.path.dirname(out["policy"]), "provenance.json")) as f:
+        prov = json.load(f)
+    assert prov["params"]["bc"] is True and prov["bc_dataset"].startswith("bcw_rule2_ga-")
+    walk = WorldConfig(motion={"model": "random_walk"}, scenes=2)
+    with pytest.raises(ValueError, match="random_walk.*no behaviour cloning"):
+        world_bc_targets(data, SwarmEnvCore(EnvConfig(num_envs=4, world=walk)))

@@ -169,6 +169,39 @@ def bc_targets(data: GADataset, core: SwarmEnvCore, max_rows: int | None = None,
     return TensorDict(obs, batch_size=[f.shape[0]], device=core.device), actions
 
 
+def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed: int = 0):
+    """(observations TensorDict [R], actions [R, D N]) from a world's data set
+    (:class:`uavswarm.worlds.WorldDataset`, the core's world): each row's scene (jammers, starts in
+    canonical order) observed as the environment observes it, the teacher's finals as the action."""
+    from .worlds import WorldDataset
+
+    if not isinstance(data, WorldDataset) or core.world is None:
+        raise ValueError("world_bc_targets takes a world's data set and an environment of that world")
+    if core.motion.random:
+        raise ValueError(f"motion {core.motion.name!r} is random and its data set keeps no paths: no behaviour "
+                         "cloning for it (set algo.bc=false)")
+    w, d, n = core.world, core.dims, core.n
+    j = w.n_jammers
+    if data.meta["feature_names"] != __import__("uavswarm.worlds", fromlist=["feature_names"]).feature_names(w):
+        raise ValueError(f"the data set's features {data.meta['feature_names'][:4]}... are not this world's")
+    f = torch.as_tensor(np.asarray(data.features), dtype=torch.float32)
+    y = torch.as_tensor(np.asarray(data.targets), dtype=torch.float32)
+    if max_rows is not None and f.shape[0] > max_rows:
+        idx = torch.randperm(f.shape[0], generator=torch.Generator().manual_seed(seed))[:max_rows]
+        f, y = f[idx], y[idx]
+    m = f.shape[0]
+    jam, starts = f[:, : j * d].view(m, j, d), f[:, 2 * j * d:].view(m, n, d)
+    cfg = dataclasses.replace(core.cfg, num_envs=m, device="cpu")
+    scratch = SwarmEnvCore(cfg)
+    scratch.set_state(torch.arange(m), {"starts": starts, "pos": starts, "jammer": jam,
+                                        "nulls": nulls_at_strongest(starts, jam, core.radio),
+                                        "t": torch.zeros(m, dtype=torch.long)})
+    obs = scratch.observations()
+    actions = scratch.action_from_finals(y.view(m, n, d)).clamp(-1.0, 1.0)
+    dev = core.device
+    return TensorDict({k: v.to(dev) for k, v in obs.items()}, batch_size=[m], device=dev), actions.to(dev)
+
+
 def _bc_loss(actor, obs: TensorDict, actions: torch.Tensor, batch: int = 65536) -> float:
     with torch.no_grad():
         total = 0.0
@@ -255,7 +288,8 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADa
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done: go on with the next one
         progress(f"resumed from {resume}: continuing at iteration {runner.current_learning_iteration}")
     elif bc_data is not None:
-        obs, actions = bc_targets(bc_data, env.core, max_rows=cfg.bc_rows, seed=cfg.seed)
+        targets = world_bc_targets if env_cfg.world is not None else bc_targets
+        obs, actions = targets(bc_data, env.core, max_rows=cfg.bc_rows, seed=cfg.seed)
         actor = runner.alg.actor
         bc_losses = behaviour_clone(actor, obs, actions, epochs=cfg.bc_epochs, lr=cfg.bc_lr, batch=cfg.bc_batch,
                                     seed=cfg.seed, progress=lambda e, n, l: progress(f"BC epoch {e}/{n}: MSE {l:.5f}"))

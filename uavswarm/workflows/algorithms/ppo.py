@@ -70,13 +70,16 @@ def in_world(run) -> bool:
 
 
 def effective_params(run, p: Params) -> Params:
-    """In a world there is no data set to clone and no fixed scene: PPO trains from scratch on
-    drawn scenes (``bc`` off, ``iterations_fixed`` 0), and, with no teacher to learn feasible
-    plans from, inside the safety layer under rules 2 and 3 in the plane (none in 3-D)."""
+    """In a world there is no fixed scene: PPO trains on drawn scenes (``iterations_fixed`` 0),
+    warm-started (``bc``) on the world's data set (drawn scenes taught by CMA-ES under
+    teacher=auto; not for a random motion, whose paths the set does not keep), and inside the
+    safety layer under rules 2 and 3 in the plane (none in 3-D)."""
     if not in_world(run):
         return p
-    safety = () if run.scenario_params.altitude_m is not None else (2, 3)
-    return dataclasses.replace(p, bc=False, iterations_fixed=0, safety_rules=safety)
+    w = run.scenario_params
+    safety = () if w.altitude_m is not None else (2, 3)
+    bc = p.bc and not w.jammer_motion().random
+    return dataclasses.replace(p, bc=bc, iterations_fixed=0, safety_rules=safety)
 
 
 def env_config(run, rule: int, p: Params, device: str | None = None, rank: int = 0) -> EnvConfig:
@@ -109,8 +112,13 @@ def policy_key(run, rule: int, p: Params, bc_fingerprint: str | None) -> str:
 
 
 def _bc_fingerprint(run, rule: int, p: Params, small: bool) -> str | None:
+    p = effective_params(run, p)
     if not p.bc:
         return None
+    if in_world(run):
+        from ..learners import world_dataset_path
+
+        return os.path.basename(world_dataset_path(run, rule)[0])
     return artifacts.training_spec(run, rule, small).fingerprint()
 
 
@@ -119,8 +127,9 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
 
     if in_world(run):
         p = effective_params(run, p)
-        log(f"[ppo] world {run.scenario_params.label}: no data set to clone, no fixed scene: PPO from scratch for "
-            f"{p.iterations_random} iterations on drawn scenes")
+        log(f"[ppo] world {run.scenario_params.label}: no fixed scene; "
+            + ("behaviour cloning on the world's data set, then " if p.bc else "from scratch, ")
+            + f"{p.iterations_random} PPO iterations on drawn scenes")
     # under torchrun (rsl-rl's multi-GPU mode) every rank steps its own environments on its GPU
     world, rank = int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("RANK", "0"))
     device = run.device
@@ -129,15 +138,20 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
             raise ValueError(f"multi-GPU PPO (WORLD_SIZE={world}) needs device=cuda, got device={device!r}")
         device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"
     env_cfg = env_config(run, rule, p, device=device, rank=rank)
-    bc = artifacts.training_set(run, rule, log, small=small) if p.bc else None
-    if bc is not None:
-        bc.check_world(run.world())
+    if in_world(run):
+        from ..learners import world_training_set
+
+        bc = world_training_set(run, rule, log) if p.bc else None
+    else:
+        bc = artifacts.training_set(run, rule, log, small=small) if p.bc else None
+        if bc is not None:
+            bc.check_world(run.world())
     log_dir = os.path.join(run_dir, f"ppo_rule{rule}") if rank == 0 else None  # rank 0 logs and saves
     res = train_ppo(env_cfg, p.ppo_config(run.seed), bc_data=bc, log_dir=log_dir,
                     progress=lambda msg: log(f"[ppo] {msg}"))
     if log_dir is None:
         return {"rank": rank, "train_s": res.seconds}
-    key = policy_key(run, rule, p, bc.spec.fingerprint() if bc is not None else None)
+    key = policy_key(run, rule, p, _bc_fingerprint(run, rule, p, small))
     dest = os.path.join(run.artifacts_dir, "ppo", _dir_name(run, rule, key))
     os.makedirs(dest, exist_ok=True)
     for name in ("policy.pt", "history.json", "reward_curve.png", "model_final.pt"):
@@ -145,7 +159,7 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
             atomic_write(os.path.join(dest, name), lambda f: shutil.copyfileobj(src, f))
     scene = f" scenario={run.scenario_params.label}" if in_world(run) else ""
     artifacts.write_provenance(dest, key=key, rule=rule, seed=run.seed, world=run.world(),
-                               params=dataclasses.asdict(p), bc_dataset=bc.spec.fingerprint() if bc else None,
+                               params=dataclasses.asdict(p), bc_dataset=_bc_fingerprint(run, rule, p, small),
                                command=f"python train.py algo=ppo{scene} rule={rule} seed={run.seed}" if not small else
                                "evaluate.py's stand-in (eval.small_ppo_*)", train_s=res.seconds,
                                torch=torch.__version__,
@@ -202,7 +216,7 @@ def plan_problem(run, prob):
     if not in_world(run):
         raise ValueError("ppo plans a world's problems with scenario=world (a preset); the paper's through plan(ctx)")
     p = run.params_for("ppo")
-    key = policy_key(run, prob.rule, p, None)
+    key = policy_key(run, prob.rule, p, _bc_fingerprint(run, prob.rule, p, False))
     name = _dir_name(run, prob.rule, key)
     folder = next((os.path.join(b, name) for b in (os.path.join(run.artifacts_dir, "ppo"), os.path.join(artifacts.ASSETS, "ppo"))
                    if os.path.exists(os.path.join(b, name, "policy.pt"))), None)
