@@ -265,7 +265,7 @@ def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
     prob = run.scenario_params.problems(rule, run.radio, run.geometry)
     plan = ppo.plan_problem(run, prob)
     assert plan is not None and plan.finals.shape == (50, 8, 2)
-    key = ppo.policy_key(run, rule, ppo.Params(), None)
+    key = ppo.policy_key(run, rule, ppo.Params(), ppo._bc_fingerprint(run, rule, ppo.Params(), False))
     folder = os.path.join(artifacts.ASSETS, "ppo", f"swarm8_patrol_{artifacts.ppo_dir_name(rule, 'standard', key)}")
     with open(os.path.join(folder, "provenance.json")) as f:
         prov = json.load(f)
