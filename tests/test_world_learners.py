@@ -100,3 +100,16 @@ def test_train_py_algo_knn_in_a_world_and_its_rows(tmp_path):
     assert res["rows"][1]["collision_pct"] == 0.0
     with pytest.raises(ValueError, match="teacher=exhaustive"):
         train(build_run_config({**cfg, "teacher": "exhaustive"}), str(tmp_path / "r2"), log=lambda *_: None)
+
+
+def test_a_world_data_sets_name_follows_its_teacher_and_settings():
+    from uavswarm.workflows.learners import world_dataset_path
+
+    base = {"scenario": {"name": "world", "label": "w5", "n_uavs": 5}, "teacher": "ga"}
+    paths = {world_dataset_path(build_run_config(c), 2)[0] for c in (
+        base, {**base, "algo": {"name": "ga", "population": 20}}, {**base, "teacher": "cmaes"},
+        {**base, "scenario": {**base["scenario"], "n_uavs": 6}}, {**base, "seed": 1})}
+    assert len(paths) == 5
+    # what the test scenes are does not name the training set
+    same = {**base, "scenario": {**base["scenario"], "scenes": 7, "jammer_obs": "bearing"}}
+    assert world_dataset_path(build_run_config(same), 2)[0] == world_dataset_path(build_run_config(base), 2)[0]

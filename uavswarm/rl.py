@@ -173,7 +173,7 @@ def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed
     """(observations TensorDict [R], actions [R, D N]) from a world's data set
     (:class:`uavswarm.worlds.WorldDataset`, the core's world): each row's scene (jammers, starts in
     canonical order) observed as the environment observes it, the teacher's finals as the action."""
-    from .worlds import WorldDataset
+    from .worlds import WorldDataset, feature_names
 
     if not isinstance(data, WorldDataset) or core.world is None:
         raise ValueError("world_bc_targets takes a world's data set and an environment of that world")
@@ -182,7 +182,7 @@ def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed
                          "cloning for it (set algo.bc=false)")
     w, d, n = core.world, core.dims, core.n
     j = w.n_jammers
-    if data.meta["feature_names"] != __import__("uavswarm.worlds", fromlist=["feature_names"]).feature_names(w):
+    if data.meta["feature_names"] != feature_names(w):
         raise ValueError(f"the data set's features {data.meta['feature_names'][:4]}... are not this world's")
     f = torch.as_tensor(np.asarray(data.features), dtype=torch.float32)
     y = torch.as_tensor(np.asarray(data.targets), dtype=torch.float32)

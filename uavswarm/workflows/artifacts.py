@@ -141,9 +141,10 @@ def ppo_dir_name(rule: int, radio_name: str, key: str) -> str:
     return f"rule{rule}_{radio_name}-{key}"
 
 
-def find_ppo(run: RunConfig, rule: int, key: str) -> str | None:
-    """The folder of a trained policy with this key: in artifacts_dir, else shipped in assets/."""
-    name = ppo_dir_name(rule, run.radio.name, key)
+def find_ppo(run: RunConfig, rule: int, key: str, prefix: str = "") -> str | None:
+    """The folder of a trained policy with this key: in artifacts_dir, else shipped in assets/
+    (``prefix``: a world's label and "_", before the paper's folder name)."""
+    name = prefix + ppo_dir_name(rule, run.radio.name, key)
     for base in (os.path.join(run.artifacts_dir, "ppo"), os.path.join(ASSETS, "ppo")):
         if os.path.exists(os.path.join(base, name, "policy.pt")):
             return os.path.join(base, name)

@@ -62,8 +62,10 @@ def world_dataset_path(run, rule: int) -> tuple[str, dict]:
     teacher = world_teacher(run)
     world = {k: v for k, v in w.to_dict().items() if k not in ("scenes", "inputs", "label", "jammer_obs",
                                                                  "bearing_noise_deg")}
-    spec = {"world": world, "rule": rule, "teacher": teacher, "planner": artifacts.planner_spec(
-        artifacts.planner_of(run, teacher, rule)) or {"ga": "paper"}, "seed": run.seed, "models": run.world()}
+    from ..optimize import planner_to_dict
+
+    spec = {"world": world, "rule": rule, "teacher": teacher, "seed": run.seed, "models": run.world(),
+            "planner": planner_to_dict(artifacts.planner_of(run, teacher, rule))}
     name = f"{w.label}_rule{rule}_{teacher}-{fingerprint(spec, 10)}.npz"
     return os.path.join(run.artifacts_dir, "worlds", name), spec
 

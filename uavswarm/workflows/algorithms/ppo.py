@@ -92,9 +92,9 @@ def env_config(run, rule: int, p: Params, device: str | None = None, rank: int =
                      safety_layer=rule in p.safety_rules, **kw)
 
 
-def _dir_name(run, rule: int, key: str) -> str:
-    name = artifacts.ppo_dir_name(rule, run.radio.name, key)
-    return f"{run.scenario_params.label}_{name}" if in_world(run) else name
+def _prefix(run) -> str:
+    """A world's policies are named after it: ``<label>_rule<R>_<radio>-<key>``."""
+    return f"{run.scenario_params.label}_" if in_world(run) else ""
 
 
 def policy_key(run, rule: int, p: Params, bc_fingerprint: str | None) -> str:
@@ -152,7 +152,7 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
     if log_dir is None:
         return {"rank": rank, "train_s": res.seconds}
     key = policy_key(run, rule, p, _bc_fingerprint(run, rule, p, small))
-    dest = os.path.join(run.artifacts_dir, "ppo", _dir_name(run, rule, key))
+    dest = os.path.join(run.artifacts_dir, "ppo", _prefix(run) + artifacts.ppo_dir_name(rule, run.radio.name, key))
     os.makedirs(dest, exist_ok=True)
     for name in ("policy.pt", "history.json", "reward_curve.png", "model_final.pt"):
         with open(os.path.join(log_dir, name), "rb") as src:
@@ -217,9 +217,7 @@ def plan_problem(run, prob):
         raise ValueError("ppo plans a world's problems with scenario=world (a preset); the paper's through plan(ctx)")
     p = run.params_for("ppo")
     key = policy_key(run, prob.rule, p, _bc_fingerprint(run, prob.rule, p, False))
-    name = _dir_name(run, prob.rule, key)
-    folder = next((os.path.join(b, name) for b in (os.path.join(run.artifacts_dir, "ppo"), os.path.join(artifacts.ASSETS, "ppo"))
-                   if os.path.exists(os.path.join(b, name, "policy.pt"))), None)
+    folder = artifacts.find_ppo(run, prob.rule, key, _prefix(run))
     if folder is None:
         return None
     policy, _ = load(folder, run)
