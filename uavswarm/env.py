@@ -60,10 +60,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from .geometry import GeometryConfig, check_collisions, check_rule, repair_finals
+from .geometry import GeometryConfig, check_collisions, check_rule
 from . import threads
 from .radio import LINK_MODES, RadioConfig, link_metrics, nulls_at_strongest, nulls_toward
-from .scenarios import EpochProblem, score_finals
+from .scenarios import EpochProblem, jammer_velocity, repair_plan, score_finals
 
 __all__ = ["EnvConfig", "SwarmEnvCore", "RslRlVecEnv", "SwarmVectorEnv", "SwarmGymEnv", "MODES"]
 
@@ -180,6 +180,7 @@ class SwarmEnvCore:
         self.starts = torch.zeros(e, n, self.dims, device=dev)  # start of the current epoch
         self.pos = torch.zeros(e, n, self.dims, device=dev)  # current positions
         self.nulls = torch.zeros(e, n, device=dev)
+        self.motion = self.jammer_path = None  # the paper's jammer stays
         if self.world is None:
             self.jammer = torch.zeros(e, 2, device=dev)
         else:  # [E, J, D], and a random motion's paths [E, T, J, D]
@@ -237,7 +238,7 @@ class SwarmEnvCore:
     _STATE = ("starts", "pos", "nulls", "jammer", "t")
 
     def _state_keys(self) -> tuple[str, ...]:
-        return self._STATE + (("jammer_path",) if getattr(self, "jammer_path", None) is not None else ())
+        return self._STATE + (("jammer_path",) if self.jammer_path is not None else ())
 
     def state(self, env_ids: torch.Tensor) -> dict[str, torch.Tensor]:
         """A copy of the given environments' state (see :meth:`set_state`)."""
@@ -250,9 +251,6 @@ class SwarmEnvCore:
     def problem(self, env_ids=None) -> EpochProblem:
         """The epoch problems the environments face now (their starts, jammers and the world's motion)."""
         sl = slice(None) if env_ids is None else env_ids
-        if self.world is None:
-            return EpochProblem(self.starts[sl], self.jammer[sl], self.cfg.rule, self.radio, self.geometry,
-                                continuous_rule3=self.cfg.continuous_rule3, links=self.cfg.links)
         return EpochProblem(self.starts[sl], self.jammer[sl], self.cfg.rule, self.radio, self.geometry,
                             continuous_rule3=self.cfg.continuous_rule3, links=self.cfg.links,
                             jammer_motion=self.motion,
@@ -311,11 +309,8 @@ class SwarmEnvCore:
             parts.append((pos[..., 2] - z0) / max(z1 - z0, 1e-9) * 2 - 1)
         rad = torch.deg2rad(self.nulls)
         parts += [torch.cos(rad), torch.sin(rad)]
-        if self.cfg.jammer_obs == "position":
-            prob = self.problem()
-            still = pos.view(b, 1, 1, n, d).expand(b, 1, g.timeslots, n, d)  # a reactive jammer's first step
-            path = prob.jammers_at(still)[:, 0]  # [E, T | 1, J, D]
-            vel = (path[:, 1] - path[:, 0]) / g.timeslot_s if path.shape[1] > 1 else torch.zeros_like(jam)
+        if self.cfg.jammer_obs == "position":  # (an epoch observation: pos are the starts)
+            vel = jammer_velocity(self.problem())
             rel = (jam - pos.mean(1, keepdim=True)) / 1000.0
             parts.append(torch.cat([rel, vel / 50.0], -1).reshape(b, -1))  # per jammer: relative position, velocity
         else:
@@ -374,11 +369,9 @@ class SwarmEnvCore:
 
     def _step_epoch(self, actions):
         finals = self.finals_from_action(actions)
-        if self.cfg.safety_layer and self.cfg.rule > 1:
-            finals = repair_finals(self.starts, finals, self.cfg.rule, self.geometry.target_cell,
-                                   self.radio.min_separation_m, timeslots=self.geometry.timeslots,
-                                   continuous=self.cfg.continuous_rule3, corridor_shift=self.geometry.corridor_shift_m)
         prob = self.problem()
+        if self.cfg.safety_layer and self.cfg.rule > 1:
+            finals = repair_plan(prob, finals)
         sc = score_finals(prob, finals, first=self._first)
         reward = torch.log10(1.0 + sc.fitness) * sc.feasible
         self.pos[:] = finals

@@ -701,9 +701,7 @@ def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     through w_ji (the transmitter i through w_ij with ``interference_at="transmitter"``): every
     jammer's power times |w^H a(beta)|^2 / |w|^2, floored at ``floor_db``. The interference per
     UAV that ``keep_links`` returns is the largest over the links it receives on."""
-    if th is not None:
-        raise ValueError("an array antenna computes its own weights: pass nulls_deg='strongest' (or 'jammer')")
-    bud = _Budget(cfg)
+    bud = _Budget(cfg)  # (link_metrics refuses given null angles for an array before this)
     arr = bud.uav_pat
     n, b = x.shape
     idx = _pairs(n, x.device)

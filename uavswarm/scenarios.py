@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import torch
 
-from .geometry import Cell, GeometryConfig, check_collisions, check_rule, interpolate
+from .geometry import Cell, GeometryConfig, check_collisions, check_rule, interpolate, repair_finals
 from .jammers import Motion, Static
 from .radio import RadioConfig, check_coordinates, link_metrics, nulls_at_strongest
 
@@ -31,6 +31,8 @@ __all__ = [
     "score_finals",
     "score_trajectories",
     "computed_nulls",
+    "repair_plan",
+    "jammer_velocity",
     "discrete_start_sets",
     "discrete_jammers",
     "discrete_runs",
@@ -109,7 +111,7 @@ class EpochProblem:
                 raise ValueError("a reactive jammer's path follows the plan: pass jammer_path=None")
             want = (s, t, self.n_jammers, d)
             if tuple(self.jammer_path.shape) != want:
-                raise ValueError(f"jammer_path must have shape [S, T, J, 2] = {want}, got {tuple(self.jammer_path.shape)}")
+                raise ValueError(f"jammer_path must have shape [S, T, J, {d}] = {want}, got {tuple(self.jammer_path.shape)}")
             if not bool(torch.isfinite(self.jammer_path).all()):
                 raise ValueError("jammer_path contains NaN or infinite values")
             if not torch.allclose(self.jammer_path[:, 0], self.jammers().to(self.jammer_path.dtype), atol=1e-4):
@@ -185,6 +187,28 @@ def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torc
     rep = check_collisions(span, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3,
                            validate=False)
     return Score(fit, ca, cm, ~rep.violated, rep.shortfall())
+
+
+def repair_plan(problem: EpochProblem, finals: torch.Tensor) -> torch.Tensor:
+    """The problems' finals [S, N, 2] through the safety layer (:func:`geometry.repair_finals`
+    under their rule, target cell, separation and rule-3 check; the fallback is the formation
+    translated by the geometry's corridor shift). Rule 1: clipped to the cell."""
+    if problem.geometry.dims == 3:
+        raise ValueError("the safety layer (geometry.repair_finals) repairs plans in the plane, not in 3-D")
+    return repair_finals(problem.starts.to(finals.dtype), finals, problem.rule, problem.target_cell,
+                         problem.radio.min_separation_m, timeslots=problem.geometry.timeslots,
+                         continuous=problem.continuous_rule3, corridor_shift=problem.geometry.corridor_shift_m)
+
+
+def jammer_velocity(problem: EpochProblem) -> torch.Tensor:
+    """Each jammer's velocity over the first timeslot [S, J, D] (m/s; a reactive jammer's as if
+    the swarm hovered at its starts): what an observer of the jammers sees at t = 0."""
+    s, n, d = problem.n_scenarios, problem.n_uavs, problem.geometry.dims
+    hover = problem.starts.view(s, 1, 1, n, d).expand(s, 1, problem.geometry.timeslots, n, d)
+    path = problem.jammers_at(hover)[:, 0]  # [S, T | 1, J, D]
+    if path.shape[1] == 1:
+        return torch.zeros_like(problem.jammers().to(problem.starts.dtype))
+    return (path[:, 1] - path[:, 0]) / problem.geometry.timeslot_s
 
 
 def computed_nulls(problem: EpochProblem, traj: torch.Tensor) -> torch.Tensor:

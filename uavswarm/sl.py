@@ -29,7 +29,7 @@ from ._io import ArtifactError, atomic_write, read_artifact
 from .datasets import GADataset, check_same_world
 from .geometry import repair_finals
 from .metrics import plan_metrics
-from .scenarios import EpochProblem
+from .scenarios import EpochProblem, repair_plan
 
 
 __all__ = ["SLConfig", "SwarmRegressor", "LEARNERS", "evaluate_learner", "sweep_knn", "MODEL_FORMAT_VERSION"]
@@ -240,11 +240,7 @@ class SwarmRegressor:
         lo, hi = problem.geometry.bounds(problem.target_cell)
         finals = torch.maximum(torch.minimum(finals, torch.tensor(hi, dtype=finals.dtype)), torch.tensor(lo, dtype=finals.dtype))
         if repair:
-            if problem.geometry.dims == 3:
-                raise ValueError("the safety layer (geometry.repair_finals) repairs plans in the plane, not in 3-D")
-            finals = repair_finals(problem.starts, finals, problem.rule, problem.target_cell, problem.radio.min_separation_m,
-                                   timeslots=problem.geometry.timeslots, continuous=problem.continuous_rule3,
-                                   corridor_shift=problem.geometry.corridor_shift_m)
+            finals = repair_plan(problem, finals)
         return finals, (time.perf_counter() - t0) / max(1, problem.n_scenarios)
 
     # -- persistence -------------------------------------------------------------------------

@@ -25,7 +25,7 @@ import torch
 from .geometry import Cell, GeometryConfig, sample_separated_box
 from .jammers import Motion, motion_from_dict
 from .radio import RadioConfig
-from .scenarios import EpochProblem
+from .scenarios import EpochProblem, jammer_velocity
 
 __all__ = ["WorldConfig", "WorldDataset", "world_dataset", "world_features", "canonical_order"]
 
@@ -211,9 +211,7 @@ def world_features(problem: EpochProblem) -> tuple[torch.Tensor, torch.Tensor]:
     s, n, d = problem.n_scenarios, problem.n_uavs, problem.geometry.dims
     starts = problem.starts
     jam = problem.jammers().to(starts.dtype)
-    hover = starts.view(s, 1, 1, n, d).expand(s, 1, problem.geometry.timeslots, n, d)
-    path = problem.jammers_at(hover)[:, 0]
-    vel = (path[:, 1] - path[:, 0]) / problem.geometry.timeslot_s if path.shape[1] > 1 else torch.zeros_like(jam)
+    vel = jammer_velocity(problem)
     order = canonical_order(starts)
     ordered = starts.gather(1, order.unsqueeze(-1).expand(s, n, d))
     return torch.cat([jam.reshape(s, -1), vel.reshape(s, -1), ordered.reshape(s, -1)], -1), order

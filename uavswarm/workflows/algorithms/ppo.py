@@ -21,7 +21,7 @@ from ..._checks import require_ints
 from ..._fingerprint import fingerprint
 from ..._io import ArtifactError, atomic_write
 from ...datasets import check_same_world
-from ...geometry import repair_finals
+from ...scenarios import repair_plan
 from ...env import EnvConfig
 from ...rl import PPOConfig
 from .. import artifacts
@@ -225,9 +225,7 @@ def plan_problem(run, prob):
     t0 = time.perf_counter()
     finals, per = policy_finals(policy, prob, env_config(run, prob.rule, pe, device="cpu"))
     if prob.rule in pe.safety_rules:  # the executed plans: through the safety layer it trained in
-        finals = repair_finals(prob.starts.float(), finals, prob.rule, prob.target_cell, prob.radio.min_separation_m,
-                               timeslots=prob.geometry.timeslots, continuous=prob.continuous_rule3,
-                               corridor_shift=prob.geometry.corridor_shift_m)
+        finals = repair_plan(prob, finals)
         per = (time.perf_counter() - t0) / prob.n_scenarios
     return Plan(finals.to(prob.starts.dtype), per)
 
