@@ -97,6 +97,16 @@ def test_scaling_benchmark_prints_a_json_line(tmp_path):
     assert (tmp_path / "scaling.png").stat().st_size > 10_000
 
 
+def test_ppo_benchmark_quick_trains_through_the_workflow_and_prints_its_curve(tmp_path):
+    out, figures = run_json(os.path.join(ROOT, "benchmarks", "ppo.py"), "--quick", "--artifacts", str(tmp_path / "a"),
+                            "--out", str(tmp_path / "out"), "--figure", str(tmp_path / "curves.png"))
+    (r,) = figures["runs"]
+    assert (r["rule"], r["seed"], r["source"]) == (2, 0, "trained here") and r["curve_points"] == 3  # BC, it. 1, 2
+    assert r["ga_F"] > 0 and r["ratio"] == pytest.approx(r["ppo_F"] / r["ga_F"])
+    assert r["collision_pct"] == 0.0 and r["executed"] == "through the safety layer"
+    assert "| rule | seed | GA F |" in out and (tmp_path / "curves.png").stat().st_size > 10_000
+
+
 def test_antenna_benchmark_quick_compares_every_antenna_in_both_scenes():
     out, figures = run_json(os.path.join(ROOT, "benchmarks", "antennas.py"), "--quick", "--antennas",
                             "paper (null-steering)", "ULA-4", "omni")

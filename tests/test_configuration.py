@@ -209,25 +209,63 @@ def test_radio_antenna_geometry_and_eval_yaml_equal_the_code():
 @pytest.mark.parametrize("rule", [1, 2, 3])
 def test_the_shipped_policies_are_those_of_the_default_configuration(rule):
     """evaluate.py finds a shipped policy for every rule without training (its key is the one the
-    default configuration computes), and its provenance names the command and the world."""
+    default configuration computes), and its provenance names the command, the world and what
+    behaviour cloning learnt from: under rule 2 CMA-ES's plans of drawn scenes, under rules 1 and 3
+    the discrete set of the exact grid optimum."""
     import json
 
     run = RunConfig(rule=rule)
     p = ppo.Params()
-    key = ppo.policy_key(run, rule, p, artifacts.training_spec(run, rule, small=False).fingerprint())
-    assert artifacts.training_spec(run, rule, small=False).teacher == run.teacher_for(rule) == ("ga" if rule == 2 else
-                                                                                               "exhaustive")
+    bc = ppo._bc_fingerprint(run, rule, p, False)
+    if rule == 2:
+        assert ppo.bc_world(run, rule, p).label == "paper" and bc.startswith("paper_rule2_cmaes-")
+    else:
+        assert bc == artifacts.training_spec(run, rule, small=False).fingerprint()
+        assert artifacts.training_spec(run, rule, small=False).teacher == run.teacher_for(rule) == "exhaustive"
+    key = ppo.policy_key(run, rule, p, bc)
     folder = os.path.join(artifacts.ASSETS, "ppo", artifacts.ppo_dir_name(rule, "standard", key))
     assert artifacts.find_ppo(dataclasses.replace(run, artifacts_dir="/nonexistent"), rule, key) == folder
     with open(os.path.join(folder, "provenance.json")) as f:
         prov = json.load(f)
     assert prov["key"] == key and prov["command"] == f"python train.py algo=ppo rule={rule} seed=0"
+    assert prov["bc_dataset"] == bc
     from uavswarm._fingerprint import fingerprint
 
-    assert fingerprint(prov["world"]) == run.world_fingerprint() and ppo.Params(**{k: tuple(v) if isinstance(v, list) else v
-                                                          for k, v in prov["params"].items()}) == p
+    made = ppo.Params(**{k: tuple(v) if isinstance(v, list) else v for k, v in prov["params"].items()})
+    # every setting the default's, the logger aside (where it logged does not change the policy)
+    assert fingerprint(prov["world"]) == run.world_fingerprint() and dataclasses.replace(made, logger=p.logger) == p
     policy, _ = ppo.load(folder, run)
     assert policy(torch.zeros(1, 30)).shape == (1, 8)
+
+
+@pytest.mark.parametrize("rule", [1, 2, 3])
+def test_a_shipped_policy_reloaded_reproduces_its_table_row(rule, tmp_path):
+    """The evaluation's PPO row (the executed plans: through the safety layer under rules 2-3) of
+    the shipped policy, re-loaded from its TorchScript file, is the row its training measured
+    (``provenance.json``'s test_row, scored right after the export) to float tolerance, on the
+    authors' 100 scenes x 24 orderings, with 0 % collisions under rules 2 and 3."""
+    import json
+
+    from uavswarm.metrics import plan_metrics
+    from uavswarm.workflows.evaluation import EvalContext
+
+    from uavswarm.config import EvalConfig
+
+    run = RunConfig(rule=rule, algo="ppo", out_dir=str(tmp_path), artifacts_dir=str(tmp_path / "none"),
+                    eval=EvalConfig(figures=False))  # what a fresh clone finds: the shipped policy
+    test = artifacts.test_set(run, rule)
+    prob, ga_finals = test.to_problem(run.dtype)
+    ctx = EvalContext(run, rule, test, prob, ga_finals, str(tmp_path), lambda *_: None)
+    plans = ppo.plan(ctx)
+    folder = ppo.find_policy(run, rule, lambda *_: None)
+    assert folder.startswith(artifacts.ASSETS)
+    with open(os.path.join(folder, "provenance.json")) as f:
+        row = json.load(f)["test_row"]
+    executed = plans["ppo+repair" if rule in ppo.Params().safety_rules else "ppo"]
+    s = plan_metrics(prob, executed.finals)["summary"]
+    assert row["rows"] == prob.n_scenarios == 2400
+    assert s["fitness_mean"] == pytest.approx(row["fitness_mean"], rel=1e-5)
+    assert s["collision_pct"] == row["collision_pct"] == (0.0 if rule > 1 else s["collision_pct"])
 
 
 def test_the_cmaes_settings_follow_the_rule_and_every_field_reaches_the_planner():
@@ -273,3 +311,20 @@ def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
     assert prov["scenario"]["label"] == "swarm8_patrol" and prov["params"]["bc"] is True
     assert prov["bc_dataset"] == f"swarm8_patrol_rule{rule}_cmaes-" + prov["bc_dataset"].split("-")[1]
     assert prov["params"]["safety_rules"] == [2, 3]
+
+
+def test_a_policy_trained_inside_the_safety_layer_is_keyed_by_the_repairs_version(monkeypatch):
+    """A change of the rule's repair (geometry.REPAIR_VERSION) changes the key of a policy trained
+    inside it, so a policy of the old repair is never taken for one of the new; other rules and
+    policies trained without the layer keep their keys."""
+    from uavswarm import geometry
+    from uavswarm.workflows.algorithms import ppo as ppo_mod
+
+    run = RunConfig()
+    p, outside = ppo.Params(), ppo.Params(safety_rules=())
+    before = {r: ppo.policy_key(run, r, p, "bc") for r in (2, 3)}
+    plain3 = ppo.policy_key(run, 3, outside, "bc")
+    monkeypatch.setitem(geometry.REPAIR_VERSION, 3, geometry.REPAIR_VERSION[3] + 1)
+    assert ppo_mod.REPAIR_VERSION is geometry.REPAIR_VERSION
+    assert ppo.policy_key(run, 3, p, "bc") != before[3]
+    assert ppo.policy_key(run, 2, p, "bc") == before[2] and ppo.policy_key(run, 3, outside, "bc") == plain3

@@ -61,6 +61,8 @@ def test_every_algo_and_scenario_composes_with_every_rule():
     (["algo=ppo", "algo.safety_rules=[2,4]"], "algo\\(ppo\\).safety_rules: expected a list of collision rules"),
     (["compile=sometimes"], "compile: expected true or false, got 'sometimes'"),
     (["algo=ppo", "algo.safety_rules=yes"], "safety_rules: expected a list of collision rules"),
+    (["algo=ppo", "algo.bc_drawn_rules=[0]"], "algo\\(ppo\\).bc_drawn_rules: expected a list of collision rules"),
+    (["algo=ppo", "algo.bc_scenes=0"], "algo\\(ppo\\).bc_scenes must be an int >= 1"),
     (["eval.rules=[]"], "eval.rules: expected a non-empty list"),
     (["eval.algorithms=[]"], "eval.algorithms: expected a non-empty list"),
     (["eval.repair=maybe"], "eval.repair: expected true or false, got 'maybe'"),

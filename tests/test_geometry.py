@@ -213,3 +213,33 @@ def test_rule3_continuous_check_against_a_brute_force_oracle():
     assert bool(clear.sum() > 250)
     assert torch.equal(rep.violated[clear], oracle[clear])
     assert 0.2 < float(oracle.double().mean()) < 1.0  # both outcomes occur
+
+
+def test_rule3_repair_pushes_crossing_paths_apart_at_their_closest_approach():
+    """Two UAVs that swap sides head-on (their relative position passes through 0 halfway) and a
+    pair that cuts a corner: the rule-3 repair moves the finals apart at each pair's closest
+    approach (a final moved by d moves the pair at tau* by tau* d), so the plan becomes feasible
+    under the continuous check with the finals a few metres from the planned ones; the blend
+    toward the formation-keeping plan (the fallback) would move them by tens of metres."""
+    from uavswarm.geometry import repair_finals
+
+    cell = GeometryConfig().target_cell
+    starts = torch.tensor([[[10.0, 30.0], [50.0, 30.0]]], dtype=torch.float64)
+    finals = torch.tensor([[[110.0, 30.0], [70.0, 30.0]]], dtype=torch.float64)
+    assert bool(check_collisions(interpolate(starts, finals), 3).violated.all())  # they meet halfway
+    fixed = repair_finals(starts, finals, 3, cell, timeslots=6)
+    assert not bool(check_collisions(interpolate(starts, fixed), 3).violated.any())
+    moved = torch.linalg.vector_norm(fixed - finals, dim=-1)
+    # r(1/2) = 0: the first round moves each final 20 m / 2 / (1/2) = 20 m across the motion, the
+    # next ones less (tau* moves to 0.4); symmetric, and well short of the 40 m of the fallback
+    # (the formation-keeping plan puts each UAV where the other was planned)
+    assert 20.0 <= float(moved.min()) and float(moved.max()) < 25.0
+    assert float(moved[0, 0]) == pytest.approx(float(moved[0, 1]), rel=1e-9)
+    assert float(closest_approach(starts, fixed)[0, 0, 1]) == pytest.approx(20.0, abs=0.05)
+    # a pair whose finals are 30 m apart but whose paths pass 12 m apart: pushed at tau* only
+    starts = torch.tensor([[[0.0, 0.0], [0.0, 40.0]]], dtype=torch.float64)
+    finals = torch.tensor([[[90.0, 50.0], [100.0, 21.7]]], dtype=torch.float64)
+    before = float(closest_approach(starts, finals)[0, 0, 1])
+    fixed = repair_finals(starts, finals, 3, cell, timeslots=6)
+    assert before < 20.0 and not bool(check_collisions(interpolate(starts, fixed), 3).violated.any())
+    assert float(torch.linalg.vector_norm(fixed - finals, dim=-1).max()) < 20.0

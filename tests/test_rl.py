@@ -92,3 +92,67 @@ def test_wandb_offline_logs_both_phases_to_one_run_under_the_log_dir(tmp_path, m
     import wandb
 
     assert wandb.run is None  # finished by train_ppo
+
+
+def test_bc_on_drawn_paper_scenes_sees_every_ordering_as_the_environment_observes_it():
+    """A data set of drawn scenes of the paper's world (rows in canonical order) becomes 24 pairs
+    per scene: every ordering of its UAVs, observed exactly as the paper environment observes
+    that ordering, with the teacher's finals permuted alike as the action."""
+    import itertools
+
+    from uavswarm.radio import nulls_toward
+    from uavswarm.rl import world_bc_targets
+    from uavswarm.worlds import WorldConfig, WorldDataset, feature_names, target_names
+
+    g = torch.Generator().manual_seed(3)
+    m = 5
+    starts = torch.rand(m, 4, 2, generator=g) * 60.0
+    jam = torch.stack([torch.rand(m, generator=g) * 120.0, torch.full((m,), 500.0)], -1)
+    finals = torch.rand(m, 4, 2, generator=g) * 60.0 + torch.tensor([60.0, 0.0])  # in the target cell
+    w = WorldConfig.paper()
+    feats = torch.cat([jam, torch.zeros(m, 2), starts.reshape(m, -1)], -1).numpy()
+    data = WorldDataset(feats, finals.reshape(m, -1).numpy(), {"feature_names": feature_names(w),
+                                                                 "target_names": target_names(w)})
+    core = RslRlVecEnv(EnvConfig(num_envs=8, rule=2)).core
+    obs, act = world_bc_targets(data, core)
+    assert obs["policy"].shape == (m * 24, 30) and act.shape == (m * 24, 8)
+    perms = list(itertools.permutations(range(4)))
+    for row in (0, 7, 24 * 3 + 17):
+        s, k = divmod(row, 24)
+        p = list(perms[k])
+        st = starts[s, p].unsqueeze(0)
+        want, _ = core.observe(st, nulls_toward(st, jam[s : s + 1]), jam[s : s + 1], torch.zeros(1, dtype=torch.long))
+        assert torch.allclose(obs["policy"][row], want["policy"][0], atol=1e-6)
+        assert torch.allclose(core.finals_from_action(act[row : row + 1])[0], finals[s, p], atol=1e-4)
+    # a data set of another world is refused by name
+    bad = WorldDataset(feats, data.targets, {"feature_names": feature_names(WorldConfig(n_uavs=4, jammers=((0, 1, 2, 2),) * 2))})
+    with pytest.raises(ValueError, match="are not those of this environment's world"):
+        world_bc_targets(bad, core)
+
+
+def test_the_learning_curve_scores_the_executed_plans_and_changes_no_weight(tmp_path):
+    """With eval_problem, train_ppo scores the policy after behaviour cloning and every
+    eval_interval iterations; the curve's iterations and steps increase strictly, its last point
+    is the exported policy's score, and the trained weights are those of the same run without it."""
+    from uavswarm.rl import executed_finals
+    from uavswarm.scenarios import score_finals
+
+    env_cfg = EnvConfig(num_envs=64, rule=2, seed=0, safety_layer=True)
+    cfg = PPOConfig(iterations_random=5, num_steps_per_env=2, logger="none", seed=0)
+    g = torch.Generator().manual_seed(1)
+    starts = torch.tensor(env_cfg.fixed_starts).expand(6, 4, 2) + torch.rand(6, 4, 2, generator=g)
+    prob = EpochProblem(starts, torch.stack([torch.linspace(0, 120, 6), torch.full((6,), 500.0)], -1), 2)
+    res = train_ppo(env_cfg, cfg, log_dir=str(tmp_path / "a"), progress=lambda *a: None, eval_problem=prob,
+                    eval_interval=2)
+    curve = res.eval_curve
+    assert [c["iteration"] for c in curve] == [0, 2, 4, 5]
+    assert [c["env_steps"] for c in curve] == [0, 256, 512, 640]
+    assert all(b["seconds"] > a["seconds"] for a, b in zip(curve, curve[1:]))
+    assert res.runner.current_learning_iteration == 4  # iterations 0..4 ran, numbered on across the chunks
+    assert all(c["collision_pct"] == 0.0 for c in curve)  # executed through the safety layer
+    finals, _ = executed_finals(load_policy(res.policy_path), prob, env_cfg)
+    assert curve[-1]["fitness_mean"] == pytest.approx(float(score_finals(prob, finals).fitness.double().mean()), rel=1e-5)
+    plain = train_ppo(env_cfg, cfg, log_dir=str(tmp_path / "b"), progress=lambda *a: None)
+    assert plain.eval_curve == []
+    for a, b in zip(res.runner.alg.actor.parameters(), plain.runner.alg.actor.parameters()):
+        assert torch.equal(a, b)

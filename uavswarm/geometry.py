@@ -42,6 +42,10 @@ __all__ = [
 RULES = (1, 2, 3)
 #: the minimum UAV separation lives in RadioConfig (MODEL.md section 1); this is its default
 DEFAULT_MIN_SEPARATION_M: float = RadioConfig.__dataclass_fields__["min_separation_m"].default
+#: the version of :func:`repair_finals` per collision rule, bumped when the repair of that rule
+#: changes (rule 3's 2: the push-apart at the paths' closest approach); a policy trained inside the
+#: safety layer is fingerprinted with it (``workflows.algorithms.ppo.policy_key``)
+REPAIR_VERSION: dict[int, int] = {1: 1, 2: 1, 3: 2}
 
 
 @dataclass(frozen=True)
@@ -595,6 +599,32 @@ def check_collisions(
     return CollisionReport(rule, continuous, violated, rows, rows.amin(dim=-1), limit, n)
 
 
+def _push_apart_paths(starts, f, a, b, sep: float, cell: Cell, iterations: int, min_tau: float = 0.1):
+    """Rule 3's push-apart: each pair's relative position moves along a straight line over the
+    epoch, r(tau) = r0 + tau (r1 - r0); where its closest approach |r(tau*)| falls short of
+    ``sep``, both finals move apart along r(tau*) so that r(tau*) grows by the shortfall (a move
+    of the finals by d moves the pair at tau* by tau* d; tau* is floored at ``min_tau``, which
+    bounds the move). An exact crossing (r(tau*) = 0) moves them apart across the relative motion."""
+    r0 = starts.index_select(-2, b) - starts.index_select(-2, a)  # [..., P, 2]
+    for _ in range(iterations):
+        v = f.index_select(-2, b) - f.index_select(-2, a) - r0
+        vv = (v * v).sum(-1, keepdim=True)
+        tau = (-(r0 * v).sum(-1, keepdim=True) / vv.clamp_min(1e-12)).clamp(0.0, 1.0)
+        r = r0 + tau * v
+        dist = torch.linalg.vector_norm(r, dim=-1, keepdim=True)
+        short = torch.clamp_min(sep - dist, 0.0)
+        if not bool((short > 0).any()):
+            break
+        across = torch.stack([-v[..., 1], v[..., 0]], -1) / vv.sqrt().clamp_min(1e-12)
+        unit = torch.where(dist > 1e-9, r / dist.clamp_min(1e-9), across)
+        push = unit * (0.5 * short / tau.clamp_min(min_tau))
+        move = torch.zeros_like(f)
+        move.index_add_(-2, b, push)
+        move.index_add_(-2, a, -push)
+        f = cell.clip(f + move)
+    return f
+
+
 def repair_finals(starts: torch.Tensor, finals: torch.Tensor, rule: int, cell: Cell,
                   min_separation: float = DEFAULT_MIN_SEPARATION_M, *, timeslots: int = 6, continuous: bool = True,
                   iterations: int = 60, margin: float = 1e-3, blend_steps: int = 20,
@@ -605,7 +635,10 @@ def repair_finals(starts: torch.Tensor, finals: torch.Tensor, rule: int, cell: C
        apart along its axis by its shortfall (half each), the result clipped to the cell;
        repeated until no pair is short (at most ``iterations`` rounds). Coincident UAVs are
        split along a fixed direction per pair.
-    2. Fall back (whatever still violates the rule, e.g. crossing paths under rule 3): blend the
+    2. Rule 3: push apart along the paths (:func:`_push_apart_paths`): every pair whose straight
+       paths come closer than the minimum separation is pushed apart at its closest approach,
+       the result clipped to the cell (at most ``iterations`` rounds).
+    3. Fall back (whatever still violates the rule, e.g. paths that cross near the starts): blend the
        finals toward the formation-keeping plan (the starts translated into the cell along +x),
        f = l * finals + (1 - l) * kept (kept = starts + (corridor_shift, 0), by default one cell
        width: the start cell is the cell before ``cell``), with the largest l in a grid of ``blend_steps`` + 1
@@ -636,6 +669,9 @@ def repair_finals(starts: torch.Tensor, finals: torch.Tensor, rule: int, cell: C
         move.index_add_(-2, b, push)
         move.index_add_(-2, a, -push)
         f = cell.clip(f + move)
+
+    if rule == 3:  # 2. push apart at the closest approach of each pair's straight paths
+        f = _push_apart_paths(starts.to(f.dtype), f, a, b, sep, cell, iterations)
 
     def ok(cand):  # [..., K, N, 2] -> [..., K]
         traj = interpolate(starts.unsqueeze(-3).to(cand.dtype), cand, timeslots)

@@ -4,11 +4,14 @@
 - :func:`bc_targets` turns a GA data set into (observation, action) pairs of the environment;
   :func:`behaviour_clone` fits the runner's actor to them (MSE on the normalised finals) and
   :func:`check_warm_start` verifies that PPO really starts from those weights (the released
-  code's pretraining loaded nothing: its key names did not match);
-- :func:`train_ppo` runs the paper's two phases (fixed start/jammer, then random ones) with
-  checkpoints, resume, TorchScript export of the inference policy, tensorboard (and optional
-  offline W&B) logs, and a reward-curve figure (``plots.reward_curve``);
-- :func:`policy_finals` plans with a trained policy for one-epoch problems.
+  code's pretraining loaded nothing: its key names did not match); :func:`world_bc_targets` does
+  the same for a data set of drawn scenes (a world's, or the paper's own);
+- :func:`train_ppo` runs PPO on random scenes (after the paper's optional phase 1 on a fixed
+  start and jammer) with checkpoints, resume, TorchScript export of the inference policy,
+  tensorboard (and optional offline W&B) logs, a reward-curve figure (``plots.reward_curve``)
+  and, given test problems, the learning curve of the executed plans;
+- :func:`policy_finals` plans with a trained policy for one-epoch problems; :func:`executed_finals`
+  is what it executes (through the safety layer it trained in).
 """
 
 from __future__ import annotations
@@ -32,10 +35,10 @@ from ._io import ArtifactError, atomic_json, atomic_torch_save, atomic_write, re
 from .datasets import GADataset
 from .env import EnvConfig, RslRlVecEnv, SwarmEnvCore
 from .radio import nulls_at_strongest, nulls_toward
-from .scenarios import EpochProblem
+from .scenarios import EpochProblem, repair_plan, score_finals
 
 __all__ = ["PPOConfig", "train_cfg", "make_runner", "bc_targets", "behaviour_clone", "check_warm_start", "train_ppo",
-           "TrainResult", "policy_finals", "load_policy"]
+           "TrainResult", "policy_finals", "executed_finals", "load_policy"]
 
 
 @dataclass
@@ -57,7 +60,9 @@ class PPOConfig:
     desired_kl: float = 0.01
     schedule: str = "adaptive"
     num_steps_per_env: int = 4
-    iterations_fixed: int = 50  # phase 1: fixed start and jammer
+    #: phase 1 (the paper's): iterations on one fixed start and jammer before the random ones;
+    #: off by default (PPO from a drawn-scene warm start gains nothing from it; 50 is the paper's)
+    iterations_fixed: int = 0
     iterations_random: int = 200  # phase 2: random starts and jammers
     save_interval: int = 50
     logger: str = "tensorboard"  # tensorboard | wandb | none
@@ -169,35 +174,54 @@ def bc_targets(data: GADataset, core: SwarmEnvCore, max_rows: int | None = None,
     return TensorDict(obs, batch_size=[f.shape[0]], device=core.device), actions
 
 
-def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed: int = 0):
-    """(observations TensorDict [R], actions [R, D N]) from a world's data set
-    (:class:`uavswarm.worlds.WorldDataset`, the core's world): each row's scene (jammers, starts in
-    canonical order) observed as the environment observes it, the teacher's finals as the action."""
-    from .worlds import WorldDataset, feature_names
+#: behaviour cloning on drawn scenes repeats every scene in all N! orderings of its UAVs up to
+#: this N (the 24 of the paper's 4, as its discrete data sets do), in canonical order beyond
+BC_ALL_ORDERINGS_UP_TO = 4
 
-    if not isinstance(data, WorldDataset) or core.world is None:
-        raise ValueError("world_bc_targets takes a world's data set and an environment of that world")
-    if core.motion.random:
+
+def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed: int = 0):
+    """(observations TensorDict [R], actions [R, D N]) from a data set of drawn scenes
+    (:class:`uavswarm.worlds.WorldDataset`): a world's, with the environment of that world, or the
+    paper's (``WorldConfig.paper``), with the paper's environment. Each row's scene (jammers,
+    starts) is observed as the environment observes it, the teacher's finals are the action; with
+    N <= ``BC_ALL_ORDERINGS_UP_TO`` UAVs every scene comes in all N! orderings of its UAVs (the
+    rows are stored in canonical order), so the policy learns plans that do not hang on the labels.
+    ``max_rows`` caps the rows after that expansion (drawn with the seed)."""
+    import itertools
+
+    from .worlds import WorldConfig, WorldDataset, feature_names
+
+    if not isinstance(data, WorldDataset):
+        raise ValueError(f"world_bc_targets takes a data set of drawn scenes (WorldDataset), got {type(data).__name__}")
+    w = core.world if core.world is not None else WorldConfig.paper(core.geometry)
+    if core.motion is not None and core.motion.random:
         raise ValueError(f"motion {core.motion.name!r} is random and its data set keeps no paths: no behaviour "
                          "cloning for it (set algo.bc=false)")
-    w, d, n = core.world, core.dims, core.n
-    j = w.n_jammers
+    d, n, j = core.dims, core.n, w.n_jammers
     if data.meta["feature_names"] != feature_names(w):
-        raise ValueError(f"the data set's features {data.meta['feature_names'][:4]}... are not this world's")
+        raise ValueError(f"the data set's features {data.meta['feature_names'][:4]}... are not those of this "
+                         f"environment's world ({w.describe()})")
     f = torch.as_tensor(np.asarray(data.features), dtype=torch.float32)
     y = torch.as_tensor(np.asarray(data.targets), dtype=torch.float32)
-    if max_rows is not None and f.shape[0] > max_rows:
-        idx = torch.randperm(f.shape[0], generator=torch.Generator().manual_seed(seed))[:max_rows]
-        f, y = f[idx], y[idx]
     m = f.shape[0]
-    jam, starts = f[:, : j * d].view(m, j, d), f[:, 2 * j * d:].view(m, n, d)
+    jam, starts, finals = f[:, : j * d].view(m, j, d), f[:, 2 * j * d:].view(m, n, d), y.view(m, n, d)
+    if n <= BC_ALL_ORDERINGS_UP_TO:
+        perms = torch.tensor(list(itertools.permutations(range(n))))
+        k = perms.shape[0]
+        starts, finals = starts[:, perms].reshape(m * k, n, d), finals[:, perms].reshape(m * k, n, d)
+        jam, m = jam.repeat_interleave(k, 0), m * k
+    if max_rows is not None and m > max_rows:
+        idx = torch.randperm(m, generator=torch.Generator().manual_seed(seed))[:max_rows]
+        jam, starts, finals, m = jam[idx], starts[idx], finals[idx], max_rows
+    if core.world is None:  # the paper's environment: one jammer [M, 2]
+        jam = jam[:, 0]
     cfg = dataclasses.replace(core.cfg, num_envs=m, device="cpu")
     scratch = SwarmEnvCore(cfg)
-    scratch.set_state(torch.arange(m), {"starts": starts, "pos": starts, "jammer": jam,
-                                        "nulls": nulls_at_strongest(starts, jam, core.radio),
+    nulls = nulls_toward(starts, jam) if core.world is None else nulls_at_strongest(starts, jam, core.radio)
+    scratch.set_state(torch.arange(m), {"starts": starts, "pos": starts, "jammer": jam, "nulls": nulls,
                                         "t": torch.zeros(m, dtype=torch.long)})
     obs = scratch.observations()
-    actions = scratch.action_from_finals(y.view(m, n, d)).clamp(-1.0, 1.0)
+    actions = scratch.action_from_finals(finals).clamp(-1.0, 1.0)
     dev = core.device
     return TensorDict({k: v.to(dev) for k, v in obs.items()}, batch_size=[m], device=dev), actions.to(dev)
 
@@ -259,20 +283,34 @@ class TrainResult:
     curve_path: str | None
     seconds: float
     extras: dict = field(default_factory=dict)
+    #: the learning curve on ``eval_problem`` (see :func:`train_ppo`); empty without one
+    eval_curve: list = field(default_factory=list)
 
 
 def _phase_env(env_cfg: EnvConfig, fixed: bool) -> RslRlVecEnv:
     return RslRlVecEnv(dataclasses.replace(env_cfg, random_starts=not fixed, random_jammer=not fixed))
 
 
-def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADataset | None = None,
-              log_dir: str | None = None, resume: str | None = None, progress=print) -> TrainResult:
-    """Two-phase PPO (fixed start/jammer, then random), optionally warm-started by behaviour
-    cloning on a GA data set. Writes checkpoints (``model_<it>.pt``), the TorchScript policy
-    (``policy.pt``), ``reward_curve.png`` and ``history.json`` to ``log_dir`` when given.
-    ``resume``: a checkpoint to continue from (skips behaviour cloning). Every file is written
-    atomically; with ``logger="wandb"`` both phases log to one W&B run under ``log_dir``."""
+def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data=None, log_dir: str | None = None,
+              resume: str | None = None, progress=print, eval_problem: EpochProblem | None = None,
+              eval_interval: int = 25) -> TrainResult:
+    """PPO (the paper's optional phase 1 on a fixed start and jammer, then random scenes),
+    optionally warm-started by behaviour cloning on a data set: a discrete GA data set
+    (:class:`uavswarm.datasets.GADataset`) or one of drawn scenes
+    (:class:`uavswarm.worlds.WorldDataset`). Writes checkpoints (``model_<it>.pt``), the
+    TorchScript policy (``policy.pt``), ``reward_curve.png`` and ``history.json`` to ``log_dir``
+    when given. ``resume``: a checkpoint to continue from (skips behaviour cloning). Every file is
+    written atomically; with ``logger="wandb"`` both phases log to one W&B run under ``log_dir``.
+
+    ``eval_problem``: one-epoch problems (e.g. the test scenes) on which the policy's executed
+    plans (:func:`executed_finals`) are scored after behaviour cloning and every
+    ``eval_interval`` iterations: the learning curve (``TrainResult.eval_curve`` and
+    ``history.json``'s ``eval``: iteration, environment steps, seconds, mean fitness, mean
+    log10(1 + F), collision %). Scoring is outside the training's random streams: it changes no
+    trained weight."""
     t0 = time.perf_counter()
+    if isinstance(eval_interval, bool) or not isinstance(eval_interval, int) or eval_interval < 1:
+        raise ValueError(f"eval_interval must be an int >= 1 (iterations between scores), got {eval_interval!r}")
     if env_cfg.mode != "epoch":
         raise ValueError("train_ppo trains the epoch mode (as released); use the env directly for timeslot mode")
     if env_cfg.world is not None and cfg.iterations_fixed > 0:
@@ -288,7 +326,7 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADa
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done: go on with the next one
         progress(f"resumed from {resume}: continuing at iteration {runner.current_learning_iteration}")
     elif bc_data is not None:
-        targets = world_bc_targets if env_cfg.world is not None else bc_targets
+        targets = bc_targets if isinstance(bc_data, GADataset) else world_bc_targets
         obs, actions = targets(bc_data, env.core, max_rows=cfg.bc_rows, seed=cfg.seed)
         actor = runner.alg.actor
         bc_losses = behaviour_clone(actor, obs, actions, epochs=cfg.bc_epochs, lr=cfg.bc_lr, batch=cfg.bc_batch,
@@ -296,19 +334,48 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADa
         check_warm_start(runner, obs, actions, bc_losses[-1])
         progress(f"behaviour cloning: MSE {bc_losses[0]:.4f} -> {bc_losses[-1]:.4f}; PPO starts from these weights")
     history = env.history
+    curve: list[dict] = []
+    steps_per_it = cfg.num_steps_per_env * env_cfg.num_envs
+
+    def score(done_its: int) -> None:
+        if eval_problem is None:
+            return
+        sc = score_finals(eval_problem, executed_finals(runner.get_inference_policy(), eval_problem, env_cfg)[0]
+                          .to(eval_problem.starts.dtype))
+        runner.alg.train_mode()
+        f = sc.fitness.double()
+        curve.append({"iteration": done_its, "env_steps": done_its * steps_per_it,
+                      "seconds": time.perf_counter() - t0, "fitness_mean": float(f.mean()),
+                      "log10_fitness_mean": float(torch.log10(1.0 + f).mean()),
+                      "collision_pct": float((~sc.feasible).double().mean() * 100.0)})
+        progress(f"eval after {done_its} iterations: mean F {curve[-1]['fitness_mean']:.3e}, "
+                 f"collisions {curve[-1]['collision_pct']:.1f} %")
+
+    def learn(n: int, done: int) -> int:  # n iterations in chunks of eval_interval, scored after each
+        while n > 0:
+            k = min(n, eval_interval) if eval_problem is not None else n
+            runner.learn(k)
+            n, done = n - k, done + k
+            score(done)
+            if n > 0:  # the chunk ended on its last iteration: the next numbers on from the one after
+                runner.current_learning_iteration += 1
+        return done
+
     try:
+        score(0)
+        done = 0
         if cfg.iterations_fixed > 0:
             progress(f"PPO phase 1 (fixed start and jammer): {cfg.iterations_fixed} iterations")
-            runner.learn(cfg.iterations_fixed)
+            done = learn(cfg.iterations_fixed, done)
         if cfg.iterations_random > 0:
-            env2 = _phase_env(env_cfg, fixed=False)
+            env2 = _phase_env(env_cfg, fixed=False) if cfg.iterations_fixed > 0 else env
             env2.history = history
             runner.env = env2
             if cfg.iterations_fixed > 0:  # phase 1 ended on its last iteration: phase 2 numbers on from the next
                 runner.current_learning_iteration += 1
-            progress(f"PPO phase 2 (random starts and jammers): {cfg.iterations_random} iterations")
-            runner.learn(cfg.iterations_random)
-        ckpt = policy_path = curve = None
+            progress(f"PPO on random starts and jammers: {cfg.iterations_random} iterations")
+            learn(cfg.iterations_random, done)
+        ckpt = policy_path = curve_png = None
         if log_dir is not None:
             os.makedirs(log_dir, exist_ok=True)
             ckpt = os.path.join(log_dir, "model_final.pt")
@@ -316,13 +383,14 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data: GADa
             policy_path = export_policy(runner, os.path.join(log_dir, "policy.pt"))
             atomic_json(os.path.join(log_dir, "history.json"),
                         {"history": history, "bc_losses": bc_losses, "steps_per_iteration": cfg.num_steps_per_env,
-                         "env": env_cfg.to_dict(), "ppo": dataclasses.asdict(cfg)}, indent=None)
-            curve = plots.reward_curve(history, os.path.join(log_dir, "reward_curve.png"), cfg.num_steps_per_env,
+                         "env": env_cfg.to_dict(), "ppo": dataclasses.asdict(cfg), "eval": curve}, indent=None)
+            curve_png = plots.reward_curve(history, os.path.join(log_dir, "reward_curve.png"), cfg.num_steps_per_env,
                                        phase_split=cfg.iterations_fixed)
     finally:
         if cfg.logger == "wandb":
             RunWandbWriter.finish()
-    return TrainResult(runner, history, bc_losses, ckpt, policy_path, curve, time.perf_counter() - t0)
+    return TrainResult(runner, history, bc_losses, ckpt, policy_path, curve_png, time.perf_counter() - t0,
+                       eval_curve=curve)
 
 
 def _act(policy, obs: dict, b: int) -> torch.Tensor:
@@ -384,10 +452,16 @@ def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = Non
     t0 = time.perf_counter()
     nulls = nulls_toward(starts, jam)
     obs, _ = core.observe(starts, nulls, jam, torch.zeros(starts.shape[0], dtype=torch.long))
-    with torch.no_grad():
-        if isinstance(policy, torch.jit.ScriptModule):
-            act = policy(obs["policy"])
-        else:
-            act = policy(TensorDict(obs, batch_size=[starts.shape[0]]))
-    finals = core.finals_from_action(act)
+    finals = core.finals_from_action(_act(policy, obs, starts.shape[0]))
     return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
+
+
+def executed_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = None) -> tuple[torch.Tensor, float]:
+    """The plans a policy executes: :func:`policy_finals`, then, when the policy trained inside the
+    safety layer (``env_cfg.safety_layer``, rules 2-3), through it (:func:`uavswarm.scenarios.repair_plan`,
+    as the environment applies it); seconds per decision include the repair."""
+    t0 = time.perf_counter()
+    finals, _ = policy_finals(policy, problem, env_cfg)
+    if env_cfg is not None and env_cfg.safety_layer and problem.rule > 1:
+        finals = repair_plan(problem, finals.to(problem.starts.dtype))
+    return finals, (time.perf_counter() - t0) / max(1, problem.n_scenarios)

@@ -94,6 +94,7 @@ def progressing(
     discrete: bool = False,
     per_timeslot: bool = False,
     seed_formation: bool = True,
+    seed_finals: torch.Tensor | None = None,
     dtype=torch.float32,
     progress=None,
 ) -> EpochSolution:
@@ -109,6 +110,10 @@ def progressing(
     keeps every pair distance of the starts, so under rules 2 and 3 a feasible plan is in the
     population from the start whenever the starts themselves are 20 m apart, and the GA can
     never return less than that baseline.
+
+    ``seed_finals`` [S, N, D]: start the search from these finals instead (e.g. a policy's plans,
+    to polish them: the planner relabelling of ``uavswarm.rl.relabel``); its best is never worse
+    than that plan.
     """
     t0 = time.perf_counter()
     device = generator.device
@@ -118,7 +123,14 @@ def progressing(
     kept = keep_formation(starts, problem.target_cell, problem.geometry.corridor_shift_m,
                           problem.geometry.altitude_m)  # [S, N, D]
 
-    def seeded(plan):  # the formation-keeping plan as the search's starting point
+    if seed_finals is not None:
+        if tuple(seed_finals.shape) != (s, n, dims):
+            raise ValueError(f"seed_finals must have shape {(s, n, dims)} (the problems' finals), got "
+                             f"{tuple(seed_finals.shape)}")
+        kept = problem.target_cell.clip(seed_finals.to(device, dtype)) if dims == 2 else seed_finals.to(device, dtype)
+        seed_formation = True
+
+    def seeded(plan):  # the formation-keeping plan (or seed_finals) as the search's starting point
         return plan if seed_formation else None
 
     if not per_timeslot:

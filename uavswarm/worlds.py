@@ -106,6 +106,17 @@ class WorldConfig:
         except (TypeError, ValueError) as exc:
             raise ValueError(f"motion: {exc}") from None
 
+    @classmethod
+    def paper(cls, geometry: GeometryConfig | None = None, **kw) -> "WorldConfig":
+        """The paper's own world as a world: 4 UAVs, one static jammer drawn on the jammer line
+        (``geometry.jammer_x_range_m`` at ``jammer_y_m``), the paper's cells. Drawn scenes follow
+        the paper environment's distribution (starts 20 m apart in the start cell, the jammer
+        uniform on its line), so its data sets teach the paper's PPO (``algo.bc_drawn_rules``)."""
+        g = geometry or GeometryConfig()
+        (x0, x1), y = g.jammer_x_range_m, g.jammer_y_m
+        return cls(**{"label": "paper", "n_uavs": 4, "jammers": ((float(x0), float(x1), float(y), float(y)),),
+                      "scale_cells": False, **kw})
+
     @property
     def n_jammers(self) -> int:
         return len(self.jammers)

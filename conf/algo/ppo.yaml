@@ -2,13 +2,16 @@
 # dataclass defaults (tested). The run's seed is the top-level `seed`.
 name: ppo
 num_envs: 4096
-bc: true             # behaviour-cloning warm start on the GA data set
+bc: true             # behaviour-cloning warm start
+bc_drawn_rules: [2]  # rules cloning bc_scenes scenes drawn as the environment draws them, taught by CMA-ES; others: the discrete set
+bc_scenes: 4000
 bc_rows: 300000
 bc_epochs: 30
 bc_lr: 0.001
 bc_batch: 4096
-safety_rules: [3]    # rules on which PPO learns with every plan executed through the collision repair
-iterations_fixed: 50   # phase 1: fixed start and jammer
+safety_rules: [2, 3] # rules on which PPO learns with every plan executed through the collision repair
+eval_interval: 25    # the learning curve on the test scenes every this many iterations (no effect on the policy)
+iterations_fixed: 0    # phase 1 (the paper's: 50): fixed start and jammer
 iterations_random: 200 # phase 2: random starts and jammers
 num_steps_per_env: 4
 hidden_dims: [128, 128]

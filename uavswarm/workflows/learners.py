@@ -49,16 +49,17 @@ WORLD_AUTO_TEACHER = "cmaes"
 def world_teacher(run) -> str:
     t = WORLD_AUTO_TEACHER if run.teacher == "auto" else run.teacher
     if t == "exhaustive":
-        raise ValueError("teacher=exhaustive: the exhaustive search needs the paper's world (one static jammer, the "
-                         "grid); a world's data set is taught by ga or cmaes")
+        raise ValueError("teacher=exhaustive: the exhaustive search plans the paper's discrete grid; a data set of "
+                         "drawn scenes (a world's, or the paper PPO's drawn set, algo.bc_drawn_rules) is taught by ga or cmaes")
     return t
 
 
-def world_dataset_path(run, rule: int) -> tuple[str, dict]:
-    """Where the world's data set of this rule lives, and the spec its name fingerprints."""
+def world_dataset_path(run, rule: int, world=None) -> tuple[str, dict]:
+    """Where the data set of this rule of ``world`` (default: the run's world scenario; the
+    paper PPO's drawn set passes ``WorldConfig.paper``) lives, and the spec its name fingerprints."""
     from .._fingerprint import fingerprint
 
-    w = run.scenario_params
+    w = run.scenario_params if world is None else world
     teacher = world_teacher(run)
     world = {k: v for k, v in w.to_dict().items() if k not in ("scenes", "inputs", "label", "jammer_obs",
                                                                  "bearing_noise_deg")}
@@ -79,15 +80,15 @@ def world_model_path(run, learner: str, rule: int) -> str:
     return os.path.join(run.artifacts_dir, "models", f"{run.scenario_params.label}_{learner}_rule{rule}-{key}.pkl")
 
 
-def world_training_set(run, rule: int, log):
-    """The world's data set of the rule (found by its fingerprint, else made: drawn scenes taught by
-    the planner, resumable from ``<path>.parts/``)."""
+def world_training_set(run, rule: int, log, world=None):
+    """The data set of the rule of ``world`` (default: the run's world scenario), found by its
+    fingerprint, else made: drawn scenes taught by the planner, resumable from ``<path>.parts/``."""
     from ..worlds import WorldDataset, world_dataset
 
-    path, _ = world_dataset_path(run, rule)
+    path, _ = world_dataset_path(run, rule, world)
     if os.path.exists(path):
         return WorldDataset.load(path)
-    w, teacher = run.scenario_params, world_teacher(run)
+    w, teacher = (run.scenario_params if world is None else world), world_teacher(run)
     log(f"[world] building {path}: {w.train_scenes} scenes of {w.label} taught by {teacher} (rule {rule})")
     return world_dataset(w, rule, artifacts.planner_of(run, teacher, rule), rows=w.train_scenes, radio=run.radio,
                          geometry=run.geometry, seed=run.seed, links=run.links, continuous_rule3=run.continuous_rule3,

@@ -1,4 +1,4 @@
-"""algo=ppo: PPO from rsl-rl with a behaviour-cloning warm start, in the paper's two phases.
+"""algo=ppo: PPO from rsl-rl with a behaviour-cloning warm start.
 
 ``train`` trains under the run's models (radio with its antenna, geometry, links, rule-3 check)
 and saves the policy under a fingerprint of everything that made it (``provenance.json`` beside
@@ -12,7 +12,6 @@ import dataclasses
 import json
 import os
 import shutil
-import time
 from dataclasses import dataclass
 
 import torch
@@ -21,14 +20,16 @@ from ..._checks import require_ints
 from ..._fingerprint import fingerprint
 from ..._io import ArtifactError, atomic_write
 from ...datasets import check_same_world
-from ...scenarios import repair_plan
 from ...env import EnvConfig
+from ...geometry import REPAIR_VERSION
 from ...rl import PPOConfig
 from .. import artifacts
 from ..evaluation import Plan
 
 #: the rules on which PPO trains inside the safety layer by default
-DEFAULT_SAFETY_RULES = (3,)
+DEFAULT_SAFETY_RULES = (2, 3)
+#: the rules on which behaviour cloning learns from drawn scenes in the paper's world by default
+DEFAULT_BC_DRAWN_RULES = (2,)
 
 
 @dataclass
@@ -37,19 +38,30 @@ class Params(PPOConfig):
     not, and the rules trained inside the collision-repair safety layer."""
 
     num_envs: int = 4096
-    #: behaviour-cloning warm start on the rule's discrete GA data set
+    #: behaviour-cloning warm start (in a world: on the world's data set)
     bc: bool = True
+    #: in the paper's world, the rules whose behaviour cloning learns from drawn scenes
+    #: (``bc_scenes`` scenes drawn as the environment draws them, planned by the teacher: CMA-ES
+    #: under teacher=auto; each in its 24 orderings); the other rules clone the rule's discrete
+    #: training set (the paper's, taught by teacher=auto's AUTO_TEACHER)
+    bc_drawn_rules: tuple = DEFAULT_BC_DRAWN_RULES
+    bc_scenes: int = 4000
     safety_rules: tuple = DEFAULT_SAFETY_RULES
+    #: the learning curve: the executed plans on the test scenes every this many iterations
+    #: (provenance.json's learning_curve; benchmarks/ppo.py); no effect on the policy
+    eval_interval: int = 25
 
     def __post_init__(self) -> None:
         super().__post_init__()
         require_ints(self, ("num_envs",))
         if not isinstance(self.bc, bool):
             raise ValueError(f"bc must be true or false, got {self.bc!r}")
-        rules = self.safety_rules
-        if not (isinstance(rules, (list, tuple)) and all(isinstance(r, int) and r in (1, 2, 3) for r in rules)):
-            raise ValueError(f"safety_rules: expected a list of collision rules (1, 2, 3), got {rules!r}")
-        self.safety_rules = tuple(rules)
+        require_ints(self, ("bc_scenes", "eval_interval"))
+        for key in ("safety_rules", "bc_drawn_rules"):
+            rules = getattr(self, key)
+            if not (isinstance(rules, (list, tuple)) and all(isinstance(r, int) and r in (1, 2, 3) for r in rules)):
+                raise ValueError(f"{key}: expected a list of collision rules (1, 2, 3), got {rules!r}")
+            setattr(self, key, tuple(rules))
 
     def ppo_config(self, seed: int) -> PPOConfig:
         """The PPOConfig part, with the run's seed."""
@@ -60,8 +72,7 @@ class Params(PPOConfig):
 def small_params(run) -> Params:
     """The stand-in evaluate.py trains when no policy of this configuration exists."""
     it = run.eval.small_ppo_iterations
-    return Params(iterations_fixed=it, iterations_random=it, logger="none", bc_epochs=20,
-                  num_envs=run.eval.small_ppo_envs)
+    return Params(iterations_random=it, logger="none", bc_epochs=20, bc_scenes=500, num_envs=run.eval.small_ppo_envs)
 
 
 def in_world(run) -> bool:
@@ -97,28 +108,44 @@ def _prefix(run) -> str:
     return f"{run.scenario_params.label}_" if in_world(run) else ""
 
 
+def bc_world(run, rule: int, p: Params):
+    """The world whose data set of drawn scenes behaviour cloning learns from: the run's world in a
+    world; the paper's (``WorldConfig.paper``, ``bc_scenes`` scenes) for a rule of
+    ``bc_drawn_rules``; None for the rule's discrete training set."""
+    from ...worlds import WorldConfig
+
+    if in_world(run):
+        return run.scenario_params
+    return WorldConfig.paper(run.geometry, train_scenes=p.bc_scenes) if rule in p.bc_drawn_rules else None
+
+
 def policy_key(run, rule: int, p: Params, bc_fingerprint: str | None) -> str:
     """Everything that determines the trained policy (the logger excepted; in a world, the world
-    through the environment's settings)."""
+    through the environment's settings, and its data set instead of ``bc_drawn_rules``/``bc_scenes``)."""
     p = effective_params(run, p)
     ppo = dataclasses.asdict(p)
-    ppo.pop("logger"), ppo.pop("wandb_project"), ppo.pop("save_interval")
+    ppo.pop("logger"), ppo.pop("wandb_project"), ppo.pop("save_interval"), ppo.pop("eval_interval")
     env = env_config(run, rule, p, device="cpu").to_dict()
     env.pop("device")
     if "world" in env:  # what the test scenes are (how many, from where) does not change the policy
         for k in ("scenes", "inputs", "label", "train_scenes"):
             env["world"].pop(k)
-    return fingerprint({"ppo": ppo, "seed": run.seed, "env": env, "bc_dataset": bc_fingerprint}, 10)
+        ppo.pop("bc_drawn_rules"), ppo.pop("bc_scenes")
+    key = {"ppo": ppo, "seed": run.seed, "env": env, "bc_dataset": bc_fingerprint}
+    if env["safety_layer"] and REPAIR_VERSION[rule] > 1:  # (version 1 left out: the keys made before it)
+        key["repair"] = REPAIR_VERSION[rule]
+    return fingerprint(key, 10)
 
 
 def _bc_fingerprint(run, rule: int, p: Params, small: bool) -> str | None:
     p = effective_params(run, p)
     if not p.bc:
         return None
-    if in_world(run):
+    w = bc_world(run, rule, p)
+    if w is not None:
         from ..learners import world_dataset_path
 
-        return os.path.basename(world_dataset_path(run, rule)[0])
+        return os.path.basename(world_dataset_path(run, rule, w)[0])
     return artifacts.training_spec(run, rule, small).fingerprint()
 
 
@@ -138,19 +165,29 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
             raise ValueError(f"multi-GPU PPO (WORLD_SIZE={world}) needs device=cuda, got device={device!r}")
         device = f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"
     env_cfg = env_config(run, rule, p, device=device, rank=rank)
-    if in_world(run):
+    bc, w = None, bc_world(run, rule, p)
+    if p.bc and w is not None:
         from ..learners import world_training_set
 
-        bc = world_training_set(run, rule, log) if p.bc else None
-    else:
-        bc = artifacts.training_set(run, rule, log, small=small) if p.bc else None
-        if bc is not None:
-            bc.check_world(run.world())
+        bc = world_training_set(run, rule, log, w)
+    elif p.bc:
+        bc = artifacts.training_set(run, rule, log, small=small)
+        bc.check_world(run.world())
     log_dir = os.path.join(run_dir, f"ppo_rule{rule}") if rank == 0 else None  # rank 0 logs and saves
+    test = test_problem(run, rule) if rank == 0 else None
     res = train_ppo(env_cfg, p.ppo_config(run.seed), bc_data=bc, log_dir=log_dir,
-                    progress=lambda msg: log(f"[ppo] {msg}"))
+                    progress=lambda msg: log(f"[ppo] {msg}"), eval_problem=test, eval_interval=p.eval_interval)
     if log_dir is None:
         return {"rank": rank, "train_s": res.seconds}
+    # the table row of the policy as saved (TorchScript, re-loaded): what evaluate.py will report
+    from ...rl import executed_finals, load_policy
+    from ...scenarios import score_finals
+
+    sc = score_finals(test, executed_finals(load_policy(os.path.join(log_dir, "policy.pt")), test,
+                                            env_config(run, rule, p, device="cpu"))[0].to(test.starts.dtype))
+    test_row = {"fitness_mean": float(sc.fitness.double().mean()), "rows": test.n_scenarios,
+                "collision_pct": float((~sc.feasible).double().mean() * 100.0),
+                "executed": "through the safety layer" if rule in effective_params(run, p).safety_rules else "raw"}
     key = policy_key(run, rule, p, _bc_fingerprint(run, rule, p, small))
     dest = os.path.join(run.artifacts_dir, "ppo", _prefix(run) + artifacts.ppo_dir_name(rule, run.radio.name, key))
     os.makedirs(dest, exist_ok=True)
@@ -162,11 +199,22 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
                                params=dataclasses.asdict(p), bc_dataset=_bc_fingerprint(run, rule, p, small),
                                command=f"python train.py algo=ppo{scene} rule={rule} seed={run.seed}" if not small else
                                "evaluate.py's stand-in (eval.small_ppo_*)", train_s=res.seconds,
-                               torch=torch.__version__,
+                               torch=torch.__version__, test_row=test_row, learning_curve=res.eval_curve,
                                **({"scenario": run.scenario_params.to_dict()} if in_world(run) else {}))
     log(f"[ppo] policy for rule {rule} -> {dest}")
     return {"policy": os.path.join(dest, "policy.pt"), "train_s": res.seconds,
-            "bc_loss": res.bc_losses[-1] if res.bc_losses else None, "key": key}
+            "bc_loss": res.bc_losses[-1] if res.bc_losses else None, "key": key, "test_row": test_row,
+            "learning_curve": res.eval_curve}
+
+
+def test_problem(run, rule: int):
+    """The problems a policy's table row scores: the evaluation's test set (the authors' 100 scenes
+    x 24 orderings by default) in the paper's world, the world's test scenes in a world."""
+    if in_world(run):
+        from ..scenarios.world import problems
+
+        return problems(run, rule)
+    return artifacts.test_set(run, rule, print).to_problem(run.dtype)[0]
 
 
 def train(run, run_dir: str, log) -> dict:
@@ -189,7 +237,7 @@ def find_policy(run, rule: int, log):
         log(f"[ppo] no policy of this configuration (key {key}) for rule {rule}: using the stand-in {folder}")
         return folder
     log(f"[ppo] no trained policy of this configuration (key {key}) for rule {rule}: training a small stand-in "
-        f"(BC on the small data set, {sp.iterations_fixed} PPO iterations per phase)")
+        f"(BC on {sp.bc_scenes} drawn scenes, {sp.iterations_random} PPO iterations)")
     out = _train(run, rule, sp, os.path.join(run.out_dir, "ppo_small"), log, small=True)
     return os.path.dirname(out["policy"])
 
@@ -211,7 +259,7 @@ def load(folder: str, run):
 def plan_problem(run, prob):
     """A world's row: the trained policy of this world and rule (``python train.py algo=ppo
     scenario=<label> rule=R``), or None (the row is skipped, and the command named)."""
-    from ...rl import policy_finals
+    from ...rl import executed_finals
 
     if not in_world(run):
         raise ValueError("ppo plans a world's problems with scenario=world (a preset); the paper's through plan(ctx)")
@@ -221,12 +269,8 @@ def plan_problem(run, prob):
     if folder is None:
         return None
     policy, _ = load(folder, run)
-    pe = effective_params(run, p)
-    t0 = time.perf_counter()
-    finals, per = policy_finals(policy, prob, env_config(run, prob.rule, pe, device="cpu"))
-    if prob.rule in pe.safety_rules:  # the executed plans: through the safety layer it trained in
-        finals = repair_plan(prob, finals)
-        per = (time.perf_counter() - t0) / prob.n_scenarios
+    # the executed plans: through the safety layer where it trained in one
+    finals, per = executed_finals(policy, prob, env_config(run, prob.rule, effective_params(run, p), device="cpu"))
     return Plan(finals.to(prob.starts.dtype), per)
 
 
