@@ -242,3 +242,22 @@ def test_adaptive_rotation_round_trip_and_heading():
     frame = AdaptiveFrame.from_target(starts, target)
     pts = torch.rand(5, 3, 6, 4, 2, generator=gen(), dtype=torch.float64) * 100
     assert torch.allclose(frame.from_frame(frame.to_frame(pts)), pts, atol=1e-12)
+
+
+def test_a_search_seeded_with_given_finals_polishes_them_and_never_returns_less():
+    """progressing(seed_finals=...) starts from the given plans instead of the formation plan:
+    with a budget of one generation the result is at least that plan's fitness on every scene
+    (the seed is an elite), and a plan of the wrong shape is refused by name."""
+    from uavswarm.solvers import progressing
+
+    g = torch.Generator().manual_seed(5)
+    starts = torch.tensor(FORMATIONS[next(iter(FORMATIONS))]).expand(6, 4, 2).clone()
+    jam = torch.stack([torch.linspace(0, 120, 6), torch.full((6,), 500.0)], -1)
+    prob = EpochProblem(starts, jam, 1)
+    seed = prob.target_cell.sample(6, 4, generator=g)
+    got = progressing(prob, GAConfig(population=8, generations=1), generator=torch.Generator().manual_seed(0),
+                      seed_finals=seed)
+    f_seed = score_finals(prob, seed).fitness
+    assert bool((score_finals(prob, got.finals).fitness >= f_seed * (1 - 1e-6)).all())
+    with pytest.raises(ValueError, match=r"seed_finals must have shape \(6, 4, 2\)"):
+        progressing(prob, GAConfig(population=8, generations=1), generator=torch.Generator(), seed_finals=seed[:, :3])

@@ -111,9 +111,9 @@ def progressing(
     population from the start whenever the starts themselves are 20 m apart, and the GA can
     never return less than that baseline.
 
-    ``seed_finals`` [S, N, D]: start the search from these finals instead (e.g. a policy's plans,
-    to polish them: the planner relabelling of ``uavswarm.rl.relabel``); its best is never worse
-    than that plan.
+    ``seed_finals`` [S, N, D]: start the search from these finals instead of the formation plan
+    (e.g. to polish a policy's plans; README, "PPO at and above the planners", measured it as a
+    relabelling teacher); the result is never worse than that plan.
     """
     t0 = time.perf_counter()
     device = generator.device
