@@ -125,26 +125,38 @@ def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jamm
     if directional_jammer is None:
         directional_jammer = hasattr(cfg.jammer_antenna, "table")  # the table pattern; omni otherwise
     terms = _jammer_terms(positions, _jammer_list(jammer), cfg, directional_jammer)
-    interf = []
-    for j in range(n):
-        mw = sum(10.0 ** ((p + uav_gain_db(angle_between(b, nulls[j]), cfg)) / 10.0) for b, p in terms[j])
-        i_dbm = 10.0 * math.log10(mw)
-        if cfg.truncate_interference:
-            i_dbm = float(math.trunc(i_dbm))
-        interf.append(i_dbm)
+    interf = [_interference_dbm(terms[j], lambda b, j=j: uav_gain_db(angle_between(b, nulls[j]), cfg), cfg)
+              for j in range(n)]
+
+    def gain(u, v):  # UAV u's pattern toward UAV v
+        return uav_gain_db(angle_between(bearing(positions[u], positions[v]), nulls[u]), cfg)
+
+    cap = _link_capacities(positions, cfg, gain, lambda i, j: interf[j if cfg.interference_at == "receiver" else i])
+    return _count(cap, n, links, cfg)
+
+
+def _interference_dbm(terms, gain_of_bearing, cfg) -> float:
+    """The jammers' power at one UAV through its antenna (dBm): ``terms`` its (bearing, received
+    power) per jammer, ``gain_of_bearing`` its antenna gain (dB) toward a bearing; powers summed in mW."""
+    i_dbm = 10.0 * math.log10(sum(10.0 ** ((p + gain_of_bearing(b)) / 10.0) for b, p in terms))
+    return float(math.trunc(i_dbm)) if cfg.truncate_interference else i_dbm
+
+
+def _link_capacities(positions, cfg, gain, interference) -> list:
+    """Shannon capacity of every directed link i -> j (N x N, 0 on the diagonal): ``gain(u, v)``
+    UAV u's antenna gain (dB) toward UAV v on that link, ``interference(i, j)`` the interference
+    (dBm) the link i -> j suffers."""
+    n = len(positions)
     noise = 10.0 ** (cfg.noise_dbm / 10.0)
     cap = [[0.0] * n for _ in range(n)]
     for i in range(n):
         for j in range(n):
             if i == j:
                 continue
-            g_t = uav_gain_db(angle_between(bearing(positions[i], positions[j]), nulls[i]), cfg)
-            g_r = uav_gain_db(angle_between(bearing(positions[j], positions[i]), nulls[j]), cfg)
-            s = received_dbm(cfg.uav_power_dbm, g_t, g_r, math.dist(positions[i], positions[j]), cfg)
-            k = j if cfg.interference_at == "receiver" else i
-            sinr = 10.0 ** (s / 10.0) / (10.0 ** (interf[k] / 10.0) + noise)
+            s = received_dbm(cfg.uav_power_dbm, gain(i, j), gain(j, i), math.dist(positions[i], positions[j]), cfg)
+            sinr = 10.0 ** (s / 10.0) / (10.0 ** (interference(i, j) / 10.0) + noise)
             cap[i][j] = cfg.bandwidth_hz * math.log1p(sinr) / math.log(2.0)  # log2(1 + sinr), exact for tiny sinr
-    return _count(cap, n, links, cfg)
+    return cap
 
 
 # ----------------------------------------------------------------------------------------------
@@ -298,21 +310,13 @@ def array_link_metrics(positions, jammer, cfg, links="routed", directional_jamme
 
     w = [[proj[i] @ _array_steering(arr, bearing(positions[i], positions[j])) if i != j else None for j in range(n)]
          for i in range(n)]
-    noise = 10.0 ** (cfg.noise_dbm / 10.0)
-    cap = [[0.0] * n for _ in range(n)]
-    for i in range(n):
-        for j in range(n):
-            if i == j:
-                continue
-            g_t = gain_db(w[i][j], bearing(positions[i], positions[j]))
-            g_r = gain_db(w[j][i], bearing(positions[j], positions[i]))
-            s = received_dbm(cfg.uav_power_dbm, g_t, g_r, math.dist(positions[i], positions[j]), cfg)
-            k, wk = (j, w[j][i]) if cfg.interference_at == "receiver" else (i, w[i][j])
-            i_dbm = 10.0 * math.log10(sum(10.0 ** ((p + gain_db(wk, b)) / 10.0) for b, p in terms[k]))
-            if cfg.truncate_interference:
-                i_dbm = float(math.trunc(i_dbm))
-            sinr = 10.0 ** (s / 10.0) / (10.0 ** (i_dbm / 10.0) + noise)
-            cap[i][j] = cfg.bandwidth_hz * math.log1p(sinr) / math.log(2.0)
+
+    def interference(i, j):  # at the receiver (or transmitter) through its weights for this link
+        k, wk = (j, w[j][i]) if cfg.interference_at == "receiver" else (i, w[i][j])
+        return _interference_dbm(terms[k], lambda b: gain_db(wk, b), cfg)
+
+    cap = _link_capacities(positions, cfg, lambda u, v: gain_db(w[u][v], bearing(positions[u], positions[v])),
+                           interference)
     return _count(cap, n, links, cfg)
 
 
