@@ -157,6 +157,28 @@ def _atomic_save(runner: OnPolicyRunner, path: str, infos: dict | None = None) -
 # behaviour cloning
 
 
+def _observe_scenes(core: SwarmEnvCore, starts: torch.Tensor, jammer: torch.Tensor,
+                    jammer_path: torch.Tensor | None = None) -> dict:
+    """The observation groups of M scenes at their first timeslot, as the environment observes
+    them (the nulls at the jammer; at the strongest one in a world): starts [M, N, D], jammer
+    [M, 2] in the paper's world or [M, J, D] (and a random motion's paths [M, T, J, D]) in a
+    world. ``core``: the paper's environment, any size (its observation is a function of the
+    state), or in a world a core of exactly M environments, whose state this sets (its
+    observation reads it)."""
+    m = starts.shape[0]
+    t = torch.zeros(m, dtype=torch.long, device=starts.device)
+    if core.world is None:
+        return core.observe(starts, nulls_toward(starts, jammer), jammer, t)[0]
+    if core.num_envs != m:
+        raise ValueError(f"observing {m} scenes of a world needs a core of {m} environments, got {core.num_envs}")
+    state = {"starts": starts, "pos": starts, "jammer": jammer, "t": t,
+             "nulls": nulls_at_strongest(starts, jammer, core.radio)}
+    if core.jammer_path is not None:
+        state["jammer_path"] = jammer_path
+    core.set_state(torch.arange(m, device=core.device), state)
+    return core.observations()
+
+
 def bc_targets(data: GADataset, core: SwarmEnvCore, max_rows: int | None = None, seed: int = 0):
     """(observations TensorDict [R], actions [R, 2N]) for the epoch mode from a GA data set."""
     if core.cfg.mode != "epoch":
@@ -167,9 +189,7 @@ def bc_targets(data: GADataset, core: SwarmEnvCore, max_rows: int | None = None,
         idx = torch.randperm(f.shape[0], generator=torch.Generator().manual_seed(seed))[:max_rows].to(core.device)
         f, y = f[idx], y[idx]
     n = core.n
-    starts, jam = f[:, 2:].reshape(-1, n, 2), f[:, :2]
-    nulls = nulls_toward(starts, jam)
-    obs, _ = core.observe(starts, nulls, jam, torch.zeros(f.shape[0], dtype=torch.long, device=core.device))
+    obs = _observe_scenes(core, f[:, 2:].reshape(-1, n, 2), f[:, :2])
     actions = core.action_from_finals(y.reshape(-1, n, 2)).clamp(-1.0, 1.0)
     return TensorDict(obs, batch_size=[f.shape[0]], device=core.device), actions
 
@@ -213,15 +233,10 @@ def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed
     if max_rows is not None and m > max_rows:
         idx = torch.randperm(m, generator=torch.Generator().manual_seed(seed))[:max_rows]
         jam, starts, finals, m = jam[idx], starts[idx], finals[idx], max_rows
-    if core.world is None:  # the paper's environment: one jammer [M, 2]
-        jam = jam[:, 0]
-    cfg = dataclasses.replace(core.cfg, num_envs=m, device="cpu")
-    scratch = SwarmEnvCore(cfg)
-    nulls = nulls_toward(starts, jam) if core.world is None else nulls_at_strongest(starts, jam, core.radio)
-    scratch.set_state(torch.arange(m), {"starts": starts, "pos": starts, "jammer": jam, "nulls": nulls,
-                                        "t": torch.zeros(m, dtype=torch.long)})
-    obs = scratch.observations()
-    actions = scratch.action_from_finals(finals).clamp(-1.0, 1.0)
+    # the paper's environment observes the scenes itself (one jammer [M, 2]); a world's, a scratch core of M
+    observer = core if core.world is None else SwarmEnvCore(dataclasses.replace(core.cfg, num_envs=m, device="cpu"))
+    obs = _observe_scenes(observer, starts, jam[:, 0] if core.world is None else jam)
+    actions = observer.action_from_finals(finals).clamp(-1.0, 1.0)
     dev = core.device
     return TensorDict({k: v.to(dev) for k, v in obs.items()}, batch_size=[m], device=dev), actions.to(dev)
 
@@ -409,14 +424,9 @@ def _world_policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig) -> t
         raise ValueError(f"the policy's world ({core.world.describe()}, {core.geometry}) is not the problems' "
                          f"({problem.n_uavs} UAVs, {problem.n_jammers} jammer(s), {problem.geometry})")
     t0 = time.perf_counter()
-    ids = torch.arange(s)
-    state = {"starts": problem.starts.float(), "pos": problem.starts.float(),
-             "nulls": nulls_at_strongest(problem.starts.float(), problem.jammers().float(), problem.radio),
-             "jammer": problem.jammers().float(), "t": torch.zeros(s, dtype=torch.long)}
-    if core.jammer_path is not None:
-        state["jammer_path"] = problem.jammer_path.float()
-    core.set_state(ids, state)
-    finals = core.finals_from_action(_act(policy, core.observations(), s))
+    path = None if problem.jammer_path is None else problem.jammer_path.float()
+    obs = _observe_scenes(core, problem.starts.float(), problem.jammers().float(), path)
+    finals = core.finals_from_action(_act(policy, obs, s))
     return finals, (time.perf_counter() - t0) / max(1, s)
 
 
@@ -448,11 +458,9 @@ def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = Non
     if not problem.paper_jammer:
         raise ValueError(f"the policy's environment has one static jammer; the problems have {problem.n_jammers} "
                          f"jammer(s) ({getattr(problem.jammer_motion, 'name', 'static')})")
-    starts, jam = problem.starts.float(), problem.jammer.float()
+    starts = problem.starts.float()
     t0 = time.perf_counter()
-    nulls = nulls_toward(starts, jam)
-    obs, _ = core.observe(starts, nulls, jam, torch.zeros(starts.shape[0], dtype=torch.long))
-    finals = core.finals_from_action(_act(policy, obs, starts.shape[0]))
+    finals = core.finals_from_action(_act(policy, _observe_scenes(core, starts, problem.jammer.float()), starts.shape[0]))
     return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
 
 
