@@ -38,7 +38,7 @@ from .radio import nulls_at_strongest, nulls_toward
 from .scenarios import EpochProblem, repair_plan, score_finals
 
 __all__ = ["PPOConfig", "train_cfg", "make_runner", "bc_targets", "behaviour_clone", "check_warm_start", "train_ppo",
-           "TrainResult", "policy_finals", "executed_finals", "load_policy"]
+           "TrainResult", "policy_finals", "executed_finals", "executed_score", "load_policy"]
 
 
 @dataclass
@@ -355,14 +355,10 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data=None,
     def score(done_its: int) -> None:
         if eval_problem is None:
             return
-        sc = score_finals(eval_problem, executed_finals(runner.get_inference_policy(), eval_problem, env_cfg)[0]
-                          .to(eval_problem.starts.dtype))
+        row = executed_score(runner.get_inference_policy(), eval_problem, env_cfg)
         runner.alg.train_mode()
-        f = sc.fitness.double()
         curve.append({"iteration": done_its, "env_steps": done_its * steps_per_it,
-                      "seconds": time.perf_counter() - t0, "fitness_mean": float(f.mean()),
-                      "log10_fitness_mean": float(torch.log10(1.0 + f).mean()),
-                      "collision_pct": float((~sc.feasible).double().mean() * 100.0)})
+                      "seconds": time.perf_counter() - t0, **row})
         progress(f"eval after {done_its} iterations: mean F {curve[-1]['fitness_mean']:.3e}, "
                  f"collisions {curve[-1]['collision_pct']:.1f} %")
 
@@ -473,3 +469,12 @@ def executed_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = N
     if env_cfg is not None and env_cfg.safety_layer and problem.rule > 1:
         finals = repair_plan(problem, finals.to(problem.starts.dtype))
     return finals, (time.perf_counter() - t0) / max(1, problem.n_scenarios)
+
+
+def executed_score(policy, problem: EpochProblem, env_cfg: EnvConfig | None = None) -> dict:
+    """The summary of a policy's executed plans (:func:`executed_finals`) on the problems: mean
+    fitness, mean log10(1 + F), collision %."""
+    sc = score_finals(problem, executed_finals(policy, problem, env_cfg)[0].to(problem.starts.dtype))
+    f = sc.fitness.double()
+    return {"fitness_mean": float(f.mean()), "log10_fitness_mean": float(torch.log10(1.0 + f).mean()),
+            "collision_pct": float((~sc.feasible).double().mean() * 100.0)}

@@ -174,21 +174,19 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
         bc = artifacts.training_set(run, rule, log, small=small)
         bc.check_world(run.world())
     log_dir = os.path.join(run_dir, f"ppo_rule{rule}") if rank == 0 else None  # rank 0 logs and saves
-    test = test_problem(run, rule) if rank == 0 else None
+    test = test_problem(run, rule, log) if rank == 0 else None
     res = train_ppo(env_cfg, p.ppo_config(run.seed), bc_data=bc, log_dir=log_dir,
                     progress=lambda msg: log(f"[ppo] {msg}"), eval_problem=test, eval_interval=p.eval_interval)
     if log_dir is None:
         return {"rank": rank, "train_s": res.seconds}
     # the table row of the policy as saved (TorchScript, re-loaded): what evaluate.py will report
-    from ...rl import executed_finals, load_policy
-    from ...scenarios import score_finals
+    from ...rl import executed_score, load_policy
 
-    sc = score_finals(test, executed_finals(load_policy(os.path.join(log_dir, "policy.pt")), test,
-                                            env_config(run, rule, p, device="cpu"))[0].to(test.starts.dtype))
-    test_row = {"fitness_mean": float(sc.fitness.double().mean()), "rows": test.n_scenarios,
-                "collision_pct": float((~sc.feasible).double().mean() * 100.0),
+    row = executed_score(load_policy(os.path.join(log_dir, "policy.pt")), test, env_config(run, rule, p, device="cpu"))
+    test_row = {"fitness_mean": row["fitness_mean"], "rows": test.n_scenarios, "collision_pct": row["collision_pct"],
                 "executed": "through the safety layer" if rule in effective_params(run, p).safety_rules else "raw"}
-    key = policy_key(run, rule, p, _bc_fingerprint(run, rule, p, small))
+    bc_fp = _bc_fingerprint(run, rule, p, small)
+    key = policy_key(run, rule, p, bc_fp)
     dest = os.path.join(run.artifacts_dir, "ppo", _prefix(run) + artifacts.ppo_dir_name(rule, run.radio.name, key))
     os.makedirs(dest, exist_ok=True)
     for name in ("policy.pt", "history.json", "reward_curve.png", "model_final.pt"):
@@ -196,7 +194,7 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
             atomic_write(os.path.join(dest, name), lambda f: shutil.copyfileobj(src, f))
     scene = f" scenario={run.scenario_params.label}" if in_world(run) else ""
     artifacts.write_provenance(dest, key=key, rule=rule, seed=run.seed, world=run.world(),
-                               params=dataclasses.asdict(p), bc_dataset=_bc_fingerprint(run, rule, p, small),
+                               params=dataclasses.asdict(p), bc_dataset=bc_fp,
                                command=f"python train.py algo=ppo{scene} rule={rule} seed={run.seed}" if not small else
                                "evaluate.py's stand-in (eval.small_ppo_*)", train_s=res.seconds,
                                torch=torch.__version__, test_row=test_row, learning_curve=res.eval_curve,
@@ -207,14 +205,14 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
             "learning_curve": res.eval_curve}
 
 
-def test_problem(run, rule: int):
+def test_problem(run, rule: int, log=print):
     """The problems a policy's table row scores: the evaluation's test set (the authors' 100 scenes
     x 24 orderings by default) in the paper's world, the world's test scenes in a world."""
     if in_world(run):
         from ..scenarios.world import problems
 
         return problems(run, rule)
-    return artifacts.test_set(run, rule, print).to_problem(run.dtype)[0]
+    return artifacts.test_set(run, rule, log).to_problem(run.dtype)[0]
 
 
 def train(run, run_dir: str, log) -> dict:
@@ -237,7 +235,8 @@ def find_policy(run, rule: int, log):
         log(f"[ppo] no policy of this configuration (key {key}) for rule {rule}: using the stand-in {folder}")
         return folder
     log(f"[ppo] no trained policy of this configuration (key {key}) for rule {rule}: training a small stand-in "
-        f"(BC on {sp.bc_scenes} drawn scenes, {sp.iterations_random} PPO iterations)")
+        f"(BC on {f'{sp.bc_scenes} drawn scenes' if bc_world(run, rule, sp) is not None else 'the small data set'}, "
+        f"{sp.iterations_random} PPO iterations)")
     out = _train(run, rule, sp, os.path.join(run.out_dir, "ppo_small"), log, small=True)
     return os.path.dirname(out["policy"])
 
