@@ -599,25 +599,35 @@ def check_collisions(
     return CollisionReport(rule, continuous, violated, rows, rows.amin(dim=-1), limit, n)
 
 
-def _push_apart_paths(starts, f, a, b, sep: float, cell: Cell, iterations: int, min_tau: float = 0.1):
-    """Rule 3's push-apart: each pair's relative position moves along a straight line over the
-    epoch, r(tau) = r0 + tau (r1 - r0); where its closest approach |r(tau*)| falls short of
-    ``sep``, both finals move apart along r(tau*) so that r(tau*) grows by the shortfall (a move
-    of the finals by d moves the pair at tau* by tau* d; tau* is floored at ``min_tau``, which
-    bounds the move). An exact crossing (r(tau*) = 0) moves them apart across the relative motion."""
-    r0 = starts.index_select(-2, b) - starts.index_select(-2, a)  # [..., P, 2]
+def _push_apart(f, a, b, sep: float, cell: Cell, iterations: int, coincident: torch.Tensor, starts=None,
+                min_tau: float = 0.1):
+    """Push apart every pair of finals [..., N, 2] (pairs ``a`` < ``b``) that falls short of
+    ``sep``, half the shortfall each, clipped to the cell, until none does (at most ``iterations``
+    rounds).
+
+    Without ``starts``: at the finals, along the pair's axis (``coincident`` [P, 2]: the split
+    direction of UAVs on one point). With ``starts`` (rule 3): at the closest approach of the
+    pair's straight paths, r(tau) = r0 + tau (r1 - r0): the finals move apart along r(tau*) so
+    that r(tau*) grows by the shortfall (a move of the finals by d moves the pair at tau* by
+    tau* d; tau* floored at ``min_tau``, which bounds the move); an exact crossing (r(tau*) = 0)
+    moves them apart across the relative motion."""
+    r0 = None if starts is None else starts.index_select(-2, b) - starts.index_select(-2, a)  # [..., P, 2]
     for _ in range(iterations):
-        v = f.index_select(-2, b) - f.index_select(-2, a) - r0
-        vv = (v * v).sum(-1, keepdim=True)
-        tau = (-(r0 * v).sum(-1, keepdim=True) / vv.clamp_min(1e-12)).clamp(0.0, 1.0)
-        r = r0 + tau * v
+        r = f.index_select(-2, b) - f.index_select(-2, a)
+        if r0 is not None:  # the pair where its paths come closest
+            v = r - r0
+            vv = (v * v).sum(-1, keepdim=True)
+            tau = (-(r0 * v).sum(-1, keepdim=True) / vv.clamp_min(1e-12)).clamp(0.0, 1.0)
+            r = r0 + tau * v
         dist = torch.linalg.vector_norm(r, dim=-1, keepdim=True)
         short = torch.clamp_min(sep - dist, 0.0)
         if not bool((short > 0).any()):
             break
-        across = torch.stack([-v[..., 1], v[..., 0]], -1) / vv.sqrt().clamp_min(1e-12)
-        unit = torch.where(dist > 1e-9, r / dist.clamp_min(1e-9), across)
-        push = unit * (0.5 * short / tau.clamp_min(min_tau))
+        if r0 is None:
+            push = torch.where(dist > 1e-9, r / dist.clamp_min(1e-9), coincident) * (0.5 * short)
+        else:
+            across = torch.stack([-v[..., 1], v[..., 0]], -1) / vv.sqrt().clamp_min(1e-12)
+            push = torch.where(dist > 1e-9, r / dist.clamp_min(1e-9), across) * (0.5 * short / tau.clamp_min(min_tau))
         move = torch.zeros_like(f)
         move.index_add_(-2, b, push)
         move.index_add_(-2, a, -push)
@@ -635,7 +645,7 @@ def repair_finals(starts: torch.Tensor, finals: torch.Tensor, rule: int, cell: C
        apart along its axis by its shortfall (half each), the result clipped to the cell;
        repeated until no pair is short (at most ``iterations`` rounds). Coincident UAVs are
        split along a fixed direction per pair.
-    2. Rule 3: push apart along the paths (:func:`_push_apart_paths`): every pair whose straight
+    2. Rule 3: push apart along the paths (:func:`_push_apart`): every pair whose straight
        paths come closer than the minimum separation is pushed apart at its closest approach,
        the result clipped to the cell (at most ``iterations`` rounds).
     3. Fall back (whatever still violates the rule, e.g. paths that cross near the starts): blend the
@@ -656,22 +666,10 @@ def repair_finals(starts: torch.Tensor, finals: torch.Tensor, rule: int, cell: C
     sep = min_separation * (1.0 + margin)
     # a fixed split direction per pair, for coincident UAVs
     ang = torch.arange(a.numel(), dtype=f.dtype, device=f.device) * 2.399963  # golden angle
-    fallback = torch.stack([torch.cos(ang), torch.sin(ang)], -1)
-    for _ in range(iterations):
-        d = f.index_select(-2, b) - f.index_select(-2, a)  # [..., P, 2]
-        dist = torch.linalg.vector_norm(d, dim=-1, keepdim=True)
-        short = torch.clamp_min(sep - dist, 0.0)
-        if not bool((short > 0).any()):
-            break
-        unit = torch.where(dist > 1e-9, d / dist.clamp_min(1e-9), fallback)
-        push = unit * (0.5 * short)
-        move = torch.zeros_like(f)
-        move.index_add_(-2, b, push)
-        move.index_add_(-2, a, -push)
-        f = cell.clip(f + move)
-
-    if rule == 3:  # 2. push apart at the closest approach of each pair's straight paths
-        f = _push_apart_paths(starts.to(f.dtype), f, a, b, sep, cell, iterations)
+    split = torch.stack([torch.cos(ang), torch.sin(ang)], -1)
+    f = _push_apart(f, a, b, sep, cell, iterations, split)  # 1. at the finals
+    if rule == 3:  # 2. at the closest approach of each pair's straight paths
+        f = _push_apart(f, a, b, sep, cell, iterations, split, starts=starts.to(f.dtype))
 
     def ok(cand):  # [..., K, N, 2] -> [..., K]
         traj = interpolate(starts.unsqueeze(-3).to(cand.dtype), cand, timeslots)
