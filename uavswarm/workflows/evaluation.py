@@ -28,7 +28,7 @@ from ..metrics import plan_metrics
 from ..scenarios import EpochProblem, load_paper_test_inputs, sample_disc
 from . import artifacts
 
-__all__ = ["evaluate", "Plan", "EvalContext", "COLUMNS", "write_tables"]
+__all__ = ["evaluate", "Plan", "EvalContext", "COLUMNS", "score_row", "write_tables"]
 
 COLUMNS = ["rule", "algorithm", "fitness_mean", "c_avg_mean", "c_min_mean", "collision_pct", "time_per_decision_s",
            "med_m", "fitness_median", "fitness_ci_low", "fitness_ci_high", "log10_fitness_mean",
@@ -120,22 +120,33 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     return {"rows": rows, "figures": figures}
 
 
-def _score(ctx: EvalContext, name: str, plan: Plan, samples: dict, examples: dict) -> dict:
-    prob, rule = ctx.problem, ctx.rule
+def score_row(prob: EpochProblem, rule: int, name: str, plan: Plan, reference: torch.Tensor | None, samples: dict,
+              jammer: Callable | None = None) -> tuple[dict, dict, torch.Tensor]:
+    """One row of a comparison table: the plans scored (:func:`uavswarm.metrics.plan_metrics`, MED
+    against ``reference``), their samples stored (``<row>_rule<r>_trajectories``, ``_jammer``,
+    ``_fitness``; ``jammer(traj)`` gives what ``_jammer`` holds, default the problems' jammers).
+    Returns (table row, metrics, trajectories [S, T, N, D])."""
     finals = plan.finals.to(prob.starts.dtype)
-    m = plan_metrics(prob, finals, reference_finals=ctx.ga_finals, seconds=plan.seconds_per_decision * prob.n_scenarios,
+    m = plan_metrics(prob, finals, reference_finals=reference, seconds=plan.seconds_per_decision * prob.n_scenarios,
                      nulls=plan.nulls)
-    s = m["summary"]
     key = name.replace("+", "_")
     traj = interpolate(prob.starts, finals, prob.geometry.timeslots)
     samples[f"{key}_rule{rule}_trajectories"] = traj.cpu().numpy().astype(np.float32)
-    samples[f"{key}_rule{rule}_jammer"] = prob.jammer.cpu().numpy().astype(np.float32)
+    samples[f"{key}_rule{rule}_jammer"] = (prob.jammer if jammer is None else jammer(traj)).cpu().numpy().astype(np.float32)
     samples[f"{key}_rule{rule}_fitness"] = m["fitness"]
+    s = m["summary"]
+    return {"rule": rule, "algorithm": name, **{k: s[k] for k in COLUMNS[2:-1]}, "n": prob.n_scenarios}, m, traj
+
+
+def _score(ctx: EvalContext, name: str, plan: Plan, samples: dict, examples: dict) -> dict:
+    prob, rule = ctx.problem, ctx.rule
+    row, m, traj = score_row(prob, rule, name, plan, ctx.ga_finals, samples)
+    s = m["summary"]
     examples.setdefault(rule, {})[name] = (traj[0].cpu().numpy(), prob.jammer[0].cpu().numpy(), float(m["fitness"][0]),
                                            bool(m["collision"][0]))
     ctx.log(f"[eval] rule {rule} {name:<12} F {s['fitness_mean']:.3e}  C_avg {s['c_avg_mean']:.3e}  "
             f"C_min {s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  MED {s['med_m']:.1f} m")
-    return {"rule": rule, "algorithm": name, **{k: s[k] for k in COLUMNS[2:-1]}, "n": prob.n_scenarios}
+    return row
 
 
 def write_tables(rows: list[dict], out_dir: str) -> None:

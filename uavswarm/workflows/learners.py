@@ -74,7 +74,7 @@ def world_dataset_path(run, rule: int, world=None) -> tuple[str, dict]:
 def world_model_path(run, learner: str, rule: int) -> str:
     from .._fingerprint import fingerprint
 
-    data_path, spec = world_dataset_path(run, rule)
+    data_path, _ = world_dataset_path(run, rule)
     key = fingerprint({"learner": learner, "params": dataclasses.asdict(run.params_for(learner)), "seed": run.seed,
                        "dataset": os.path.basename(data_path)}, 10)
     return os.path.join(run.artifacts_dir, "models", f"{run.scenario_params.label}_{learner}_rule{rule}-{key}.pkl")
@@ -118,8 +118,6 @@ def make_plan_problem(learner: str):
     scenario=<label> rule=R``) and, under rules 2-3 in the plane, the same through the safety layer;
     None when no such model exists (the row is left out and the command named)."""
     def plan_problem(run, prob):
-        from ..sl import SwarmRegressor as _SR
-
         if run.scenario != "world":
             raise ValueError(f"{learner} plans a world's problems with scenario=world (a preset)")
         path = world_model_path(run, learner, prob.rule)
@@ -128,7 +126,7 @@ def make_plan_problem(learner: str):
         from ..config import world_dict
 
         world = world_dict(run.radio, run.scenario_params.geometry(run.geometry), run.links, run.continuous_rule3)
-        model = _SR.load(path, expect_rule=prob.rule, expect_world=world)  # the world's (scaled, 3-D) geometry
+        model = SwarmRegressor.load(path, expect_rule=prob.rule, expect_world=world)  # the world's (scaled, 3-D) geometry
         out = {learner: Plan(*model.plan_world(prob))}
         if run.eval.repair and prob.rule > 1 and prob.geometry.dims == 2:
             out[learner + "+repair"] = Plan(*model.plan_world(prob, repair=True))

@@ -72,9 +72,7 @@ def evaluate(run, log) -> dict:
     from tqdm.auto import tqdm
 
     from ... import plots
-    from ...geometry import interpolate
-    from ...metrics import plan_metrics
-    from ..evaluation import COLUMNS, write_tables
+    from ..evaluation import score_row, write_tables
 
     sp, ev = run.scenario_params, run.eval
     algos = [a for a in ev.algorithms if registry.algorithm(a).worlds]  # PPO's row where a policy is trained
@@ -106,20 +104,14 @@ def evaluate(run, log) -> dict:
                     bar.update(1)
                     continue
                 for name, plan in (plans.items() if isinstance(plans, dict) else [(algo, plans)]):
-                    finals = plan.finals.to(prob.starts.dtype)
-                    reference = finals if reference is None else reference  # MED against the GA's plans (or the first row's)
-                    m = plan_metrics(prob, finals, reference_finals=reference, nulls=plan.nulls,
-                                     seconds=plan.seconds_per_decision * prob.n_scenarios)
+                    # MED against the GA's plans (or the first row's)
+                    reference = plan.finals.to(prob.starts.dtype) if reference is None else reference
+                    row, m, traj = score_row(prob, rule, name, plan, reference, samples,
+                                             jammer=lambda tr: jammer_paths(prob, tr))
                     s = m["summary"]
-                    traj = interpolate(prob.starts, finals, prob.geometry.timeslots)
-                    key = name.replace("+", "_")
-                    samples[f"{key}_rule{rule}_trajectories"] = traj.cpu().numpy().astype(np.float32)
-                    samples[f"{key}_rule{rule}_jammer"] = jammer_paths(prob, traj).cpu().numpy().astype(np.float32)
-                    samples[f"{key}_rule{rule}_fitness"] = m["fitness"]
                     label = registry.algorithm(algo).label or algo
                     examples[label + name[len(algo):]] = _example(prob, traj, m)
-                    rows.append({"rule": rule, "algorithm": name, **{k: s[k] for k in COLUMNS[2:-1]},
-                                 "n": prob.n_scenarios})
+                    rows.append(row)
                     log(f"[eval] {sp.label} rule {rule} {name:<14} F {s['fitness_mean']:.3e}  C_min "
                         f"{s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  "
                         f"{s['time_per_decision_s']:.2e} s/decision")
