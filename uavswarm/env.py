@@ -278,37 +278,45 @@ class SwarmEnvCore:
     def observe(self, pos, nulls, jammer, t):
         """Observations of arbitrary states: pos [B, N, 2], nulls [B, N], jammer [B, 2], t [B]
         (steps into the episode). Returns (groups, (fitness, c_avg, c_min) of the formation)."""
-        g, b = self.geometry, pos.shape[0]
-        shift = torch.div(t, self.steps_per_epoch, rounding_mode="floor").to(pos.dtype) * g.corridor_shift_m
-        span_x = g.target_cell.x_max - g.start_cell.x_min
-        span_y = g.start_cell.y_max - g.start_cell.y_min
-        px = (pos[..., 0] - (g.start_cell.x_min + shift).unsqueeze(-1)) / span_x * 2 - 1
-        py = (pos[..., 1] - g.start_cell.y_min) / span_y * 2 - 1
-        rad = torch.deg2rad(nulls)
-        rel_j = (jammer - pos.mean(1)) / 1000.0
+        shift = torch.div(t, self.steps_per_epoch, rounding_mode="floor").to(pos.dtype) * self.geometry.corridor_shift_m
         m = link_metrics(pos, nulls, jammer, self.radio, self.cfg.links, validate=False)
-        logc = torch.log10(1.0 + m.capacity_links) / 10.0
-        parts = [px, py, torch.cos(rad), torch.sin(rad), rel_j, logc]
+        parts = self._swarm_parts(pos, nulls, shift) + [(jammer - pos.mean(1)) / 1000.0,
+                                                         torch.log10(1.0 + m.capacity_links) / 10.0]
         if self.cfg.mode == "timeslot":
             phase = (t % self.steps_per_epoch).to(pos.dtype) / self.steps_per_epoch
             parts.append(phase.unsqueeze(-1) * 2 - 1)
+        return self._groups(parts, m), (m.fitness, m.c_avg, m.c_min)
+
+    def _swarm_parts(self, pos, nulls, shift=None) -> list:
+        """The observation's first parts, in every layout: the UAVs' x, y (and z in 3-D) mapped to
+        [-1, 1] over the corridor (x counted from the start cell, shifted by ``shift`` [B] m per
+        epoch), then their nulls' cos and sin."""
+        g = self.geometry
+        span_x = g.target_cell.x_max - g.start_cell.x_min
+        span_y = g.start_cell.y_max - g.start_cell.y_min
+        x0 = g.start_cell.x_min if shift is None else (g.start_cell.x_min + shift).unsqueeze(-1)
+        parts = [(pos[..., 0] - x0) / span_x * 2 - 1, (pos[..., 1] - g.start_cell.y_min) / span_y * 2 - 1]
+        if pos.shape[-1] == 3:
+            z0, z1 = g.altitude_m
+            parts.append((pos[..., 2] - z0) / max(z1 - z0, 1e-9) * 2 - 1)
+        rad = torch.deg2rad(nulls)
+        return parts + [torch.cos(rad), torch.sin(rad)]
+
+    @staticmethod
+    def _groups(parts: list, m) -> dict[str, torch.Tensor]:
+        """The ``policy`` group (the parts, flattened per environment) and the ``critic`` group
+        (that, log10(1 + F) / 20 and each UAV's jammer power / 100 dBm)."""
+        b = parts[0].shape[0]
         policy = torch.cat([p.reshape(b, -1) for p in parts], dim=-1)
         critic = torch.cat([policy, (torch.log10(1.0 + m.fitness) / 20.0).unsqueeze(-1), m.interference_dbm / 100.0], -1)
-        return {"policy": policy, "critic": critic}, (m.fitness, m.c_avg, m.c_min)
+        return {"policy": policy, "critic": critic}
 
     def _observe_world(self):
         """A world's observation groups (the layout of the module docstring) and the metrics of
         the start formation (timeslot 0 of the epoch)."""
-        g, b, n, d = self.geometry, self.num_envs, self.n, self.dims
+        b = self.num_envs
         pos, jam = self.pos, self.jammer
-        span_x = g.target_cell.x_max - g.start_cell.x_min
-        span_y = g.start_cell.y_max - g.start_cell.y_min
-        parts = [(pos[..., 0] - g.start_cell.x_min) / span_x * 2 - 1, (pos[..., 1] - g.start_cell.y_min) / span_y * 2 - 1]
-        if d == 3:
-            z0, z1 = g.altitude_m
-            parts.append((pos[..., 2] - z0) / max(z1 - z0, 1e-9) * 2 - 1)
-        rad = torch.deg2rad(self.nulls)
-        parts += [torch.cos(rad), torch.sin(rad)]
+        parts = self._swarm_parts(pos, self.nulls)
         if self.cfg.jammer_obs == "position":  # (an epoch observation: pos are the starts)
             vel = jammer_velocity(self.problem())
             rel = (jam - pos.mean(1, keepdim=True)) / 1000.0
@@ -321,9 +329,7 @@ class SwarmEnvCore:
             parts.append(torch.stack([torch.cos(bearing), torch.sin(bearing)], -1).transpose(1, 2).reshape(b, -1))
         m = link_metrics(pos, "strongest", jam, self.radio, self.cfg.links, multi_jammer=True, validate=False)
         parts.append(torch.log10(1.0 + m.capacity_links) / 10.0)
-        policy = torch.cat([p.reshape(b, -1) for p in parts], dim=-1)
-        critic = torch.cat([policy, (torch.log10(1.0 + m.fitness) / 20.0).unsqueeze(-1), m.interference_dbm / 100.0], -1)
-        return {"policy": policy, "critic": critic}, (m.fitness, m.c_avg, m.c_min)
+        return self._groups(parts, m), (m.fitness, m.c_avg, m.c_min)
 
     @property
     def obs_dims(self) -> dict[str, int]:
