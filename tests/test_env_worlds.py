@@ -155,17 +155,19 @@ def test_train_py_algo_ppo_in_a_world_and_its_row_in_the_worlds_table(tmp_path):
     assert res["rows"][0]["n"] == 5 and res["rows"][0]["collision_pct"] == 0.0
 
 
-def test_the_safety_layer_in_a_world_executes_only_feasible_plans():
-    core = SwarmEnvCore(EnvConfig(num_envs=64, world=TWO, rule=3, safety_layer=True))
+@pytest.mark.parametrize("world", [TWO, WorldConfig(n_uavs=6, altitude_m=(30.0, 60.0), scenes=8)], ids=["plane", "3d"])
+@pytest.mark.parametrize("rule", [2, 3])
+def test_the_safety_layer_in_a_world_executes_only_feasible_plans(world, rule):
+    core = SwarmEnvCore(EnvConfig(num_envs=64, world=world, rule=rule, safety_layer=True))
     core.observations()
-    act = torch.rand(64, 12, generator=torch.Generator().manual_seed(3)) * 2 - 1
+    dims = 3 if world.altitude_m is not None else 2
+    act = torch.rand(64, dims * 6, generator=torch.Generator().manual_seed(3)) * 2 - 1
+    act[:8] = 0.0  # every UAV planned to one point: the repair must split them (in 3-D along the split direction)
     reward, _, _, info = core.step(act)
     assert not bool(info["violation"].any()) and bool((reward > 0).all())
-    bare = SwarmEnvCore(EnvConfig(num_envs=64, world=TWO, rule=3))
+    bare = SwarmEnvCore(EnvConfig(num_envs=64, world=world, rule=rule))
     bare.observations()
     assert bool(bare.step(act)[3]["violation"].any())  # the same actions without it collide
-    with pytest.raises(ValueError, match="repairs plans in the plane"):
-        EnvConfig(world=WorldConfig(altitude_m=(30.0, 90.0)), rule=2, safety_layer=True)
 
 
 def test_ppo_in_a_world_clones_the_worlds_data_set_first(tmp_path):

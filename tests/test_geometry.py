@@ -243,3 +243,38 @@ def test_rule3_repair_pushes_crossing_paths_apart_at_their_closest_approach():
     fixed = repair_finals(starts, finals, 3, cell, timeslots=6)
     assert before < 20.0 and not bool(check_collisions(interpolate(starts, fixed), 3).violated.any())
     assert float(torch.linalg.vector_norm(fixed - finals, dim=-1).max()) < 20.0
+
+
+@pytest.mark.parametrize("rule", [2, 3])
+def test_the_repair_in_3d_equals_the_planes_at_one_altitude_and_separates_in_the_band(rule):
+    """In 3-D the repair pushes along the 3-D pair axis and clips to the cell and the altitude
+    band: with every UAV at one altitude it returns the plane's repair (z unchanged); UAVs stacked
+    on one vertical are split vertically while the band allows, and random 3-D plans come out
+    feasible under the rule's 3-D check, inside the cell and the band."""
+    from uavswarm.geometry import repair_finals
+
+    cell = GeometryConfig().target_cell
+    g = torch.Generator().manual_seed(7)
+    starts = GeometryConfig().start_cell.sample(32, 4, generator=g, dtype=torch.float64)
+    finals = cell.sample(32, 4, generator=g, dtype=torch.float64)
+    flat = repair_finals(starts, finals, rule, cell)
+    z = torch.full((32, 4, 1), 50.0, dtype=torch.float64)
+    up = repair_finals(torch.cat([starts, z], -1), torch.cat([finals, z], -1), rule, cell, altitude_m=(30.0, 90.0))
+    assert torch.allclose(up[..., :2], flat, atol=1e-9) and bool((up[..., 2] == 50.0).all())
+    # two UAVs planned 5 m above one another (rule 2: at the finals): pushed apart along z to 20 m
+    s2 = torch.tensor([[[0.0, 0.0, 40.0], [0.0, 30.0, 40.0]]], dtype=torch.float64)
+    f2 = torch.tensor([[[90.0, 30.0, 50.0], [90.0, 30.0, 55.0]]], dtype=torch.float64)
+    out = repair_finals(s2, f2, 2, cell, altitude_m=(30.0, 90.0))
+    assert out[0, :, :2].tolist() == f2[0, :, :2].tolist()
+    assert float(out[0, 1, 2] - out[0, 0, 2]) == pytest.approx(20.0, abs=0.05)
+    # random 3-D plans: feasible, in the cell and the band
+    s3 = torch.cat([starts, 30.0 + 60.0 * torch.rand(32, 4, 1, generator=g, dtype=torch.float64)], -1)
+    f3 = torch.cat([finals, 30.0 + 15.0 * torch.rand(32, 4, 1, generator=g, dtype=torch.float64)], -1)
+    fixed = repair_finals(s3, f3, rule, cell, altitude_m=(30.0, 45.0))
+    ok_starts = ~check_collisions(s3.unsqueeze(-3), 2).violated  # the fallback needs separated starts
+    rep = check_collisions(interpolate(s3, fixed), rule)
+    assert int(ok_starts.sum()) >= 8 and bool(check_collisions(interpolate(s3, f3), rule).violated[ok_starts].any())
+    assert not bool(rep.violated[ok_starts].any())
+    assert bool(cell.contains(fixed[..., :2]).all()) and bool(((fixed[..., 2] >= 30.0) & (fixed[..., 2] <= 45.0)).all())
+    with pytest.raises(ValueError, match="altitude_m"):
+        repair_finals(s3, f3, rule, cell)  # 3-D finals need the band

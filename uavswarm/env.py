@@ -32,7 +32,7 @@ information: log10(1 + F) of the current formation / 20 and each UAV's received 
 J jammers that move, 3-D. Each reset draws a scene of the world (starts 20 m apart, jammers from
 their regions, a random motion's paths); the action is the N finals [-1, 1]^D (D = 3 in 3-D,
 the last coordinate the altitude band); the reward scores the plan against the jammers where
-they are at each timeslot; ``safety_layer`` works in the plane's worlds as in the paper's. Observation layout (``policy``), in this order: the UAVs' x (N), y
+they are at each timeslot; ``safety_layer`` works in every world (in 3-D too) as in the paper's. Observation layout (``policy``), in this order: the UAVs' x (N), y
 (N) [and z (N) in 3-D, the band mapped to [-1, 1]]; their nulls' (cos, sin) (2N, azimuth, at the
 strongest jammer); then per jammer k = 1..J, with ``jammer_obs="position"``: its position
 relative to the swarm's centroid / 1000 m (D) and its velocity over the first timeslot / 50 m/s
@@ -135,8 +135,6 @@ class EnvConfig:
                 raise ValueError("a world (EnvConfig.world) runs in mode='epoch' (the closed loop is the paper's only)")
             if not (self.random_starts and self.random_jammer):
                 raise ValueError("a world draws its own scenes: random_starts=random_jammer=True")
-            if self.safety_layer and self.world.altitude_m is not None:
-                raise ValueError("the safety layer (geometry.repair_finals) repairs plans in the plane: not in a 3-D world")
         elif self.jammer_obs != "position":
             raise ValueError("jammer_obs='bearing' observes a world's jammers: set EnvConfig.world")
 

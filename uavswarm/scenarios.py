@@ -189,15 +189,22 @@ def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torc
     return Score(fit, ca, cm, ~rep.violated, rep.shortfall())
 
 
-def repair_plan(problem: EpochProblem, finals: torch.Tensor) -> torch.Tensor:
-    """The problems' finals [S, N, 2] through the safety layer (:func:`geometry.repair_finals`
-    under their rule, target cell, separation and rule-3 check; the fallback is the formation
-    translated by the geometry's corridor shift). Rule 1: clipped to the cell."""
-    if problem.geometry.dims == 3:
-        raise ValueError("the safety layer (geometry.repair_finals) repairs plans in the plane, not in 3-D")
-    return repair_finals(problem.starts.to(finals.dtype), finals, problem.rule, problem.target_cell,
+def repair_plan(problem: EpochProblem, finals: torch.Tensor, *, iterations: int = 60,
+                blend_steps: int = 20) -> torch.Tensor:
+    """The problems' finals [S, N, D] (or candidates [S, P, N, D]) through the safety layer
+    (:func:`geometry.repair_finals` under their rule, target cell, separation and rule-3 check;
+    the fallback is the formation translated by the geometry's corridor shift). Rule 1: clipped
+    to the cell. ``iterations`` / ``blend_steps``: the push-apart rounds and the fallback's grid
+    (``blend_steps=0``: none; the planners' repair of their candidates). In 3-D the finals stay
+    in the altitude band too."""
+    starts = problem.starts.to(finals.device, finals.dtype)
+    if finals.dim() == 4:  # candidates [S, P, N, 2]
+        starts = starts.unsqueeze(1).expand_as(finals)
+    return repair_finals(starts, finals, problem.rule, problem.target_cell,
                          problem.radio.min_separation_m, timeslots=problem.geometry.timeslots,
-                         continuous=problem.continuous_rule3, corridor_shift=problem.geometry.corridor_shift_m)
+                         continuous=problem.continuous_rule3, corridor_shift=problem.geometry.corridor_shift_m,
+                         iterations=iterations, blend_steps=blend_steps,
+                         altitude_m=problem.geometry.altitude_m if problem.geometry.dims == 3 else None)
 
 
 def jammer_velocity(problem: EpochProblem) -> torch.Tensor:

@@ -27,7 +27,6 @@ import torch
 from ._checks import require_ints
 from ._io import ArtifactError, atomic_write, read_artifact
 from .datasets import GADataset, check_same_world
-from .geometry import repair_finals
 from .metrics import plan_metrics
 from .scenarios import EpochProblem, repair_plan
 
@@ -220,14 +219,13 @@ class SwarmRegressor:
         t0 = time.perf_counter()
         finals = problem.target_cell.clip(torch.from_numpy(self.predict(feats)).to(starts.dtype))
         if repair:
-            finals = repair_finals(starts, finals, problem.rule, problem.target_cell, problem.radio.min_separation_m,
-                                   timeslots=problem.geometry.timeslots, continuous=problem.continuous_rule3)
+            finals = repair_plan(problem, finals)
         return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
 
     def plan_world(self, problem: EpochProblem, *, repair: bool = False):
         """Finals [S, N, D] for a world's problems (the model fitted by :meth:`fit_world` on that
         world): predicted in canonical UAV order, put back in the problems' order, clipped to the
-        target cell (and altitude band), and with ``repair=True`` (rules 2-3, the plane) moved
+        target cell (and altitude band), and with ``repair=True`` (rules 2-3) moved
         apart by the safety layer. Returns (finals, seconds per decision)."""
         from .worlds import world_features
 

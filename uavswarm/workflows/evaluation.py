@@ -23,9 +23,9 @@ from .. import registry
 from .._io import atomic_write
 from ..config import RunConfig
 from ..datasets import GADataset, default_test_inputs_path
-from ..geometry import interpolate, repair_finals
+from ..geometry import interpolate
 from ..metrics import plan_metrics
-from ..scenarios import EpochProblem, load_paper_test_inputs, sample_disc
+from ..scenarios import EpochProblem, load_paper_test_inputs, repair_plan, sample_disc
 from . import artifacts
 
 __all__ = ["evaluate", "Plan", "EvalContext", "COLUMNS", "score_row", "write_tables"]
@@ -69,8 +69,7 @@ class EvalContext:
 
         p = self.problem
         t0 = time.perf_counter()
-        fixed = repair_finals(p.starts, plan.finals.to(p.starts.dtype), p.rule, p.target_cell, p.radio.min_separation_m,
-                              timeslots=p.geometry.timeslots, continuous=p.continuous_rule3)
+        fixed = repair_plan(p, plan.finals.to(p.starts.dtype))
         return Plan(fixed, plan.seconds_per_decision + (time.perf_counter() - t0) / p.n_scenarios, plan.nulls)
 
 

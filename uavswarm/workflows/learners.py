@@ -115,7 +115,7 @@ def _train_world(run, learner: str, run_dir: str, log) -> dict:
 
 def make_plan_problem(learner: str):
     """A world's rows: the model fitted on that world's data set (``python train.py algo=<learner>
-    scenario=<label> rule=R``) and, under rules 2-3 in the plane, the same through the safety layer;
+    scenario=<label> rule=R``) and, under rules 2-3, the same through the safety layer;
     None when no such model exists (the row is left out and the command named)."""
     def plan_problem(run, prob):
         if run.scenario != "world":
@@ -128,7 +128,7 @@ def make_plan_problem(learner: str):
         world = world_dict(run.radio, run.scenario_params.geometry(run.geometry), run.links, run.continuous_rule3)
         model = SwarmRegressor.load(path, expect_rule=prob.rule, expect_world=world)  # the world's (scaled, 3-D) geometry
         out = {learner: Plan(*model.plan_world(prob))}
-        if run.eval.repair and prob.rule > 1 and prob.geometry.dims == 2:
+        if run.eval.repair and prob.rule > 1:
             out[learner + "+repair"] = Plan(*model.plan_world(prob, repair=True))
         return out
 

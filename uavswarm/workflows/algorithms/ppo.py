@@ -84,13 +84,12 @@ def effective_params(run, p: Params) -> Params:
     """In a world there is no fixed scene: PPO trains on drawn scenes (``iterations_fixed`` 0),
     warm-started (``bc``) on the world's data set (drawn scenes taught by CMA-ES under
     teacher=auto; not for a random motion, whose paths the set does not keep), and inside the
-    safety layer under rules 2 and 3 in the plane (none in 3-D)."""
+    safety layer under rules 2 and 3 (in 3-D too)."""
     if not in_world(run):
         return p
     w = run.scenario_params
-    safety = () if w.altitude_m is not None else (2, 3)
     bc = p.bc and not w.jammer_motion().random
-    return dataclasses.replace(p, bc=bc, iterations_fixed=0, safety_rules=safety)
+    return dataclasses.replace(p, bc=bc, iterations_fixed=0, safety_rules=(2, 3))
 
 
 def env_config(run, rule: int, p: Params, device: str | None = None, rank: int = 0) -> EnvConfig:
