@@ -285,11 +285,43 @@ def _array_steering(arr, phi_deg):
     return np.exp(2j * math.pi * (p @ u))
 
 
+def _array_steering_vec(arr, u):
+    """a(u) for a direction vector u (2-D or 3-D, any length): the elements lie in the horizontal
+    plane, so only u's horizontal part over its length enters the phase."""
+    import numpy as np
+
+    p = np.asarray(arr.positions())
+    return np.exp(2j * math.pi * (p @ (np.asarray(u[:2], dtype=float) / math.sqrt(sum(c * c for c in u)))))
+
+
+def _jammer_terms_3d(positions, jammers, cfg, directional_jammer):
+    """:func:`_jammer_terms` in 3-D with vectors: per UAV and jammer, (the vector UAV -> jammer,
+    the received power before the UAV's antenna); the jammer's lobe at the swarm's 3-D centroid,
+    its gain at the angle (acos of the dot product) between that lobe and the jammer -> UAV vector."""
+    n = len(positions)
+    cen = [sum(p[i] for p in positions) / n for i in range(3)]
+
+    def ang(u, v):
+        c = sum(a * b for a, b in zip(u, v)) / math.sqrt(sum(a * a for a in u) * sum(b * b for b in v))
+        return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+    out = []
+    for pj in positions:
+        row = []
+        for jam in jammers:
+            to_uav, lobe = [pj[i] - jam[i] for i in range(3)], [cen[i] - jam[i] for i in range(3)]
+            g_j = jammer_gain_db(ang(to_uav, lobe)) if directional_jammer else 0.0
+            row.append(([-c for c in to_uav], received_dbm(cfg.jammer_power_dbm, g_j, 0.0, math.dist(jam, pj), cfg)))
+        out.append(row)
+    return out
+
+
 def array_link_metrics(positions, jammer, cfg, links="routed", directional_jammer=None):
-    """One swarm of UAVs with ``cfg.uav_antenna`` an ArrayAntenna: positions [(x, y)] * N, one
-    or several jammers. Each UAV projects out the steering vectors of its min(J, M - 1) strongest
-    jammers (P = I - A pinv(A)); link i -> j steers w = P_i a(phi_ij). Returns what
-    :func:`link_metrics` returns."""
+    """One swarm of UAVs with ``cfg.uav_antenna`` an ArrayAntenna: positions [(x, y)] * N (or
+    [(x, y, z)] * N in 3-D, the jammers then (x, y, z) too), one or several jammers. Each UAV
+    projects out the steering vectors of its min(J, M - 1) strongest jammers (P = I - A pinv(A));
+    link i -> j steers w = P_i a(phi_ij). In 3-D the steering vectors come from direction vectors
+    (:func:`_array_steering_vec`), not from angles. Returns what :func:`link_metrics` returns."""
     import numpy as np
 
     arr = cfg.uav_antenna
@@ -297,6 +329,8 @@ def array_link_metrics(positions, jammer, cfg, links="routed", directional_jamme
     if directional_jammer is None:
         directional_jammer = hasattr(cfg.jammer_antenna, "table")
     jammers = _jammer_list(jammer)
+    if len(positions[0]) == 3:
+        return _array_link_metrics_3d(positions, jammers, cfg, links, directional_jammer)
     terms = _jammer_terms(positions, jammers, cfg, directional_jammer)
     proj = []
     for row in terms:
@@ -317,6 +351,36 @@ def array_link_metrics(positions, jammer, cfg, links="routed", directional_jamme
 
     cap = _link_capacities(positions, cfg, lambda u, v: gain_db(w[u][v], bearing(positions[u], positions[v])),
                            interference)
+    return _count(cap, n, links, cfg)
+
+
+def _array_link_metrics_3d(positions, jammers, cfg, links, directional_jammer):
+    import numpy as np
+
+    arr = cfg.uav_antenna
+    n = len(positions)
+    terms = _jammer_terms_3d(positions, jammers, cfg, directional_jammer)
+
+    def vec(i, j):
+        return [positions[j][c] - positions[i][c] for c in range(3)]
+
+    proj = []
+    for row in terms:
+        strongest = sorted(range(len(row)), key=lambda k: -row[k][1])[:arr.elements - 1]
+        a = np.stack([_array_steering_vec(arr, row[k][0]) for k in strongest], axis=1)
+        proj.append(np.eye(arr.elements) - a @ np.linalg.pinv(a))
+
+    def gain_db(w, u):
+        g = abs(np.vdot(w, _array_steering_vec(arr, u))) ** 2 / np.vdot(w, w).real
+        return max(10.0 * math.log10(max(g, 1e-30)), arr.floor_db)
+
+    w = [[proj[i] @ _array_steering_vec(arr, vec(i, j)) if i != j else None for j in range(n)] for i in range(n)]
+
+    def interference(i, j):  # the terms' "bearings" are direction vectors here
+        k, wk = (j, w[j][i]) if cfg.interference_at == "receiver" else (i, w[i][j])
+        return _interference_dbm(terms[k], lambda u: gain_db(wk, u), cfg)
+
+    cap = _link_capacities(positions, cfg, lambda u, v: gain_db(w[u][v], vec(u, v)), interference)
     return _count(cap, n, links, cfg)
 
 

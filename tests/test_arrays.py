@@ -166,3 +166,58 @@ def test_the_paper_scene_with_an_array_from_the_configuration():
     starts, jam = load_paper_test_inputs(default_test_inputs_path())
     assert torch.equal(prob.starts, starts) and torch.equal(prob.jammer[:, 0], jam)
     assert build_run_config(composed("scenario=paper_array", "antenna=uca6")).radio.uav_antenna == ArrayAntenna("uca", 6)
+
+
+def _lift(p, z):
+    return torch.cat([p, torch.full_like(p[..., :1], z)], -1)
+
+
+@pytest.mark.parametrize("arr, n, j", [(ArrayAntenna(), 4, 1), (ArrayAntenna("uca", 6), 5, 3),
+                                       (ArrayAntenna("ula", 2, 0.25, 40.0), 3, 2)])
+def test_the_array_in_3d_is_the_planes_at_one_altitude_and_matches_a_3d_reference(arr, n, j):
+    """3-D positions with an array: at one altitude the plane's numbers bit for bit; at random
+    altitudes an independent per-sample reference that builds every steering vector from the
+    direction vector (its horizontal part over its length) rather than from angles."""
+    cfg = RadioConfig.preset("standard", uav_antenna=arr)
+    g = torch.Generator().manual_seed(11 * n + j)
+    pos = torch.rand(6, n, 2, generator=g, dtype=torch.float64) * 80.0
+    jam = torch.rand(6, j, 2, generator=g, dtype=torch.float64) * 900.0 - 450.0
+    flat = link_metrics(pos, "strongest", jam, cfg, multi_jammer=True)
+    high = link_metrics(_lift(pos, 60.0), "strongest", _lift(jam, 60.0), cfg, multi_jammer=True)
+    assert torch.equal(flat.fitness, high.fitness) and torch.equal(flat.capacity, high.capacity)
+    pos3 = torch.cat([pos, 30.0 + 90.0 * torch.rand(6, n, 1, generator=g, dtype=torch.float64)], -1)
+    jam3 = torch.cat([jam, 200.0 * torch.rand(6, j, 1, generator=g, dtype=torch.float64)], -1)
+    m = link_metrics(pos3, "strongest", jam3, cfg, multi_jammer=True)
+    assert not torch.allclose(m.fitness, flat.fitness)
+    for b in range(6):
+        cap, used, c_avg, c_min, fit = reference.array_link_metrics(pos3[b].tolist(), jam3[b].tolist(), cfg)
+        assert m.c_avg[b].item() == pytest.approx(c_avg, rel=1e-8)
+        assert m.c_min[b].item() == pytest.approx(c_min, rel=1e-8)
+        assert m.used[b].tolist() == used
+        assert torch.allclose(m.capacity[b], torch.tensor(cap, dtype=torch.float64), rtol=1e-8)
+
+
+def test_an_elevated_direction_is_the_closed_form_array_factor_of_its_horizontal_part():
+    """A horizontal ULA steered to (phi0, el0): toward (phi, el) |AF|^2 is the closed form with
+    psi = 2 pi d (cos el cos phi - cos el0 cos phi0); a partner straight above (cos el = 0) gets
+    |sum of the weights|^2 / |w|^2, and el and -el look alike."""
+    m, d = 6, 0.5
+    arr = ArrayAntenna("ula", m, d, floor_db=-200.0)
+    phi0, el0 = 25.0, 40.0
+    w = arr.steering(torch.tensor(phi0, dtype=torch.float64), torch.tensor(el0, dtype=torch.float64))
+    phis = torch.linspace(-180.0, 180.0, 181, dtype=torch.float64)
+    for el in (0.0, 30.0, -65.0):
+        got = arr.weight_gain_db(w, phis, torch.full_like(phis, el))
+        want = []
+        for p in phis.tolist():
+            psi = 2 * math.pi * d * (math.cos(math.radians(el)) * math.cos(math.radians(p))
+                                     - math.cos(math.radians(el0)) * math.cos(math.radians(phi0)))
+            af2 = float(m * m) if abs(math.sin(psi / 2)) < 1e-12 else (math.sin(m * psi / 2) / math.sin(psi / 2)) ** 2
+            want.append(10 * math.log10(max(af2 / m, 1e-30)))
+        want = torch.tensor(want, dtype=torch.float64)
+        keep = want > -60.0
+        assert torch.allclose(got[keep], want[keep], atol=1e-9)
+    up = arr.weight_gain_db(w, torch.tensor(0.0, dtype=torch.float64), torch.tensor(90.0, dtype=torch.float64))
+    assert float(up) == pytest.approx(10 * math.log10(abs(complex(w.sum())) ** 2 / m), abs=1e-9)
+    a, b = (arr.weight_gain_db(w, phis, torch.full_like(phis, e)) for e in (35.0, -35.0))
+    assert torch.equal(a, b)

@@ -203,6 +203,9 @@ class ArrayAntenna:
     is |w^H a(u)|^2 / |w|^2 (an unconstrained beam's peak is ``elements``, 10 log10 M dBi),
     floored at ``floor_db`` (a real array's null depth is finite). Steering vector:
     a_m(phi) = exp(j 2 pi p_m . (cos phi, sin phi)), p_m the element positions in wavelengths.
+    In 3-D a direction at elevation el has the horizontal part cos(el) (cos phi, sin phi), so
+    a_m(phi, el) = exp(j 2 pi cos(el) p_m . (cos phi, sin phi)): a horizontal array sees el and
+    -el alike, and a jammer straight above or below (cos el = 0) is in every beam at once.
     """
 
     layout: str = "ula"
@@ -236,20 +239,27 @@ class ArrayAntenna:
         r = self.spacing_wavelengths / (2.0 * math.sin(math.pi / m))  # adjacent chord = spacing
         return [(r * math.cos(o + 2 * math.pi * k / m), r * math.sin(o + 2 * math.pi * k / m)) for k in range(m)]
 
-    def steering(self, phi_deg: torch.Tensor) -> torch.Tensor:
-        """a(phi): complex [..., M] for bearings phi [...] (degrees, world frame)."""
+    def steering(self, phi_deg: torch.Tensor, el_deg: torch.Tensor | None = None) -> torch.Tensor:
+        """a(phi[, el]): complex [..., M] for bearings phi [...] (degrees, world frame) and, in
+        3-D, elevations el [...] (degrees; None: the plane)."""
         phi = torch.deg2rad(phi_deg)
         p = torch.tensor(self.positions(), dtype=phi.dtype, device=phi.device)  # [M, 2]
-        phase = 2.0 * math.pi * (torch.cos(phi).unsqueeze(-1) * p[:, 0] + torch.sin(phi).unsqueeze(-1) * p[:, 1])
+        c, s = torch.cos(phi), torch.sin(phi)
+        if el_deg is not None:  # the direction's horizontal part
+            h = torch.cos(torch.deg2rad(el_deg))
+            c, s = c * h, s * h
+        phase = 2.0 * math.pi * (c.unsqueeze(-1) * p[:, 0] + s.unsqueeze(-1) * p[:, 1])
         return torch.polar(torch.ones_like(phase), phase)
 
     def gain_db(self, delta_deg: torch.Tensor) -> torch.Tensor:
         raise TypeError("an ArrayAntenna has no fixed pattern: its gain follows its weights, which the radio kernel "
                         "computes per link (uavswarm.radio.link_metrics); use ArrayAntenna.weight_gain_db")
 
-    def weight_gain_db(self, weights: torch.Tensor, phi_deg: torch.Tensor) -> torch.Tensor:
-        """10 log10(|w^H a(phi)|^2 / |w|^2), floored: weights [..., M] (complex), phi [...] degrees."""
-        a = self.steering(phi_deg)
+    def weight_gain_db(self, weights: torch.Tensor, phi_deg: torch.Tensor,
+                       el_deg: torch.Tensor | None = None) -> torch.Tensor:
+        """10 log10(|w^H a(phi[, el])|^2 / |w|^2), floored: weights [..., M] (complex), phi [...]
+        degrees (and the elevation in 3-D)."""
+        a = self.steering(phi_deg, el_deg)
         num = (weights.conj() * a).sum(-1).abs().square()
         den = weights.abs().square().sum(-1).clamp_min(1e-30)
         return (10.0 * torch.log10((num / den).clamp_min(1e-30))).clamp_min(self.floor_db)

@@ -689,9 +689,12 @@ def _route_dense(cap_rows, idx: _PairIndex, routed: bool):
     return used, c_avg, c_min
 
 
-def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True):
+def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True,
+                  z=None, jz=None):
     """The kernel for UAVs with an adaptive array (``antenna.ArrayAntenna``); same arguments and
-    results as :func:`_kernel_dense` (``th`` must be None: the array computes its weights).
+    results as :func:`_kernel_dense` (``th`` must be None: the array computes its weights; in 3-D
+    ``z`` [N, B], ``jz`` [J, B]: every steering vector at its direction's elevation, the 3-D
+    distances, the jammers' lobes at the swarm's 3-D centroid).
 
     Every UAV nulls its K = min(J, M - 1) strongest jammers (by the power received before its
     antenna): Q_i, an orthonormal basis of their steering vectors (Gram-Schmidt, strongest first).
@@ -707,32 +710,43 @@ def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     idx = _pairs(n, x.device)
     src, dst, n_pairs = idx.src, idx.dst, idx.a.numel()
     n_jam = jx.shape[0]
-    lobes = None if bud.omni else [lo.unsqueeze(0) for lo in
-                                   _jammer_lobes([x.mean(0)], [y.mean(0)], list(jx.unbind(0)), list(jy.unbind(0)))]
-    psis, _, p0s = _jammer_terms(bud, x, y, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)), lobes,
-                                 None if shadow_jam is None else list(shadow_jam.unbind(0)))
+    three = z is not None
+    lobes = None if bud.omni else _jammer_lobes([x.mean(0)], [y.mean(0)], list(jx.unbind(0)), list(jy.unbind(0)),
+                                                [z.mean(0)] if three else None, list(jz.unbind(0)) if three else None)
+    if lobes is not None:
+        lobes = [tuple(c.unsqueeze(0) for c in lo) if three else lo.unsqueeze(0) for lo in lobes]
+    psis, els, p0s = _jammer_terms(bud, x, y, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)), lobes,
+                                   None if shadow_jam is None else list(shadow_jam.unbind(0)), z,
+                                   list(jz.unsqueeze(1).unbind(0)) if three else None)
     beta = torch.stack(psis) + 180.0  # [J, N, B]: UAV -> jammer
+    beta_el = -torch.stack(els) if three else None  # [J, N, B]: its elevation seen from the UAV
     p0 = torch.stack(p0s)  # [J, N, B]
     k_null = min(n_jam, arr.max_nulls)
     order = torch.argsort(p0, dim=0, descending=True)[:k_null]
     basis = []
-    for v in arr.steering(beta.gather(0, order)).unbind(0):  # [N, B, M] each, strongest first
+    for v in arr.steering(beta.gather(0, order), None if beta_el is None else beta_el.gather(0, order)).unbind(0):
+        # [N, B, M] each, strongest first
         for q in basis:
             v = v - q * (q.conj() * v).sum(-1, keepdim=True)
         norm = v.abs().square().sum(-1, keepdim=True).sqrt()
         basis.append(torch.where(norm > 1e-6, v / norm.clamp_min(1e-30), torch.zeros_like(v)))  # a repeated bearing: no new null
     dx, dy = x[dst] - x[src], y[dst] - y[src]  # [2P, B]
-    r = arr.steering(torch.atan2(dy, dx) * _RAD2DEG)  # [2P, B, M]
+    dz = z[dst] - z[src] if three else None
+    r = arr.steering(torch.atan2(dy, dx) * _RAD2DEG, _elevation(dx, dy, dz) if three else None)  # [2P, B, M]
     for q in basis:
         qs = q[src]
         r = r - qs * (qs.conj() * r).sum(-1, keepdim=True)
     g_lin = r.abs().square().sum(-1)  # [2P, B]: the gain toward the partner, |w|^2
     floor = arr.floor_db
     g_db = (torch.log10(g_lin.clamp_min(1e-30)) * 10.0).clamp_min(floor)
-    base = torch.log10(torch.clamp_min(dx[:n_pairs] ** 2 + dy[:n_pairs] ** 2, bud.d0_sq)) * bud.slope + bud.const
+    d2 = dx[:n_pairs] ** 2 + dy[:n_pairs] ** 2
+    if three:
+        d2 = d2 + dz[:n_pairs] ** 2
+    base = torch.log10(torch.clamp_min(d2, bud.d0_sq)) * bud.slope + bud.const
     s = base + g_db[:n_pairs] + g_db[n_pairs:]  # [P, B], a -> b (= b -> a)
     sig = torch.cat([s, s]) if shadow_uav is None else torch.cat([s, s]) - shadow_uav
-    hear = (r.conj().unsqueeze(0) * arr.steering(beta[:, src])).sum(-1).abs().square()  # [J, 2P, B]
+    hear = (r.conj().unsqueeze(0) * arr.steering(beta[:, src], None if beta_el is None else beta_el[:, src])
+            ).sum(-1).abs().square()  # [J, 2P, B]
     g_jam = (torch.log10((hear / g_lin.clamp_min(1e-30)).clamp_min(1e-30)) * 10.0).clamp_min(floor)
     p = p0[:, src] + g_jam
     i_row = p[0] if n_jam == 1 else torch.log10(torch.exp(p * _DB_TO_LN).sum(0)) * 10.0  # at each row's src
@@ -920,12 +934,9 @@ def link_metrics(
     routed = links == "routed"
 
     array = isinstance(cfg.uav_antenna, ArrayAntenna)
-    if array and three:
-        raise ValueError("an ArrayAntenna is a horizontal planar array of the plane's model: 3-D positions need a "
-                         "pattern antenna (antenna=null_steering, two_element or omni)")
-    if three:  # 3-D flight: the tensorized kernel, eager (its graph holds the elevation terms)
+    if three and not array:  # 3-D flight: the tensorized kernel, eager (its graph holds the elevation terms)
         kernel = _kernel_dense
-    elif array:  # per-link weights: [J, 2P, chunk, M] complex temporaries (eager: not compiled)
+    elif array:  # per-link weights: [J, 2P, chunk, M] complex temporaries (eager: not compiled; 3-D too)
         if nul is not None:
             raise ValueError("an array antenna computes its own weights (steered to each partner, nulls at the "
                              "strongest jammers): pass nulls_deg='strongest', not null angles")
