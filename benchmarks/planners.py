@@ -6,13 +6,18 @@ plans every scene in one batch:
 
 - ``ga``: the paper's GA (population 50, 50 generations: 2,550 evaluations per scene);
 - ``cmaes``: CMA-ES alone from the formation plan (sigma0 = 0.25 of the cell, local restarts);
-- ``hybrid``: the default of ``algo=cmaes`` for the rule: a short GA, then CMA-ES from the GA's
-  best (rules 1 and 3: 10 GA generations, then sigma0 = 0.15, lambda = 20, active; rule 2: 35
-  generations, then sigma0 = 0.05), the GA's generations scaled with the budget;
-  ``hybrid+polish`` adds 50 steps of gradient ascent from its best;
+  ``cmaes+ipop`` the same with IPOP restarts (three searches, lambda 10, 20, 40);
+- ``hybrid``: a short GA (10 generations, scaled with the budget), then CMA-ES from the GA's best
+  (sigma0 = 0.15, lambda = 20, active), every candidate scored as it is; ``hybrid+polish`` adds
+  50 steps of gradient ascent from its best; ``hybrid+repair`` scores every candidate through the
+  repair (constraint handling by repair, ``HybridConfig.repair``: ``algo=cmaes``'s rounds for the
+  rule) at the same budget, which costs time;
+- ``algo=cmaes``: the default of ``algo=cmaes`` for the rule, at its own budget scaled like the
+  others (rule 1: the hybrid; rule 2: 5 GA generations, 1,200 evaluations, 15 repair rounds;
+  rule 3: CMA-ES alone, 500 evaluations, 40 rounds: about the GA's wall time);
 - ``gradient``: multi-start projected Adam alone (8 random starts + the formation plan, 100 steps;
   a step is a forward and a backward pass, counted as 3 evaluations);
-- ``ga_time``: the GA with as many generations as fit into the hybrid's wall time;
+- ``ga_time``: the GA with as many generations as fit into ``algo=cmaes``'s wall time;
 - ``grid optimum``: the exhaustive search's exact optimum on the 4 x 4 target grid (65,536
   plans; its "x GA" is against the paper-budget GA). Its plans are plans of the continuous
   problem too, so it enters the best known solution of each scene.
@@ -55,26 +60,45 @@ from uavswarm.workflows.algorithms.cmaes import Params as CMAESParams  # noqa: E
 GRAD_EVALS_PER_STEP = 3  # a forward and a backward pass
 
 
-def hybrid(budget: int, rule: int, polish: bool = False):
-    """``algo=cmaes``'s default planner for the rule, its GA warm start and CMA-ES budget scaled to ``budget``."""
+def hybrid(budget: int, polish: bool = False, repair: int = 0):
+    """A short GA, then CMA-ES from its best (``algo=cmaes``'s rule-1 settings), its GA warm start
+    and CMA-ES budget scaled to ``budget``; ``repair`` rounds of the repair per candidate."""
+    p = CMAESParams().for_rule(1)
+    gens = max(1, round(p.ga_generations * budget / 2500))
+    return dataclasses.replace(p, budget=budget + 50, ga_generations=gens, polish=polish, repair=repair).planner_config(1)
+
+
+def algo_cmaes(budget: int, rule: int):
+    """``algo=cmaes``'s default planner for the rule, its budget (and GA warm start) scaled by budget / 2,500."""
     p = CMAESParams().for_rule(rule)
-    gens = max(1, round(p.ga_generations * budget / 2500)) if p.ga_generations else 0
-    return dataclasses.replace(p, budget=budget + 50, ga_generations=gens, polish=polish).planner_config(rule)
+    scale = budget / 2500
+    gens = max(1, round(p.ga_generations * scale)) if p.ga_generations else 0
+    return dataclasses.replace(p, budget=round(p.budget * scale), ga_generations=gens).planner_config(rule)
 
 
 def planners(budget: int, rule: int) -> dict:
-    """Planner configurations at about ``budget`` evaluations per scene."""
+    """Planner configurations at about ``budget`` evaluations per scene (``algo=cmaes`` at its own)."""
     scale = budget / 2500
     gens = max(1, round(50 * scale))
     steps = max(10, round(100 * scale / 1.0))
     starts = max(1, round(budget / (steps * GRAD_EVALS_PER_STEP)) - 1)
-    return {
+    out = {
         "ga": GAConfig(generations=gens),
         "cmaes": CMAESConfig(budget=budget),
-        "hybrid": hybrid(budget, rule),
-        "hybrid+polish": hybrid(budget, rule, polish=True),
+        "cmaes+ipop": CMAESConfig(budget=budget, restarts="ipop"),
+        "hybrid": hybrid(budget),
+        "hybrid+polish": hybrid(budget, polish=True),
+        "hybrid+repair": hybrid(budget, repair=CMAESParams().for_rule(rule).repair),
         "gradient": GradientConfig(starts=starts, steps=steps),
+        "algo=cmaes": algo_cmaes(budget, rule),
     }
+    seen = []  # the same configuration once (rule 1: no repair, algo=cmaes is the hybrid)
+    for name, cfg in list(out.items()):
+        if any(cfg == other for other in seen):
+            del out[name]
+        else:
+            seen.append(cfg)
+    return out
 
 
 def eval_axis(cfg, n_genes: int = 8) -> list[int]:
@@ -82,6 +106,11 @@ def eval_axis(cfg, n_genes: int = 8) -> list[int]:
     if isinstance(cfg, GAConfig):
         return [cfg.population * (g + 1) for g in range(cfg.generations + 1)]
     if isinstance(cfg, CMAESConfig):
+        if cfg.restarts == "ipop":  # lambda doubles from one segment to the next
+            per, lam, out = cfg.ipop_generations(n_genes), cfg.lam(n_genes), [1]
+            for g in range(cfg.generations(n_genes)):
+                out.append(out[-1] + lam * 2 ** (g // per))
+            return out
         return [1 + cfg.lam(n_genes) * g for g in range(cfg.generations(n_genes) + 1)]
     out = []
     for st in cfg.stages:
@@ -139,7 +168,7 @@ def main(argv=None) -> dict:
     n = starts.shape[0]
     machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, threads {threads}"
     print(f"uavswarm planners on {n} test scenes; machine: {machine}")
-    print(f"{'preset':<9}{'rule':>5}{'budget':>8} {'planner':<14}{'mean F':>11}{'x GA':>8}{'> GA':>7}{'feas':>6}"
+    print(f"{'preset':<9}{'rule':>5}{'budget':>8} {'planner':<15}{'mean F':>11}{'x GA':>8}{'> GA':>7}{'feas':>6}"
           f"{'s/dec':>9}{'evals/s':>11}{'gap':>6}{'<=5%':>6}")
     out = {"machine": machine, "scenes": n, "rows": [], "curves": {}}
     for preset in presets:
@@ -150,7 +179,7 @@ def main(argv=None) -> dict:
             for budget in budgets:
                 for name, cfg in planners(budget, rule).items():
                     results[(budget, name)] = run_planner(prob, cfg)
-                hy_s = results[(budget, "hybrid")]["seconds"]
+                hy_s = results[(budget, "algo=cmaes" if (budget, "algo=cmaes") in results else "hybrid")]["seconds"]
                 ga_s = results[(budget, "ga")]["seconds"]
                 gens = max(1, round(planners(budget, rule)["ga"].generations * hy_s / ga_s))
                 results[(budget, "ga_time")] = run_planner(prob, GAConfig(generations=gens))
@@ -163,7 +192,7 @@ def main(argv=None) -> dict:
             for (budget, name), r in results.items():
                 s = summarise(r, results.get((budget, "ga"), results[(budgets[0], "ga")]), best, n)
                 out["rows"].append({"preset": preset, "rule": rule, "budget": budget, "planner": name, **s})
-                print(f"{preset:<9}{rule:>5}{budget:>8} {name:<14}{s['fitness_mean']:>11.3e}{s['ratio_to_ga']:>8.3g}"
+                print(f"{preset:<9}{rule:>5}{budget:>8} {name:<15}{s['fitness_mean']:>11.3e}{s['ratio_to_ga']:>8.3g}"
                       f"{s['better_than_ga']:>7.2f}{s['feasible']:>6.2f}{s['seconds_per_decision']:>9.1e}"
                       f"{s['evals_per_s']:>11.3g}{s['gap_to_best_mean']:>6.2f}{s['within_5pct_of_best']:>6.2f}",
                       flush=True)
@@ -191,7 +220,7 @@ def discrete_check(k: int, rules) -> dict:
         ex = exhaustive_discrete(prob)
         exact = ex.score.fitness.double()
         row = {"exhaustive_s_per_run": ex.seconds / k}
-        for name, cfg in (("ga", GAConfig()), ("hybrid", hybrid(2500, rule))):
+        for name, cfg in (("ga", GAConfig()), ("hybrid", hybrid(2500))):
             sol = progressing(prob, cfg, generator=torch.Generator().manual_seed(0), discrete=True)
             ratio = sol.score.fitness.double() / exact
             row[name] = {"mean_over_exact": float(sol.score.fitness.double().mean() / exact.mean()),

@@ -80,9 +80,13 @@ def test_planners_benchmark_quick_prints_a_json_line(tmp_path):
     out, figures = run_json(os.path.join(ROOT, "benchmarks", "planners.py"), "--quick", "--rules", "2",
                             "--figure", str(tmp_path / "planners.png"))
     rows = {r["planner"]: r for r in figures["rows"]}
-    assert set(rows) == {"ga", "cmaes", "hybrid", "hybrid+polish", "gradient", "ga_time", "grid optimum"}
+    assert set(rows) == {"ga", "cmaes", "cmaes+ipop", "hybrid", "hybrid+polish", "hybrid+repair", "gradient", "algo=cmaes",
+                         "ga_time", "grid optimum"}
     assert figures["scenes"] == 20 and all(r["feasible"] == 1.0 for r in rows.values())
     assert rows["ga"]["ratio_to_ga"] == 1.0 and rows["hybrid"]["ratio_to_ga"] > 1.0
+    # the repair lifts the same hybrid at the same budget; algo=cmaes spends 1,200 of the 2,500
+    assert rows["hybrid+repair"]["ratio_to_ga"] > rows["hybrid"]["ratio_to_ga"]
+    assert rows["algo=cmaes"]["evals_per_scene"] <= 1250 and rows["algo=cmaes"]["ratio_to_ga"] > 2.0
     assert all(0 < r["gap_to_best_mean"] <= 1.0 for r in rows.values())
     assert (tmp_path / "planners.png").stat().st_size > 10_000
 

@@ -275,19 +275,26 @@ def test_the_cmaes_settings_follow_the_rule_and_every_field_reaches_the_planner(
 
     run = build_run_config({"algo": {"name": "cmaes"}})
     by_rule = {r: artifacts.planner_of(run, "cmaes", r) for r in (1, 2, 3)}
-    assert all(isinstance(c, HybridConfig) and isinstance(c.stages[0], GAConfig) for c in by_rule.values())
-    assert [c.stages[0].generations for c in by_rule.values()] == [10, 35, 10]
-    assert by_rule[1].stages[1] == CMAESConfig(budget=2550 - 550, population=20, sigma0=0.15, restarts="none",
-                                               active=True)
-    assert by_rule[2].stages[1] == CMAESConfig(budget=2550 - 1800, population=None, sigma0=0.05, restarts="none",
-                                               active=False)
-    assert all(c.budget == 2550 for c in by_rule.values())  # the GA's budget under every rule
+    assert all(isinstance(c, HybridConfig) for c in by_rule.values())
+    assert [type(c.stages[0]) for c in by_rule.values()] == [GAConfig, GAConfig, CMAESConfig]
+    assert [c.stages[0].generations for c in list(by_rule.values())[:2]] == [10, 5]
+    wide = dict(population=20, sigma0=0.15, restarts="none", active=True)
+    assert by_rule[1].stages[1] == CMAESConfig(budget=2550 - 550, **wide) and by_rule[1].repair == 0
+    assert by_rule[2].stages[1] == CMAESConfig(budget=1200 - 300, **wide) and by_rule[2].repair == 15
+    assert by_rule[3].stages == (CMAESConfig(budget=500, **wide),) and by_rule[3].repair == 40
+    assert [c.budget for c in by_rule.values()] == [2550, 1200, 500]  # about the GA's wall time under every rule
+    # the repair enters the planner's record (a data set's fingerprint) only when on
+    from uavswarm.optimize import planner_from_dict, planner_to_dict
+
+    assert "repair" not in planner_to_dict(by_rule[1]) and planner_to_dict(by_rule[3])["repair"] == 40
+    assert all(planner_from_dict(planner_to_dict(c)) == c for c in by_rule.values())
     # one table for every rule, and a per-rule change from the command line's keys
     flat = build_run_config({"algo": {"name": "cmaes", "by_rule": {}}})
     assert artifacts.planner_of(flat, "cmaes", 2) == artifacts.planner_of(flat, "cmaes", 1) == by_rule[1]
     mine = build_run_config({"algo": {"name": "cmaes", "active": False, "by_rule": {"rule3": {"sigma0": 0.2}}}})
     assert artifacts.planner_of(mine, "cmaes", 3).stages[1].sigma0 == 0.2
     assert artifacts.planner_of(mine, "cmaes", 3).stages[1].active is False  # algo.active reaches CMA-ES
+    assert artifacts.planner_of(mine, "cmaes", 3).repair == 0  # rule 3's defaults were replaced
     assert artifacts.planner_of(mine, "cmaes", 2).stages[0].generations == 10  # rule 2's table was replaced
 
 

@@ -81,10 +81,11 @@ def test_every_algo_and_scenario_composes_with_every_rule():
     (["teacher=gradient"], "teacher: expected one of \\['auto', 'ga', 'cmaes', 'exhaustive'\\]"),
     (["algo=exhaustive", "algo.task=scenario"], "the exhaustive search plans one-epoch finals on the target grid"),
     (["algo=cmaes", "algo.budget=500"], "budget=500 leaves nothing for CMA-ES after 10 GA generations"),
-    (["algo=cmaes", "algo.budget=1500"], "budget=1500 leaves nothing for CMA-ES after 35 GA generations"),  # rule 2's
+    (["algo=cmaes", "algo.by_rule.rule2.budget=300"], "budget=300 leaves nothing for CMA-ES after 5 GA generations"),  # rule 2's
     (["algo=cmaes", "+algo.by_rule.rule4.sigma0=0.1"], "by_rule: keys are \\['rule1', 'rule2', 'rule3'\\], got 'rule4'"),
     (["algo=cmaes", "+algo.by_rule.rule2.colour=1"], "by_rule.rule2: unknown setting\\(s\\) \\['colour'\\]"),
-    (["algo=cmaes", "algo.by_rule.rule2.sigma0=3"], "sigma0 must lie in \\(0, 1\\]"),
+    (["algo=cmaes", "+algo.by_rule.rule2.sigma0=3"], "sigma0 must lie in \\(0, 1\\]"),
+    (["algo=cmaes", "algo.by_rule.rule2.repair=-1"], "repair must be an int >= 0, got -1"),
     (["algo=gradient", "algo.task=scenario"], "the gradient planner plans one-epoch finals"),
 ])
 def test_bad_values_fail_with_a_message_naming_them(overrides, match):

@@ -1,6 +1,7 @@
 """CMA-ES against known optima, the differentiable kernel against finite differences, and the
 planners (CMA-ES, the hybrid, gradient ascent) against the GA on the swarm problem."""
 
+import dataclasses
 import math
 
 import pytest
@@ -15,6 +16,7 @@ from uavswarm.gradient import GradientConfig, gradient_plan
 from uavswarm.optimize import HybridConfig, optimize, planner_from_dict, planner_to_dict
 from uavswarm.scenarios import EpochProblem, Score, load_paper_test_inputs, score_finals
 from uavswarm.solvers import progressing
+from uavswarm.workflows.algorithms.cmaes import Params
 
 N = 8
 D64 = torch.float64
@@ -65,6 +67,31 @@ def test_cmaes_reaches_1e_8_on_the_sphere_and_a_rotated_ellipsoid_in_8_d():
     assert float(ga_.double().mean()) < 0.9 * float(ge.double().mean()), (ga_.tolist(), ge.tolist())
 
 
+def test_ipop_restarts_pay_on_a_shifted_rastrigin():
+    """restarts="ipop": three searches in a row (lambda 10, 20, 40, as many generations each, the
+    best kept); on the 8-D Rastrigin function shifted off the box's centre (10^8 local optima) its
+    larger populations find far better optima than one search or local restarts at 10,000
+    evaluations, within the budget."""
+    xopt = torch.rand(32, 1, N, generator=torch.Generator().manual_seed(5), dtype=D64) * 6 - 3
+
+    def rastrigin(g):
+        x = g.double() - xopt
+        f = 10 * N + (x * x - 10 * torch.cos(2 * math.pi * x)).sum(-1)
+        z = torch.zeros_like(f)
+        return Score(-f, z, z, torch.ones_like(f, dtype=torch.bool), z)
+
+    space = GeneSpace(torch.full((N,), -5.12, dtype=D64), torch.full((N,), 5.12, dtype=D64))
+    got = {}
+    for r in ("none", "local", "ipop"):
+        cfg = CMAESConfig(budget=10_000, restarts=r, sigma0=0.3)
+        res = cmaes(rastrigin, space, cfg, 32, generator=torch.Generator().manual_seed(0), dtype=D64)
+        assert res.evaluations <= 32 * 10_000 and res.generations_run == cfg.generations(N)
+        got[r] = float(-res.score.fitness.mean())
+        if r == "ipop":
+            assert bool((res.extras["restarts"] == 2).all())
+    assert got["ipop"] < 0.5 * min(got["none"], got["local"]), got
+
+
 def test_bounds_are_a_reflection_and_an_optimum_on_a_bound_is_reached():
     lo, hi = torch.full((N,), -5.0, dtype=D64), torch.full((N,), 5.0, dtype=D64)
     x = torch.tensor([-5.0, 5.0, 6.0, -7.0, 16.0, 0.5, -15.5, 25.0], dtype=D64)
@@ -101,9 +128,59 @@ def test_the_hybrid_beats_the_ga_at_the_same_budget(rule):
     assert torch.equal(again.finals, hy.finals)  # the generator makes it reproducible
 
 
+@pytest.mark.parametrize("rule", [2, 3])
+def test_a_planner_scoring_through_the_repair_returns_the_repair_of_its_best_and_beats_the_ga(rule):
+    """HybridConfig(repair=k) scores every candidate as the safety layer's repair of it (k
+    push-apart rounds, no fallback): the plan returned is exactly the repair of the best genes,
+    its score that plan's, feasible by the continuous check and never below the formation plan;
+    the repair of a plan is the same alone as inside a batch (bit for bit: the search's score is
+    the returned plan's); and with ``algo=cmaes``'s settings (at about the GA's wall time, fewer
+    evaluations) it finds far more than the GA at 2,550 and than the same planner without the repair."""
+    from uavswarm.scenarios import repair_plan
+
+    starts, jam = scenes(20)
+    prob = EpochProblem(starts, jam, rule)
+    cfg = Params().planner_config(rule)  # algo=cmaes's: rule 2, 1,200 evaluations, 15 rounds; rule 3, 500, 40
+    assert cfg.repair > 0 and cfg.budget <= 1200
+    rep = progressing(prob, cfg, generator=torch.Generator().manual_seed(0))
+    bare = progressing(prob, dataclasses.replace(cfg, repair=0), generator=torch.Generator().manual_seed(0))
+    ga = progressing(prob, GAConfig(), generator=torch.Generator().manual_seed(0))
+    genes = rep.ga.best_genes.view(20, 4, 2)
+    fixed = repair_plan(prob, genes, iterations=cfg.repair, blend_steps=0)
+    assert torch.allclose(rep.finals, fixed, rtol=0, atol=1e-4)  # (the trajectory's last timeslot, rounded)
+    assert torch.allclose(rep.score.fitness, score_finals(prob, fixed).fitness, rtol=1e-5)
+    assert bool(rep.score.feasible.all())
+    assert not bool(check_collisions(interpolate(starts.double(), rep.finals.double()), rule, continuous=True).violated.any())
+    kept = score_finals(prob, keep_formation(starts, prob.target_cell, 60.0))
+    assert bool((rep.score.fitness >= kept.fitness * (1 - 1e-5)).all())
+    cands = prob.target_cell.sample(20 * 16, 4, generator=torch.Generator().manual_seed(1)).view(20, 16, 4, 2)
+    batch = repair_plan(prob, cands, iterations=40, blend_steps=0)
+    alone = torch.stack([repair_plan(prob, cands[:, j:j + 1], iterations=40, blend_steps=0)[:, 0] for j in range(16)], 1)
+    assert torch.equal(batch, alone)
+    f_rep, f_ga, f_bare = (float(x.score.fitness.double().mean()) for x in (rep, ga, bare))
+    assert f_rep > 2.0 * f_ga and f_rep > 2.0 * f_bare
+    assert float((rep.score.fitness > ga.score.fitness).double().mean()) > 0.8
+
+
+def test_the_planners_repair_leaves_rule_1_and_the_grid_alone():
+    """Rule 1 has nothing to repair and grid finals would leave the grid: there a planner with
+    repair=k plans exactly as with repair=0 (same generator, bit for bit)."""
+    starts, jam = scenes(6)
+    cma = CMAESConfig(budget=200, population=10)
+    for rule, discrete in ((1, False), (2, True)):
+        prob = EpochProblem(starts, jam, rule)
+        a = progressing(prob, HybridConfig(stages=(cma,), repair=20), generator=torch.Generator().manual_seed(0),
+                        discrete=discrete)
+        b = progressing(prob, HybridConfig(stages=(cma,)), generator=torch.Generator().manual_seed(0), discrete=discrete)
+        assert torch.equal(a.finals, b.finals)
+    with pytest.raises(ValueError, match="HybridConfig.repair must be an int >= 0"):
+        HybridConfig(repair=-1)
+
+
 def test_planner_configurations_round_trip():
     for cfg in (GAConfig(population=7), CMAESConfig(population=12), HybridConfig(),
-                HybridConfig(stages=(CMAESConfig(),), polish=GradientConfig(starts=0, steps=5)), GradientConfig(starts=3)):
+                HybridConfig(stages=(CMAESConfig(),), polish=GradientConfig(starts=0, steps=5)), GradientConfig(starts=3),
+                HybridConfig(stages=(CMAESConfig(),), repair=12)):
         assert planner_from_dict(planner_to_dict(cfg)) == cfg
     with pytest.raises(TypeError, match="no optimiser for a GradientConfig"):
         optimize(lambda g: None, GeneSpace(torch.zeros(2), torch.ones(2)), GradientConfig(), 1,

@@ -2,11 +2,13 @@
 the 2-D results at one altitude, a hand-computed vertical link budget, a per-sample 3-D
 reference, invariances, and the 16-UAV 3-D world."""
 
+import dataclasses
 import math
 
 import pytest
 import torch
 
+from uavswarm.cmaes import CMAESConfig
 from uavswarm.geometry import GeometryConfig, check_collisions, interpolate, keep_formation, sample_separated_box
 from uavswarm.radio import RadioConfig, link_metrics, nulls_at_strongest
 from uavswarm.scenarios import EpochProblem, score_finals
@@ -208,3 +210,28 @@ def test_the_16_uav_3d_world_with_three_jammers():
         WorldConfig(altitude_m=(50.0, 10.0))
     with pytest.raises(ValueError, match=r"jammers\[0\]: expected \[x_min, x_max, y_min, y_max\] or"):
         WorldConfig(jammers=((0.0, 1.0, 2.0, 3.0, 4.0),))
+
+
+def test_the_16_uav_3d_world_with_arrays_plans_through_the_3d_repair():
+    """swarm16_3d_array: the 3-D world with a 4-element ULA on every UAV (three nulls for three
+    jammers): far above the single-null pattern's formation plan, and CMA-ES under rule 3 (every
+    candidate through the 3-D repair) returns feasible plans inside the cell and the band."""
+    from tests.test_entry_points import composed
+    from uavswarm.antenna import ArrayAntenna
+    from uavswarm.config import build_run_config
+    from uavswarm.solvers import null_to_jammer, progressing
+    from uavswarm.workflows import artifacts
+
+    run = build_run_config(composed("scenario=swarm16_3d_array", "scenario.scenes=2"))
+    assert run.radio.uav_antenna == ArrayAntenna() and run.scenario_params.altitude_m == (30.0, 120.0)
+    prob = run.scenario_params.problems(3, run.radio, run.geometry)
+    single = build_run_config(composed("scenario=swarm16_3d", "scenario.scenes=2"))
+    base = null_to_jammer(single.scenario_params.problems(3, single.radio, single.geometry))
+    arr = null_to_jammer(prob)
+    assert bool((arr.score.fitness > 1e3 * base.score.fitness).all())
+    cfg = dataclasses.replace(artifacts.planner_of(run, "cmaes", 3), stages=(CMAESConfig(budget=60, population=10),))
+    sol = progressing(prob, cfg, generator=torch.Generator().manual_seed(0))
+    assert bool(sol.score.feasible.all()) and bool((sol.score.fitness >= arr.score.fitness * (1 - 1e-5)).all())
+    assert not bool(check_collisions(sol.trajectory.double(), 3, continuous=True).violated.any())
+    z = sol.finals[..., 2]
+    assert bool(((z >= 30.0) & (z <= 120.0)).all()) and bool(prob.target_cell.contains(sol.finals[..., :2]).all())

@@ -26,6 +26,10 @@ once, and randomness comes from an explicit ``torch.Generator``. The update is t
   ``tol_sigma`` of the initial one, or no improvement of its best for ``stall_generations``)
   starts again from a uniform random mean with the initial step size, its best kept. They pay
   on the multi-modal swarm problem with large budgets (benchmarks/planners.py).
+  ``restarts="ipop"`` (Auger & Hansen 2005, in lockstep): the budget runs as ``IPOP_SEGMENTS``
+  searches one after the other, each from a uniform random mean (the first from ``init``) with
+  twice the previous population and as many generations, the best kept over all of them (every
+  scenario restarts at once: the batch shares one lambda).
 
 ``cmaes(evaluate, space, cfg, S, generator=...)`` returns the GA's :class:`~uavswarm.ga.GAResult`
 (best genes and score per scenario, per-generation history, evaluations).
@@ -46,7 +50,9 @@ from .scenarios import Score
 
 __all__ = ["CMAESConfig", "cmaes", "reflect"]
 
-RESTARTS = ("none", "local")
+RESTARTS = ("none", "local", "ipop")
+#: restarts="ipop": the run in this many segments, lambda doubling from one to the next
+IPOP_SEGMENTS = 3
 
 
 @dataclass(frozen=True)
@@ -80,8 +86,15 @@ class CMAESConfig:
         return self.population or 4 + int(3 * math.log(n_genes))
 
     def generations(self, n_genes: int) -> int:
-        """Generations after the initial one that the budget allows (the initial mean is evaluated once)."""
+        """Generations after the initial one that the budget allows (the initial mean is evaluated
+        once); under ``ipop`` over all segments together."""
+        if self.restarts == "ipop":
+            return IPOP_SEGMENTS * self.ipop_generations(n_genes)
         return max(0, (self.budget - 1) // self.lam(n_genes))
+
+    def ipop_generations(self, n_genes: int) -> int:
+        """Generations per IPOP segment: the budget over lambda (1 + 2 + 4 + ...)."""
+        return max(1, (self.budget - 1) // (self.lam(n_genes) * (2 ** IPOP_SEGMENTS - 1)))
 
 
 def reflect(x: torch.Tensor, lo: torch.Tensor, hi: torch.Tensor) -> torch.Tensor:
@@ -240,11 +253,17 @@ def cmaes(
     restarts = torch.zeros(s, dtype=torch.long, device=device)
     threads.ensure()
     gen = 0
+    per_segment = cfg.ipop_generations(n) if cfg.restarts == "ipop" else total + 1
     for gen in range(1, total + 1):
         threads.rebalance()
+        if gen > 1 and (gen - 1) % per_segment == 0:  # IPOP: every scenario again, twice the population
+            u = torch.rand(s, n, generator=generator, dtype=sd, device=device)
+            st = _State(lo + u * (hi - lo), cfg.sigma0 * span.clamp_min(1e-12), 2 * st.lam, active=cfg.active)
+            stale = torch.zeros_like(stale)
+            restarts = restarts + 1
         x, y = st.sample(generator)
         genes, score = ev(x)
-        evaluations += s * lam
+        evaluations += s * st.lam
         key = score.rank_key()
         order = key.argsort(dim=1, descending=True)
         st.update(y, order)

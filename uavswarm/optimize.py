@@ -31,14 +31,24 @@ class HybridConfig:
     """Stages run one after the other, each starting from the best plan so far: e.g. a short GA
     for a global view, then CMA-ES from its best for the local climb, at the budget of the two
     together. ``polish``: gradient ascent through the kernel from the final best (one-epoch
-    finals problems, :func:`uavswarm.solvers.progressing`): the memetic hybrid."""
+    finals problems, :func:`uavswarm.solvers.progressing`): the memetic hybrid.
+
+    ``repair``: constraint handling by repair (rules 2-3, continuous one-epoch finals, in the
+    plane or 3-D): every candidate is scored as the plan the safety layer makes of it
+    (``scenarios.repair_plan`` with ``repair`` push-apart rounds and no fallback; the genes stay
+    as they are, a Baldwinian repair) and the plan returned is the repaired best. 0: off. Rule 1,
+    finals on the discrete grid (a repair would move them off it) and per-timeslot genes have no
+    repair: their candidates are scored as they are."""
 
     stages: tuple = (GAConfig(generations=25), CMAESConfig(budget=1250, sigma0=0.05, restarts="none"))
     polish: GradientConfig | None = None
+    repair: int = 0
 
     def __post_init__(self) -> None:
         if not self.stages:
             raise ValueError("HybridConfig needs at least one stage")
+        if isinstance(self.repair, bool) or not isinstance(self.repair, int) or self.repair < 0:
+            raise ValueError(f"HybridConfig.repair must be an int >= 0 (push-apart rounds; 0: off), got {self.repair!r}")
         for st in self.stages:
             _entry(st)  # a known optimiser
             if isinstance(st, HybridConfig):
@@ -110,8 +120,11 @@ def planner_to_dict(cfg) -> dict:
     """A JSON-able dict of a planner configuration (an optimiser's, the gradient planner's or the exhaustive search's),
     with its kind; the inverse of :func:`planner_from_dict`."""
     if isinstance(cfg, HybridConfig):
-        return {"kind": "hybrid", "stages": [planner_to_dict(st) for st in cfg.stages],
-                "polish": None if cfg.polish is None else dataclasses.asdict(cfg.polish)}
+        d = {"kind": "hybrid", "stages": [planner_to_dict(st) for st in cfg.stages],
+             "polish": None if cfg.polish is None else dataclasses.asdict(cfg.polish)}
+        if cfg.repair:  # only when on: the data sets taught without it keep their fingerprints
+            d["repair"] = cfg.repair
+        return d
     for cls, kind in _PLAN_ONLY.items():
         if isinstance(cfg, cls):
             return {"kind": kind, **dataclasses.asdict(cfg)}
@@ -123,7 +136,8 @@ def planner_from_dict(d: dict):
     kind = d.pop("kind", None)
     if kind == "hybrid":
         return HybridConfig(stages=tuple(planner_from_dict(st) for st in d["stages"]),
-                            polish=None if d.get("polish") is None else GradientConfig(**d["polish"]))
+                            polish=None if d.get("polish") is None else GradientConfig(**d["polish"]),
+                            repair=d.get("repair", 0))
     for cls, name in _PLAN_ONLY.items():
         if name == kind:
             return cls(**d)

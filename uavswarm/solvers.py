@@ -28,7 +28,7 @@ from .exhaustive import ExhaustiveConfig, exhaustive_discrete  # noqa: F401 - pa
 from .geometry import (AdaptiveFrame, Cell, GeometryConfig, check_collisions, check_rule, interpolate, keep_formation,
                        limit_steps)
 from .radio import RadioConfig, link_metrics, nulls_toward
-from .scenarios import EpochProblem, Score, computed_nulls, score_finals, score_trajectories
+from .scenarios import EpochProblem, Score, computed_nulls, repair_plan, score_finals, score_trajectories
 
 __all__ = [
     "EpochSolution",
@@ -133,12 +133,20 @@ def progressing(
     def seeded(plan):  # the formation-keeping plan (or seed_finals) as the search's starting point
         return plan if seed_formation else None
 
+    # the planner's repair (HybridConfig.repair) of continuous finals under rules 2-3; rule 1 has
+    # nothing to repair, and grid finals or per-timeslot genes are scored as they are (as documented)
+    repair = getattr(cfg, "repair", 0) if problem.rule > 1 and not (discrete or per_timeslot) else 0
     if not per_timeslot:
         space = _finals_space(problem, discrete, dtype, device)
-        res = optimize(lambda g: score_finals(problem, g.view(s, -1, n, dims)), space, cfg, s,
+
+        def plan(genes):  # [S, P, G] -> the finals scored [S, P, N, D]: the genes, or their repair
+            f = genes.view(s, -1, n, dims)
+            return repair_plan(problem, f, iterations=repair, blend_steps=0) if repair else f
+
+        res = optimize(lambda g: score_finals(problem, plan(g)), space, cfg, s,
                        generator=generator, dtype=dtype, device=device, progress=progress,
                        seed=seeded(kept.reshape(s, -1)))
-        finals = res.best_genes.view(s, n, dims)
+        finals = plan(res.best_genes.unsqueeze(1)).squeeze(1)
         polish = getattr(cfg, "polish", None)
         if polish is not None and not discrete:  # the memetic step: gradient ascent from the best plan
             from .gradient import gradient_plan

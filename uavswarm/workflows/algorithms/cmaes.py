@@ -3,13 +3,16 @@ budget by default, optionally polished by gradient ascent: the ``cmaes`` row of 
 a teacher for the data sets (``algo.task=dataset``).
 
 The best settings depend on the collision rule (``benchmarks/planners.py``, the authors' 100
-scenes at the GA's budget): under rules 1 and 3 a short GA (10 generations) and then CMA-ES
-with a wide step and a large population (sigma0 = 0.15 of the cell, lambda = 20, active
-update); under rule 2, whose best plans cross paths mid-epoch and which CMA-ES alone does not
-find (0.3x the GA), a longer GA (35 generations) polished by a narrow CMA-ES (sigma0 = 0.05).
-``by_rule`` holds the rule-2 differences; ``~algo.by_rule.rule2`` uses the top-level values for
-every rule (``algo.by_rule={}`` would merge into it and change nothing), ``algo.by_rule.rule2.sigma0=0.1`` changes one of rule 2's, and
-``+algo.by_rule.rule3.sigma0=0.2`` adds one for rule 3.
+scenes at the GA's wall time): under rule 1 a short GA (10 generations) and then CMA-ES with a
+wide step and a large population (sigma0 = 0.15 of the cell, lambda = 20, active update), at
+the GA's budget of 2,550 evaluations; under rules 2 and 3 the same CMA-ES scores every
+candidate through the repair (``repair`` push-apart rounds of the safety layer: constraint
+handling by repair), which costs time, so at about the GA's wall time it gets fewer
+evaluations: rule 2, 5 GA generations and 1,200 evaluations in all, 15 rounds; rule 3, CMA-ES
+alone, 500 evaluations, 40 rounds. ``by_rule`` holds the differences; ``~algo.by_rule.rule2``
+uses the top-level values for rule 2 (``algo.by_rule={}`` would merge into it and change
+nothing), ``algo.by_rule.rule3.repair=0`` turns rule 3's repair off, and
+``+algo.by_rule.rule1.sigma0=0.2`` adds one for rule 1.
 """
 
 from __future__ import annotations
@@ -29,8 +32,9 @@ from ..planners import TaskFields
 RULE_KEYS = ("rule1", "rule2", "rule3")
 
 
-def _rule2_defaults() -> dict:
-    return {"rule2": {"ga_generations": 35, "sigma0": 0.05, "population": None, "active": False}}
+def _by_rule_defaults() -> dict:
+    return {"rule2": {"ga_generations": 5, "budget": 1200, "repair": 15},
+            "rule3": {"ga_generations": 0, "budget": 500, "repair": 40}}
 
 
 @dataclass(frozen=True)
@@ -49,13 +53,16 @@ class Params(CMAESConfig, TaskFields):
     ga_generations: int = 10
     polish: bool = False
     polish_steps: int = 50
+    #: push-apart rounds of the repair every candidate is scored through (rules 2-3; 0: none;
+    #: HybridConfig.repair)
+    repair: int = 0
     #: per collision rule ("rule1" .. "rule3"), the fields that differ from the values above
-    by_rule: dict = field(default_factory=_rule2_defaults)
+    by_rule: dict = field(default_factory=_by_rule_defaults)
 
     def __post_init__(self) -> None:
         CMAESConfig.__post_init__(self)
         self.check_task()
-        require_ints(self, ("ga_generations",), 0)
+        require_ints(self, ("ga_generations", "repair"), 0)
         GradientConfig(starts=0, steps=self.polish_steps)  # validates
         if not isinstance(self.by_rule, dict):
             raise ValueError(f"by_rule must map collision rules to settings, got {self.by_rule!r}")
@@ -97,9 +104,9 @@ class Params(CMAESConfig, TaskFields):
         p = self.for_rule(rule)
         stages = ((GAConfig(generations=p.ga_generations),) if p.ga_generations else ()) + (p.cmaes_config(),)
         polish = GradientConfig(starts=0, steps=p.polish_steps) if p.polish else None
-        if len(stages) == 1 and polish is None:
+        if len(stages) == 1 and polish is None and not p.repair:
             return stages[0]
-        return HybridConfig(stages=stages, polish=polish)
+        return HybridConfig(stages=stages, polish=polish, repair=p.repair)
 
 
 train = planners.train
