@@ -69,6 +69,8 @@ def test_a_random_walk_world_draws_its_paths_with_the_seed():
     ({"jammers": ((5.0, 1.0, 2.0, 3.0),)}, r"jammers\[0\]: Cell needs x_min <= x_max"),
     ({"motion": {"model": "orbit"}}, "motion: model: unknown jammer motion 'orbit'"),
     ({"scale_cells": "yes"}, "scale_cells: expected true or false"),
+    ({"nulls": "random"}, "nulls: expected 'strongest' or 'optimised'"),
+    ({"nulls": "optimised", "altitude_m": (30.0, 90.0)}, "nulls: 'optimised' turns azimuth nulls in the plane"),
 ])
 def test_bad_world_settings_are_refused_by_name(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -138,3 +140,53 @@ def test_evaluate_and_train_a_preset_from_the_command_line(tmp_path):
     cos = (step * toward).sum(-1) / (np.linalg.norm(step, axis=-1) * np.linalg.norm(toward, axis=-1))
     assert np.allclose(cos, 1.0, atol=1e-5) and np.allclose(np.linalg.norm(step, axis=-1), 44.6, atol=1e-3)
     assert not bool(w["collision"].any())
+
+
+TWO_JAMMERS = ((0.0, 170.0, 500.0, 500.0), (0.0, 170.0, -420.0, -420.0))
+
+
+def test_optimised_nulls_turn_each_uav_s_null_and_never_lose_to_the_strongest_jammer():
+    """A world with ``nulls: optimised``: zero offsets score as the strongest-jammer nulls; an
+    offset turns the null by that angle at every timeslot (the nulls the scorer uses); every
+    planner adds the null stage after the same finals, so each scene's plan is at least the
+    strongest-jammer plan's, and against two jammers (a null can sit between them or favour
+    the weakest link) it gains on average; the world table's planner rows carry their nulls."""
+    from uavswarm.ga import GAConfig
+    from uavswarm.scenarios import computed_nulls, score_finals, score_trajectories
+    from uavswarm.solvers import progressing
+    from uavswarm.workflows.planners import make_plan_problem
+
+    base = WorldConfig(n_uavs=6, jammers=TWO_JAMMERS, scenes=12)
+    opt = WorldConfig(n_uavs=6, jammers=TWO_JAMMERS, scenes=12, nulls="optimised")
+    assert "nulls" not in base.to_dict() and opt.to_dict()["nulls"] == "optimised"  # keys made before it stay
+    p0, p1 = base.problems(2, dtype=torch.float64), opt.problems(2, dtype=torch.float64)
+    assert torch.equal(p0.starts, p1.starts) and p1.optimise_nulls and not p0.optimise_nulls
+    f = p0.target_cell.sample(12, 6, generator=torch.Generator().manual_seed(2), dtype=torch.float64)
+    zero = score_finals(p1, f, null_offsets=torch.zeros(12, 6, dtype=torch.float64))
+    assert torch.allclose(zero.fitness, score_finals(p0, f).fitness, rtol=1e-9)
+    off = torch.linspace(-90.0, 90.0, 6, dtype=torch.float64).expand(12, 6)
+    traj = torch.stack([p1.starts + (f - p1.starts) * k / 5 for k in range(6)], 1)
+    turned = score_trajectories(p1, traj.unsqueeze(1), nulls=(computed_nulls(p1, traj) + off.unsqueeze(1)).unsqueeze(1))
+    assert torch.allclose(score_finals(p1, f, null_offsets=off).fitness, turned.fitness.squeeze(1), rtol=1e-9)
+    cfg = GAConfig(population=20, generations=15)
+    a = progressing(p0, cfg, generator=torch.Generator().manual_seed(0))
+    b = progressing(p1, cfg, generator=torch.Generator().manual_seed(0))
+    assert torch.equal(a.finals, b.finals)  # the same finals stage, then the nulls
+    assert bool((b.score.fitness >= a.score.fitness * (1 - 1e-9)).all()) and bool(b.score.feasible.all())
+    assert float(b.score.fitness.mean()) > 1.5 * float(a.score.fitness.mean())
+    assert not torch.allclose(b.nulls, a.nulls)
+    run = build_run_config({"scenario": {"name": "world", "n_uavs": 6, "jammers": [list(j) for j in TWO_JAMMERS],
+                                         "scenes": 12, "nulls": "optimised"}, "algo": {"name": "ga"}})
+    assert run.scenario_params.nulls == "optimised"
+    plan = make_plan_problem("ga")(run, p1)
+    assert plan.nulls is not None and plan.nulls.shape == (12, 6, 6)
+    with pytest.raises(ValueError, match="optimise_nulls: the null stage turns the nulls of continuous finals"):
+        progressing(p1, cfg, generator=torch.Generator().manual_seed(0), per_timeslot=True)
+
+
+def test_optimised_nulls_are_refused_for_an_array():
+    from uavswarm.antenna import ArrayAntenna
+    from uavswarm.radio import RadioConfig
+
+    with pytest.raises(ValueError, match="an ArrayAntenna computes its own weights"):
+        WorldConfig(nulls="optimised", scenes=2).problems(1, RadioConfig.preset("standard", uav_antenna=ArrayAntenna()))

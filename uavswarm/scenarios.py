@@ -23,6 +23,7 @@ import torch
 
 from .geometry import Cell, GeometryConfig, check_collisions, check_rule, interpolate, repair_finals
 from .jammers import Motion, Static
+from .antenna import ArrayAntenna
 from .radio import RadioConfig, check_coordinates, link_metrics, nulls_at_strongest
 
 __all__ = [
@@ -72,7 +73,10 @@ class EpochProblem:
     at random (``motion.path(..., generator=g)``), and is computed here for the deterministic
     models; a ``reactive`` motion's path follows each candidate plan and is computed when scored.
     Every UAV's null points at its strongest jammer at every timeslot (``radio.nulls_at_strongest``;
-    with one jammer, at the jammer).
+    with one jammer, at the jammer). ``optimise_nulls``: the planners choose the nulls too, as
+    one offset per UAV from that bearing, held over the epoch (:func:`score_trajectories`'s
+    ``null_offsets``; a plan without offsets keeps them at 0, the strongest jammer); pattern
+    antennas in the plane (an array computes its own weights; 3-D nulls point in elevation too).
     """
 
     starts: torch.Tensor
@@ -85,9 +89,16 @@ class EpochProblem:
     links: str = "routed"
     jammer_motion: Motion | None = None
     jammer_path: torch.Tensor | None = None
+    optimise_nulls: bool = False
 
     def __post_init__(self) -> None:
         self.rule = check_rule(self.rule)
+        if not isinstance(self.optimise_nulls, bool):
+            raise ValueError(f"optimise_nulls must be true or false, got {self.optimise_nulls!r}")
+        if self.optimise_nulls and (self.geometry.dims == 3 or isinstance(self.radio.uav_antenna, ArrayAntenna)):
+            raise ValueError("optimise_nulls: the null offsets are azimuths of a pattern antenna in the plane; "
+                             + ("3-D nulls point at the jammer in elevation too" if self.geometry.dims == 3 else
+                                "an ArrayAntenna computes its own weights"))
         d = self.geometry.dims  # 3 with an altitude band (3-D flight), 2 in the plane
         if self.starts.dim() != 3 or self.starts.shape[-1] != d:
             raise ValueError(f"starts must have shape [S, N, {d}] (geometry.altitude_m = {self.geometry.altitude_m}), "
@@ -156,11 +167,12 @@ class EpochProblem:
 
 
 def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tensor | None = None,
-                       skip_first=None, linear: bool = False) -> Score:
+                       skip_first=None, linear: bool = False, null_offsets: torch.Tensor | None = None) -> Score:
     """Score full trajectories [S, P, T, N, 2] under the problem's rule.
 
     ``nulls`` [S, P, T, N] degrees; None points every null at the UAV's strongest jammer (with
-    one jammer, at the jammer). ``skip_first``: the metrics (fitness, c_avg, c_min) of timeslot
+    one jammer, at the jammer), turned by ``null_offsets`` [S, P, N] degrees when given (each
+    UAV's offset held over the epoch: the planners' genes of a problem with ``optimise_nulls``). ``skip_first``: the metrics (fitness, c_avg, c_min) of timeslot
     0, [S] each, when every candidate shares the start positions and the computed nulls (the
     jammers are at their start positions at t = 0 whatever the plan); timeslot 0 is then not
     recomputed P times.
@@ -171,6 +183,10 @@ def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torc
     s, p, t = traj.shape[:3]
     check_coordinates(traj, "trajectories")
     jam = problem.jammers_at(traj)  # [S, P | 1, T | 1, J, 2]
+    if null_offsets is not None:
+        if nulls is not None or skip_first is not None:
+            raise ValueError("null_offsets turn the computed nulls: pass neither nulls nor skip_first with them")
+        nulls = nulls_at_strongest(traj, jam, problem.radio) + null_offsets.to(traj.dtype).unsqueeze(2)
     if skip_first is not None and nulls is not None:
         raise ValueError("skip_first assumes the computed nulls (at the strongest jammer); pass one or the other")
     body = traj[:, :, 1:] if skip_first is not None else traj
@@ -232,12 +248,14 @@ def _start_metrics(problem: EpochProblem, dtype, device) -> tuple[torch.Tensor, 
     return m.fitness, m.c_avg, m.c_min
 
 
-def score_finals(problem: EpochProblem, finals: torch.Tensor, *, first=None, nulls: torch.Tensor | None = None) -> Score:
+def score_finals(problem: EpochProblem, finals: torch.Tensor, *, first=None, nulls: torch.Tensor | None = None,
+                 null_offsets: torch.Tensor | None = None) -> Score:
     """Score candidate finals [S, P, N, 2] (or [S, N, 2]) of the one-epoch problems.
 
     ``first``: (fitness, c_avg, c_min) [S] of the start formation with the nulls at the jammer,
     when the caller has them already (the environment's observation computes them). ``nulls``:
     the null directions [S, P, T, N] (or [S, T, N]) in degrees; None points them at the jammer.
+    ``null_offsets`` [S, P, N] (or [S, N]): each UAV's null turned from its strongest jammer.
     """
     squeeze = finals.dim() == 3
     if squeeze:
@@ -249,7 +267,10 @@ def score_finals(problem: EpochProblem, finals: torch.Tensor, *, first=None, nul
             f"got {tuple(finals.shape)}"
         )
     traj = interpolate(problem.starts.to(finals.device, finals.dtype).unsqueeze(1), finals, problem.geometry.timeslots)
-    if nulls is not None:
+    if null_offsets is not None:
+        off = null_offsets.unsqueeze(1) if squeeze else null_offsets
+        sc = score_trajectories(problem, traj, null_offsets=off, linear=True)
+    elif nulls is not None:
         nulls = nulls.to(traj.device, traj.dtype)
         sc = score_trajectories(problem, traj, nulls=nulls.unsqueeze(1) if squeeze else nulls, linear=True)
     else:

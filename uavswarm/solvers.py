@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import torch
 
+from .cmaes import CMAESConfig
 from .ga import GAConfig, GAResult, GeneSpace
 from .optimize import optimize, optimizer_name
 from .exhaustive import ExhaustiveConfig, exhaustive_discrete  # noqa: F401 - part of the solvers API
@@ -136,6 +137,9 @@ def progressing(
     # the planner's repair (HybridConfig.repair) of continuous finals under rules 2-3; rule 1 has
     # nothing to repair, and grid finals or per-timeslot genes are scored as they are (as documented)
     repair = getattr(cfg, "repair", 0) if problem.rule > 1 and not (discrete or per_timeslot) else 0
+    if problem.optimise_nulls and (discrete or per_timeslot):
+        raise ValueError("optimise_nulls: the null stage turns the nulls of continuous finals; not with "
+                         + ("discrete=True" if discrete else "per_timeslot=True"))
     if not per_timeslot:
         space = _finals_space(problem, discrete, dtype, device)
 
@@ -153,7 +157,10 @@ def progressing(
 
             finals = gradient_plan(problem, polish, generator=generator, seed=finals, dtype=dtype).finals
         traj = interpolate(starts, finals, tt)
-        return _solution(problem, traj, optimizer_name(cfg), t0, ga=res)
+        nulls = None
+        if problem.optimise_nulls:  # the null stage: the offsets for these finals
+            nulls = computed_nulls(problem, traj) + _null_stage(problem, finals, generator, dtype).unsqueeze(1)
+        return _solution(problem, traj, optimizer_name(cfg), t0, nulls=nulls, ga=res)
     if discrete:
         raise ValueError("per_timeslot=True takes continuous genes; discrete=True is for finals only")
     if dims == 3:
@@ -178,6 +185,26 @@ def progressing(
                    seed=seeded(interpolate(starts, kept, tt)[:, 1:].reshape(s, -1)))
     traj = plan(res.best_genes.unsqueeze(1)).squeeze(1)
     return _solution(problem, traj, optimizer_name(cfg), t0, ga=res)
+
+
+#: the null stage of a problem with ``optimise_nulls``: CMA-ES over the N offsets (degrees, in
+#: [-180, 180], from 0: every null at the strongest jammer), the finals fixed
+NULL_STAGE = CMAESConfig(budget=1000, sigma0=0.1)
+
+
+def _null_stage(problem: EpochProblem, finals: torch.Tensor, generator: torch.Generator, dtype) -> torch.Tensor:
+    """The null offsets [S, N] (degrees) that maximise the fitness of the finals [S, N, 2] with
+    every UAV's null turned by its offset from its strongest jammer, held over the epoch: CMA-ES
+    from 0 (``NULL_STAGE``; never worse than the strongest-jammer nulls). Searching the offsets
+    beside the finals at once does worse at the same budget (24 genes for 8 UAVs, most of the
+    landscape a null off the jammer); after the finals it gains up to 4x against two jammers."""
+    s, n = problem.n_scenarios, problem.n_uavs
+    f = finals.to(dtype).unsqueeze(1)
+    wide = torch.full((n,), 180.0, dtype=dtype, device=f.device)
+    res = optimize(lambda g: score_finals(problem, f.expand(-1, g.shape[1], -1, -1), null_offsets=g),
+                   GeneSpace(-wide, wide), NULL_STAGE, s, generator=generator, dtype=dtype, device=f.device,
+                   seed=torch.zeros(s, n, dtype=dtype, device=f.device))
+    return res.best_genes
 
 
 def null_to_jammer(problem: EpochProblem, *, generator=None, dtype=torch.float32, **_) -> EpochSolution:
@@ -213,8 +240,6 @@ def _ga_solver(problem, *, generator, cfg=GAConfig(), **kw):
 
 
 def _cmaes_solver(problem, *, generator, cfg=None, **kw):
-    from .cmaes import CMAESConfig
-
     return progressing(problem, cfg or CMAESConfig(), generator=generator, **kw)
 
 

@@ -78,6 +78,10 @@ class WorldConfig:
     #: the scenes from a csv of test inputs instead of drawn (header jammer_x, jammer_y, start_x1, ...;
     #: one jammer): "paper" (the authors' 100, assets/paper_test_inputs.csv) or a path; its first ``scenes`` rows
     inputs: str | None = None
+    #: the UAVs' nulls: "strongest" (each at its strongest jammer) or "optimised" (the planners choose
+    #: one offset per UAV from that bearing, held over the epoch: EpochProblem.optimise_nulls; pattern
+    #: antennas in the plane; PPO and the learners plan the finals, their nulls at the strongest jammer)
+    nulls: str = "strongest"
 
     def __post_init__(self) -> None:
         if not isinstance(self.label, str) or not self.label or any(c in self.label for c in "/\\ "):
@@ -88,6 +92,11 @@ class WorldConfig:
                 raise ValueError(f"{key}: expected an int >= {low}, got {v!r}")
         if not isinstance(self.scale_cells, bool):
             raise ValueError(f"scale_cells: expected true or false, got {self.scale_cells!r}")
+        if self.nulls not in ("strongest", "optimised"):
+            raise ValueError(f"nulls: expected 'strongest' or 'optimised', got {self.nulls!r}")
+        if self.nulls == "optimised" and self.altitude_m is not None:
+            raise ValueError("nulls: 'optimised' turns azimuth nulls in the plane; a 3-D world's nulls point at the "
+                             "strongest jammer in elevation too")
         if self.jammer_obs not in ("position", "bearing"):
             raise ValueError(f"jammer_obs: expected 'position' or 'bearing', got {self.jammer_obs!r}")
         if isinstance(self.bearing_noise_deg, bool) or not isinstance(self.bearing_noise_deg, (int, float)) \
@@ -146,7 +155,8 @@ class WorldConfig:
             starts, jam, path = self.draw(self.scenes, geo, sep, generator=g, dtype=torch.float64)
         return EpochProblem(starts.to(dtype), jam.to(dtype), rule, radio, geo, continuous_rule3=continuous_rule3,
                             links=links, jammer_motion=self.jammer_motion(),
-                            jammer_path=None if path is None else path.to(dtype))
+                            jammer_path=None if path is None else path.to(dtype),
+                            optimise_nulls=self.nulls == "optimised")
 
     def draw(self, k: int, geometry: GeometryConfig, min_separation_m: float, *, generator: torch.Generator,
              dtype=torch.float32, device=None):
@@ -199,6 +209,8 @@ class WorldConfig:
         d["jammers"] = [list(r) for r in self.jammers]
         d["altitude_m"] = None if self.altitude_m is None else list(self.altitude_m)
         d["motion"] = self.jammer_motion().to_dict()
+        if self.nulls == "strongest":  # the default, left out: the keys made before the option stay
+            d.pop("nulls")
         return d
 
 
@@ -320,7 +332,8 @@ def world_dataset(world: "WorldConfig", rule: int, planner, *, rows: int, radio:
             g = torch.Generator().manual_seed(bseed)
             starts, jam, jpath = world.draw(k, geo, radio.min_separation_m, generator=g, dtype=torch.float64)
             prob = EpochProblem(starts, jam, rule, radio, geo, continuous_rule3=continuous_rule3, links=links,
-                                jammer_motion=world.jammer_motion(), jammer_path=jpath)
+                                jammer_motion=world.jammer_motion(), jammer_path=jpath,
+                                optimise_nulls=world.nulls == "optimised")
             sol = progressing(prob, planner, generator=torch.Generator().manual_seed(bseed + 1), dtype=torch.float64)
             x, order = world_features(prob)
             y = sol.finals.gather(1, order.unsqueeze(-1).expand(*sol.finals.shape))

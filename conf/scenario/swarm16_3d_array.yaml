@@ -18,4 +18,5 @@ altitude_m: [30.0, 120.0]
 train_scenes: 2000
 jammer_obs: position
 bearing_noise_deg: 5.0
+nulls: strongest
 inputs: null

@@ -14,4 +14,5 @@ altitude_m: null
 train_scenes: 2000
 jammer_obs: position
 bearing_noise_deg: 5.0
+nulls: strongest
 inputs: null

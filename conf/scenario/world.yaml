@@ -11,4 +11,5 @@ altitude_m: null       # 3-D flight: [z_min, z_max] (m); null: the plane
 train_scenes: 2000     # scenes in a world data set (the learners' rows, taught by a planner)
 jammer_obs: position   # how PPO's environment observes the jammers: position (and velocity) | bearing (noisy)
 bearing_noise_deg: 5.0
+nulls: strongest        # strongest (each null at its strongest jammer) | optimised (the planners turn each by an offset)
 inputs: null           # scenes from a csv of test inputs (one jammer): paper (the authors' 100) or a path

@@ -59,7 +59,8 @@ def make_plan_problem(name: str):
 
         g = torch.Generator(device=run.device).manual_seed(run.seed)
         sol = progressing(prob, artifacts.planner_of(run, name, prob.rule), generator=g, dtype=prob.starts.dtype)
-        return Plan(sol.finals.to(prob.starts.dtype).cpu(), sol.seconds / prob.n_scenarios)
+        nulls = sol.nulls.to(prob.starts.dtype).cpu() if prob.optimise_nulls else None  # its chosen nulls
+        return Plan(sol.finals.to(prob.starts.dtype).cpu(), sol.seconds / prob.n_scenarios, nulls)
 
     return plan_problem
 
