@@ -282,11 +282,13 @@ def test_the_cmaes_settings_follow_the_rule_and_every_field_reaches_the_planner(
     assert by_rule[1].stages[1] == CMAESConfig(budget=2550 - 550, **wide) and by_rule[1].repair == 0
     assert by_rule[2].stages[1] == CMAESConfig(budget=1200 - 300, **wide) and by_rule[2].repair == 15
     assert by_rule[3].stages == (CMAESConfig(budget=500, **wide),) and by_rule[3].repair == 40
+    assert [c.budget_genes for c in by_rule.values()] == [0, 0, 8]  # rule 3's 500 are for 4 UAVs' 8 genes
     assert [c.budget for c in by_rule.values()] == [2550, 1200, 500]  # about the GA's wall time under every rule
     # the repair enters the planner's record (a data set's fingerprint) only when on
     from uavswarm.optimize import planner_from_dict, planner_to_dict
 
     assert "repair" not in planner_to_dict(by_rule[1]) and planner_to_dict(by_rule[3])["repair"] == 40
+    assert "budget_genes" not in planner_to_dict(by_rule[2]) and planner_to_dict(by_rule[3])["budget_genes"] == 8
     assert all(planner_from_dict(planner_to_dict(c)) == c for c in by_rule.values())
     # one table for every rule, and a per-rule change from the command line's keys
     flat = build_run_config({"algo": {"name": "cmaes", "by_rule": {}}})

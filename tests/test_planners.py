@@ -177,10 +177,39 @@ def test_the_planners_repair_leaves_rule_1_and_the_grid_alone():
         HybridConfig(repair=-1)
 
 
+def test_a_hybrid_s_cmaes_budget_follows_the_gene_count():
+    """HybridConfig(budget_genes=8): a search over 8 genes (4 UAVs' finals) runs its CMA-ES stage
+    at the budget given, bit for bit as without the option; over 16 genes (8 UAVs) at twice the
+    evaluations, GA stages unchanged; bad values are refused by name."""
+    from uavswarm.optimize import scaled_stage
+
+    cma = CMAESConfig(budget=200, population=10)
+    ga = GAConfig(population=10, generations=3)
+    assert scaled_stage(cma, 8, 16).budget == 400 and scaled_stage(cma, 8, 12).budget == 300
+    assert scaled_stage(cma, 0, 16) == cma and scaled_stage(ga, 8, 16) == ga
+    starts, jam = scenes(4)
+    prob = EpochProblem(starts, jam, 3)
+    a = progressing(prob, HybridConfig(stages=(ga, cma), budget_genes=8), generator=torch.Generator().manual_seed(0))
+    b = progressing(prob, HybridConfig(stages=(ga, cma)), generator=torch.Generator().manual_seed(0))
+    assert torch.equal(a.finals, b.finals) and a.ga.evaluations == b.ga.evaluations
+    space = GeneSpace(torch.zeros(16), torch.ones(16))
+
+    def sphere(g):
+        f, z = (g - 0.3).pow(2).sum(-1), torch.zeros(g.shape[:-1])
+        return Score(-f, z, z, torch.ones_like(f, dtype=torch.bool), z)
+
+    r8 = optimize(sphere, space, HybridConfig(stages=(ga, cma)), 2, generator=torch.Generator().manual_seed(0))
+    r16 = optimize(sphere, space, HybridConfig(stages=(ga, cma), budget_genes=8), 2, generator=torch.Generator().manual_seed(0))
+    # CMA-ES's generations (lambda = 10): 200 / 10 = 20 at the budget given, 40 at twice it; the GA's alike
+    assert r16.generations_run - r8.generations_run == 20 and r16.evaluations > r8.evaluations
+    with pytest.raises(ValueError, match="HybridConfig.budget_genes must be an int >= 0"):
+        HybridConfig(budget_genes=-8)
+
+
 def test_planner_configurations_round_trip():
     for cfg in (GAConfig(population=7), CMAESConfig(population=12), HybridConfig(),
                 HybridConfig(stages=(CMAESConfig(),), polish=GradientConfig(starts=0, steps=5)), GradientConfig(starts=3),
-                HybridConfig(stages=(CMAESConfig(),), repair=12)):
+                HybridConfig(stages=(CMAESConfig(),), repair=12), HybridConfig(budget_genes=8)):
         assert planner_from_dict(planner_to_dict(cfg)) == cfg
     with pytest.raises(TypeError, match="no optimiser for a GradientConfig"):
         optimize(lambda g: None, GeneSpace(torch.zeros(2), torch.ones(2)), GradientConfig(), 1,

@@ -38,17 +38,25 @@ class HybridConfig:
     (``scenarios.repair_plan`` with ``repair`` push-apart rounds and no fallback; the genes stay
     as they are, a Baldwinian repair) and the plan returned is the repaired best. 0: off. Rule 1,
     finals on the discrete grid (a repair would move them off it) and per-timeslot genes have no
-    repair: their candidates are scored as they are."""
+    repair: their candidates are scored as they are.
+
+    ``budget_genes``: the CMA-ES stages' budgets are set for a search over this many genes; a
+    search over G genes gets ``round(budget * G / budget_genes)`` evaluations per stage (8 UAVs'
+    finals, 16 genes, twice the 4 UAVs' 8; altitude genes too). 0: the budgets as given."""
 
     stages: tuple = (GAConfig(generations=25), CMAESConfig(budget=1250, sigma0=0.05, restarts="none"))
     polish: GradientConfig | None = None
     repair: int = 0
+    budget_genes: int = 0
 
     def __post_init__(self) -> None:
         if not self.stages:
             raise ValueError("HybridConfig needs at least one stage")
         if isinstance(self.repair, bool) or not isinstance(self.repair, int) or self.repair < 0:
             raise ValueError(f"HybridConfig.repair must be an int >= 0 (push-apart rounds; 0: off), got {self.repair!r}")
+        if isinstance(self.budget_genes, bool) or not isinstance(self.budget_genes, int) or self.budget_genes < 0:
+            raise ValueError("HybridConfig.budget_genes must be an int >= 0 (the gene count the CMA-ES budgets are "
+                             f"set for; 0: as given), got {self.budget_genes!r}")
         for st in self.stages:
             _entry(st)  # a known optimiser
             if isinstance(st, HybridConfig):
@@ -78,6 +86,7 @@ def _cmaes(evaluate, space, cfg: CMAESConfig, s, *, generator, dtype, device, se
 def _hybrid(evaluate, space, cfg: HybridConfig, s, *, generator, dtype, device, seed, progress) -> GAResult:
     results = []
     for st in cfg.stages:
+        st = scaled_stage(st, cfg.budget_genes, int(space.low.shape[-1]))
         res = _entry(st)[1](evaluate, space, st, s, generator=generator, dtype=dtype, device=device, seed=seed,
                             progress=progress)
         results.append(res)
@@ -87,6 +96,14 @@ def _hybrid(evaluate, space, cfg: HybridConfig, s, *, generator, dtype, device, 
     return GAResult(best.best_genes, best.score, history, sum(r.generations_run for r in results),
                     sum(r.evaluations for r in results), population=best.population,
                     extras={"stages": [optimizer_name(st) for st in cfg.stages]})
+
+
+def scaled_stage(st, budget_genes: int, genes: int):
+    """A hybrid's stage for a search over ``genes`` genes: a CMA-ES stage's budget scaled by
+    genes / budget_genes (``HybridConfig.budget_genes``; 0: unchanged); other stages as they are."""
+    if not budget_genes or not isinstance(st, CMAESConfig) or genes == budget_genes:
+        return st
+    return dataclasses.replace(st, budget=max(1, round(st.budget * genes / budget_genes)))
 
 
 #: configuration type -> (name, optimiser)
@@ -124,6 +141,8 @@ def planner_to_dict(cfg) -> dict:
              "polish": None if cfg.polish is None else dataclasses.asdict(cfg.polish)}
         if cfg.repair:  # only when on: the data sets taught without it keep their fingerprints
             d["repair"] = cfg.repair
+        if cfg.budget_genes:  # likewise
+            d["budget_genes"] = cfg.budget_genes
         return d
     for cls, kind in _PLAN_ONLY.items():
         if isinstance(cfg, cls):
@@ -137,7 +156,7 @@ def planner_from_dict(d: dict):
     if kind == "hybrid":
         return HybridConfig(stages=tuple(planner_from_dict(st) for st in d["stages"]),
                             polish=None if d.get("polish") is None else GradientConfig(**d["polish"]),
-                            repair=d.get("repair", 0))
+                            repair=d.get("repair", 0), budget_genes=d.get("budget_genes", 0))
     for cls, name in _PLAN_ONLY.items():
         if name == kind:
             return cls(**d)

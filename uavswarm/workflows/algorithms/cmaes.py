@@ -9,7 +9,8 @@ the GA's budget of 2,550 evaluations; under rules 2 and 3 the same CMA-ES scores
 candidate through the repair (``repair`` push-apart rounds of the safety layer: constraint
 handling by repair), which costs time, so at about the GA's wall time it gets fewer
 evaluations: rule 2, 5 GA generations and 1,200 evaluations in all, 15 rounds; rule 3, CMA-ES
-alone, 500 evaluations, 40 rounds. ``by_rule`` holds the differences; ``~algo.by_rule.rule2``
+alone, 500 evaluations for 8 genes (the paper's 4 UAVs; ``budget_genes``: 1,000 for 8 UAVs, 3,000
+for 16 in 3-D, whose 500 fell below the GA's plans), 40 rounds. ``by_rule`` holds the differences; ``~algo.by_rule.rule2``
 uses the top-level values for rule 2 (``algo.by_rule={}`` would merge into it and change
 nothing), ``algo.by_rule.rule3.repair=0`` turns rule 3's repair off, and
 ``+algo.by_rule.rule1.sigma0=0.2`` adds one for rule 1.
@@ -34,7 +35,7 @@ RULE_KEYS = ("rule1", "rule2", "rule3")
 
 def _by_rule_defaults() -> dict:
     return {"rule2": {"ga_generations": 5, "budget": 1200, "repair": 15},
-            "rule3": {"ga_generations": 0, "budget": 500, "repair": 40}}
+            "rule3": {"ga_generations": 0, "budget": 500, "repair": 40, "budget_genes": 8}}
 
 
 @dataclass(frozen=True)
@@ -56,13 +57,16 @@ class Params(CMAESConfig, TaskFields):
     #: push-apart rounds of the repair every candidate is scored through (rules 2-3; 0: none;
     #: HybridConfig.repair)
     repair: int = 0
+    #: the gene count the CMA-ES budget is set for: a search over G genes gets budget * G /
+    #: budget_genes (HybridConfig.budget_genes); 0: the budget as given for any swarm
+    budget_genes: int = 0
     #: per collision rule ("rule1" .. "rule3"), the fields that differ from the values above
     by_rule: dict = field(default_factory=_by_rule_defaults)
 
     def __post_init__(self) -> None:
         CMAESConfig.__post_init__(self)
         self.check_task()
-        require_ints(self, ("ga_generations", "repair"), 0)
+        require_ints(self, ("ga_generations", "repair", "budget_genes"), 0)
         GradientConfig(starts=0, steps=self.polish_steps)  # validates
         if not isinstance(self.by_rule, dict):
             raise ValueError(f"by_rule must map collision rules to settings, got {self.by_rule!r}")
@@ -104,9 +108,9 @@ class Params(CMAESConfig, TaskFields):
         p = self.for_rule(rule)
         stages = ((GAConfig(generations=p.ga_generations),) if p.ga_generations else ()) + (p.cmaes_config(),)
         polish = GradientConfig(starts=0, steps=p.polish_steps) if p.polish else None
-        if len(stages) == 1 and polish is None and not p.repair:
+        if len(stages) == 1 and polish is None and not p.repair and not p.budget_genes:
             return stages[0]
-        return HybridConfig(stages=stages, polish=polish, repair=p.repair)
+        return HybridConfig(stages=stages, polish=polish, repair=p.repair, budget_genes=p.budget_genes)
 
 
 train = planners.train
