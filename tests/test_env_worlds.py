@@ -2,6 +2,7 @@
 documented observation layout (positions or noisy bearings of the jammers), the reward against
 the scorer, the rsl-rl front end, a short PPO run and its policy planning the world's scenes."""
 
+import dataclasses
 import json
 import math
 import os
@@ -100,8 +101,10 @@ def test_3d_worlds_act_in_three_coordinates():
 def test_bad_world_environment_settings_are_refused():
     with pytest.raises(ValueError, match="jammer_obs must be one of"):
         EnvConfig(world=TWO, jammer_obs="radar")
-    with pytest.raises(ValueError, match="runs in mode='epoch'"):
-        EnvConfig(world=TWO, mode="timeslot")
+    with pytest.raises(ValueError, match="control_nulls=True: the controlled nulls are azimuths in the plane"):
+        EnvConfig(world=dataclasses.replace(TWO, altitude_m=(30.0, 90.0)), mode="timeslot", control_nulls=True)
+    with pytest.raises(ValueError, match="in timeslot mode the jammers move step by step"):
+        _core(mode="timeslot").problem()
     with pytest.raises(ValueError, match="draws its own scenes"):
         EnvConfig(world=TWO, random_starts=False)
     with pytest.raises(ValueError, match="observes a world's jammers"):
@@ -200,3 +203,134 @@ def test_ppo_in_a_world_clones_the_worlds_data_set_first(tmp_path):
     walk = WorldConfig(motion={"model": "random_walk"}, scenes=2)
     with pytest.raises(ValueError, match="random_walk.*no behaviour cloning"):
         world_bc_targets(data, SwarmEnvCore(EnvConfig(num_envs=4, world=walk)))
+
+
+# -- the closed loop (timeslot mode) in a world -------------------------------------------------
+
+
+def _paired_paper_world(e=16, seed=3):
+    """The paper's closed-loop environment and the paper's world in timeslot mode, in the same state."""
+    from uavswarm.radio import nulls_toward
+
+    paper = SwarmEnvCore(EnvConfig(num_envs=e, mode="timeslot", rule=3, epochs_per_episode=2, seed=seed))
+    world = SwarmEnvCore(EnvConfig(num_envs=e, mode="timeslot", rule=3, epochs_per_episode=2, seed=seed,
+                                   world=WorldConfig.paper()))
+    world.starts[:] = world.pos[:] = paper.pos
+    world.jammer[:] = paper.jammer.unsqueeze(1)
+    world.jammer_path[:] = paper.jammer.view(e, 1, 1, 2)  # a static jammer's path
+    world.nulls[:] = nulls_toward(paper.pos, paper.jammer)
+    return paper, world
+
+
+def test_a_world_s_closed_loop_with_one_static_jammer_is_the_paper_s():
+    """The paper's world (4 UAVs, one static jammer) in timeslot mode steps as the paper's closed
+    loop: the same positions, rewards, terminations and time-outs over two epochs of random
+    displacements (some clipped at the cells, some leaving the target unreached, some colliding),
+    and the same observation with the jammer's velocity (0) inserted after its relative position."""
+    paper, world = _paired_paper_world()
+    assert world.num_actions == paper.num_actions == 8 and world.obs_dims["policy"] == paper.obs_dims["policy"] + 2
+    g = torch.Generator().manual_seed(0)
+    drift = torch.zeros(16, 8)
+    drift[:, 0::2] = 12.0 / 44.6  # one cell per epoch along +x, plus noise
+    seen_timeout = seen_failure = False
+    for step in range(10):
+        po, wo = paper.observations()["policy"], world.observations()["policy"]
+        n = 4
+        cut = 4 * n + 2  # x, y, cos, sin, then the jammer's relative position
+        assert torch.allclose(wo[:, :cut], po[:, :cut], atol=1e-6) and torch.equal(wo[:, cut:cut + 2], torch.zeros(16, 2))
+        assert torch.allclose(wo[:, cut + 2:], po[:, cut:], atol=1e-5)  # the capacities and the phase
+        act = drift + 0.6 * torch.randn(16, 8, generator=g) * (torch.arange(16) >= 8).view(-1, 1)  # 8 formation-kept
+        rp, tp, up, ip = paper.step(act)
+        rw, tw, uw, iw = world.step(act)
+        assert torch.allclose(world.pos, paper.pos, atol=1e-5)
+        assert torch.allclose(rw, rp, rtol=1e-5, atol=1e-6) and torch.equal(tw, tp) and torch.equal(uw, up)
+        assert torch.allclose(iw["fitness"], ip["fitness"], rtol=1e-4)
+        done = tp | up
+        seen_timeout, seen_failure = seen_timeout | bool(up.any()), seen_failure | bool(tp.any())
+        ids = done.nonzero().squeeze(-1)
+        if ids.numel():  # end the finished ones in both (the pairing is kept for the rest)
+            paper.pos[ids] = world.pos[ids] = paper.pos[ids]
+            paper.t[ids] = world.t[ids] = 0
+    assert seen_timeout and seen_failure, (seen_timeout, seen_failure)  # some reached the horizon, some failed
+
+
+def test_a_patrolling_jammer_moves_along_its_path_in_the_closed_loop():
+    """A patrol in timeslot mode: after step k every jammer is where the motion's closed form has
+    it at timeslot k (the path over the whole episode, 2 epochs = 11 timeslots, not restarted at
+    each epoch), the observation reports its velocity over the next timeslot, and the reward is
+    log10(1 + F) of the new formation with every null at its strongest jammer there."""
+    from uavswarm.radio import link_metrics
+
+    core = _core(mode="timeslot", rule=1, epochs_per_episode=2)
+    start = core.jammer.clone()
+    path = TWO.jammer_motion().path(start, 11, core.geometry.timeslot_s)
+    assert core.jammer_path.shape == (32, 11, 2, 2) and torch.allclose(core.jammer_path, path)
+    act = torch.zeros(32, core.num_actions)
+    act[:, 0::2] = core.geometry.corridor_shift_m / 5 / core.geometry.max_step_m  # one cell per epoch
+    vel_at = 4 * 6 + 2  # per jammer: relative position (2), then velocity (2)
+    for k in range(1, 11):
+        obs = core.observations()["policy"]
+        v = (path[:, k] - path[:, k - 1]) / core.geometry.timeslot_s / 50.0
+        assert torch.allclose(obs[:, vel_at:vel_at + 2], v[:, 0], atol=1e-5)
+        r, term, trunc, info = core.step(act)
+        assert torch.allclose(core.jammer, path[:, k], atol=1e-4)
+        m = link_metrics(core.pos, "strongest", path[:, k], core.radio, multi_jammer=True)
+        assert torch.allclose(r, torch.log10(1.0 + m.fitness), rtol=1e-5) and not bool(term.any())
+    assert bool(trunc.all())  # the horizon: a time-out
+    # the patrol's first leg is +x at 20 m/s: 44.6 m per timeslot
+    assert torch.allclose(path[:, 1, :, 0] - path[:, 0, :, 0], torch.full((32, 2), 44.6), atol=1e-3)
+
+
+def test_a_reactive_jammer_closes_on_the_swarm_it_sees_step_by_step():
+    """Reactive in the closed loop: each step the jammer moves 20 m/s x 2.23 s = 44.6 m straight
+    toward the swarm's centroid before that step (the epoch scorer's rule, made step by step)."""
+    w = dataclasses.replace(TWO, motion={"model": "reactive", "speed_mps": 20.0})
+    core = _core(world=w, mode="timeslot", rule=1)
+    assert core.jammer_path is None
+    g = torch.Generator().manual_seed(1)
+    for _ in range(5):
+        before, centroid = core.jammer.clone(), core.pos.mean(1, keepdim=True)
+        core.observations()
+        core.step(torch.rand(32, core.num_actions, generator=g) * 2 - 1)
+        moved = core.jammer - before
+        assert torch.allclose(torch.linalg.vector_norm(moved, dim=-1), torch.full((32, 2), 44.6), atol=1e-3)
+        toward = (centroid - before) / torch.linalg.vector_norm(centroid - before, dim=-1, keepdim=True)
+        assert torch.allclose(moved / 44.6, toward, atol=1e-4)
+
+
+def test_the_closed_loop_in_3d_keeps_the_band_the_speed_limit_and_the_rules():
+    """3-D: the displacement is limited to 44.6 m in 3-D, positions stay in the corridor and the
+    altitude band; a pair driven through each other breaks rule 3 and ends its episode."""
+    w = dataclasses.replace(TWO, altitude_m=(30.0, 90.0))
+    core = _core(world=w, mode="timeslot", rule=3)
+    assert core.num_actions == 18 and core.observations()["policy"].shape == (32, core.obs_dims["policy"])
+    before = core.pos.clone()
+    core.step(torch.ones(32, 18))  # every UAV up and forward at full speed, clipped to the step
+    step = torch.linalg.vector_norm(core.pos - before, dim=-1)
+    assert float(step.max()) <= 44.6 + 1e-3 and bool((core.pos[..., 2] <= 90.0 + 1e-4).all())
+    assert bool((core.pos[..., 2] >= 30.0 - 1e-4).all())
+    core = _core(world=w, mode="timeslot", rule=3)
+    core.pos[:, 0] = torch.tensor([10.0, 10.0, 60.0])
+    core.pos[:, 1] = torch.tensor([40.0, 10.0, 60.0])
+    core.pos[:, 2:] = core.pos[:, 2:] + torch.tensor([0.0, 40.0, 0.0])  # the others out of the way
+    core.pos[:, 2:, 1] = core.pos[:, 2:, 1].clamp_max(core.geometry.start_cell.y_max)
+    act = torch.zeros(32, 18)
+    act[:, 0], act[:, 3] = 30.0 / 44.6, -30.0 / 44.6  # UAVs 1 and 2 swap x: they meet mid-step
+    r, term, trunc, info = core.step(act)
+    assert bool(term.all()) and bool((r == 0).all()) and bool(info["violation"].all())
+
+
+def test_a_world_s_closed_loop_through_gymnasium_passes_check_env():
+    import gymnasium as gym
+    import numpy as np
+    from gymnasium.utils.env_checker import check_env
+
+    import uavswarm  # noqa: F401 - registers UAVSwarm-v0
+
+    env = gym.make("UAVSwarm-v0", world=TWO, mode="timeslot", rule=2, epochs_per_episode=2)
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=3)
+    core = env.unwrapped.core
+    assert obs.shape == (core.obs_dims["policy"],) and core.max_episode_length == 10
+    obs, r, term, trunc, info = env.step(np.zeros(12, np.float32))  # hover: rule 2 is checked at the epoch's end
+    assert not term and not trunc and r > 0

@@ -28,18 +28,27 @@ N = 4), and in timeslot mode the phase of the epoch. The ``critic`` group adds p
 information: log10(1 + F) of the current formation / 20 and each UAV's received jammer power
 (dBm / 100).
 
-**Worlds** (``EnvConfig.world``, a :class:`uavswarm.worlds.WorldConfig`; epoch mode): N UAVs,
+**Worlds** (``EnvConfig.world``, a :class:`uavswarm.worlds.WorldConfig`; both modes): N UAVs,
 J jammers that move, 3-D. Each reset draws a scene of the world (starts 20 m apart, jammers from
-their regions, a random motion's paths); the action is the N finals [-1, 1]^D (D = 3 in 3-D,
-the last coordinate the altitude band); the reward scores the plan against the jammers where
-they are at each timeslot; ``safety_layer`` works in every world (in 3-D too) as in the paper's. Observation layout (``policy``), in this order: the UAVs' x (N), y
+their regions, a random motion's paths); in epoch mode the action is the N finals [-1, 1]^D (D = 3
+in 3-D, the last coordinate the altitude band) and the reward scores the plan against the jammers
+where they are at each timeslot; ``safety_layer`` works in every world (in 3-D too) as in the
+paper's. In timeslot mode the action is a displacement per UAV in [-1, 1]^D times the speed
+limit's step (the vector clipped to 44.6 m, positions clipped to the corridor and the altitude
+band), the jammers move one timeslot per step along the episode's path (drawn at reset over all
+its timeslots, so a patrol goes on across epochs) or, reactive, 44.6 m toward the swarm's centroid
+before the step; the nulls point at each UAV's strongest jammer at the new positions
+(``control_nulls``: the actions' azimuths, in the plane); rules, rewards and the episode's end as
+in the paper's closed loop. Observation layout (``policy``), in this order: the UAVs' x (N), y
 (N) [and z (N) in 3-D, the band mapped to [-1, 1]]; their nulls' (cos, sin) (2N, azimuth, at the
 strongest jammer); then per jammer k = 1..J, with ``jammer_obs="position"``: its position
 relative to the swarm's centroid / 1000 m (D) and its velocity over the first timeslot / 50 m/s
 (D; a reactive jammer's as if the swarm hovered); with ``jammer_obs="bearing"`` (an unknown
 jammer position): for every UAV the bearing to jammer k as (cos, sin) with Gaussian noise of
 ``bearing_noise_deg`` drawn at each observation (2N per jammer, UAV-major); then the per-link
-capacities log10(1 + C) / 10 (N (N - 1)). ``critic`` as above.
+capacities log10(1 + C) / 10 (N (N - 1)); in timeslot mode the positions are over the current
+epoch's corridor, the jammer's velocity is over the next timeslot and the phase of the epoch
+comes last (1). ``critic`` as above.
 
 Front ends: :class:`RslRlVecEnv` (rsl-rl's ``VecEnv``: TensorDict observations, resets in the
 constructor, auto-resets inside ``step``) and :class:`SwarmVectorEnv` (a gymnasium 1.x
@@ -131,8 +140,9 @@ class EnvConfig:
                 self.world = WorldConfig(**self.world)
             if not isinstance(self.world, WorldConfig):
                 raise TypeError(f"EnvConfig.world must be a uavswarm.worlds.WorldConfig or None, got {type(self.world).__name__}")
-            if self.mode != "epoch":
-                raise ValueError("a world (EnvConfig.world) runs in mode='epoch' (the closed loop is the paper's only)")
+            if self.control_nulls and self.world.altitude_m is not None:
+                raise ValueError("control_nulls=True: the controlled nulls are azimuths in the plane; a 3-D world's "
+                                 "nulls point at the strongest jammer in elevation too")
             if not (self.random_starts and self.random_jammer):
                 raise ValueError("a world draws its own scenes: random_starts=random_jammer=True")
         elif self.jammer_obs != "position":
@@ -184,8 +194,11 @@ class SwarmEnvCore:
         else:  # [E, J, D], and a random motion's paths [E, T, J, D]
             self.motion = self.world.jammer_motion()
             self.jammer = torch.zeros(e, self.world.n_jammers, self.dims, device=dev)
-            self.jammer_path = (torch.zeros(e, self.geometry.timeslots, self.world.n_jammers, self.dims, device=dev)
-                                if self.motion.random else None)
+            # epoch mode: a random motion's path over the epoch; timeslot mode: every motion's path over the
+            # episode's timeslots (a reactive jammer's is made step by step, toward the swarm it sees)
+            slots = self.geometry.timeslots if cfg.mode == "epoch" else self.max_episode_length + 1
+            keep = self.motion.random if cfg.mode == "epoch" else not self.motion.reactive
+            self.jammer_path = torch.zeros(e, slots, self.world.n_jammers, self.dims, device=dev) if keep else None
         self.t = torch.zeros(e, dtype=torch.long, device=dev)  # step within the episode
         self._first = None
         self._fixed_starts = torch.tensor(cfg.fixed_starts, dtype=torch.float32, device=dev)
@@ -223,6 +236,9 @@ class SwarmEnvCore:
         else:
             starts, jammer, path = self.world.draw(k, self.geometry, self.cfg.start_min_separation,
                                                    generator=self.generator, device=self.device)
+            if self.cfg.mode == "timeslot" and self.jammer_path is not None:  # the whole episode's path
+                path = self.motion.path(jammer, self.jammer_path.shape[1], self.geometry.timeslot_s,
+                                        generator=self.generator if self.motion.random else None)
             if path is not None:
                 self.jammer_path[ids] = path
             nulls = nulls_at_strongest(starts, jammer, self.radio)
@@ -248,6 +264,9 @@ class SwarmEnvCore:
 
     def problem(self, env_ids=None) -> EpochProblem:
         """The epoch problems the environments face now (their starts, jammers and the world's motion)."""
+        if self.world is not None and self.cfg.mode == "timeslot":
+            raise ValueError("problem(): a world's epoch problem is epoch mode's; in timeslot mode the jammers move "
+                             "step by step over the episode (SwarmEnvCore.jammer, jammer_path)")
         sl = slice(None) if env_ids is None else env_ids
         return EpochProblem(self.starts[sl], self.jammer[sl], self.cfg.rule, self.radio, self.geometry,
                             continuous_rule3=self.cfg.continuous_rule3, links=self.cfg.links,
@@ -314,9 +333,10 @@ class SwarmEnvCore:
         the start formation (timeslot 0 of the epoch)."""
         b = self.num_envs
         pos, jam = self.pos, self.jammer
-        parts = self._swarm_parts(pos, self.nulls)
+        closed = self.cfg.mode == "timeslot"
+        parts = self._swarm_parts(pos, self.nulls, self._shift() if closed else None)
         if self.cfg.jammer_obs == "position":  # (an epoch observation: pos are the starts)
-            vel = jammer_velocity(self.problem())
+            vel = (self._jammers_next(pos) - jam) / self.geometry.timeslot_s if closed else jammer_velocity(self.problem())
             rel = (jam - pos.mean(1, keepdim=True)) / 1000.0
             parts.append(torch.cat([rel, vel / 50.0], -1).reshape(b, -1))  # per jammer: relative position, velocity
         else:
@@ -325,9 +345,22 @@ class SwarmEnvCore:
             noise = torch.randn(bearing.shape, generator=self.generator, device=self.device)
             bearing = bearing + torch.deg2rad(torch.tensor(self.cfg.bearing_noise_deg, device=self.device)) * noise
             parts.append(torch.stack([torch.cos(bearing), torch.sin(bearing)], -1).transpose(1, 2).reshape(b, -1))
-        m = link_metrics(pos, "strongest", jam, self.radio, self.cfg.links, multi_jammer=True, validate=False)
+        nulls = self.nulls if self.cfg.control_nulls else "strongest"
+        m = link_metrics(pos, nulls, jam, self.radio, self.cfg.links, multi_jammer=True, validate=False)
         parts.append(torch.log10(1.0 + m.capacity_links) / 10.0)
+        if closed:
+            parts.append(((self.t % self.steps_per_epoch).to(pos.dtype) / self.steps_per_epoch).unsqueeze(-1) * 2 - 1)
         return self._groups(parts, m), (m.fitness, m.c_avg, m.c_min)
+
+    def _jammers_next(self, pos: torch.Tensor) -> torch.Tensor:
+        """Timeslot mode in a world: where the jammers are one timeslot after now [E, J, D]: on
+        their episode's path, or (reactive) a step toward the swarm's centroid ``pos`` [E, N, D]
+        now (as in the epoch's scorer: during timeslot t, toward the centroid at t)."""
+        if self.jammer_path is not None:  # (past the horizon, the path's last point)
+            return self.jammer_path[torch.arange(self.num_envs, device=self.device),
+                                    (self.t + 1).clamp_max(self.jammer_path.shape[1] - 1)]
+        hover = pos.unsqueeze(1).unsqueeze(1).expand(-1, 1, 2, -1, -1)  # [E, 1, 2, N, D]
+        return self.motion.path(self.jammer, 2, self.geometry.timeslot_s, swarm=hover)[:, 0, 1]
 
     @property
     def obs_dims(self) -> dict[str, int]:
@@ -335,7 +368,7 @@ class SwarmEnvCore:
         if self.world is not None:
             j, d = self.world.n_jammers, self.dims
             per_jammer = 2 * d if self.cfg.jammer_obs == "position" else 2 * n
-            pol = d * n + 2 * n + j * per_jammer + n * (n - 1)
+            pol = d * n + 2 * n + j * per_jammer + n * (n - 1) + (1 if self.cfg.mode == "timeslot" else 0)
             return {"policy": pol, "critic": pol + 1 + n}
         pol = 4 * n + 2 + n * (n - 1) + (1 if self.cfg.mode == "timeslot" else 0)
         return {"policy": pol, "critic": pol + 1 + n}
@@ -389,21 +422,31 @@ class SwarmEnvCore:
         return reward, done, torch.zeros_like(done), info
 
     def _step_timeslot(self, actions):
-        g, n = self.geometry, self.n
+        g, n, d = self.geometry, self.n, self.dims
         step = g.max_step_m
-        disp = actions[:, : 2 * n].clamp(-1.0, 1.0).view(-1, n, 2) * step
+        disp = actions[:, : d * n].clamp(-1.0, 1.0).view(-1, n, d) * step
         length = torch.linalg.vector_norm(disp, dim=-1, keepdim=True)
         disp = disp * torch.clamp_max(step / length.clamp_min(1e-9), 1.0)
         shift = self._shift()
-        lo = torch.stack([g.start_cell.x_min + shift, torch.full_like(shift, g.start_cell.y_min)], -1).unsqueeze(1)
-        hi = torch.stack([g.target_cell.x_max + shift, torch.full_like(shift, g.target_cell.y_max)], -1).unsqueeze(1)
+        lo = [g.start_cell.x_min + shift, torch.full_like(shift, g.start_cell.y_min)]
+        hi = [g.target_cell.x_max + shift, torch.full_like(shift, g.target_cell.y_max)]
+        if d == 3:  # the altitude band
+            lo, hi = lo + [torch.full_like(shift, g.altitude_m[0])], hi + [torch.full_like(shift, g.altitude_m[1])]
+        lo, hi = torch.stack(lo, -1).unsqueeze(1), torch.stack(hi, -1).unsqueeze(1)
         old = self.pos
         new = torch.maximum(torch.minimum(old + disp, hi), lo)
+        jam = self.jammer if self.world is None else self._jammers_next(old)  # the jammers at the new timeslot
         if self.cfg.control_nulls:
-            nulls = actions[:, 2 * n :].clamp(-1.0, 1.0) * 180.0
+            nulls = actions[:, d * n :].clamp(-1.0, 1.0) * 180.0
+        elif self.world is None:
+            nulls = nulls_toward(new, jam)
         else:
-            nulls = nulls_toward(new, self.jammer)
-        m = link_metrics(new, nulls, self.jammer, self.radio, self.cfg.links, validate=False, keep_links=False)
+            nulls = nulls_at_strongest(new, jam, self.radio)
+        if self.world is None:
+            m = link_metrics(new, nulls, jam, self.radio, self.cfg.links, validate=False, keep_links=False)
+        else:
+            m = link_metrics(new, nulls if self.cfg.control_nulls else "strongest", jam, self.radio, self.cfg.links,
+                             multi_jammer=True, validate=False, keep_links=False)
         phase = self.t % self.steps_per_epoch + 1  # timeslot reached, 1..5
         epoch_end = phase == self.steps_per_epoch
         violation = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
@@ -419,6 +462,7 @@ class SwarmEnvCore:
         reward = torch.log10(1.0 + m.fitness) * ~failed
         self.pos[:] = new
         self.nulls[:] = nulls
+        self.jammer[:] = jam
         self.t += 1
         self.starts[:] = torch.where(epoch_end.view(-1, 1, 1), new, self.starts)
         self._first = None
