@@ -246,18 +246,21 @@ def _figure(curves: dict, path: str) -> None:
     cols = min(3, len(panels))
     rows = -(-len(panels) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.6 * rows), squeeze=False)
+    names = list(dict.fromkeys(n for key in panels for n in curves[key]))  # every panel's planners, in order
+    colour = {n: plt.get_cmap("tab10" if len(names) <= 10 else "tab20")(i) for i, n in enumerate(names)}
     for ax, key in zip(axes.flat, panels):
-        for name, (x, y) in curves[key].items():
-            ax.plot(x, y, label=name)
+        for name, (x, y) in curves[key].items():  # a planner has one colour in every panel
+            ax.plot(x, y, label=name, color=colour[name], ls="--" if name == "ga_time" else "-")
         ax.set_title(key)
         ax.set_xlabel("evaluations per scene")
         ax.set_ylabel("mean log10(1 + best F)")
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(panels):]:
         ax.set_visible(False)
-    axes[0][0].legend(fontsize=8)
+    handles = [plt.Line2D([], [], color=colour[n], ls="--" if n == "ga_time" else "-") for n in names]
+    fig.legend(handles, names, loc="lower center", ncol=min(len(names), 9), fontsize=8)
     fig.suptitle("Planners on the authors' test scenes: quality against evaluations (the largest budget)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     save(fig, path)
 
 
