@@ -334,3 +334,19 @@ def test_a_world_s_closed_loop_through_gymnasium_passes_check_env():
     assert obs.shape == (core.obs_dims["policy"],) and core.max_episode_length == 10
     obs, r, term, trunc, info = env.step(np.zeros(12, np.float32))  # hover: rule 2 is checked at the epoch's end
     assert not term and not trunc and r > 0
+
+
+def test_a_world_s_closed_loop_with_controlled_nulls():
+    """control_nulls in a world (the plane): the actions' last N entries are the nulls' azimuths
+    (x 180 degrees), and the reward scores the new formation with exactly those nulls."""
+    from uavswarm.radio import link_metrics
+
+    core = _core(mode="timeslot", control_nulls=True, rule=1)
+    assert core.num_actions == 18
+    act = torch.zeros(32, 18)
+    act[:, 12:] = torch.linspace(-1.0, 1.0, 6)
+    core.observations()
+    r, term, trunc, info = core.step(act)
+    assert torch.allclose(core.nulls, torch.linspace(-180.0, 180.0, 6).expand(32, 6))
+    m = link_metrics(core.pos, core.nulls, core.jammer, core.radio, multi_jammer=True)
+    assert torch.allclose(r, torch.log10(1.0 + m.fitness), rtol=1e-5)
