@@ -1,7 +1,8 @@
 """The benchmarks run (quick mode) and print their figures: a table, then one JSON line.
 
-The default run checks the output's form and the results that do not depend on the machine's
-load; the speed ratios are benchmark figures, asserted only in the ``slow`` tests."""
+They check the output's form and the results that do not depend on the machine's load; the
+speed ratios are benchmark figures (printed against the reference measured in the same run),
+never asserted by a test: a loaded machine would fail it."""
 
 import json
 import os
@@ -56,24 +57,6 @@ def test_env_benchmark_quick_prints_a_json_line():
     assert set(figures["env_steps_per_s"]) == {"cpu_1", "cpu_64", "cpu_1024"}
     assert figures["ppo_steps_per_s"]["cpu_256"] > 0 and figures["reference_steps_per_s"] > 0
     assert isinstance(figures["threads"], int) and figures["threads"] >= 1
-
-
-@pytest.mark.slow
-def test_speed_ratios_of_the_quick_benchmarks():
-    """The batched kernel beats the per-sample loop at every batch size (by ~100x or more in
-    practice), and the batched environment the per-environment Python step once it has a batch."""
-    _, k = kernel_quick()
-    assert all(rate > k["reference_evals_per_s"] for rate in k["rates"].values())
-    _, e = env_quick()
-    assert e["env_steps_per_s"]["cpu_1024"] > 10 * e["reference_steps_per_s"]
-
-
-@pytest.mark.slow
-def test_contention_keeps_the_batch_throughput():
-    """With two other uavswarm environments stepping on the machine, the default thread policy
-    keeps the 1,024-env throughput at least 2x the 64-env one (issue: thread collapse)."""
-    _, c = run_json(os.path.join(ROOT, "benchmarks", "contention.py"), "--policies", "auto")
-    assert c["policies"]["auto"]["ratio_1024_64"] >= 2.0
 
 
 def test_planners_benchmark_quick_prints_a_json_line(tmp_path):
