@@ -310,8 +310,8 @@ def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
 
     run = build_run_config(composed("scenario=swarm8_patrol", f"rule={rule}", "artifacts_dir=/nonexistent"))
     prob = run.scenario_params.problems(rule, run.radio, run.geometry)
-    plan = ppo.plan_problem(run, prob)
-    assert plan is not None and plan.finals.shape == (50, 8, 2)
+    plans = ppo.plan_problem(run, prob)  # the epoch policy, and under rule 1 the closed loop's (algo.mode=timeslot)
+    assert set(plans) == ({"ppo", "ppo_timeslot"} if rule == 1 else {"ppo"}) and plans["ppo"].finals.shape == (50, 8, 2)
     key = ppo.policy_key(run, rule, ppo.Params(), ppo._bc_fingerprint(run, rule, ppo.Params(), False))
     folder = os.path.join(artifacts.ASSETS, "ppo", f"swarm8_patrol_{artifacts.ppo_dir_name(rule, 'standard', key)}")
     with open(os.path.join(folder, "provenance.json")) as f:
@@ -320,6 +320,16 @@ def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
     assert prov["scenario"]["label"] == "swarm8_patrol" and prov["params"]["bc"] is True
     assert prov["bc_dataset"] == f"swarm8_patrol_rule{rule}_cmaes-" + prov["bc_dataset"].split("-")[1]
     assert prov["params"]["safety_rules"] == [2, 3]
+    if rule != 1:
+        return
+    assert plans["ppo_timeslot"].trajectory.shape == (50, 6, 8, 2)
+    flown = dataclasses.replace(ppo.Params(), mode="timeslot")
+    key = ppo.policy_key(run, rule, flown, ppo._bc_fingerprint(run, rule, flown, False))
+    folder = os.path.join(artifacts.ASSETS, "ppo", f"swarm8_patrol_{artifacts.ppo_dir_name(rule, 'standard', key)}")
+    with open(os.path.join(folder, "provenance.json")) as f:
+        prov = json.load(f)
+    assert prov["key"] == key and prov["params"]["mode"] == "timeslot" and prov["params"]["safety_rules"] == []
+    assert prov["command"] == f"python train.py algo=ppo scenario=swarm8_patrol algo.mode=timeslot rule={rule} seed=0"
 
 
 def test_a_policy_trained_inside_the_safety_layer_is_keyed_by_the_repairs_version(monkeypatch):

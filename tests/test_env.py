@@ -83,11 +83,18 @@ def test_timeslot_mode_speed_limit_rewards_and_time_outs():
             assert torch.allclose(moved, torch.full_like(moved, 12.0), atol=1e-4)
             assert not bool(done.any()) and bool((rew > 0).all())
     assert bool(done.all()) and bool(ex["time_outs"].all())  # the horizon is a time-out, not a failure
-    # standing still leaves the UAVs short of the target cell at the epoch's end: reward 0, terminated
+    # standing still leaves the UAVs short of the target cell at the epoch's end: terminated, and the
+    # failing step takes back the epoch's 4 earlier rewards (each log10(1 + F) of the start formation),
+    # so the failed epoch returns 0, as a failed plan's reward in epoch mode
     env = RslRlVecEnv(cfg)
+    f0 = torch.log10(1.0 + env.core.observe(env.core.pos, env.core.nulls, env.core.jammer, env.core.t)[1][0])
+    rewards = []
     for k in range(5):
         _, rew, done, ex = env.step(torch.zeros(16, 8))
-    assert bool(done.all()) and not bool(ex["time_outs"].any()) and bool((rew == 0).all())
+        rewards.append(rew)
+    assert all(torch.allclose(r, f0, rtol=1e-5) for r in rewards[:4])
+    assert bool(done.all()) and not bool(ex["time_outs"].any())
+    assert torch.allclose(rewards[4], -4 * f0, rtol=1e-5) and torch.allclose(sum(rewards), torch.zeros(16), atol=1e-3)
     with pytest.raises(ValueError, match="control_nulls=True needs mode='timeslot'"):
         EnvConfig(control_nulls=True)
     big = SwarmEnvCore(EnvConfig(num_envs=4, mode="timeslot", control_nulls=True))
@@ -212,7 +219,7 @@ def test_partial_resets_reset_only_the_finished_environments():
     pos_before = env.core.pos.clone()
     _, rew, done, extras = env.step(act)  # the 5th step ends the first epoch
     assert done.tolist() == [True] * 4 + [False] * 4 and not bool(extras["time_outs"].any())
-    assert bool((rew[:4] == 0).all()) and bool((rew[4:] > 0).all())
+    assert bool((rew[:4] < 0).all()) and bool((rew[4:] > 0).all())  # the failed epochs' rewards taken back
     assert torch.all(env.episode_length_buf[:4] == 0) and torch.all(env.episode_length_buf[4:] == 5)
     assert torch.all(env.core.t[:4] == 0) and torch.all(env.core.t[4:] == 5)
     assert not torch.equal(env.core.starts[:4], starts0[:4])  # redrawn

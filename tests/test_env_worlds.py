@@ -350,3 +350,167 @@ def test_a_world_s_closed_loop_with_controlled_nulls():
     assert torch.allclose(core.nulls, torch.linspace(-180.0, 180.0, 6).expand(32, 6))
     m = link_metrics(core.pos, core.nulls, core.jammer, core.radio, multi_jammer=True)
     assert torch.allclose(r, torch.log10(1.0 + m.fitness), rtol=1e-5)
+
+
+# -- PPO in the closed loop (algo.mode=timeslot) -----------------------------------------------
+
+
+def _flown_problem(world, rule, scenes=8, seed=2):
+    return dataclasses.replace(world, scenes=scenes).problems(rule, seed=seed)
+
+
+@pytest.mark.parametrize("motion", [{"model": "patrol", "waypoints": [[150.0, 0.0]], "speed_mps": 20.0},
+                                    {"model": "reactive", "speed_mps": 20.0}])
+@pytest.mark.parametrize("rule", [1, 3])
+def test_the_closed_loop_flight_scores_as_the_environment_rewards_it(motion, rule):
+    """``rl.closed_loop`` flies a world's test scenes step by step as the environment does, and
+    ``score_flown`` scores what was flown: its mean fitness is the mean over the T = 6 timeslots of
+    the start formation's F and the environment's per-step F (the reward's), with the jammers
+    where the environment had them (a reactive one following the flown swarm), a rule-3 collision
+    found by both."""
+    from uavswarm.rl import closed_loop
+    from uavswarm.scenarios import score_flown
+
+    w = dataclasses.replace(TWO, motion=motion)
+    prob = _flown_problem(w, rule)
+    cfg = EnvConfig(num_envs=1, world=w, mode="timeslot", rule=rule)
+    g = torch.Generator().manual_seed(4)
+    drive = torch.rand(8, 5, 12, generator=g) * 1.4 - 0.7
+    drive[:, :, 0::2] += 0.55  # toward the target cell, with noise
+    seen, step_f, step_jam, fails = [], [], [], torch.zeros(8, dtype=torch.bool)
+    recorder = SwarmEnvCore(dataclasses.replace(cfg, num_envs=8))
+
+    def policy(obs):
+        k = len(seen)
+        seen.append(obs["policy"].clone())
+        return drive[:, k]
+
+    traj, nulls, per = closed_loop(policy, prob, cfg)
+    assert traj.shape == (8, 6, 6, 2) and nulls is None and per > 0
+    assert torch.equal(traj[:, 0], prob.starts.float())
+    # the environment itself, from the same state, stepped with the same actions
+    from uavswarm.radio import link_metrics, nulls_at_strongest
+
+    state = {"starts": prob.starts.float(), "pos": prob.starts.float(), "jammer": prob.jammers().float(),
+             "t": torch.zeros(8, dtype=torch.long), "nulls": nulls_at_strongest(prob.starts.float(), prob.jammers().float(),
+                                                                                 recorder.radio)}
+    if recorder.jammer_path is not None:
+        state["jammer_path"] = prob.jammer_path.float()
+    recorder.set_state(torch.arange(8), state)
+    f0 = link_metrics(prob.starts.float(), "strongest", prob.jammers().float(), recorder.radio, multi_jammer=True).fitness
+    for k in range(5):
+        assert torch.allclose(recorder.observations()["policy"], seen[k], atol=1e-6)
+        r, term, trunc, info = recorder.step(drive[:, k])
+        assert torch.allclose(recorder.pos, traj[:, k + 1], atol=1e-5)
+        step_f.append(info["fitness"].double()), step_jam.append(recorder.jammer.clone())
+        fails |= term
+    sc = score_flown(prob, traj.double())
+    expect = (f0.double() + sum(step_f)) / 6
+    assert torch.allclose(sc.fitness, expect, rtol=2e-4)
+    jam = prob.jammers_at(traj.double().unsqueeze(1)).squeeze(1).expand(8, 6, 2, 2)
+    assert torch.allclose(jam[:, 1:].float(), torch.stack(step_jam, 1), atol=1e-3)
+    # the environment's failures (a collision, the target cell missed) are the scorer's infeasible rows
+    assert torch.equal(~sc.feasible, fails) and bool(fails.any())  # rule 1: one misses the target; rule 3: all collide
+    assert rule == 3 or bool(sc.feasible.any())
+
+
+def test_score_flown_scores_a_blend_as_score_finals_and_fails_a_missed_target_cell():
+    """Flown as the linear blend, a plan scores as ``score_finals`` scores its finals (rule 3's
+    continuous check over every timeslot's segment of a straight line is that of the whole
+    segment); a trajectory that stops short of the target cell breaks the epoch's rule."""
+    from uavswarm.geometry import interpolate
+    from uavswarm.scenarios import score_flown
+
+    for rule in (1, 2, 3):
+        prob = _flown_problem(TWO, rule)
+        g = prob.geometry
+        lo, hi = (torch.tensor(b, dtype=torch.float64) for b in g.bounds(g.target_cell))
+        finals = lo + torch.rand(8, 6, 2, generator=torch.Generator().manual_seed(rule), dtype=torch.float64) * (hi - lo)
+        blend = interpolate(prob.starts, finals, g.timeslots)
+        a, b = score_flown(prob, blend), score_finals(prob, finals)
+        assert torch.allclose(a.fitness, b.fitness, rtol=1e-9) and torch.equal(a.feasible, b.feasible)
+        short = blend.clone()
+        short[:, -1] = short[:, -2]  # the last step not taken: still in the start cell's side
+        missed = ~g.target_cell.contains(short[:, -1], atol=1e-4).all(-1)
+        assert bool(missed.any()) and not bool((score_flown(prob, short).feasible & missed).any())
+
+
+def test_closed_loop_cloning_rows_fly_the_teachers_plan():
+    """The closed loop's cloning rows of a planned scene: one per timeslot, its observation the
+    one the environment shows while the teacher's plan is flown as the blend, its action the
+    blend's step; flying those actions reaches the teacher's finals."""
+    from uavswarm.config import build_run_config
+    from uavswarm.rl import closed_loop, world_bc_targets
+    from uavswarm.scenarios import EpochProblem
+    from uavswarm.workflows.learners import world_training_set
+
+    run = build_run_config({"teacher": "ga", "rule": 3, "artifacts_dir": "/tmp/_unused",
+                            "scenario": {"name": "world", "label": "cl", "n_uavs": 5, "train_scenes": 6,
+                                         "jammers": [[0.0, 130.0, 350.0, 350.0]],
+                                         "motion": {"model": "reactive", "speed_mps": 15.0}}, "algo": {"name": "ga"}})
+    data = world_training_set(run, 3, log=lambda *_: None)
+    w = run.scenario_params
+    core = SwarmEnvCore(EnvConfig(num_envs=4, world=w, mode="timeslot", rule=3))
+    obs, act = world_bc_targets(data, core)
+    assert obs["policy"].shape == (30, core.obs_dims["policy"]) and act.shape == (30, 10)
+    f = torch.as_tensor(data.features, dtype=torch.float32)
+    jam, starts = f[:, :2].view(6, 1, 2), f[:, 4:].view(6, 5, 2)
+    finals = torch.as_tensor(data.targets, dtype=torch.float32).view(6, 5, 2)
+    prob = EpochProblem(starts, jam, 3, geometry=core.geometry, jammer_motion=w.jammer_motion())
+    seen = []
+
+    def teacher(o):
+        seen.append(o["policy"].clone())
+        return act.view(6, 5, 10)[:, len(seen) - 1]
+
+    traj, _, _ = closed_loop(teacher, prob, EnvConfig(num_envs=1, world=w, mode="timeslot", rule=3))
+    assert torch.allclose(traj[:, -1], finals, atol=1e-3)
+    assert torch.allclose(torch.stack(seen, 1).reshape(30, -1), obs["policy"], atol=1e-5)
+
+
+def test_ppo_trains_in_a_worlds_closed_loop_and_its_row_is_what_it_flies(tmp_path):
+    """``train.py algo=ppo algo.mode=timeslot scenario=<world>``: cloning on the world's data set in
+    closed-loop rows, PPO in timeslot mode (no safety layer), the policy saved under its own key;
+    the world's table then has a ``ppo_timeslot`` row scored as flown, beside the epoch policy's
+    ``ppo``; the paper's world refuses the mode by name."""
+    from uavswarm.config import ConfigError, build_run_config
+    from uavswarm.workflows import train
+    from uavswarm.workflows.algorithms import ppo as ppo_wf
+    from uavswarm.workflows.scenarios.world import evaluate, problems
+
+    scen = {"name": "world", "label": "clw", "n_uavs": 5, "scenes": 3, "train_scenes": 12,
+            "jammers": [[0.0, 130.0, 350.0, 350.0]], "motion": {"model": "patrol", "waypoints": [[100.0, 0.0]],
+                                                               "speed_mps": 10.0}}
+    base = {"num_envs": 32, "iterations_random": 2, "num_steps_per_env": 5, "hidden_dims": [32, 32], "logger": "none",
+            "bc_min_steps": 50}
+    runs = {}
+    for mode in ("epoch", "timeslot"):
+        cfg = {"algo": {"name": "ppo", **base, "mode": mode}, "teacher": "ga", "rule": 2,
+               "artifacts_dir": str(tmp_path / "art"), "out_dir": str(tmp_path / "out"), "scenario": scen}
+        run = runs[mode] = build_run_config(cfg)
+        lines = []
+        out = train(run, str(tmp_path / f"run_{mode}"), log=lines.append)
+        with open(os.path.join(os.path.dirname(out["policy"]), "provenance.json")) as f:
+            prov = json.load(f)
+        assert prov["params"]["mode"] == mode and prov["bc_dataset"].startswith("clw_rule2_ga-")
+        if mode == "timeslot":
+            assert any("(the closed loop)" in x for x in lines) and prov["test_row"]["executed"] == "the closed loop"
+            assert prov["params"]["safety_rules"] == [] and prov["command"].endswith("algo.mode=timeslot rule=2 seed=0")
+    r = runs["timeslot"]
+    p = ppo_wf.effective_params(r, r.params)
+    keys = {m: ppo_wf.policy_key(runs[m], 2, runs[m].params, ppo_wf._bc_fingerprint(runs[m], 2, runs[m].params, False))
+            for m in runs}
+    assert keys["epoch"] != keys["timeslot"] and not ppo_wf.env_config(r, 2, p).safety_layer
+    prob = problems(r, 2)
+    plans = ppo_wf.plan_problem(runs["epoch"], prob)  # both policies: the epoch one and the closed loop's
+    assert set(plans) == {"ppo", "ppo_timeslot"}
+    flown = plans["ppo_timeslot"]
+    assert flown.trajectory.shape == (3, 6, 5, 2) and torch.equal(flown.finals, flown.trajectory[:, -1])
+    res = evaluate(dataclasses.replace(runs["epoch"], eval=dataclasses.replace(runs["epoch"].eval, rules=(2,),
+                                                                               algorithms=("ga", "ppo"))), log=lambda *_: None)
+    names = {row["algorithm"] for row in res["rows"]}
+    assert {"ppo", "ppo_timeslot", "ga", "null_to_jammer"} <= names
+    with pytest.raises(ConfigError, match="mode=timeslot trains PPO in a world's closed loop"):
+        build_run_config({"algo": {"name": "ppo", "mode": "timeslot"}})
+    with pytest.raises(ConfigError, match="mode"):
+        build_run_config({"algo": {"name": "ppo", "mode": "closed"}, "scenario": scen})

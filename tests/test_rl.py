@@ -10,6 +10,7 @@ from uavswarm.env import EnvConfig, RslRlVecEnv
 from uavswarm.rl import (
     PPOConfig,
     _bc_loss,
+    bc_schedule,
     bc_targets,
     behaviour_clone,
     check_warm_start,
@@ -45,6 +46,35 @@ def test_bc_lowers_the_loss_and_ppo_starts_from_those_weights():
     finals = env.core.finals_from_action(actions)
     assert torch.allclose(finals.reshape(4000, 8), torch.as_tensor(data.targets), atol=1e-4)
     assert _bc_loss(runner.get_inference_policy(), obs, actions) == pytest.approx(losses[-1], rel=1e-5)
+
+
+def test_bc_schedule_gives_a_small_set_its_gradient_steps_and_leaves_the_papers_sets_alone():
+    # the paper's discrete sets (300,000 rows): 30 epochs of 74 batches of 4,096 = 2,220 steps, as before
+    assert bc_schedule(300_000, 30, 4096, 2000) == (30, 4096)
+    # a world's 2,000 scenes: 8 batches of 250 an epoch, 250 epochs = 2,000 steps (30 epochs of 4,096 took 30)
+    assert bc_schedule(2000, 30, 4096, 2000) == (250, 250)
+    # the paper's drawn set under rule 2 (4,000 scenes x 24 orderings, 24 batches): as before, 720 steps
+    assert bc_schedule(96_000, 30, 4096, 2000) == (30, 4096)
+    assert bc_schedule(8 * 4096, 30, 4096, 2000) == (30, 4096) and bc_schedule(8 * 4096 - 1, 30, 4096, 2000) == (250, 4096)
+    assert bc_schedule(3, 5, 4096, 0) == (5, 1) and bc_schedule(10, 0, 4096, 0) == (0, 2)
+    with pytest.raises(ValueError, match="at least one row"):
+        bc_schedule(0, 30, 4096, 2000)
+    with pytest.raises(ValueError, match="bc_min_steps"):
+        PPOConfig(bc_min_steps=-1)
+
+
+def test_bc_on_a_small_set_runs_its_min_steps_and_fits_it_closer():
+    env = RslRlVecEnv(EnvConfig(num_envs=16, rule=2))
+    obs, actions = bc_targets(small(2).subset(slice(0, 400)), env.core)
+    fits = {}
+    for steps in (0, 600):
+        runner = make_runner(env, PPOConfig(logger="none", hidden_dims=(32, 32)))
+        seen = []
+        fits[steps] = behaviour_clone(runner.alg.actor, obs, actions, epochs=3, lr=1e-3, batch=4096, min_steps=steps,
+                                      progress=lambda e, n, l: seen.append((e, n)))
+        assert seen[-1] == (len(fits[steps]) - 1,) * 2 and len(seen) <= 31
+    assert len(fits[0]) == 3 + 1 and len(fits[600]) == 75 + 1  # 8 batches of 50 an epoch: 75 epochs for 600 steps
+    assert fits[600][-1] < 0.7 * fits[0][-1]
 
 
 def test_short_seeded_ppo_on_a_fixed_scenario_raises_the_reward(tmp_path):

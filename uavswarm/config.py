@@ -247,6 +247,12 @@ def build_run_config(cfg: Mapping[str, Any], *, launcher_jobs: int = 1, launcher
     sparams = make_dataclass_from(sentry.params, scen, f"scenario({sname})")
     if sname not in entry.scenarios:
         raise ConfigError(f"scenario: algo={name} runs under {list(entry.scenarios)}, got scenario={sname}")
+    check = getattr(params, "check_scenario", None)  # settings that hold in some scenarios only
+    if check is not None:
+        try:
+            check(sname)
+        except ValueError as exc:
+            raise ConfigError(f"algo({name}).{exc}") from None
     # a planner running a scenario, or an algorithm that trains in a world (PPO)
     uses_scenario = getattr(params, "task", None) == "scenario" or (sname == "world" and "world" in entry.scenarios)
     if not uses_scenario and sparams != sentry.params():

@@ -15,9 +15,10 @@ Modes (``EnvConfig.mode``):
 - ``timeslot`` (closed loop): one step per timeslot. Action: a displacement per UAV in
   [-1, 1]^2 times the speed limit's step (44.6 m; the vector is clipped to that length),
   optionally the null directions too (``control_nulls``); reward log10(1 + F_t) at the new
-  positions, 0 on a violation. Episodes last ``epochs_per_episode`` epochs (5 steps each);
+  positions; on a violation minus the epoch's rewards so far, so a failed epoch returns 0 (as a
+  failed plan's reward in epoch mode). Episodes last ``epochs_per_episode`` epochs (5 steps each);
   the corridor shifts by one cell per epoch, and at each epoch's end every UAV must be in the
-  target cell (otherwise: reward 0, episode over), as must the rule-2 separation. A rule-3
+  target cell (otherwise: the epoch returns 0, episode over), as must the rule-2 separation. A rule-3
   violation (continuous check over the step) ends the episode too. The end of the horizon is
   reported as a time-out (the mission would go on).
 
@@ -200,6 +201,7 @@ class SwarmEnvCore:
             keep = self.motion.random if cfg.mode == "epoch" else not self.motion.reactive
             self.jammer_path = torch.zeros(e, slots, self.world.n_jammers, self.dims, device=dev) if keep else None
         self.t = torch.zeros(e, dtype=torch.long, device=dev)  # step within the episode
+        self.epoch_reward = torch.zeros(e, device=dev)  # timeslot mode: the current epoch's rewards so far
         self._first = None
         self._fixed_starts = torch.tensor(cfg.fixed_starts, dtype=torch.float32, device=dev)
         self._fixed_jammer = torch.tensor(cfg.fixed_jammer, dtype=torch.float32, device=dev)
@@ -246,6 +248,7 @@ class SwarmEnvCore:
         self.pos[ids] = starts
         self.jammer[ids] = jammer
         self.t[ids] = 0
+        self.epoch_reward[ids] = 0.0
         self.nulls[ids] = nulls
         self._first = None  # metrics of the current formation, cached by observations()
 
@@ -256,11 +259,15 @@ class SwarmEnvCore:
 
     def state(self, env_ids: torch.Tensor) -> dict[str, torch.Tensor]:
         """A copy of the given environments' state (see :meth:`set_state`)."""
-        return {k: getattr(self, k)[env_ids].clone() for k in self._state_keys()}
+        return {k: getattr(self, k)[env_ids].clone() for k in self._state_keys() + ("epoch_reward",)}
 
     def set_state(self, env_ids: torch.Tensor, state: dict[str, torch.Tensor]) -> None:
+        """Set the given environments' state (the keys of :meth:`state`; ``epoch_reward``, the
+        closed loop's rewards so far in the current epoch, is 0 when left out: a state at an
+        epoch's start)."""
         for k in self._state_keys():
             getattr(self, k)[env_ids] = state[k]
+        self.epoch_reward[env_ids] = state["epoch_reward"] if "epoch_reward" in state else 0.0
 
     def problem(self, env_ids=None) -> EpochProblem:
         """The epoch problems the environments face now (their starts, jammers and the world's motion)."""
@@ -459,7 +466,10 @@ class SwarmEnvCore:
         tx = g.target_cell.x_min + shift
         outside = epoch_end & (new[..., 0] < tx.unsqueeze(-1) - 1e-4).any(-1)  # the epoch's target not reached
         failed = violation | outside
-        reward = torch.log10(1.0 + m.fitness) * ~failed
+        # a failed epoch returns 0, as the epoch mode's reward of a failed plan: its failing step
+        # takes back the epoch's earlier rewards (otherwise failing at an epoch's end costs one step)
+        reward = torch.where(failed, -self.epoch_reward, torch.log10(1.0 + m.fitness))
+        self.epoch_reward[:] = torch.where(failed | epoch_end, 0.0, self.epoch_reward + reward)
         self.pos[:] = new
         self.nulls[:] = nulls
         self.jammer[:] = jam

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from .scenarios import EpochProblem, score_finals
+from .scenarios import EpochProblem, score_finals, score_flown
 
 __all__ = ["plan_metrics", "bootstrap_ci", "med"]
 
@@ -34,10 +34,16 @@ def bootstrap_ci(x, n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> t
 
 
 def plan_metrics(problem: EpochProblem, finals: torch.Tensor, *, reference_finals: torch.Tensor | None = None,
-                 seconds: float | None = None, nulls: torch.Tensor | None = None) -> dict:
+                 seconds: float | None = None, nulls: torch.Tensor | None = None,
+                 trajectory: torch.Tensor | None = None) -> dict:
     """Per-sample arrays and the summary of planned finals [S, N, 2] for the problems (scored in
-    the problems' dtype; ``nulls`` [S, T, N] degrees, None: at the jammer)."""
-    sc = score_finals(problem, finals.to(problem.starts.dtype), nulls=nulls)
+    the problems' dtype; ``nulls`` [S, T, N] degrees, None: at the jammer). ``trajectory`` [S, T,
+    N, D]: the positions flown per timeslot (a closed loop's, whose finals are its last ones),
+    scored as flown (:func:`uavswarm.scenarios.score_flown`) instead of as the blend to the finals."""
+    if trajectory is not None:
+        sc = score_flown(problem, trajectory.to(problem.starts.dtype), nulls=nulls)
+    else:
+        sc = score_finals(problem, finals.to(problem.starts.dtype), nulls=nulls)
     s = problem.n_scenarios
     out = {
         "fitness": sc.fitness.double().cpu().numpy(),

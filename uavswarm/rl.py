@@ -35,15 +35,15 @@ from ._io import ArtifactError, atomic_json, atomic_torch_save, atomic_write, re
 from .datasets import GADataset
 from .env import EnvConfig, RslRlVecEnv, SwarmEnvCore
 from .radio import nulls_at_strongest, nulls_toward
-from .scenarios import EpochProblem, repair_plan, score_finals
+from .scenarios import EpochProblem, repair_plan, score_finals, score_flown
 
 __all__ = ["PPOConfig", "train_cfg", "make_runner", "bc_targets", "behaviour_clone", "check_warm_start", "train_ppo",
-           "TrainResult", "policy_finals", "executed_finals", "executed_score", "load_policy"]
+           "TrainResult", "policy_finals", "executed_finals", "executed_score", "closed_loop", "load_policy"]
 
 
 @dataclass
 class PPOConfig:
-    """PPO and training settings (epoch mode: every episode is one decision)."""
+    """PPO and training settings (the environment, epoch or timeslot mode, is the EnvConfig's)."""
 
     hidden_dims: tuple = (128, 128)
     activation: str = "elu"
@@ -70,6 +70,10 @@ class PPOConfig:
     bc_epochs: int = 30
     bc_lr: float = 1e-3
     bc_batch: int = 4096
+    #: behaviour cloning on a small data set (under ``BC_MIN_BATCHES`` full batches: a world's
+    #: 2,000 scenes) takes at least this many gradient steps in smaller batches (:func:`bc_schedule`);
+    #: the paper's sets keep ``bc_epochs`` epochs of ``bc_batch``
+    bc_min_steps: int = 2000
     #: behaviour cloning on at most this many rows of the data set (drawn with the seed); None: all
     bc_rows: int | None = 300_000
     seed: int = 0
@@ -77,7 +81,7 @@ class PPOConfig:
     def __post_init__(self) -> None:
         if self.logger not in ("tensorboard", "wandb", "none"):
             raise ValueError(f"PPOConfig.logger must be 'tensorboard', 'wandb' or 'none', got {self.logger!r}")
-        require_ints(self, ("iterations_fixed", "iterations_random", "bc_epochs"), 0)
+        require_ints(self, ("iterations_fixed", "iterations_random", "bc_epochs", "bc_min_steps"), 0)
         require_ints(self, ("num_steps_per_env", "num_learning_epochs", "num_mini_batches", "save_interval", "bc_batch"))
         require_ints(self, ("bc_rows",), allow_none=True)
         for key in ("init_std", "learning_rate", "bc_lr"):
@@ -233,12 +237,46 @@ def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed
     if max_rows is not None and m > max_rows:
         idx = torch.randperm(m, generator=torch.Generator().manual_seed(seed))[:max_rows]
         jam, starts, finals, m = jam[idx], starts[idx], finals[idx], max_rows
+    dev = core.device
+    if core.cfg.mode == "timeslot":
+        obs, actions = _timeslot_targets(core, starts, jam, finals)
+        return TensorDict({k: v.to(dev) for k, v in obs.items()}, batch_size=[actions.shape[0]], device=dev), actions.to(dev)
     # the paper's environment observes the scenes itself (one jammer [M, 2]); a world's, a scratch core of M
     observer = core if core.world is None else SwarmEnvCore(dataclasses.replace(core.cfg, num_envs=m, device="cpu"))
     obs = _observe_scenes(observer, starts, jam[:, 0] if core.world is None else jam)
     actions = observer.action_from_finals(finals).clamp(-1.0, 1.0)
-    dev = core.device
     return TensorDict({k: v.to(dev) for k, v in obs.items()}, batch_size=[m], device=dev), actions.to(dev)
+
+
+def _timeslot_targets(core: SwarmEnvCore, starts: torch.Tensor, jam: torch.Tensor, finals: torch.Tensor):
+    """The closed loop's cloning rows of M planned scenes: the teacher's plan flown as the linear
+    blend, one row per timeslot step k = 0..T-2 (M (T - 1) rows, scene-major): the state at
+    timeslot k (positions, the jammers where they are then, each null at its strongest jammer, the
+    epoch's phase) observed as the environment observes it, and the blend's step (final - start) /
+    (T - 1) over the speed limit's 44.6 m as the action."""
+    from .geometry import interpolate
+
+    if core.world is None or core.cfg.epochs_per_episode != 1:
+        raise ValueError("closed-loop cloning rows are a world's one-epoch episodes (EnvConfig.world, epochs_per_episode=1)")
+    g, m, n, d = core.geometry, starts.shape[0], core.n, core.dims
+    steps = g.timeslots - 1
+    traj = interpolate(starts, finals, g.timeslots)  # [M, T, N, D]
+    prob = EpochProblem(starts, jam, core.cfg.rule, core.radio, g, links=core.cfg.links,
+                        continuous_rule3=core.cfg.continuous_rule3, jammer_motion=core.motion)
+    path = prob.jammers_at(traj.unsqueeze(1)).squeeze(1).expand(m, g.timeslots, *jam.shape[1:])  # [M, T, J, D]
+    k = torch.arange(steps).repeat(m)  # the step within the epoch, per row
+    rows = torch.arange(m).repeat_interleave(steps)
+    pos, jk = traj[rows, k], path[rows, k]
+    state = {"starts": starts[rows], "pos": pos, "jammer": jk, "t": k, "nulls": nulls_at_strongest(pos, jk, core.radio)}
+    observer = SwarmEnvCore(dataclasses.replace(core.cfg, num_envs=m * steps, device="cpu"))
+    if observer.jammer_path is not None:  # the episode's path (non-reactive motions): the plan's jammers
+        state["jammer_path"] = path[rows]
+    observer.set_state(torch.arange(m * steps), state)
+    obs = observer.observations()
+    actions = ((finals - starts) / steps / g.max_step_m)[rows].reshape(m * steps, n * d)
+    if core.num_actions != n * d:
+        raise ValueError("closed-loop cloning rows: the teacher plans positions only (control_nulls=False)")
+    return obs, actions.clamp(-1.0, 1.0)
 
 
 def _bc_loss(actor, obs: TensorDict, actions: torch.Tensor, batch: int = 65536) -> float:
@@ -250,14 +288,38 @@ def _bc_loss(actor, obs: TensorDict, actions: torch.Tensor, batch: int = 65536) 
     return total / actions.numel()
 
 
+#: a data set of fewer than this many full minibatches is small: cloning passes over it in this
+#: many batches an epoch (a world's 2,000 scenes: 8 batches of 250) for at least ``bc_min_steps``
+BC_MIN_BATCHES = 8
+
+
+def bc_schedule(rows: int, epochs: int, batch: int, min_steps: int = 0) -> tuple[int, int]:
+    """(epochs, minibatch) of behaviour cloning on ``rows`` rows. A set of ``BC_MIN_BATCHES`` full
+    batches or more keeps ``epochs`` epochs of ``batch`` (the paper's sets: 300,000 rows in 74
+    batches, 2,220 steps; the rule-2 drawn set, 96,000 rows in 24, 720 steps). A smaller set, where
+    epochs x ceil(rows / batch) collapses (2,000 rows at 4,096: one step an epoch, 30 in all), goes
+    in ``BC_MIN_BATCHES`` batches an epoch for at least ``min_steps`` steps: 2,000 rows, 250 epochs
+    of 8 batches of 250."""
+    if rows < 1:
+        raise ValueError(f"behaviour cloning needs at least one row, got {rows}")
+    if rows >= BC_MIN_BATCHES * batch:
+        return epochs, batch
+    batch = -(-rows // BC_MIN_BATCHES)
+    per_epoch = -(-rows // batch)
+    return max(epochs, -(-min_steps // per_epoch)), batch
+
+
 def behaviour_clone(actor, obs: TensorDict, actions: torch.Tensor, *, epochs: int = 30, lr: float = 1e-3,
-                    batch: int = 4096, seed: int = 0, progress=None) -> list[float]:
-    """Fit the actor's deterministic output to the actions (MSE); returns the loss before and
-    after each epoch (len = epochs + 1)."""
+                    batch: int = 4096, seed: int = 0, progress=None, min_steps: int = 0) -> list[float]:
+    """Fit the actor's deterministic output to the actions (MSE) on the schedule of
+    :func:`bc_schedule`; returns the loss before and after each epoch (len = that schedule's epochs + 1).
+    ``progress(epoch, epochs, loss)`` is called after about 30 of the epochs, evenly spaced, and the last."""
     g = torch.Generator().manual_seed(seed)
     opt = torch.optim.Adam(actor.parameters(), lr=lr)
     losses = [_bc_loss(actor, obs, actions)]
     r = actions.shape[0]
+    epochs, batch = bc_schedule(r, epochs, batch, min_steps)
+    every = max(1, -(-epochs // 30))
     for ep in range(epochs):
         perm = torch.randperm(r, generator=g).to(actions.device)
         for s in range(0, r, batch):
@@ -267,7 +329,7 @@ def behaviour_clone(actor, obs: TensorDict, actions: torch.Tensor, *, epochs: in
             loss.backward()
             opt.step()
         losses.append(_bc_loss(actor, obs, actions))
-        if progress is not None:
+        if progress is not None and ((ep + 1) % every == 0 or ep + 1 == epochs):
             progress(ep + 1, epochs, losses[-1])
     return losses
 
@@ -322,12 +384,18 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data=None,
     ``eval_interval`` iterations: the learning curve (``TrainResult.eval_curve`` and
     ``history.json``'s ``eval``: iteration, environment steps, seconds, mean fitness, mean
     log10(1 + F), collision %). Scoring is outside the training's random streams: it changes no
-    trained weight."""
+    trained weight.
+
+    In a world's closed loop (``env_cfg.mode == "timeslot"``) cloning learns from the data set's
+    plans flown as the blend, one row per timeslot (observation at that timeslot, the blend's step
+    as the action), and ``eval_problem`` is scored by the trajectories the policy flies
+    (:func:`closed_loop`, :func:`uavswarm.scenarios.score_flown`)."""
     t0 = time.perf_counter()
     if isinstance(eval_interval, bool) or not isinstance(eval_interval, int) or eval_interval < 1:
         raise ValueError(f"eval_interval must be an int >= 1 (iterations between scores), got {eval_interval!r}")
-    if env_cfg.mode != "epoch":
-        raise ValueError("train_ppo trains the epoch mode (as released); use the env directly for timeslot mode")
+    if env_cfg.mode == "timeslot" and env_cfg.world is None:
+        raise ValueError("train_ppo trains the closed loop (mode='timeslot') in a world (EnvConfig.world); the "
+                         "paper's environment trains epoch mode")
     if env_cfg.world is not None and cfg.iterations_fixed > 0:
         raise ValueError(f"a world draws a new scene every episode: it has no fixed phase (iterations_fixed="
                          f"{cfg.iterations_fixed}; pass 0)")
@@ -345,7 +413,7 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data=None,
         obs, actions = targets(bc_data, env.core, max_rows=cfg.bc_rows, seed=cfg.seed)
         actor = runner.alg.actor
         bc_losses = behaviour_clone(actor, obs, actions, epochs=cfg.bc_epochs, lr=cfg.bc_lr, batch=cfg.bc_batch,
-                                    seed=cfg.seed, progress=lambda e, n, l: progress(f"BC epoch {e}/{n}: MSE {l:.5f}"))
+                                    seed=cfg.seed, min_steps=cfg.bc_min_steps, progress=lambda e, n, l: progress(f"BC epoch {e}/{n}: MSE {l:.5f}"))
         check_warm_start(runner, obs, actions, bc_losses[-1])
         progress(f"behaviour cloning: MSE {bc_losses[0]:.4f} -> {bc_losses[-1]:.4f}; PPO starts from these weights")
     history = env.history
@@ -426,6 +494,41 @@ def _world_policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig) -> t
     return finals, (time.perf_counter() - t0) / max(1, s)
 
 
+def closed_loop(policy, problem: EpochProblem, env_cfg: EnvConfig) -> tuple[torch.Tensor, torch.Tensor | None, float]:
+    """Fly one-epoch problems of a world in the closed loop: the policy steps every scene's swarm
+    timeslot by timeslot exactly as the environment (``env_cfg``, ``mode="timeslot"``) steps it,
+    from the problem's starts, with the jammers where the problem has them (their path; a reactive
+    jammer follows the swarm as flown). Returns (trajectories [S, T, N, D], the flown nulls
+    [S, T, N] with ``control_nulls``, else None: at each UAV's strongest jammer, seconds per decision:
+    a scene's whole epoch of T - 1 steps)."""
+    if env_cfg.mode != "timeslot" or env_cfg.world is None:
+        raise ValueError("closed_loop flies a world's closed loop: EnvConfig(mode='timeslot', world=...)")
+    s = problem.n_scenarios
+    cfg = dataclasses.replace(env_cfg, num_envs=s, rule=problem.rule, radio=problem.radio, links=problem.links,
+                              continuous_rule3=problem.continuous_rule3, epochs_per_episode=1, device="cpu")
+    core = SwarmEnvCore(cfg)
+    if problem.geometry != core.geometry or problem.n_uavs != core.n or problem.n_jammers != core.world.n_jammers:
+        raise ValueError(f"the policy's world ({core.world.describe()}, {core.geometry}) is not the problems' "
+                         f"({problem.n_uavs} UAVs, {problem.n_jammers} jammer(s), {problem.geometry})")
+    starts, jam = problem.starts.float(), problem.jammers().float()
+    state = {"starts": starts, "pos": starts.clone(), "jammer": jam, "t": torch.zeros(s, dtype=torch.long),
+             "nulls": nulls_at_strongest(starts, jam, core.radio)}
+    if core.jammer_path is not None:  # every motion but a reactive one: the problem's path over the epoch
+        slots = core.jammer_path.shape[1]
+        path = problem.jammer_path if problem.jammer_path is not None else core.motion.path(
+            problem.jammers(), slots, core.geometry.timeslot_s)
+        state["jammer_path"] = path.float()[:, :slots]
+    core.set_state(torch.arange(s), state)
+    traj, nulls = [starts], [state["nulls"]]
+    t0 = time.perf_counter()
+    for _ in range(core.max_episode_length):
+        core.step(_act(policy, core.observations(), s))
+        traj.append(core.pos.clone())
+        nulls.append(core.nulls.clone())
+    seconds = (time.perf_counter() - t0) / max(1, s)
+    return torch.stack(traj, 1), (torch.stack(nulls, 1) if cfg.control_nulls else None), seconds
+
+
 def export_policy(runner: OnPolicyRunner, path: str) -> str:
     """The TorchScript inference policy (rsl-rl's ``as_jit``), written atomically."""
     jit_model = runner.alg.get_policy().as_jit()
@@ -472,9 +575,14 @@ def executed_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = N
 
 
 def executed_score(policy, problem: EpochProblem, env_cfg: EnvConfig | None = None) -> dict:
-    """The summary of a policy's executed plans (:func:`executed_finals`) on the problems: mean
-    fitness, mean log10(1 + F), collision %."""
-    sc = score_finals(problem, executed_finals(policy, problem, env_cfg)[0].to(problem.starts.dtype))
+    """The summary of a policy's executed plans (:func:`executed_finals`; in the closed loop,
+    ``env_cfg.mode == "timeslot"``, the trajectories :func:`closed_loop` flies, a missed target cell
+    counted with the collisions) on the problems: mean fitness, mean log10(1 + F), collision %."""
+    if env_cfg is not None and env_cfg.mode == "timeslot":  # the closed loop: the trajectories flown
+        traj, nulls, _ = closed_loop(policy, problem, env_cfg)
+        sc = score_flown(problem, traj.to(problem.starts.dtype), nulls=nulls)
+    else:
+        sc = score_finals(problem, executed_finals(policy, problem, env_cfg)[0].to(problem.starts.dtype))
     f = sc.fitness.double()
     return {"fitness_mean": float(f.mean()), "log10_fitness_mean": float(torch.log10(1.0 + f).mean()),
             "collision_pct": float((~sc.feasible).double().mean() * 100.0)}

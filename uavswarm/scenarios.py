@@ -30,6 +30,7 @@ __all__ = [
     "EpochProblem",
     "Score",
     "score_finals",
+    "score_flown",
     "score_trajectories",
     "computed_nulls",
     "repair_plan",
@@ -203,6 +204,23 @@ def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torc
     rep = check_collisions(span, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3,
                            validate=False)
     return Score(fit, ca, cm, ~rep.violated, rep.shortfall())
+
+
+def score_flown(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tensor | None = None) -> Score:
+    """Score flown trajectories [S, T, N, D], one position per timeslot (a closed loop's: not a
+    linear blend, so rule 3 checks every timeslot's segment): :func:`score_trajectories`, and a
+    trajectory whose last positions are not all in the target cell (and the altitude band) breaks
+    the epoch's rule too, as the closed-loop environment ends such an episode with reward 0.
+    ``nulls`` [S, T, N] degrees (controlled nulls); None: at each UAV's strongest jammer."""
+    if traj.dim() != 4 or traj.shape[0] != problem.n_scenarios or traj.shape[1] != problem.geometry.timeslots:
+        raise ValueError(f"flown trajectories must have shape [S, T, N, D] with S = {problem.n_scenarios}, "
+                         f"T = {problem.geometry.timeslots}, got {tuple(traj.shape)}")
+    sc = score_trajectories(problem, traj.unsqueeze(1), nulls=None if nulls is None else nulls.unsqueeze(1))
+    lo, hi = problem.geometry.bounds(problem.target_cell)
+    lo, hi = (torch.tensor(b, dtype=traj.dtype, device=traj.device) for b in (lo, hi))
+    last = traj[:, -1]
+    arrived = ((last >= lo - 1e-4) & (last <= hi + 1e-4)).all(-1).all(-1)
+    return Score(sc.fitness[:, 0], sc.c_avg[:, 0], sc.c_min[:, 0], sc.feasible[:, 0] & arrived, sc.violation[:, 0])
 
 
 def repair_plan(problem: EpochProblem, finals: torch.Tensor, *, iterations: int = 60,

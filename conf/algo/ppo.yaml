@@ -9,8 +9,10 @@ bc_rows: 300000
 bc_epochs: 30
 bc_lr: 0.001
 bc_batch: 4096
+bc_min_steps: 2000   # a small data set (under 8 full batches: a world's 2,000 scenes) is cloned for at least this many steps
 safety_rules: [2, 3] # rules on which PPO learns with every plan executed through the collision repair
 eval_interval: 25    # the learning curve on the test scenes every this many iterations (no effect on the policy)
+mode: epoch          # epoch: one decision per scene (the finals) | timeslot: a world's closed loop, a step per timeslot
 iterations_fixed: 0    # phase 1 (the paper's: 50): fixed start and jammer
 iterations_random: 200 # phase 2: random starts and jammers
 num_steps_per_env: 4

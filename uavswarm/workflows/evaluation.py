@@ -38,11 +38,13 @@ COLUMNS = ["rule", "algorithm", "fitness_mean", "c_avg_mean", "c_min_mean", "col
 @dataclass
 class Plan:
     """One row's plans: finals [S, N, 2], seconds per decision, and the nulls [S, T, N] when the
-    algorithm does not point them at the jammer."""
+    algorithm does not point them at the jammer; ``trajectory`` [S, T, N, D] when the plans are
+    flown positions per timeslot (a closed loop's) rather than the linear blend to the finals."""
 
     finals: torch.Tensor
     seconds_per_decision: float
     nulls: torch.Tensor | None = None
+    trajectory: torch.Tensor | None = None
 
 
 @dataclass
@@ -127,9 +129,10 @@ def score_row(prob: EpochProblem, rule: int, name: str, plan: Plan, reference: t
     Returns (table row, metrics, trajectories [S, T, N, D])."""
     finals = plan.finals.to(prob.starts.dtype)
     m = plan_metrics(prob, finals, reference_finals=reference, seconds=plan.seconds_per_decision * prob.n_scenarios,
-                     nulls=plan.nulls)
+                     nulls=plan.nulls, trajectory=plan.trajectory)
     key = name.replace("+", "_")
-    traj = interpolate(prob.starts, finals, prob.geometry.timeslots)
+    traj = interpolate(prob.starts, finals, prob.geometry.timeslots) if plan.trajectory is None else \
+        plan.trajectory.to(prob.starts.dtype)
     samples[f"{key}_rule{rule}_trajectories"] = traj.cpu().numpy().astype(np.float32)
     samples[f"{key}_rule{rule}_jammer"] = (prob.jammer if jammer is None else jammer(traj)).cpu().numpy().astype(np.float32)
     samples[f"{key}_rule{rule}_fitness"] = m["fitness"]

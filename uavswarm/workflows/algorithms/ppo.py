@@ -20,7 +20,7 @@ from ..._checks import require_ints
 from ..._fingerprint import fingerprint
 from ..._io import ArtifactError, atomic_write
 from ...datasets import check_same_world
-from ...env import EnvConfig
+from ...env import MODES, EnvConfig
 from ...geometry import REPAIR_VERSION
 from ...rl import PPOConfig
 from .. import artifacts
@@ -50,6 +50,10 @@ class Params(PPOConfig):
     #: the learning curve: the executed plans on the test scenes every this many iterations
     #: (provenance.json's learning_curve; benchmarks/ppo.py); no effect on the policy
     eval_interval: int = 25
+    #: what PPO decides: "epoch" (one decision per scene: the N finals, as the planners) or, in a
+    #: world, "timeslot" (the closed loop: a displacement per UAV every timeslot, the jammers seen
+    #: where they are; no safety layer: a collision or a missed target cell ends the episode)
+    mode: str = "epoch"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -57,11 +61,19 @@ class Params(PPOConfig):
         if not isinstance(self.bc, bool):
             raise ValueError(f"bc must be true or false, got {self.bc!r}")
         require_ints(self, ("bc_scenes", "eval_interval"))
+        if self.mode not in MODES:
+            raise ValueError(f"mode: expected one of {list(MODES)}, got {self.mode!r}")
         for key in ("safety_rules", "bc_drawn_rules"):
             rules = getattr(self, key)
             if not (isinstance(rules, (list, tuple)) and all(isinstance(r, int) and r in (1, 2, 3) for r in rules)):
                 raise ValueError(f"{key}: expected a list of collision rules (1, 2, 3), got {rules!r}")
             setattr(self, key, tuple(rules))
+
+    def check_scenario(self, scenario: str) -> None:
+        """The closed loop (``mode=timeslot``) is a world's: the paper's rows are epoch decisions."""
+        if self.mode == "timeslot" and scenario != "world":
+            raise ValueError(f"mode=timeslot trains PPO in a world's closed loop (scenario=<a world preset>, e.g. "
+                             f"swarm8_patrol); the paper's world trains epoch mode, got scenario={scenario}")
 
     def ppo_config(self, seed: int) -> PPOConfig:
         """The PPOConfig part, with the run's seed."""
@@ -89,7 +101,8 @@ def effective_params(run, p: Params) -> Params:
         return p
     w = run.scenario_params
     bc = p.bc and not w.jammer_motion().random
-    return dataclasses.replace(p, bc=bc, iterations_fixed=0, safety_rules=(2, 3))
+    safety = (2, 3) if p.mode == "epoch" else ()  # the closed loop has no safety layer
+    return dataclasses.replace(p, bc=bc, iterations_fixed=0, safety_rules=safety)
 
 
 def env_config(run, rule: int, p: Params, device: str | None = None, rank: int = 0) -> EnvConfig:
@@ -97,9 +110,9 @@ def env_config(run, rule: int, p: Params, device: str | None = None, rank: int =
     if in_world(run):
         w = run.scenario_params
         kw = dict(world=w, jammer_obs=w.jammer_obs, bearing_noise_deg=w.bearing_noise_deg)
-    return EnvConfig(num_envs=p.num_envs, rule=rule, radio=run.radio, geometry=run.geometry, links=run.links,
-                     continuous_rule3=run.continuous_rule3, device=device or run.device, seed=run.seed + rank,
-                     safety_layer=rule in p.safety_rules, **kw)
+    return EnvConfig(num_envs=p.num_envs, mode=p.mode, rule=rule, radio=run.radio, geometry=run.geometry,
+                     links=run.links, continuous_rule3=run.continuous_rule3, device=device or run.device,
+                     seed=run.seed + rank, safety_layer=rule in p.safety_rules and p.mode == "epoch", **kw)
 
 
 def _prefix(run) -> str:
@@ -124,6 +137,7 @@ def policy_key(run, rule: int, p: Params, bc_fingerprint: str | None) -> str:
     p = effective_params(run, p)
     ppo = dataclasses.asdict(p)
     ppo.pop("logger"), ppo.pop("wandb_project"), ppo.pop("save_interval"), ppo.pop("eval_interval")
+    ppo.pop("mode")  # the environment's settings hold it
     env = env_config(run, rule, p, device="cpu").to_dict()
     env.pop("device")
     if "world" in env:  # what the test scenes are (how many, from where) does not change the policy
@@ -153,8 +167,8 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
 
     if in_world(run):
         p = effective_params(run, p)
-        log(f"[ppo] world {run.scenario_params.label}: no fixed scene; "
-            + ("behaviour cloning on the world's data set, then " if p.bc else "from scratch, ")
+        log(f"[ppo] world {run.scenario_params.label}{' (the closed loop)' if p.mode == 'timeslot' else ''}: no fixed "
+            "scene; " + ("behaviour cloning on the world's data set, then " if p.bc else "from scratch, ")
             + f"{p.iterations_random} PPO iterations on drawn scenes")
     # under torchrun (rsl-rl's multi-GPU mode) every rank steps its own environments on its GPU
     world, rank = int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("RANK", "0"))
@@ -182,8 +196,10 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
     from ...rl import executed_score, load_policy
 
     row = executed_score(load_policy(os.path.join(log_dir, "policy.pt")), test, env_config(run, rule, p, device="cpu"))
+    executed = ("the closed loop" if p.mode == "timeslot" else
+                "through the safety layer" if rule in effective_params(run, p).safety_rules else "raw")
     test_row = {"fitness_mean": row["fitness_mean"], "rows": test.n_scenarios, "collision_pct": row["collision_pct"],
-                "executed": "through the safety layer" if rule in effective_params(run, p).safety_rules else "raw"}
+                "executed": executed}
     bc_fp = _bc_fingerprint(run, rule, p, small)
     key = policy_key(run, rule, p, bc_fp)
     dest = os.path.join(run.artifacts_dir, "ppo", _prefix(run) + artifacts.ppo_dir_name(rule, run.radio.name, key))
@@ -191,7 +207,8 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
     for name in ("policy.pt", "history.json", "reward_curve.png", "model_final.pt"):
         with open(os.path.join(log_dir, name), "rb") as src:
             atomic_write(os.path.join(dest, name), lambda f: shutil.copyfileobj(src, f))
-    scene = f" scenario={run.scenario_params.label}" if in_world(run) else ""
+    scene = (f" scenario={run.scenario_params.label}" if in_world(run) else "") + (
+        " algo.mode=timeslot" if p.mode == "timeslot" else "")
     artifacts.write_provenance(dest, key=key, rule=rule, seed=run.seed, world=run.world(),
                                params=dataclasses.asdict(p), bc_dataset=bc_fp,
                                command=f"python train.py algo=ppo{scene} rule={rule} seed={run.seed}" if not small else
@@ -255,21 +272,31 @@ def load(folder: str, run):
 
 
 def plan_problem(run, prob):
-    """A world's row: the trained policy of this world and rule (``python train.py algo=ppo
-    scenario=<label> rule=R``), or None (the row is skipped, and the command named)."""
-    from ...rl import executed_finals
+    """A world's rows: the trained policies of this world and rule (``python train.py algo=ppo
+    scenario=<label> rule=R``: ``ppo``, its executed plans; with ``algo.mode=timeslot`` as well:
+    ``ppo_timeslot``, the trajectories it flies in the closed loop), or None when neither is
+    trained (the row is skipped, and the command named)."""
+    from ...rl import closed_loop, executed_finals
 
     if not in_world(run):
         raise ValueError("ppo plans a world's problems with scenario=world (a preset); the paper's through plan(ctx)")
-    p = run.params_for("ppo")
-    key = policy_key(run, prob.rule, p, _bc_fingerprint(run, prob.rule, p, False))
-    folder = artifacts.find_ppo(run, prob.rule, key, _prefix(run))
-    if folder is None:
-        return None
-    policy, _ = load(folder, run)
-    # the executed plans: through the safety layer where it trained in one
-    finals, per = executed_finals(policy, prob, env_config(run, prob.rule, effective_params(run, p), device="cpu"))
-    return Plan(finals.to(prob.starts.dtype), per)
+    out = {}
+    for mode in MODES:
+        p = dataclasses.replace(run.params_for("ppo"), mode=mode)
+        key = policy_key(run, prob.rule, p, _bc_fingerprint(run, prob.rule, p, False))
+        folder = artifacts.find_ppo(run, prob.rule, key, _prefix(run))
+        if folder is None:
+            continue
+        policy, _ = load(folder, run)
+        env_cfg = env_config(run, prob.rule, effective_params(run, p), device="cpu")
+        if mode == "epoch":  # the executed plans: through the safety layer where it trained in one
+            finals, per = executed_finals(policy, prob, env_cfg)
+            out["ppo"] = Plan(finals.to(prob.starts.dtype), per)
+        else:
+            traj, nulls, per = closed_loop(policy, prob, env_cfg)
+            traj = traj.to(prob.starts.dtype)
+            out["ppo_timeslot"] = Plan(traj[:, -1], per, nulls=nulls, trajectory=traj)
+    return out or None
 
 
 def plan(ctx) -> dict:
