@@ -300,10 +300,10 @@ def test_the_cmaes_settings_follow_the_rule_and_every_field_reaches_the_planner(
     assert artifacts.planner_of(mine, "cmaes", 2).stages[0].generations == 10  # rule 2's table was replaced
 
 
-@pytest.mark.parametrize("rule", [1, 2])
+@pytest.mark.parametrize("rule", [1, 2, 3])
 def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
-    """``python evaluate.py scenario=swarm8_patrol`` has a ppo row under rules 1 and 2 on a fresh
-    clone: the shipped policy's key is the preset's, and it plans the world's scenes."""
+    """``python evaluate.py scenario=swarm8_patrol`` has a ppo row under rules 1-3 on a fresh
+    clone (and a ppo_timeslot row under rule 1): the shipped policy's key is the preset's, and it plans the world's scenes."""
     import json
 
     from tests.test_entry_points import composed
