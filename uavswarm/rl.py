@@ -169,18 +169,29 @@ def _observe_scenes(core: SwarmEnvCore, starts: torch.Tensor, jammer: torch.Tens
     world. ``core``: the paper's environment, any size (its observation is a function of the
     state), or in a world a core of exactly M environments, whose state this sets (its
     observation reads it)."""
-    m = starts.shape[0]
-    t = torch.zeros(m, dtype=torch.long, device=starts.device)
     if core.world is None:
+        t = torch.zeros(starts.shape[0], dtype=torch.long, device=starts.device)
         return core.observe(starts, nulls_toward(starts, jammer), jammer, t)[0]
+    _set_scenes(core, starts, jammer, jammer_path)
+    return core.observations()
+
+
+def _set_scenes(core: SwarmEnvCore, starts: torch.Tensor, jammer: torch.Tensor, jammer_path: torch.Tensor | None = None,
+                *, pos: torch.Tensor | None = None, t: torch.Tensor | None = None) -> None:
+    """Put M scenes into a world's core of exactly M environments: the epoch's starts [M, N, D],
+    the UAVs at ``pos`` (default: the starts) ``t`` steps into the episode (default 0), the jammers
+    [M, J, D] with the episode's path [M, T, J, D] where the core keeps one, each null at its
+    UAV's strongest jammer."""
+    m = starts.shape[0]
     if core.num_envs != m:
-        raise ValueError(f"observing {m} scenes of a world needs a core of {m} environments, got {core.num_envs}")
-    state = {"starts": starts, "pos": starts, "jammer": jammer, "t": t,
-             "nulls": nulls_at_strongest(starts, jammer, core.radio)}
+        raise ValueError(f"setting {m} scenes of a world needs a core of {m} environments, got {core.num_envs}")
+    pos = starts if pos is None else pos
+    t = torch.zeros(m, dtype=torch.long, device=starts.device) if t is None else t
+    state = {"starts": starts, "pos": pos, "jammer": jammer, "t": t,
+             "nulls": nulls_at_strongest(pos, jammer, core.radio)}
     if core.jammer_path is not None:
         state["jammer_path"] = jammer_path
     core.set_state(torch.arange(m, device=core.device), state)
-    return core.observations()
 
 
 def bc_targets(data: GADataset, core: SwarmEnvCore, max_rows: int | None = None, seed: int = 0):
@@ -259,6 +270,8 @@ def _timeslot_targets(core: SwarmEnvCore, starts: torch.Tensor, jam: torch.Tenso
     if core.world is None or core.cfg.epochs_per_episode != 1:
         raise ValueError("closed-loop cloning rows are a world's one-epoch episodes (EnvConfig.world, epochs_per_episode=1)")
     g, m, n, d = core.geometry, starts.shape[0], core.n, core.dims
+    if core.num_actions != n * d:
+        raise ValueError("closed-loop cloning rows: the teacher plans positions only (control_nulls=False)")
     steps = g.timeslots - 1
     traj = interpolate(starts, finals, g.timeslots)  # [M, T, N, D]
     prob = EpochProblem(starts, jam, core.cfg.rule, core.radio, g, links=core.cfg.links,
@@ -266,17 +279,11 @@ def _timeslot_targets(core: SwarmEnvCore, starts: torch.Tensor, jam: torch.Tenso
     path = prob.jammers_at(traj.unsqueeze(1)).squeeze(1).expand(m, g.timeslots, *jam.shape[1:])  # [M, T, J, D]
     k = torch.arange(steps).repeat(m)  # the step within the epoch, per row
     rows = torch.arange(m).repeat_interleave(steps)
-    pos, jk = traj[rows, k], path[rows, k]
-    state = {"starts": starts[rows], "pos": pos, "jammer": jk, "t": k, "nulls": nulls_at_strongest(pos, jk, core.radio)}
     observer = SwarmEnvCore(dataclasses.replace(core.cfg, num_envs=m * steps, device="cpu"))
-    if observer.jammer_path is not None:  # the episode's path (non-reactive motions): the plan's jammers
-        state["jammer_path"] = path[rows]
-    observer.set_state(torch.arange(m * steps), state)
-    obs = observer.observations()
+    # (the episode's path, kept for non-reactive motions: where the plan's jammers are)
+    _set_scenes(observer, starts[rows], path[rows, k], path[rows], pos=traj[rows, k], t=k)
     actions = ((finals - starts) / steps / g.max_step_m)[rows].reshape(m * steps, n * d)
-    if core.num_actions != n * d:
-        raise ValueError("closed-loop cloning rows: the teacher plans positions only (control_nulls=False)")
-    return obs, actions.clamp(-1.0, 1.0)
+    return observer.observations(), actions.clamp(-1.0, 1.0)
 
 
 def _bc_loss(actor, obs: TensorDict, actions: torch.Tensor, batch: int = 65536) -> float:
@@ -510,16 +517,14 @@ def closed_loop(policy, problem: EpochProblem, env_cfg: EnvConfig) -> tuple[torc
     if problem.geometry != core.geometry or problem.n_uavs != core.n or problem.n_jammers != core.world.n_jammers:
         raise ValueError(f"the policy's world ({core.world.describe()}, {core.geometry}) is not the problems' "
                          f"({problem.n_uavs} UAVs, {problem.n_jammers} jammer(s), {problem.geometry})")
-    starts, jam = problem.starts.float(), problem.jammers().float()
-    state = {"starts": starts, "pos": starts.clone(), "jammer": jam, "t": torch.zeros(s, dtype=torch.long),
-             "nulls": nulls_at_strongest(starts, jam, core.radio)}
+    starts, jam, path = problem.starts.float(), problem.jammers().float(), None
     if core.jammer_path is not None:  # every motion but a reactive one: the problem's path over the epoch
         slots = core.jammer_path.shape[1]
         path = problem.jammer_path if problem.jammer_path is not None else core.motion.path(
             problem.jammers(), slots, core.geometry.timeslot_s)
-        state["jammer_path"] = path.float()[:, :slots]
-    core.set_state(torch.arange(s), state)
-    traj, nulls = [starts], [state["nulls"]]
+        path = path.float()[:, :slots]
+    _set_scenes(core, starts, jam, path)
+    traj, nulls = [starts], [core.nulls.clone()]
     t0 = time.perf_counter()
     for _ in range(core.max_episode_length):
         core.step(_act(policy, core.observations(), s))

@@ -210,7 +210,7 @@ def score_flown(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tenso
     """Score flown trajectories [S, T, N, D], one position per timeslot (a closed loop's: not a
     linear blend, so rule 3 checks every timeslot's segment): :func:`score_trajectories`, and a
     trajectory whose last positions are not all in the target cell (and the altitude band) breaks
-    the epoch's rule too, as the closed-loop environment ends such an episode with reward 0.
+    the epoch's rule too, as the closed-loop environment ends such an episode (returning 0).
     ``nulls`` [S, T, N] degrees (controlled nulls); None: at each UAV's strongest jammer."""
     if traj.dim() != 4 or traj.shape[0] != problem.n_scenarios or traj.shape[1] != problem.geometry.timeslots:
         raise ValueError(f"flown trajectories must have shape [S, T, N, D] with S = {problem.n_scenarios}, "
