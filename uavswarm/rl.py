@@ -486,14 +486,21 @@ def _act(policy, obs: dict, b: int) -> torch.Tensor:
         return policy(TensorDict(obs, batch_size=[b]))
 
 
-def _world_policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig) -> tuple[torch.Tensor, float]:
-    s = problem.n_scenarios
-    cfg = dataclasses.replace(env_cfg, num_envs=s, rule=problem.rule, radio=problem.radio, links=problem.links,
-                              continuous_rule3=problem.continuous_rule3)
+def _problem_core(env_cfg: EnvConfig, problem: EpochProblem, **kw) -> SwarmEnvCore:
+    """A core of the policy's world (``env_cfg``, ``kw`` replaced) with one environment per
+    problem, under the problems' rule and models; problems of another world are refused."""
+    cfg = dataclasses.replace(env_cfg, num_envs=problem.n_scenarios, rule=problem.rule, radio=problem.radio,
+                              links=problem.links, continuous_rule3=problem.continuous_rule3, **kw)
     core = SwarmEnvCore(cfg)
     if problem.geometry != core.geometry or problem.n_uavs != core.n or problem.n_jammers != core.world.n_jammers:
         raise ValueError(f"the policy's world ({core.world.describe()}, {core.geometry}) is not the problems' "
                          f"({problem.n_uavs} UAVs, {problem.n_jammers} jammer(s), {problem.geometry})")
+    return core
+
+
+def _world_policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig) -> tuple[torch.Tensor, float]:
+    s = problem.n_scenarios
+    core = _problem_core(env_cfg, problem)
     t0 = time.perf_counter()
     path = None if problem.jammer_path is None else problem.jammer_path.float()
     obs = _observe_scenes(core, problem.starts.float(), problem.jammers().float(), path)
@@ -511,12 +518,7 @@ def closed_loop(policy, problem: EpochProblem, env_cfg: EnvConfig) -> tuple[torc
     if env_cfg.mode != "timeslot" or env_cfg.world is None:
         raise ValueError("closed_loop flies a world's closed loop: EnvConfig(mode='timeslot', world=...)")
     s = problem.n_scenarios
-    cfg = dataclasses.replace(env_cfg, num_envs=s, rule=problem.rule, radio=problem.radio, links=problem.links,
-                              continuous_rule3=problem.continuous_rule3, epochs_per_episode=1, device="cpu")
-    core = SwarmEnvCore(cfg)
-    if problem.geometry != core.geometry or problem.n_uavs != core.n or problem.n_jammers != core.world.n_jammers:
-        raise ValueError(f"the policy's world ({core.world.describe()}, {core.geometry}) is not the problems' "
-                         f"({problem.n_uavs} UAVs, {problem.n_jammers} jammer(s), {problem.geometry})")
+    core = _problem_core(env_cfg, problem, epochs_per_episode=1, device="cpu")
     starts, jam, path = problem.starts.float(), problem.jammers().float(), None
     if core.jammer_path is not None:  # every motion but a reactive one: the problem's path over the epoch
         slots = core.jammer_path.shape[1]
@@ -531,7 +533,7 @@ def closed_loop(policy, problem: EpochProblem, env_cfg: EnvConfig) -> tuple[torc
         traj.append(core.pos.clone())
         nulls.append(core.nulls.clone())
     seconds = (time.perf_counter() - t0) / max(1, s)
-    return torch.stack(traj, 1), (torch.stack(nulls, 1) if cfg.control_nulls else None), seconds
+    return torch.stack(traj, 1), (torch.stack(nulls, 1) if core.cfg.control_nulls else None), seconds
 
 
 def export_policy(runner: OnPolicyRunner, path: str) -> str:

@@ -112,7 +112,7 @@ def env_config(run, rule: int, p: Params, device: str | None = None, rank: int =
         kw = dict(world=w, jammer_obs=w.jammer_obs, bearing_noise_deg=w.bearing_noise_deg)
     return EnvConfig(num_envs=p.num_envs, mode=p.mode, rule=rule, radio=run.radio, geometry=run.geometry,
                      links=run.links, continuous_rule3=run.continuous_rule3, device=device or run.device,
-                     seed=run.seed + rank, safety_layer=rule in p.safety_rules and p.mode == "epoch", **kw)
+                     seed=run.seed + rank, safety_layer=rule in p.safety_rules, **kw)
 
 
 def _prefix(run) -> str:
