@@ -9,11 +9,11 @@ from uavswarm.geometry import (
     GeometryConfig,
     check_collisions,
     closest_approach,
-    enforce_speed_limit,
     interpolate,
     pairwise_distances,
     rotate,
     speed_violations,
+    within_reach,
     step_lengths,
 )
 
@@ -49,10 +49,15 @@ def test_speed_limit():
     start = torch.tensor([[[0.0, 0.0]], [[0.0, 0.0]]])
     final = torch.tensor([[[120.0, 60.0]], [[300.0, 0.0]]])  # 26.8 m per step (the worst case of the cells) and 60 m
     assert speed_violations(interpolate(start, final), g.max_step_m).tolist() == [False, True]
-    fixed = enforce_speed_limit(start, final, g.max_step_m)
-    assert torch.allclose(fixed[0], final[0])  # the released geometry never binds
+    fixed = within_reach(start, final, g.max_displacement_m)
+    assert torch.equal(fixed[0], final[0])  # the released geometry never binds: bit for bit
     assert fixed[1, 0].tolist() == pytest.approx([5 * 44.6, 0.0])
-    assert not bool(speed_violations(interpolate(start, fixed), g.max_step_m + 1e-4).any())
+    assert not bool(speed_violations(interpolate(start, fixed), g.max_step_m).any())
+    # with the cell: into the disc of 223 m about the start and (within rounding) the cell
+    lo, hi = (0.0, 0.0), (300.0, 10.0)
+    boxed = within_reach(start, torch.tensor([[[250.0, 200.0]], [[300.0, 300.0]]]), g.max_displacement_m, lo, hi)
+    assert torch.linalg.vector_norm(boxed, dim=-1).max().item() <= g.max_displacement_m * (1 + 1e-6)
+    assert boxed[..., 1].max().item() <= 10.0 + 1e-3 and boxed[..., 0].min().item() > 200.0
 
 
 def test_rotation_round_trip_and_target_on_x_axis():

@@ -158,7 +158,7 @@ def run_inputs(spec: DatasetSpec):
     elif spec.test_inputs == "random":
         starts, jam = continuous_test_inputs(generator=torch.Generator().manual_seed(spec.seed), geometry=spec.geometry)
     else:
-        starts, jam = load_paper_test_inputs(spec.test_inputs or default_test_inputs_path())
+        starts, jam = load_paper_test_inputs(spec.test_inputs or default_test_inputs_path(), geometry=spec.geometry)
     if spec.runs is not None:
         sl = slice(*spec.runs)
         starts, jam = starts[sl], jam[sl]

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import torch
 
 from . import threads
-from .geometry import check_collisions, interpolate
+from .geometry import SPEED_RTOL, check_collisions, interpolate
 from .antenna import ArrayAntenna
 from .radio import _Budget, _capacity, _count_links, _fitness, _jammer_at, _pair_list, _pair_signal
 from .scenarios import EpochProblem, _start_metrics
@@ -120,7 +120,13 @@ def _tables(problem: EpochProblem, dtype, device):
             rows_v.append(rep.violated)
             rows_s.append(rep.shortfall().to(dtype))
         viol, short = torch.stack(rows_v, 1), torch.stack(rows_s, 1)  # [S, P, K, K]
-    return bud, grid, sig, in_db, viol, short
+    # the speed limit: a grid cell farther from a UAV's start than one epoch's reach breaks it
+    # (under every rule), by the distance beyond the reach (the scorer's summed step excess)
+    dist = torch.linalg.vector_norm(grid.view(1, 1, k, 2) - starts.view(s_n, -1, 1, 2), dim=-1)  # [S, N, K]
+    reach = problem.geometry.max_displacement_m
+    far = dist > reach * (1.0 + SPEED_RTOL)
+    reach_tables = (far, (dist - reach).clamp_min(0.0).to(dtype)) if bool(far.any()) else None
+    return bud, grid, sig, in_db, viol, short, reach_tables
 
 
 def _centroid_index(digits: torch.Tensor, n_grid: int, n: int) -> torch.Tensor:
@@ -171,7 +177,7 @@ def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = Exhaustiv
     for g0 in range(0, s_all, group):
         sub = problem.subset(slice(g0, min(s_all, g0 + group)))
         s_n = sub.n_scenarios
-        bud, grid, sig, in_db, viol, short = _tables(sub, dtype, device)
+        bud, grid, sig, in_db, viol, short, reach_tables = _tables(sub, dtype, device)
         f0, _, _ = _start_metrics(sub, dtype, device)
         f0 = f0.view(s_n, 1)
         batch = max(1, elements // (s_n * (t_all - 1)))
@@ -190,12 +196,18 @@ def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = Exhaustiv
                 cap[(b, a)] = _capacity(bud, s_ab, noise[a] if bud.at_rx else noise[b])
             _, c_avg, c_min = _count_links(cap, n, routed, dtype)
             key = (f0 + _fitness(c_avg, c_min, problem.radio).sum(-1)) / t_all  # [S, B]
-            if viol is not None:
+            if viol is not None or reach_tables is not None:
                 bad = torch.zeros_like(key, dtype=torch.bool)
                 miss = torch.zeros_like(key)
-                for r, (a, b) in enumerate(pairs):
-                    bad |= viol[:, r][:, d[:, a], d[:, b]]
-                    miss += short[:, r][:, d[:, a], d[:, b]]
+                if viol is not None:
+                    for r, (a, b) in enumerate(pairs):
+                        bad |= viol[:, r][:, d[:, a], d[:, b]]
+                        miss += short[:, r][:, d[:, a], d[:, b]]
+                if reach_tables is not None:
+                    far, excess = reach_tables
+                    for j in range(n):
+                        bad |= far[:, j][:, d[:, j]]
+                        miss += excess[:, j][:, d[:, j]]
                 key = torch.where(bad, -1.0 - miss, key)
             kmax, kidx = key.max(dim=1)
             better = kmax > best_key

@@ -25,7 +25,9 @@ __all__ = [
     "interpolate",
     "step_lengths",
     "speed_violations",
-    "enforce_speed_limit",
+    "speed_excess",
+    "within_reach",
+    "SPEED_RTOL",
     "limit_steps",
     "keep_formation",
     "repair_finals",
@@ -201,6 +203,35 @@ class GeometryConfig:
             raise ValueError(
                 f"GeometryConfig needs timeslot_s > 0 and max_speed_mps > 0, got {self.timeslot_s!r}, {self.max_speed_mps!r}"
             )
+        self.check_reachable()
+
+    def check_reachable(self) -> None:
+        """Raise ValueError, with the numbers, when the mission cannot be flown under the speed
+        limit: some point of the start cell is farther from the target cell than one epoch's
+        reach (``max_displacement_m``), or the corridor's shift (a multi-epoch mission's next
+        target, for a UAV at the near edge of this one) is."""
+        reach = self.max_displacement_m
+        need, corner = 0.0, None
+        s, t = self.start_cell, self.target_cell
+        for x in (s.x_min, s.x_max):
+            for y in (s.y_min, s.y_max):
+                gx = max(0.0, t.x_min - x, x - t.x_max)
+                gy = max(0.0, t.y_min - y, y - t.y_max)
+                if math.hypot(gx, gy) > need:
+                    need, corner = math.hypot(gx, gy), (x, y)
+        tol = 1e-9 * max(1.0, reach)
+        speeds = f"{self.timeslots - 1} timeslots of {self.timeslot_s} s at max_speed_mps = {self.max_speed_mps}"
+        if need > reach + tol:
+            raise ValueError(
+                f"GeometryConfig: the mission cannot be flown: a UAV at {corner} in the start cell needs {need:.4g} m "
+                f"to reach the target cell [{t.x_min:g}, {t.x_max:g}] x [{t.y_min:g}, {t.y_max:g}], but {speeds} "
+                f"reach {reach:.4g} m; max_speed_mps must "
+                f"be at least {need / ((self.timeslots - 1) * self.timeslot_s):.4g}")
+        if self.corridor_shift_m > reach + tol:
+            raise ValueError(
+                f"GeometryConfig: the mission cannot be flown: the corridor shifts by corridor_shift_m = "
+                f"{self.corridor_shift_m} m per epoch, but {speeds} reach {reach:.4g} m; max_speed_mps must be at "
+                f"least {self.corridor_shift_m / ((self.timeslots - 1) * self.timeslot_s):.4g}")
 
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
@@ -273,6 +304,12 @@ class GeometryConfig:
         """Largest distance a UAV may cover in one timeslot (20 m/s x 2.23 s = 44.6 m)."""
         return self.max_speed_mps * self.timeslot_s
 
+    @property
+    def max_displacement_m(self) -> float:
+        """Largest distance from start to final of a linearly blended epoch plan: ``max_step_m``
+        over each of the ``timeslots - 1`` steps (223 m for the defaults)."""
+        return self.max_step_m * (self.timeslots - 1)
+
 
 # ----------------------------------------------------------------------------------------------
 # timeslots and the speed limit
@@ -300,25 +337,49 @@ def step_lengths(trajectory: torch.Tensor) -> torch.Tensor:
     return torch.linalg.vector_norm(trajectory[..., 1:, :, :] - trajectory[..., :-1, :, :], dim=-1)
 
 
-def speed_violations(trajectory: torch.Tensor, max_step_m: float) -> torch.Tensor:
-    """bool [...]: some UAV moves more than ``max_step_m`` in one timeslot."""
-    return (step_lengths(trajectory) > max_step_m).flatten(-2).any(dim=-1)
+#: relative tolerance of the speed check: a step longer than max_step_m * (1 + SPEED_RTOL)
+#: breaks the limit (the rounding of a step pulled to exactly the limit does not)
+SPEED_RTOL = 1e-6
 
 
-def enforce_speed_limit(start: torch.Tensor, final: torch.Tensor, max_step_m: float, timeslots: int = 6):
-    """Pull each final position toward its start so the linear blend respects the speed limit.
-
-    The per-timeslot step of the blend is |final - start| / (T - 1); where it exceeds
-    ``max_step_m`` the displacement is scaled down to exactly that length (direction kept). In
-    the released geometry (start [0,60]^2, target [60,120]x[0,60]) the longest possible step is
-    134.2 / 5 = 26.8 m < 44.6 m, so the limit never binds there; it matters for other cells.
-    """
+def within_reach(start: torch.Tensor, final: torch.Tensor, max_displacement_m: float, low=None, high=None,
+                 rounds: int = 8) -> torch.Tensor:
+    """Finals [..., N, D] a linear blend from ``start`` (broadcasting) can reach under the speed
+    limit: a final farther than ``max_displacement_m`` from its start is moved into the disc of
+    that radius about the start and, with ``low``/``high`` (the target cell's bounds, [D]
+    tensors or sequences), into the cell too (alternating projections onto the two convex sets,
+    the cell first, ending on the disc); every other final is returned bit for bit."""
     disp = final - start
-    steps = timeslots - 1
     length = torch.linalg.vector_norm(disp, dim=-1, keepdim=True)
-    limit = max_step_m * steps
-    scale = torch.where(length > limit, limit / length.clamp_min(1e-30), torch.ones_like(length))
-    return start + disp * scale
+    far = length > max_displacement_m
+    if not bool(far.any()):
+        return final
+
+    def pull(p):
+        d = p - start
+        n = torch.linalg.vector_norm(d, dim=-1, keepdim=True)
+        return torch.where(n > max_displacement_m, start + d * (max_displacement_m / n.clamp_min(1e-30)), p)
+
+    p = final
+    if low is None:
+        p = pull(p)
+    else:
+        lo = torch.as_tensor(low, dtype=final.dtype, device=final.device)
+        hi = torch.as_tensor(high, dtype=final.dtype, device=final.device)
+        for _ in range(rounds):
+            p = pull(torch.maximum(torch.minimum(p, hi), lo))
+    return torch.where(far, p, final)
+
+
+def speed_violations(trajectory: torch.Tensor, max_step_m: float) -> torch.Tensor:
+    """bool [...] of trajectories [..., T, N, D]: some UAV moves more than ``max_step_m`` in one
+    timeslot (beyond the relative tolerance ``SPEED_RTOL``)."""
+    return (step_lengths(trajectory) > max_step_m * (1.0 + SPEED_RTOL)).flatten(-2).any(dim=-1)
+
+
+def speed_excess(trajectory: torch.Tensor, max_step_m: float) -> torch.Tensor:
+    """Metres [...] of trajectories [..., T, N, D]: the summed excess of every step over ``max_step_m``."""
+    return (step_lengths(trajectory) - max_step_m).clamp_min(0.0).flatten(-2).sum(dim=-1)
 
 
 def keep_formation(starts: torch.Tensor, cell: Cell, shift_m: float, altitude_m=None) -> torch.Tensor:
@@ -575,6 +636,9 @@ def check_collisions(
     if not (math.isfinite(min_separation) and min_separation >= 0):
         raise ValueError(f"min_separation must be a finite number >= 0, got {min_separation!r}")
     n = traj.shape[-2]
+    if traj.shape[-3] < 1 or n < 2:
+        raise ValueError(f"trajectory [..., T, N, D] needs T >= 1 timeslots and N >= 2 UAVs (pairs to check), got "
+                         f"T = {traj.shape[-3]}, N = {n} (shape {tuple(traj.shape)})")
     batch = traj.shape[:-3]
     a, b = _pair_index(n, traj.device)
     if rule == 1:

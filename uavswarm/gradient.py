@@ -109,7 +109,7 @@ def gradient_plan(problem: EpochProblem, cfg: GradientConfig = GradientConfig(),
     starts = problem.starts.to(device, dtype)
     if seed is None:
         seed = keep_formation(starts, cell, problem.geometry.corridor_shift_m)
-    seed = cell.clip(seed.to(device, dtype))
+    seed = problem.within_reach(cell.clip(seed.to(device, dtype)))
     rand = cell.sample(s, cfg.starts, n, generator=generator, dtype=dtype, device=device)
     x = torch.cat([seed.unsqueeze(1), rand], dim=1).detach().requires_grad_()  # [S, K, N, 2]
     opt = torch.optim.Adam([x], lr=cfg.lr)
@@ -123,7 +123,7 @@ def gradient_plan(problem: EpochProblem, cfg: GradientConfig = GradientConfig(),
         opt.step()
         with torch.no_grad():
             x.copy_(torch.maximum(torch.minimum(x, hi), lo))
-            x.copy_(torch.nan_to_num(x, nan=float(lo[0])))
+            x.copy_(problem.within_reach(torch.nan_to_num(x, nan=float(lo[0]))))
         penalty *= growth
     with torch.no_grad():
         cands = x.detach()

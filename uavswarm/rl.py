@@ -504,7 +504,7 @@ def _world_policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig) -> t
     t0 = time.perf_counter()
     path = None if problem.jammer_path is None else problem.jammer_path.float()
     obs = _observe_scenes(core, problem.starts.float(), problem.jammers().float(), path)
-    finals = core.finals_from_action(_act(policy, obs, s))
+    finals = problem.within_reach(core.finals_from_action(_act(policy, obs, s)))
     return finals, (time.perf_counter() - t0) / max(1, s)
 
 
@@ -566,7 +566,8 @@ def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = Non
                          f"jammer(s) ({getattr(problem.jammer_motion, 'name', 'static')})")
     starts = problem.starts.float()
     t0 = time.perf_counter()
-    finals = core.finals_from_action(_act(policy, _observe_scenes(core, starts, problem.jammer.float()), starts.shape[0]))
+    finals = problem.within_reach(
+        core.finals_from_action(_act(policy, _observe_scenes(core, starts, problem.jammer.float()), starts.shape[0])))
     return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
 
 

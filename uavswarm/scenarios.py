@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 
 import torch
 
-from .geometry import Cell, GeometryConfig, check_collisions, check_rule, interpolate, repair_finals
+from .geometry import (Cell, GeometryConfig, check_collisions, check_rule, interpolate, repair_finals, speed_excess,
+                       speed_violations, within_reach)
 from .jammers import Motion, Static
 from .antenna import ArrayAntenna
 from .radio import RadioConfig, check_coordinates, link_metrics, nulls_at_strongest
@@ -162,6 +163,16 @@ class EpochProblem:
             return self.jammer_path.to(traj.device, traj.dtype)[:, None, :traj.shape[2]]
         return jam.view(s, 1, 1, *jam.shape[-2:])
 
+    def within_reach(self, finals: torch.Tensor) -> torch.Tensor:
+        """Finals [S, N, D] (or candidates [S, P, N, D]) moved where the speed limit lets a linear
+        blend from the starts reach them, inside the target cell (and altitude band)
+        (:func:`uavswarm.geometry.within_reach`); finals already within reach are kept bit for bit."""
+        starts = self.starts.to(finals.device, finals.dtype)
+        if finals.dim() == 4:
+            starts = starts.unsqueeze(1)
+        lo, hi = self.geometry.bounds(self.target_cell)
+        return within_reach(starts, finals, self.geometry.max_displacement_m, lo, hi)
+
     def subset(self, index) -> "EpochProblem":
         return dataclasses.replace(self, starts=self.starts[index], jammer=self.jammer[index],
                                    jammer_path=None if self.jammer_path is None else self.jammer_path[index])
@@ -203,7 +214,15 @@ def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torc
     span = traj[:, :, [0, -1]] if linear and problem.rule == 3 and problem.continuous_rule3 else traj
     rep = check_collisions(span, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3,
                            validate=False)
-    return Score(fit, ca, cm, ~rep.violated, rep.shortfall())
+    feasible, violation = ~rep.violated, rep.shortfall()
+    # the speed limit binds under every rule: a plan with a step beyond it breaks the epoch's
+    # rules as a collision does (its excess in metres adds to the violation)
+    step = problem.geometry.max_step_m
+    fast = speed_violations(traj[:, :, [0, 1]] if linear else traj, step)
+    if bool(fast.any()):
+        excess = speed_excess(traj, step)
+        feasible, violation = feasible & ~fast, violation + torch.where(fast, excess, torch.zeros_like(excess))
+    return Score(fit, ca, cm, feasible, violation)
 
 
 def score_flown(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tensor | None = None) -> Score:
@@ -230,15 +249,17 @@ def repair_plan(problem: EpochProblem, finals: torch.Tensor, *, iterations: int 
     the fallback is the formation translated by the geometry's corridor shift). Rule 1: clipped
     to the cell. ``iterations`` / ``blend_steps``: the push-apart rounds and the fallback's grid
     (``blend_steps=0``: none; the planners' repair of their candidates). In 3-D the finals stay
-    in the altitude band too."""
+    in the altitude band too. The result is within the speed limit's reach of the starts
+    (:meth:`EpochProblem.within_reach`)."""
     starts = problem.starts.to(finals.device, finals.dtype)
     if finals.dim() == 4:  # candidates [S, P, N, 2]
         starts = starts.unsqueeze(1).expand_as(finals)
-    return repair_finals(starts, finals, problem.rule, problem.target_cell,
-                         problem.radio.min_separation_m, timeslots=problem.geometry.timeslots,
-                         continuous=problem.continuous_rule3, corridor_shift=problem.geometry.corridor_shift_m,
-                         iterations=iterations, blend_steps=blend_steps,
-                         altitude_m=problem.geometry.altitude_m if problem.geometry.dims == 3 else None)
+    fixed = repair_finals(starts, finals, problem.rule, problem.target_cell,
+                          problem.radio.min_separation_m, timeslots=problem.geometry.timeslots,
+                          continuous=problem.continuous_rule3, corridor_shift=problem.geometry.corridor_shift_m,
+                          iterations=iterations, blend_steps=blend_steps,
+                          altitude_m=problem.geometry.altitude_m if problem.geometry.dims == 3 else None)
+    return problem.within_reach(fixed)
 
 
 def jammer_velocity(problem: EpochProblem) -> torch.Tensor:
@@ -337,15 +358,16 @@ def test_input_columns(n_uavs: int) -> list[str]:
     return ["jammer_x", "jammer_y"] + [f"start_{c}{i}" for i in range(1, n_uavs + 1) for c in "xy"]
 
 
-def load_paper_test_inputs(path: str, dtype=torch.float32):
+def load_paper_test_inputs(path: str, dtype=torch.float32, geometry: GeometryConfig | None = None):
     """Continuous test inputs from a csv with the header ``jammer_x,jammer_y,start_x1,start_y1,
     ...`` (the authors' 100 inputs by default): (starts [R, N, 2], jammer [R, 2]). A missing or
-    misnamed header, a row of another length, or a value that is not a finite number raises,
-    naming the file, the line and what was expected."""
+    misnamed header, a row of another length, a value that is not a finite number or, with
+    ``geometry``, a start outside its start cell raises, naming the file, the line and what was
+    expected. A UTF-8 byte-order mark before the header is read as such."""
     import csv
 
     try:
-        with open(path, newline="") as f:
+        with open(path, newline="", encoding="utf-8-sig") as f:
             rows = list(csv.reader(f))
     except OSError as exc:
         raise FileNotFoundError(f"test inputs not found at {path!r}") from exc
@@ -368,6 +390,15 @@ def load_paper_test_inputs(path: str, dtype=torch.float32):
             raise ValueError(f"{path!r} line {k}: expected numbers, got {row!r}") from None
         if not all(math.isfinite(v) for v in vals):
             raise ValueError(f"{path!r} line {k}: values must be finite, got {row!r}")
+        if geometry is not None:
+            c = geometry.start_cell
+            out = [(i + 1, x, y) for i, (x, y) in enumerate(zip(vals[2::2], vals[3::2]))
+                   if not (c.x_min - 1e-6 <= x <= c.x_max + 1e-6 and c.y_min - 1e-6 <= y <= c.y_max + 1e-6)]
+            if out:
+                i, x, y = out[0]
+                raise ValueError(f"{path!r} line {k}: start {i} ({x:g}, {y:g}) is outside the start cell "
+                                 f"[{c.x_min:g}, {c.x_max:g}] x [{c.y_min:g}, {c.y_max:g}] m; "
+                                 "every start must be in it")
         values.append(vals)
     if not values:
         raise ValueError(f"{path!r}: no test inputs below the header")

@@ -208,7 +208,8 @@ class SwarmRegressor:
 
     def plan(self, problem: EpochProblem, *, repair: bool = False):
         """Finals [S, N, 2] for the problems' starts and jammers: predicted, clipped to the
-        target cell and, with ``repair=True``, moved apart to satisfy the problems' rule (under
+        target cell and the speed limit's reach and,
+        with ``repair=True``, moved apart to satisfy the problems' rule (under
         their geometry and rule-3 check). Returns (finals, seconds per decision)."""
         if not problem.paper_jammer or problem.n_uavs != self.n_uavs:
             raise ValueError(f"this model was fitted on {self.n_uavs} UAVs and one static jammer; the problems have "
@@ -217,7 +218,7 @@ class SwarmRegressor:
         starts, jammer = problem.starts, problem.jammer
         feats = torch.cat([jammer, starts.reshape(starts.shape[0], -1)], dim=-1)
         t0 = time.perf_counter()
-        finals = problem.target_cell.clip(torch.from_numpy(self.predict(feats)).to(starts.dtype))
+        finals = problem.within_reach(problem.target_cell.clip(torch.from_numpy(self.predict(feats)).to(starts.dtype)))
         if repair:
             finals = repair_plan(problem, finals)
         return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
@@ -237,6 +238,7 @@ class SwarmRegressor:
         finals = torch.empty_like(pred).scatter_(1, order.unsqueeze(-1).expand(*pred.shape), pred)
         lo, hi = problem.geometry.bounds(problem.target_cell)
         finals = torch.maximum(torch.minimum(finals, torch.tensor(hi, dtype=finals.dtype)), torch.tensor(lo, dtype=finals.dtype))
+        finals = problem.within_reach(finals)
         if repair:
             finals = repair_plan(problem, finals)
         return finals, (time.perf_counter() - t0) / max(1, problem.n_scenarios)

@@ -143,8 +143,11 @@ def progressing(
     if not per_timeslot:
         space = _finals_space(problem, discrete, dtype, device)
 
-        def plan(genes):  # [S, P, G] -> the finals scored [S, P, N, D]: the genes, or their repair
+        def plan(genes):  # [S, P, G] -> the finals scored [S, P, N, D]: the genes within the speed
+            # limit's reach (grid finals as they are: the scorer counts an unreachable one), or their repair
             f = genes.view(s, -1, n, dims)
+            if not discrete:
+                f = problem.within_reach(f)
             return repair_plan(problem, f, iterations=repair, blend_steps=0) if repair else f
 
         res = optimize(lambda g: score_finals(problem, plan(g)), space, cfg, s,

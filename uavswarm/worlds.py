@@ -188,7 +188,7 @@ class WorldConfig:
         from .scenarios import load_paper_test_inputs
 
         path = default_test_inputs_path() if self.inputs == "paper" else self.inputs
-        starts, jam = load_paper_test_inputs(path, dtype=torch.float64)
+        starts, jam = load_paper_test_inputs(path, dtype=torch.float64, geometry=self.geometry())
         if starts.shape[1] != self.n_uavs or self.n_jammers != 1 or self.altitude_m is not None:
             raise ValueError(f"inputs: {path!r} holds {starts.shape[1]} UAVs and one jammer per scene; this world has "
                              f"n_uavs={self.n_uavs}, {self.n_jammers} jammer region(s) and altitude_m={self.altitude_m}")
