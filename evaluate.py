@@ -15,7 +15,7 @@ from uavswarm.workflows import evaluate
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    evaluate(from_hydra(cfg))
+    evaluate(from_hydra(cfg, "evaluate"))
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ from uavswarm.workflows import train
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> dict:
-    return train(from_hydra(cfg), HydraConfig.get().runtime.output_dir)
+    return train(from_hydra(cfg, "train"), HydraConfig.get().runtime.output_dir)
 
 
 if __name__ == "__main__":

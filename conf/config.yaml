@@ -42,8 +42,12 @@ eval:              # uavswarm.config.EvalConfig (values = its defaults, tested)
   small_ppo_iterations: 40   # PPO iterations per phase when evaluate.py trains a stand-in policy itself
   small_ppo_envs: 1024
   figures: true
+  resume: true               # continue an interrupted run of this configuration in out_dir (false: start over)
 
 hydra:
+  callbacks:
+    failure_report:        # a sweep's failed jobs, reported as they end (the others go on)
+      _target_: uavswarm.workflows.sweeps.FailureReport
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:

@@ -22,3 +22,21 @@ def check_keys(cls, d: dict) -> None:
     unknown = sorted(set(d) - names)
     if unknown:
         raise ValueError(f"unknown {cls.__name__} key(s) {unknown}; expected some of {sorted(names)}")
+
+
+def check_device(device, key: str = "device") -> str:
+    """``device`` as a string, or ValueError naming ``key`` when it is not 'cpu' / 'cuda[:k]' or
+    asks for a CUDA device torch does not see."""
+    import torch
+
+    name = str(device)
+    if name not in ("cpu", "cuda") and not (name.startswith("cuda:") and name[5:].isdigit()):
+        raise ValueError(f"{key}: expected 'cpu' or 'cuda[:k]', got {device!r}")
+    if name.startswith("cuda"):
+        if not torch.cuda.is_available():
+            raise ValueError(f"{key}: {name!r} asked for, but torch sees no CUDA device (torch {torch.__version__}); "
+                             "use 'cpu'")
+        k = int(name[5:]) if ":" in name else 0
+        if k >= torch.cuda.device_count():
+            raise ValueError(f"{key}: {name!r} asked for, but torch sees {torch.cuda.device_count()} CUDA device(s)")
+    return name

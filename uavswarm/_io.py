@@ -65,3 +65,50 @@ def read_artifact(path: str, what: str, loader: Callable[[str], object]):
             raise
         raise ArtifactError(f"{what} {path!r} is unreadable ({type(exc).__name__}: {str(exc)[:200]}); "
                             f"delete it to have it made again") from exc
+
+
+def check_writable(path: str, key: str) -> str:
+    """Make the folder ``path`` and prove a file can be written there; otherwise raise
+    PermissionError naming the setting ``key`` (before any work is done that would be lost)."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path, prefix=".write-check-")
+        os.close(fd)
+        os.remove(tmp)
+    except OSError as exc:
+        raise PermissionError(f"{key}: cannot write into {path!r} ({type(exc).__name__}: {exc.strerror or exc}); "
+                              f"choose a writable folder ({key}=...)") from None
+    return path
+
+
+class build_lock:
+    """``with build_lock(lock_dir, name, what, log):`` one process at a time builds the artefact
+    ``name``: an exclusive ``flock`` on ``<lock_dir>/<name>.lock`` (released by the kernel when a
+    holder dies). A process that finds it held says so, waits, and then goes on: the caller looks
+    for the artefact again and uses what the other process made."""
+
+    def __init__(self, lock_dir: str, name: str, what: str, log: Callable = print):
+        self.path = os.path.join(lock_dir, name + ".lock")
+        self.what, self.log, self.fd = what, log, None
+
+    def __enter__(self):
+        import fcntl
+        import time
+
+        os.makedirs(os.path.dirname(self.path), exist_ok=True)
+        self.fd = os.open(self.path, os.O_CREAT | os.O_RDWR, _umask_mode())
+        try:
+            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            t0 = time.monotonic()
+            self.log(f"[lock] another process is building {self.what}: waiting for it ({self.path})")
+            fcntl.flock(self.fd, fcntl.LOCK_EX)
+            self.log(f"[lock] {self.what}: the other process finished after {time.monotonic() - t0:.0f} s")
+        return self
+
+    def __exit__(self, *exc):
+        import fcntl
+
+        fcntl.flock(self.fd, fcntl.LOCK_UN)
+        os.close(self.fd)
+        return False

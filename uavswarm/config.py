@@ -18,18 +18,24 @@ from typing import Any, Mapping
 import torch
 
 from . import registry
+from ._checks import check_device
 from ._fingerprint import fingerprint
 from .antenna import pattern_from_name
 from .geometry import GeometryConfig, check_rule
 from .radio import LINK_MODES, RadioConfig
 from .threads import parse_threads
 
-__all__ = ["RunConfig", "EvalConfig", "build_run_config", "from_hydra", "ConfigError", "make_dataclass_from",
+__all__ = ["RunConfig", "EvalConfig", "build_run_config", "from_hydra", "check_output_dirs", "ConfigError",
+           "make_dataclass_from", "MAX_SEED",
            "ALGORITHMS", "SCENARIOS", "TOP_LEVEL_KEYS"]
 
 ALGORITHMS = tuple(registry.ALGORITHMS)
 SCENARIOS = tuple(registry.SCENARIOS)
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
+
+
+#: the largest seed: numpy's legacy and scikit-learn's random_state take 0 .. 2^32 - 1 (torch more)
+MAX_SEED = 2**32 - 1
 
 
 class ConfigError(ValueError):
@@ -75,6 +81,9 @@ class EvalConfig:
     small_ppo_iterations: int = 40
     small_ppo_envs: int = 1024
     figures: bool = True
+    #: continue an interrupted evaluation of the same configuration in out_dir (its finished
+    #: (rule, algorithm) units are kept); false: clear it and start over
+    resume: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.rules, (list, tuple)) or not self.rules:
@@ -91,7 +100,10 @@ class EvalConfig:
         bad = [a for a in self.algorithms if a not in registry.ALGORITHMS]
         if bad:
             raise ValueError(f"algorithms: unknown algorithm(s) {bad}; expected some of {list(registry.ALGORITHMS)}")
-        for key in ("repair", "quick", "figures"):
+        if len(set(self.algorithms)) != len(self.algorithms):
+            twice = sorted({a for a in self.algorithms if list(self.algorithms).count(a) > 1})
+            raise ValueError(f"algorithms: each algorithm once, got {list(self.algorithms)} ({twice} repeated)")
+        for key in ("repair", "quick", "figures", "resume"):
             if not isinstance(getattr(self, key), bool):
                 raise ValueError(f"{key}: expected true or false, got {getattr(self, key)!r}")
         if self.max_inputs is not None and not (isinstance(self.max_inputs, int) and not isinstance(self.max_inputs, bool)
@@ -259,19 +271,19 @@ def build_run_config(cfg: Mapping[str, Any], *, launcher_jobs: int = 1, launcher
         changed = sorted(k for k, v in dataclasses.asdict(sparams).items() if v != getattr(sentry.params(), k))
         raise ConfigError(f"scenario: {changed} only apply to a planner's algo.task=scenario; algo={name} would ignore them")
 
-    device = str(cfg.get("device", "cpu"))
-    if device not in ("cpu", "cuda") and not device.startswith("cuda:"):
-        raise ConfigError(f"device: expected 'cpu' or 'cuda[:k]', got {device!r}")
-    if device.startswith("cuda") and not torch.cuda.is_available():
-        raise ConfigError(f"device: {device!r} asked for, but torch sees no CUDA device")
+    try:
+        device = check_device(cfg.get("device", "cpu"))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     dname = cfg.get("dtype", "float32")
     if dname not in DTYPES:
         raise ConfigError(f"dtype: expected one of {list(DTYPES)}, got {dname!r}")
     if dname == "float64" and not entry.float64:
         raise ConfigError(f"dtype: algo={name} runs in float32 only (its environment and policy), got dtype=float64")
     seed = _as_int(cfg.get("seed", 0), "seed")
-    if seed < 0:
-        raise ConfigError(f"seed: expected an int >= 0, got {seed}")
+    if not 0 <= seed <= MAX_SEED:
+        raise ConfigError(f"seed: expected an int in [0, {MAX_SEED}] (2^32 - 1: what numpy and scikit-learn seed "
+                          f"with, and torch accepts), got {seed}")
     links = cfg.get("links", "routed")
     if links not in LINK_MODES:
         raise ConfigError(f"links: expected one of {list(LINK_MODES)}, got {links!r}")
@@ -327,16 +339,50 @@ def _launcher_share() -> tuple[int, int | None]:
     return 1, None
 
 
-def from_hydra(cfg) -> RunConfig:
-    """The entry points' one way in: a Hydra DictConfig -> RunConfig; on a bad value it prints
-    ``configuration error: ...`` (naming the key) and exits with status 2."""
+#: the folders each entry point writes into, checked before any work (check_output_dirs)
+WRITES = {"train": ("artifacts_dir",), "evaluate": ("out_dir", "artifacts_dir")}
+
+
+def check_output_dirs(run: RunConfig, purpose: str) -> None:
+    """Raise ConfigError, naming the key, when a folder the job ``purpose`` ("train" or
+    "evaluate") writes into cannot be written: before any work is done that would be lost."""
+    from ._io import check_writable
+
+    for key in WRITES[purpose]:
+        try:
+            check_writable(getattr(run, key), key)
+        except PermissionError as exc:
+            raise ConfigError(str(exc)) from None
+
+
+def _in_multirun() -> bool:
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    try:
+        return HydraConfig.get().mode == RunMode.MULTIRUN
+    except ValueError:
+        return False
+
+
+def from_hydra(cfg, purpose: str | None = None) -> RunConfig:
+    """The entry points' one way in: a Hydra DictConfig -> RunConfig, with the folders the job
+    ``purpose`` ("train" | "evaluate") writes into checked. On a bad value it prints
+    ``configuration error: ...`` (naming the key) and exits with status 2; in a sweep
+    (``-m``) it raises instead, so the launcher marks this job failed and runs the others
+    (Hydra reports the failure when the sweep ends)."""
     import sys
 
     from omegaconf import OmegaConf
 
     jobs, cap = _launcher_share()
     try:
-        return build_run_config(OmegaConf.to_container(cfg, resolve=True), launcher_jobs=jobs, launcher_cap=cap)
+        run = build_run_config(OmegaConf.to_container(cfg, resolve=True), launcher_jobs=jobs, launcher_cap=cap)
+        if purpose is not None:
+            check_output_dirs(run, purpose)
+        return run
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr)
+        if _in_multirun():
+            raise
         sys.exit(2)

@@ -70,6 +70,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from ._checks import check_device
 from .geometry import GeometryConfig, check_collisions, check_rule
 from . import threads
 from .radio import LINK_MODES, RadioConfig, link_metrics, nulls_at_strongest, nulls_toward
@@ -118,6 +119,7 @@ class EnvConfig:
         if self.mode not in MODES:
             raise ValueError(f"unknown env mode {self.mode!r}; expected one of {list(MODES)}")
         check_rule(self.rule)
+        self.device = check_device(self.device, "EnvConfig.device")
         self.radio = RadioConfig.from_dict(self.radio)
         self.geometry = GeometryConfig.from_dict(self.geometry)
         if self.links not in LINK_MODES:
@@ -412,8 +414,8 @@ class SwarmEnvCore:
         return self._step_timeslot(actions)
 
     def _step_epoch(self, actions):
-        finals = self.finals_from_action(actions)
         prob = self.problem()
+        finals = prob.within_reach(self.finals_from_action(actions))  # the speed limit binds the plan
         if self.cfg.safety_layer and self.cfg.rule > 1:
             finals = repair_plan(prob, finals)
         sc = score_finals(prob, finals, first=self._first)

@@ -13,8 +13,8 @@ import time
 from typing import Callable
 
 from .. import radio, registry, threads
-from .._io import atomic_json
-from ..config import RunConfig
+from .._io import atomic_json, check_writable
+from ..config import RunConfig, check_output_dirs
 
 __all__ = ["train", "evaluate", "prepare"]
 
@@ -27,7 +27,8 @@ def prepare(run: RunConfig) -> int:
 
 def train(run: RunConfig, run_dir: str, log: Callable = print) -> dict:
     """Train / run the configured algorithm; returns a summary (also written to run_dir/summary.json)."""
-    os.makedirs(run_dir, exist_ok=True)
+    check_output_dirs(run, "train")
+    check_writable(run_dir, "the run directory")
     t0 = time.perf_counter()
     n_threads = prepare(run)
     out = registry.algorithm(run.algo).function("train")(run, run_dir, log)
@@ -39,5 +40,6 @@ def train(run: RunConfig, run_dir: str, log: Callable = print) -> dict:
 def evaluate(run: RunConfig, log: Callable = print) -> dict:
     """The configured scenario's evaluation: the paper's comparison table for the paper's
     scenarios, the world's table for a world beyond it (``scenario=world`` and its presets)."""
+    check_output_dirs(run, "evaluate")
     prepare(run)
     return registry.scenario(run.scenario).function("evaluate")(run, log)
