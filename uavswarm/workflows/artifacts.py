@@ -20,7 +20,7 @@ from typing import Callable
 
 from .. import datasets as ds
 from .._fingerprint import fingerprint
-from .._io import ArtifactError, atomic_json
+from .._io import ArtifactError, atomic_json, build_lock
 from ..config import RunConfig
 from ..ga import GAConfig
 
@@ -86,17 +86,33 @@ def shipped_dataset(kind: str, rule: int, small: bool = False, teacher: str = "g
 def find_or_make(run: RunConfig, spec: ds.DatasetSpec, log: Callable, what: str, progress: bool = True) -> ds.GADataset:
     """The data set of ``spec``: from artifacts_dir, from assets/, or generated (resumably) into artifacts_dir."""
     name = dataset_name(spec)
-    for path in (os.path.join(run.artifacts_dir, "datasets", name), os.path.join(ASSETS, "datasets", name)):
-        if os.path.exists(path):
-            data = ds.load(path)
-            if data.spec.fingerprint() != spec.fingerprint():
-                raise ArtifactError(f"{path!r} holds data-set spec {data.spec.fingerprint()}, its name says "
-                                    f"{spec.fingerprint()}: delete it to have it made again")
-            return data
+
+    def found():
+        for path in (os.path.join(run.artifacts_dir, "datasets", name), os.path.join(ASSETS, "datasets", name)):
+            if os.path.exists(path):
+                data = ds.load(path)
+                if data.spec.fingerprint() != spec.fingerprint():
+                    raise ArtifactError(f"{path!r} holds data-set spec {data.spec.fingerprint()}, its name says "
+                                        f"{spec.fingerprint()}: delete it to have it made again")
+                return data
+        return None
+
+    data = found()
+    if data is not None:
+        return data
     path = os.path.join(run.artifacts_dir, "datasets", name)
-    log(f"[data] {what} for rule {spec.rule} is not there yet: generating {path} ({_runs(spec):,} GA runs)")
-    ds.generate(spec, path, progress=progress, device=run.device)
-    return ds.load(path)
+    with build_lock(lock_dir(run), name, f"{what} for rule {spec.rule}", log):
+        data = found()  # made by another process while this one waited
+        if data is not None:
+            return data
+        log(f"[data] {what} for rule {spec.rule} is not there yet: generating {path} ({_runs(spec):,} GA runs)")
+        ds.generate(spec, path, progress=progress, device=run.device)
+        return ds.load(path)
+
+
+def lock_dir(run: RunConfig) -> str:
+    """Where the build locks of this run's artefacts live (``<artifacts_dir>/.locks``)."""
+    return os.path.join(run.artifacts_dir, ".locks")
 
 
 def _runs(spec: ds.DatasetSpec) -> int:

@@ -81,33 +81,74 @@ def _bar(total: int, desc: str):
     return tqdm(total=total, desc=desc, unit="step", file=sys.stderr, dynamic_ncols=True)
 
 
+def rows_fingerprint(run: RunConfig, algorithms=None) -> str:
+    """A fingerprint of everything an evaluation's rows depend on: the models, the scenario and
+    its parameters, the seed, dtype and device, the data sets, the teacher, every algorithm's
+    parameters and the evaluation's settings (not the rules or algorithms chosen: each unit is
+    kept by its own (rule, algorithm), nor threads, figures or where files go)."""
+    import dataclasses
+
+    from .._fingerprint import fingerprint
+
+    ev = run.eval
+    return fingerprint({
+        "world": run.world(), "scenario": run.scenario, "scenario_params": dataclasses.asdict(run.scenario_params),
+        "seed": run.seed, "dtype": run.dtype_name, "device": run.device, "dataset": run.dataset,
+        "teacher": run.teacher, "compile": run.compile,
+        "params": {a: dataclasses.asdict(run.params_for(a)) for a in sorted(algorithms or ev.algorithms)},
+        "eval": {k: getattr(ev, k) for k in ("test_inputs", "max_inputs", "quick", "repair", "small_ppo_iterations",
+                                             "small_ppo_envs")},
+    })
+
+
 def evaluate(run: RunConfig, log: Callable = print) -> dict:
     """Score every algorithm of ``run.eval.algorithms`` under every rule of ``run.eval.rules``;
-    write the tables, samples and figures into ``run.out_dir``. Returns {"rows", "figures"}."""
+    write the tables, samples and figures into ``run.out_dir``. Each (rule, algorithm) is kept as
+    it finishes (:class:`uavswarm.workflows.outputs.RunOutputs`): an interrupted run keeps it, and
+    a rerun of the same configuration continues from it (``eval.resume=false`` starts over).
+    Returns {"rows", "figures"}."""
     from .. import plots
+    from .outputs import RunOutputs
 
     ev = run.eval
     # fail before any work on an input that cannot be read
-    load_paper_test_inputs(ev.test_inputs or default_test_inputs_path())
+    load_paper_test_inputs(ev.test_inputs or default_test_inputs_path(), geometry=run.geometry)
     out_dir = run.out_dir
-    os.makedirs(out_dir, exist_ok=True)
-    rows, samples, examples = [], {}, {}
+    out = RunOutputs.open(out_dir, rows_fingerprint(run), resume=ev.resume, log=log)
+    log = out.log
+    samples, examples = {}, {}
     bar = _bar(len(ev.rules) * len(ev.algorithms), "evaluate (rule x algorithm)")
     try:
         for rule in ev.rules:
-            test = artifacts.test_set(run, rule, log)
-            test.check_world(run.world(), "this evaluation")
-            prob, ga_finals = test.to_problem(run.dtype)
-            ctx = EvalContext(run, rule, test, prob, ga_finals, out_dir, log)
-            log(f"[eval] rule {rule}: {prob.n_scenarios} test rows")
+            ctx = None
             for algo in ev.algorithms:
                 bar.set_postfix_str(f"rule {rule}, {algo}")
+                unit = out.unit(rule, algo)
+                if unit is not None:
+                    samples.update(unit["samples"])
+                    examples.setdefault(rule, {}).update(unit["examples"])
+                    for row in unit["rows"]:
+                        log(f"[eval] rule {rule} {row['algorithm']:<12} F {row['fitness_mean']:.3e}  (kept from the "
+                            f"earlier run)")
+                    bar.update(1)
+                    continue
+                if ctx is None:
+                    test = artifacts.test_set(run, rule, log)
+                    test.check_world(run.world(), "this evaluation")
+                    prob, ga_finals = test.to_problem(run.dtype)
+                    ctx = EvalContext(run, rule, test, prob, ga_finals, out_dir, log)
+                    log(f"[eval] rule {rule}: {prob.n_scenarios} test rows")
                 plans = registry.algorithm(algo).function("plan")(ctx)
+                rows, unit_samples, unit_examples = [], {}, {}
                 for name, plan in plans.items():
-                    rows.append(_score(ctx, name, plan, samples, examples))
+                    rows.append(_score(ctx, name, plan, unit_samples, unit_examples))
+                out.save_unit(rule, algo, rows, unit_samples, unit_examples)
+                samples.update(unit_samples)
+                examples.setdefault(rule, {}).update(unit_examples)
                 bar.update(1)
     finally:
         bar.close()
+    rows = out.rows
     write_tables(rows, out_dir)
     atomic_write(os.path.join(out_dir, "samples.npz"), lambda f: np.savez_compressed(f, **samples), suffix=".npz")
     figures = []
@@ -117,8 +158,24 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
             figures.append(plots.trajectories(ex, os.path.join(out_dir, f"trajectories_rule{rule}.png"),
                                               title=f"One test scene, every algorithm, rule {rule}"))
         figures += _scenario_figures(run, out_dir)
+    out.wrote(os.path.join(out_dir, "comparison.csv"), os.path.join(out_dir, "comparison.md"),
+              os.path.join(out_dir, "samples.npz"), *figures)
+    _warn_dead_links(rows, run, log)
     log(f"[eval] wrote {os.path.join(out_dir, 'comparison.csv')}, comparison.md, samples.npz and {len(figures)} figures")
+    out.finish()
     return {"rows": rows, "figures": figures}
+
+
+def _warn_dead_links(rows: list[dict], run: RunConfig, log: Callable) -> None:
+    """Say so when every plan of a rule scores F = 0: the radio settings make every link fail
+    (e.g. ``radio.pl_exponent=100``), so the table compares nothing."""
+    for rule in sorted({r["rule"] for r in rows}):
+        mine = [r for r in rows if r["rule"] == rule]
+        if mine and all(r["fitness_mean"] == 0.0 for r in mine):
+            r = run.radio
+            log(f"[eval] WARNING: rule {rule}: every row's mean F is 0 (every plan of every algorithm loses a link "
+                f"at every timeslot): the radio settings leave no working link (pl_exponent {r.pl_exponent}, "
+                f"UAV power {r.uav_power_dbm} dBm, jammer {r.jammer_power_dbm} dBm); the table compares nothing")
 
 
 def score_row(prob: EpochProblem, rule: int, name: str, plan: Plan, reference: torch.Tensor | None, samples: dict,
@@ -144,8 +201,8 @@ def _score(ctx: EvalContext, name: str, plan: Plan, samples: dict, examples: dic
     prob, rule = ctx.problem, ctx.rule
     row, m, traj = score_row(prob, rule, name, plan, ctx.ga_finals, samples)
     s = m["summary"]
-    examples.setdefault(rule, {})[name] = (traj[0].cpu().numpy(), prob.jammer[0].cpu().numpy(), float(m["fitness"][0]),
-                                           bool(m["collision"][0]))
+    examples[name] = (traj[0].cpu().numpy(), prob.jammer[0].cpu().numpy(), float(m["fitness"][0]),
+                      bool(m["collision"][0]))
     ctx.log(f"[eval] rule {rule} {name:<12} F {s['fitness_mean']:.3e}  C_avg {s['c_avg_mean']:.3e}  "
             f"C_min {s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  MED {s['med_m']:.1f} m")
     return row
@@ -183,7 +240,7 @@ def _scenario_figures(run: RunConfig, out_dir: str) -> list[str]:
     from ..solvers import adaptive, mission, progressing
 
     g = torch.Generator().manual_seed(run.seed)
-    starts, jam = load_paper_test_inputs(run.eval.test_inputs or default_test_inputs_path())
+    starts, jam = load_paper_test_inputs(run.eval.test_inputs or default_test_inputs_path(), geometry=run.geometry)
     k = min(20, starts.shape[0])
     prob = EpochProblem(starts[:k], jam[:k], 2, run.radio, run.geometry, continuous_rule3=run.continuous_rule3,
                         links=run.links)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import os
 
+from .._io import build_lock
 from ..sl import SLConfig, SwarmRegressor
 from . import artifacts
 from .evaluation import Plan
@@ -37,8 +38,11 @@ def load_or_fit(run, learner: str, rule: int, log, small: bool | None = None) ->
     path = artifacts.model_path(run, learner, rule, data)
     if os.path.exists(path):
         return SwarmRegressor.load(path, expect_rule=rule, expect_world=run.world())
-    log(f"[{learner}] no trained model at {path}: fitting it with this configuration")
-    return fit(run, learner, rule, log, data)[0]
+    with build_lock(artifacts.lock_dir(run), os.path.basename(path), f"the {learner} model of rule {rule}", log):
+        if os.path.exists(path):  # fitted by another process while this one waited
+            return SwarmRegressor.load(path, expect_rule=rule, expect_world=run.world())
+        log(f"[{learner}] no trained model at {path}: fitting it with this configuration")
+        return fit(run, learner, rule, log, data)[0]
 
 
 # -- worlds beyond the paper ----------------------------------------------------------------------
@@ -89,10 +93,13 @@ def world_training_set(run, rule: int, log, world=None):
     if os.path.exists(path):
         return WorldDataset.load(path)
     w, teacher = (run.scenario_params if world is None else world), world_teacher(run)
-    log(f"[world] building {path}: {w.train_scenes} scenes of {w.label} taught by {teacher} (rule {rule})")
-    return world_dataset(w, rule, artifacts.planner_of(run, teacher, rule), rows=w.train_scenes, radio=run.radio,
-                         geometry=run.geometry, seed=run.seed, links=run.links, continuous_rule3=run.continuous_rule3,
-                         path=path, teacher=teacher)
+    with build_lock(artifacts.lock_dir(run), os.path.basename(path), f"the {w.label} data set of rule {rule}", log):
+        if os.path.exists(path):  # built by another process while this one waited
+            return WorldDataset.load(path)
+        log(f"[world] building {path}: {w.train_scenes} scenes of {w.label} taught by {teacher} (rule {rule})")
+        return world_dataset(w, rule, artifacts.planner_of(run, teacher, rule), rows=w.train_scenes, radio=run.radio,
+                             geometry=run.geometry, seed=run.seed, links=run.links,
+                             continuous_rule3=run.continuous_rule3, path=path, teacher=teacher)
 
 
 def _train_world(run, learner: str, run_dir: str, log) -> dict:

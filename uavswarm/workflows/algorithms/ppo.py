@@ -250,11 +250,17 @@ def find_policy(run, rule: int, log):
     if folder is not None:
         log(f"[ppo] no policy of this configuration (key {key}) for rule {rule}: using the stand-in {folder}")
         return folder
-    log(f"[ppo] no trained policy of this configuration (key {key}) for rule {rule}: training a small stand-in "
-        f"(BC on {f'{sp.bc_scenes} drawn scenes' if bc_world(run, rule, sp) is not None else 'the small data set'}, "
-        f"{sp.iterations_random} PPO iterations)")
-    out = _train(run, rule, sp, os.path.join(run.out_dir, "ppo_small"), log, small=True)
-    return os.path.dirname(out["policy"])
+    from ..._io import build_lock
+
+    with build_lock(artifacts.lock_dir(run), f"ppo_{skey}_rule{rule}", f"the stand-in PPO policy of rule {rule}", log):
+        folder = artifacts.find_ppo(run, rule, skey)  # trained by another process while this one waited
+        if folder is not None:
+            return folder
+        log(f"[ppo] no trained policy of this configuration (key {key}) for rule {rule}: training a small stand-in "
+            f"(BC on {f'{sp.bc_scenes} drawn scenes' if bc_world(run, rule, sp) is not None else 'the small data set'}, "
+            f"{sp.iterations_random} PPO iterations)")
+        out = _train(run, rule, sp, os.path.join(run.out_dir, "ppo_small"), log, small=True)
+        return os.path.dirname(out["policy"])
 
 
 def load(folder: str, run):

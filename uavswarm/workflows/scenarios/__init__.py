@@ -30,5 +30,6 @@ def test_inputs(run):
     from ...datasets import default_test_inputs_path
     from ...scenarios import load_paper_test_inputs
 
-    starts, jam = load_paper_test_inputs(run.eval.test_inputs or default_test_inputs_path(), dtype=run.dtype)
+    starts, jam = load_paper_test_inputs(run.eval.test_inputs or default_test_inputs_path(), dtype=run.dtype,
+                                         geometry=run.geometry)
     return starts, jam

@@ -85,44 +85,67 @@ def evaluate(run, log) -> dict:
     if skipped:
         log(f"[eval] world {sp.label}: skipping {skipped}: they plan the paper's world only (one static jammer, "
             "the grid)")
+    from ..evaluation import rows_fingerprint
+    from ..outputs import RunOutputs
+
     out_dir = os.path.join(run.out_dir, "worlds", sp.label)
-    os.makedirs(out_dir, exist_ok=True)
+    out = RunOutputs.open(out_dir, rows_fingerprint(run, algos), resume=ev.resume, log=log,
+                          key=f"out_dir ({out_dir})")
+    log = out.log
     log(f"[eval] world {sp.label}: {sp.describe()}; results into {out_dir}")
-    rows, samples, figures = [], {}, []
+    samples, figures = {}, []
     bar = tqdm(total=len(ev.rules) * len(algos), desc=f"evaluate {sp.label} (rule x algorithm)", unit="step",
                file=sys.stderr, dynamic_ncols=True)
     try:
         for rule in ev.rules:
-            prob = problems(run, rule)
+            prob = None
             examples, reference = {}, None
             for algo in sorted(algos, key=lambda a: a != "ga"):  # the GA first: the other rows' MED reference
                 bar.set_postfix_str(f"rule {rule}, {algo}")
+                unit = out.unit(rule, algo)
+                if unit is not None:  # finished by an earlier run of this configuration
+                    samples.update(unit["samples"])
+                    examples.update(unit["examples"])
+                    if reference is None and unit["extra"] is not None:
+                        reference = unit["extra"]
+                    log(f"[eval] {sp.label} rule {rule} {algo}: kept from the earlier run")
+                    bar.update(1)
+                    continue
+                prob = problems(run, rule) if prob is None else prob
                 plans = registry.algorithm(algo).function("plan_problem")(run, prob)
                 if plans is None:  # nothing trained for this world (PPO, the learners): named, the row left out
                     log(f"[eval] {sp.label} rule {rule} {algo}: nothing of this world trained; "
                         f"python train.py algo={algo} scenario={sp.label} rule={rule} trains it")
                     bar.update(1)
                     continue
+                rows, unit_samples, unit_examples, first = [], {}, {}, reference is None
                 for name, plan in (plans.items() if isinstance(plans, dict) else [(algo, plans)]):
                     # MED against the GA's plans (or the first row's)
                     reference = plan.finals.to(prob.starts.dtype) if reference is None else reference
-                    row, m, traj = score_row(prob, rule, name, plan, reference, samples,
+                    row, m, traj = score_row(prob, rule, name, plan, reference, unit_samples,
                                              jammer=lambda tr: jammer_paths(prob, tr))
                     s = m["summary"]
                     label = registry.algorithm(algo).label or algo
-                    examples[label + name[len(algo):]] = _example(prob, traj, m)
+                    unit_examples[label + name[len(algo):]] = _example(prob, traj, m)
                     rows.append(row)
                     log(f"[eval] {sp.label} rule {rule} {name:<14} F {s['fitness_mean']:.3e}  C_min "
                         f"{s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  "
                         f"{s['time_per_decision_s']:.2e} s/decision")
+                out.save_unit(rule, algo, rows, unit_samples, unit_examples, extra=reference if first else None)
+                samples.update(unit_samples)
+                examples.update(unit_examples)
                 bar.update(1)
-            if ev.figures:
+            if ev.figures and examples:
+                geo = (prob or problems(run, rule)).geometry
                 figures.append(plots.world_trajectories(
-                    examples, prob.geometry, os.path.join(out_dir, f"trajectories_rule{rule}.png"),
+                    examples, geo, os.path.join(out_dir, f"trajectories_rule{rule}.png"),
                     title=f"{sp.label} ({sp.describe()}), rule {rule}: test scene 0"))
     finally:
         bar.close()
+    rows = out.rows
     write_tables(rows, out_dir)
     atomic_write(os.path.join(out_dir, "samples.npz"), lambda f: np.savez_compressed(f, **samples), suffix=".npz")
+    out.wrote(*(os.path.join(out_dir, f) for f in ("comparison.csv", "comparison.md", "samples.npz")), *figures)
     log(f"[eval] wrote {os.path.join(out_dir, 'comparison.csv')}, comparison.md, samples.npz and {len(figures)} figures")
+    out.finish()
     return {"rows": rows, "figures": figures, "out_dir": out_dir, "skipped": skipped}

@@ -1,0 +1,134 @@
+"""An evaluation's output folder: one run's files only, each (rule, algorithm) unit kept as it
+finishes, a log beside the tables, and a rerun that continues where an interrupted one stopped.
+
+:class:`RunOutputs` is what ``evaluate.py`` (the paper's table and a world's) writes through:
+
+- ``open`` checks that the folder can be written before any work, and clears the files an
+  earlier run left there (its tables, samples, figures and log, listed in ``.run.json``, plus
+  the names ``evaluate.py`` writes) unless the earlier run was this same configuration and
+  ``resume`` is on, in which case its finished units are kept and reused;
+- ``unit(rule, algo)`` returns a finished unit (its rows, samples, example trajectories and
+  reference plans) or None; ``save_unit`` writes one atomically into ``.rows/`` and rewrites
+  ``comparison.csv`` / ``.md`` with every row so far, so an interrupted run loses at most the
+  unit it was computing;
+- ``log`` tees every line into ``evaluate.log`` in the folder.
+
+The configuration is named by a fingerprint of everything the rows depend on (not the thread
+count, the figures or where files go).
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import pickle
+from typing import Callable
+
+from .._io import atomic_json, atomic_write, check_writable
+
+__all__ = ["RunOutputs", "OUTPUT_NAMES"]
+
+#: the files an evaluation writes into its folder (globs): cleared when another run starts there
+OUTPUT_NAMES = ("comparison.csv", "comparison.md", "samples.npz", "evaluate.log", "*.png")
+MANIFEST = ".run.json"
+UNITS = ".rows"
+
+
+class RunOutputs:
+    """The output folder of one evaluation (see the module docstring)."""
+
+    def __init__(self, out_dir: str, fingerprint: str, log: Callable = print):
+        self.out_dir = out_dir
+        self.fingerprint = fingerprint
+        self._log = log
+        self.rows: list[dict] = []
+        self.files: set[str] = set()
+
+    @classmethod
+    def open(cls, out_dir: str, fingerprint: str, *, resume: bool = True, log: Callable = print,
+             key: str = "out_dir") -> "RunOutputs":
+        check_writable(out_dir, key)
+        out = cls(out_dir, fingerprint, log)
+        old = out._manifest()
+        same = old is not None and old.get("fingerprint") == fingerprint
+        keep = resume and same
+        for pattern in OUTPUT_NAMES + tuple((old or {}).get("files", ())):
+            if keep and pattern == "evaluate.log":  # a resumed run goes on with its log
+                continue
+            for path in glob.glob(os.path.join(out_dir, pattern)):
+                if os.path.isfile(path):
+                    os.remove(path)
+        units = os.path.join(out_dir, UNITS)
+        if not keep and os.path.isdir(units):
+            for path in glob.glob(os.path.join(units, "*")):
+                os.remove(path)
+        atomic_json(os.path.join(out_dir, MANIFEST), {"fingerprint": fingerprint, "complete": False, "files": []})
+        done = out.finished_units()
+        if done:
+            names = ", ".join(done[:6]) + (", ..." if len(done) > 6 else "")
+            out.log(f"[eval] resuming the run in {out_dir}: {len(done)} finished (rule, algorithm) unit(s) kept "
+                    f"({names}); eval.resume=false starts over")
+        elif same and not resume:
+            out.log(f"[eval] eval.resume=false: the earlier run in {out_dir} is cleared and started over")
+        return out
+
+    # -- the log ----------------------------------------------------------------------------------
+    def log(self, msg: str) -> None:
+        self._log(msg)
+        with open(os.path.join(self.out_dir, "evaluate.log"), "a") as f:
+            f.write(f"{msg}\n")
+        self.files.add("evaluate.log")
+
+    # -- units ------------------------------------------------------------------------------------
+    def _unit_path(self, rule: int, algo: str) -> str:
+        return os.path.join(self.out_dir, UNITS, f"rule{rule}_{algo}.pkl")
+
+    def finished_units(self) -> list[str]:
+        return sorted(os.path.basename(p)[:-4] for p in glob.glob(os.path.join(self.out_dir, UNITS, "*.pkl")))
+
+    def unit(self, rule: int, algo: str) -> dict | None:
+        """A finished unit of this configuration (``rows``, ``samples``, ``examples``, ``extra``), or None."""
+        path = self._unit_path(rule, algo)
+        if not os.path.exists(path):
+            return None
+        try:
+            with open(path, "rb") as f:
+                blob = pickle.load(f)
+        except Exception as exc:  # noqa: BLE001 - an unreadable unit is computed again, and says so
+            self.log(f"[eval] {path} is unreadable ({type(exc).__name__}): computing rule {rule} {algo} again")
+            return None
+        if not isinstance(blob, dict) or blob.get("fingerprint") != self.fingerprint:
+            return None
+        self.rows.extend(blob["rows"])
+        return blob
+
+    def save_unit(self, rule: int, algo: str, rows: list[dict], samples: dict, examples: dict | None = None,
+                  extra=None) -> None:
+        """Keep a finished unit (atomically), then rewrite the tables with every row so far."""
+        from .evaluation import write_tables
+
+        blob = {"fingerprint": self.fingerprint, "rule": rule, "algo": algo, "rows": rows, "samples": samples,
+                "examples": examples or {}, "extra": extra}
+        atomic_write(self._unit_path(rule, algo), lambda f: pickle.dump(blob, f), suffix=".pkl")
+        self.rows.extend(rows)
+        if self.rows:
+            write_tables(self.rows, self.out_dir)
+            self.files.update(("comparison.csv", "comparison.md"))
+
+    # -- the end ----------------------------------------------------------------------------------
+    def wrote(self, *paths: str) -> None:
+        """Files of this run (paths in the folder), cleared when another run starts there."""
+        for p in paths:
+            self.files.add(os.path.relpath(p, self.out_dir))
+
+    def finish(self) -> None:
+        atomic_json(os.path.join(self.out_dir, MANIFEST),
+                    {"fingerprint": self.fingerprint, "complete": True, "files": sorted(self.files)})
+
+    def _manifest(self) -> dict | None:
+        try:
+            with open(os.path.join(self.out_dir, MANIFEST)) as f:
+                return json.load(f)
+        except (OSError, ValueError):
+            return None
