@@ -92,6 +92,31 @@ def test_feasible_always_outranks_infeasible():
     assert torch.all(res.best_genes > 0.45)  # and it still climbs toward the boundary
 
 
+@pytest.mark.parametrize("elitism", [0, 1, 3])
+def test_elites_survive_every_generation(elitism):
+    """With elitism k the k best of each generation enter the next unchanged, so the best-so-far
+    genes are in the final population, and the population's best never drops; without it, a
+    search that resamples every gene (mutpb = gene_mutpb = 1) loses its best."""
+    space = GeneSpace(torch.zeros(3), torch.ones(3))
+
+    def evaluate(g):
+        f = -((g - 0.3) ** 2).sum(-1)
+        z = torch.zeros_like(f)
+        return Score(f, z, z, torch.ones_like(f, dtype=torch.bool), z)
+
+    cfg = GAConfig(population=10, generations=25, mutpb=1.0, gene_mutpb=1.0, cxpb=0.0, elitism=elitism)
+    pops = []
+    res = evolve(lambda g: (pops.append(g.clone()), evaluate(g))[1], space, cfg, 16, generator=gen())
+    kept = (res.population == res.best_genes.unsqueeze(1)).all(-1).any(-1)  # [S]
+    if elitism:
+        assert bool(kept.all())
+        fin = evaluate(res.population).fitness  # the final population's k best are the k best ever
+        assert torch.equal(fin.max(1).values, res.score.fitness)
+    else:
+        assert not bool(kept.all())
+    assert res.history["best"].diff(dim=0).min() >= 0  # best-so-far, whatever the elitism
+
+
 def test_early_stop_and_history():
     space = GeneSpace(torch.zeros(2), torch.ones(2))
     flat = lambda g: Score(*(torch.ones(g.shape[:2]),) * 3, torch.ones(g.shape[:2], dtype=torch.bool), torch.zeros(g.shape[:2]))  # noqa: E731

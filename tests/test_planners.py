@@ -44,6 +44,26 @@ def generations_to(res, target=1e-8) -> torch.Tensor:
     return reached.double().argmax(0)
 
 
+def test_cmaes_strategy_parameters_are_hansens_defaults():
+    """The learning rates and damping of Hansen's tutorial (arXiv:1604.00772, Table 1) for
+    n = 10, lambda = 10: mu = 5, mu_eff = 3.1673 (pycma gives the same mu_eff, c_c and c_1),
+    c_sigma = (mu_eff + 2) / (n + mu_eff + 5), d_sigma = 1 + 2 max(0, sqrt((mu_eff - 1) / (n + 1))
+    - 1) + c_sigma, c_c = (4 + mu_eff / n) / (n + 4 + 2 mu_eff / n), c_1 = 2 / ((n + 1.3)^2 +
+    mu_eff), c_mu = min(1 - c_1, 2 (mu_eff - 2 + 1 / mu_eff) / ((n + 2)^2 + mu_eff))."""
+    from uavswarm.cmaes import _State
+
+    st = _State(torch.zeros(1, 10, dtype=D64), torch.ones(1, dtype=D64), 10)
+    assert st.mu == 5
+    assert st.mueff == pytest.approx(3.1672992814107017, rel=1e-12)
+    assert st.cs == pytest.approx(0.28442858794636744, rel=1e-12)
+    assert st.ds == pytest.approx(1.2844285879463675, rel=1e-12)
+    assert st.cc == pytest.approx(0.29499038303562225, rel=1e-12)
+    assert st.c1 == pytest.approx(0.015283824524751714, rel=1e-12)
+    assert st.cmu == pytest.approx(0.02015428276120837, rel=1e-12)
+    assert st.chin == pytest.approx(math.sqrt(10) * (1 - 1 / 40 + 1 / 2100), rel=1e-12)
+    assert st.w.sum().item() == pytest.approx(1.0) and bool((st.w.diff() < 0).all())
+
+
 def test_cmaes_reaches_1e_8_on_the_sphere_and_a_rotated_ellipsoid_in_8_d():
     """Default CMA-ES (lambda = 10 in 8-D) from sigma0 = 3 in [-5, 5]^8, 16 independent runs in one
     batch. Expected: the sphere converges linearly in about 100-140 generations (about 0.15 n
