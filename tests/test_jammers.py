@@ -71,6 +71,21 @@ def test_random_walk_is_reproducible_and_bounded():
         walk.path(j0, 6, DT)
 
 
+def test_random_walk_steps_are_the_drawn_velocities_below_the_cap():
+    """Below the speed cap a random walk's steps are its N(0, sigma^2) velocities times the
+    timeslot, drawn from the generator (unscaled, in the drawn direction); a one-timeslot path
+    is its start."""
+    j0 = torch.full((50, 2, 2), 7.0, dtype=torch.float64)
+    walk = RandomWalk(sigma_mps=0.5, max_speed_mps=1000.0)
+    p = walk.path(j0, 6, DT, generator=torch.Generator().manual_seed(3))
+    v = torch.randn(50, 5, 2, 2, generator=torch.Generator().manual_seed(3), dtype=torch.float64) * 0.5
+    torch.testing.assert_close(p[:, 1:] - p[:, :-1], v * DT, rtol=0.0, atol=1e-12)
+    one = walk.path(j0, 1, DT, generator=torch.Generator().manual_seed(3))
+    assert one.shape == (50, 1, 2, 2) and torch.equal(one[:, 0], j0)
+    lists = motion_from_dict({"model": "patrol", "waypoints": [[1.0, 0.0], [0.0, 1.0]]})
+    assert lists.waypoints == ((1.0, 0.0), (0.0, 1.0))  # lists from YAML become tuples (hashable, frozen)
+
+
 def test_reactive_jammer_closes_on_the_centroid_and_never_passes_it():
     # a swarm hovering with its centroid at (0, 100); the jammer 100 m away at (0, 0), 20 m/s: 44.6 m per slot
     swarm = torch.tensor([[-5.0, 100.0], [5.0, 100.0]], dtype=torch.float64).view(1, 1, 1, 2, 2).expand(1, 1, 6, 2, 2)
@@ -93,7 +108,10 @@ def test_reactive_jammer_closes_on_the_centroid_and_never_passes_it():
     ({"model": "patrol", "waypoints": []}, "waypoints: expected a non-empty list"),
     ({"model": "patrol", "waypoints": [[0, 0]]}, "zero length"),
     ({"model": "constant_velocity", "velocity_mps": [1, float("nan")]}, "velocity_mps: expected finite"),
-    ({"model": "random_walk", "sigma_mps": 0}, "sigma_mps"),
+    ({"model": "random_walk", "sigma_mps": 0}, "^sigma_mps: expected a positive number, got 0$"),
+    ({"model": "random_walk", "max_speed_mps": -2.0}, "^max_speed_mps: expected a positive number, got -2.0$"),
+    ({"model": "reactive", "speed_mps": 0.0}, "^speed_mps: expected a positive number, got 0.0$"),
+    ({"speed_mps": 3.0}, r"^model: unknown jammer motion None"),
 ])
 def test_bad_motion_settings_are_refused_by_name(bad, match):
     with pytest.raises(ValueError, match=match):
