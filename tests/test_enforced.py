@@ -256,9 +256,10 @@ def test_a_folder_holds_one_run_and_its_log(tmp_path):
     for stale in ("trajectories_rule3.png", "mission.png", "samples.npz", "comparison.md"):
         (res / stale).write_bytes(b"from an earlier run")
     (res / "notes.txt").write_text("the user's own file")
+    (res / "planners.png").write_bytes(b"a benchmark's figure")  # not a file evaluate.py writes: kept
     evaluate(tiny(tmp_path), log=lambda m: None)
     assert sorted(p.name for p in res.iterdir() if not p.name.startswith(".")) == [
-        "comparison.csv", "comparison.md", "evaluate.log", "notes.txt", "samples.npz"]
+        "comparison.csv", "comparison.md", "evaluate.log", "notes.txt", "planners.png", "samples.npz"]
     assert (res / "samples.npz").read_bytes() != b"from an earlier run"
     log = (res / "evaluate.log").read_text()
     assert "[eval] rule 2 random" in log and "comparison.csv" in log

@@ -30,7 +30,9 @@ from .._io import atomic_json, atomic_write, check_writable
 __all__ = ["RunOutputs", "OUTPUT_NAMES"]
 
 #: the files an evaluation writes into its folder (globs): cleared when another run starts there
-OUTPUT_NAMES = ("comparison.csv", "comparison.md", "samples.npz", "evaluate.log", "*.png")
+#: (by name: other files there, such as the benchmarks' figures in results/, are left alone)
+OUTPUT_NAMES = ("comparison.csv", "comparison.md", "samples.npz", "evaluate.log", "radiation_pattern.png",
+                "trajectories_rule*.png", "ga_fitness.png", "mission.png", "adaptive.png", "ppo_reward_rule*.png")
 MANIFEST = ".run.json"
 UNITS = ".rows"
 
