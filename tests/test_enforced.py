@@ -242,7 +242,14 @@ def test_rows_are_kept_as_they_finish_and_a_rerun_continues(tmp_path, monkeypatc
     assert strip == [{k: v for k, v in r.items() if k != "time_per_decision_s"} for r in whole]
     assert [float(r["fitness_mean"]) for r in read_rows(tmp_path / "r" / "comparison.csv")] == \
         [r["fitness_mean"] for r in whole]
-    # told to start over: nothing kept
+    # a finished run is made anew, and so is an interrupted one when told to start over
+    seen.clear()
+    evaluate(tiny(tmp_path), log=seen.append)
+    assert not any("kept from the earlier run" in m for m in seen)
+    monkeypatch.setattr(entry.load(), "plan", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        evaluate(tiny(tmp_path), log=lambda m: None)
+    monkeypatch.undo()
     seen.clear()
     evaluate(tiny(tmp_path, resume=False), log=seen.append)
     assert not any("kept from the earlier run" in m for m in seen)

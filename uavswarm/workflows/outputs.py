@@ -5,8 +5,8 @@ finishes, a log beside the tables, and a rerun that continues where an interrupt
 
 - ``open`` checks that the folder can be written before any work, and clears the files an
   earlier run left there (its tables, samples, figures and log, listed in ``.run.json``, plus
-  the names ``evaluate.py`` writes) unless the earlier run was this same configuration and
-  ``resume`` is on, in which case its finished units are kept and reused;
+  the names ``evaluate.py`` writes) unless the earlier run was this same configuration, did
+  not finish, and ``resume`` is on: then its finished units are kept and reused;
 - ``unit(rule, algo)`` returns a finished unit (its rows, samples, example trajectories and
   reference plans) or None; ``save_unit`` writes one atomically into ``.rows/`` and rewrites
   ``comparison.csv`` / ``.md`` with every row so far, so an interrupted run loses at most the
@@ -53,7 +53,8 @@ class RunOutputs:
         check_writable(out_dir, key)
         out = cls(out_dir, fingerprint, log)
         old = out._manifest()
-        same = old is not None and old.get("fingerprint") == fingerprint
+        # an interrupted run of this configuration is continued; a finished one is made anew
+        same = old is not None and old.get("fingerprint") == fingerprint and not old.get("complete")
         keep = resume and same
         for pattern in OUTPUT_NAMES + tuple((old or {}).get("files", ())):
             if keep and pattern == "evaluate.log":  # a resumed run goes on with its log
