@@ -32,6 +32,8 @@ def test_the_registry_names_every_motion_model():
 def test_static_and_constant_velocity_paths():
     j0 = torch.tensor([[[10.0, 500.0], [-40.0, 300.0]]], dtype=torch.float64)
     assert torch.equal(Static().path(j0, 6, DT), j0.unsqueeze(1).expand(1, 6, 2, 2))
+    three = torch.cat([j0, j0 + 1.0, j0 - 2.0])  # several scenes: each jammer stays at its own start
+    assert torch.equal(Static().path(three, 4, DT), three.unsqueeze(1).expand(3, 4, 2, 2))
     p = ConstantVelocity((3.0, -4.0)).path(j0, 6, DT)
     for t in range(6):  # j_t = j_0 + v t dt
         want = j0[0] + torch.tensor([3.0, -4.0], dtype=torch.float64) * t * DT
