@@ -33,6 +33,21 @@ def test_cells_and_grids():
         Cell(10, 0, 0, 1)
 
 
+def test_a_cell_s_grid_and_shift():
+    """The grid includes the edges, x fastest, in the dtype asked for; n = 2 is the corners and
+    n < 2 is refused by name. A shift moves both bounds of each axis."""
+    c = Cell(0.0, 60.0, 10.0, 40.0)
+    assert c.grid(2).tolist() == [[0.0, 10.0], [60.0, 10.0], [0.0, 40.0], [60.0, 40.0]]
+    g = c.grid(3, dtype=torch.float64)
+    assert g.dtype == torch.float64 and g.shape == (9, 2)
+    assert g[:3].tolist() == [[0.0, 10.0], [30.0, 10.0], [60.0, 10.0]] and g[3].tolist() == [0.0, 25.0]
+    for bad in (1, 2.0, "4"):
+        with pytest.raises(ValueError, match=f"^grid resolution n must be an int >= 2, got {bad!r}$"):
+            c.grid(bad)
+    assert c.shifted(5.0, -3.0) == Cell(5.0, 65.0, 7.0, 37.0)
+    assert c.shifted(dy=2.0) == Cell(0.0, 60.0, 12.0, 42.0)
+
+
 def test_interpolation_is_the_linear_blend():
     start = torch.tensor([[0.0, 0.0], [10.0, 60.0]])
     final = torch.tensor([[100.0, 50.0], [110.0, 0.0]])
