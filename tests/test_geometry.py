@@ -298,3 +298,43 @@ def test_the_repair_in_3d_equals_the_planes_at_one_altitude_and_separates_in_the
     assert bool(cell.contains(fixed[..., :2]).all()) and bool(((fixed[..., 2] >= 30.0) & (fixed[..., 2] <= 45.0)).all())
     with pytest.raises(ValueError, match="altitude_m"):
         repair_finals(s3, f3, rule, cell)  # 3-D finals need the band
+
+
+def test_pairwise_distances_and_closest_approach_by_hand():
+    """A 3-4-5 triangle; two UAVs crossing: (0, 0) -> (10, 10) and (10, 0) -> (0, 10) meet at
+    (5, 5) halfway; a UAV is at distance 0 from itself (the diagonal)."""
+    p = torch.tensor([[[0.0, 0.0], [3.0, 0.0], [3.0, 4.0]]], dtype=torch.float64)
+    d = pairwise_distances(p)
+    assert d.tolist() == [[[0.0, 3.0, 5.0], [3.0, 0.0, 4.0], [5.0, 4.0, 0.0]]]
+    a = torch.tensor([[0.0, 0.0], [10.0, 0.0], [0.0, 30.0]], dtype=torch.float64)
+    b = torch.tensor([[10.0, 10.0], [0.0, 10.0], [0.0, 40.0]], dtype=torch.float64)
+    ca = closest_approach(a, b)
+    assert ca[0, 1].item() == pytest.approx(0.0, abs=1e-12) and ca[1, 0].item() == pytest.approx(0.0, abs=1e-12)
+    assert torch.diagonal(ca).tolist() == [0.0, 0.0, 0.0]
+    # UAV 2 moves from (0, 30) to (0, 40), UAV 0 from (0, 0) to (10, 10): their offset goes from
+    # (0, 30) to (-10, 30) and only grows, so the closest approach is at the start, 30 m
+    assert ca[0, 2].item() == pytest.approx(30.0, rel=1e-12)
+    # a pair that passes at 5 m mid-segment: offset (-10, 5) -> (10, 5), closest at s = 1/2
+    assert closest_approach(torch.tensor([[0.0, 0.0], [10.0, 5.0]], dtype=torch.float64),
+                            torch.tensor([[0.0, 0.0], [-10.0, 5.0]], dtype=torch.float64))[0, 1].item() == \
+        pytest.approx(5.0, rel=1e-12)
+    assert torch.equal(ca, ca.T)
+
+
+def test_rotation_keeps_float64_and_the_adaptive_frame_refuses_an_undefined_direction():
+    pts = torch.tensor([[1.0, 0.0], [0.0, 2.0]], dtype=torch.float64)
+    r = rotate(pts, 30.0, (0.0, 0.0))
+    c, s = math.cos(math.radians(30.0)), math.sin(math.radians(30.0))
+    assert r.dtype == torch.float64
+    torch.testing.assert_close(r, torch.tensor([[c, s], [-2 * s, 2 * c]], dtype=torch.float64), rtol=0, atol=1e-15)
+    r2 = rotate(pts, 90.0, (1.0, 1.0))  # about (1, 1): (1, 0) -> (2, 1), (0, 2) -> (0, 0)
+    torch.testing.assert_close(r2, torch.tensor([[2.0, 1.0], [0.0, 0.0]], dtype=torch.float64), rtol=0, atol=1e-14)
+    starts = torch.tensor([[[0.0, 0.0], [2.0, 0.0]], [[0.0, 0.0], [0.0, 2.0]]], dtype=torch.float64)
+    undefined = "^target coincides with the swarm's centre of mass: the direction is undefined$"
+    with pytest.raises(ValueError, match=undefined):
+        AdaptiveFrame.from_target(starts, torch.tensor([[5.0, 0.0], [0.0, 1.0]], dtype=torch.float64))
+    with pytest.raises(ValueError, match=r"^starts must have shape \[\.\.\., N, 2\], got \(2,\)$"):
+        AdaptiveFrame.from_target(torch.zeros(2), torch.zeros(2))
+    frame = AdaptiveFrame.from_target(starts, torch.tensor([[1.0, 5.0], [0.0, -9.0]], dtype=torch.float64))
+    assert frame.angle_deg.dtype == torch.float64
+    assert frame.angle_deg.tolist() == pytest.approx([90.0, -90.0])  # the bearing of each target
