@@ -147,7 +147,11 @@ def main(argv=None) -> int:
 
 
 def write_markdown(report: dict, path: str) -> None:
-    lines = ["Written by `scripts/mutation.py` (mutmut 3.8.1): each module mutated against its own test files.", "",
+    lines = ["# Mutation testing", "",
+             "How many deliberate bugs the tests catch, module by module: written by `scripts/mutation.py`",
+             "(mutmut 3.8.1, outside CI: hours on 2 cores) from its `mutation.json`, each module mutated against its",
+             "own test files. A module with mutants not yet checked was stopped at its time budget (`--minutes`);",
+             "its score is over the checked ones, and a rerun goes on from there.", "",
              "| module | mutants | killed | survived | timeout | no test | not yet checked | killed % | minutes |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for name, r in report["modules"].items():
