@@ -378,7 +378,7 @@ def load_paper_test_inputs(path: str, dtype=torch.float32, geometry: GeometryCon
     if len(header) < 6 or len(header) % 2 or header != test_input_columns(n):
         raise ValueError(f"{path!r}: line 1 must be the header {','.join(test_input_columns(max(n, 2)))}; "
                          f"got {','.join(header)!r}")
-    values = []
+    values, lines = [], []
     for k, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
             continue
@@ -390,19 +390,21 @@ def load_paper_test_inputs(path: str, dtype=torch.float32, geometry: GeometryCon
             raise ValueError(f"{path!r} line {k}: expected numbers, got {row!r}") from None
         if not all(math.isfinite(v) for v in vals):
             raise ValueError(f"{path!r} line {k}: values must be finite, got {row!r}")
-        if geometry is not None:
-            c = geometry.start_cell
-            out = [(i + 1, x, y) for i, (x, y) in enumerate(zip(vals[2::2], vals[3::2]))
-                   if not (c.x_min - 1e-6 <= x <= c.x_max + 1e-6 and c.y_min - 1e-6 <= y <= c.y_max + 1e-6)]
-            if out:
-                i, x, y = out[0]
-                raise ValueError(f"{path!r} line {k}: start {i} ({x:g}, {y:g}) is outside the start cell "
-                                 f"[{c.x_min:g}, {c.x_max:g}] x [{c.y_min:g}, {c.y_max:g}] m; "
-                                 "every start must be in it")
         values.append(vals)
+        lines.append(k)
     if not values:
         raise ValueError(f"{path!r}: no test inputs below the header")
-    t = torch.tensor(values, dtype=dtype)
+    t = torch.tensor(values, dtype=torch.float64)
+    starts = t[:, 2:].reshape(t.shape[0], -1, 2)
+    if geometry is not None:
+        c = geometry.start_cell
+        outside = ~c.contains(starts, atol=1e-6)  # [R, N]
+        if bool(outside.any()):
+            r, i = (int(v) for v in outside.nonzero()[0])
+            x, y = starts[r, i].tolist()
+            raise ValueError(f"{path!r} line {lines[r]}: start {i + 1} ({x:g}, {y:g}) is outside the start cell "
+                             f"[{c.x_min:g}, {c.x_max:g}] x [{c.y_min:g}, {c.y_max:g}] m; every start must be in it")
+    t = t.to(dtype)
     return t[:, 2:].reshape(t.shape[0], -1, 2), t[:, :2]
 
 

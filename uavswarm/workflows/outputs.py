@@ -91,7 +91,9 @@ class RunOutputs:
         return sorted(os.path.basename(p)[:-4] for p in glob.glob(os.path.join(self.out_dir, UNITS, "*.pkl")))
 
     def unit(self, rule: int, algo: str) -> dict | None:
-        """A finished unit of this configuration (``rows``, ``samples``, ``examples``, ``extra``), or None."""
+        """A finished unit of this configuration (``rows``, ``samples``, ``examples``, ``extra``), or None.
+        Its rows join :attr:`rows`, the table in the order the units are visited (as
+        :meth:`save_unit`'s do)."""
         path = self._unit_path(rule, algo)
         if not os.path.exists(path):
             return None
