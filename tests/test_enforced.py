@@ -12,20 +12,16 @@ import sys
 import pytest
 import torch
 
+from conftest import ENV, run_cli, sweep_summaries
 from uavswarm.config import MAX_SEED, ConfigError, EvalConfig, build_run_config
 from uavswarm.geometry import GeometryConfig, check_collisions, interpolate
 from uavswarm.scenarios import EpochProblem, load_paper_test_inputs, repair_plan, score_finals
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONPATH": ROOT}
 #: 6 m/s: 13.38 m per timeslot, 66.9 m per epoch: the mission can be flown (the start cell's far
 #: corner is 60 m from the target cell), and the limit binds on most of the target cell
 SLOW = GeometryConfig(max_speed_mps=6.0)
 REACH = 6.0 * 2.23 * 5
-
-
-def run_cli(*args, timeout=600):
-    return subprocess.run([sys.executable, *args], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=timeout)
 
 
 def slow_problem(rule, k=6):
@@ -289,15 +285,33 @@ def test_a_radio_that_kills_every_link_is_reported(tmp_path):
 
 def test_two_evaluations_at_once_share_what_one_builds(tmp_path):
     """Two ``evaluate.py`` into the same folders while the test set is not built yet: one builds
-    it, the other waits for it (and says so), and both finish with the same table."""
+    it, the other waits for it (and says so), and both finish with the same table. The test holds
+    the test set's lock until both processes wait on it, so they meet there whatever the load."""
+    import time
+
+    from uavswarm._io import build_lock
+    from uavswarm.workflows.artifacts import dataset_name, dataset_spec, lock_dir
+
+    run = build_run_config({"artifacts_dir": str(tmp_path / "a"), "eval": {"max_inputs": 2}})
+    name = dataset_name(dataset_spec(run, 2, "continuous"))
     args = ["evaluate.py", "eval.max_inputs=2", "eval.algorithms=[ga,random]", "eval.rules=[2]", "eval.figures=false",
             f"artifacts_dir={tmp_path}/a"]
-    procs = [subprocess.Popen([sys.executable, *args, f"out_dir={tmp_path}/r{i}", f"hydra.run.dir={tmp_path}/run{i}"],
-                              cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for i in range(2)]
-    outs = [p.communicate(timeout=600) for p in procs]
-    assert [p.returncode for p in procs] == [0, 0], [o[1][-2000:] for o in outs]
-    assert sum("another process is building" in o[0] for o in outs) == 1, [o[0][-1500:] for o in outs]
+    logs = [tmp_path / f"out{i}.txt" for i in range(2)]
+    with build_lock(lock_dir(run), name, "the test set", lambda m: None):
+        env = {**ENV, "PYTHONUNBUFFERED": "1"}
+        procs = [subprocess.Popen([sys.executable, *args, f"out_dir={tmp_path}/r{i}", f"hydra.run.dir={tmp_path}/{i}"],
+                                  cwd=ROOT, env=env, stdout=open(log, "w"), stderr=subprocess.STDOUT, text=True)
+                 for i, log in enumerate(logs)]
+        deadline = time.monotonic() + 300
+        while not all("another process is building" in log.read_text() for log in logs):
+            assert time.monotonic() < deadline and all(p.poll() is None for p in procs), \
+                [log.read_text()[-1500:] for log in logs]
+            time.sleep(0.2)
+    for p in procs:
+        p.wait(timeout=600)
+    outs = [log.read_text() for log in logs]
+    assert [p.returncode for p in procs] == [0, 0], [o[-2000:] for o in outs]
+    assert sum("is not there yet: generating" in o for o in outs) == 1, [o[-1500:] for o in outs]  # built once
     a, b = (read_rows(tmp_path / f"r{i}" / "comparison.csv") for i in range(2))
     assert [r["fitness_mean"] for r in a] == [r["fitness_mean"] for r in b]
 
@@ -339,8 +353,7 @@ def test_one_bad_job_costs_a_sweep_nothing_else(tmp_path, launcher):
         args.insert(2, f"hydra/launcher={launcher}")
     out = run_cli(*args)
     assert out.returncode != 0  # the failure is reported when the sweep ends
-    summaries = [json.load(open(os.path.join(root, "summary.json")))
-                 for root, _, files in os.walk(tmp_path / "sweep") if "summary.json" in files]
+    summaries = sweep_summaries(tmp_path / "sweep")
     assert [(s["algo"], s["rule"]) for s in summaries] == [("null_to_jammer", 2)]
     failures = (tmp_path / "sweep" / "failures.txt").read_text()
     assert "rule=4" in failures and "collision rule must be 1, 2 or 3, got 4" in failures

@@ -3,21 +3,19 @@
 import csv
 import json
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
+from conftest import run_cli, sweep_summaries
 from uavswarm import registry
 from uavswarm.config import ALGORITHMS, SCENARIOS, ConfigError, build_run_config
 from uavswarm.workflows.evaluation import COLUMNS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONF = os.path.join(ROOT, "conf")
-ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONPATH": ROOT}
 
 
 def composed(*overrides):
@@ -93,10 +91,6 @@ def test_bad_values_fail_with_a_message_naming_them(overrides, match):
         build_run_config(composed(*overrides))
 
 
-def run_cli(*args, timeout=600):
-    return subprocess.run([sys.executable, *args], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=timeout)
-
-
 def test_rule_from_the_command_line(tmp_path):
     out = run_cli("train.py", "algo=random", "rule=2", "dataset=small", f"artifacts_dir={tmp_path}/a",
                   f"hydra.run.dir={tmp_path}/run")
@@ -123,8 +117,7 @@ def test_multirun_with_each_launcher(tmp_path, launcher):
         args.insert(2, f"hydra/launcher={launcher}")
     out = run_cli(*args)
     assert out.returncode == 0, out.stderr[-3000:]
-    summaries = [json.load(open(os.path.join(root, "summary.json")))
-                 for root, _, files in os.walk(tmp_path / "sweep") if "summary.json" in files]
+    summaries = sweep_summaries(tmp_path / "sweep")
     assert sorted((s["algo"], s["rule"]) for s in summaries) == [
         ("null_to_jammer", 1), ("null_to_jammer", 2), ("random", 1), ("random", 2)]
     if launcher == "local_parallel":  # joblib runs 2 jobs at once: each gets at most half the cores
