@@ -1,0 +1,206 @@
+"""Outputs that a restructuring must keep bit for bit, against a stored copy.
+
+    python scripts/golden.py --check          # compare with tests/golden/ (exit 1 on a difference)
+    python scripts/golden.py --write          # store the current outputs as the reference
+
+What is compared:
+
+- ``paper``: ``python evaluate.py eval.max_inputs=4 eval.quick=true eval.figures=false`` from empty
+  folders: every row of ``comparison.csv`` but its timing column, every array of ``samples.npz``,
+  the run's rows fingerprint and the names (fingerprints) of the artefacts it built. The shipped PPO
+  policies of ``assets/`` load under their keys, or the run would train stand-ins and differ.
+- ``world``: the same for ``python evaluate.py scenario=swarm8_patrol scenario.scenes=6``.
+- ``api``: kernel values (every antenna, both link modes, float32 and float64), the environment's
+  observations and rewards (epoch and closed loop, the paper and a world), and small runs of the
+  paper's scenarios (static antennas, static formation, mission, adaptive).
+
+A reference is written once, before a change that must not move any number; ``--check`` after it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+import torch
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+GOLDEN = os.path.join(ROOT, "tests", "golden")
+#: columns that are measured, not computed
+TIMING_COLUMNS = ("time_per_decision_s",)
+EVAL_RUNS = {
+    "paper": ["eval.max_inputs=4", "eval.quick=true", "eval.figures=false"],
+    "world": ["scenario=swarm8_patrol", "scenario.scenes=6", "eval.figures=false"],
+}
+
+
+def _evaluate(name: str, overrides: list[str], work: str) -> dict[str, np.ndarray | str]:
+    """Run evaluate.py into fresh folders; return its comparable outputs as named arrays/strings."""
+    out, art = os.path.join(work, name, "out"), os.path.join(work, name, "art")
+    env = dict(os.environ, WANDB_MODE="disabled", PYTHONHASHSEED="0")
+    cmd = [sys.executable, os.path.join(ROOT, "evaluate.py"), *overrides, f"out_dir={out}", f"artifacts_dir={art}",
+           f"hydra.run.dir={os.path.join(work, name, 'hydra')}"]
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} exited {proc.returncode}:\n{proc.stderr[-3000:]}")
+    table_dir = out if name == "paper" else os.path.join(out, "worlds", "swarm8_patrol")
+    result: dict[str, np.ndarray | str] = {}
+    with open(os.path.join(table_dir, "comparison.csv"), newline="") as f:
+        rows = list(csv.DictReader(f))
+    for row in rows:
+        for key in TIMING_COLUMNS:
+            row.pop(key, None)
+    result["comparison"] = json.dumps(rows, indent=0)
+    with np.load(os.path.join(table_dir, "samples.npz")) as z:
+        for key in z.files:
+            result[f"samples/{key}"] = z[key]
+    with open(os.path.join(table_dir, ".run.json")) as f:
+        result["rows_fingerprint"] = json.load(f)["fingerprint"]
+    built = sorted(os.path.relpath(os.path.join(d, f), art) for d, _, fs in os.walk(art) for f in fs
+                   if ".locks" not in d)
+    result["artefacts"] = "\n".join(built)
+    return result
+
+
+def _api() -> dict[str, np.ndarray | str]:
+    """Kernel values, environment observations and the paper's scenarios, through the Python API."""
+    from uavswarm.env import EnvConfig, SwarmEnvCore
+    from uavswarm.radio import LINK_MODES, RadioConfig, link_metrics
+    from uavswarm.solvers import adaptive, mission, static_antenna, static_formation
+    from uavswarm.worlds import WorldConfig
+    from uavswarm.ga import GAConfig
+
+    torch.set_num_threads(1)
+    out: dict[str, np.ndarray | str] = {}
+    g = torch.Generator().manual_seed(7)
+    pos = torch.rand(32, 4, 2, generator=g, dtype=torch.float64) * 120.0
+    nulls = torch.rand(32, 4, generator=g, dtype=torch.float64) * 360.0 - 180.0
+    jam = torch.rand(32, 2, generator=g, dtype=torch.float64) * torch.tensor([120.0, 600.0], dtype=torch.float64)
+    import dataclasses
+
+    from uavswarm.antenna import pattern_from_dict
+
+    antennas = {"null_steering": {}, "omni": {}, "two_element": {},
+                "ula4": {"pattern": "array", "layout": "ula", "elements": 4},
+                "uca6": {"pattern": "array", "layout": "uca", "elements": 6}}
+    for preset in ("standard", "released"):
+        for ant, params in antennas.items():
+            pattern = pattern_from_dict({"pattern": ant, **params} if not params else params)
+            radio = dataclasses.replace(RadioConfig.preset(preset), uav_antenna=pattern)
+            for links in LINK_MODES:
+                for dtype in (torch.float32, torch.float64):
+                    angles = "strongest" if "pattern" in params else nulls.to(dtype)  # an array steers itself
+                    m = link_metrics(pos.to(dtype), angles, jam.to(dtype), radio, links)
+                    key = f"kernel/{preset}/{ant}/{links}/{str(dtype)[6:]}"
+                    out[f"{key}/c_avg"] = m.c_avg.numpy()
+                    out[f"{key}/c_min"] = m.c_min.numpy()
+                    out[f"{key}/fitness"] = m.fitness.numpy()
+    two = ((0.0, 170.0, 500.0, 500.0), (0.0, 170.0, -420.0, -420.0))
+    patrol = {"model": "patrol", "speed_mps": 5.0}
+    envs = {"paper_epoch": EnvConfig(num_envs=16, mode="epoch", rule=2, seed=3),
+            "paper_timeslot": EnvConfig(num_envs=16, mode="timeslot", rule=1, seed=3),
+            "paper_safety": EnvConfig(num_envs=16, mode="epoch", rule=3, safety_layer=True, seed=3),
+            "world_epoch": EnvConfig(num_envs=8, mode="epoch", rule=2, seed=3,
+                                     world=WorldConfig(n_uavs=8, jammers=two, motion=patrol)),
+            "world_bearing": EnvConfig(num_envs=8, mode="epoch", rule=1, seed=3, jammer_obs="bearing",
+                                       world=WorldConfig(n_uavs=6, altitude_m=(20.0, 60.0)))}
+    for name, cfg in envs.items():
+        core = SwarmEnvCore(cfg)
+        core.reset()
+        ga = torch.Generator().manual_seed(11)
+        for step in range(3):
+            for k, v in core.observations().items():
+                out[f"env/{name}/{step}/obs/{k}"] = v.numpy()
+            act = torch.rand(cfg.num_envs, core.num_actions, generator=ga) * 2 - 1
+            reward, terminated, truncated, info = core.step(act)
+            out[f"env/{name}/{step}/reward"] = reward.numpy()
+            out[f"env/{name}/{step}/done"] = (terminated | truncated).numpy()
+            for k in ("fitness", "violation"):
+                out[f"env/{name}/{step}/{k}"] = info[k].numpy()
+            core.reset(torch.nonzero(terminated | truncated).flatten())
+    small = GAConfig(population=12, generations=4)
+    g = torch.Generator().manual_seed(5)
+    starts = torch.tensor([[[5.0, 5.0], [5.0, 55.0], [55.0, 5.0], [55.0, 55.0]]] * 2)
+    jam2 = torch.tensor([[60.0, 500.0], [20.0, 300.0]])
+    sa = static_antenna(starts, jam2, cfg=small, generator=g)
+    out["scenario/static_antenna/fitness"] = sa.fitness.numpy()
+    sf = static_formation(jam2, cfg=small, generator=g, rule=2)
+    out["scenario/static_formation/fitness"] = sf.fitness.numpy()
+    ms = mission(starts, jam2, 200.0, rule=2, cfg=small, generator=g, max_epochs=4)
+    out["scenario/mission/trajectory"] = ms.trajectory.numpy()
+    ad = adaptive(starts, jam2, torch.tensor([[300.0, 100.0], [-100.0, 200.0]]), rule=1, cfg=small, generator=g,
+                  max_epochs=4)
+    out["scenario/adaptive/trajectory"] = ad.trajectory.numpy()
+    return out
+
+
+def collect(only=None) -> dict[str, np.ndarray | str]:
+    outputs: dict[str, np.ndarray | str] = {}
+    with tempfile.TemporaryDirectory(prefix="uavswarm-golden-") as work:
+        for name, overrides in EVAL_RUNS.items():
+            if only is None or name in only:
+                outputs.update({f"{name}/{k}": v for k, v in _evaluate(name, overrides, work).items()})
+    if only is None or "api" in only:
+        outputs.update({f"api/{k}": v for k, v in _api().items()})
+    return outputs
+
+
+def _save(outputs, path):
+    arrays = {k: v for k, v in outputs.items() if not isinstance(v, str)}
+    texts = {k: v for k, v in outputs.items() if isinstance(v, str)}
+    os.makedirs(path, exist_ok=True)
+    np.savez_compressed(os.path.join(path, "arrays.npz"), **arrays)
+    with open(os.path.join(path, "texts.json"), "w") as f:
+        json.dump(texts, f, indent=1, sort_keys=True)
+
+
+def compare(outputs, path, only=None) -> list[str]:
+    """The differences between ``outputs`` and the stored copy in ``path`` (empty: bit for bit)."""
+    with open(os.path.join(path, "texts.json")) as f:
+        texts = json.load(f)
+    with np.load(os.path.join(path, "arrays.npz")) as z:
+        stored = {**{k: z[k] for k in z.files}, **texts}
+    if only is not None:
+        stored = {k: v for k, v in stored.items() if k.split("/", 1)[0] in only}
+    diffs = [f"missing now: {k}" for k in sorted(set(stored) - set(outputs))]
+    diffs += [f"new, not stored: {k}" for k in sorted(set(outputs) - set(stored))]
+    for k in sorted(set(stored) & set(outputs)):
+        a, b = stored[k], outputs[k]
+        if isinstance(a, str) or isinstance(b, str):
+            if a != b:
+                diffs.append(f"{k}: differs\n  stored: {str(a)[:300]}\n  now:    {str(b)[:300]}")
+        elif a.dtype != b.dtype or a.shape != b.shape or not np.array_equal(a, b, equal_nan=True):
+            diffs.append(f"{k}: differs (stored {a.dtype}{list(a.shape)}, now {b.dtype}{list(b.shape)})")
+    return diffs
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    mode = p.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--check", action="store_true", help="compare with the stored copy")
+    mode.add_argument("--write", action="store_true", help="store the current outputs as the reference")
+    p.add_argument("--only", nargs="+", choices=[*EVAL_RUNS, "api"], help="a part of the outputs")
+    p.add_argument("--dir", default=GOLDEN, help=f"where the reference lives (default {GOLDEN})")
+    args = p.parse_args(argv)
+    if args.write and args.only:
+        p.error("--write stores the whole reference; --only is for --check")
+    outputs = collect(args.only)
+    if args.write:
+        _save(outputs, args.dir)
+        print(f"stored {len(outputs)} outputs in {args.dir}")
+        return 0
+    diffs = compare(outputs, args.dir, args.only)
+    for d in diffs:
+        print(d)
+    print(f"{len(outputs)} outputs compared: " + ("bit for bit" if not diffs else f"{len(diffs)} differ"))
+    return 1 if diffs else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
