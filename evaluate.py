@@ -9,7 +9,7 @@ learners; a small stand-in PPO policy for a configuration without one), and it s
 import hydra
 from omegaconf import DictConfig
 
-from uavswarm.config import from_hydra
+from uavswarm.workflows.config import from_hydra
 from uavswarm.workflows import evaluate
 
 

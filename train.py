@@ -10,7 +10,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from uavswarm.config import from_hydra
+from uavswarm.workflows.config import from_hydra
 from uavswarm.workflows import train
 
 

@@ -30,10 +30,10 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from uavswarm import RadioConfig, link_metrics, set_threads  # noqa: E402
-from uavswarm.antenna import ArrayAntenna, NullSteeringPattern, OmniPattern, TwoElementNullPattern  # noqa: E402
-from uavswarm.ga import GAConfig  # noqa: E402
-from uavswarm.solvers import null_to_jammer, progressing  # noqa: E402
-from uavswarm.worlds import WorldConfig  # noqa: E402
+from uavswarm.physics.antenna import ArrayAntenna, NullSteeringPattern, OmniPattern, TwoElementNullPattern  # noqa: E402
+from uavswarm.planners.ga import GAConfig  # noqa: E402
+from uavswarm.planners.scenarios import null_to_jammer, progressing  # noqa: E402
+from uavswarm.problems.worlds import WorldConfig  # noqa: E402
 
 ANTENNAS = {
     "paper (null-steering)": NullSteeringPattern(),

@@ -29,7 +29,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 STEPPER = """
 import sys, time, torch
 import uavswarm
-from uavswarm.env import EnvConfig, RslRlVecEnv
+from uavswarm.learning.env import EnvConfig, RslRlVecEnv
 env = RslRlVecEnv(EnvConfig(num_envs=1024, seed=int(sys.argv[2])))
 a = torch.zeros(1024, env.num_actions)
 open(sys.argv[1], "w").write("ready")

@@ -8,7 +8,7 @@
 
 Epoch mode: one step = one decision of one swarm, scoring its 6-timeslot plan (plus the next
 episode's reset and observation), through rsl-rl's ``VecEnv.step``. "compiled" runs the radio
-kernel through ``torch.compile`` (``uavswarm.radio.set_compile``; the first call per batch width
+kernel through ``torch.compile`` (``uavswarm.physics.radio.set_compile``; the first call per batch width
 compiles for several seconds, excluded from the timing). The simple reference is the same step
 written per environment in plain Python (``benchmarks/reference.epoch_env_step``), timed in the
 same run. PPO steps/s counts environment steps per second of wall clock with learning included,
@@ -38,12 +38,12 @@ os.environ.setdefault("WANDB_MODE", "disabled")
 
 from benchmarks import reference  # noqa: E402
 from uavswarm import set_threads  # noqa: E402
-from uavswarm import datasets as ds  # noqa: E402
-from uavswarm import radio  # noqa: E402
-from uavswarm.env import EnvConfig, RslRlVecEnv  # noqa: E402
-from uavswarm.metrics import plan_metrics  # noqa: E402
-from uavswarm.rl import PPOConfig, bc_targets, behaviour_clone, check_warm_start, make_runner, policy_finals  # noqa: E402
-from uavswarm.config import RunConfig  # noqa: E402
+from uavswarm.learning import datasets as ds  # noqa: E402
+from uavswarm.physics import radio  # noqa: E402
+from uavswarm.learning.env import EnvConfig, RslRlVecEnv  # noqa: E402
+from uavswarm.problems.metrics import plan_metrics  # noqa: E402
+from uavswarm.learning.rl import PPOConfig, bc_targets, behaviour_clone, check_warm_start, make_runner, policy_finals  # noqa: E402
+from uavswarm.workflows.config import RunConfig  # noqa: E402
 from uavswarm.workflows import artifacts  # noqa: E402
 from uavswarm.workflows.artifacts import shipped_dataset  # noqa: E402
 

@@ -3,7 +3,7 @@
     python benchmarks/ga.py                 # rule 2: 12,740 runs, pop 50, 50 generations, 6 timeslots
     python benchmarks/ga.py --rule 3 --quick   # a 1/20 subset (CI smoke run)
 
-Reports: the wall time of ``uavswarm.datasets.generate`` for the whole set; the same GA done the
+Reports: the wall time of ``uavswarm.learning.datasets.generate`` for the whole set; the same GA done the
 simple way (a plain Python GA evaluating one individual at a time with the per-sample
 reference of ``benchmarks/reference.py``) on a few runs, extrapolated per run, and the ratio;
 the GA's mean fitness against the ``null_to_jammer`` and ``random`` baselines on the same runs;
@@ -30,11 +30,11 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from benchmarks import reference  # noqa: E402
 from uavswarm import set_threads  # noqa: E402
 from uavswarm import RadioConfig  # noqa: E402
-from uavswarm.datasets import DatasetSpec, generate, load  # noqa: E402
-from uavswarm.ga import GAConfig  # noqa: E402
-from uavswarm.geometry import check_collisions  # noqa: E402
-from uavswarm.scenarios import EpochProblem  # noqa: E402
-from uavswarm.solvers import exhaustive_discrete, null_to_jammer, random_finals  # noqa: E402
+from uavswarm.learning.datasets import DatasetSpec, generate, load  # noqa: E402
+from uavswarm.planners.ga import GAConfig  # noqa: E402
+from uavswarm.physics.geometry import check_collisions  # noqa: E402
+from uavswarm.problems.epoch import EpochProblem  # noqa: E402
+from uavswarm.planners.scenarios import exhaustive_discrete, null_to_jammer, random_finals  # noqa: E402
 
 
 def per_individual_ga(starts, jammer, rule, cfg: GAConfig, radio: RadioConfig, rng: random.Random):

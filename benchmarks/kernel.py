@@ -26,7 +26,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from benchmarks import reference  # noqa: E402
 from uavswarm import set_threads  # noqa: E402
-from uavswarm import RadioConfig, link_metrics, nulls_toward, radio  # noqa: E402
+from uavswarm import RadioConfig, link_metrics, nulls_toward  # noqa: E402
+from uavswarm.physics import radio
 
 
 def make_batch(b: int, device, dtype, seed: int = 0):

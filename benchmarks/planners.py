@@ -27,7 +27,7 @@ mean F, mean log10 F, the share of scenes better than the GA, feasibility (conti
 check), seconds per decision (batched over the 100 scenes), evaluations/s, and the gap to the
 best known solution of each scene (the best any planner found here, at any budget). With
 ``--exhaustive K`` the discrete grid is checked too: the hybrid and the GA on K discrete runs
-against the exact optimum (``uavswarm.exhaustive``: every one of the 16^4 grid plans, timed). A figure of quality
+against the exact optimum (``uavswarm.planners.exhaustive``: every one of the 16^4 grid plans, timed). A figure of quality
 against evaluations goes to ``--figure``. One command, a table, a JSON line last.
 """
 
@@ -47,14 +47,15 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from uavswarm import RadioConfig, set_threads  # noqa: E402
-from uavswarm.cmaes import CMAESConfig  # noqa: E402
-from uavswarm.datasets import default_test_inputs_path  # noqa: E402
-from uavswarm.ga import GAConfig  # noqa: E402
-from uavswarm.geometry import check_collisions, interpolate  # noqa: E402
-from uavswarm.gradient import GradientConfig, gradient_plan  # noqa: E402
-from uavswarm.scenarios import EpochProblem, discrete_runs, load_paper_test_inputs  # noqa: E402
-from uavswarm.exhaustive import plan_count  # noqa: E402
-from uavswarm.solvers import exhaustive_discrete, progressing  # noqa: E402
+from uavswarm.planners.cmaes import CMAESConfig  # noqa: E402
+from uavswarm.problems.inputs import default_test_inputs_path  # noqa: E402
+from uavswarm.planners.ga import GAConfig  # noqa: E402
+from uavswarm.physics.geometry import check_collisions, interpolate  # noqa: E402
+from uavswarm.planners.gradient import GradientConfig, gradient_plan  # noqa: E402
+from uavswarm.problems.epoch import EpochProblem  # noqa: E402
+from uavswarm.problems.inputs import discrete_runs, load_paper_test_inputs
+from uavswarm.planners.exhaustive import plan_count  # noqa: E402
+from uavswarm.planners.scenarios import exhaustive_discrete, progressing  # noqa: E402
 from uavswarm.workflows.algorithms.cmaes import Params as CMAESParams  # noqa: E402
 
 GRAD_EVALS_PER_STEP = 3  # a forward and a backward pass
@@ -240,7 +241,7 @@ def _figure(curves: dict, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from uavswarm.plots import save
+    from uavswarm.problems.plots import save
 
     panels = list(curves)
     cols = min(3, len(panels))

@@ -31,8 +31,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from uavswarm import set_threads  # noqa: E402
-from uavswarm.config import EvalConfig, RunConfig  # noqa: E402
-from uavswarm.metrics import plan_metrics  # noqa: E402
+from uavswarm.workflows.config import EvalConfig, RunConfig  # noqa: E402
+from uavswarm.problems.metrics import plan_metrics  # noqa: E402
 from uavswarm.workflows import artifacts  # noqa: E402
 from uavswarm.workflows.algorithms import ppo  # noqa: E402
 

@@ -80,7 +80,7 @@ def uav_gain_db(delta: float, cfg) -> float:
     return null_gain_db(delta)
 
 
-from uavswarm.antenna import NullSteeringPattern, OmniPattern  # noqa: E402  (types only)
+from uavswarm.physics.antenna import NullSteeringPattern, OmniPattern  # noqa: E402  (types only)
 
 _PAPER_PATTERN = NullSteeringPattern()
 

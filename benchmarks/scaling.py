@@ -29,7 +29,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from benchmarks import reference  # noqa: E402
-from uavswarm import RadioConfig, link_metrics, nulls_toward, radio, set_threads  # noqa: E402
+from uavswarm import RadioConfig, link_metrics, nulls_toward, set_threads  # noqa: E402
+from uavswarm.physics import radio
 
 
 def swarms(b: int, n: int, seed: int = 0):
@@ -124,7 +125,7 @@ def _figure(rows, path, machine):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from uavswarm.plots import save
+    from uavswarm.problems.plots import save
 
     fig, ax = plt.subplots(figsize=(6, 4.2))
     for key, label in (("routed", "routed (auto path)"), ("all", "all links"), ("unrolled", "routed, unrolled"),

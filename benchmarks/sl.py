@@ -24,9 +24,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from uavswarm import set_threads  # noqa: E402
-from uavswarm import datasets as ds  # noqa: E402
-from uavswarm.config import RunConfig  # noqa: E402
-from uavswarm.sl import LEARNERS, SLConfig, SwarmRegressor, evaluate_learner  # noqa: E402
+from uavswarm.learning import datasets as ds  # noqa: E402
+from uavswarm.workflows.config import RunConfig  # noqa: E402
+from uavswarm.learning.sl import LEARNERS, SLConfig, SwarmRegressor, evaluate_learner  # noqa: E402
 from uavswarm.workflows import artifacts  # noqa: E402
 from uavswarm.workflows.artifacts import shipped_dataset  # noqa: E402
 

@@ -21,7 +21,7 @@ dataset: full      # full: the 305,760-row GA data sets (generated when missing)
 teacher: auto      # the planner of the discrete training sets: auto (per rule: exhaustive, ga, exhaustive) |
                    # exhaustive (the exact grid optimum) | ga (the paper's) | cmaes
 
-geometry:          # uavswarm.geometry.GeometryConfig (values = its defaults, tested)
+geometry:          # uavswarm.physics.geometry.GeometryConfig (values = its defaults, tested)
   timeslots: 6
   timeslot_s: 2.23
   max_speed_mps: 20.0
@@ -32,7 +32,7 @@ geometry:          # uavswarm.geometry.GeometryConfig (values = its defaults, te
   jammer_y_m: 500.0
   jammer_x_range_m: [0.0, 120.0]
 
-eval:              # uavswarm.config.EvalConfig (values = its defaults, tested)
+eval:              # uavswarm.workflows.config.EvalConfig (values = its defaults, tested)
   rules: [1, 2, 3]
   algorithms: [ga, cmaes, exhaustive, knn, rf, xgb, ppo, random]
   repair: true               # supervised learners and PPO also with the collision repair, as separate rows

@@ -70,11 +70,11 @@ def _evaluate(name: str, overrides: list[str], work: str) -> dict[str, np.ndarra
 
 def _api() -> dict[str, np.ndarray | str]:
     """Kernel values, environment observations and the paper's scenarios, through the Python API."""
-    from uavswarm.env import EnvConfig, SwarmEnvCore
-    from uavswarm.radio import LINK_MODES, RadioConfig, link_metrics
-    from uavswarm.solvers import adaptive, mission, static_antenna, static_formation
-    from uavswarm.worlds import WorldConfig
-    from uavswarm.ga import GAConfig
+    from uavswarm.learning.env import EnvConfig, SwarmEnvCore
+    from uavswarm.physics.radio import LINK_MODES, RadioConfig, link_metrics
+    from uavswarm.planners.scenarios import adaptive, mission, static_antenna, static_formation
+    from uavswarm.problems.worlds import WorldConfig
+    from uavswarm.planners.ga import GAConfig
 
     torch.set_num_threads(1)
     out: dict[str, np.ndarray | str] = {}
@@ -84,7 +84,7 @@ def _api() -> dict[str, np.ndarray | str]:
     jam = torch.rand(32, 2, generator=g, dtype=torch.float64) * torch.tensor([120.0, 600.0], dtype=torch.float64)
     import dataclasses
 
-    from uavswarm.antenna import pattern_from_dict
+    from uavswarm.physics.antenna import pattern_from_dict
 
     antennas = {"null_steering": {}, "omni": {}, "two_element": {},
                 "ula4": {"pattern": "array", "layout": "ula", "elements": 4},

@@ -22,8 +22,8 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from uavswarm import datasets as ds  # noqa: E402
-from uavswarm.config import RunConfig  # noqa: E402
+from uavswarm.learning import datasets as ds  # noqa: E402
+from uavswarm.workflows.config import RunConfig  # noqa: E402
 from uavswarm.workflows import artifacts, prepare  # noqa: E402
 
 

@@ -35,13 +35,18 @@ MODULES = {
     "radio": ["tests/test_radio_budget.py", "tests/test_radio_properties.py", "tests/test_large_swarms.py"],
     "antenna": ["tests/test_antenna.py", "tests/test_arrays.py"],
     "jammers": ["tests/test_jammers.py"],
-    "scenarios": ["tests/test_radio_budget.py", "tests/test_input_checks.py"],
+    "epoch": ["tests/test_radio_budget.py", "tests/test_input_checks.py"],
     "ga": ["tests/test_ga.py"],
     "cmaes": ["tests/test_planners.py"],
     "gradient": ["tests/test_planners.py"],
     "exhaustive": ["tests/test_exhaustive.py"],
     "env": ["tests/test_env.py"],
 }
+#: module -> its file under uavswarm/
+SOURCES = {"geometry": "physics/geometry.py", "radio": "physics/radio.py", "antenna": "physics/antenna.py",
+           "jammers": "physics/jammers.py", "epoch": "problems/epoch.py", "ga": "planners/ga.py",
+           "cmaes": "planners/cmaes.py", "gradient": "planners/gradient.py", "exhaustive": "planners/exhaustive.py",
+           "env": "learning/env.py"}
 COPY = ("uavswarm", "tests", "conf", "assets", "benchmarks", "pyproject.toml", "train.py", "evaluate.py")
 #: mutmut's result words -> our buckets
 BUCKETS = {"killed": "killed", "survived": "survived", "timeout": "timeout", "suspicious": "timeout",
@@ -62,7 +67,7 @@ def _prepare(work: str, name: str, tests: list[str]) -> None:
             shutil.copy2(src, dst)
     with open(os.path.join(work, "setup.cfg"), "w") as f:
         f.write("[mutmut]\nsource_paths=uavswarm\n"
-                f"only_mutate=uavswarm/{name}.py\n"
+                f"only_mutate=uavswarm/{SOURCES[name]}\n"
                 "also_copy=conf\n    assets\n    benchmarks\n    train.py\n    evaluate.py\n"
                 f"pytest_add_cli_args_test_selection={chr(10).join('    ' + t for t in tests).strip()}\n"
                 "pytest_add_cli_args=-p no:cacheprovider\n    -q\n    -x\n")
@@ -134,7 +139,7 @@ def main(argv=None) -> int:
         with open(path) as f:
             report["modules"] = json.load(f).get("modules", {})
     for name in args.modules:
-        print(f"[mutation] {name}: mutating uavswarm/{name}.py against {MODULES[name]}", flush=True)
+        print(f"[mutation] {name}: mutating uavswarm/{SOURCES[name]} against {MODULES[name]}", flush=True)
         r = run_module(name, MODULES[name], args.max_children, args.work, args.minutes, print)
         r["command"], r["machine"] = report["command"], report["machine"]
         report["modules"][name] = r

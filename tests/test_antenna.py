@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from uavswarm.antenna import (
+from uavswarm.physics.antenna import (
     JAMMER_TABLE,
     NullSteeringPattern,
     OmniPattern,

@@ -9,10 +9,10 @@ import pytest
 import torch
 
 from benchmarks import reference
-from uavswarm.antenna import ArrayAntenna, pattern_from_dict, pattern_to_dict
-from uavswarm.config import build_run_config
-from uavswarm.radio import RadioConfig, link_metrics
-from uavswarm.scenarios import EpochProblem
+from uavswarm.physics.antenna import ArrayAntenna, pattern_from_dict, pattern_to_dict
+from uavswarm.workflows.config import build_run_config
+from uavswarm.physics.radio import RadioConfig, link_metrics
+from uavswarm.problems.epoch import EpochProblem
 
 
 def _ula_af2(m, d, phi, phi0, orientation=0.0):
@@ -146,7 +146,7 @@ def test_arrays_are_stored_configured_and_refused_where_they_do_not_fit():
         link_metrics(pos, torch.zeros(1, 3), torch.tensor([[0.0, 500.0]]), cfg)
     with pytest.raises(TypeError, match="no fixed pattern"):
         arr.gain_db(torch.zeros(3))
-    from uavswarm.solvers import exhaustive_discrete
+    from uavswarm.planners.scenarios import exhaustive_discrete
 
     prob = EpochProblem(pos[:, :, :] + torch.tensor([5.0, 5.0]), torch.tensor([[30.0, 500.0]]), 1, radio=cfg)
     with pytest.raises(ValueError, match="ArrayAntenna's gains follow each link's weights"):
@@ -160,8 +160,8 @@ def test_the_paper_scene_with_an_array_from_the_configuration():
     assert run.radio.uav_antenna == ArrayAntenna() and run.scenario_params.inputs == "paper"
     prob = run.scenario_params.problems(2, run.radio, run.geometry)
     assert prob.starts.shape == (100, 4, 2) and prob.jammer.shape == (100, 1, 2)
-    from uavswarm.datasets import default_test_inputs_path
-    from uavswarm.scenarios import load_paper_test_inputs
+    from uavswarm.problems.inputs import default_test_inputs_path
+    from uavswarm.problems.inputs import load_paper_test_inputs
 
     starts, jam = load_paper_test_inputs(default_test_inputs_path())
     assert torch.equal(prob.starts, starts) and torch.equal(prob.jammer[:, 0], jam)

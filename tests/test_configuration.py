@@ -12,13 +12,14 @@ import torch
 import yaml
 
 from benchmarks import reference
-from uavswarm import RadioConfig, registry
+from uavswarm import RadioConfig
+from uavswarm.workflows import registry
 from uavswarm._io import ArtifactError
-from uavswarm.antenna import OmniPattern, pattern_from_name
-from uavswarm.config import EvalConfig, RunConfig, build_run_config, make_dataclass_from
-from uavswarm.env import EnvConfig, SwarmEnvCore
-from uavswarm.geometry import GeometryConfig
-from uavswarm.sl import SLConfig, SwarmRegressor
+from uavswarm.physics.antenna import OmniPattern, pattern_from_name
+from uavswarm.workflows.config import EvalConfig, RunConfig, build_run_config, make_dataclass_from
+from uavswarm.learning.env import EnvConfig, SwarmEnvCore
+from uavswarm.physics.geometry import GeometryConfig
+from uavswarm.learning.sl import SLConfig, SwarmRegressor
 from uavswarm.workflows import artifacts
 from uavswarm.workflows.algorithms import ppo
 
@@ -246,10 +247,10 @@ def test_a_shipped_policy_reloaded_reproduces_its_table_row(rule, tmp_path):
     authors' 100 scenes x 24 orderings, with 0 % collisions under rules 2 and 3."""
     import json
 
-    from uavswarm.metrics import plan_metrics
+    from uavswarm.problems.metrics import plan_metrics
     from uavswarm.workflows.evaluation import EvalContext
 
-    from uavswarm.config import EvalConfig
+    from uavswarm.workflows.config import EvalConfig
 
     run = RunConfig(rule=rule, algo="ppo", out_dir=str(tmp_path), artifacts_dir=str(tmp_path / "none"),
                     eval=EvalConfig(figures=False))  # what a fresh clone finds: the shipped policy
@@ -269,9 +270,9 @@ def test_a_shipped_policy_reloaded_reproduces_its_table_row(rule, tmp_path):
 
 
 def test_the_cmaes_settings_follow_the_rule_and_every_field_reaches_the_planner():
-    from uavswarm.cmaes import CMAESConfig
-    from uavswarm.ga import GAConfig
-    from uavswarm.optimize import HybridConfig
+    from uavswarm.planners.cmaes import CMAESConfig
+    from uavswarm.planners.ga import GAConfig
+    from uavswarm.planners.optimize import HybridConfig
 
     run = build_run_config({"algo": {"name": "cmaes"}})
     by_rule = {r: artifacts.planner_of(run, "cmaes", r) for r in (1, 2, 3)}
@@ -285,7 +286,7 @@ def test_the_cmaes_settings_follow_the_rule_and_every_field_reaches_the_planner(
     assert [c.budget_genes for c in by_rule.values()] == [0, 0, 8]  # rule 3's 500 are for 4 UAVs' 8 genes
     assert [c.budget for c in by_rule.values()] == [2550, 1200, 500]  # about the GA's wall time under every rule
     # the repair enters the planner's record (a data set's fingerprint) only when on
-    from uavswarm.optimize import planner_from_dict, planner_to_dict
+    from uavswarm.planners.optimize import planner_from_dict, planner_to_dict
 
     assert "repair" not in planner_to_dict(by_rule[1]) and planner_to_dict(by_rule[3])["repair"] == 40
     assert "budget_genes" not in planner_to_dict(by_rule[2]) and planner_to_dict(by_rule[3])["budget_genes"] == 8
@@ -336,7 +337,7 @@ def test_a_policy_trained_inside_the_safety_layer_is_keyed_by_the_repairs_versio
     """A change of the rule's repair (geometry.REPAIR_VERSION) changes the key of a policy trained
     inside it, so a policy of the old repair is never taken for one of the new; other rules and
     policies trained without the layer keep their keys."""
-    from uavswarm import geometry
+    from uavswarm.physics import geometry
     from uavswarm.workflows.algorithms import ppo as ppo_mod
 
     run = RunConfig()

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 import torch
 
-from uavswarm import datasets as ds
+from uavswarm.learning import datasets as ds
 from uavswarm.workflows.artifacts import shipped_dataset
-from uavswarm.ga import GAConfig
-from uavswarm.scenarios import discrete_jammers, discrete_runs, discrete_start_sets, load_paper_test_inputs
+from uavswarm.planners.ga import GAConfig
+from uavswarm.problems.inputs import (default_test_inputs_path, discrete_jammers, discrete_runs, discrete_start_sets,
+                                      load_paper_test_inputs)
 
 TINY = GAConfig(population=6, generations=2)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -99,7 +100,7 @@ def test_spec_mismatch_and_bad_files(tmp_path):
 
 
 def test_continuous_test_set_from_the_paper_inputs(tmp_path):
-    starts, jam = load_paper_test_inputs(ds.default_test_inputs_path())
+    starts, jam = load_paper_test_inputs(default_test_inputs_path())
     assert starts.shape == (100, 4, 2) and jam.shape == (100, 2)
     assert torch.allclose(jam[:, 1], torch.full((100,), 500.0))
     assert sorted(set(jam[:, 0].tolist())) == pytest.approx([120 * k / 9 for k in range(10)])
@@ -126,4 +127,4 @@ def test_shipped_test_inputs_are_the_authors_copy():
     shared = os.path.join(os.path.dirname(ROOT), "shared", "data", "paper_test_inputs.csv")
     if not os.path.exists(shared):
         pytest.skip("shared/ is not beside this checkout")
-    assert open(ds.default_test_inputs_path()).read() == open(shared).read()
+    assert open(default_test_inputs_path()).read() == open(shared).read()

@@ -13,9 +13,10 @@ import pytest
 import torch
 
 from conftest import ENV, run_cli, sweep_summaries
-from uavswarm.config import MAX_SEED, ConfigError, EvalConfig, build_run_config
-from uavswarm.geometry import GeometryConfig, check_collisions, interpolate
-from uavswarm.scenarios import EpochProblem, load_paper_test_inputs, repair_plan, score_finals
+from uavswarm.workflows.config import MAX_SEED, ConfigError, EvalConfig, build_run_config
+from uavswarm.physics.geometry import GeometryConfig, check_collisions, interpolate
+from uavswarm.problems.epoch import EpochProblem, repair_plan, score_finals
+from uavswarm.problems.inputs import load_paper_test_inputs
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 #: 6 m/s: 13.38 m per timeslot, 66.9 m per epoch: the mission can be flown (the start cell's far
@@ -58,7 +59,7 @@ def test_the_scorer_counts_a_plan_beyond_the_speed_limit_as_a_violation_under_ev
         assert not bool(bad.feasible.any())
         # the excess: 5 steps of 24 m against 13.38 m each, 120 - 66.9 = 53.1 m in all
         assert bad.violation.item() == pytest.approx(120.0 - REACH, rel=1e-9)
-        from uavswarm.metrics import plan_metrics
+        from uavswarm.problems.metrics import plan_metrics
 
         assert plan_metrics(p, far.squeeze(0).unsqueeze(0))["summary"]["collision_pct"] == 100.0
     # the default limit (223 m) never binds in the paper's cells: the same plan is feasible there
@@ -67,11 +68,11 @@ def test_the_scorer_counts_a_plan_beyond_the_speed_limit_as_a_violation_under_ev
 
 @pytest.mark.parametrize("rule", [1, 2, 3])
 def test_every_planner_and_the_repair_keep_the_speed_limit(rule):
-    from uavswarm.cmaes import CMAESConfig
-    from uavswarm.exhaustive import ExhaustiveConfig, exhaustive_discrete
-    from uavswarm.ga import GAConfig
-    from uavswarm.gradient import GradientConfig, gradient_plan
-    from uavswarm.solvers import progressing
+    from uavswarm.planners.cmaes import CMAESConfig
+    from uavswarm.planners.exhaustive import ExhaustiveConfig, exhaustive_discrete
+    from uavswarm.planners.ga import GAConfig
+    from uavswarm.planners.gradient import GradientConfig, gradient_plan
+    from uavswarm.planners.scenarios import progressing
 
     p = slow_problem(rule)
     g = torch.Generator().manual_seed(0)
@@ -92,9 +93,9 @@ def test_every_planner_and_the_repair_keep_the_speed_limit(rule):
 
 
 def test_learners_and_the_epoch_environment_keep_the_speed_limit():
-    from uavswarm import datasets as ds
-    from uavswarm.env import EnvConfig, SwarmEnvCore
-    from uavswarm.sl import SLConfig, SwarmRegressor
+    from uavswarm.learning import datasets as ds
+    from uavswarm.learning.env import EnvConfig, SwarmEnvCore
+    from uavswarm.learning.sl import SLConfig, SwarmRegressor
     from uavswarm.workflows.artifacts import shipped_dataset
 
     data = ds.load(shipped_dataset("discrete", 2, small=True))
@@ -186,12 +187,12 @@ def test_the_python_api_names_its_arguments():
         with pytest.raises(ValueError, match=f"needs T >= 1 timeslots and N >= 2 UAVs.*{what}"):
             check_collisions(torch.zeros(shape), 2)
     if not torch.cuda.is_available():
-        from uavswarm.env import EnvConfig
+        from uavswarm.learning.env import EnvConfig
 
         with pytest.raises(ValueError, match="EnvConfig.device: 'cuda' asked for, but torch sees no CUDA device"):
             EnvConfig(device="cuda")
     with pytest.raises(ValueError, match="EnvConfig.device: expected 'cpu' or 'cuda"):
-        from uavswarm.env import EnvConfig
+        from uavswarm.learning.env import EnvConfig
 
         EnvConfig(device="gpu")
 
@@ -210,7 +211,7 @@ def read_rows(path):
 
 
 def test_rows_are_kept_as_they_finish_and_a_rerun_continues(tmp_path, monkeypatch):
-    from uavswarm import registry
+    from uavswarm.workflows import registry
     from uavswarm.workflows import evaluate
 
     whole = evaluate(tiny(tmp_path / "whole"), log=lambda m: None)["rows"]
@@ -363,6 +364,6 @@ def test_one_bad_job_costs_a_sweep_nothing_else(tmp_path, launcher):
 def test_math_of_the_reach():
     assert math.isclose(SLOW.max_step_m * 5, REACH)
     traj = interpolate(torch.zeros(1, 2), torch.tensor([[REACH, 0.0]]))
-    from uavswarm.geometry import speed_violations
+    from uavswarm.physics.geometry import speed_violations
 
     assert not bool(speed_violations(traj, SLOW.max_step_m))  # exactly at the limit is allowed

@@ -10,8 +10,8 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from conftest import run_cli, sweep_summaries
-from uavswarm import registry
-from uavswarm.config import ALGORITHMS, SCENARIOS, ConfigError, build_run_config
+from uavswarm.workflows import registry
+from uavswarm.workflows.config import ALGORITHMS, SCENARIOS, ConfigError, build_run_config
 from uavswarm.workflows.evaluation import COLUMNS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -131,7 +131,7 @@ def test_sharded_data_set_generation_across_jobs(tmp_path):
                   "algo.population=6", "algo.shard=0,1", "algo.num_shards=2", "rule=1", f"artifacts_dir={tmp_path}/a",
                   f"hydra.sweep.dir={tmp_path}/sweep")
     assert out.returncode == 0, out.stderr[-3000:]
-    from uavswarm import datasets as ds
+    from uavswarm.learning import datasets as ds
 
     made = sorted(os.listdir(tmp_path / "a" / "datasets"))
     assert len(made) == 1 and made[0].startswith("continuous_rule1_standard-") and made[0].endswith(".npz"), made

@@ -7,8 +7,8 @@ import torch
 
 import uavswarm  # noqa: F401  (registers UAVSwarm-v0)
 from uavswarm import RadioConfig
-from uavswarm.env import EnvConfig, RslRlVecEnv, SwarmEnvCore, SwarmVectorEnv
-from uavswarm.geometry import check_collisions, interpolate
+from uavswarm.learning.env import EnvConfig, RslRlVecEnv, SwarmEnvCore, SwarmVectorEnv
+from uavswarm.physics.geometry import check_collisions, interpolate
 
 
 def test_rsl_rl_contract_shapes_dtypes_and_autoreset():
@@ -161,7 +161,7 @@ def test_bad_actions_and_config():
 def test_safety_layer_executes_the_repaired_plan(rule):
     """With the safety layer no executed plan violates the rule, and the reward is that of
     geometry.repair_finals applied to the planned finals."""
-    from uavswarm.geometry import GeometryConfig, repair_finals
+    from uavswarm.physics.geometry import GeometryConfig, repair_finals
 
     core = SwarmEnvCore(EnvConfig(num_envs=300, rule=rule, seed=5, safety_layer=True))
     core.observations()

@@ -10,10 +10,10 @@ import os
 import pytest
 import torch
 
-from uavswarm.env import EnvConfig, RslRlVecEnv, SwarmEnvCore
-from uavswarm.jammers import Patrol
-from uavswarm.scenarios import score_finals
-from uavswarm.worlds import WorldConfig
+from uavswarm.learning.env import EnvConfig, RslRlVecEnv, SwarmEnvCore
+from uavswarm.physics.jammers import Patrol
+from uavswarm.problems.epoch import score_finals
+from uavswarm.problems.worlds import WorldConfig
 
 TWO = WorldConfig(n_uavs=6, jammers=((0.0, 150.0, 400.0, 400.0), (0.0, 150.0, -350.0, -350.0)),
                   motion={"model": "patrol", "waypoints": [[150.0, 0.0]], "speed_mps": 20.0}, scenes=8)
@@ -114,7 +114,7 @@ def test_bad_world_environment_settings_are_refused():
 
 
 def test_ppo_trains_in_a_world_and_its_policy_plans_the_worlds_scenes(tmp_path):
-    from uavswarm.rl import PPOConfig, load_policy, policy_finals, train_ppo
+    from uavswarm.learning.rl import PPOConfig, load_policy, policy_finals, train_ppo
 
     env_cfg = EnvConfig(num_envs=64, world=TWO, rule=1)
     cfg = PPOConfig(hidden_dims=(32, 32), iterations_fixed=0, iterations_random=2, num_steps_per_env=2,
@@ -130,7 +130,7 @@ def test_ppo_trains_in_a_world_and_its_policy_plans_the_worlds_scenes(tmp_path):
 
 
 def test_train_py_algo_ppo_in_a_world_and_its_row_in_the_worlds_table(tmp_path):
-    from uavswarm.config import build_run_config
+    from uavswarm.workflows.config import build_run_config
     from uavswarm.workflows import evaluate, train
 
     cfg = {"algo": {"name": "ppo", "num_envs": 64, "iterations_random": 2, "num_steps_per_env": 2,
@@ -174,8 +174,8 @@ def test_the_safety_layer_in_a_world_executes_only_feasible_plans(world, rule):
 
 
 def test_ppo_in_a_world_clones_the_worlds_data_set_first(tmp_path):
-    from uavswarm.config import build_run_config
-    from uavswarm.rl import world_bc_targets
+    from uavswarm.workflows.config import build_run_config
+    from uavswarm.learning.rl import world_bc_targets
     from uavswarm.workflows import train
     from uavswarm.workflows.learners import world_training_set
 
@@ -210,7 +210,7 @@ def test_ppo_in_a_world_clones_the_worlds_data_set_first(tmp_path):
 
 def _paired_paper_world(e=16, seed=3):
     """The paper's closed-loop environment and the paper's world in timeslot mode, in the same state."""
-    from uavswarm.radio import nulls_toward
+    from uavswarm.physics.radio import nulls_toward
 
     paper = SwarmEnvCore(EnvConfig(num_envs=e, mode="timeslot", rule=3, epochs_per_episode=2, seed=seed))
     world = SwarmEnvCore(EnvConfig(num_envs=e, mode="timeslot", rule=3, epochs_per_episode=2, seed=seed,
@@ -259,7 +259,7 @@ def test_a_patrolling_jammer_moves_along_its_path_in_the_closed_loop():
     it at timeslot k (the path over the whole episode, 2 epochs = 11 timeslots, not restarted at
     each epoch), the observation reports its velocity over the next timeslot, and the reward is
     log10(1 + F) of the new formation with every null at its strongest jammer there."""
-    from uavswarm.radio import link_metrics
+    from uavswarm.physics.radio import link_metrics
 
     core = _core(mode="timeslot", rule=1, epochs_per_episode=2)
     start = core.jammer.clone()
@@ -339,7 +339,7 @@ def test_a_world_s_closed_loop_through_gymnasium_passes_check_env():
 def test_a_world_s_closed_loop_with_controlled_nulls():
     """control_nulls in a world (the plane): the actions' last N entries are the nulls' azimuths
     (x 180 degrees), and the reward scores the new formation with exactly those nulls."""
-    from uavswarm.radio import link_metrics
+    from uavswarm.physics.radio import link_metrics
 
     core = _core(mode="timeslot", control_nulls=True, rule=1)
     assert core.num_actions == 18
@@ -368,8 +368,8 @@ def test_the_closed_loop_flight_scores_as_the_environment_rewards_it(motion, rul
     the start formation's F and the environment's per-step F (the reward's), with the jammers
     where the environment had them (a reactive one following the flown swarm), a rule-3 collision
     found by both."""
-    from uavswarm.rl import closed_loop
-    from uavswarm.scenarios import score_flown
+    from uavswarm.learning.rl import closed_loop
+    from uavswarm.problems.epoch import score_flown
 
     w = dataclasses.replace(TWO, motion=motion)
     prob = _flown_problem(w, rule)
@@ -389,7 +389,7 @@ def test_the_closed_loop_flight_scores_as_the_environment_rewards_it(motion, rul
     assert traj.shape == (8, 6, 6, 2) and nulls is None and per > 0
     assert torch.equal(traj[:, 0], prob.starts.float())
     # the environment itself, from the same state, stepped with the same actions
-    from uavswarm.radio import link_metrics, nulls_at_strongest
+    from uavswarm.physics.radio import link_metrics, nulls_at_strongest
 
     state = {"starts": prob.starts.float(), "pos": prob.starts.float(), "jammer": prob.jammers().float(),
              "t": torch.zeros(8, dtype=torch.long), "nulls": nulls_at_strongest(prob.starts.float(), prob.jammers().float(),
@@ -418,8 +418,8 @@ def test_score_flown_scores_a_blend_as_score_finals_and_fails_a_missed_target_ce
     """Flown as the linear blend, a plan scores as ``score_finals`` scores its finals (rule 3's
     continuous check over every timeslot's segment of a straight line is that of the whole
     segment); a trajectory that stops short of the target cell breaks the epoch's rule."""
-    from uavswarm.geometry import interpolate
-    from uavswarm.scenarios import score_flown
+    from uavswarm.physics.geometry import interpolate
+    from uavswarm.problems.epoch import score_flown
 
     for rule in (1, 2, 3):
         prob = _flown_problem(TWO, rule)
@@ -439,9 +439,9 @@ def test_closed_loop_cloning_rows_fly_the_teachers_plan():
     """The closed loop's cloning rows of a planned scene: one per timeslot, its observation the
     one the environment shows while the teacher's plan is flown as the blend, its action the
     blend's step; flying those actions reaches the teacher's finals."""
-    from uavswarm.config import build_run_config
-    from uavswarm.rl import closed_loop, world_bc_targets
-    from uavswarm.scenarios import EpochProblem
+    from uavswarm.workflows.config import build_run_config
+    from uavswarm.learning.rl import closed_loop, world_bc_targets
+    from uavswarm.problems.epoch import EpochProblem
     from uavswarm.workflows.learners import world_training_set
 
     run = build_run_config({"teacher": "ga", "rule": 3, "artifacts_dir": "/tmp/_unused",
@@ -473,7 +473,7 @@ def test_ppo_trains_in_a_worlds_closed_loop_and_its_row_is_what_it_flies(tmp_pat
     closed-loop rows, PPO in timeslot mode (no safety layer), the policy saved under its own key;
     the world's table then has a ``ppo_timeslot`` row scored as flown, beside the epoch policy's
     ``ppo``; the paper's world refuses the mode by name."""
-    from uavswarm.config import ConfigError, build_run_config
+    from uavswarm.workflows.config import ConfigError, build_run_config
     from uavswarm.workflows import train
     from uavswarm.workflows.algorithms import ppo as ppo_wf
     from uavswarm.workflows.scenarios.world import evaluate, problems

@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from uavswarm import RadioConfig, epoch_fitness, link_metrics
-from uavswarm.geometry import check_collisions, check_rule
+from uavswarm.physics.geometry import check_collisions, check_rule
 
 POS = torch.rand(5, 4, 2) * 60
 NUL = torch.zeros(5, 4)

@@ -6,9 +6,10 @@ import pytest
 import torch
 
 from uavswarm import RadioConfig
-from uavswarm.exhaustive import MAX_PLANS, ExhaustiveConfig, exhaustive_discrete, plan_count
-from uavswarm.geometry import GeometryConfig
-from uavswarm.scenarios import EpochProblem, discrete_runs, score_finals
+from uavswarm.planners.exhaustive import MAX_PLANS, ExhaustiveConfig, exhaustive_discrete, plan_count
+from uavswarm.physics.geometry import GeometryConfig
+from uavswarm.problems.epoch import EpochProblem, score_finals
+from uavswarm.problems.inputs import discrete_runs
 
 
 def brute_force(prob: EpochProblem) -> torch.Tensor:
@@ -75,8 +76,8 @@ def test_exhaustive_refuses_what_does_not_scale():
 
 
 def test_exhaustive_is_the_teacher_of_a_data_set(tmp_path):
-    from uavswarm import datasets as ds
-    from uavswarm.optimize import planner_to_dict
+    from uavswarm.learning import datasets as ds
+    from uavswarm.planners.optimize import planner_to_dict
 
     spec = ds.DatasetSpec(kind="discrete", rule=2, runs=(0, 12740, 3185), chunk_runs=2, orderings=False,
                           planner=planner_to_dict(ExhaustiveConfig()))

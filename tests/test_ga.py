@@ -4,10 +4,11 @@ import pytest
 import torch
 
 from uavswarm import RadioConfig
-from uavswarm.ga import GAConfig, GeneSpace, crossover, evolve, mutate, tournament
-from uavswarm.geometry import AdaptiveFrame, GeometryConfig, check_collisions, speed_violations
-from uavswarm.scenarios import FORMATIONS, EpochProblem, Score, discrete_runs, sample_disc, score_finals
-from uavswarm.solvers import (
+from uavswarm.planners.ga import GAConfig, GeneSpace, crossover, evolve, mutate, tournament
+from uavswarm.physics.geometry import AdaptiveFrame, GeometryConfig, check_collisions, speed_violations
+from uavswarm.problems.epoch import EpochProblem, Score, score_finals
+from uavswarm.problems.inputs import FORMATIONS, discrete_runs, sample_disc
+from uavswarm.planners.scenarios import (
     adaptive,
     exhaustive_discrete,
     mission,
@@ -273,7 +274,7 @@ def test_a_search_seeded_with_given_finals_polishes_them_and_never_returns_less(
     """progressing(seed_finals=...) starts from the given plans instead of the formation plan:
     with a budget of one generation the result is at least that plan's fitness on every scene
     (the seed is an elite), and a plan of the wrong shape is refused by name."""
-    from uavswarm.solvers import progressing
+    from uavswarm.planners.scenarios import progressing
 
     g = torch.Generator().manual_seed(5)
     starts = torch.tensor(FORMATIONS[next(iter(FORMATIONS))]).expand(6, 4, 2).clone()

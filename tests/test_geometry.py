@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from uavswarm.geometry import (
+from uavswarm.physics.geometry import (
     AdaptiveFrame,
     Cell,
     GeometryConfig,
@@ -241,7 +241,7 @@ def test_rule3_repair_pushes_crossing_paths_apart_at_their_closest_approach():
     approach (a final moved by d moves the pair at tau* by tau* d), so the plan becomes feasible
     under the continuous check with the finals a few metres from the planned ones; the blend
     toward the formation-keeping plan (the fallback) would move them by tens of metres."""
-    from uavswarm.geometry import repair_finals
+    from uavswarm.physics.geometry import repair_finals
 
     cell = GeometryConfig().target_cell
     starts = torch.tensor([[[10.0, 30.0], [50.0, 30.0]]], dtype=torch.float64)
@@ -271,7 +271,7 @@ def test_the_repair_in_3d_equals_the_planes_at_one_altitude_and_separates_in_the
     band: with every UAV at one altitude it returns the plane's repair (z unchanged); UAVs stacked
     on one vertical are split vertically while the band allows, and random 3-D plans come out
     feasible under the rule's 3-D check, inside the cell and the band."""
-    from uavswarm.geometry import repair_finals
+    from uavswarm.physics.geometry import repair_finals
 
     cell = GeometryConfig().target_cell
     g = torch.Generator().manual_seed(7)

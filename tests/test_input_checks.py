@@ -8,14 +8,15 @@ import numpy as np
 import pytest
 import torch
 
-from uavswarm import datasets as ds
+from uavswarm.learning import datasets as ds
 from uavswarm import link_metrics
 from uavswarm._io import ArtifactError
-from uavswarm.ga import GAConfig
-from uavswarm.geometry import check_collisions, interpolate
-from uavswarm.rl import load_policy
-from uavswarm.scenarios import EpochProblem, load_paper_test_inputs, score_finals
-from uavswarm.sl import SwarmRegressor
+from uavswarm.planners.ga import GAConfig
+from uavswarm.physics.geometry import check_collisions, interpolate
+from uavswarm.learning.rl import load_policy
+from uavswarm.problems.epoch import EpochProblem, score_finals
+from uavswarm.problems.inputs import load_paper_test_inputs
+from uavswarm.learning.sl import SwarmRegressor
 from uavswarm.workflows.artifacts import shipped_dataset
 from uavswarm.workflows.evaluation import write_tables
 

@@ -8,12 +8,12 @@ import pytest
 import torch
 
 from benchmarks import reference
-from uavswarm.geometry import GeometryConfig, Cell
-from uavswarm.jammers import (MOTIONS, ConstantVelocity, Patrol, RandomWalk, Reactive, Static, motion_from_dict)
-from uavswarm.radio import RadioConfig, link_metrics, nulls_at_strongest, nulls_toward
-from uavswarm.scenarios import EpochProblem, computed_nulls, score_finals, score_trajectories
-from uavswarm.geometry import interpolate, keep_formation
-from uavswarm.solvers import solve_epoch, exhaustive_discrete
+from uavswarm.physics.geometry import GeometryConfig, Cell
+from uavswarm.physics.jammers import (MOTIONS, ConstantVelocity, Patrol, RandomWalk, Reactive, Static, motion_from_dict)
+from uavswarm.physics.radio import RadioConfig, link_metrics, nulls_at_strongest, nulls_toward
+from uavswarm.problems.epoch import EpochProblem, computed_nulls, score_finals, score_trajectories
+from uavswarm.physics.geometry import interpolate, keep_formation
+from uavswarm.planners.scenarios import solve_epoch, exhaustive_discrete
 
 DT = GeometryConfig().timeslot_s  # 2.23 s
 
@@ -261,8 +261,8 @@ def test_jammer_paths_are_checked():
 @pytest.mark.parametrize("motion", [None, Patrol(((120.0, 0.0),), 20.0), Reactive(20.0)])
 @pytest.mark.parametrize("algo", ["ga", "cmaes"])
 def test_planners_plan_8_uavs_against_two_jammers(algo, motion):
-    from uavswarm.cmaes import CMAESConfig
-    from uavswarm.ga import GAConfig
+    from uavswarm.planners.cmaes import CMAESConfig
+    from uavswarm.planners.ga import GAConfig
 
     s, n = 3, 8
     geo = GeometryConfig().for_swarm(n)

@@ -5,8 +5,9 @@ import pytest
 import torch
 
 from benchmarks import reference
-from uavswarm import RadioConfig, link_metrics, radio
-from uavswarm.radio import _kernel, _kernel_dense, draw_shadowing
+from uavswarm import RadioConfig, link_metrics
+from uavswarm.physics import radio
+from uavswarm.physics.radio import _kernel, _kernel_dense, draw_shadowing
 
 PRESETS = ["standard", "released"]
 
@@ -126,12 +127,12 @@ def test_the_compiled_tensorized_kernel_agrees_with_eager():
 def test_the_planners_take_eight_uavs(rule):
     """The GA and CMA-ES genes follow N: 8 UAVs on distinct start-grid points (20 m apart), both
     planners feasible and never below the formation-keeping plan they start from."""
-    from uavswarm.cmaes import CMAESConfig
-    from uavswarm.ga import GAConfig
-    from uavswarm.geometry import GeometryConfig, keep_formation
-    from uavswarm.optimize import HybridConfig
-    from uavswarm.scenarios import EpochProblem, score_finals
-    from uavswarm.solvers import progressing
+    from uavswarm.planners.cmaes import CMAESConfig
+    from uavswarm.planners.ga import GAConfig
+    from uavswarm.physics.geometry import GeometryConfig, keep_formation
+    from uavswarm.planners.optimize import HybridConfig
+    from uavswarm.problems.epoch import EpochProblem, score_finals
+    from uavswarm.planners.scenarios import progressing
 
     g = torch.Generator().manual_seed(rule)
     geo = GeometryConfig()

@@ -8,14 +8,15 @@ import pytest
 import torch
 
 from uavswarm import RadioConfig, link_metrics
-from uavswarm.cmaes import CMAESConfig, cmaes, reflect
-from uavswarm.datasets import default_test_inputs_path
-from uavswarm.ga import GAConfig, GeneSpace
-from uavswarm.geometry import check_collisions, interpolate, keep_formation
-from uavswarm.gradient import GradientConfig, gradient_plan
-from uavswarm.optimize import HybridConfig, optimize, planner_from_dict, planner_to_dict
-from uavswarm.scenarios import EpochProblem, Score, load_paper_test_inputs, score_finals
-from uavswarm.solvers import progressing
+from uavswarm.planners.cmaes import CMAESConfig, cmaes, reflect
+from uavswarm.problems.inputs import default_test_inputs_path
+from uavswarm.planners.ga import GAConfig, GeneSpace
+from uavswarm.physics.geometry import check_collisions, interpolate, keep_formation
+from uavswarm.planners.gradient import GradientConfig, gradient_plan
+from uavswarm.planners.optimize import HybridConfig, optimize, planner_from_dict, planner_to_dict
+from uavswarm.problems.epoch import EpochProblem, Score, score_finals
+from uavswarm.problems.inputs import load_paper_test_inputs
+from uavswarm.planners.scenarios import progressing
 from uavswarm.workflows.algorithms.cmaes import Params
 
 N = 8
@@ -50,7 +51,7 @@ def test_cmaes_strategy_parameters_are_hansens_defaults():
     c_sigma = (mu_eff + 2) / (n + mu_eff + 5), d_sigma = 1 + 2 max(0, sqrt((mu_eff - 1) / (n + 1))
     - 1) + c_sigma, c_c = (4 + mu_eff / n) / (n + 4 + 2 mu_eff / n), c_1 = 2 / ((n + 1.3)^2 +
     mu_eff), c_mu = min(1 - c_1, 2 (mu_eff - 2 + 1 / mu_eff) / ((n + 2)^2 + mu_eff))."""
-    from uavswarm.cmaes import _State
+    from uavswarm.planners.cmaes import _State
 
     st = _State(torch.zeros(1, 10, dtype=D64), torch.ones(1, dtype=D64), 10)
     assert st.mu == 5
@@ -156,7 +157,7 @@ def test_a_planner_scoring_through_the_repair_returns_the_repair_of_its_best_and
     the repair of a plan is the same alone as inside a batch (bit for bit: the search's score is
     the returned plan's); and with ``algo=cmaes``'s settings (at about the GA's wall time, fewer
     evaluations) it finds far more than the GA at 2,550 and than the same planner without the repair."""
-    from uavswarm.scenarios import repair_plan
+    from uavswarm.problems.epoch import repair_plan
 
     starts, jam = scenes(20)
     prob = EpochProblem(starts, jam, rule)
@@ -201,7 +202,7 @@ def test_a_hybrid_s_cmaes_budget_follows_the_gene_count():
     """HybridConfig(budget_genes=8): a search over 8 genes (4 UAVs' finals) runs its CMA-ES stage
     at the budget given, bit for bit as without the option; over 16 genes (8 UAVs) at twice the
     evaluations, GA stages unchanged; bad values are refused by name."""
-    from uavswarm.optimize import scaled_stage
+    from uavswarm.planners.optimize import scaled_stage
 
     cma = CMAESConfig(budget=200, population=10)
     ga = GAConfig(population=10, generations=3)
@@ -277,9 +278,9 @@ def test_gradient_planning_is_feasible_and_never_below_its_seed(rule):
 def test_cmaes_and_the_hybrid_solve_the_other_scenarios():
     """CMA-ES is a solver for every scenario the GA solves: static antenna (nulls only), static
     formation, a multi-epoch mission; never below the baseline it starts from."""
-    from uavswarm.radio import nulls_toward
-    from uavswarm.scenarios import FORMATIONS
-    from uavswarm.solvers import mission, static_antenna, static_formation
+    from uavswarm.physics.radio import nulls_toward
+    from uavswarm.problems.inputs import FORMATIONS
+    from uavswarm.planners.scenarios import mission, static_antenna, static_formation
 
     g = torch.Generator().manual_seed(0)
     pos = torch.tensor(list(FORMATIONS.values()))

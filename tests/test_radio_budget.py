@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from uavswarm import RadioConfig, link_metrics
-from uavswarm.antenna import OmniPattern
+from uavswarm.physics.antenna import OmniPattern
 
 LN10 = math.log(10)
 

@@ -6,7 +6,7 @@ import torch
 
 from benchmarks import reference
 from uavswarm import RadioConfig, epoch_fitness, link_metrics, nulls_toward
-from uavswarm.radio import draw_shadowing
+from uavswarm.physics.radio import draw_shadowing
 
 PRESETS = ["standard", "released"]
 
@@ -224,7 +224,7 @@ def test_cuda_matches_cpu():
 
 
 def test_compiled_kernel_agrees_with_eager():
-    from uavswarm import radio
+    from uavswarm.physics import radio
 
     cfg = RadioConfig.preset("released")
     pos, nulls, jam = scene(3000, dtype=torch.float32, seed=12)

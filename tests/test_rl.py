@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 import torch
 
-from uavswarm import datasets as ds
+from uavswarm.learning import datasets as ds
 from uavswarm.workflows.artifacts import shipped_dataset
-from uavswarm.env import EnvConfig, RslRlVecEnv
-from uavswarm.rl import (
+from uavswarm.learning.env import EnvConfig, RslRlVecEnv
+from uavswarm.learning.rl import (
     PPOConfig,
     _bc_loss,
     bc_schedule,
@@ -19,7 +19,7 @@ from uavswarm.rl import (
     policy_finals,
     train_ppo,
 )
-from uavswarm.scenarios import EpochProblem
+from uavswarm.problems.epoch import EpochProblem
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -130,9 +130,10 @@ def test_bc_on_drawn_paper_scenes_sees_every_ordering_as_the_environment_observe
     that ordering, with the teacher's finals permuted alike as the action."""
     import itertools
 
-    from uavswarm.radio import nulls_toward
-    from uavswarm.rl import world_bc_targets
-    from uavswarm.worlds import WorldConfig, WorldDataset, feature_names, target_names
+    from uavswarm.physics.radio import nulls_toward
+    from uavswarm.learning.rl import world_bc_targets
+    from uavswarm.problems.worlds import WorldConfig, feature_names, target_names
+    from uavswarm.learning.world_datasets import WorldDataset
 
     g = torch.Generator().manual_seed(3)
     m = 5
@@ -164,8 +165,8 @@ def test_the_learning_curve_scores_the_executed_plans_and_changes_no_weight(tmp_
     """With eval_problem, train_ppo scores the policy after behaviour cloning and every
     eval_interval iterations; the curve's iterations and steps increase strictly, its last point
     is the exported policy's score, and the trained weights are those of the same run without it."""
-    from uavswarm.rl import executed_finals
-    from uavswarm.scenarios import score_finals
+    from uavswarm.learning.rl import executed_finals
+    from uavswarm.problems.epoch import score_finals
 
     env_cfg = EnvConfig(num_envs=64, rule=2, seed=0, safety_layer=True)
     cfg = PPOConfig(iterations_random=5, num_steps_per_env=2, logger="none", seed=0)

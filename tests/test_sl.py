@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 import torch
 
-from uavswarm import datasets as ds
+from uavswarm.learning import datasets as ds
 from uavswarm.workflows.artifacts import shipped_dataset
-from uavswarm.geometry import GeometryConfig, check_collisions, interpolate
-from uavswarm.metrics import bootstrap_ci, plan_metrics
-from uavswarm.sl import SLConfig, SwarmRegressor, evaluate_learner, sweep_knn
-from uavswarm.solvers import random_finals
+from uavswarm.physics.geometry import GeometryConfig, check_collisions, interpolate
+from uavswarm.problems.metrics import bootstrap_ci, plan_metrics
+from uavswarm.learning.sl import SLConfig, SwarmRegressor, evaluate_learner, sweep_knn
+from uavswarm.planners.scenarios import random_finals
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FAST = {"knn": SLConfig(learner="knn", k=2), "rf": SLConfig(learner="rf", rf_trees=20),

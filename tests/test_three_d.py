@@ -8,11 +8,11 @@ import math
 import pytest
 import torch
 
-from uavswarm.cmaes import CMAESConfig
-from uavswarm.geometry import GeometryConfig, check_collisions, interpolate, keep_formation, sample_separated_box
-from uavswarm.radio import RadioConfig, link_metrics, nulls_at_strongest
-from uavswarm.scenarios import EpochProblem, score_finals
-from uavswarm.worlds import WorldConfig
+from uavswarm.planners.cmaes import CMAESConfig
+from uavswarm.physics.geometry import GeometryConfig, check_collisions, interpolate, keep_formation, sample_separated_box
+from uavswarm.physics.radio import RadioConfig, link_metrics, nulls_at_strongest
+from uavswarm.problems.epoch import EpochProblem, score_finals
+from uavswarm.problems.worlds import WorldConfig
 
 GEO3 = GeometryConfig(altitude_m=(30.0, 120.0))
 
@@ -32,7 +32,7 @@ def _scene(g, b, n, j, dtype=torch.float64):
 def test_at_one_altitude_the_3d_kernel_is_the_2d_one_exactly(preset, n, j, monkeypatch):
     """Bitwise on the same (tensorized) path; to round-off against the unrolled path the plane
     takes below 16 UAVs (the two plane paths agree to 1e-12 themselves)."""
-    from uavswarm import radio
+    from uavswarm.physics import radio
 
     cfg = RadioConfig.preset(preset)
     g = torch.Generator().manual_seed(n + j)
@@ -178,9 +178,9 @@ def test_the_problem_and_its_plans_in_3d():
     fin = flat.target_cell.sample(5, 4, 6, generator=g, dtype=torch.float64)
     # the plane's 6 UAVs take the unrolled kernel, 3-D the tensorized one: equal to round-off
     assert torch.allclose(score_finals(flat, fin).fitness, score_finals(at_one, _lift(fin, 60.0)).fitness, rtol=1e-12)
-    from uavswarm.cmaes import CMAESConfig
-    from uavswarm.ga import GAConfig
-    from uavswarm.solvers import null_to_jammer, solve_epoch
+    from uavswarm.planners.cmaes import CMAESConfig
+    from uavswarm.planners.ga import GAConfig
+    from uavswarm.planners.scenarios import null_to_jammer, solve_epoch
 
     base = null_to_jammer(prob).score
     for algo, cfg in (("ga", GAConfig(population=16, generations=6)), ("cmaes", CMAESConfig(budget=300, population=12))):
@@ -196,7 +196,7 @@ def test_the_problem_and_its_plans_in_3d():
 
 def test_the_16_uav_3d_world_with_three_jammers():
     from tests.test_entry_points import composed
-    from uavswarm.config import build_run_config
+    from uavswarm.workflows.config import build_run_config
 
     run = build_run_config(composed("scenario=swarm16_3d", "scenario.scenes=4"))
     w = run.scenario_params
@@ -217,9 +217,9 @@ def test_the_16_uav_3d_world_with_arrays_plans_through_the_3d_repair():
     jammers): far above the single-null pattern's formation plan, and CMA-ES under rule 3 (every
     candidate through the 3-D repair) returns feasible plans inside the cell and the band."""
     from tests.test_entry_points import composed
-    from uavswarm.antenna import ArrayAntenna
-    from uavswarm.config import build_run_config
-    from uavswarm.solvers import null_to_jammer, progressing
+    from uavswarm.physics.antenna import ArrayAntenna
+    from uavswarm.workflows.config import build_run_config
+    from uavswarm.planners.scenarios import null_to_jammer, progressing
     from uavswarm.workflows import artifacts
 
     run = build_run_config(composed("scenario=swarm16_3d_array", "scenario.scenes=2"))

@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 import torch
 
-from uavswarm.config import build_run_config
-from uavswarm.ga import GAConfig
-from uavswarm.geometry import GeometryConfig
-from uavswarm.radio import RadioConfig
-from uavswarm.scenarios import EpochProblem
-from uavswarm.sl import SLConfig, SwarmRegressor
-from uavswarm.worlds import WorldConfig, WorldDataset, canonical_order, world_dataset, world_features
+from uavswarm.workflows.config import build_run_config
+from uavswarm.planners.ga import GAConfig
+from uavswarm.physics.geometry import GeometryConfig
+from uavswarm.physics.radio import RadioConfig
+from uavswarm.problems.epoch import EpochProblem
+from uavswarm.learning.sl import SLConfig, SwarmRegressor
+from uavswarm.problems.worlds import WorldConfig, canonical_order, world_features
+from uavswarm.learning.world_datasets import WorldDataset, world_dataset
 
 W = WorldConfig(label="w5", n_uavs=5, jammers=((0.0, 130.0, 400.0, 400.0), (0.0, 130.0, -300.0, -300.0)),
                 motion={"model": "constant_velocity", "velocity_mps": [5.0, 0.0]}, scenes=6, train_scenes=40)
@@ -73,7 +74,7 @@ def test_learners_fit_a_world_and_plan_in_the_problems_uav_order(learner):
     moved = EpochProblem(prob.starts[:, perm], prob.jammer, 2, prob.radio, prob.geometry, jammer_motion=prob.jammer_motion)
     assert torch.allclose(model.plan_world(moved)[0], finals[:, perm], atol=1e-5)  # UAV i keeps its own final
     repaired, _ = model.plan_world(prob, repair=True)
-    from uavswarm.scenarios import score_finals
+    from uavswarm.problems.epoch import score_finals
 
     assert bool(score_finals(prob, repaired).feasible.all())
     with pytest.raises(ValueError, match="fitted on the paper's data sets"):

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import torch
 
-from uavswarm.config import ConfigError, build_run_config
-from uavswarm.geometry import Cell, GeometryConfig
-from uavswarm.jammers import Patrol, RandomWalk
-from uavswarm.worlds import WorldConfig
+from uavswarm.workflows.config import ConfigError, build_run_config
+from uavswarm.physics.geometry import Cell, GeometryConfig
+from uavswarm.physics.jammers import Patrol, RandomWalk
+from uavswarm.problems.worlds import WorldConfig
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONPATH": ROOT}
@@ -151,9 +151,9 @@ def test_optimised_nulls_turn_each_uav_s_null_and_never_lose_to_the_strongest_ja
     planner adds the null stage after the same finals, so each scene's plan is at least the
     strongest-jammer plan's, and against two jammers (a null can sit between them or favour
     the weakest link) it gains on average; the world table's planner rows carry their nulls."""
-    from uavswarm.ga import GAConfig
-    from uavswarm.scenarios import computed_nulls, score_finals, score_trajectories
-    from uavswarm.solvers import progressing
+    from uavswarm.planners.ga import GAConfig
+    from uavswarm.problems.epoch import computed_nulls, score_finals, score_trajectories
+    from uavswarm.planners.scenarios import progressing
     from uavswarm.workflows.planners import make_plan_problem
 
     base = WorldConfig(n_uavs=6, jammers=TWO_JAMMERS, scenes=12)
@@ -185,8 +185,8 @@ def test_optimised_nulls_turn_each_uav_s_null_and_never_lose_to_the_strongest_ja
 
 
 def test_optimised_nulls_are_refused_for_an_array():
-    from uavswarm.antenna import ArrayAntenna
-    from uavswarm.radio import RadioConfig
+    from uavswarm.physics.antenna import ArrayAntenna
+    from uavswarm.physics.radio import RadioConfig
 
     with pytest.raises(ValueError, match="an ArrayAntenna computes its own weights"):
         WorldConfig(nulls="optimised", scenes=2).problems(1, RadioConfig.preset("standard", uav_antenna=ArrayAntenna()))

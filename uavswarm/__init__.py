@@ -1,15 +1,19 @@
 """uavswarm: anti-jamming UAV swarms with null-steering antennas, in PyTorch.
 
-The library is importable without Hydra. Main modules:
+The library is importable without Hydra. Its layers, each importing only the ones before it:
 
-- :mod:`uavswarm.radio`: the batched radio kernel (``RadioConfig``, ``link_metrics``, ``epoch_fitness``);
-- :mod:`uavswarm.antenna`: swappable antenna patterns;
-- :mod:`uavswarm.geometry`: cells, grids, timeslot interpolation, rotation, collision rules.
+- :mod:`uavswarm.physics`: the radio kernel, antennas, jammers, geometry;
+- :mod:`uavswarm.problems`: the epoch problem and its scorer, test inputs, worlds, metrics;
+- :mod:`uavswarm.planners`: GA, CMA-ES, gradient, exhaustive search, the paper's scenarios;
+- :mod:`uavswarm.learning`: data sets, supervised learners, the environment, PPO;
+- :mod:`uavswarm.workflows`: what ``train.py`` and ``evaluate.py`` do.
+
+The names below are the kernel's front door: ``from uavswarm import RadioConfig, link_metrics``.
 """
 
-from . import antenna, geometry, radio, threads
-from .radio import EpochMetrics, LinkMetrics, RadioConfig, epoch_fitness, link_metrics, nulls_toward
-from .threads import set_threads
+from uavswarm import threads
+from uavswarm.physics.radio import EpochMetrics, LinkMetrics, RadioConfig, epoch_fitness, link_metrics, nulls_toward
+from uavswarm.threads import set_threads
 
 __version__ = "0.1.0"
 
@@ -19,16 +23,13 @@ def _register_gymnasium() -> None:
     from gymnasium.envs.registration import register, registry
 
     if "UAVSwarm-v0" not in registry:
-        register(id="UAVSwarm-v0", entry_point="uavswarm.env:SwarmGymEnv",
-                 vector_entry_point="uavswarm.env:make_gym_vector_env")
+        register(id="UAVSwarm-v0", entry_point="uavswarm.learning.env:SwarmGymEnv",
+                 vector_entry_point="uavswarm.learning.env:make_gym_vector_env")
 
 
 _register_gymnasium()
 
 __all__ = [
-    "antenna",
-    "geometry",
-    "radio",
     "threads",
     "set_threads",
     "RadioConfig",

@@ -1,4 +1,4 @@
-# an adaptive array (uavswarm.antenna.ArrayAntenna): steered to each partner, nulls at the
+# an adaptive array (uavswarm.physics.antenna.ArrayAntenna): steered to each partner, nulls at the
 # elements - 1 strongest jammers; values = its defaults (a 4-element ULA at half a wavelength)
 pattern: array
 layout: ula            # ula | uca

@@ -1,4 +1,4 @@
-# the paper's null-steering pattern (uavswarm.antenna.NullSteeringPattern; values = its defaults, tested)
+# the paper's null-steering pattern (uavswarm.physics.antenna.NullSteeringPattern; values = its defaults, tested)
 pattern: null_steering
 null_db: -30.0
 knee_deg: 40.0

@@ -1,3 +1,3 @@
-# an isotropic UAV antenna (uavswarm.antenna.OmniPattern)
+# an isotropic UAV antenna (uavswarm.physics.antenna.OmniPattern)
 pattern: omni
 gain: 0.0

@@ -3,7 +3,7 @@ label: world           # results go to <out_dir>/worlds/<label>
 n_uavs: 8
 jammers:               # one start region [x_min, x_max, y_min, y_max] (m) per jammer, drawn uniformly
   - [0.0, 170.0, 500.0, 500.0]
-motion:                # model: static | constant_velocity | patrol | random_walk | reactive (uavswarm.jammers)
+motion:                # model: static | constant_velocity | patrol | random_walk | reactive (uavswarm.physics.jammers)
   model: static
 scenes: 50             # test scenes drawn with the run's seed
 scale_cells: true      # cells, corridor and jammer x range stretched by sqrt(N / 4)

@@ -1,7 +1,7 @@
 """uavswarm.workflows: what ``train.py`` and ``evaluate.py`` do, without Hydra.
 
-Both take a :class:`uavswarm.config.RunConfig`. ``train`` runs the configured algorithm's
-``train`` (its module in ``workflows/algorithms/``, found through :mod:`uavswarm.registry`);
+Both take a :class:`uavswarm.workflows.config.RunConfig`. ``train`` runs the configured algorithm's
+``train`` (its module in ``workflows/algorithms/``, found through :mod:`uavswarm.workflows.registry`);
 ``evaluate`` asks every algorithm of ``eval.algorithms`` for its rows of the comparison table
 (``workflows/evaluation.py``). Artefacts are found, named and checked by ``workflows/artifacts.py``.
 """
@@ -12,9 +12,11 @@ import os
 import time
 from typing import Callable
 
-from .. import radio, registry, threads
-from .._io import atomic_json, check_writable
-from ..config import RunConfig, check_output_dirs
+from uavswarm import threads
+from uavswarm.physics import radio
+from uavswarm.workflows import registry
+from uavswarm._io import atomic_json, check_writable
+from uavswarm.workflows.config import RunConfig, check_output_dirs
 
 __all__ = ["train", "evaluate", "prepare"]
 

@@ -18,11 +18,11 @@ from __future__ import annotations
 import os
 from typing import Callable
 
-from .. import datasets as ds
-from .._fingerprint import fingerprint
-from .._io import ArtifactError, atomic_json, build_lock
-from ..config import RunConfig
-from ..ga import GAConfig
+from uavswarm.learning import datasets as ds
+from uavswarm._fingerprint import fingerprint
+from uavswarm._io import ArtifactError, atomic_json, build_lock
+from uavswarm.workflows.config import RunConfig
+from uavswarm.planners.ga import GAConfig
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ASSETS = os.path.join(ROOT, "assets")
@@ -42,7 +42,7 @@ def planner_of(run: RunConfig, algo: str, rule: int):
 
 def planner_spec(planner) -> dict | None:
     """DatasetSpec.planner for a teacher: None for a plain GA (the ``ga`` field holds it)."""
-    from ..optimize import planner_to_dict
+    from uavswarm.planners.optimize import planner_to_dict
 
     if planner is None or isinstance(planner, GAConfig):
         return None

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 
-from ..metrics import plan_metrics
-from . import artifacts
-from .evaluation import Plan
+from uavswarm.problems.metrics import plan_metrics
+from uavswarm.workflows import artifacts
+from uavswarm.workflows.evaluation import Plan
 
 
 def make_train(name: str, plan_fn):

@@ -2,15 +2,13 @@
 every rule of ``eval.rules``, all scored by the one scorer under the run's models.
 
 Each algorithm's module gives its rows through ``plan(ctx) -> {row name: Plan}``; this module
-scores them (:func:`uavswarm.metrics.plan_metrics`), writes ``comparison.csv``,
+scores them (:func:`uavswarm.problems.metrics.plan_metrics`), writes ``comparison.csv``,
 ``comparison.md``, ``samples.npz`` and the figures into ``out_dir`` (every file atomically),
 and refuses to write an empty table.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 import sys
 from dataclasses import dataclass
@@ -19,21 +17,19 @@ from typing import Callable
 import numpy as np
 import torch
 
-from .. import registry
-from .._io import atomic_write
-from ..config import RunConfig
-from ..datasets import GADataset, default_test_inputs_path
-from ..geometry import interpolate
-from ..metrics import plan_metrics
-from ..scenarios import EpochProblem, load_paper_test_inputs, repair_plan, sample_disc
-from . import artifacts
+from uavswarm.workflows import registry
+from uavswarm._io import atomic_write
+from uavswarm.workflows.config import RunConfig
+from uavswarm.learning.datasets import GADataset
+from uavswarm.problems.inputs import default_test_inputs_path
+from uavswarm.physics.geometry import interpolate
+from uavswarm.problems.metrics import plan_metrics
+from uavswarm.problems.epoch import EpochProblem, repair_plan
+from uavswarm.problems.inputs import load_paper_test_inputs, sample_disc
+from uavswarm.workflows import artifacts
+from uavswarm.workflows.outputs import COLUMNS, write_tables
 
-__all__ = ["evaluate", "Plan", "EvalContext", "COLUMNS", "score_row", "write_tables"]
-
-COLUMNS = ["rule", "algorithm", "fitness_mean", "c_avg_mean", "c_min_mean", "collision_pct", "time_per_decision_s",
-           "med_m", "fitness_median", "fitness_ci_low", "fitness_ci_high", "log10_fitness_mean",
-           "fitness_feasible_mean", "n"]
-
+__all__ = ["evaluate", "Plan", "EvalContext", "score_row"]
 
 @dataclass
 class Plan:
@@ -88,7 +84,7 @@ def rows_fingerprint(run: RunConfig, algorithms=None) -> str:
     kept by its own (rule, algorithm), nor threads, figures or where files go)."""
     import dataclasses
 
-    from .._fingerprint import fingerprint
+    from uavswarm._fingerprint import fingerprint
 
     ev = run.eval
     return fingerprint({
@@ -107,8 +103,8 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     it finishes (:class:`uavswarm.workflows.outputs.RunOutputs`): an interrupted run keeps it, and
     a rerun of the same configuration continues from it (``eval.resume=false`` starts over).
     Returns {"rows", "figures"}."""
-    from .. import plots
-    from .outputs import RunOutputs
+    from uavswarm.problems import plots
+    from uavswarm.workflows.outputs import RunOutputs
 
     ev = run.eval
     # fail before any work on an input that cannot be read
@@ -180,7 +176,7 @@ def _warn_dead_links(rows: list[dict], run: RunConfig, log: Callable) -> None:
 
 def score_row(prob: EpochProblem, rule: int, name: str, plan: Plan, reference: torch.Tensor | None, samples: dict,
               jammer: Callable | None = None) -> tuple[dict, dict, torch.Tensor]:
-    """One row of a comparison table: the plans scored (:func:`uavswarm.metrics.plan_metrics`, MED
+    """One row of a comparison table: the plans scored (:func:`uavswarm.problems.metrics.plan_metrics`, MED
     against ``reference``), their samples stored (``<row>_rule<r>_trajectories``, ``_jammer``,
     ``_fitness``; ``jammer(traj)`` gives what ``_jammer`` holds, default the problems' jammers).
     Returns (table row, metrics, trajectories [S, T, N, D])."""
@@ -208,36 +204,12 @@ def _score(ctx: EvalContext, name: str, plan: Plan, samples: dict, examples: dic
     return row
 
 
-def write_tables(rows: list[dict], out_dir: str) -> None:
-    """``comparison.csv`` and ``comparison.md``, atomically; an empty table is refused."""
-    if not rows:
-        raise ValueError(f"no rows to write: the comparison in {out_dir!r} is left as it was")
-
-    def write_csv(f):
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
-
-    buf = io.StringIO()
-    write_csv(buf)
-    atomic_write(os.path.join(out_dir, "comparison.csv"), lambda f: f.write(buf.getvalue()), binary=False)
-
-    def fmt(v):
-        if isinstance(v, float):
-            return "nan" if v != v else (f"{v:.3g}" if abs(v) < 1e4 and abs(v) >= 1e-2 or v == 0 else f"{v:.2e}")
-        return str(v)
-
-    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    lines += ["| " + " | ".join(fmt(r[c]) for c in COLUMNS) + " |" for r in rows]
-    atomic_write(os.path.join(out_dir, "comparison.md"), lambda f: f.write("\n".join(lines) + "\n"), binary=False)
-
-
 def _scenario_figures(run: RunConfig, out_dir: str) -> list[str]:
     """GA fitness evolution, a multi-epoch mission and an adaptive-movement path (small GA runs),
     under the run's models."""
-    from .. import plots
-    from ..ga import GAConfig
-    from ..solvers import adaptive, mission, progressing
+    from uavswarm.problems import plots
+    from uavswarm.planners.ga import GAConfig
+    from uavswarm.planners.scenarios import adaptive, mission, progressing
 
     g = torch.Generator().manual_seed(run.seed)
     starts, jam = load_paper_test_inputs(run.eval.test_inputs or default_test_inputs_path(), geometry=run.geometry)

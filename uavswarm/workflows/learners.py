@@ -6,10 +6,10 @@ from __future__ import annotations
 import dataclasses
 import os
 
-from .._io import build_lock
-from ..sl import SLConfig, SwarmRegressor
-from . import artifacts
-from .evaluation import Plan
+from uavswarm._io import build_lock
+from uavswarm.learning.sl import SLConfig, SwarmRegressor
+from uavswarm.workflows import artifacts
+from uavswarm.workflows.evaluation import Plan
 
 
 def sl_config(run, learner: str) -> SLConfig:
@@ -61,13 +61,13 @@ def world_teacher(run) -> str:
 def world_dataset_path(run, rule: int, world=None) -> tuple[str, dict]:
     """Where the data set of this rule of ``world`` (default: the run's world scenario; the
     paper PPO's drawn set passes ``WorldConfig.paper``) lives, and the spec its name fingerprints."""
-    from .._fingerprint import fingerprint
+    from uavswarm._fingerprint import fingerprint
 
     w = run.scenario_params if world is None else world
     teacher = world_teacher(run)
     world = {k: v for k, v in w.to_dict().items() if k not in ("scenes", "inputs", "label", "jammer_obs",
                                                                  "bearing_noise_deg")}
-    from ..optimize import planner_to_dict
+    from uavswarm.planners.optimize import planner_to_dict
 
     spec = {"world": world, "rule": rule, "teacher": teacher, "seed": run.seed, "models": run.world(),
             "planner": planner_to_dict(artifacts.planner_of(run, teacher, rule))}
@@ -76,7 +76,7 @@ def world_dataset_path(run, rule: int, world=None) -> tuple[str, dict]:
 
 
 def world_model_path(run, learner: str, rule: int) -> str:
-    from .._fingerprint import fingerprint
+    from uavswarm._fingerprint import fingerprint
 
     data_path, _ = world_dataset_path(run, rule)
     key = fingerprint({"learner": learner, "params": dataclasses.asdict(run.params_for(learner)), "seed": run.seed,
@@ -87,7 +87,7 @@ def world_model_path(run, learner: str, rule: int) -> str:
 def world_training_set(run, rule: int, log, world=None):
     """The data set of the rule of ``world`` (default: the run's world scenario), found by its
     fingerprint, else made: drawn scenes taught by the planner, resumable from ``<path>.parts/``."""
-    from ..worlds import WorldDataset, world_dataset
+    from uavswarm.learning.world_datasets import WorldDataset, world_dataset
 
     path, _ = world_dataset_path(run, rule, world)
     if os.path.exists(path):
@@ -103,8 +103,8 @@ def world_training_set(run, rule: int, log, world=None):
 
 
 def _train_world(run, learner: str, run_dir: str, log) -> dict:
-    from ..metrics import plan_metrics
-    from .scenarios.world import problems
+    from uavswarm.problems.metrics import plan_metrics
+    from uavswarm.workflows.scenarios.world import problems
 
     data = world_training_set(run, run.rule, log)
     path = world_model_path(run, learner, run.rule)
@@ -130,7 +130,7 @@ def make_plan_problem(learner: str):
         path = world_model_path(run, learner, prob.rule)
         if not os.path.exists(path):
             return None
-        from ..config import world_dict
+        from uavswarm.workflows.config import world_dict
 
         world = world_dict(run.radio, run.scenario_params.geometry(run.geometry), run.links, run.continuous_rule3)
         model = SwarmRegressor.load(path, expect_rule=prob.rule, expect_world=world)  # the world's (scaled, 3-D) geometry
@@ -149,7 +149,7 @@ def make_train(learner: str):
         model, path = fit(run, learner, run.rule, log)
         model.save(os.path.join(run_dir, os.path.basename(path)))
         test = artifacts.test_set(run, run.rule, log)
-        from ..sl import evaluate_learner
+        from uavswarm.learning.sl import evaluate_learner
 
         s = evaluate_learner(model, test)["summary"]
         log(f"[{learner}] rule {run.rule} on the test set: mean F {s['fitness_mean']:.3e}, "

@@ -19,15 +19,22 @@ count, the figures or where files go).
 
 from __future__ import annotations
 
+import csv
 import glob
+import io
 import json
 import os
 import pickle
 from typing import Callable
 
-from .._io import atomic_json, atomic_write, check_writable
+from uavswarm._io import atomic_json, atomic_write, check_writable
 
-__all__ = ["RunOutputs", "OUTPUT_NAMES"]
+__all__ = ["RunOutputs", "OUTPUT_NAMES", "COLUMNS", "write_tables"]
+
+#: the columns of comparison.csv and comparison.md, in order
+COLUMNS = ["rule", "algorithm", "fitness_mean", "c_avg_mean", "c_min_mean", "collision_pct", "time_per_decision_s",
+           "med_m", "fitness_median", "fitness_ci_low", "fitness_ci_high", "log10_fitness_mean",
+           "fitness_feasible_mean", "n"]
 
 #: the files an evaluation writes into its folder (globs): cleared when another run starts there
 #: (by name: other files there, such as the benchmarks' figures in results/, are left alone)
@@ -111,8 +118,6 @@ class RunOutputs:
     def save_unit(self, rule: int, algo: str, rows: list[dict], samples: dict, examples: dict | None = None,
                   extra=None) -> None:
         """Keep a finished unit (atomically), then rewrite the tables with every row so far."""
-        from .evaluation import write_tables
-
         blob = {"fingerprint": self.fingerprint, "rule": rule, "algo": algo, "rows": rows, "samples": samples,
                 "examples": examples or {}, "extra": extra}
         atomic_write(self._unit_path(rule, algo), lambda f: pickle.dump(blob, f), suffix=".pkl")
@@ -137,3 +142,27 @@ class RunOutputs:
                 return json.load(f)
         except (OSError, ValueError):
             return None
+
+
+def write_tables(rows: list[dict], out_dir: str) -> None:
+    """``comparison.csv`` and ``comparison.md``, atomically; an empty table is refused."""
+    if not rows:
+        raise ValueError(f"no rows to write: the comparison in {out_dir!r} is left as it was")
+
+    def write_csv(f):
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+
+    buf = io.StringIO()
+    write_csv(buf)
+    atomic_write(os.path.join(out_dir, "comparison.csv"), lambda f: f.write(buf.getvalue()), binary=False)
+
+    def fmt(v):
+        if isinstance(v, float):
+            return "nan" if v != v else (f"{v:.3g}" if abs(v) < 1e4 and abs(v) >= 1e-2 or v == 0 else f"{v:.2e}")
+        return str(v)
+
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(fmt(r[c]) for c in COLUMNS) + " |" for r in rows]
+    atomic_write(os.path.join(out_dir, "comparison.md"), lambda f: f.write("\n".join(lines) + "\n"), binary=False)

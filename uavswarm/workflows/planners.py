@@ -6,10 +6,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .. import datasets as ds
-from .. import registry
-from . import artifacts
-from .evaluation import Plan
+from uavswarm.learning import datasets as ds
+from uavswarm.workflows import registry
+from uavswarm.workflows import artifacts
+from uavswarm.workflows.evaluation import Plan
 
 TASKS = ("scenario", "dataset")
 
@@ -55,7 +55,7 @@ def make_plan_problem(name: str):
     def plan_problem(run, prob) -> Plan:
         import torch
 
-        from ..solvers import progressing
+        from uavswarm.planners.scenarios import progressing
 
         g = torch.Generator(device=run.device).manual_seed(run.seed)
         sol = progressing(prob, artifacts.planner_of(run, name, prob.rule), generator=g, dtype=prob.starts.dtype)

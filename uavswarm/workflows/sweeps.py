@@ -1,6 +1,6 @@
 """A Hydra callback for sweeps (``-m``): each failed job is reported as it ends, on stderr and in
 ``<sweep dir>/failures.txt``, while the launcher goes on with the other jobs (a job's
-configuration error is raised, not exited on, in a sweep: :func:`uavswarm.config.from_hydra`).
+configuration error is raised, not exited on, in a sweep: :func:`uavswarm.workflows.config.from_hydra`).
 When the sweep ends, Hydra raises the first failure, so the sweep's exit status is not 0."""
 
 from __future__ import annotations

@@ -1,2 +1,2 @@
 """One module per algorithm: ``Params`` (its dataclass, mirrored by ``conf/algo/<name>.yaml``),
-``train(run, run_dir, log) -> dict`` and ``plan(ctx) -> {row name: Plan}``; see uavswarm.registry."""
+``train(run, run_dir, log) -> dict`` and ``plan(ctx) -> {row name: Plan}``; see uavswarm.workflows.registry."""

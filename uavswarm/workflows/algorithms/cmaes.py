@@ -1,4 +1,4 @@
-"""algo=cmaes: batched CMA-ES (uavswarm.cmaes), warm-started by a short GA at the same total
+"""algo=cmaes: batched CMA-ES (uavswarm.planners.cmaes), warm-started by a short GA at the same total
 budget by default, optionally polished by gradient ascent: the ``cmaes`` row of evaluate.py and
 a teacher for the data sets (``algo.task=dataset``).
 
@@ -21,13 +21,13 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from ..._checks import require_ints
-from ...cmaes import CMAESConfig
-from ...ga import GAConfig
-from ...gradient import GradientConfig
-from ...optimize import HybridConfig
-from .. import planners
-from ..planners import TaskFields
+from uavswarm._checks import require_ints
+from uavswarm.planners.cmaes import CMAESConfig
+from uavswarm.planners.ga import GAConfig
+from uavswarm.planners.gradient import GradientConfig
+from uavswarm.planners.optimize import HybridConfig
+from uavswarm.workflows import planners
+from uavswarm.workflows.planners import TaskFields
 
 
 RULE_KEYS = ("rule1", "rule2", "rule3")

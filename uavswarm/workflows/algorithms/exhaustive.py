@@ -1,4 +1,4 @@
-"""algo=exhaustive: the exact optimum on the discrete target grid (uavswarm.exhaustive), every
+"""algo=exhaustive: the exact optimum on the discrete target grid (uavswarm.planners.exhaustive), every
 K^N plan scored: the teacher of the discrete training sets (``teacher=exhaustive``) and the
 ``exhaustive`` row of evaluate.py (the best plan with finals on the grid, for each test scene)."""
 
@@ -6,9 +6,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ...exhaustive import ExhaustiveConfig
-from .. import planners
-from ..planners import TaskFields
+from uavswarm.planners.exhaustive import ExhaustiveConfig
+from uavswarm.workflows import planners
+from uavswarm.workflows.planners import TaskFields
 
 
 @dataclass(frozen=True)

@@ -7,12 +7,12 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from ...ga import GAConfig
-from ...gradient import GradientConfig
-from ...optimize import HybridConfig
-from .. import planners
-from ..evaluation import Plan
-from ..planners import TaskFields
+from uavswarm.planners.ga import GAConfig
+from uavswarm.planners.gradient import GradientConfig
+from uavswarm.planners.optimize import HybridConfig
+from uavswarm.workflows import planners
+from uavswarm.workflows.evaluation import Plan
+from uavswarm.workflows.planners import TaskFields
 
 
 @dataclass(frozen=True)

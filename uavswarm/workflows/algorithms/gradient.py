@@ -1,14 +1,14 @@
 """algo=gradient: multi-start projected Adam on log F through the differentiable kernel, the
-collision rules as a growing penalty (uavswarm.gradient): the ``gradient`` row of evaluate.py."""
+collision rules as a growing penalty (uavswarm.planners.gradient): the ``gradient`` row of evaluate.py."""
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
 
-from ...gradient import GradientConfig
-from .. import planners
-from ..planners import TaskFields
+from uavswarm.planners.gradient import GradientConfig
+from uavswarm.workflows import planners
+from uavswarm.workflows.planners import TaskFields
 
 
 @dataclass(frozen=True)

@@ -2,8 +2,8 @@
 
 from dataclasses import dataclass
 
-from ...sl import SLConfig
-from ..learners import make_plan, make_plan_problem, make_train
+from uavswarm.learning.sl import SLConfig
+from uavswarm.workflows.learners import make_plan, make_plan_problem, make_train
 
 
 @dataclass(frozen=True)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ...solvers import null_to_jammer
-from ..baselines import make_train
-from ..evaluation import Plan
+from uavswarm.planners.scenarios import null_to_jammer
+from uavswarm.workflows.baselines import make_train
+from uavswarm.workflows.evaluation import Plan
 
 
 @dataclass(frozen=True)

@@ -16,15 +16,15 @@ from dataclasses import dataclass
 
 import torch
 
-from ..._checks import require_ints
-from ..._fingerprint import fingerprint
-from ..._io import ArtifactError, atomic_write
-from ...datasets import check_same_world
-from ...env import MODES, EnvConfig
-from ...geometry import REPAIR_VERSION
-from ...rl import PPOConfig
-from .. import artifacts
-from ..evaluation import Plan
+from uavswarm._checks import require_ints
+from uavswarm._fingerprint import fingerprint
+from uavswarm._io import ArtifactError, atomic_write
+from uavswarm.learning.datasets import check_same_world
+from uavswarm.learning.env import MODES, EnvConfig
+from uavswarm.physics.geometry import REPAIR_VERSION
+from uavswarm.learning.rl import PPOConfig
+from uavswarm.workflows import artifacts
+from uavswarm.workflows.evaluation import Plan
 
 #: the rules on which PPO trains inside the safety layer by default
 DEFAULT_SAFETY_RULES = (2, 3)
@@ -124,7 +124,7 @@ def bc_world(run, rule: int, p: Params):
     """The world whose data set of drawn scenes behaviour cloning learns from: the run's world in a
     world; the paper's (``WorldConfig.paper``, ``bc_scenes`` scenes) for a rule of
     ``bc_drawn_rules``; None for the rule's discrete training set."""
-    from ...worlds import WorldConfig
+    from uavswarm.problems.worlds import WorldConfig
 
     if in_world(run):
         return run.scenario_params
@@ -156,14 +156,14 @@ def _bc_fingerprint(run, rule: int, p: Params, small: bool) -> str | None:
         return None
     w = bc_world(run, rule, p)
     if w is not None:
-        from ..learners import world_dataset_path
+        from uavswarm.workflows.learners import world_dataset_path
 
         return os.path.basename(world_dataset_path(run, rule, w)[0])
     return artifacts.training_spec(run, rule, small).fingerprint()
 
 
 def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
-    from ...rl import train_ppo
+    from uavswarm.learning.rl import train_ppo
 
     if in_world(run):
         p = effective_params(run, p)
@@ -180,7 +180,7 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
     env_cfg = env_config(run, rule, p, device=device, rank=rank)
     bc, w = None, bc_world(run, rule, p)
     if p.bc and w is not None:
-        from ..learners import world_training_set
+        from uavswarm.workflows.learners import world_training_set
 
         bc = world_training_set(run, rule, log, w)
     elif p.bc:
@@ -193,7 +193,7 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
     if log_dir is None:
         return {"rank": rank, "train_s": res.seconds}
     # the table row of the policy as saved (TorchScript, re-loaded): what evaluate.py will report
-    from ...rl import executed_score, load_policy
+    from uavswarm.learning.rl import executed_score, load_policy
 
     row = executed_score(load_policy(os.path.join(log_dir, "policy.pt")), test, env_config(run, rule, p, device="cpu"))
     executed = ("the closed loop" if p.mode == "timeslot" else
@@ -225,7 +225,7 @@ def test_problem(run, rule: int, log=print):
     """The problems a policy's table row scores: the evaluation's test set (the authors' 100 scenes
     x 24 orderings by default) in the paper's world, the world's test scenes in a world."""
     if in_world(run):
-        from ..scenarios.world import problems
+        from uavswarm.workflows.scenarios.world import problems
 
         return problems(run, rule)
     return artifacts.test_set(run, rule, log).to_problem(run.dtype)[0]
@@ -250,7 +250,7 @@ def find_policy(run, rule: int, log):
     if folder is not None:
         log(f"[ppo] no policy of this configuration (key {key}) for rule {rule}: using the stand-in {folder}")
         return folder
-    from ..._io import build_lock
+    from uavswarm._io import build_lock
 
     with build_lock(artifacts.lock_dir(run), f"ppo_{skey}_rule{rule}", f"the stand-in PPO policy of rule {rule}", log):
         folder = artifacts.find_ppo(run, rule, skey)  # trained by another process while this one waited
@@ -265,7 +265,7 @@ def find_policy(run, rule: int, log):
 
 def load(folder: str, run):
     """The policy in ``folder``, after checking that it was made under the run's models."""
-    from ...rl import load_policy
+    from uavswarm.learning.rl import load_policy
 
     prov_path = os.path.join(folder, "provenance.json")
     try:
@@ -282,7 +282,7 @@ def plan_problem(run, prob):
     scenario=<label> rule=R``: ``ppo``, its executed plans; with ``algo.mode=timeslot`` as well:
     ``ppo_timeslot``, the trajectories it flies in the closed loop), or None when neither is
     trained (the row is skipped, and the command named)."""
-    from ...rl import closed_loop, executed_finals
+    from uavswarm.learning.rl import closed_loop, executed_finals
 
     if not in_world(run):
         raise ValueError("ppo plans a world's problems with scenario=world (a preset); the paper's through plan(ctx)")
@@ -306,8 +306,8 @@ def plan_problem(run, prob):
 
 
 def plan(ctx) -> dict:
-    from ... import plots
-    from ...rl import policy_finals
+    from uavswarm.problems import plots
+    from uavswarm.learning.rl import policy_finals
 
     run, rule = ctx.run, ctx.rule
     folder = find_policy(run, rule, ctx.log)

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import torch
 
-from ...solvers import random_finals
-from ..baselines import make_train
-from ..evaluation import Plan
+from uavswarm.planners.scenarios import random_finals
+from uavswarm.workflows.baselines import make_train
+from uavswarm.workflows.evaluation import Plan
 
 NULLS = ("jammer", "random")
 

@@ -8,12 +8,12 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from ..._io import atomic_write
+from uavswarm._io import atomic_write
 
 
 def paper_evaluation(run, log) -> dict:
     """The paper's comparison (``workflows/evaluation.py``): every algorithm on the authors' test set."""
-    from ..evaluation import evaluate
+    from uavswarm.workflows.evaluation import evaluate
 
     return evaluate(run, log)
 
@@ -27,8 +27,8 @@ def generator(run) -> torch.Generator:
 
 
 def test_inputs(run):
-    from ...datasets import default_test_inputs_path
-    from ...scenarios import load_paper_test_inputs
+    from uavswarm.problems.inputs import default_test_inputs_path
+    from uavswarm.problems.inputs import load_paper_test_inputs
 
     starts, jam = load_paper_test_inputs(run.eval.test_inputs or default_test_inputs_path(), dtype=run.dtype,
                                          geometry=run.geometry)

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 
 import torch
 
-from ...scenarios import sample_disc
-from ...solvers import adaptive
-from ..._checks import require_ints
-from ..artifacts import planner_of
-from . import generator, save_npz, paper_evaluation
+from uavswarm.problems.inputs import sample_disc
+from uavswarm.planners.scenarios import adaptive
+from uavswarm._checks import require_ints
+from uavswarm.workflows.artifacts import planner_of
+from uavswarm.workflows.scenarios import generator, save_npz, paper_evaluation
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,7 @@ class Params:
 
 
 def run(run, run_dir: str, log) -> dict:
-    from ... import plots
+    from uavswarm.problems import plots
 
     sp = run.scenario_params
     g = generator(run)

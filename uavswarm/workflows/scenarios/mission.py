@@ -5,10 +5,10 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from ...solvers import mission
-from ..._checks import require_ints
-from ..artifacts import planner_of
-from . import generator, save_npz, test_inputs, paper_evaluation
+from uavswarm.planners.scenarios import mission
+from uavswarm._checks import require_ints
+from uavswarm.workflows.artifacts import planner_of
+from uavswarm.workflows.scenarios import generator, save_npz, test_inputs, paper_evaluation
 
 
 @dataclass(frozen=True)
@@ -24,7 +24,7 @@ class Params:
 
 
 def run(run, run_dir: str, log) -> dict:
-    from ... import plots
+    from uavswarm.problems import plots
 
     sp = run.scenario_params
     starts, jam = test_inputs(run)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from ...scenarios import EpochProblem
-from ...solvers import progressing
-from ..artifacts import planner_of
-from . import generator, save_npz, test_inputs, paper_evaluation
+from uavswarm.problems.epoch import EpochProblem
+from uavswarm.planners.scenarios import progressing
+from uavswarm.workflows.artifacts import planner_of
+from uavswarm.workflows.scenarios import generator, save_npz, test_inputs, paper_evaluation
 
 
 @dataclass(frozen=True)
@@ -20,7 +20,7 @@ class Params:
 
 
 def run(run, run_dir: str, log) -> dict:
-    from ... import plots
+    from uavswarm.problems import plots
 
     sp = run.scenario_params
     starts, jam = test_inputs(run)

@@ -7,21 +7,21 @@ from dataclasses import dataclass
 
 import torch
 
-from ...radio import link_metrics
-from ...scenarios import FORMATIONS
-from ...solvers import static_antenna
-from ..artifacts import planner_of
-from . import generator, save_npz, paper_evaluation
+from uavswarm.physics.radio import link_metrics
+from uavswarm.problems.inputs import FORMATIONS
+from uavswarm.planners.scenarios import static_antenna
+from uavswarm.workflows.artifacts import planner_of
+from uavswarm.workflows.scenarios import generator, save_npz, paper_evaluation
 
 
 @dataclass(frozen=True)
 class Params:
-    #: jammer positions (m); every formation of uavswarm.scenarios.FORMATIONS faces each
+    #: jammer positions (m); every formation of uavswarm.problems.inputs.FORMATIONS faces each
     jammers: tuple = ((30.0, 500.0), (90.0, 500.0), (0.0, 30.0), (1000.0, 30.0))
 
 
 def run(run, run_dir: str, log) -> dict:
-    from ... import plots
+    from uavswarm.problems import plots
 
     jammers = run.scenario_params.jammers
     pos = torch.tensor(list(FORMATIONS.values()), dtype=run.dtype).repeat(len(jammers), 1, 1)

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import torch
 
-from ...solvers import static_formation
-from ..artifacts import planner_of
-from . import generator, save_npz, paper_evaluation
+from uavswarm.planners.scenarios import static_formation
+from uavswarm.workflows.artifacts import planner_of
+from uavswarm.workflows.scenarios import generator, save_npz, paper_evaluation
 
 
 @dataclass(frozen=True)
@@ -20,7 +20,7 @@ class Params:
 
 
 def run(run, run_dir: str, log) -> dict:
-    from ... import plots
+    from uavswarm.problems import plots
 
     sp = run.scenario_params
     jam = torch.tensor(sp.jammers, dtype=run.dtype)

@@ -1,4 +1,4 @@
-"""scenario=world: scenes beyond the paper (``uavswarm.worlds.WorldConfig``: N UAVs, J jammers, a
+"""scenario=world: scenes beyond the paper (``uavswarm.problems.worlds.WorldConfig``: N UAVs, J jammers, a
 motion model). The presets in ``conf/scenario/`` (``swarm8_two_jammers``, ``swarm8_patrol``,
 ``swarm8_reactive``) are this scenario with other values.
 
@@ -21,14 +21,14 @@ import sys
 import numpy as np
 import torch
 
-from ... import registry
-from ..._io import atomic_write
-from ...worlds import WorldConfig
-from . import save_npz
+from uavswarm.workflows import registry
+from uavswarm._io import atomic_write
+from uavswarm.problems.worlds import WorldConfig
+from uavswarm.workflows.scenarios import save_npz
 
 
 class Params(WorldConfig):
-    """The world's description (:class:`uavswarm.worlds.WorldConfig`)."""
+    """The world's description (:class:`uavswarm.problems.worlds.WorldConfig`)."""
 
 
 def problems(run, rule: int):
@@ -43,14 +43,14 @@ def jammer_paths(prob, traj: torch.Tensor) -> torch.Tensor:
 
 
 def run(run, run_dir: str, log) -> dict:
-    from ... import plots
-    from ...metrics import plan_metrics
+    from uavswarm.problems import plots
+    from uavswarm.problems.metrics import plan_metrics
 
     sp = run.scenario_params
     prob = problems(run, run.rule)
     plan = registry.algorithm(run.algo).function("plan_problem")(run, prob)
     m = plan_metrics(prob, plan.finals, nulls=plan.nulls, seconds=plan.seconds_per_decision * prob.n_scenarios)
-    from ...geometry import interpolate
+    from uavswarm.physics.geometry import interpolate
 
     traj = interpolate(prob.starts, plan.finals.to(prob.starts.dtype), prob.geometry.timeslots)
     save_npz(os.path.join(run_dir, "world.npz"), trajectory=traj.numpy(), jammer_path=jammer_paths(prob, traj).numpy(),
@@ -71,8 +71,8 @@ def _example(prob, traj, m, index: int = 0):
 def evaluate(run, log) -> dict:
     from tqdm.auto import tqdm
 
-    from ... import plots
-    from ..evaluation import score_row, write_tables
+    from uavswarm.problems import plots
+    from uavswarm.workflows.evaluation import score_row, write_tables
 
     sp, ev = run.scenario_params, run.eval
     algos = [a for a in ev.algorithms if registry.algorithm(a).worlds]  # PPO's row where a policy is trained
@@ -85,8 +85,8 @@ def evaluate(run, log) -> dict:
     if skipped:
         log(f"[eval] world {sp.label}: skipping {skipped}: they plan the paper's world only (one static jammer, "
             "the grid)")
-    from ..evaluation import rows_fingerprint
-    from ..outputs import RunOutputs
+    from uavswarm.workflows.evaluation import rows_fingerprint
+    from uavswarm.workflows.outputs import RunOutputs
 
     out_dir = os.path.join(run.out_dir, "worlds", sp.label)
     out = RunOutputs.open(out_dir, rows_fingerprint(run, algos), resume=ev.resume, log=log,

@@ -1,10 +1,10 @@
-"""uavswarm.ga: a batched genetic algorithm in torch.
+"""uavswarm.planners.ga: a batched genetic algorithm in torch.
 
 S independent problems evolve in lockstep: the population is one tensor [S, P, G] (scenarios,
 individuals, genes), every operator is a tensor op over all of it, and randomness comes from an
 explicit ``torch.Generator``. Nothing loops over scenarios or individuals.
 
-The evaluation function maps genes [S, P, G] to a :class:`uavswarm.scenarios.Score`. Ranking is
+The evaluation function maps genes [S, P, G] to a :class:`uavswarm.problems.epoch.Score`. Ranking is
 feasibility-first (``Score.rank_key``): under collision rules 2-3 an infeasible individual never
 outranks a feasible one, and the returned best is infeasible only if no feasible individual was
 ever seen for that scenario (``GAResult.score.feasible`` says so).
@@ -22,8 +22,8 @@ from typing import Callable
 
 import torch
 
-from . import threads
-from .scenarios import Score
+from uavswarm import threads
+from uavswarm.problems.epoch import Score
 
 __all__ = ["GAConfig", "GeneSpace", "GAResult", "evolve", "CROSSOVERS", "MUTATIONS"]
 
@@ -134,7 +134,7 @@ class GAResult:
     extras: dict = field(default_factory=dict)
 
 
-def _take(score: Score, idx: torch.Tensor) -> Score:
+def take_scores(score: Score, idx: torch.Tensor) -> Score:
     """Gather individuals idx [S, K] from a score [S, P]."""
     return Score(*(x.gather(1, idx) for x in (score.fitness, score.c_avg, score.c_min, score.feasible, score.violation)))
 
@@ -145,7 +145,7 @@ def _put(score: Score, idx: torch.Tensor, src: Score) -> Score:
         (src.fitness, src.c_avg, src.c_min, src.feasible, src.violation))))
 
 
-def _where(mask: torch.Tensor, a: Score, b: Score) -> Score:
+def where_scores(mask: torch.Tensor, a: Score, b: Score) -> Score:
     return Score(*(torch.where(mask, x, y) for x, y in zip(
         (a.fitness, a.c_avg, a.c_min, a.feasible, a.violation), (b.fitness, b.c_avg, b.c_min, b.feasible, b.violation))))
 
@@ -165,7 +165,7 @@ def record_generation(hist: dict, best: Score, score: Score, dtype) -> None:
     hist["feasible"].append(score.feasible.to(dtype).mean(1))
 
 
-def _gather_genes(genes: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+def gather_genes(genes: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     return genes.gather(1, idx.unsqueeze(-1).expand(-1, -1, genes.shape[-1]))
 
 
@@ -247,8 +247,8 @@ def evolve(
     evaluations = s * p
     key = score.rank_key()
     best_i = key.argmax(dim=1, keepdim=True)
-    best_genes = _gather_genes(pop, best_i).squeeze(1)
-    best = _take(score, best_i)
+    best_genes = gather_genes(pop, best_i).squeeze(1)
+    best = take_scores(score, best_i)
     best_key = key.gather(1, best_i).squeeze(1)
     hist = new_history()
 
@@ -262,7 +262,7 @@ def evolve(
     threads.ensure()
     for gen in range(1, cfg.generations + 1):
         threads.rebalance()
-        parents = _gather_genes(pop, tournament(key, cfg.tournament_size, p, generator))
+        parents = gather_genes(pop, tournament(key, cfg.tournament_size, p, generator))
         a, b = crossover(parents[:, 0 : 2 * half : 2], parents[:, 1 : 2 * half : 2], cfg, generator)
         children = torch.stack([a, b], dim=2).reshape(s, 2 * half, g)
         if p % 2:
@@ -273,8 +273,8 @@ def evolve(
         if cfg.elitism:
             elite_i = key.topk(cfg.elitism, dim=1).indices
             worst_i = child_score.rank_key().topk(cfg.elitism, dim=1, largest=False).indices
-            children = children.scatter(1, worst_i.unsqueeze(-1).expand(-1, -1, g), _gather_genes(pop, elite_i))
-            child_score = _put(child_score, worst_i, _take(score, elite_i))
+            children = children.scatter(1, worst_i.unsqueeze(-1).expand(-1, -1, g), gather_genes(pop, elite_i))
+            child_score = _put(child_score, worst_i, take_scores(score, elite_i))
         pop, score = children, child_score
         key = score.rank_key()
         gi = key.argmax(dim=1, keepdim=True)
@@ -282,8 +282,8 @@ def evolve(
         better = gk > best_key
         tol = cfg.early_stop_rtol * best_key.abs().clamp_min(1e-30)
         improved = bool((gk > best_key + tol).any())
-        best_genes = torch.where(better.unsqueeze(-1), _gather_genes(pop, gi).squeeze(1), best_genes)
-        best = _where(better.unsqueeze(-1), _take(score, gi), best)
+        best_genes = torch.where(better.unsqueeze(-1), gather_genes(pop, gi).squeeze(1), best_genes)
+        best = where_scores(better.unsqueeze(-1), take_scores(score, gi), best)
         best_key = torch.maximum(best_key, gk)
         record()
         if progress is not None:

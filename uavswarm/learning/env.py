@@ -1,8 +1,8 @@
-"""uavswarm.env: a tensorized environment of E swarms, with rsl-rl and gymnasium front ends.
+"""uavswarm.learning.env: a tensorized environment of E swarms, with rsl-rl and gymnasium front ends.
 
 One torch core (:class:`SwarmEnvCore`) steps all E environments at once on CPU or CUDA; no
 Python loop over environments. It scores through the same kernel and collision rules as the GA
-(:func:`uavswarm.scenarios.score_finals`, :func:`uavswarm.radio.link_metrics`).
+(:func:`uavswarm.problems.epoch.score_finals`, :func:`uavswarm.physics.radio.link_metrics`).
 
 Modes (``EnvConfig.mode``):
 
@@ -10,7 +10,7 @@ Modes (``EnvConfig.mode``):
   target cell, normalised to [-1, 1]; the plan is the linear blend over the 6 timeslots with
   the nulls at the jammer; reward log10(1 + F) of the epoch, 0 on a violation of the rule.
   With ``safety_layer=True`` (rules 2-3) the planned finals pass through
-  :func:`uavswarm.geometry.repair_finals` first, so no executed plan violates the rule (the
+  :func:`uavswarm.physics.geometry.repair_finals` first, so no executed plan violates the rule (the
   starts are drawn 20 m apart, which makes the repair always succeed).
 - ``timeslot`` (closed loop): one step per timeslot. Action: a displacement per UAV in
   [-1, 1]^2 times the speed limit's step (44.6 m; the vector is clipped to that length),
@@ -29,7 +29,7 @@ N = 4), and in timeslot mode the phase of the epoch. The ``critic`` group adds p
 information: log10(1 + F) of the current formation / 20 and each UAV's received jammer power
 (dBm / 100).
 
-**Worlds** (``EnvConfig.world``, a :class:`uavswarm.worlds.WorldConfig`; both modes): N UAVs,
+**Worlds** (``EnvConfig.world``, a :class:`uavswarm.problems.worlds.WorldConfig`; both modes): N UAVs,
 J jammers that move, 3-D. Each reset draws a scene of the world (starts 20 m apart, jammers from
 their regions, a random motion's paths); in epoch mode the action is the N finals [-1, 1]^D (D = 3
 in 3-D, the last coordinate the altitude band) and the reward scores the plan against the jammers
@@ -70,11 +70,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from ._checks import check_device
-from .geometry import GeometryConfig, check_collisions, check_rule
-from . import threads
-from .radio import LINK_MODES, RadioConfig, link_metrics, nulls_at_strongest, nulls_toward
-from .scenarios import EpochProblem, jammer_velocity, repair_plan, score_finals
+from uavswarm._checks import check_device
+from uavswarm.physics.geometry import GeometryConfig, check_collisions, check_rule
+from uavswarm import threads
+from uavswarm.physics.radio import LINK_MODES, RadioConfig, link_metrics, nulls_at_strongest, nulls_toward
+from uavswarm.problems.epoch import EpochProblem, jammer_velocity, repair_plan, score_finals
 
 __all__ = ["EnvConfig", "SwarmEnvCore", "RslRlVecEnv", "SwarmVectorEnv", "SwarmGymEnv", "MODES"]
 
@@ -105,7 +105,7 @@ class EnvConfig:
     #: epoch mode, rules 2-3: execute every plan through ``geometry.repair_finals`` (the safety
     #: layer the evaluation's "+repair" rows apply), so the policy learns inside it
     safety_layer: bool = False
-    #: a world beyond the paper (uavswarm.worlds.WorldConfig: N UAVs, J moving jammers, 3-D);
+    #: a world beyond the paper (uavswarm.problems.worlds.WorldConfig: N UAVs, J moving jammers, 3-D);
     #: None: the paper's (4 UAVs, one static jammer, the plane). Epoch mode.
     world: object = None
     #: with a world: how the jammers are observed, "position" (relative position and velocity)
@@ -137,12 +137,12 @@ class EnvConfig:
         if not (isinstance(self.bearing_noise_deg, (int, float)) and 0.0 <= self.bearing_noise_deg <= 180.0):
             raise ValueError(f"EnvConfig.bearing_noise_deg must lie in [0, 180], got {self.bearing_noise_deg!r}")
         if self.world is not None:
-            from .worlds import WorldConfig
+            from uavswarm.problems.worlds import WorldConfig
 
             if isinstance(self.world, dict):
                 self.world = WorldConfig(**self.world)
             if not isinstance(self.world, WorldConfig):
-                raise TypeError(f"EnvConfig.world must be a uavswarm.worlds.WorldConfig or None, got {type(self.world).__name__}")
+                raise TypeError(f"EnvConfig.world must be a uavswarm.problems.worlds.WorldConfig or None, got {type(self.world).__name__}")
             if self.control_nulls and self.world.altitude_m is not None:
                 raise ValueError("control_nulls=True: the controlled nulls are azimuths in the plane; a 3-D world's "
                                  "nulls point at the strongest jammer in elevation too")

@@ -1,8 +1,8 @@
-"""uavswarm.worlds: scenes beyond the paper (swarms of any size, several and moving jammers), as
+"""uavswarm.problems.worlds: scenes beyond the paper (swarms of any size, several and moving jammers), as
 one-epoch problems every planner and baseline solves.
 
 A :class:`WorldConfig` describes a world: the swarm size N, where each of the J jammers starts
-(a region per jammer, drawn uniformly), how the jammers move (a :mod:`uavswarm.jammers` motion
+(a region per jammer, drawn uniformly), how the jammers move (a :mod:`uavswarm.physics.jammers` motion
 model, the same for each), how many test scenes to draw, and whether the cells grow with N
 (``GeometryConfig.for_swarm``: the paper's area per UAV). :meth:`WorldConfig.problems` draws the
 test scenes for a seed (the same for every rule and every algorithm): starts uniform over the
@@ -22,12 +22,12 @@ from typing import Any
 
 import torch
 
-from .geometry import Cell, GeometryConfig, sample_separated_box
-from .jammers import Motion, motion_from_dict
-from .radio import RadioConfig
-from .scenarios import EpochProblem, jammer_velocity
+from uavswarm.physics.geometry import Cell, GeometryConfig, sample_separated_box
+from uavswarm.physics.jammers import Motion, motion_from_dict
+from uavswarm.physics.radio import RadioConfig
+from uavswarm.problems.epoch import EpochProblem, jammer_velocity
 
-__all__ = ["WorldConfig", "WorldDataset", "world_dataset", "world_features", "canonical_order"]
+__all__ = ["WorldConfig", "world_features", "feature_names", "target_names", "canonical_order"]
 
 
 def _regions(regions) -> tuple[tuple[Cell, tuple[float, float]], ...]:
@@ -184,8 +184,7 @@ class WorldConfig:
         return motion.path(jam, geometry.timeslots, geometry.timeslot_s, generator=generator) if motion.random else None
 
     def _read_inputs(self):
-        from .datasets import default_test_inputs_path
-        from .scenarios import load_paper_test_inputs
+        from uavswarm.problems.inputs import default_test_inputs_path, load_paper_test_inputs
 
         path = default_test_inputs_path() if self.inputs == "paper" else self.inputs
         starts, jam = load_paper_test_inputs(path, dtype=torch.float64, geometry=self.geometry())
@@ -250,113 +249,3 @@ def feature_names(world: "WorldConfig") -> list[str]:
 def target_names(world: "WorldConfig") -> list[str]:
     axes = "xyz"[: 3 if world.altitude_m is not None else 2]
     return [f"final{i + 1}_{a}" for i in range(world.n_uavs) for a in axes]
-
-
-@dataclass
-class WorldDataset:
-    """Rows of a world: features (:func:`world_features`), the teacher's finals in canonical
-    order [M, N D], and what made them (``meta``: world, rule, teacher, models, seed)."""
-
-    features: "np.ndarray"
-    targets: "np.ndarray"
-    meta: dict
-
-    def __len__(self) -> int:
-        return self.features.shape[0]
-
-    def save(self, path: str) -> str:
-        import json
-
-        import numpy as np
-
-        from ._io import atomic_write
-
-        return atomic_write(path, lambda f: np.savez(f, features=self.features, targets=self.targets,
-                                                     meta=np.array(json.dumps(self.meta))), suffix=".npz")
-
-    @classmethod
-    def load(cls, path: str) -> "WorldDataset":
-        import json
-
-        import numpy as np
-
-        from ._io import ArtifactError, read_artifact
-
-        def read(p):
-            with np.load(p) as z:
-                if set(z.files) != {"features", "targets", "meta"}:
-                    raise ArtifactError(f"{p!r} is not a uavswarm world data set (arrays {z.files})")
-                return cls(z["features"], z["targets"], json.loads(str(z["meta"])))
-
-        return read_artifact(path, "world data set", read)
-
-
-def world_dataset(world: "WorldConfig", rule: int, planner, *, rows: int, radio: RadioConfig, geometry: GeometryConfig,
-                  seed: int = 0, links: str = "routed", continuous_rule3: bool = True, batch: int = 500,
-                  path: str | None = None, teacher: str = "", progress: bool = True) -> WorldDataset:
-    """``rows`` scenes of the world (drawn with their own seed, apart from the test scenes) under
-    the base ``geometry`` (scaled with N and lifted to 3-D here, as :meth:`WorldConfig.geometry` does),
-    planned by ``planner`` (a GA / CMA-ES / hybrid configuration), in batches of ``batch``. With
-    ``path`` every finished batch is kept in ``<path>.parts/`` and a rerun resumes from them; the
-    data set itself is written atomically at the end."""
-    import os
-    import sys
-
-    import numpy as np
-    from tqdm.auto import tqdm
-
-    from ._fingerprint import fingerprint
-    from .solvers import progressing
-
-    if isinstance(rows, bool) or not isinstance(rows, int) or rows < 1:
-        raise ValueError(f"rows: expected an int >= 1, got {rows!r}")
-    geo = world.geometry(geometry)
-    parts = None if path is None else path + ".parts"
-    if parts is not None:
-        os.makedirs(parts, exist_ok=True)
-    feats, targs = [], []
-    n_batches = -(-rows // batch)
-    bar = tqdm(total=rows, desc=f"world data set {world.label} rule {rule}", unit="scene", file=sys.stderr,
-               dynamic_ncols=True, disable=not progress)
-    try:
-        for b in range(n_batches):
-            k = min(batch, rows - b * batch)
-            part = None if parts is None else os.path.join(parts, f"batch_{b:05d}.npz")
-            if part is not None and os.path.exists(part):
-                with np.load(part) as z:
-                    feats.append(z["features"])
-                    targs.append(z["targets"])
-                bar.update(k)
-                continue
-            bseed = int(fingerprint({"world_dataset": seed, "batch": b}, 12), 16)  # never the test scenes' stream
-            g = torch.Generator().manual_seed(bseed)
-            starts, jam, jpath = world.draw(k, geo, radio.min_separation_m, generator=g, dtype=torch.float64)
-            prob = EpochProblem(starts, jam, rule, radio, geo, continuous_rule3=continuous_rule3, links=links,
-                                jammer_motion=world.jammer_motion(), jammer_path=jpath,
-                                optimise_nulls=world.nulls == "optimised")
-            sol = progressing(prob, planner, generator=torch.Generator().manual_seed(bseed + 1), dtype=torch.float64)
-            x, order = world_features(prob)
-            y = sol.finals.gather(1, order.unsqueeze(-1).expand(*sol.finals.shape))
-            fx, fy = x.numpy().astype(np.float32), y.reshape(k, -1).numpy().astype(np.float32)
-            if part is not None:
-                from ._io import atomic_write
-
-                atomic_write(part, lambda f: np.savez(f, features=fx, targets=fy), suffix=".npz")
-            feats.append(fx)
-            targs.append(fy)
-            bar.update(k)
-    finally:
-        bar.close()
-    meta = {"world": world.to_dict(), "rule": rule, "teacher": teacher, "rows": rows, "seed": seed,
-            "models": {"radio": radio.to_dict(), "geometry": geo.to_dict(), "links": links,
-                       "continuous_rule3": bool(continuous_rule3)},
-            "feature_names": feature_names(world), "target_names": target_names(world), "dims": geo.dims}
-    import json
-
-    data = WorldDataset(np.concatenate(feats), np.concatenate(targs), json.loads(json.dumps(meta)))  # as stored
-    if path is not None:
-        import shutil
-
-        data.save(path)
-        shutil.rmtree(parts, ignore_errors=True)
-    return data

@@ -1,8 +1,8 @@
-"""uavswarm.config: the one run configuration, built from a plain mapping (e.g. a Hydra config).
+"""uavswarm.workflows.config: the one run configuration, built from a plain mapping (e.g. a Hydra config).
 
 The Hydra files under ``conf/`` only hold values; :func:`build_run_config` checks every key and
 turns them into the library's own objects (``RadioConfig`` with its antenna, ``GeometryConfig``,
-the algorithm's and the scenario's parameter dataclasses from :mod:`uavswarm.registry`, an
+the algorithm's and the scenario's parameter dataclasses from :mod:`uavswarm.workflows.registry`, an
 :class:`EvalConfig`), so that a typo or a bad value fails at start-up with a message that names
 it, and so that the library stays usable without Hydra (``build_run_config({...})`` takes any
 mapping). The resulting :class:`RunConfig` is what travels to every stage: data sets, test sets,
@@ -17,13 +17,13 @@ from typing import Any, Mapping
 
 import torch
 
-from . import registry
-from ._checks import check_device
-from ._fingerprint import fingerprint
-from .antenna import pattern_from_name
-from .geometry import GeometryConfig, check_rule
-from .radio import LINK_MODES, RadioConfig
-from .threads import parse_threads
+from uavswarm.workflows import registry
+from uavswarm._checks import check_device
+from uavswarm._fingerprint import fingerprint
+from uavswarm.physics.antenna import pattern_from_name
+from uavswarm.physics.geometry import GeometryConfig, check_rule
+from uavswarm.physics.radio import LINK_MODES, RadioConfig
+from uavswarm.threads import parse_threads
 
 __all__ = ["RunConfig", "EvalConfig", "build_run_config", "from_hydra", "check_output_dirs", "ConfigError",
            "make_dataclass_from", "MAX_SEED",
@@ -329,7 +329,7 @@ def _launcher_share() -> tuple[int, int | None]:
     launcher = hc.launcher
     target = str(launcher.get("_target_", ""))
     if "Joblib" in target:
-        from .threads import usable_cores
+        from uavswarm.threads import usable_cores
 
         n = int(launcher.get("n_jobs", 1) or 1)
         return (usable_cores() if n < 0 else max(1, n)), None
@@ -346,7 +346,7 @@ WRITES = {"train": ("artifacts_dir",), "evaluate": ("out_dir", "artifacts_dir")}
 def check_output_dirs(run: RunConfig, purpose: str) -> None:
     """Raise ConfigError, naming the key, when a folder the job ``purpose`` ("train" or
     "evaluate") writes into cannot be written: before any work is done that would be lost."""
-    from ._io import check_writable
+    from uavswarm._io import check_writable
 
     for key in WRITES[purpose]:
         try:

@@ -1,4 +1,4 @@
-"""uavswarm.solvers: the GA for every scenario of the paper, and the baselines.
+"""uavswarm.planners.scenarios: the GA for every scenario of the paper, and the baselines.
 
 Every solver of a one-epoch problem has the same interface, ``solver(problem, *, generator,
 ...) -> EpochSolution``, so that evaluation treats the GA, the baselines and (later) the
@@ -6,7 +6,7 @@ learners alike: ``SOLVERS["ga" | "null_to_jammer" | "random"]`` or :func:`solve_
 
 Scenarios (MODEL.md section 4):
 
-- :func:`static_antenna`: nulls only, UAVs fixed (``scenarios.FORMATIONS``);
+- :func:`static_antenna`: nulls only, UAVs fixed (``uavswarm.problems.inputs.FORMATIONS``);
 - :func:`static_formation`: positions and nulls in a fixed cell, or positions only with the
   nulls at the jammer;
 - :func:`progressing`: one epoch, start -> target cell, finals as genes with the linear blend
@@ -22,14 +22,15 @@ from dataclasses import dataclass, field
 
 import torch
 
-from .cmaes import CMAESConfig
-from .ga import GAConfig, GAResult, GeneSpace
-from .optimize import optimize, optimizer_name
-from .exhaustive import ExhaustiveConfig, exhaustive_discrete  # noqa: F401 - part of the solvers API
-from .geometry import (AdaptiveFrame, Cell, GeometryConfig, check_collisions, check_rule, interpolate, keep_formation,
+from uavswarm.planners.cmaes import CMAESConfig
+from uavswarm.planners.ga import GAConfig, GAResult, GeneSpace
+from uavswarm.planners.optimize import optimize, optimizer_name
+from uavswarm.planners.exhaustive import ExhaustiveConfig, exhaustive_discrete  # noqa: F401 - part of the solvers API
+from uavswarm.physics.geometry import (AdaptiveFrame, Cell, GeometryConfig, check_collisions, check_rule, interpolate, keep_formation,
                        limit_steps)
-from .radio import RadioConfig, link_metrics, nulls_toward
-from .scenarios import EpochProblem, Score, computed_nulls, repair_plan, score_finals, score_trajectories
+from uavswarm.physics.radio import RadioConfig, link_metrics, nulls_toward
+from uavswarm.problems.epoch import EpochProblem, Score, computed_nulls, repair_plan, score_finals, score_trajectories
+from uavswarm.planners.solution import EpochSolution, make_solution
 
 __all__ = [
     "EpochSolution",
@@ -48,29 +49,6 @@ __all__ = [
 ]
 
 STATIC_ANTENNA_GA = GAConfig(population=100, generations=100)
-
-
-@dataclass
-class EpochSolution:
-    """One-epoch plans for S problems: finals [S, N, 2], trajectory [S, T, N, 2], nulls
-    [S, T, N] (degrees), their score ([S] fields), the solver's name and wall time."""
-
-    finals: torch.Tensor
-    trajectory: torch.Tensor
-    nulls: torch.Tensor
-    score: Score
-    algorithm: str
-    seconds: float
-    ga: GAResult | None = None
-
-
-def _solution(problem: EpochProblem, traj, algorithm, t0, nulls=None, ga=None) -> EpochSolution:
-    s = problem.n_scenarios
-    sc = score_trajectories(problem, traj.unsqueeze(1), nulls=None if nulls is None else nulls.unsqueeze(1))
-    sc = Score(*(x.squeeze(1) for x in (sc.fitness, sc.c_avg, sc.c_min, sc.feasible, sc.violation)))
-    if nulls is None:
-        nulls = computed_nulls(problem, traj)
-    return EpochSolution(traj[:, -1], traj, nulls, sc, algorithm, time.perf_counter() - t0, ga)
 
 
 def _finals_space(problem: EpochProblem, discrete: bool, dtype, device) -> GeneSpace:
@@ -156,14 +134,14 @@ def progressing(
         finals = plan(res.best_genes.unsqueeze(1)).squeeze(1)
         polish = getattr(cfg, "polish", None)
         if polish is not None and not discrete:  # the memetic step: gradient ascent from the best plan
-            from .gradient import gradient_plan
+            from uavswarm.planners.gradient import gradient_plan
 
             finals = gradient_plan(problem, polish, generator=generator, seed=finals, dtype=dtype).finals
         traj = interpolate(starts, finals, tt)
         nulls = None
         if problem.optimise_nulls:  # the null stage: the offsets for these finals
             nulls = computed_nulls(problem, traj) + _null_stage(problem, finals, generator, dtype).unsqueeze(1)
-        return _solution(problem, traj, optimizer_name(cfg), t0, nulls=nulls, ga=res)
+        return make_solution(problem, traj, optimizer_name(cfg), t0, nulls=nulls, ga=res)
     if discrete:
         raise ValueError("per_timeslot=True takes continuous genes; discrete=True is for finals only")
     if dims == 3:
@@ -187,7 +165,7 @@ def progressing(
                    generator=generator, dtype=dtype, device=device, progress=progress,
                    seed=seeded(interpolate(starts, kept, tt)[:, 1:].reshape(s, -1)))
     traj = plan(res.best_genes.unsqueeze(1)).squeeze(1)
-    return _solution(problem, traj, optimizer_name(cfg), t0, ga=res)
+    return make_solution(problem, traj, optimizer_name(cfg), t0, ga=res)
 
 
 #: the null stage of a problem with ``optimise_nulls``: CMA-ES over the N offsets (degrees, in
@@ -216,7 +194,7 @@ def null_to_jammer(problem: EpochProblem, *, generator=None, dtype=torch.float32
     t0 = time.perf_counter()
     starts = problem.starts.to(dtype)
     finals = keep_formation(starts, problem.target_cell, problem.geometry.corridor_shift_m, problem.geometry.altitude_m)
-    return _solution(problem, interpolate(starts, finals, problem.geometry.timeslots), "null_to_jammer", t0)
+    return make_solution(problem, interpolate(starts, finals, problem.geometry.timeslots), "null_to_jammer", t0)
 
 
 def random_finals(problem: EpochProblem, *, generator: torch.Generator, nulls: str = "jammer",
@@ -231,11 +209,11 @@ def random_finals(problem: EpochProblem, *, generator: torch.Generator, nulls: s
         finals = torch.cat([finals, lo + (hi - lo) * torch.rand(s, n, 1, generator=generator, dtype=dtype)], -1)
     traj = interpolate(problem.starts.to(dtype), finals, problem.geometry.timeslots)
     if nulls == "jammer":
-        return _solution(problem, traj, "random", t0)
+        return make_solution(problem, traj, "random", t0)
     if nulls != "random":
         raise ValueError(f"nulls must be 'jammer' or 'random', got {nulls!r}")
     angles = (torch.rand(s, 1, n, generator=generator, dtype=dtype) * 360.0 - 180.0).expand(-1, traj.shape[1], -1)
-    return _solution(problem, traj, "random", t0, nulls=angles)
+    return make_solution(problem, traj, "random", t0, nulls=angles)
 
 
 def _ga_solver(problem, *, generator, cfg=GAConfig(), **kw):

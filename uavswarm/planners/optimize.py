@@ -1,11 +1,11 @@
-"""uavswarm.optimize: the one entry to the population optimisers over ``[S, P, G]`` genes.
+"""uavswarm.planners.optimize: the one entry to the population optimisers over ``[S, P, G]`` genes.
 
 ``optimize(evaluate, space, cfg, S, generator=..., seed=plan)`` runs the GA for a
-:class:`~uavswarm.ga.GAConfig` and CMA-ES for a :class:`~uavswarm.cmaes.CMAESConfig` (the
+:class:`~uavswarm.planners.ga.GAConfig` and CMA-ES for a :class:`~uavswarm.planners.cmaes.CMAESConfig` (the
 configuration's type picks the optimiser, in the one table ``OPTIMIZERS``), with the same
 feasibility-first ranking, explicit generator and per-generation history. ``seed``: a plan
 [S, G] the search starts from (the GA puts it into its random initial population, CMA-ES takes
-it as its initial mean). Every scenario solver in :mod:`uavswarm.solvers` calls this.
+it as its initial mean). Every scenario solver in :mod:`uavswarm.planners.scenarios` calls this.
 """
 
 from __future__ import annotations
@@ -17,11 +17,11 @@ import torch
 import dataclasses
 from dataclasses import dataclass
 
-from .cmaes import CMAESConfig, cmaes
-from .ga import GAConfig, GAResult, GeneSpace, evolve
-from .exhaustive import ExhaustiveConfig
-from .gradient import GradientConfig
-from .scenarios import Score
+from uavswarm.planners.cmaes import CMAESConfig, cmaes
+from uavswarm.planners.ga import GAConfig, GAResult, GeneSpace, evolve
+from uavswarm.planners.exhaustive import ExhaustiveConfig
+from uavswarm.planners.gradient import GradientConfig
+from uavswarm.problems.epoch import Score
 
 __all__ = ["optimize", "OPTIMIZERS", "optimizer_name", "HybridConfig", "planner_to_dict", "planner_from_dict"]
 
@@ -31,7 +31,7 @@ class HybridConfig:
     """Stages run one after the other, each starting from the best plan so far: e.g. a short GA
     for a global view, then CMA-ES from its best for the local climb, at the budget of the two
     together. ``polish``: gradient ascent through the kernel from the final best (one-epoch
-    finals problems, :func:`uavswarm.solvers.progressing`): the memetic hybrid.
+    finals problems, :func:`uavswarm.planners.scenarios.progressing`): the memetic hybrid.
 
     ``repair``: constraint handling by repair (rules 2-3, continuous one-epoch finals, in the
     plane or 3-D): every candidate is scored as the plan the safety layer makes of it

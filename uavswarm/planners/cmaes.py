@@ -1,4 +1,4 @@
-"""uavswarm.cmaes: a batched CMA-ES in torch, with the GA's interface.
+"""uavswarm.planners.cmaes: a batched CMA-ES in torch, with the GA's interface.
 
 S independent problems evolve in lockstep: the state of every scenario (mean [S, G], step size
 [S], covariance [S, G, G] and its eigen decomposition, the two evolution paths) lives in batched
@@ -31,7 +31,7 @@ once, and randomness comes from an explicit ``torch.Generator``. The update is t
   twice the previous population and as many generations, the best kept over all of them (every
   scenario restarts at once: the batch shares one lambda).
 
-``cmaes(evaluate, space, cfg, S, generator=...)`` returns the GA's :class:`~uavswarm.ga.GAResult`
+``cmaes(evaluate, space, cfg, S, generator=...)`` returns the GA's :class:`~uavswarm.planners.ga.GAResult`
 (best genes and score per scenario, per-generation history, evaluations).
 """
 
@@ -43,10 +43,10 @@ from typing import Callable
 
 import torch
 
-from . import threads
-from ._checks import require_ints
-from .ga import GAResult, GeneSpace, _gather_genes, _take, _where, new_history, record_generation
-from .scenarios import Score
+from uavswarm import threads
+from uavswarm._checks import require_ints
+from uavswarm.planners.ga import GAResult, GeneSpace, gather_genes, take_scores, where_scores, new_history, record_generation
+from uavswarm.problems.epoch import Score
 
 __all__ = ["CMAESConfig", "cmaes", "reflect"]
 
@@ -166,7 +166,7 @@ class _State:
 
     def update(self, y: torch.Tensor, order: torch.Tensor) -> None:
         """One generation's update from the steps y [S, lambda, G] ranked by ``order`` (best first)."""
-        ysel = _gather_genes(y, order[:, : self.mu])  # [S, mu, G]
+        ysel = gather_genes(y, order[:, : self.mu])  # [S, mu, G]
         yw = torch.einsum("k,skg->sg", self.w, ysel)
         self.mean = self.mean + self.sigma.unsqueeze(-1) * yw
         inv_sqrt = torch.einsum("sij,sj,skj->sik", self.B, 1.0 / self.D, self.B)  # C^(-1/2)
@@ -178,7 +178,7 @@ class _State:
                 < 1.4 + 2 / (self.n + 1)).to(y.dtype)
         self.pc = (1 - self.cc) * self.pc + (hsig * math.sqrt(self.cc * (2 - self.cc) * self.mueff)).unsqueeze(-1) * yw
         if self.active:
-            yall = _gather_genes(y, order)  # [S, lambda, G], best first
+            yall = gather_genes(y, order)  # [S, lambda, G], best first
             w = self.w_all.expand(yall.shape[0], -1)
             # negative weights act on steps normalised to the length n under C^(-1/2)
             zn2 = (torch.einsum("sij,skj->ski", inv_sqrt, yall) ** 2).sum(-1).clamp_min(1e-30)
@@ -275,8 +275,8 @@ def cmaes(
         gi = order[:, :1]
         gk = key.gather(1, gi).squeeze(1)
         better = gk > best_key
-        best_genes = torch.where(better.unsqueeze(-1), _gather_genes(genes, gi).squeeze(1), best_genes)
-        best = _where(better.unsqueeze(-1), _take(score, gi), best)
+        best_genes = torch.where(better.unsqueeze(-1), gather_genes(genes, gi).squeeze(1), best_genes)
+        best = where_scores(better.unsqueeze(-1), take_scores(score, gi), best)
         best_key = torch.maximum(best_key, gk)
         stale = torch.where(better, torch.zeros_like(stale), stale + 1)
         record(score)

@@ -1,4 +1,4 @@
-"""uavswarm.rl: PPO from rsl-rl on the swarm environment, with a behaviour-cloning warm start.
+"""uavswarm.learning.rl: PPO from rsl-rl on the swarm environment, with a behaviour-cloning warm start.
 
 - :func:`train_cfg` builds rsl-rl's runner configuration from a :class:`PPOConfig`;
 - :func:`bc_targets` turns a GA data set into (observation, action) pairs of the environment;
@@ -28,14 +28,14 @@ from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.wandb_log_writer import WandbLogWriter
 from tensordict import TensorDict
 
-from . import plots
-from ._checks import require_ints
-from ._io import ArtifactError, atomic_json, atomic_torch_save, atomic_write, read_artifact
+from uavswarm.problems import plots
+from uavswarm._checks import require_ints
+from uavswarm._io import ArtifactError, atomic_json, atomic_torch_save, atomic_write, read_artifact
 
-from .datasets import GADataset
-from .env import EnvConfig, RslRlVecEnv, SwarmEnvCore
-from .radio import nulls_at_strongest, nulls_toward
-from .scenarios import EpochProblem, repair_plan, score_finals, score_flown
+from uavswarm.learning.datasets import GADataset
+from uavswarm.learning.env import EnvConfig, RslRlVecEnv, SwarmEnvCore
+from uavswarm.physics.radio import nulls_at_strongest, nulls_toward
+from uavswarm.problems.epoch import EpochProblem, repair_plan, score_finals, score_flown
 
 __all__ = ["PPOConfig", "train_cfg", "make_runner", "bc_targets", "behaviour_clone", "check_warm_start", "train_ppo",
            "TrainResult", "policy_finals", "executed_finals", "executed_score", "closed_loop", "load_policy"]
@@ -93,7 +93,7 @@ class PPOConfig:
 def train_cfg(cfg: PPOConfig) -> dict:
     """rsl-rl's runner configuration (a plain dict)."""
     logger = {"tensorboard": "tensorboard", "none": "tensorboard",
-              "wandb": {"class_name": "uavswarm.rl:RunWandbWriter", "project_name": cfg.wandb_project}}[cfg.logger]
+              "wandb": {"class_name": "uavswarm.learning.rl:RunWandbWriter", "project_name": cfg.wandb_project}}[cfg.logger]
     return {
         "num_steps_per_env": cfg.num_steps_per_env,
         "save_interval": cfg.save_interval,
@@ -216,7 +216,7 @@ BC_ALL_ORDERINGS_UP_TO = 4
 
 def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed: int = 0):
     """(observations TensorDict [R], actions [R, D N]) from a data set of drawn scenes
-    (:class:`uavswarm.worlds.WorldDataset`): a world's, with the environment of that world, or the
+    (:class:`uavswarm.learning.world_datasets.WorldDataset`): a world's, with the environment of that world, or the
     paper's (``WorldConfig.paper``), with the paper's environment. Each row's scene (jammers,
     starts) is observed as the environment observes it, the teacher's finals are the action; with
     N <= ``BC_ALL_ORDERINGS_UP_TO`` UAVs every scene comes in all N! orderings of its UAVs (the
@@ -224,7 +224,9 @@ def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed
     ``max_rows`` caps the rows after that expansion (drawn with the seed)."""
     import itertools
 
-    from .worlds import WorldConfig, WorldDataset, feature_names
+    from uavswarm.problems.worlds import WorldConfig, feature_names
+
+    from uavswarm.learning.world_datasets import WorldDataset
 
     if not isinstance(data, WorldDataset):
         raise ValueError(f"world_bc_targets takes a data set of drawn scenes (WorldDataset), got {type(data).__name__}")
@@ -265,7 +267,7 @@ def _timeslot_targets(core: SwarmEnvCore, starts: torch.Tensor, jam: torch.Tenso
     timeslot k (positions, the jammers where they are then, each null at its strongest jammer, the
     epoch's phase) observed as the environment observes it, and the blend's step (final - start) /
     (T - 1) over the speed limit's 44.6 m as the action."""
-    from .geometry import interpolate
+    from uavswarm.physics.geometry import interpolate
 
     if core.world is None or core.cfg.epochs_per_episode != 1:
         raise ValueError("closed-loop cloning rows are a world's one-epoch episodes (EnvConfig.world, epochs_per_episode=1)")
@@ -380,8 +382,8 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data=None,
               eval_interval: int = 25) -> TrainResult:
     """PPO (the paper's optional phase 1 on a fixed start and jammer, then random scenes),
     optionally warm-started by behaviour cloning on a data set: a discrete GA data set
-    (:class:`uavswarm.datasets.GADataset`) or one of drawn scenes
-    (:class:`uavswarm.worlds.WorldDataset`). Writes checkpoints (``model_<it>.pt``), the
+    (:class:`uavswarm.learning.datasets.GADataset`) or one of drawn scenes
+    (:class:`uavswarm.learning.world_datasets.WorldDataset`). Writes checkpoints (``model_<it>.pt``), the
     TorchScript policy (``policy.pt``), ``reward_curve.png`` and ``history.json`` to ``log_dir``
     when given. ``resume``: a checkpoint to continue from (skips behaviour cloning). Every file is
     written atomically; with ``logger="wandb"`` both phases log to one W&B run under ``log_dir``.
@@ -396,7 +398,7 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data=None,
     In a world's closed loop (``env_cfg.mode == "timeslot"``) cloning learns from the data set's
     plans flown as the blend, one row per timeslot (observation at that timeslot, the blend's step
     as the action), and ``eval_problem`` is scored by the trajectories the policy flies
-    (:func:`closed_loop`, :func:`uavswarm.scenarios.score_flown`)."""
+    (:func:`closed_loop`, :func:`uavswarm.problems.epoch.score_flown`)."""
     t0 = time.perf_counter()
     if isinstance(eval_interval, bool) or not isinstance(eval_interval, int) or eval_interval < 1:
         raise ValueError(f"eval_interval must be an int >= 1 (iterations between scores), got {eval_interval!r}")
@@ -573,7 +575,7 @@ def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = Non
 
 def executed_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = None) -> tuple[torch.Tensor, float]:
     """The plans a policy executes: :func:`policy_finals`, then, when the policy trained inside the
-    safety layer (``env_cfg.safety_layer``, rules 2-3), through it (:func:`uavswarm.scenarios.repair_plan`,
+    safety layer (``env_cfg.safety_layer``, rules 2-3), through it (:func:`uavswarm.problems.epoch.repair_plan`,
     as the environment applies it); seconds per decision include the repair."""
     t0 = time.perf_counter()
     finals, _ = policy_finals(policy, problem, env_cfg)

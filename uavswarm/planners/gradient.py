@@ -1,4 +1,4 @@
-"""uavswarm.gradient: planning by gradient ascent through the radio kernel.
+"""uavswarm.planners.gradient: planning by gradient ascent through the radio kernel.
 
 The kernel is differentiable (out of place when autograd records it; see
 ``antenna.needs_grad``), so the epoch fitness of a plan can be climbed directly: for one-epoch
@@ -32,10 +32,11 @@ from dataclasses import dataclass
 
 import torch
 
-from ._checks import require_ints
-from .geometry import interpolate, keep_formation
-from .radio import link_metrics
-from .scenarios import EpochProblem, score_finals
+from uavswarm._checks import require_ints
+from uavswarm.physics.geometry import interpolate, keep_formation
+from uavswarm.physics.radio import link_metrics
+from uavswarm.problems.epoch import EpochProblem, score_finals
+from uavswarm.planners.solution import EpochSolution, make_solution
 
 __all__ = ["GradientConfig", "gradient_plan", "plan_objective"]
 
@@ -100,7 +101,6 @@ def gradient_plan(problem: EpochProblem, cfg: GradientConfig = GradientConfig(),
     """Finals [S, N, 2] by multi-start projected Adam, with their exact score and the counts of
     work. ``seed``: a plan [S, N, 2] (e.g. the GA's) to start one run from and to never fall
     below; default: the formation-keeping plan. Returns an ``EpochSolution``."""
-    from .solvers import EpochSolution, _solution
 
     t0 = time.perf_counter()
     device = generator.device
@@ -135,7 +135,7 @@ def gradient_plan(problem: EpochProblem, cfg: GradientConfig = GradientConfig(),
         keep = seed_sc.rank_key() >= key.gather(1, best.unsqueeze(1)).squeeze(1)
         finals = torch.where(keep.view(-1, 1, 1), seed, finals)
     traj = interpolate(starts, finals, problem.geometry.timeslots)
-    sol: EpochSolution = _solution(problem, traj, "gradient", t0)
+    sol: EpochSolution = make_solution(problem, traj, "gradient", t0)
     sol.seconds = time.perf_counter() - t0
     return sol
 

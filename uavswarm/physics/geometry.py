@@ -1,4 +1,4 @@
-"""uavswarm.geometry: cells and grids, timeslot interpolation, the speed limit, rotation of a
+"""uavswarm.physics.geometry: cells and grids, timeslot interpolation, the speed limit, rotation of a
 scene (Adaptive Movement Model) and the three collision rules (MODEL.md sections 2-3).
 
 All functions are batched torch functions: any leading dimensions, CPU or CUDA.
@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import torch
 
-from ._checks import check_keys
-from ._fingerprint import fingerprint
-from .radio import RadioConfig, _pair_list, check_coordinates
+from uavswarm._checks import check_keys
+from uavswarm._fingerprint import fingerprint
+from uavswarm.physics.radio import RadioConfig, pair_list, check_coordinates
 
 __all__ = [
     "Cell",
@@ -494,7 +494,7 @@ def _pair_diff_xy(points: torch.Tensor) -> tuple[torch.Tensor, ...]:
     One subtraction per pair and coordinate on the strided column views, then one stack: much
     faster than a batched matmul with the [N, P] incidence matrix (tiny GEMMs) or a gather.
     """
-    pairs = _pair_list(points.shape[-2])
+    pairs = pair_list(points.shape[-2])
     out = []
     for c in range(points.shape[-1]):
         x = points[..., c]

@@ -5,7 +5,7 @@ Every pattern is a small frozen dataclass with one method, ``gain_db(delta_deg)`
 pattern's reference direction (the null for a UAV antenna, the main lobe for the jammer).
 Patterns are pure torch functions of that angle, so they broadcast over any batch shape and run
 on any device. To add a new antenna, write a dataclass with ``gain_db`` and put it in
-:class:`uavswarm.radio.RadioConfig` (``uav_antenna=`` or ``jammer_antenna=``).
+:class:`uavswarm.physics.radio.RadioConfig` (``uav_antenna=`` or ``jammer_antenna=``).
 """
 
 from __future__ import annotations
@@ -199,7 +199,7 @@ class ArrayAntenna:
     Its weights are not one pattern: for every link the kernel steers toward the partner and
     places nulls toward the ``elements - 1`` strongest jammers (or all of them, if fewer),
     w = P a(phi), P the projection onto the orthogonal complement of the jammers' steering
-    vectors (:func:`uavswarm.radio.link_metrics`). The gain toward a direction u with weights w
+    vectors (:func:`uavswarm.physics.radio.link_metrics`). The gain toward a direction u with weights w
     is |w^H a(u)|^2 / |w|^2 (an unconstrained beam's peak is ``elements``, 10 log10 M dBi),
     floored at ``floor_db`` (a real array's null depth is finite). Steering vector:
     a_m(phi) = exp(j 2 pi p_m . (cos phi, sin phi)), p_m the element positions in wavelengths.
@@ -253,7 +253,7 @@ class ArrayAntenna:
 
     def gain_db(self, delta_deg: torch.Tensor) -> torch.Tensor:
         raise TypeError("an ArrayAntenna has no fixed pattern: its gain follows its weights, which the radio kernel "
-                        "computes per link (uavswarm.radio.link_metrics); use ArrayAntenna.weight_gain_db")
+                        "computes per link (uavswarm.physics.radio.link_metrics); use ArrayAntenna.weight_gain_db")
 
     def weight_gain_db(self, weights: torch.Tensor, phi_deg: torch.Tensor,
                        el_deg: torch.Tensor | None = None) -> torch.Tensor:
@@ -295,7 +295,7 @@ def pattern_to_dict(pattern) -> dict:
     for name, cls in _PATTERNS.items():
         if type(pattern) is cls:
             return {"pattern": name, **{f.name: getattr(pattern, f.name) for f in dataclasses.fields(cls)}}
-    raise TypeError(f"antenna pattern {pattern!r} is not registered in uavswarm.antenna._PATTERNS, so it cannot be "
+    raise TypeError(f"antenna pattern {pattern!r} is not registered in uavswarm.physics.antenna._PATTERNS, so it cannot be "
                     f"stored with an artefact; register its class under a name")
 
 

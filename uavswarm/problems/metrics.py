@@ -1,7 +1,7 @@
-"""uavswarm.metrics: the paper's per-algorithm metrics (MODEL.md section 7) and their summaries.
+"""uavswarm.problems.metrics: the paper's per-algorithm metrics (MODEL.md section 7) and their summaries.
 
 :func:`plan_metrics` scores planned finals of one-epoch problems through the one scorer
-(:func:`uavswarm.scenarios.score_finals`) and returns per-sample arrays and the summary the
+(:func:`uavswarm.problems.epoch.score_finals`) and returns per-sample arrays and the summary the
 comparison tables use: mean fitness, C_avg, C_min, collision %, time per decision and the mean
 Euclidean distance (MED) to reference finals (the GA's), plus medians and 95 % bootstrap
 confidence intervals of the mean (the fitness is heavy-tailed).
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from .scenarios import EpochProblem, score_finals, score_flown
+from uavswarm.problems.epoch import EpochProblem, score_finals, score_flown
 
 __all__ = ["plan_metrics", "bootstrap_ci", "med"]
 
@@ -39,7 +39,7 @@ def plan_metrics(problem: EpochProblem, finals: torch.Tensor, *, reference_final
     """Per-sample arrays and the summary of planned finals [S, N, 2] for the problems (scored in
     the problems' dtype; ``nulls`` [S, T, N] degrees, None: at the jammer). ``trajectory`` [S, T,
     N, D]: the positions flown per timeslot (a closed loop's, whose finals are its last ones),
-    scored as flown (:func:`uavswarm.scenarios.score_flown`) instead of as the blend to the finals."""
+    scored as flown (:func:`uavswarm.problems.epoch.score_flown`) instead of as the blend to the finals."""
     if trajectory is not None:
         sc = score_flown(problem, trajectory.to(problem.starts.dtype), nulls=nulls)
     else:

@@ -1,9 +1,9 @@
-"""uavswarm.sl: supervised learners (KNN, Random Forest, XGBoost) trained on the GA data sets.
+"""uavswarm.learning.sl: supervised learners (KNN, Random Forest, XGBoost) trained on the GA data sets.
 
 A :class:`SwarmRegressor` maps the features of a data-set row (jammer, then the N start
 positions) to the N final positions. Its plans are clipped to the target cell, optionally
-repaired against collisions (:func:`uavswarm.geometry.repair_finals`), and scored by the same
-kernel as everything else (:func:`uavswarm.metrics.plan_metrics`).
+repaired against collisions (:func:`uavswarm.physics.geometry.repair_finals`), and scored by the same
+kernel as everything else (:func:`uavswarm.problems.metrics.plan_metrics`).
 
 - ``knn``: distance-weighted k-nearest neighbours on standardised features (scikit-learn);
 - ``rf``: a Random Forest (scikit-learn, multi-output natively);
@@ -24,11 +24,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from ._checks import require_ints
-from ._io import ArtifactError, atomic_write, read_artifact
-from .datasets import GADataset, check_same_world
-from .metrics import plan_metrics
-from .scenarios import EpochProblem, repair_plan
+from uavswarm._checks import require_ints
+from uavswarm._io import ArtifactError, atomic_write, read_artifact
+from uavswarm.learning.datasets import GADataset, check_same_world
+from uavswarm.problems.metrics import plan_metrics
+from uavswarm.problems.epoch import EpochProblem, repair_plan
 
 
 __all__ = ["SLConfig", "SwarmRegressor", "LEARNERS", "evaluate_learner", "sweep_knn", "MODEL_FORMAT_VERSION"]
@@ -77,7 +77,7 @@ def _versions() -> dict:
 
 
 def _build(cfg: SLConfig):
-    from . import threads
+    from uavswarm import threads
 
     threads.ensure()
     cfg = dataclasses.replace(cfg, n_jobs=threads.current()) if cfg.n_jobs is None else cfg
@@ -161,9 +161,9 @@ class SwarmRegressor:
                                        "target_names": list(data.target_names), "world": data.spec.world()}, progress)
 
     def fit_world(self, data, progress: bool = False) -> "SwarmRegressor":
-        """Fit on a world's data set (:class:`uavswarm.worlds.WorldDataset`: N UAVs, J jammers,
+        """Fit on a world's data set (:class:`uavswarm.learning.world_datasets.WorldDataset`: N UAVs, J jammers,
         2-D or 3-D, UAVs in canonical order); its plans come from :meth:`plan_world`."""
-        from ._fingerprint import fingerprint
+        from uavswarm._fingerprint import fingerprint
 
         if len(data) == 0:
             raise ValueError(f"cannot fit {self.cfg.learner} on an empty world data set")
@@ -228,7 +228,7 @@ class SwarmRegressor:
         world): predicted in canonical UAV order, put back in the problems' order, clipped to the
         target cell (and altitude band), and with ``repair=True`` (rules 2-3) moved
         apart by the safety layer. Returns (finals, seconds per decision)."""
-        from .worlds import world_features
+        from uavswarm.problems.worlds import world_features
 
         if "scenario" not in self.meta:
             raise ValueError(f"this {self.cfg.learner} model was fitted on the paper's data sets: use plan()")

@@ -1,4 +1,4 @@
-"""uavswarm.exhaustive: the exact optimum of the one-epoch problem on the discrete target grid.
+"""uavswarm.planners.exhaustive: the exact optimum of the one-epoch problem on the discrete target grid.
 
 Every one of the K^N plans (finals on the n x n target grid: 16^4 = 65,536 for the paper's 4 UAVs)
 is scored, feasibility first as the GA ranks (``Score.rank_key``), and the best is returned. It is
@@ -20,7 +20,7 @@ jammer, everything a link needs at a timeslot depends on few things:
 Those tables are computed with the kernel's own link-budget functions (``radio._jammer_at``,
 ``radio._pair_signal``, ``radio._capacity``, ``radio._count_links``: one set of formulas), and each
 plan then costs only gathers, 2P capacities and the routed-link count. The winner is re-scored by
-the kernel (:func:`uavswarm.scenarios.score_trajectories`), so the returned score is the kernel's.
+the kernel (:func:`uavswarm.problems.epoch.score_trajectories`), so the returned score is the kernel's.
 Tested against scoring every plan with the kernel (``tests/test_exhaustive.py``).
 
 The search grows as K^N: it refuses by name beyond ``MAX_PLANS`` plans (e.g. 8 UAVs on a 4 x 4 grid).
@@ -34,11 +34,12 @@ from dataclasses import dataclass
 
 import torch
 
-from . import threads
-from .geometry import SPEED_RTOL, check_collisions, interpolate
-from .antenna import ArrayAntenna
-from .radio import _Budget, _capacity, _count_links, _fitness, _jammer_at, _pair_list, _pair_signal
-from .scenarios import EpochProblem, _start_metrics
+from uavswarm import threads
+from uavswarm.physics.geometry import SPEED_RTOL, check_collisions, interpolate
+from uavswarm.physics.antenna import ArrayAntenna
+from uavswarm.physics.radio import Budget, capacity, count_links, fitness_of, jammer_at, pair_list, pair_signal
+from uavswarm.problems.epoch import EpochProblem, start_metrics
+from uavswarm.planners.solution import make_solution
 
 __all__ = ["ExhaustiveConfig", "exhaustive_discrete", "MAX_PLANS", "plan_count"]
 
@@ -60,7 +61,7 @@ def plan_count(problem: EpochProblem) -> int:
 def _tables(problem: EpochProblem, dtype, device):
     """The per-pair signal, per-UAV interference and per-pair collision tables of S problems."""
     cfg, geo = problem.radio, problem.geometry
-    bud = _Budget(cfg)
+    bud = Budget(cfg)
     n, n_grid, t_all = problem.n_uavs, geo.grid_n, geo.timeslots
     cell = problem.target_cell
     grid = cell.grid(n_grid, dtype=dtype, device=device)  # [K, 2], x fastest
@@ -93,12 +94,12 @@ def _tables(problem: EpochProblem, dtype, device):
         jxl, jyl = jam[:, 0].view(s_n, 1, 1), jam[:, 1].view(s_n, 1, 1)
         lobes = [(torch.atan2(cyy - jyl, cxx - jxl) * (180.0 / math.pi)).unsqueeze(1).unsqueeze(1)]  # [S, 1, 1, C, T']
         n_c = span * span
-    null, _, in_db = _jammer_at(bud, x.unsqueeze(3), y.unsqueeze(3), None, [jx], [jy], lobes)
+    null, _, in_db = jammer_at(bud, x.unsqueeze(3), y.unsqueeze(3), None, [jx], [jy], lobes)
     in_db = in_db.expand(s_n, n, k, n_c, t_all - 1)  # [S, N, K, C, T']
     null = null.squeeze(3)  # [S, N, K, T']
 
-    pairs = _pair_list(n)
-    sig = torch.stack([_pair_signal(bud, x[:, a].unsqueeze(2), y[:, a].unsqueeze(2), x[:, b].unsqueeze(1),
+    pairs = pair_list(n)
+    sig = torch.stack([pair_signal(bud, x[:, a].unsqueeze(2), y[:, a].unsqueeze(2), x[:, b].unsqueeze(1),
                                     y[:, b].unsqueeze(1), null[:, a].unsqueeze(2), null[:, b].unsqueeze(1))
                        for a, b in pairs], 1)  # [S, P, K, K, T']
 
@@ -142,7 +143,6 @@ def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = Exhaustiv
     infeasible one, and infeasible ones rank by the smaller summed shortfall). ``elements``: the
     working size of a batch (scenes x plans x timeslots per tensor; about 40 such tensors live at
     once); 2^17 was the fastest here."""
-    from .solvers import _solution
 
     if not isinstance(cfg, ExhaustiveConfig):
         raise TypeError(f"cfg must be an ExhaustiveConfig, got {type(cfg).__name__}")
@@ -169,7 +169,7 @@ def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = Exhaustiv
     s_all, n, n_grid, t_all = problem.n_scenarios, problem.n_uavs, problem.geometry.grid_n, problem.geometry.timeslots
     k = n_grid * n_grid
     base = k ** torch.arange(n - 1, -1, -1, device=device)
-    pairs = _pair_list(n)
+    pairs = pair_list(n)
     routed = problem.links == "routed"
     # scenes per group: the tables of a group are small; the per-plan batch gets what is left
     group = max(1, min(s_all, elements // (1 << 12) // (t_all - 1)))
@@ -178,7 +178,7 @@ def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = Exhaustiv
         sub = problem.subset(slice(g0, min(s_all, g0 + group)))
         s_n = sub.n_scenarios
         bud, grid, sig, in_db, viol, short, reach_tables = _tables(sub, dtype, device)
-        f0, _, _ = _start_metrics(sub, dtype, device)
+        f0, _, _ = start_metrics(sub, dtype, device)
         f0 = f0.view(s_n, 1)
         batch = max(1, elements // (s_n * (t_all - 1)))
         best_key = torch.full((s_n,), -math.inf, dtype=dtype, device=device)
@@ -192,10 +192,10 @@ def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = Exhaustiv
             cap = {}
             for r, (a, b) in enumerate(pairs):
                 s_ab = sig[:, r][:, d[:, a], d[:, b]]
-                cap[(a, b)] = _capacity(bud, s_ab, noise[b] if bud.at_rx else noise[a])
-                cap[(b, a)] = _capacity(bud, s_ab, noise[a] if bud.at_rx else noise[b])
-            _, c_avg, c_min = _count_links(cap, n, routed, dtype)
-            key = (f0 + _fitness(c_avg, c_min, problem.radio).sum(-1)) / t_all  # [S, B]
+                cap[(a, b)] = capacity(bud, s_ab, noise[b] if bud.at_rx else noise[a])
+                cap[(b, a)] = capacity(bud, s_ab, noise[a] if bud.at_rx else noise[b])
+            _, c_avg, c_min = count_links(cap, n, routed, dtype)
+            key = (f0 + fitness_of(c_avg, c_min, problem.radio).sum(-1)) / t_all  # [S, B]
             if viol is not None or reach_tables is not None:
                 bad = torch.zeros_like(key, dtype=torch.bool)
                 miss = torch.zeros_like(key)
@@ -217,4 +217,4 @@ def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = Exhaustiv
     digits = (best_idx.unsqueeze(-1) // base) % k
     grid = problem.target_cell.grid(n_grid, dtype=dtype, device=device)
     traj = interpolate(problem.starts.to(dtype), grid[digits], t_all)
-    return _solution(problem, traj, "exhaustive", t0)
+    return make_solution(problem, traj, "exhaustive", t0)

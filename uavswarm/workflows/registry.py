@@ -1,4 +1,4 @@
-"""uavswarm.registry: the one place where an algorithm or a scenario name becomes code.
+"""uavswarm.workflows.registry: the one place where an algorithm or a scenario name becomes code.
 
 Each entry maps a name to its parameter dataclass (what ``conf/algo/<name>.yaml`` or
 ``conf/scenario/<name>.yaml`` holds: the YAML repeats the dataclass defaults, and a test keeps
@@ -45,7 +45,7 @@ class Entry:
 
 
 _PAPER_SCENARIOS = ("static_antenna", "static_formation", "progressing", "mission", "adaptive")
-#: the paper's scenarios, and the world beyond it (uavswarm.worlds; presets in conf/scenario/)
+#: the paper's scenarios, and the world beyond it (uavswarm.problems.worlds; presets in conf/scenario/)
 _ALL_SCENARIOS = _PAPER_SCENARIOS + ("world",)
 
 _A, _S = "uavswarm.workflows.algorithms.", "uavswarm.workflows.scenarios."

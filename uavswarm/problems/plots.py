@@ -1,4 +1,4 @@
-"""uavswarm.plots: figures a reader can understand without the code (matplotlib, PNG)."""
+"""uavswarm.problems.plots: figures a reader can understand without the code (matplotlib, PNG)."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def _plt():
 
 def save(fig, path: str) -> str:
     """Write the figure as a PNG atomically (a reader never sees half a file) and close it."""
-    from ._io import atomic_write
+    from uavswarm._io import atomic_write
 
     try:
         atomic_write(path, lambda f: fig.savefig(f, dpi=110, format="png"), suffix=".png")
@@ -33,7 +33,7 @@ def save(fig, path: str) -> str:
 
 def radiation_pattern(path: str) -> str:
     """The UAV's null-steering pattern (null at 0 deg), the 2-element array, and the jammer's table."""
-    from .antenna import NullSteeringPattern, TablePattern, TwoElementNullPattern
+    from uavswarm.physics.antenna import NullSteeringPattern, TablePattern, TwoElementNullPattern
 
     plt = _plt()
     ang = torch.linspace(-180, 180, 721, dtype=torch.float64)
@@ -65,7 +65,7 @@ def _cells(ax, geometry, shift=0.0):
 
 def trajectories(samples: dict, path: str, index: int = 0, title: str = "") -> str:
     """One scene planned by every algorithm: {name: (trajectory [T, N, 2], jammer [2], fitness)}."""
-    from .geometry import GeometryConfig
+    from uavswarm.physics.geometry import GeometryConfig
 
     plt = _plt()
     geo = GeometryConfig()

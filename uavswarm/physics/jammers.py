@@ -1,9 +1,9 @@
-"""uavswarm.jammers: how jammers move over an epoch (one registry of motion models).
+"""uavswarm.physics.jammers: how jammers move over an epoch (one registry of motion models).
 
 A motion model turns the jammers' positions at t = 0, ``[S, J, 2]`` (metres; ``[S, J, 3]`` in
 3-D, where every model but ``reactive`` moves horizontally), into their positions at every
 timeslot, ``[S, T, J, 2 | 3]``, so that an epoch's plan faces each jammer where
-it is at each timeslot (:class:`uavswarm.scenarios.EpochProblem` scores with it). Timeslot t is
+it is at each timeslot (:class:`uavswarm.problems.epoch.EpochProblem` scores with it). Timeslot t is
 ``t * dt`` seconds into the epoch (``GeometryConfig.timeslot_s``); t = 0 is the initial position.
 
 - ``static``: the jammers stay (the paper).

@@ -1,4 +1,4 @@
-"""uavswarm.radio: the one batched radio kernel that every algorithm scores with.
+"""uavswarm.physics.radio: the one batched radio kernel that every algorithm scores with.
 
 ``link_metrics(positions, nulls_deg, jammer, cfg)`` takes UAV positions ``[..., N, 2]`` (m),
 antenna null directions ``[..., N]`` (degrees) and the jammer ``[..., 2]`` (or ``[..., J, 2]``
@@ -21,9 +21,9 @@ from typing import Literal
 
 import torch
 
-from ._checks import check_keys
-from ._fingerprint import fingerprint
-from .antenna import (
+from uavswarm._checks import check_keys
+from uavswarm._fingerprint import fingerprint
+from uavswarm.physics.antenna import (
     AntennaPattern,
     ArrayAntenna,
     NullSteeringPattern,
@@ -412,13 +412,15 @@ def _pairs(n: int, device: torch.device) -> _PairIndex:
     return _PAIR_CACHE[key]
 
 
-def _pair_list(n: int) -> tuple[tuple[int, int], ...]:
+# -- the building blocks shared with planners.exhaustive (its incremental grid search) -----------
+
+def pair_list(n: int) -> tuple[tuple[int, int], ...]:
     """The unordered pairs (a, b), a < b, in the row order of :func:`_pairs` (and of the
     collision checks' pair rows), as Python ints: no device round trip."""
     return tuple((a, b) for a in range(n) for b in range(a + 1, n))
 
 
-class _Budget:
+class Budget:
     """The link-budget constants of a configuration (dB terms shared by every link)."""
 
     __slots__ = ("uav_pat", "jam_pat", "omni", "d0_sq", "slope", "const", "jconst", "at_rx", "to_bps", "noise_mw",
@@ -475,7 +477,7 @@ def _jammer_lobes(xs, ys, jxs, jys, zs=None, jzs=None) -> list:
             for jx, jy, jz in zip(jxs, jys, jzs)]
 
 
-def _jammer_terms(bud: _Budget, x, y, jxs, jys, lobes, shadow=None, z=None, jzs=None):
+def _jammer_terms(bud: Budget, x, y, jxs, jys, lobes, shadow=None, z=None, jzs=None):
     """Per jammer k: the bearing jammer -> UAV (degrees), its elevation (3-D; None in the
     plane) and the power the UAV at (x, y[, z]) receives before its own antenna (dBm: path
     loss, the jammer's antenna gain, shadowing). Returns (bearings, elevations or None, powers)."""
@@ -509,7 +511,7 @@ def _strongest_null(psis, p0s, els=None):
     return null + 180.0 if els is None else (null + 180.0, -el)
 
 
-def _jammer_at(bud: _Budget, x, y, null, jxs, jys, lobes, shadow=None, z=None, jzs=None):
+def jammer_at(bud: Budget, x, y, null, jxs, jys, lobes, shadow=None, z=None, jzs=None):
     """What one UAV at (x, y) receives from the jammers: (its null, the interference in dBm, the
     interference plus noise in dB). ``null`` None points the null at the strongest jammer (the
     largest received power before the UAV's own antenna: path loss, the jammer's antenna gain and
@@ -530,14 +532,14 @@ def _jammer_at(bud: _Budget, x, y, null, jxs, jys, lobes, shadow=None, z=None, j
     return null, *_with_noise(bud, i_dbm)
 
 
-def _with_noise(bud: _Budget, i_dbm):
+def _with_noise(bud: Budget, i_dbm):
     """(the interference in dBm, truncated in the released preset; interference plus noise in dB)."""
     if bud.truncate:
         i_dbm = torch.trunc(i_dbm)
     return i_dbm, torch.log10(torch.exp(i_dbm * _DB_TO_LN) + bud.noise_mw) * 10.0
 
 
-def _pair_signal(bud: _Budget, xa, ya, xb, yb, th_a, th_b, za=None, zb=None):
+def pair_signal(bud: Budget, xa, ya, xb, yb, th_a, th_b, za=None, zb=None):
     """Received UAV power (dBm) of the pair a -> b, before shadowing (symmetric: the same b -> a).
     In 3-D (``za``, ``zb``) the nulls may be (azimuth, elevation) pairs."""
     dx, dy = xb - xa, yb - ya  # a -> b
@@ -552,14 +554,14 @@ def _pair_signal(bud: _Budget, xa, ya, xb, yb, th_a, th_b, za=None, zb=None):
     return s + bud.uav_pat.gain_db(_off_axis(phi, e, a_az, a_el)) + bud.uav_pat.gain_db(_off_axis(phi + 180.0, -e, b_az, b_el))
 
 
-def _capacity(bud: _Budget, sig, noise_in):
+def capacity(bud: Budget, sig, noise_in):
     """Shannon capacity (bit/s) of a link with received power ``sig`` and interference plus noise ``noise_in`` (dB)."""
     return torch.nn.functional.softplus((sig - noise_in) * _DB_TO_LN, threshold=30.0) * bud.to_bps
 
 
-def _count_links(cap: dict, n: int, routed: bool, dtype):
+def count_links(cap: dict, n: int, routed: bool, dtype):
     """(used per unordered pair as 0/1 floats or None, C_avg, C_min) of the capacities ``cap[(i, j)]``."""
-    pairs = _pair_list(n)
+    pairs = pair_list(n)
     if not routed:
         c_avg = sum(cap.values()) / (2 * len(pairs))
         c_min = None
@@ -594,16 +596,16 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     Returns capacity rows [2P, B], used rows [2P, B] (0/1 floats), interference_dbm [N, B], and
     c_avg, c_min, fitness [B] (the first three None with ``keep_links=False``).
     """
-    bud = _Budget(cfg)
+    bud = Budget(cfg)
     n = x.shape[0]
-    pairs = _pair_list(n)
+    pairs = pair_list(n)
     n_pairs = len(pairs)
     xs, ys, jxs, jys = x.unbind(0), y.unbind(0), jx.unbind(0), jy.unbind(0)
     lobes = None if bud.omni else _jammer_lobes(xs, ys, jxs, jys)
     # ---- jammer k -> UAV j: bearing, path loss, both antenna gains; the nulls at the strongest jammer when th is None
     ths, interf, in_db = [], [], []
     for j in range(n):
-        null, i_dbm, noise_j = _jammer_at(bud, xs[j], ys[j], None if th is None else th[j], jxs, jys, lobes,
+        null, i_dbm, noise_j = jammer_at(bud, xs[j], ys[j], None if th is None else th[j], jxs, jys, lobes,
                                           None if shadow_jam is None else shadow_jam[:, j])
         ths.append(null)
         interf.append(i_dbm)
@@ -612,15 +614,15 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     # ---- UAV <-> UAV: one received power per unordered pair (symmetric), two capacities
     cap: dict[tuple[int, int], torch.Tensor] = {}
     for r, (a, b) in enumerate(pairs):
-        s = _pair_signal(bud, xs[a], ys[a], xs[b], ys[b], ths[a], ths[b])
+        s = pair_signal(bud, xs[a], ys[a], xs[b], ys[b], ths[a], ths[b])
         for row, (i, j) in ((r, (a, b)), (r + n_pairs, (b, a))):
             sig = s if shadow_uav is None else s - shadow_uav[row]
-            cap[(i, j)] = _capacity(bud, sig, in_db[j] if bud.at_rx else in_db[i])
+            cap[(i, j)] = capacity(bud, sig, in_db[j] if bud.at_rx else in_db[i])
     order = [(a, b) for a, b in pairs] + [(b, a) for a, b in pairs]
 
     # ---- counted links
-    used_pair, c_avg, c_min = _count_links(cap, n, routed, x.dtype)
-    fitness = _fitness(c_avg, c_min, cfg)
+    used_pair, c_avg, c_min = count_links(cap, n, routed, x.dtype)
+    fitness = fitness_of(c_avg, c_min, cfg)
     if not keep_links:  # nothing per link leaves the kernel (a compiled graph then never writes them out)
         return None, None, None, c_avg, c_min, fitness
     cap_rows = torch.stack([cap[key] for key in order])
@@ -635,7 +637,7 @@ def _kernel_dense(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     ``[N, N, B]`` (N passes). Its graph does not grow with N, so it is the path for large
     swarms (``_DENSE_FROM_N``) and for 3-D flight (``z`` [N, B], ``jz`` [J, B]); same
     arguments and results as :func:`_kernel`."""
-    bud = _Budget(cfg)
+    bud = Budget(cfg)
     n = x.shape[0]
     idx = _pairs(n, x.device)
     a, b = idx.a, idx.b
@@ -646,18 +648,18 @@ def _kernel_dense(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     if lobes is not None:
         lobes = [tuple(c.unsqueeze(0) for c in lo) if three else lo.unsqueeze(0) for lo in lobes]
     shadow = None if shadow_jam is None else list(shadow_jam.unbind(0))  # per jammer, [N, B]
-    ths, interf, in_db = _jammer_at(bud, x, y, th, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)),
+    ths, interf, in_db = jammer_at(bud, x, y, th, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)),
                                     lobes, shadow, z, jzs)  # [N, B]
     if isinstance(ths, tuple):  # 3-D nulls at the jammer: (azimuth, elevation)
         th_a, th_b = (ths[0][a], ths[1][a]), (ths[0][b], ths[1][b])
     else:
         th_a, th_b = ths[a], ths[b]
-    s = _pair_signal(bud, x[a], y[a], x[b], y[b], th_a, th_b, z[a] if three else None, z[b] if three else None)
+    s = pair_signal(bud, x[a], y[a], x[b], y[b], th_a, th_b, z[a] if three else None, z[b] if three else None)
     sig = torch.cat([s, s]) if shadow_uav is None else torch.cat([s, s]) - shadow_uav  # directed rows a->b, then b->a
     src, dst = idx.src, idx.dst
-    cap_rows = _capacity(bud, sig, in_db[dst] if bud.at_rx else in_db[src])  # [2P, B]
+    cap_rows = capacity(bud, sig, in_db[dst] if bud.at_rx else in_db[src])  # [2P, B]
     used, c_avg, c_min = _route_dense(cap_rows, idx, routed)
-    fitness = _fitness(c_avg, c_min, cfg)
+    fitness = fitness_of(c_avg, c_min, cfg)
     if not keep_links:
         return None, None, None, c_avg, c_min, fitness
     used_rows = torch.ones_like(cap_rows) if used is None else torch.cat([used, used])
@@ -704,7 +706,7 @@ def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     through w_ji (the transmitter i through w_ij with ``interference_at="transmitter"``): every
     jammer's power times |w^H a(beta)|^2 / |w|^2, floored at ``floor_db``. The interference per
     UAV that ``keep_links`` returns is the largest over the links it receives on."""
-    bud = _Budget(cfg)  # (link_metrics refuses given null angles for an array before this)
+    bud = Budget(cfg)  # (link_metrics refuses given null angles for an array before this)
     arr = bud.uav_pat
     n, b = x.shape
     idx = _pairs(n, x.device)
@@ -752,9 +754,9 @@ def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     i_row = p[0] if n_jam == 1 else torch.log10(torch.exp(p * _DB_TO_LN).sum(0)) * 10.0  # at each row's src
     i_row, in_row = _with_noise(bud, i_row)
     flip = torch.cat([torch.arange(n_pairs, 2 * n_pairs), torch.arange(n_pairs)]).to(x.device)  # row i->j <-> j->i
-    cap_rows = _capacity(bud, sig, in_row[flip] if bud.at_rx else in_row)
+    cap_rows = capacity(bud, sig, in_row[flip] if bud.at_rx else in_row)
     used, c_avg, c_min = _route_dense(cap_rows, idx, routed)
-    fitness = _fitness(c_avg, c_min, cfg)
+    fitness = fitness_of(c_avg, c_min, cfg)
     if not keep_links:
         return None, None, None, c_avg, c_min, fitness
     heard = i_row[flip] if bud.at_rx else i_row  # the interference of each link at its receiving (or sending) end
@@ -783,7 +785,7 @@ def _rows_to_matrix(rows: torch.Tensor, n: int) -> torch.Tensor:
     return full.view(n, n, -1)
 
 
-def _fitness(c_avg, c_min, cfg: RadioConfig):
+def fitness_of(c_avg, c_min, cfg: RadioConfig):
     if cfg.alpha == 1.0 and cfg.beta == 1.0:
         return c_avg * c_min
     return torch.pow(c_avg, cfg.alpha) * torch.pow(c_min, cfg.beta)
@@ -1001,7 +1003,7 @@ def nulls_at_strongest(positions, jammer, cfg: RadioConfig | None = None, *, sha
         raise ValueError(f"positions must have shape [..., N, 2] (or [..., N, 3]), got {tuple(pos.shape)}")
     if jam.dim() < 2 or jam.shape[-1] != pos.shape[-1]:
         raise ValueError(f"jammer must have shape [..., J, {pos.shape[-1]}], got {tuple(jam.shape)}")
-    bud = _Budget(cfg)
+    bud = Budget(cfg)
     three = pos.shape[-1] == 3
     x, y = pos[..., 0], pos[..., 1]  # [..., N]
     z = pos[..., 2] if three else None

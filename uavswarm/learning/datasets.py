@@ -1,4 +1,4 @@
-"""uavswarm.datasets: the GA data sets that train the learners (MODEL.md section 5).
+"""uavswarm.learning.datasets: the GA data sets that train the learners (MODEL.md section 5).
 
 - ``discrete``: one GA run per (4-subset of the start grid {0,20,40,60}^2, jammer x in
   {0, 20, ..., 120} at y = 500): 1,820 x 7 = 12,740 runs per rule, finals on the target grid;
@@ -32,16 +32,17 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from ._fingerprint import fingerprint
-from ._io import ArtifactError, atomic_write, read_artifact
-from .ga import GAConfig
-from .geometry import GeometryConfig, check_rule
-from .radio import LINK_MODES, RadioConfig
-from .scenarios import EpochProblem, continuous_test_inputs, discrete_runs, load_paper_test_inputs
-from .solvers import progressing
+from uavswarm._fingerprint import fingerprint
+from uavswarm._io import ArtifactError, atomic_write, read_artifact
+from uavswarm.planners.ga import GAConfig
+from uavswarm.physics.geometry import GeometryConfig, check_rule
+from uavswarm.physics.radio import LINK_MODES, RadioConfig
+from uavswarm.problems.epoch import EpochProblem
+from uavswarm.problems.inputs import continuous_test_inputs, default_test_inputs_path, discrete_runs, load_paper_test_inputs
+from uavswarm.planners.scenarios import progressing
 
 __all__ = ["FORMAT_VERSION", "DatasetSpec", "GADataset", "generate", "merge", "load", "run_inputs", "feature_names",
-           "target_names", "default_test_inputs_path"]
+           "target_names"]
 
 FORMAT_VERSION = 1
 #: the version of the scorer's results, part of every spec's fingerprint: bumped when scoring the
@@ -49,17 +50,6 @@ FORMAT_VERSION = 1
 #: sets made before are not found under the new names and are made again
 SCORER_VERSION = 2
 KINDS = ("discrete", "continuous")
-
-
-def default_test_inputs_path() -> str:
-    """The authors' 100 test inputs: ``assets/paper_test_inputs.csv``, a verbatim copy of
-    ``shared/data/paper_test_inputs.csv`` shipped with the package so that evaluation does not
-    depend on where the checkout sits (override: UAVSWARM_TEST_INPUTS)."""
-    env = os.environ.get("UAVSWARM_TEST_INPUTS")
-    if env:
-        return env
-    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    return os.path.join(here, "assets", "paper_test_inputs.csv")
 
 
 @dataclass(frozen=True)
@@ -88,7 +78,7 @@ class DatasetSpec:
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
     dtype: str = "float32"
     #: the teacher that plans each run: None for the GA of ``ga``; otherwise another planner's
-    #: configuration as ``uavswarm.optimize.planner_to_dict`` writes it (CMA-ES, a hybrid, the
+    #: configuration as ``uavswarm.planners.optimize.planner_to_dict`` writes it (CMA-ES, a hybrid, the
     #: gradient planner: ``{"kind": "gradient", ...}``)
     planner: dict | None = None
 
@@ -123,7 +113,7 @@ class DatasetSpec:
         """The teacher's configuration object (a GAConfig, CMAESConfig, HybridConfig or GradientConfig)."""
         if self.planner is None:
             return self.ga
-        from .optimize import planner_from_dict
+        from uavswarm.planners.optimize import planner_from_dict
 
         return planner_from_dict(self.planner)
 
@@ -217,8 +207,8 @@ def _solve_chunk(spec: DatasetSpec, starts, jam, i: int, device) -> dict:
     gen = torch.Generator(device=device).manual_seed(_chunk_seed(spec.seed, i))
     t0 = time.perf_counter()
     planner = spec.planner_config()
-    from .exhaustive import ExhaustiveConfig, exhaustive_discrete
-    from .gradient import GradientConfig, gradient_plan
+    from uavswarm.planners.exhaustive import ExhaustiveConfig, exhaustive_discrete
+    from uavswarm.planners.gradient import GradientConfig, gradient_plan
 
     if isinstance(planner, GradientConfig):
         if spec.kind == "discrete":
@@ -468,7 +458,7 @@ class GADataset:
 def load(path: str, *, as_tensors: bool = False) -> GADataset:
     """Load a data set written by :func:`generate` (numpy arrays, or torch tensors)."""
     if not os.path.exists(path):
-        raise FileNotFoundError(f"GA data set not found: {path!r} (generate it with uavswarm.datasets.generate)")
+        raise FileNotFoundError(f"GA data set not found: {path!r} (generate it with uavswarm.learning.datasets.generate)")
 
     def read(p):
         with np.load(p, allow_pickle=False) as z:
@@ -502,10 +492,10 @@ def check_same_world(stored: dict, expected: dict, what: str, where: str = "this
 
 
 def main(argv=None) -> None:
-    """``python -m uavswarm.datasets``: generate (or resume) a GA data set from the command line."""
+    """``python -m uavswarm.learning.datasets``: generate (or resume) a GA data set from the command line."""
     import argparse
 
-    ap = argparse.ArgumentParser(prog="python -m uavswarm.datasets", description="Generate a GA data set (resumable).")
+    ap = argparse.ArgumentParser(prog="python -m uavswarm.learning.datasets", description="Generate a GA data set (resumable).")
     ap.add_argument("out", help="output .npz path")
     ap.add_argument("--kind", default="discrete", choices=list(KINDS))
     ap.add_argument("--rule", type=int, default=1)
