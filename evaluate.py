@@ -9,8 +9,8 @@ learners; a small stand-in PPO policy for a configuration without one), and it s
 import hydra
 from omegaconf import DictConfig
 
-from uavswarm.workflows.config import from_hydra
 from uavswarm.workflows import evaluate
+from uavswarm.workflows.config import from_hydra
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")

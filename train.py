@@ -10,8 +10,8 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from uavswarm.workflows.config import from_hydra
 from uavswarm.workflows import train
+from uavswarm.workflows.config import from_hydra
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")

@@ -45,10 +45,15 @@ ANTENNAS = {
     "ULA-8": ArrayAntenna("ula", 8),
 }
 SCENES = {
-    "paper": WorldConfig(label="paper_array", n_uavs=4, jammers=((0.0, 120.0, 500.0, 500.0),), scenes=100,
-                         inputs="paper"),
-    "two_jammers": WorldConfig(label="swarm8_two_jammers", n_uavs=8,
-                               jammers=((0.0, 170.0, 500.0, 500.0), (0.0, 170.0, -420.0, -420.0)), scenes=50),
+    "paper": WorldConfig(
+        label="paper_array", n_uavs=4, jammers=((0.0, 120.0, 500.0, 500.0),), scenes=100, inputs="paper"
+    ),
+    "two_jammers": WorldConfig(
+        label="swarm8_two_jammers",
+        n_uavs=8,
+        jammers=((0.0, 170.0, 500.0, 500.0), (0.0, 170.0, -420.0, -420.0)),
+        scenes=50,
+    ),
 }
 
 
@@ -87,27 +92,48 @@ def main(argv=None) -> dict:
                 base = null_to_jammer(prob).score
                 t0 = time.perf_counter()
                 sol = progressing(prob, ga, generator=torch.Generator().manual_seed(0))
-                rows.append({"scene": scene, "antenna": name, "rule": rule, "evals_per_s": rate,
-                             "formation_F": float(base.fitness.double().mean()),
-                             "formation_log10F": float(torch.log10(1 + base.fitness.double()).mean()),
-                             "ga_F": float(sol.score.fitness.double().mean()),
-                             "ga_log10F": float(torch.log10(1 + sol.score.fitness.double()).mean()),
-                             "ga_feasible_pct": float(sol.score.feasible.double().mean() * 100),
-                             "ga_s": time.perf_counter() - t0})
+                rows.append(
+                    {
+                        "scene": scene,
+                        "antenna": name,
+                        "rule": rule,
+                        "evals_per_s": rate,
+                        "formation_F": float(base.fitness.double().mean()),
+                        "formation_log10F": float(torch.log10(1 + base.fitness.double()).mean()),
+                        "ga_F": float(sol.score.fitness.double().mean()),
+                        "ga_log10F": float(torch.log10(1 + sol.score.fitness.double()).mean()),
+                        "ga_feasible_pct": float(sol.score.feasible.double().mean() * 100),
+                        "ga_s": time.perf_counter() - t0,
+                    }
+                )
     for r in rows:
-        ref = next(x for x in rows if x["scene"] == r["scene"] and x["rule"] == r["rule"]
-                   and x["antenna"] == "paper (null-steering)") if "paper (null-steering)" in args.antennas else r
+        ref = (
+            next(
+                x
+                for x in rows
+                if x["scene"] == r["scene"] and x["rule"] == r["rule"] and x["antenna"] == "paper (null-steering)"
+            )
+            if "paper (null-steering)" in args.antennas
+            else r
+        )
         r["ga_over_paper"] = r["ga_F"] / ref["ga_F"]
         r["rate_over_paper"] = r["evals_per_s"] / ref["evals_per_s"]
-    print(f"machine: {platform.machine()} {platform.processor() or ''}, {threads} torch threads, torch {torch.__version__}, "
-          f"GA {ga.population} x {ga.generations}")
-    print("| scene | rule | antenna | formation F | GA F | GA log10 F | GA / paper pattern | GA feasible | "
-          "kernel evals/s | / paper pattern |")
+    print(
+        f"machine: {platform.machine()} {platform.processor() or ''}, {threads} torch threads, "
+        f"torch {torch.__version__}, "
+        f"GA {ga.population} x {ga.generations}"
+    )
+    print(
+        "| scene | rule | antenna | formation F | GA F | GA log10 F | GA / paper pattern | GA feasible | "
+        "kernel evals/s | / paper pattern |"
+    )
     print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
-        print(f"| {r['scene']} | {r['rule']} | {r['antenna']} | {r['formation_F']:.3g} | {r['ga_F']:.3g} | "
-              f"{r['ga_log10F']:.2f} | {r['ga_over_paper']:.3g}x | {r['ga_feasible_pct']:.0f} % | "
-              f"{r['evals_per_s']:.3g} | {r['rate_over_paper']:.2f} |")
+        print(
+            f"| {r['scene']} | {r['rule']} | {r['antenna']} | {r['formation_F']:.3g} | {r['ga_F']:.3g} | "
+            f"{r['ga_log10F']:.2f} | {r['ga_over_paper']:.3g}x | {r['ga_feasible_pct']:.0f} % | "
+            f"{r['evals_per_s']:.3g} | {r['rate_over_paper']:.2f} |"
+        )
     out = {"rows": rows, "threads": threads, "seconds": time.perf_counter() - t_all, "quick": args.quick}
     print(json.dumps(out))
     return out

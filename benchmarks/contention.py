@@ -58,8 +58,16 @@ def run_policy(policy: str, k: int, budget_s: float) -> dict:
                     raise RuntimeError("the background environments did not start within 120 s")
                 time.sleep(0.2)
             time.sleep(1.5)  # past the thread policy's once-a-second re-check
-            args = [sys.executable, os.path.join(ROOT, "benchmarks", "env.py"), "--quick", "--devices", "cpu",
-                    "--no-compile", "--threads", "auto" if policy == "auto" else env["UAVSWARM_THREADS"]]
+            args = [
+                sys.executable,
+                os.path.join(ROOT, "benchmarks", "env.py"),
+                "--quick",
+                "--devices",
+                "cpu",
+                "--no-compile",
+                "--threads",
+                "auto" if policy == "auto" else env["UAVSWARM_THREADS"],
+            ]
             out = subprocess.run(args, env=env, capture_output=True, text=True, timeout=budget_s, check=True).stdout
         finally:
             for p in procs:
@@ -74,8 +82,10 @@ def main(argv=None) -> dict:
     ap.add_argument("--policies", default="auto,cores")
     ap.add_argument("--budget", type=float, default=600.0, help="seconds allowed per policy")
     args = ap.parse_args(argv)
-    print(f"uavswarm throughput beside {args.others} other uavswarm environments stepping 1,024 envs each "
-          f"({os.cpu_count()} cores)")
+    print(
+        f"uavswarm throughput beside {args.others} other uavswarm environments stepping 1,024 envs each "
+        f"({os.cpu_count()} cores)"
+    )
     print(f"{'policy':<8}{'threads':>8}{'1 env':>12}{'64 envs':>12}{'1,024 envs':>12}{'1024/64':>9}")
     out = {"others": args.others, "cores": os.cpu_count(), "policies": {}}
     for policy in args.policies.split(","):
@@ -83,8 +93,11 @@ def main(argv=None) -> dict:
         rates = r["env_steps_per_s"]
         ratio = rates["cpu_1024"] / rates["cpu_64"]
         out["policies"][policy] = {"threads": r["threads"], "env_steps_per_s": rates, "ratio_1024_64": ratio}
-        print(f"{policy:<8}{r['threads']:>8}{rates['cpu_1']:>12,.0f}{rates['cpu_64']:>12,.0f}"
-              f"{rates['cpu_1024']:>12,.0f}{ratio:>9.1f}", flush=True)
+        print(
+            f"{policy:<8}{r['threads']:>8}{rates['cpu_1']:>12,.0f}{rates['cpu_64']:>12,.0f}"
+            f"{rates['cpu_1024']:>12,.0f}{ratio:>9.1f}",
+            flush=True,
+        )
     print(json.dumps(out))
     return out
 

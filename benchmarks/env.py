@@ -39,13 +39,13 @@ os.environ.setdefault("WANDB_MODE", "disabled")
 from benchmarks import reference  # noqa: E402
 from uavswarm import set_threads  # noqa: E402
 from uavswarm.learning import datasets as ds  # noqa: E402
-from uavswarm.physics import radio  # noqa: E402
 from uavswarm.learning.env import EnvConfig, RslRlVecEnv  # noqa: E402
-from uavswarm.problems.metrics import plan_metrics  # noqa: E402
 from uavswarm.learning.rl import PPOConfig, bc_targets, behaviour_clone, check_warm_start, make_runner, policy_finals  # noqa: E402
-from uavswarm.workflows.config import RunConfig  # noqa: E402
+from uavswarm.physics import radio  # noqa: E402
+from uavswarm.problems.metrics import plan_metrics  # noqa: E402
 from uavswarm.workflows import artifacts  # noqa: E402
 from uavswarm.workflows.artifacts import shipped_dataset  # noqa: E402
+from uavswarm.workflows.config import RunConfig  # noqa: E402
 
 
 def env_rate(n_envs: int, device: str, repeats: int = 5) -> float:
@@ -96,8 +96,9 @@ def ppo_rate(n_envs: int, device: str, iterations: int, cfg: PPOConfig | None = 
     return iterations * cfg.num_steps_per_env * n_envs / (time.perf_counter() - t0)
 
 
-def time_to_quality(budget_s: float, device: str, n_envs: int = 4096, eval_every: int = 5,
-                    cfg: PPOConfig | None = None) -> dict:
+def time_to_quality(
+    budget_s: float, device: str, n_envs: int = 4096, eval_every: int = 5, cfg: PPOConfig | None = None
+) -> dict:
     rule = 2
     run = RunConfig(rule=rule, artifacts_dir=os.path.join(ROOT, "artifacts"))
     test = ds.load(shipped_dataset("continuous", rule))
@@ -121,8 +122,11 @@ def time_to_quality(budget_s: float, device: str, n_envs: int = 4096, eval_every
         s = plan_metrics(prob, finals.cpu())["summary"]
         elapsed = time.perf_counter() - t0
         curve.append((it, elapsed, s["log10_fitness_mean"], s["collision_pct"]))
-        print(f"  it {it:4d}  {elapsed:7.1f}s  mean log10(1+F) {s['log10_fitness_mean']:.3f} "
-              f"(goal {goal:.3f})  collisions {s['collision_pct']:.2f} %", flush=True)
+        print(
+            f"  it {it:4d}  {elapsed:7.1f}s  mean log10(1+F) {s['log10_fitness_mean']:.3f} "
+            f"(goal {goal:.3f})  collisions {s['collision_pct']:.2f} %",
+            flush=True,
+        )
         if s["log10_fitness_mean"] >= goal and s["collision_pct"] == 0.0:
             reached = elapsed
             break
@@ -131,8 +135,15 @@ def time_to_quality(budget_s: float, device: str, n_envs: int = 4096, eval_every
         runner.alg.train_mode()
         runner.learn(eval_every)
         it += eval_every
-    return {"goal_log10": goal, "ga_log10": ga_log, "reached_s": reached, "budget_s": budget_s, "curve": curve,
-            "bc_rows": int(actions.shape[0]), "bc_loss": [losses[0], losses[-1]]}
+    return {
+        "goal_log10": goal,
+        "ga_log10": ga_log,
+        "reached_s": reached,
+        "budget_s": budget_s,
+        "curve": curve,
+        "bc_rows": int(actions.shape[0]),
+        "bc_loss": [losses[0], losses[-1]],
+    }
 
 
 def main(argv=None) -> dict:
@@ -144,7 +155,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--threads", default="auto", help="torch threads: auto (uavswarm.threads) or an int")
     args = ap.parse_args(argv)
     threads = set_threads(args.threads)
-    devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else []) if args.devices == "auto" else args.devices.split(",")
+    devices = (
+        ["cpu"] + (["cuda"] if torch.cuda.is_available() else []) if args.devices == "auto" else args.devices.split(",")
+    )
     sizes = [1, 64, 1024] if args.quick else [1, 64, 1024, 4096, 16384, 65536]
     kernels = ["eager"] if args.quick or args.no_compile else ["eager", "compiled"]
     machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}"
@@ -153,8 +166,13 @@ def main(argv=None) -> dict:
     print(f"per-environment Python reference: {ref:,.0f} steps/s")
     print(f"{'device':<8}{'kernel':<10}{'envs':>8}{'env steps/s':>16}{'x reference':>14}")
     print(f"torch threads: {threads} ({args.threads})")
-    out = {"machine": machine, "threads": threads, "reference_steps_per_s": ref, "env_steps_per_s": {},
-           "ppo_steps_per_s": {}}
+    out = {
+        "machine": machine,
+        "threads": threads,
+        "reference_steps_per_s": ref,
+        "env_steps_per_s": {},
+        "ppo_steps_per_s": {},
+    }
     for dev in devices:
         if dev == "cuda":
             out["gpu"] = torch.cuda.get_device_name()
@@ -176,7 +194,11 @@ def main(argv=None) -> dict:
                     print(f"time to quality (rule 2, budget {args.quality:.0f} s):")
                     q = time_to_quality(args.quality, dev)
                     out["time_to_quality"] = q
-                    print(f"reached: {q['reached_s']:.1f} s" if q["reached_s"] else f"not reached within {args.quality:.0f} s")
+                    print(
+                        f"reached: {q['reached_s']:.1f} s"
+                        if q["reached_s"]
+                        else f"not reached within {args.quality:.0f} s"
+                    )
             finally:
                 radio.set_compile(False)
     print(json.dumps(out))

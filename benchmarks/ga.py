@@ -28,13 +28,15 @@ import torch
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from benchmarks import reference  # noqa: E402
-from uavswarm import set_threads  # noqa: E402
-from uavswarm import RadioConfig  # noqa: E402
+from uavswarm import (
+    RadioConfig,  # noqa: E402
+    set_threads,  # noqa: E402
+)
 from uavswarm.learning.datasets import DatasetSpec, generate, load  # noqa: E402
-from uavswarm.planners.ga import GAConfig  # noqa: E402
 from uavswarm.physics.geometry import check_collisions  # noqa: E402
-from uavswarm.problems.epoch import EpochProblem  # noqa: E402
+from uavswarm.planners.ga import GAConfig  # noqa: E402
 from uavswarm.planners.scenarios import exhaustive_discrete, null_to_jammer, random_finals  # noqa: E402
+from uavswarm.problems.epoch import EpochProblem  # noqa: E402
 
 
 def per_individual_ga(starts, jammer, rule, cfg: GAConfig, radio: RadioConfig, rng: random.Random):
@@ -45,8 +47,10 @@ def per_individual_ga(starts, jammer, rule, cfg: GAConfig, radio: RadioConfig, r
 
     def fitness(ind):
         finals = [(ind[2 * i], ind[2 * i + 1]) for i in range(n)]
-        traj = [[(s[0] + t / 5 * (f[0] - s[0]), s[1] + t / 5 * (f[1] - s[1])) for s, f in zip(starts, finals)]
-                for t in range(6)]
+        traj = [
+            [(s[0] + t / 5 * (f[0] - s[0]), s[1] + t / 5 * (f[1] - s[1])) for s, f in zip(starts, finals)]
+            for t in range(6)
+        ]
         fit = sum(reference.link_metrics(p, nulls_at(p), jammer, radio)[4] for p in traj) / 6
         tt = torch.tensor(traj, dtype=torch.float64)
         ok = rule == 1 or not bool(check_collisions(tt, rule).violated)
@@ -87,15 +91,19 @@ def main(argv=None) -> dict:
     ap.add_argument("--exhaustive-runs", type=int, default=None)
     ap.add_argument("--threads", default="auto", help="torch threads: auto (uavswarm.threads) or an int")
     args = ap.parse_args(argv)
-    threads = set_threads(args.threads)
+    set_threads(args.threads)
 
     cfg = GAConfig()
     radio = RadioConfig.preset(args.preset)
     runs = (0, 12740, 20) if args.quick else None
     spec = DatasetSpec(kind="discrete", rule=args.rule, radio=args.preset, ga=cfg, seed=0, runs=runs)
-    machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, threads {torch.get_num_threads()}"
-    print(f"uavswarm GA data-set benchmark: discrete set, rule {args.rule}, preset {args.preset}, "
-          f"pop {cfg.population}, {cfg.generations} generations, 6 timeslots")
+    machine = (
+        f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, threads {torch.get_num_threads()}"
+    )
+    print(
+        f"uavswarm GA data-set benchmark: discrete set, rule {args.rule}, preset {args.preset}, "
+        f"pop {cfg.population}, {cfg.generations} generations, 6 timeslots"
+    )
     print(f"machine: {machine}")
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -133,20 +141,41 @@ def main(argv=None) -> dict:
         ("per-individual GA, s per run", f"{ref_per_run:.2f}", f"{n_ref} runs, plain Python"),
         ("speed-up", f"{ref_per_run / per_run:,.0f}x", ""),
         ("mean fitness: GA", f"{ga_fit.mean():.3e}", f"feasible {data.feasible[first].mean() * 100:.1f} %"),
-        ("mean fitness: null_to_jammer", f"{n2j.fitness.double().mean():.3e}", f"feasible {n2j.feasible.double().mean() * 100:.1f} %"),
-        ("mean fitness: random", f"{rnd.fitness.double().mean():.3e}", f"feasible {rnd.feasible.double().mean() * 100:.1f} %"),
-        ("GA / exhaustive optimum", f"mean {gap.mean():.3f}", f"median {np.median(gap):.3f}, min {gap.min():.3f}, {len(pick)} runs"),
+        (
+            "mean fitness: null_to_jammer",
+            f"{n2j.fitness.double().mean():.3e}",
+            f"feasible {n2j.feasible.double().mean() * 100:.1f} %",
+        ),
+        (
+            "mean fitness: random",
+            f"{rnd.fitness.double().mean():.3e}",
+            f"feasible {rnd.feasible.double().mean() * 100:.1f} %",
+        ),
+        (
+            "GA / exhaustive optimum",
+            f"mean {gap.mean():.3f}",
+            f"median {np.median(gap):.3f}, min {gap.min():.3f}, {len(pick)} runs",
+        ),
     ]
     for k, v, note in rows:
         print(f"{k:<34}{v:>16}  {note}")
     out = {
-        "rule": args.rule, "preset": args.preset, "runs": n_runs, "wall_s": wall, "full_set_s": per_run * 12740,
-        "full_set_measured": not args.quick, "reference_s_per_run": ref_per_run, "speedup": ref_per_run / per_run,
-        "ga_mean_fitness": float(ga_fit.mean()), "null_to_jammer_mean_fitness": float(n2j.fitness.double().mean()),
+        "rule": args.rule,
+        "preset": args.preset,
+        "runs": n_runs,
+        "wall_s": wall,
+        "full_set_s": per_run * 12740,
+        "full_set_measured": not args.quick,
+        "reference_s_per_run": ref_per_run,
+        "speedup": ref_per_run / per_run,
+        "ga_mean_fitness": float(ga_fit.mean()),
+        "null_to_jammer_mean_fitness": float(n2j.fitness.double().mean()),
         "random_mean_fitness": float(rnd.fitness.double().mean()),
         "random_feasible_pct": float(rnd.feasible.double().mean() * 100),
-        "ga_over_optimum_mean": float(gap.mean()), "ga_over_optimum_median": float(np.median(gap)),
-        "exhaustive_runs": int(len(pick)), "machine": machine,
+        "ga_over_optimum_mean": float(gap.mean()),
+        "ga_over_optimum_median": float(np.median(gap)),
+        "exhaustive_runs": int(len(pick)),
+        "machine": machine,
     }
     print(json.dumps(out))
     return out

@@ -25,15 +25,21 @@ import torch
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from benchmarks import reference  # noqa: E402
-from uavswarm import set_threads  # noqa: E402
-from uavswarm import RadioConfig, link_metrics, nulls_toward  # noqa: E402
+from uavswarm import (  # noqa: E402
+    RadioConfig,
+    link_metrics,
+    nulls_toward,
+    set_threads,  # noqa: E402
+)
 from uavswarm.physics import radio
 
 
 def make_batch(b: int, device, dtype, seed: int = 0):
     g = torch.Generator().manual_seed(seed)
     pos = (torch.rand(b, 4, 2, generator=g, dtype=dtype) * 60).to(device)
-    jam = torch.stack([torch.rand(b, generator=g, dtype=dtype) * 120, torch.full((b,), 500.0, dtype=dtype)], -1).to(device)
+    jam = torch.stack([torch.rand(b, generator=g, dtype=dtype) * 120, torch.full((b,), 500.0, dtype=dtype)], -1).to(
+        device
+    )
     return pos, nulls_toward(pos, jam), jam
 
 
@@ -127,23 +133,35 @@ def main(argv=None) -> dict:
     ap.add_argument("--no-compile", action="store_true", help="skip the torch.compile rows")
     ap.add_argument("--threads", default="auto", help="torch threads: auto (uavswarm.threads) or an int")
     args = ap.parse_args(argv)
-    threads = set_threads(args.threads)
+    set_threads(args.threads)
 
     cfg = RadioConfig.preset(args.preset)
     dtype = getattr(torch, args.dtype)
-    devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else []) if args.devices == "auto" else args.devices.split(",")
+    devices = (
+        ["cpu"] + (["cuda"] if torch.cuda.is_available() else []) if args.devices == "auto" else args.devices.split(",")
+    )
     batches = [10**3, 10**4, 10**5] + ([] if args.quick else [10**6])
     repeats = 3 if args.quick else 5
     ref_n = 300 if args.quick else 2000
 
     ref_rate = time_reference(ref_n, cfg, args.links)
-    machine = f"{platform.machine()} {platform.processor() or ''}".strip() + f", {os.cpu_count()} cores, torch {torch.__version__}"
+    machine = (
+        f"{platform.machine()} {platform.processor() or ''}".strip()
+        + f", {os.cpu_count()} cores, torch {torch.__version__}"
+    )
     print(f"uavswarm radio kernel: N=4, links={args.links}, preset={args.preset}, {args.dtype}")
     print(f"machine: {machine}, torch threads {torch.get_num_threads()}")
     print(f"per-sample Python reference: {ref_rate:,.0f} evaluations/s ({ref_n} samples)")
     print(f"{'device':<8}{'kernel':<10}{'batch':>10}{'evals/s':>16}{'x reference':>14}")
-    results = {"reference_evals_per_s": ref_rate, "links": args.links, "preset": args.preset, "dtype": args.dtype,
-               "machine": machine, "rates": {}, "peak_mem_mib_per_1e6": {}}
+    results = {
+        "reference_evals_per_s": ref_rate,
+        "links": args.links,
+        "preset": args.preset,
+        "dtype": args.dtype,
+        "machine": machine,
+        "rates": {},
+        "peak_mem_mib_per_1e6": {},
+    }
     for dev_name in devices:
         device = torch.device(dev_name)
         if device.type == "cuda":
@@ -167,8 +185,10 @@ def main(argv=None) -> dict:
         if mem is not None:
             per_1e6 = mem * 1e6 / mem_b
             results["peak_mem_mib_per_1e6"][dev_name] = per_1e6
-            print(f"{dev_name:<8} peak extra memory for a batch of {mem_b:.0e}: {mem:,.1f} MiB "
-                  f"({per_1e6:,.0f} MiB per 1e6; the result alone holds 16+16+4 values per sample)")
+            print(
+                f"{dev_name:<8} peak extra memory for a batch of {mem_b:.0e}: {mem:,.1f} MiB "
+                f"({per_1e6:,.0f} MiB per 1e6; the result alone holds 16+16+4 values per sample)"
+            )
     print(json.dumps(results))
     return results
 

@@ -27,7 +27,8 @@ mean F, mean log10 F, the share of scenes better than the GA, feasibility (conti
 check), seconds per decision (batched over the 100 scenes), evaluations/s, and the gap to the
 best known solution of each scene (the best any planner found here, at any budget). With
 ``--exhaustive K`` the discrete grid is checked too: the hybrid and the GA on K discrete runs
-against the exact optimum (``uavswarm.planners.exhaustive``: every one of the 16^4 grid plans, timed). A figure of quality
+against the exact optimum (``uavswarm.planners.exhaustive``: every one of the 16^4 grid plans, timed).
+A figure of quality
 against evaluations goes to ``--figure``. One command, a table, a JSON line last.
 """
 
@@ -47,15 +48,18 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from uavswarm import RadioConfig, set_threads  # noqa: E402
-from uavswarm.planners.cmaes import CMAESConfig  # noqa: E402
-from uavswarm.problems.inputs import default_test_inputs_path  # noqa: E402
-from uavswarm.planners.ga import GAConfig  # noqa: E402
 from uavswarm.physics.geometry import check_collisions, interpolate  # noqa: E402
-from uavswarm.planners.gradient import GradientConfig, gradient_plan  # noqa: E402
-from uavswarm.problems.epoch import EpochProblem  # noqa: E402
-from uavswarm.problems.inputs import discrete_runs, load_paper_test_inputs
+from uavswarm.planners.cmaes import CMAESConfig  # noqa: E402
 from uavswarm.planners.exhaustive import plan_count  # noqa: E402
+from uavswarm.planners.ga import GAConfig  # noqa: E402
+from uavswarm.planners.gradient import GradientConfig, gradient_plan  # noqa: E402
 from uavswarm.planners.scenarios import exhaustive_discrete, progressing  # noqa: E402
+from uavswarm.problems.epoch import EpochProblem  # noqa: E402
+from uavswarm.problems.inputs import (
+    default_test_inputs_path,  # noqa: E402
+    discrete_runs,
+    load_paper_test_inputs,
+)
 from uavswarm.workflows.algorithms.cmaes import Params as CMAESParams  # noqa: E402
 
 GRAD_EVALS_PER_STEP = 3  # a forward and a backward pass
@@ -66,7 +70,9 @@ def hybrid(budget: int, polish: bool = False, repair: int = 0):
     and CMA-ES budget scaled to ``budget``; ``repair`` rounds of the repair per candidate."""
     p = CMAESParams().for_rule(1)
     gens = max(1, round(p.ga_generations * budget / 2500))
-    return dataclasses.replace(p, budget=budget + 50, ga_generations=gens, polish=polish, repair=repair).planner_config(1)
+    return dataclasses.replace(p, budget=budget + 50, ga_generations=gens, polish=polish, repair=repair).planner_config(
+        1
+    )
 
 
 def algo_cmaes(budget: int, rule: int):
@@ -137,18 +143,30 @@ def run_planner(prob: EpochProblem, cfg, seed: int = 0) -> dict:
     # the continuous check, in float64 over every timeslot's segment (plans that converge onto the
     # 20 m boundary are judged without float32 rounding)
     ok = ~check_collisions(interpolate(prob.starts.double(), sol.finals.double()), prob.rule, continuous=True).violated
-    return {"fitness": sol.score.fitness.double(), "feasible": ok, "seconds": seconds,
-            "evals": evals, "history": history, "axis": None if history is None else eval_axis(cfg)}
+    return {
+        "fitness": sol.score.fitness.double(),
+        "feasible": ok,
+        "seconds": seconds,
+        "evals": evals,
+        "history": history,
+        "axis": None if history is None else eval_axis(cfg),
+    }
 
 
 def summarise(res: dict, ga: dict, best: torch.Tensor, n: int) -> dict:
     f = res["fitness"]
-    return {"fitness_mean": float(f.mean()), "log10_fitness_mean": float(torch.log10(1 + f).mean()),
-            "ratio_to_ga": float(f.mean() / ga["fitness"].mean()),
-            "better_than_ga": float((f > ga["fitness"] * (1 + 1e-6)).double().mean()),
-            "feasible": float(res["feasible"].double().mean()), "seconds_per_decision": res["seconds"] / n,
-            "evals_per_scene": res["evals"], "evals_per_s": res["evals"] * n / res["seconds"],
-            "gap_to_best_mean": float((f / best).mean()), "within_5pct_of_best": float((f >= 0.95 * best).double().mean())}
+    return {
+        "fitness_mean": float(f.mean()),
+        "log10_fitness_mean": float(torch.log10(1 + f).mean()),
+        "ratio_to_ga": float(f.mean() / ga["fitness"].mean()),
+        "better_than_ga": float((f > ga["fitness"] * (1 + 1e-6)).double().mean()),
+        "feasible": float(res["feasible"].double().mean()),
+        "seconds_per_decision": res["seconds"] / n,
+        "evals_per_scene": res["evals"],
+        "evals_per_s": res["evals"] * n / res["seconds"],
+        "gap_to_best_mean": float((f / best).mean()),
+        "within_5pct_of_best": float((f >= 0.95 * best).double().mean()),
+    }
 
 
 def main(argv=None) -> dict:
@@ -169,8 +187,10 @@ def main(argv=None) -> dict:
     n = starts.shape[0]
     machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, threads {threads}"
     print(f"uavswarm planners on {n} test scenes; machine: {machine}")
-    print(f"{'preset':<9}{'rule':>5}{'budget':>8} {'planner':<15}{'mean F':>11}{'x GA':>8}{'> GA':>7}{'feas':>6}"
-          f"{'s/dec':>9}{'evals/s':>11}{'gap':>6}{'<=5%':>6}")
+    print(
+        f"{'preset':<9}{'rule':>5}{'budget':>8} {'planner':<15}{'mean F':>11}{'x GA':>8}{'> GA':>7}{'feas':>6}"
+        f"{'s/dec':>9}{'evals/s':>11}{'gap':>6}{'<=5%':>6}"
+    )
     out = {"machine": machine, "scenes": n, "rows": [], "curves": {}}
     for preset in presets:
         radio = RadioConfig.preset(preset)
@@ -185,18 +205,27 @@ def main(argv=None) -> dict:
                 gens = max(1, round(planners(budget, rule)["ga"].generations * hy_s / ga_s))
                 results[(budget, "ga_time")] = run_planner(prob, GAConfig(generations=gens))
             ex = exhaustive_discrete(prob)  # the exact optimum on the target grid: a plan of the continuous space too
-            ok = ~check_collisions(interpolate(prob.starts.double(), ex.finals.double()), rule, continuous=True).violated
-            results[(plan_count(prob), "grid optimum")] = {"fitness": ex.score.fitness.double(), "feasible": ok,
-                                                           "seconds": ex.seconds, "evals": plan_count(prob),
-                                                           "history": None, "axis": None}
+            ok = ~check_collisions(
+                interpolate(prob.starts.double(), ex.finals.double()), rule, continuous=True
+            ).violated
+            results[(plan_count(prob), "grid optimum")] = {
+                "fitness": ex.score.fitness.double(),
+                "feasible": ok,
+                "seconds": ex.seconds,
+                "evals": plan_count(prob),
+                "history": None,
+                "axis": None,
+            }
             best = torch.stack([r["fitness"] for r in results.values()]).amax(0)
             for (budget, name), r in results.items():
                 s = summarise(r, results.get((budget, "ga"), results[(budgets[0], "ga")]), best, n)
                 out["rows"].append({"preset": preset, "rule": rule, "budget": budget, "planner": name, **s})
-                print(f"{preset:<9}{rule:>5}{budget:>8} {name:<15}{s['fitness_mean']:>11.3e}{s['ratio_to_ga']:>8.3g}"
-                      f"{s['better_than_ga']:>7.2f}{s['feasible']:>6.2f}{s['seconds_per_decision']:>9.1e}"
-                      f"{s['evals_per_s']:>11.3g}{s['gap_to_best_mean']:>6.2f}{s['within_5pct_of_best']:>6.2f}",
-                      flush=True)
+                print(
+                    f"{preset:<9}{rule:>5}{budget:>8} {name:<15}{s['fitness_mean']:>11.3e}{s['ratio_to_ga']:>8.3g}"
+                    f"{s['better_than_ga']:>7.2f}{s['feasible']:>6.2f}{s['seconds_per_decision']:>9.1e}"
+                    f"{s['evals_per_s']:>11.3g}{s['gap_to_best_mean']:>6.2f}{s['within_5pct_of_best']:>6.2f}",
+                    flush=True,
+                )
                 if r["history"] is not None and budget == max(budgets):
                     h = torch.log10(1 + r["history"]).mean(1)
                     panel = out["curves"].setdefault(f"{preset}, rule {rule}", {})
@@ -224,13 +253,18 @@ def discrete_check(k: int, rules) -> dict:
         for name, cfg in (("ga", GAConfig()), ("hybrid", hybrid(2500))):
             sol = progressing(prob, cfg, generator=torch.Generator().manual_seed(0), discrete=True)
             ratio = sol.score.fitness.double() / exact
-            row[name] = {"mean_over_exact": float(sol.score.fitness.double().mean() / exact.mean()),
-                         "median_ratio": float(ratio.median()), "s_per_run": sol.seconds / k}
+            row[name] = {
+                "mean_over_exact": float(sol.score.fitness.double().mean() / exact.mean()),
+                "median_ratio": float(ratio.median()),
+                "s_per_run": sol.seconds / k,
+            }
         res[f"rule{rule}"] = row
-        print(f"discrete grid, rule {rule}: GA {row['ga']['mean_over_exact']:.2f} of the exact optimum's mean "
-              f"({row['ga']['s_per_run']:.4f} s per run), hybrid {row['hybrid']['mean_over_exact']:.2f} "
-              f"({row['hybrid']['s_per_run']:.4f} s), exhaustive 1.00 ({row['exhaustive_s_per_run']:.4f} s per run)",
-              flush=True)
+        print(
+            f"discrete grid, rule {rule}: GA {row['ga']['mean_over_exact']:.2f} of the exact optimum's mean "
+            f"({row['ga']['s_per_run']:.4f} s per run), hybrid {row['hybrid']['mean_over_exact']:.2f} "
+            f"({row['hybrid']['s_per_run']:.4f} s), exhaustive 1.00 ({row['exhaustive_s_per_run']:.4f} s per run)",
+            flush=True,
+        )
     return res
 
 
@@ -256,7 +290,7 @@ def _figure(curves: dict, path: str) -> None:
         ax.set_xlabel("evaluations per scene")
         ax.set_ylabel("mean log10(1 + best F)")
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(panels):]:
+    for ax in list(axes.flat)[len(panels) :]:
         ax.set_visible(False)
     handles = [plt.Line2D([], [], color=colour[n], ls="--" if n == "ga_time" else "-") for n in names]
     fig.legend(handles, names, loc="lower center", ncol=min(len(names), 9), fontsize=8)

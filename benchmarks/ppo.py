@@ -31,10 +31,10 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from uavswarm import set_threads  # noqa: E402
-from uavswarm.workflows.config import EvalConfig, RunConfig  # noqa: E402
 from uavswarm.problems.metrics import plan_metrics  # noqa: E402
 from uavswarm.workflows import artifacts  # noqa: E402
 from uavswarm.workflows.algorithms import ppo  # noqa: E402
+from uavswarm.workflows.config import EvalConfig, RunConfig  # noqa: E402
 
 
 def first_reaching(curve: list[dict], ga: float, share: float) -> dict | None:
@@ -54,8 +54,9 @@ def curve_of(run: RunConfig, rule: int, p: ppo.Params, retrain: bool, log) -> tu
         if prov.get("learning_curve"):
             return prov["learning_curve"], prov["test_row"], os.path.relpath(folder, ROOT)
         log(f"{folder} has no learning curve (trained before they were recorded): training again")
-    out = ppo._train(run, rule, p, os.path.join(run.out_dir, "ppo_benchmark", f"rule{rule}_seed{run.seed}"), log,
-                     small=False)
+    out = ppo._train(
+        run, rule, p, os.path.join(run.out_dir, "ppo_benchmark", f"rule{rule}_seed{run.seed}"), log, small=False
+    )
     return out["learning_curve"], out["test_row"], "trained here"
 
 
@@ -110,17 +111,31 @@ def main() -> None:
     runs = []
     for rule in args.rules:
         for seed in args.seeds:
-            run = RunConfig(algo="ppo", rule=rule, seed=seed, params=p, eval=ev, artifacts_dir=args.artifacts,
-                            out_dir=args.out)
+            run = RunConfig(
+                algo="ppo", rule=rule, seed=seed, params=p, eval=ev, artifacts_dir=args.artifacts, out_dir=args.out
+            )
             prob, ga_finals = artifacts.test_set(run, rule, log).to_problem(run.dtype)
             ga = plan_metrics(prob, ga_finals)["summary"]["fitness_mean"]
             curve, row, source = curve_of(run, rule, p, args.retrain or args.quick, log)
-            runs.append({"rule": rule, "seed": seed, "ga_F": ga, "ppo_F": row["fitness_mean"], "ratio": row["fitness_mean"] / ga,
-                         "collision_pct": row["collision_pct"], "executed": row["executed"], "source": source,
-                         "to_90": first_reaching(curve, ga, 0.9), "to_100": first_reaching(curve, ga, 1.0),
-                         "curve": curve})
-    print(f"machine: {platform.machine()} {platform.processor() or ''}, {threads} torch threads, "
-          f"torch {torch.__version__}, {p.num_envs} envs x {p.num_steps_per_env} steps per iteration")
+            runs.append(
+                {
+                    "rule": rule,
+                    "seed": seed,
+                    "ga_F": ga,
+                    "ppo_F": row["fitness_mean"],
+                    "ratio": row["fitness_mean"] / ga,
+                    "collision_pct": row["collision_pct"],
+                    "executed": row["executed"],
+                    "source": source,
+                    "to_90": first_reaching(curve, ga, 0.9),
+                    "to_100": first_reaching(curve, ga, 1.0),
+                    "curve": curve,
+                }
+            )
+    print(
+        f"machine: {platform.machine()} {platform.processor() or ''}, {threads} torch threads, "
+        f"torch {torch.__version__}, {p.num_envs} envs x {p.num_steps_per_env} steps per iteration"
+    )
     print("| rule | seed | GA F | PPO F (executed) | PPO / GA | collisions % | to 90 % of the GA | to 100 % | source |")
     print("|---:|---:|---:|---:|---:|---:|---|---|---|")
 
@@ -128,12 +143,23 @@ def main() -> None:
         return "-" if c is None else f"{c['env_steps']:,} steps, {c['seconds']:.0f} s (it. {c['iteration']})"
 
     for r in runs:
-        print(f"| {r['rule']} | {r['seed']} | {r['ga_F']:.3g} | {r['ppo_F']:.3g} | {r['ratio']:.2f} | "
-              f"{r['collision_pct']:.1f} | {at(r['to_90'])} | {at(r['to_100'])} | {r['source']} |")
+        print(
+            f"| {r['rule']} | {r['seed']} | {r['ga_F']:.3g} | {r['ppo_F']:.3g} | {r['ratio']:.2f} | "
+            f"{r['collision_pct']:.1f} | {at(r['to_90'])} | {at(r['to_100'])} | {r['source']} |"
+        )
     fig = figure(runs, args.figure)
-    print(json.dumps({"machine": platform.machine(), "threads": threads, "figure": fig,
-                      "runs": [{k: v for k, v in r.items() if k != "curve"} | {"curve_points": len(r["curve"])}
-                               for r in runs]}))
+    print(
+        json.dumps(
+            {
+                "machine": platform.machine(),
+                "threads": threads,
+                "figure": fig,
+                "runs": [
+                    {k: v for k, v in r.items() if k != "curve"} | {"curve_points": len(r["curve"])} for r in runs
+                ],
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

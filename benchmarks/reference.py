@@ -125,8 +125,9 @@ def link_metrics(positions, nulls, jammer, cfg, links="routed", directional_jamm
     if directional_jammer is None:
         directional_jammer = hasattr(cfg.jammer_antenna, "table")  # the table pattern; omni otherwise
     terms = _jammer_terms(positions, _jammer_list(jammer), cfg, directional_jammer)
-    interf = [_interference_dbm(terms[j], lambda b, j=j: uav_gain_db(angle_between(b, nulls[j]), cfg), cfg)
-              for j in range(n)]
+    interf = [
+        _interference_dbm(terms[j], lambda b, j=j: uav_gain_db(angle_between(b, nulls[j]), cfg), cfg) for j in range(n)
+    ]
 
     def gain(u, v):  # UAV u's pattern toward UAV v
         return uav_gain_db(angle_between(bearing(positions[u], positions[v]), nulls[u]), cfg)
@@ -221,7 +222,7 @@ def plain_all_links(positions, nulls, jammer, cfg):
     cap = torch.where(off, cap, torch.zeros_like(cap))
     links = cap[:, off]  # [B, N (N - 1)]
     c_avg, c_min = links.mean(-1), links.amin(-1)
-    return cap, c_avg, c_min, c_avg ** cfg.alpha * c_min ** cfg.beta
+    return cap, c_avg, c_min, c_avg**cfg.alpha * c_min**cfg.beta
 
 
 # ----------------------------------------------------------------------------------------------
@@ -261,8 +262,11 @@ def epoch_env_step(starts, jammer, action, cfg, rng, rule=2, timeslots=6, min_se
     if rule == 2:
         feasible = _separated(finals, min_sep * (1 - 1e-6))
     elif rule == 3:
-        feasible = all(_closest_on_segments(starts[i], finals[i], starts[j], finals[j]) >= min_sep * (1 - 1e-6)
-                       for i in range(n) for j in range(i + 1, n))
+        feasible = all(
+            _closest_on_segments(starts[i], finals[i], starts[j], finals[j]) >= min_sep * (1 - 1e-6)
+            for i in range(n)
+            for j in range(i + 1, n)
+        )
     reward = math.log10(1.0 + total / timeslots) if feasible else 0.0
     while True:
         new = [(rng.uniform(0.0, 60.0), rng.uniform(0.0, 60.0)) for _ in range(n)]
@@ -334,7 +338,7 @@ def array_link_metrics(positions, jammer, cfg, links="routed", directional_jamme
     terms = _jammer_terms(positions, jammers, cfg, directional_jammer)
     proj = []
     for row in terms:
-        strongest = sorted(range(len(row)), key=lambda k: -row[k][1])[:arr.elements - 1]
+        strongest = sorted(range(len(row)), key=lambda k: -row[k][1])[: arr.elements - 1]
         a = np.stack([_array_steering(arr, row[k][0]) for k in strongest], axis=1)  # [M, K]
         proj.append(np.eye(arr.elements) - a @ np.linalg.pinv(a))
 
@@ -342,15 +346,18 @@ def array_link_metrics(positions, jammer, cfg, links="routed", directional_jamme
         g = abs(np.vdot(w, _array_steering(arr, phi))) ** 2 / np.vdot(w, w).real
         return max(10.0 * math.log10(max(g, 1e-30)), arr.floor_db)
 
-    w = [[proj[i] @ _array_steering(arr, bearing(positions[i], positions[j])) if i != j else None for j in range(n)]
-         for i in range(n)]
+    w = [
+        [proj[i] @ _array_steering(arr, bearing(positions[i], positions[j])) if i != j else None for j in range(n)]
+        for i in range(n)
+    ]
 
     def interference(i, j):  # at the receiver (or transmitter) through its weights for this link
         k, wk = (j, w[j][i]) if cfg.interference_at == "receiver" else (i, w[i][j])
         return _interference_dbm(terms[k], lambda b: gain_db(wk, b), cfg)
 
-    cap = _link_capacities(positions, cfg, lambda u, v: gain_db(w[u][v], bearing(positions[u], positions[v])),
-                           interference)
+    cap = _link_capacities(
+        positions, cfg, lambda u, v: gain_db(w[u][v], bearing(positions[u], positions[v])), interference
+    )
     return _count(cap, n, links, cfg)
 
 
@@ -366,7 +373,7 @@ def _array_link_metrics_3d(positions, jammers, cfg, links, directional_jammer):
 
     proj = []
     for row in terms:
-        strongest = sorted(range(len(row)), key=lambda k: -row[k][1])[:arr.elements - 1]
+        strongest = sorted(range(len(row)), key=lambda k: -row[k][1])[: arr.elements - 1]
         a = np.stack([_array_steering_vec(arr, row[k][0]) for k in strongest], axis=1)
         proj.append(np.eye(arr.elements) - a @ np.linalg.pinv(a))
 
@@ -398,4 +405,4 @@ def _count(cap, n, links, cfg):
                         used[u][v] = used[v][u] = True
     vals = [cap[i][j] for i in range(n) for j in range(n) if used[i][j]]
     c_avg, c_min = sum(vals) / len(vals), min(vals)
-    return cap, used, c_avg, c_min, (c_avg ** cfg.alpha) * (c_min ** cfg.beta)
+    return cap, used, c_avg, c_min, (c_avg**cfg.alpha) * (c_min**cfg.beta)

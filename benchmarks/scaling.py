@@ -58,6 +58,7 @@ def rate(fn, b: int, repeats: int, min_s: float = 0.2) -> float:
 
 def forced(dense_from: int):
     """Run the kernel with another unrolled/tensorized threshold (restored afterwards)."""
+
     class _Ctx:
         def __enter__(self):
             self.old = radio._DENSE_FROM_N
@@ -84,8 +85,10 @@ def main(argv=None) -> dict:
     cfg = RadioConfig.preset(args.preset)
     machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, threads {threads}"
     print(f"uavswarm radio kernel against the swarm size; preset={args.preset}, float32; machine: {machine}")
-    print(f"{'N':>4}{'batch':>8}{'routed':>12}{'all links':>12}{'unrolled':>12}{'tensorized':>12}{'plain all':>12}"
-          f"{'routed/plain':>14}")
+    print(
+        f"{'N':>4}{'batch':>8}{'routed':>12}{'all links':>12}{'unrolled':>12}{'tensorized':>12}{'plain all':>12}"
+        f"{'routed/plain':>14}"
+    )
     rows = []
     for n in sizes:
         b = max(64, min(1 << 16, budget // (n * n)))
@@ -102,16 +105,21 @@ def main(argv=None) -> dict:
         row["routed_over_plain"] = row["routed"] / row["plain_all"]
         rows.append(row)
         fmt = lambda k: f"{row[k]:>12.3g}" if k in row else f"{'-':>12}"  # noqa: E731
-        print(f"{n:>4}{b:>8}{fmt('routed')}{fmt('all')}{fmt('unrolled')}{fmt('tensorized')}{fmt('plain_all')}"
-              f"{row['routed_over_plain']:>14.2f}", flush=True)
+        print(
+            f"{n:>4}{b:>8}{fmt('routed')}{fmt('all')}{fmt('unrolled')}{fmt('tensorized')}{fmt('plain_all')}"
+            f"{row['routed_over_plain']:>14.2f}",
+            flush=True,
+        )
     out = {"machine": machine, "preset": args.preset, "rows": rows, "dense_from_n": radio._DENSE_FROM_N}
     if len(rows) >= 2:
         a, z = rows[-2], rows[-1]
         slope = lambda k: math.log(a[k] / z[k]) / math.log(z["n"] / a["n"])  # noqa: E731  (cost ~ N^slope)
         out["cost_growth"] = {k: slope(k) for k in ("routed", "all", "plain_all")}
-        print(f"cost per evaluation grows as N^{out['cost_growth']['routed']:.2f} (routed), "
-              f"N^{out['cost_growth']['all']:.2f} (all links), N^{out['cost_growth']['plain_all']:.2f} (plain) "
-              f"between N = {a['n']} and {z['n']}")
+        print(
+            f"cost per evaluation grows as N^{out['cost_growth']['routed']:.2f} (routed), "
+            f"N^{out['cost_growth']['all']:.2f} (all links), N^{out['cost_growth']['plain_all']:.2f} (plain) "
+            f"between N = {a['n']} and {z['n']}"
+        )
     if args.figure:
         _figure(rows, args.figure, machine)
         out["figure"] = args.figure
@@ -128,8 +136,13 @@ def _figure(rows, path, machine):
     from uavswarm.problems.plots import save
 
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    for key, label in (("routed", "routed (auto path)"), ("all", "all links"), ("unrolled", "routed, unrolled"),
-                       ("tensorized", "routed, tensorized"), ("plain_all", "plain eager all links")):
+    for key, label in (
+        ("routed", "routed (auto path)"),
+        ("all", "all links"),
+        ("unrolled", "routed, unrolled"),
+        ("tensorized", "routed, tensorized"),
+        ("plain_all", "plain eager all links"),
+    ):
         pts = [(r["n"], r[key]) for r in rows if key in r]
         ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-", label=label, base=2)
     ax.set_xlabel("UAVs N")

@@ -3,7 +3,8 @@
     python benchmarks/sl.py                   # rule 2; generates the 305,760-row set first if missing
     python benchmarks/sl.py --quick           # the shipped small set (10,920 rows), CI smoke run
 
-The full data set is cached at ``artifacts/datasets/discrete_rule{R}_standard.npz`` (where ``train.py`` puts it) (generation is
+The full data set is cached at ``artifacts/datasets/discrete_rule{R}_standard.npz`` (where ``train.py`` puts it)
+(generation is
 resumable). Each learner is fitted once; inference is timed on the continuous GA test set
 (2,400 rows: the authors' 100 inputs x 24 orderings), where the paper's metrics are also
 reported with and without the collision repair. Prints a table, then one JSON line.
@@ -25,10 +26,10 @@ sys.path.insert(0, ROOT)
 
 from uavswarm import set_threads  # noqa: E402
 from uavswarm.learning import datasets as ds  # noqa: E402
-from uavswarm.workflows.config import RunConfig  # noqa: E402
 from uavswarm.learning.sl import LEARNERS, SLConfig, SwarmRegressor, evaluate_learner  # noqa: E402
 from uavswarm.workflows import artifacts  # noqa: E402
 from uavswarm.workflows.artifacts import shipped_dataset  # noqa: E402
+from uavswarm.workflows.config import RunConfig  # noqa: E402
 
 
 def main(argv=None) -> dict:
@@ -41,7 +42,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
     ap.add_argument("--threads", default="auto", help="torch threads: auto (uavswarm.threads) or an int")
     args = ap.parse_args(argv)
-    threads = set_threads(args.threads)
+    set_threads(args.threads)
 
     run = RunConfig(rule=args.rule, artifacts_dir=os.path.join(ROOT, "artifacts"))
     if args.quick:
@@ -55,10 +56,14 @@ def main(argv=None) -> dict:
     test_path = args.test or shipped_dataset("continuous", args.rule)
     train, test = ds.load(train_path), ds.load(test_path)
     machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}"
-    print(f"uavswarm supervised learners: rule {args.rule}, train {len(train):,} rows ({os.path.basename(train_path)}), "
-          f"test {len(test):,} rows; machine: {machine}")
-    print(f"{'learner':<8}{'fit s':>9}{'decisions/s':>14}{'fitness':>12}{'coll %':>8}{'MED m':>8}"
-          f"{'fitness+repair':>16}{'coll %':>8}")
+    print(
+        f"uavswarm supervised learners: rule {args.rule}, train {len(train):,} rows ({os.path.basename(train_path)}), "
+        f"test {len(test):,} rows; machine: {machine}"
+    )
+    print(
+        f"{'learner':<8}{'fit s':>9}{'decisions/s':>14}{'fitness':>12}{'coll %':>8}{'MED m':>8}"
+        f"{'fitness+repair':>16}{'coll %':>8}"
+    )
     out = {"rule": args.rule, "train_rows": len(train), "test_rows": len(test), "machine": machine, "learners": {}}
     for name in args.learners.split(","):
         cfg = SLConfig(learner=name, device=args.device)
@@ -70,13 +75,20 @@ def main(argv=None) -> dict:
         t0 = time.perf_counter()
         model.predict(test.features)
         rate = len(test) / (time.perf_counter() - t0)
-        out["learners"][name] = {"fit_s": fit_s, "decisions_per_s": rate, "fitness_mean": raw["fitness_mean"],
-                                 "collision_pct": raw["collision_pct"], "med_m": raw["med_m"],
-                                 "repaired_fitness_mean": fixed["fitness_mean"],
-                                 "repaired_collision_pct": fixed["collision_pct"],
-                                 "repaired_time_per_decision_s": fixed["time_per_decision_s"]}
-        print(f"{name:<8}{fit_s:>9.1f}{rate:>14,.0f}{raw['fitness_mean']:>12.3e}{raw['collision_pct']:>8.1f}"
-              f"{raw['med_m']:>8.1f}{fixed['fitness_mean']:>16.3e}{fixed['collision_pct']:>8.1f}")
+        out["learners"][name] = {
+            "fit_s": fit_s,
+            "decisions_per_s": rate,
+            "fitness_mean": raw["fitness_mean"],
+            "collision_pct": raw["collision_pct"],
+            "med_m": raw["med_m"],
+            "repaired_fitness_mean": fixed["fitness_mean"],
+            "repaired_collision_pct": fixed["collision_pct"],
+            "repaired_time_per_decision_s": fixed["time_per_decision_s"],
+        }
+        print(
+            f"{name:<8}{fit_s:>9.1f}{rate:>14,.0f}{raw['fitness_mean']:>12.3e}{raw['collision_pct']:>8.1f}"
+            f"{raw['med_m']:>8.1f}{fixed['fitness_mean']:>16.3e}{fixed['collision_pct']:>8.1f}"
+        )
     print(json.dumps(out))
     return out
 

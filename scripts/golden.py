@@ -44,8 +44,14 @@ def _evaluate(name: str, overrides: list[str], work: str) -> dict[str, np.ndarra
     """Run evaluate.py into fresh folders; return its comparable outputs as named arrays/strings."""
     out, art = os.path.join(work, name, "out"), os.path.join(work, name, "art")
     env = dict(os.environ, WANDB_MODE="disabled", PYTHONHASHSEED="0")
-    cmd = [sys.executable, os.path.join(ROOT, "evaluate.py"), *overrides, f"out_dir={out}", f"artifacts_dir={art}",
-           f"hydra.run.dir={os.path.join(work, name, 'hydra')}"]
+    cmd = [
+        sys.executable,
+        os.path.join(ROOT, "evaluate.py"),
+        *overrides,
+        f"out_dir={out}",
+        f"artifacts_dir={art}",
+        f"hydra.run.dir={os.path.join(work, name, 'hydra')}",
+    ]
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} exited {proc.returncode}:\n{proc.stderr[-3000:]}")
@@ -62,8 +68,9 @@ def _evaluate(name: str, overrides: list[str], work: str) -> dict[str, np.ndarra
             result[f"samples/{key}"] = z[key]
     with open(os.path.join(table_dir, ".run.json")) as f:
         result["rows_fingerprint"] = json.load(f)["fingerprint"]
-    built = sorted(os.path.relpath(os.path.join(d, f), art) for d, _, fs in os.walk(art) for f in fs
-                   if ".locks" not in d)
+    built = sorted(
+        os.path.relpath(os.path.join(d, f), art) for d, _, fs in os.walk(art) for f in fs if ".locks" not in d
+    )
     result["artefacts"] = "\n".join(built)
     return result
 
@@ -72,9 +79,9 @@ def _api() -> dict[str, np.ndarray | str]:
     """Kernel values, environment observations and the paper's scenarios, through the Python API."""
     from uavswarm.learning.env import EnvConfig, SwarmEnvCore
     from uavswarm.physics.radio import LINK_MODES, RadioConfig, link_metrics
+    from uavswarm.planners.ga import GAConfig
     from uavswarm.planners.scenarios import adaptive, mission, static_antenna, static_formation
     from uavswarm.problems.worlds import WorldConfig
-    from uavswarm.planners.ga import GAConfig
 
     torch.set_num_threads(1)
     out: dict[str, np.ndarray | str] = {}
@@ -86,9 +93,13 @@ def _api() -> dict[str, np.ndarray | str]:
 
     from uavswarm.physics.antenna import pattern_from_dict
 
-    antennas = {"null_steering": {}, "omni": {}, "two_element": {},
-                "ula4": {"pattern": "array", "layout": "ula", "elements": 4},
-                "uca6": {"pattern": "array", "layout": "uca", "elements": 6}}
+    antennas = {
+        "null_steering": {},
+        "omni": {},
+        "two_element": {},
+        "ula4": {"pattern": "array", "layout": "ula", "elements": 4},
+        "uca6": {"pattern": "array", "layout": "uca", "elements": 6},
+    }
     for preset in ("standard", "released"):
         for ant, params in antennas.items():
             pattern = pattern_from_dict({"pattern": ant, **params} if not params else params)
@@ -103,13 +114,22 @@ def _api() -> dict[str, np.ndarray | str]:
                     out[f"{key}/fitness"] = m.fitness.numpy()
     two = ((0.0, 170.0, 500.0, 500.0), (0.0, 170.0, -420.0, -420.0))
     patrol = {"model": "patrol", "speed_mps": 5.0}
-    envs = {"paper_epoch": EnvConfig(num_envs=16, mode="epoch", rule=2, seed=3),
-            "paper_timeslot": EnvConfig(num_envs=16, mode="timeslot", rule=1, seed=3),
-            "paper_safety": EnvConfig(num_envs=16, mode="epoch", rule=3, safety_layer=True, seed=3),
-            "world_epoch": EnvConfig(num_envs=8, mode="epoch", rule=2, seed=3,
-                                     world=WorldConfig(n_uavs=8, jammers=two, motion=patrol)),
-            "world_bearing": EnvConfig(num_envs=8, mode="epoch", rule=1, seed=3, jammer_obs="bearing",
-                                       world=WorldConfig(n_uavs=6, altitude_m=(20.0, 60.0)))}
+    envs = {
+        "paper_epoch": EnvConfig(num_envs=16, mode="epoch", rule=2, seed=3),
+        "paper_timeslot": EnvConfig(num_envs=16, mode="timeslot", rule=1, seed=3),
+        "paper_safety": EnvConfig(num_envs=16, mode="epoch", rule=3, safety_layer=True, seed=3),
+        "world_epoch": EnvConfig(
+            num_envs=8, mode="epoch", rule=2, seed=3, world=WorldConfig(n_uavs=8, jammers=two, motion=patrol)
+        ),
+        "world_bearing": EnvConfig(
+            num_envs=8,
+            mode="epoch",
+            rule=1,
+            seed=3,
+            jammer_obs="bearing",
+            world=WorldConfig(n_uavs=6, altitude_m=(20.0, 60.0)),
+        ),
+    }
     for name, cfg in envs.items():
         core = SwarmEnvCore(cfg)
         core.reset()
@@ -134,8 +154,9 @@ def _api() -> dict[str, np.ndarray | str]:
     out["scenario/static_formation/fitness"] = sf.fitness.numpy()
     ms = mission(starts, jam2, 200.0, rule=2, cfg=small, generator=g, max_epochs=4)
     out["scenario/mission/trajectory"] = ms.trajectory.numpy()
-    ad = adaptive(starts, jam2, torch.tensor([[300.0, 100.0], [-100.0, 200.0]]), rule=1, cfg=small, generator=g,
-                  max_epochs=4)
+    ad = adaptive(
+        starts, jam2, torch.tensor([[300.0, 100.0], [-100.0, 200.0]]), rule=1, cfg=small, generator=g, max_epochs=4
+    )
     out["scenario/adaptive/trajectory"] = ad.trajectory.numpy()
     return out
 

@@ -23,8 +23,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from uavswarm.learning import datasets as ds  # noqa: E402
-from uavswarm.workflows.config import RunConfig  # noqa: E402
 from uavswarm.workflows import artifacts, prepare  # noqa: E402
+from uavswarm.workflows.config import RunConfig  # noqa: E402
 
 
 def main(argv=None) -> None:
@@ -39,10 +39,13 @@ def main(argv=None) -> None:
     for rule in a.rules:
         run = RunConfig(rule=rule, artifacts_dir=a.work)
         prepare(run)
-        specs = [artifacts.dataset_spec(run, rule, "discrete", small=True), artifacts.dataset_spec(run, rule, "continuous")]
+        specs = [
+            artifacts.dataset_spec(run, rule, "discrete", small=True),
+            artifacts.dataset_spec(run, rule, "continuous"),
+        ]
         if run.teacher_for(rule) != "ga":
             specs += [artifacts.training_spec(run, rule, small=True), artifacts.training_spec(run, rule, small=False)]
-        for spec in ([] if a.no_datasets else specs):
+        for spec in [] if a.no_datasets else specs:
             name = artifacts.dataset_name(spec)
             path = os.path.join(out, name)
             made = os.path.join(a.work, "datasets", name)  # made already (e.g. by evaluate.py): the same file

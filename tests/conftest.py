@@ -24,8 +24,12 @@ def sweep_summaries(sweep_dir) -> list[dict]:
     """The ``summary.json`` of every job of a Hydra sweep under ``sweep_dir``."""
     import json
 
-    return [json.load(open(os.path.join(root, "summary.json")))
-            for root, _, files in os.walk(sweep_dir) if "summary.json" in files]
+    return [
+        json.load(open(os.path.join(root, "summary.json")))
+        for root, _, files in os.walk(sweep_dir)
+        if "summary.json" in files
+    ]
+
 
 DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
 

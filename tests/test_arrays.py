@@ -10,9 +10,9 @@ import torch
 
 from benchmarks import reference
 from uavswarm.physics.antenna import ArrayAntenna, pattern_from_dict, pattern_to_dict
-from uavswarm.workflows.config import build_run_config
 from uavswarm.physics.radio import RadioConfig, link_metrics
 from uavswarm.problems.epoch import EpochProblem
+from uavswarm.workflows.config import build_run_config
 
 
 def _ula_af2(m, d, phi, phi0, orientation=0.0):
@@ -30,8 +30,9 @@ def test_a_conventional_beam_is_the_closed_form_array_factor(m, d, o):
     w = arr.steering(torch.tensor(phi0, dtype=torch.float64))
     phis = torch.linspace(-180.0, 180.0, 721, dtype=torch.float64)
     got = arr.weight_gain_db(w, phis)
-    want = torch.tensor([10 * math.log10(max(_ula_af2(m, d, p, phi0, o) / m, 1e-30)) for p in phis.tolist()],
-                        dtype=torch.float64)
+    want = torch.tensor(
+        [10 * math.log10(max(_ula_af2(m, d, p, phi0, o) / m, 1e-30)) for p in phis.tolist()], dtype=torch.float64
+    )
     keep = want > -60.0  # away from the exact zeros of the closed form
     assert torch.allclose(got[keep], want[keep], atol=1e-9)
     assert float(got.max()) == pytest.approx(10 * math.log10(m), abs=1e-9)  # the peak: M over isotropic
@@ -49,9 +50,12 @@ def test_the_elements_sit_where_the_layout_says():
 
 def _projected_gain(arr, phi, nulls):
     """|P a(phi)|^2 with P projecting out the steering vectors at the null bearings (explicit Gram-Schmidt in cmath)."""
+
     def a(t):
-        return [cmath.exp(2j * math.pi * (px * math.cos(math.radians(t)) + py * math.sin(math.radians(t))))
-                for px, py in arr.positions()]
+        return [
+            cmath.exp(2j * math.pi * (px * math.cos(math.radians(t)) + py * math.sin(math.radians(t))))
+            for px, py in arr.positions()
+        ]
 
     basis = []
     for t in nulls:
@@ -81,15 +85,29 @@ def test_one_null_costs_the_closed_form_beam_gain():
     cfg = RadioConfig.preset("standard", uav_antenna=arr)
     m = link_metrics(pos, "strongest", torch.tensor([[0.0, 500.0]], dtype=torch.float64), cfg, multi_jammer=True)
     jam_dbm = m.interference_dbm[0].item()
-    ja = 100.0 + cfg.jammer_antenna.gain_db(torch.tensor(abs(math.degrees(math.atan2(-500, 0)) - math.degrees(math.atan2(-500, 25)))
-                                                        , dtype=torch.float64)).item()
+    ja = (
+        100.0
+        + cfg.jammer_antenna.gain_db(
+            torch.tensor(
+                abs(math.degrees(math.atan2(-500, 0)) - math.degrees(math.atan2(-500, 25))), dtype=torch.float64
+            )
+        ).item()
+    )
     loss = 30.0 + 27.0 * math.log10(500.0)
     assert jam_dbm == pytest.approx(ja - 40.0 - loss, abs=1e-9)  # the jammer through the -40 dB floor
 
 
 @pytest.mark.parametrize("preset", ["standard", "released"])
-@pytest.mark.parametrize("arr, n, j", [(ArrayAntenna(), 4, 1), (ArrayAntenna(), 5, 3), (ArrayAntenna(), 4, 5),
-                                       (ArrayAntenna("uca", 6), 6, 2), (ArrayAntenna("ula", 2, 0.25, 40.0), 3, 2)])
+@pytest.mark.parametrize(
+    "arr, n, j",
+    [
+        (ArrayAntenna(), 4, 1),
+        (ArrayAntenna(), 5, 3),
+        (ArrayAntenna(), 4, 5),
+        (ArrayAntenna("uca", 6), 6, 2),
+        (ArrayAntenna("ula", 2, 0.25, 40.0), 3, 2),
+    ],
+)
 def test_the_array_kernel_matches_the_per_sample_reference(preset, arr, n, j):
     cfg = RadioConfig.preset(preset, uav_antenna=arr)
     g = torch.Generator().manual_seed(7 * n + j)
@@ -111,7 +129,9 @@ def test_the_array_nulls_every_jammer_the_single_null_pattern_cannot():
     pos = torch.rand(64, 4, 2, generator=g, dtype=torch.float64) * 60.0
     jam = torch.tensor([[60.0, 500.0], [60.0, -440.0]], dtype=torch.float64).expand(64, 2, 2)
     paper = link_metrics(pos, "strongest", jam, RadioConfig.preset("standard"), multi_jammer=True)
-    arr = link_metrics(pos, "strongest", jam, RadioConfig.preset("standard", uav_antenna=ArrayAntenna()), multi_jammer=True)
+    arr = link_metrics(
+        pos, "strongest", jam, RadioConfig.preset("standard", uav_antenna=ArrayAntenna()), multi_jammer=True
+    )
     assert bool((arr.interference_dbm < paper.interference_dbm - 10.0).all())
     better = (arr.c_min > paper.c_min).double().mean().item()
     assert better >= 0.9, better  # not always: a partner near a jammer's bearing sits in (or near) its null
@@ -133,7 +153,10 @@ def test_arrays_are_stored_configured_and_refused_where_they_do_not_fit():
     arr = ArrayAntenna("uca", 6, 0.5, 10.0, -35.0)
     assert pattern_from_dict(pattern_to_dict(arr)) == arr
     cfg = RadioConfig.preset("standard", uav_antenna=arr)
-    assert RadioConfig.from_dict(cfg.to_dict()) == cfg and cfg.fingerprint() != RadioConfig.preset("standard").fingerprint()
+    assert (
+        RadioConfig.from_dict(cfg.to_dict()) == cfg
+        and cfg.fingerprint() != RadioConfig.preset("standard").fingerprint()
+    )
     run = build_run_config({"antenna": {"pattern": "array", "layout": "uca", "elements": 6}})
     assert run.radio.uav_antenna == ArrayAntenna("uca", 6)
     with pytest.raises(ValueError, match="ArrayAntenna.layout must be one of"):
@@ -160,20 +183,22 @@ def test_the_paper_scene_with_an_array_from_the_configuration():
     assert run.radio.uav_antenna == ArrayAntenna() and run.scenario_params.inputs == "paper"
     prob = run.scenario_params.problems(2, run.radio, run.geometry)
     assert prob.starts.shape == (100, 4, 2) and prob.jammer.shape == (100, 1, 2)
-    from uavswarm.problems.inputs import default_test_inputs_path
-    from uavswarm.problems.inputs import load_paper_test_inputs
+    from uavswarm.problems.inputs import default_test_inputs_path, load_paper_test_inputs
 
     starts, jam = load_paper_test_inputs(default_test_inputs_path())
     assert torch.equal(prob.starts, starts) and torch.equal(prob.jammer[:, 0], jam)
-    assert build_run_config(composed("scenario=paper_array", "antenna=uca6")).radio.uav_antenna == ArrayAntenna("uca", 6)
+    assert build_run_config(composed("scenario=paper_array", "antenna=uca6")).radio.uav_antenna == ArrayAntenna(
+        "uca", 6
+    )
 
 
 def _lift(p, z):
     return torch.cat([p, torch.full_like(p[..., :1], z)], -1)
 
 
-@pytest.mark.parametrize("arr, n, j", [(ArrayAntenna(), 4, 1), (ArrayAntenna("uca", 6), 5, 3),
-                                       (ArrayAntenna("ula", 2, 0.25, 40.0), 3, 2)])
+@pytest.mark.parametrize(
+    "arr, n, j", [(ArrayAntenna(), 4, 1), (ArrayAntenna("uca", 6), 5, 3), (ArrayAntenna("ula", 2, 0.25, 40.0), 3, 2)]
+)
 def test_the_array_in_3d_is_the_planes_at_one_altitude_and_matches_a_3d_reference(arr, n, j):
     """3-D positions with an array: at one altitude the plane's numbers bit for bit; at random
     altitudes an independent per-sample reference that builds every steering vector from the
@@ -210,8 +235,15 @@ def test_an_elevated_direction_is_the_closed_form_array_factor_of_its_horizontal
         got = arr.weight_gain_db(w, phis, torch.full_like(phis, el))
         want = []
         for p in phis.tolist():
-            psi = 2 * math.pi * d * (math.cos(math.radians(el)) * math.cos(math.radians(p))
-                                     - math.cos(math.radians(el0)) * math.cos(math.radians(phi0)))
+            psi = (
+                2
+                * math.pi
+                * d
+                * (
+                    math.cos(math.radians(el)) * math.cos(math.radians(p))
+                    - math.cos(math.radians(el0)) * math.cos(math.radians(phi0))
+                )
+            )
             af2 = float(m * m) if abs(math.sin(psi / 2)) < 1e-12 else (math.sin(m * psi / 2) / math.sin(psi / 2)) ** 2
             want.append(10 * math.log10(max(af2 / m, 1e-30)))
         want = torch.tensor(want, dtype=torch.float64)

@@ -15,8 +15,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def run_json(*args, timeout=600) -> tuple[str, dict]:
-    out = subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=timeout, check=True,
-                         cwd=ROOT).stdout
+    out = subprocess.run(
+        [sys.executable, *args], capture_output=True, text=True, timeout=timeout, check=True, cwd=ROOT
+    ).stdout
     return out, json.loads(out.strip().splitlines()[-1])
 
 
@@ -32,8 +33,14 @@ def test_kernel_benchmark_quick_prints_a_json_line():
     out, figures = kernel_quick()
     assert "evals/s" in out
     assert figures["links"] == "routed" and figures["reference_evals_per_s"] > 0
-    assert set(figures["rates"]) == {"cpu_1000", "cpu_10000", "cpu_100000", "cpu_grad_1000", "cpu_grad_10000",
-                                     "cpu_grad_100000"}
+    assert set(figures["rates"]) == {
+        "cpu_1000",
+        "cpu_10000",
+        "cpu_100000",
+        "cpu_grad_1000",
+        "cpu_grad_10000",
+        "cpu_grad_100000",
+    }
     assert all(rate > 0 for rate in figures["rates"].values())
 
 
@@ -60,11 +67,27 @@ def test_env_benchmark_quick_prints_a_json_line():
 
 
 def test_planners_benchmark_quick_prints_a_json_line(tmp_path):
-    out, figures = run_json(os.path.join(ROOT, "benchmarks", "planners.py"), "--quick", "--rules", "2",
-                            "--figure", str(tmp_path / "planners.png"))
+    out, figures = run_json(
+        os.path.join(ROOT, "benchmarks", "planners.py"),
+        "--quick",
+        "--rules",
+        "2",
+        "--figure",
+        str(tmp_path / "planners.png"),
+    )
     rows = {r["planner"]: r for r in figures["rows"]}
-    assert set(rows) == {"ga", "cmaes", "cmaes+ipop", "hybrid", "hybrid+polish", "hybrid+repair", "gradient", "algo=cmaes",
-                         "ga_time", "grid optimum"}
+    assert set(rows) == {
+        "ga",
+        "cmaes",
+        "cmaes+ipop",
+        "hybrid",
+        "hybrid+polish",
+        "hybrid+repair",
+        "gradient",
+        "algo=cmaes",
+        "ga_time",
+        "grid optimum",
+    }
     assert figures["scenes"] == 20 and all(r["feasible"] == 1.0 for r in rows.values())
     assert rows["ga"]["ratio_to_ga"] == 1.0 and rows["hybrid"]["ratio_to_ga"] > 1.0
     # the repair lifts the same hybrid at the same budget; algo=cmaes spends 1,200 of the 2,500
@@ -75,8 +98,15 @@ def test_planners_benchmark_quick_prints_a_json_line(tmp_path):
 
 
 def test_scaling_benchmark_prints_a_json_line(tmp_path):
-    out, figures = run_json(os.path.join(ROOT, "benchmarks", "scaling.py"), "--quick", "--sizes", "4", "20",
-                            "--figure", str(tmp_path / "scaling.png"))
+    out, figures = run_json(
+        os.path.join(ROOT, "benchmarks", "scaling.py"),
+        "--quick",
+        "--sizes",
+        "4",
+        "20",
+        "--figure",
+        str(tmp_path / "scaling.png"),
+    )
     rows = {r["n"]: r for r in figures["rows"]}
     assert set(rows) == {4, 20} and all(r["routed"] > 0 and r["plain_all"] > 0 for r in rows.values())
     assert "unrolled" in rows[20] and "tensorized" in rows[4]  # both paths timed on both sides of the threshold
@@ -85,8 +115,16 @@ def test_scaling_benchmark_prints_a_json_line(tmp_path):
 
 
 def test_ppo_benchmark_quick_trains_through_the_workflow_and_prints_its_curve(tmp_path):
-    out, figures = run_json(os.path.join(ROOT, "benchmarks", "ppo.py"), "--quick", "--artifacts", str(tmp_path / "a"),
-                            "--out", str(tmp_path / "out"), "--figure", str(tmp_path / "curves.png"))
+    out, figures = run_json(
+        os.path.join(ROOT, "benchmarks", "ppo.py"),
+        "--quick",
+        "--artifacts",
+        str(tmp_path / "a"),
+        "--out",
+        str(tmp_path / "out"),
+        "--figure",
+        str(tmp_path / "curves.png"),
+    )
     (r,) = figures["runs"]
     assert (r["rule"], r["seed"], r["source"]) == (2, 0, "trained here") and r["curve_points"] == 3  # BC, it. 1, 2
     assert r["ga_F"] > 0 and r["ratio"] == pytest.approx(r["ppo_F"] / r["ga_F"])
@@ -95,8 +133,14 @@ def test_ppo_benchmark_quick_trains_through_the_workflow_and_prints_its_curve(tm
 
 
 def test_antenna_benchmark_quick_compares_every_antenna_in_both_scenes():
-    out, figures = run_json(os.path.join(ROOT, "benchmarks", "antennas.py"), "--quick", "--antennas",
-                            "paper (null-steering)", "ULA-4", "omni")
+    out, figures = run_json(
+        os.path.join(ROOT, "benchmarks", "antennas.py"),
+        "--quick",
+        "--antennas",
+        "paper (null-steering)",
+        "ULA-4",
+        "omni",
+    )
     assert "| scene | rule | antenna |" in out
     rows = {(r["scene"], r["antenna"]): r for r in figures["rows"]}
     assert set(rows) == {(s, a) for s in ("paper", "two_jammers") for a in ("paper (null-steering)", "ULA-4", "omni")}

@@ -13,15 +13,14 @@ import yaml
 
 from benchmarks import reference
 from uavswarm import RadioConfig
-from uavswarm.workflows import registry
 from uavswarm._io import ArtifactError
-from uavswarm.physics.antenna import OmniPattern, pattern_from_name
-from uavswarm.workflows.config import EvalConfig, RunConfig, build_run_config, make_dataclass_from
 from uavswarm.learning.env import EnvConfig, SwarmEnvCore
-from uavswarm.physics.geometry import GeometryConfig
 from uavswarm.learning.sl import SLConfig, SwarmRegressor
-from uavswarm.workflows import artifacts
+from uavswarm.physics.antenna import OmniPattern, pattern_from_name
+from uavswarm.physics.geometry import GeometryConfig
+from uavswarm.workflows import artifacts, registry
 from uavswarm.workflows.algorithms import ppo
+from uavswarm.workflows.config import EvalConfig, RunConfig, build_run_config, make_dataclass_from
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONF = os.path.join(ROOT, "conf")
@@ -69,15 +68,17 @@ def test_a_changed_radio_changes_the_stored_data_set_and_its_name(made):
     # each stored fitness is that of the stored plan under that variant's model (independent
     # reference); plans where two UAVs meet at a timeslot are skipped: the bearing of a pair at
     # distance 0 is undefined, and the kernel and the reference break that tie differently
-    for name, (run, d) in made.items():
+    for name, (_run, d) in made.items():
         assert d.spec.radio == VARIANTS[name]
         checked = 0
         for row in range(0, len(d), 499):
             f = d.features[row].astype(np.float64)
-            starts = [tuple(f[2 + 2 * i: 4 + 2 * i]) for i in range(4)]
-            finals = [tuple(d.targets[row, 2 * i: 2 * i + 2].astype(np.float64)) for i in range(4)]
-            traj = [[(s[0] + t / 5 * (e[0] - s[0]), s[1] + t / 5 * (e[1] - s[1])) for s, e in zip(starts, finals)]
-                    for t in range(6)]
+            starts = [tuple(f[2 + 2 * i : 4 + 2 * i]) for i in range(4)]
+            finals = [tuple(d.targets[row, 2 * i : 2 * i + 2].astype(np.float64)) for i in range(4)]
+            traj = [
+                [(s[0] + t / 5 * (e[0] - s[0]), s[1] + t / 5 * (e[1] - s[1])) for s, e in zip(starts, finals)]
+                for t in range(6)
+            ]
             if min(math.dist(p[i], p[j]) for p in traj for i in range(4) for j in range(i + 1, 4)) < 1e-3:
                 continue
             ref = reference_epoch_fitness(starts, finals, tuple(f[:2]), VARIANTS[name])
@@ -90,8 +91,16 @@ def test_a_changed_radio_reaches_the_environment():
     starts = ((5.0, 5.0), (5.0, 55.0), (55.0, 5.0), (55.0, 55.0))
     obs, rewards = {}, {}
     for name, radio in VARIANTS.items():
-        core = SwarmEnvCore(EnvConfig(num_envs=3, radio=radio, random_starts=False, random_jammer=False,
-                                      fixed_starts=starts, fixed_jammer=(30.0, 500.0)))
+        core = SwarmEnvCore(
+            EnvConfig(
+                num_envs=3,
+                radio=radio,
+                random_starts=False,
+                random_jammer=False,
+                fixed_starts=starts,
+                fixed_jammer=(30.0, 500.0),
+            )
+        )
         assert core.radio == radio
         obs[name] = core.observations()["policy"][0]
         a = torch.tensor([[-0.5, -0.8, -0.5, 0.8, 0.5, -0.8, 0.5, 0.8]] * 3)
@@ -108,7 +117,7 @@ def test_a_changed_radio_reaches_the_environment():
 
 def test_model_and_policy_paths_follow_the_configuration(made):
     paths, keys = set(), set()
-    for name, (run, d) in made.items():
+    for _name, (run, d) in made.items():
         paths.add(artifacts.model_path(run, "knn", 2, d))
         keys.add(ppo.policy_key(run, 2, ppo.Params(), d.spec.fingerprint()))
     assert len(paths) == 3 and len(keys) == 3
@@ -125,8 +134,11 @@ def test_loading_under_another_configuration_fails_naming_both(made, tmp_path):
     path = model.save(str(tmp_path / "knn.pkl"))
     SwarmRegressor.load(path, expect_world=run_omni.world())  # its own configuration: fine
     run_std, d_std = made["standard"]
-    with pytest.raises(ArtifactError, match=r"made under radio=standard \(uav_antenna=\{'pattern': 'omni'.*"
-                                            r"but this run uses radio=standard \[fingerprint"):
+    with pytest.raises(
+        ArtifactError,
+        match=r"made under radio=standard \(uav_antenna=\{'pattern': 'omni'.*"
+        r"but this run uses radio=standard \[fingerprint",
+    ):
         SwarmRegressor.load(path, expect_world=run_std.world())
     with pytest.raises(ArtifactError, match="GA data set .* was made under .*pl_exponent=3.5"):
         made["pl3.5"][1].check_world(run_std.world())
@@ -142,7 +154,10 @@ def test_the_run_seed_and_dtype_reach_the_stages(tmp_path):
     assert sl_config(knn, "knn") == SLConfig(learner="knn", k=3, seed=4)
     f64 = build_run_config({"dtype": "float64"})
     spec = artifacts.dataset_spec(f64, 2, "continuous")
-    assert spec.dtype == "float64" and spec.fingerprint() != artifacts.dataset_spec(RunConfig(), 2, "continuous").fingerprint()
+    assert (
+        spec.dtype == "float64"
+        and spec.fingerprint() != artifacts.dataset_spec(RunConfig(), 2, "continuous").fingerprint()
+    )
     prob = spec.problem(torch.zeros(1, 4, 2), torch.zeros(1, 2))
     assert prob.starts.dtype == torch.float64
 
@@ -175,7 +190,7 @@ def test_every_yaml_equals_its_dataclass_defaults(kind, table):
     for preset in sorted(files - set(table)):  # presets: another entry's values (the worlds beyond the paper)
         values = _yaml(kind, f"{preset}.yaml")
         for d in values.pop("defaults", []):  # a preset may choose another group's option (the antenna)
-            (key, option), = d.items()
+            ((key, option),) = d.items()
             group = key.split()[-1].strip("/").split("@")[0]
             assert os.path.exists(os.path.join(CONF, group, f"{option}.yaml")), (preset, d)
         name = values.pop("name")
@@ -248,12 +263,16 @@ def test_a_shipped_policy_reloaded_reproduces_its_table_row(rule, tmp_path):
     import json
 
     from uavswarm.problems.metrics import plan_metrics
+    from uavswarm.workflows.config import EvalConfig
     from uavswarm.workflows.evaluation import EvalContext
 
-    from uavswarm.workflows.config import EvalConfig
-
-    run = RunConfig(rule=rule, algo="ppo", out_dir=str(tmp_path), artifacts_dir=str(tmp_path / "none"),
-                    eval=EvalConfig(figures=False))  # what a fresh clone finds: the shipped policy
+    run = RunConfig(
+        rule=rule,
+        algo="ppo",
+        out_dir=str(tmp_path),
+        artifacts_dir=str(tmp_path / "none"),
+        eval=EvalConfig(figures=False),
+    )  # what a fresh clone finds: the shipped policy
     test = artifacts.test_set(run, rule)
     prob, ga_finals = test.to_problem(run.dtype)
     ctx = EvalContext(run, rule, test, prob, ga_finals, str(tmp_path), lambda *_: None)
@@ -304,7 +323,8 @@ def test_the_cmaes_settings_follow_the_rule_and_every_field_reaches_the_planner(
 @pytest.mark.parametrize("rule", [1, 2, 3])
 def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
     """``python evaluate.py scenario=swarm8_patrol`` has a ppo row under rules 1-3 on a fresh
-    clone (and a ppo_timeslot row under rule 1): the shipped policy's key is the preset's, and it plans the world's scenes."""
+    clone (and a ppo_timeslot row under rule 1):
+    the shipped policy's key is the preset's, and it plans the world's scenes."""
     import json
 
     from tests.test_entry_points import composed
@@ -317,7 +337,9 @@ def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
     folder = os.path.join(artifacts.ASSETS, "ppo", f"swarm8_patrol_{artifacts.ppo_dir_name(rule, 'standard', key)}")
     with open(os.path.join(folder, "provenance.json")) as f:
         prov = json.load(f)
-    assert prov["key"] == key and prov["command"] == f"python train.py algo=ppo scenario=swarm8_patrol rule={rule} seed=0"
+    assert (
+        prov["key"] == key and prov["command"] == f"python train.py algo=ppo scenario=swarm8_patrol rule={rule} seed=0"
+    )
     assert prov["scenario"]["label"] == "swarm8_patrol" and prov["params"]["bc"] is True
     assert prov["bc_dataset"] == f"swarm8_patrol_rule{rule}_cmaes-" + prov["bc_dataset"].split("-")[1]
     assert prov["params"]["safety_rules"] == [2, 3]

@@ -7,10 +7,15 @@ import pytest
 import torch
 
 from uavswarm.learning import datasets as ds
-from uavswarm.workflows.artifacts import shipped_dataset
 from uavswarm.planners.ga import GAConfig
-from uavswarm.problems.inputs import (default_test_inputs_path, discrete_jammers, discrete_runs, discrete_start_sets,
-                                      load_paper_test_inputs)
+from uavswarm.problems.inputs import (
+    default_test_inputs_path,
+    discrete_jammers,
+    discrete_runs,
+    discrete_start_sets,
+    load_paper_test_inputs,
+)
+from uavswarm.workflows.artifacts import shipped_dataset
 
 TINY = GAConfig(population=6, generations=2)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -25,8 +30,13 @@ def test_discrete_run_enumeration_and_row_count():
     starts, jam = discrete_runs()
     assert starts.shape == (12740, 4, 2) and jam.shape == (12740, 2)
     assert torch.equal(jam[1819], torch.tensor([0.0, 500.0])) and torch.equal(jam[1820], torch.tensor([20.0, 500.0]))
-    runs = {"starts": starts.numpy(), "finals": starts.numpy() + 60, "jammer": jam.numpy(),
-            **{k: np.zeros(12740) for k in ("fitness", "c_avg", "c_min")}, "feasible": np.ones(12740, bool)}
+    runs = {
+        "starts": starts.numpy(),
+        "finals": starts.numpy() + 60,
+        "jammer": jam.numpy(),
+        **{k: np.zeros(12740) for k in ("fitness", "c_avg", "c_min")},
+        "feasible": np.ones(12740, bool),
+    }
     rows = ds.expand_orderings(runs)
     assert rows["features"].shape == (305_760, 10) and rows["targets"].shape == (305_760, 8)
 
@@ -44,7 +54,9 @@ def test_orderings_and_feature_layout(tmp_path):
         assert len(rows) == 24 and sorted(d.perm_index[rows]) == list(range(24))
         f, t = d.features[rows], d.targets[rows]
         assert np.all(f[:, :2] == jam[run].numpy())
-        pairs = {tuple(sorted(zip(map(tuple, f[k, 2:].reshape(4, 2)), map(tuple, t[k].reshape(4, 2))))) for k in range(24)}
+        pairs = {
+            tuple(sorted(zip(map(tuple, f[k, 2:].reshape(4, 2)), map(tuple, t[k].reshape(4, 2))))) for k in range(24)
+        }
         assert len(pairs) == 1  # every ordering permutes starts and finals together
         assert len({tuple(f[k, 2:]) for k in range(24)}) == 24  # all orderings are distinct
         assert np.all(d.fitness[rows] == d.fitness[rows[0]])

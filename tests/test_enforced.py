@@ -11,12 +11,12 @@ import sys
 
 import pytest
 import torch
-
 from conftest import ENV, run_cli, sweep_summaries
-from uavswarm.workflows.config import MAX_SEED, ConfigError, EvalConfig, build_run_config
+
 from uavswarm.physics.geometry import GeometryConfig, check_collisions, interpolate
 from uavswarm.problems.epoch import EpochProblem, repair_plan, score_finals
 from uavswarm.problems.inputs import load_paper_test_inputs
+from uavswarm.workflows.config import MAX_SEED, ConfigError, EvalConfig, build_run_config
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 #: 6 m/s: 13.38 m per timeslot, 66.9 m per epoch: the mission can be flown (the start cell's far
@@ -38,9 +38,13 @@ def assert_within_reach(problem, finals):
 
 # -- the speed limit -------------------------------------------------------------------------------
 
+
 def test_a_mission_beyond_the_speed_limit_is_refused_at_start_up_with_the_numbers():
-    with pytest.raises(ConfigError, match=r"needs 60 m to reach the target cell.*reach 55.75 m; max_speed_mps must "
-                                          r"be at least 5.381"):
+    with pytest.raises(
+        ConfigError,
+        match=r"needs 60 m to reach the target cell.*reach 55.75 m; max_speed_mps must "
+        r"be at least 5.381",
+    ):
         build_run_config({"geometry": {"max_speed_mps": 5}})
     with pytest.raises(ValueError, match="corridor_shift_m = 80"):
         GeometryConfig(corridor_shift_m=80.0, max_speed_mps=7.0)  # the cells can be flown (66.9 >= 60), the shift not
@@ -129,16 +133,26 @@ def test_the_default_limit_leaves_the_paper_plans_bit_for_bit():
 
 # -- test inputs -------------------------------------------------------------------------------------
 
+
 def test_a_start_outside_the_start_cell_is_refused_naming_the_line(tmp_path):
     path = tmp_path / "inputs.csv"
-    path.write_text("jammer_x,jammer_y,start_x1,start_y1,start_x2,start_y2,start_x3,start_y3,start_x4,start_y4\n"
-                    "0,500,10,10,30,30,50,10,10,50\n"
-                    "0,500,10,10,30,30,500,10,10,50\n")
+    path.write_text(
+        "jammer_x,jammer_y,start_x1,start_y1,start_x2,start_y2,start_x3,start_y3,start_x4,start_y4\n"
+        "0,500,10,10,30,30,50,10,10,50\n"
+        "0,500,10,10,30,30,500,10,10,50\n"
+    )
     load_paper_test_inputs(str(path))  # without a geometry: read as it is
     with pytest.raises(ValueError, match=r"line 3: start 3 \(500, 10\) is outside the start cell \[0, 60\] x \[0, 60"):
         load_paper_test_inputs(str(path), geometry=GeometryConfig())
-    out = run_cli("evaluate.py", f"eval.test_inputs={path}", "eval.algorithms=[random]", "eval.rules=[2]",
-                  f"out_dir={tmp_path}/r", f"artifacts_dir={tmp_path}/a", f"hydra.run.dir={tmp_path}/run")
+    out = run_cli(
+        "evaluate.py",
+        f"eval.test_inputs={path}",
+        "eval.algorithms=[random]",
+        "eval.rules=[2]",
+        f"out_dir={tmp_path}/r",
+        f"artifacts_dir={tmp_path}/a",
+        f"hydra.run.dir={tmp_path}/run",
+    )
     assert out.returncode != 0 and "line 3: start 3 (500, 10) is outside the start cell" in out.stderr
 
 
@@ -151,6 +165,7 @@ def test_a_csv_with_a_byte_order_mark_reads_as_without(tmp_path):
 
 
 # -- start-up checks ---------------------------------------------------------------------------------
+
 
 def test_seeds_beyond_what_numpy_and_torch_take_are_refused_naming_seed():
     assert build_run_config({"seed": MAX_SEED}).seed == MAX_SEED
@@ -171,9 +186,16 @@ def test_an_unwritable_folder_is_found_before_any_work(tmp_path, key):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
     bad = f"{blocker}/sub"
-    out = run_cli("evaluate.py", "eval.algorithms=[knn]", "eval.rules=[2]", "dataset=small", "eval.max_inputs=1",
-                  f"out_dir={tmp_path / 'r' if key != 'out_dir' else bad}",
-                  f"artifacts_dir={tmp_path / 'a' if key != 'artifacts_dir' else bad}", f"hydra.run.dir={tmp_path}/run")
+    out = run_cli(
+        "evaluate.py",
+        "eval.algorithms=[knn]",
+        "eval.rules=[2]",
+        "dataset=small",
+        "eval.max_inputs=1",
+        f"out_dir={tmp_path / 'r' if key != 'out_dir' else bad}",
+        f"artifacts_dir={tmp_path / 'a' if key != 'artifacts_dir' else bad}",
+        f"hydra.run.dir={tmp_path}/run",
+    )
     assert out.returncode == 2 and f"configuration error: {key}: cannot write into" in out.stderr, out.stderr[-2000:]
     assert not (tmp_path / "a" / "models").exists()  # nothing was fitted, nothing thrown away
     from uavswarm.workflows import evaluate
@@ -199,10 +221,21 @@ def test_the_python_api_names_its_arguments():
 
 # -- evaluations that keep their work ------------------------------------------------------------------
 
+
 def tiny(tmp_path, **eval_kw):
-    return build_run_config({"out_dir": str(tmp_path / "r"), "artifacts_dir": str(tmp_path / "a"),
-                             "eval": {"algorithms": ["ga", "null_to_jammer", "random"], "rules": [1, 2],
-                                      "max_inputs": 1, "figures": False, **eval_kw}})
+    return build_run_config(
+        {
+            "out_dir": str(tmp_path / "r"),
+            "artifacts_dir": str(tmp_path / "a"),
+            "eval": {
+                "algorithms": ["ga", "null_to_jammer", "random"],
+                "rules": [1, 2],
+                "max_inputs": 1,
+                "figures": False,
+                **eval_kw,
+            },
+        }
+    )
 
 
 def read_rows(path):
@@ -211,8 +244,7 @@ def read_rows(path):
 
 
 def test_rows_are_kept_as_they_finish_and_a_rerun_continues(tmp_path, monkeypatch):
-    from uavswarm.workflows import registry
-    from uavswarm.workflows import evaluate
+    from uavswarm.workflows import evaluate, registry
 
     whole = evaluate(tiny(tmp_path / "whole"), log=lambda m: None)["rows"]
     entry = registry.algorithm("random")
@@ -230,15 +262,21 @@ def test_rows_are_kept_as_they_finish_and_a_rerun_continues(tmp_path, monkeypatc
         evaluate(tiny(tmp_path), log=lambda m: None)
     kept = read_rows(tmp_path / "r" / "comparison.csv")  # rule 1 whole, rule 2's GA and formation rows
     assert [(r["rule"], r["algorithm"]) for r in kept] == [
-        ("1", "ga"), ("1", "null_to_jammer"), ("1", "random"), ("2", "ga"), ("2", "null_to_jammer")]
+        ("1", "ga"),
+        ("1", "null_to_jammer"),
+        ("1", "random"),
+        ("2", "ga"),
+        ("2", "null_to_jammer"),
+    ]
     monkeypatch.undo()
     seen = []
     rows = evaluate(tiny(tmp_path), log=seen.append)["rows"]
     assert sum("kept from the earlier run" in m for m in seen) == 5
     strip = [{k: v for k, v in r.items() if k != "time_per_decision_s"} for r in rows]
     assert strip == [{k: v for k, v in r.items() if k != "time_per_decision_s"} for r in whole]
-    assert [float(r["fitness_mean"]) for r in read_rows(tmp_path / "r" / "comparison.csv")] == \
-        [r["fitness_mean"] for r in whole]
+    assert [float(r["fitness_mean"]) for r in read_rows(tmp_path / "r" / "comparison.csv")] == [
+        r["fitness_mean"] for r in whole
+    ]
     # a finished run is made anew, and so is an interrupted one when told to start over
     seen.clear()
     evaluate(tiny(tmp_path), log=seen.append)
@@ -263,7 +301,13 @@ def test_a_folder_holds_one_run_and_its_log(tmp_path):
     (res / "planners.png").write_bytes(b"a benchmark's figure")  # not a file evaluate.py writes: kept
     evaluate(tiny(tmp_path), log=lambda m: None)
     assert sorted(p.name for p in res.iterdir() if not p.name.startswith(".")) == [
-        "comparison.csv", "comparison.md", "evaluate.log", "notes.txt", "planners.png", "samples.npz"]
+        "comparison.csv",
+        "comparison.md",
+        "evaluate.log",
+        "notes.txt",
+        "planners.png",
+        "samples.npz",
+    ]
     assert (res / "samples.npz").read_bytes() != b"from an earlier run"
     log = (res / "evaluate.log").read_text()
     assert "[eval] rule 2 random" in log and "comparison.csv" in log
@@ -273,10 +317,14 @@ def test_a_folder_holds_one_run_and_its_log(tmp_path):
 def test_a_radio_that_kills_every_link_is_reported(tmp_path):
     from uavswarm.workflows import evaluate
 
-    run = build_run_config({"out_dir": str(tmp_path / "r"), "artifacts_dir": str(tmp_path / "a"),
-                            "radio": {"preset": "standard", "pl_exponent": 100.0},
-                            "eval": {"algorithms": ["null_to_jammer", "random"], "rules": [2], "max_inputs": 1,
-                                     "figures": False}})
+    run = build_run_config(
+        {
+            "out_dir": str(tmp_path / "r"),
+            "artifacts_dir": str(tmp_path / "a"),
+            "radio": {"preset": "standard", "pl_exponent": 100.0},
+            "eval": {"algorithms": ["null_to_jammer", "random"], "rules": [2], "max_inputs": 1, "figures": False},
+        }
+    )
     seen = []
     rows = evaluate(run, log=seen.append)["rows"]
     assert all(r["fitness_mean"] == 0.0 for r in rows)
@@ -295,18 +343,33 @@ def test_two_evaluations_at_once_share_what_one_builds(tmp_path):
 
     run = build_run_config({"artifacts_dir": str(tmp_path / "a"), "eval": {"max_inputs": 2}})
     name = dataset_name(dataset_spec(run, 2, "continuous"))
-    args = ["evaluate.py", "eval.max_inputs=2", "eval.algorithms=[ga,random]", "eval.rules=[2]", "eval.figures=false",
-            f"artifacts_dir={tmp_path}/a"]
+    args = [
+        "evaluate.py",
+        "eval.max_inputs=2",
+        "eval.algorithms=[ga,random]",
+        "eval.rules=[2]",
+        "eval.figures=false",
+        f"artifacts_dir={tmp_path}/a",
+    ]
     logs = [tmp_path / f"out{i}.txt" for i in range(2)]
     with build_lock(lock_dir(run), name, "the test set", lambda m: None):
         env = {**ENV, "PYTHONUNBUFFERED": "1"}
-        procs = [subprocess.Popen([sys.executable, *args, f"out_dir={tmp_path}/r{i}", f"hydra.run.dir={tmp_path}/{i}"],
-                                  cwd=ROOT, env=env, stdout=open(log, "w"), stderr=subprocess.STDOUT, text=True)
-                 for i, log in enumerate(logs)]
+        procs = [
+            subprocess.Popen(
+                [sys.executable, *args, f"out_dir={tmp_path}/r{i}", f"hydra.run.dir={tmp_path}/{i}"],
+                cwd=ROOT,
+                env=env,
+                stdout=open(log, "w"),
+                stderr=subprocess.STDOUT,
+                text=True,
+            )
+            for i, log in enumerate(logs)
+        ]
         deadline = time.monotonic() + 300
         while not all("another process is building" in log.read_text() for log in logs):
-            assert time.monotonic() < deadline and all(p.poll() is None for p in procs), \
-                [log.read_text()[-1500:] for log in logs]
+            assert time.monotonic() < deadline and all(p.poll() is None for p in procs), [
+                log.read_text()[-1500:] for log in logs
+            ]
             time.sleep(0.2)
     for p in procs:
         p.wait(timeout=600)
@@ -346,10 +409,18 @@ def test_a_lock_waits_for_its_holder(tmp_path):
 
 # -- sweeps --------------------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("launcher", ["basic", "local_parallel"])
 def test_one_bad_job_costs_a_sweep_nothing_else(tmp_path, launcher):
-    args = ["train.py", "-m", "algo=null_to_jammer", "rule=4,2", "dataset=small", f"artifacts_dir={tmp_path}/a",
-            f"hydra.sweep.dir={tmp_path}/sweep"]
+    args = [
+        "train.py",
+        "-m",
+        "algo=null_to_jammer",
+        "rule=4,2",
+        "dataset=small",
+        f"artifacts_dir={tmp_path}/a",
+        f"hydra.sweep.dir={tmp_path}/sweep",
+    ]
     if launcher != "basic":
         args.insert(2, f"hydra/launcher={launcher}")
     out = run_cli(*args)

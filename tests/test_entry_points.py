@@ -7,9 +7,9 @@ import os
 import numpy as np
 import pytest
 import torch
+from conftest import run_cli, sweep_summaries
 from hydra import compose, initialize_config_dir
 
-from conftest import run_cli, sweep_summaries
 from uavswarm.workflows import registry
 from uavswarm.workflows.config import ALGORITHMS, SCENARIOS, ConfigError, build_run_config
 from uavswarm.workflows.evaluation import COLUMNS
@@ -48,62 +48,80 @@ def test_every_algo_and_scenario_composes_with_every_rule():
     assert build_run_config(composed("algo=random", "algo.nulls=random")).params.nulls == "random"
 
 
-@pytest.mark.parametrize("overrides, match", [
-    (["rule=4"], "rule: collision rule must be 1, 2 or 3, got 4"),
-    (["rule=two"], "rule: collision rule must be 1, 2 or 3, got 'two'"),
-    (["algo=knn", "algo.k=0"], "algo\\(knn\\): SLConfig.k must be an int >= 1, got 0"),
-    (["algo=ga", "algo.crossover=one_point"], "unknown crossover 'one_point'"),
-    (["dtype=float16"], "dtype: expected one of"),
-    (["radio.preset=paper"], "unknown radio preset 'paper'"),
-    (["eval.rules=[1,5]"], "eval.rules: collision rule must be 1, 2 or 3, got 5"),
-    (["algo=ppo", "algo.safety_rules=[2,4]"], "algo\\(ppo\\).safety_rules: expected a list of collision rules"),
-    (["compile=sometimes"], "compile: expected true or false, got 'sometimes'"),
-    (["algo=ppo", "algo.safety_rules=yes"], "safety_rules: expected a list of collision rules"),
-    (["algo=ppo", "algo.bc_drawn_rules=[0]"], "algo\\(ppo\\).bc_drawn_rules: expected a list of collision rules"),
-    (["algo=ppo", "algo.bc_scenes=0"], "algo\\(ppo\\).bc_scenes must be an int >= 1"),
-    (["eval.rules=[]"], "eval.rules: expected a non-empty list"),
-    (["eval.algorithms=[]"], "eval.algorithms: expected a non-empty list"),
-    (["eval.repair=maybe"], "eval.repair: expected true or false, got 'maybe'"),
-    (["eval.max_inputs=-1"], "eval.max_inputs: expected an int >= 1 or null, got -1"),
-    (["algo=ppo", "algo.bc_rows=-5"], "algo\\(ppo\\).bc_rows must be an int >= 1 or None, got -5"),
-    (["+foo=1"], "unknown top-level key\\(s\\) \\['foo'\\]"),
-    (["algo=ppo", "dtype=float64"], "dtype: algo=ppo runs in float32 only"),
-    (["algo=knn", "scenario=mission"], "algo=knn runs under \\['progressing', 'world'\\]"),
-    (["algo=knn", "scenario.discrete=true"], "\\['discrete'\\] only apply to a planner's algo.task=scenario"),
-    (["algo=random", "algo.nulls=sideways"], "nulls must be one of \\['jammer', 'random'\\]"),
-    (["threads=0"], "threads: threads must be 'auto' or an int >= 1, got 0"),
-    (["links=some"], "links: expected one of \\['routed', 'all'\\]"),
-    (["geometry.timeslots=1"], "geometry: GeometryConfig.timeslots must be an int >= 2"),
-    (["algo=ppo", "+algo.seed=3"], "algo.seed: the run's seed is the top-level key"),
-    (["radio.distance_floor_m=-1"], "distance_floor_m must be a finite number > 0 or None"),
-    (["teacher=gradient"], "teacher: expected one of \\['auto', 'ga', 'cmaes', 'exhaustive'\\]"),
-    (["algo=exhaustive", "algo.task=scenario"], "the exhaustive search plans one-epoch finals on the target grid"),
-    (["algo=cmaes", "algo.budget=500"], "budget=500 leaves nothing for CMA-ES after 10 GA generations"),
-    (["algo=cmaes", "algo.by_rule.rule2.budget=300"], "budget=300 leaves nothing for CMA-ES after 5 GA generations"),  # rule 2's
-    (["algo=cmaes", "+algo.by_rule.rule4.sigma0=0.1"], "by_rule: keys are \\['rule1', 'rule2', 'rule3'\\], got 'rule4'"),
-    (["algo=cmaes", "+algo.by_rule.rule2.colour=1"], "by_rule.rule2: unknown setting\\(s\\) \\['colour'\\]"),
-    (["algo=cmaes", "+algo.by_rule.rule2.sigma0=3"], "sigma0 must lie in \\(0, 1\\]"),
-    (["algo=cmaes", "algo.by_rule.rule2.repair=-1"], "repair must be an int >= 0, got -1"),
-    (["algo=gradient", "algo.task=scenario"], "the gradient planner plans one-epoch finals"),
-])
+@pytest.mark.parametrize(
+    "overrides, match",
+    [
+        (["rule=4"], "rule: collision rule must be 1, 2 or 3, got 4"),
+        (["rule=two"], "rule: collision rule must be 1, 2 or 3, got 'two'"),
+        (["algo=knn", "algo.k=0"], "algo\\(knn\\): SLConfig.k must be an int >= 1, got 0"),
+        (["algo=ga", "algo.crossover=one_point"], "unknown crossover 'one_point'"),
+        (["dtype=float16"], "dtype: expected one of"),
+        (["radio.preset=paper"], "unknown radio preset 'paper'"),
+        (["eval.rules=[1,5]"], "eval.rules: collision rule must be 1, 2 or 3, got 5"),
+        (["algo=ppo", "algo.safety_rules=[2,4]"], "algo\\(ppo\\).safety_rules: expected a list of collision rules"),
+        (["compile=sometimes"], "compile: expected true or false, got 'sometimes'"),
+        (["algo=ppo", "algo.safety_rules=yes"], "safety_rules: expected a list of collision rules"),
+        (["algo=ppo", "algo.bc_drawn_rules=[0]"], "algo\\(ppo\\).bc_drawn_rules: expected a list of collision rules"),
+        (["algo=ppo", "algo.bc_scenes=0"], "algo\\(ppo\\).bc_scenes must be an int >= 1"),
+        (["eval.rules=[]"], "eval.rules: expected a non-empty list"),
+        (["eval.algorithms=[]"], "eval.algorithms: expected a non-empty list"),
+        (["eval.repair=maybe"], "eval.repair: expected true or false, got 'maybe'"),
+        (["eval.max_inputs=-1"], "eval.max_inputs: expected an int >= 1 or null, got -1"),
+        (["algo=ppo", "algo.bc_rows=-5"], "algo\\(ppo\\).bc_rows must be an int >= 1 or None, got -5"),
+        (["+foo=1"], "unknown top-level key\\(s\\) \\['foo'\\]"),
+        (["algo=ppo", "dtype=float64"], "dtype: algo=ppo runs in float32 only"),
+        (["algo=knn", "scenario=mission"], "algo=knn runs under \\['progressing', 'world'\\]"),
+        (["algo=knn", "scenario.discrete=true"], "\\['discrete'\\] only apply to a planner's algo.task=scenario"),
+        (["algo=random", "algo.nulls=sideways"], "nulls must be one of \\['jammer', 'random'\\]"),
+        (["threads=0"], "threads: threads must be 'auto' or an int >= 1, got 0"),
+        (["links=some"], "links: expected one of \\['routed', 'all'\\]"),
+        (["geometry.timeslots=1"], "geometry: GeometryConfig.timeslots must be an int >= 2"),
+        (["algo=ppo", "+algo.seed=3"], "algo.seed: the run's seed is the top-level key"),
+        (["radio.distance_floor_m=-1"], "distance_floor_m must be a finite number > 0 or None"),
+        (["teacher=gradient"], "teacher: expected one of \\['auto', 'ga', 'cmaes', 'exhaustive'\\]"),
+        (["algo=exhaustive", "algo.task=scenario"], "the exhaustive search plans one-epoch finals on the target grid"),
+        (["algo=cmaes", "algo.budget=500"], "budget=500 leaves nothing for CMA-ES after 10 GA generations"),
+        (
+            ["algo=cmaes", "algo.by_rule.rule2.budget=300"],
+            "budget=300 leaves nothing for CMA-ES after 5 GA generations",
+        ),  # rule 2's
+        (
+            ["algo=cmaes", "+algo.by_rule.rule4.sigma0=0.1"],
+            "by_rule: keys are \\['rule1', 'rule2', 'rule3'\\], got 'rule4'",
+        ),
+        (["algo=cmaes", "+algo.by_rule.rule2.colour=1"], "by_rule.rule2: unknown setting\\(s\\) \\['colour'\\]"),
+        (["algo=cmaes", "+algo.by_rule.rule2.sigma0=3"], "sigma0 must lie in \\(0, 1\\]"),
+        (["algo=cmaes", "algo.by_rule.rule2.repair=-1"], "repair must be an int >= 0, got -1"),
+        (["algo=gradient", "algo.task=scenario"], "the gradient planner plans one-epoch finals"),
+    ],
+)
 def test_bad_values_fail_with_a_message_naming_them(overrides, match):
     with pytest.raises(ConfigError, match=match):
         build_run_config(composed(*overrides))
 
 
 def test_rule_from_the_command_line(tmp_path):
-    out = run_cli("train.py", "algo=random", "rule=2", "dataset=small", f"artifacts_dir={tmp_path}/a",
-                  f"hydra.run.dir={tmp_path}/run")
+    out = run_cli(
+        "train.py",
+        "algo=random",
+        "rule=2",
+        "dataset=small",
+        f"artifacts_dir={tmp_path}/a",
+        f"hydra.run.dir={tmp_path}/run",
+    )
     assert out.returncode == 0, out.stderr
     summary = json.load(open(tmp_path / "run" / "summary.json"))
     assert summary["rule"] == 2 and summary["algo"] == "random" and summary["collision_pct"] > 50
 
 
-@pytest.mark.parametrize("override, code, match", [
-    ("rule=4", 2, "configuration error: rule: collision rule must be 1, 2 or 3, got 4"),
-    ("algo=pso", 1, "algo/pso"),
-    ("rulee=2", 1, "rulee"),
-])
+@pytest.mark.parametrize(
+    "override, code, match",
+    [
+        ("rule=4", 2, "configuration error: rule: collision rule must be 1, 2 or 3, got 4"),
+        ("algo=pso", 1, "algo/pso"),
+        ("rulee=2", 1, "rulee"),
+    ],
+)
 def test_bad_overrides_on_the_command_line(tmp_path, override, code, match):
     out = run_cli("train.py", override, f"hydra.run.dir={tmp_path}/run")
     assert out.returncode == code and match in out.stderr, out.stderr[-2000:]
@@ -111,15 +129,26 @@ def test_bad_overrides_on_the_command_line(tmp_path, override, code, match):
 
 @pytest.mark.parametrize("launcher", ["basic", "local_parallel", "submitit_local"])
 def test_multirun_with_each_launcher(tmp_path, launcher):
-    args = ["train.py", "-m", "algo=random,null_to_jammer", "rule=1,2", "dataset=small", f"artifacts_dir={tmp_path}/a",
-            f"hydra.sweep.dir={tmp_path}/sweep"]
+    args = [
+        "train.py",
+        "-m",
+        "algo=random,null_to_jammer",
+        "rule=1,2",
+        "dataset=small",
+        f"artifacts_dir={tmp_path}/a",
+        f"hydra.sweep.dir={tmp_path}/sweep",
+    ]
     if launcher != "basic":
         args.insert(2, f"hydra/launcher={launcher}")
     out = run_cli(*args)
     assert out.returncode == 0, out.stderr[-3000:]
     summaries = sweep_summaries(tmp_path / "sweep")
     assert sorted((s["algo"], s["rule"]) for s in summaries) == [
-        ("null_to_jammer", 1), ("null_to_jammer", 2), ("random", 1), ("random", 2)]
+        ("null_to_jammer", 1),
+        ("null_to_jammer", 2),
+        ("random", 1),
+        ("random", 2),
+    ]
     if launcher == "local_parallel":  # joblib runs 2 jobs at once: each gets at most half the cores
         from uavswarm.threads import usable_cores
 
@@ -127,9 +156,20 @@ def test_multirun_with_each_launcher(tmp_path, launcher):
 
 
 def test_sharded_data_set_generation_across_jobs(tmp_path):
-    out = run_cli("train.py", "-m", "algo=ga", "algo.task=dataset", "algo.kind=continuous", "algo.generations=2",
-                  "algo.population=6", "algo.shard=0,1", "algo.num_shards=2", "rule=1", f"artifacts_dir={tmp_path}/a",
-                  f"hydra.sweep.dir={tmp_path}/sweep")
+    out = run_cli(
+        "train.py",
+        "-m",
+        "algo=ga",
+        "algo.task=dataset",
+        "algo.kind=continuous",
+        "algo.generations=2",
+        "algo.population=6",
+        "algo.shard=0,1",
+        "algo.num_shards=2",
+        "rule=1",
+        f"artifacts_dir={tmp_path}/a",
+        f"hydra.sweep.dir={tmp_path}/sweep",
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     from uavswarm.learning import datasets as ds
 
@@ -140,9 +180,17 @@ def test_sharded_data_set_generation_across_jobs(tmp_path):
 
 
 def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
-    out = run_cli("evaluate.py", "eval.max_inputs=2", "eval.small_ppo_iterations=2", "eval.small_ppo_envs=128",
-                  "antenna=two_element", "dataset=small",
-                  f"out_dir={tmp_path}/results", f"artifacts_dir={tmp_path}/a", f"hydra.run.dir={tmp_path}/run")
+    out = run_cli(
+        "evaluate.py",
+        "eval.max_inputs=2",
+        "eval.small_ppo_iterations=2",
+        "eval.small_ppo_envs=128",
+        "antenna=two_element",
+        "dataset=small",
+        f"out_dir={tmp_path}/results",
+        f"artifacts_dir={tmp_path}/a",
+        f"hydra.run.dir={tmp_path}/run",
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     res = tmp_path / "results"
     assert "training a small stand-in" in out.stdout  # it says when it makes missing artefacts
@@ -162,15 +210,32 @@ def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
         for a in ("ga", "knn", "rf", "xgb", "ppo", "random"):
             assert z[f"{a}_rule{rule}_trajectories"].shape == (48, 6, 4, 2)
             assert z[f"{a}_rule{rule}_jammer"].shape == (48, 2) and z[f"{a}_rule{rule}_fitness"].shape == (48,)
-    for fig in ("radiation_pattern", "trajectories_rule1", "trajectories_rule3", "ga_fitness", "ppo_reward_rule2",
-                "mission", "adaptive"):
+    for fig in (
+        "radiation_pattern",
+        "trajectories_rule1",
+        "trajectories_rule3",
+        "ga_fitness",
+        "ppo_reward_rule2",
+        "mission",
+        "adaptive",
+    ):
         assert (res / f"{fig}.png").stat().st_size > 10_000, fig
 
 
 def test_planner_rows_and_samples_in_the_evaluation(tmp_path):
-    out = run_cli("evaluate.py", "eval.max_inputs=2", "eval.rules=[2,3]", "eval.algorithms=[ga,cmaes,gradient,exhaustive]",
-                  "eval.figures=false", "algo=gradient", "algo.starts=2", "algo.steps=10",
-                  f"out_dir={tmp_path}/results", f"artifacts_dir={tmp_path}/a", f"hydra.run.dir={tmp_path}/run")
+    out = run_cli(
+        "evaluate.py",
+        "eval.max_inputs=2",
+        "eval.rules=[2,3]",
+        "eval.algorithms=[ga,cmaes,gradient,exhaustive]",
+        "eval.figures=false",
+        "algo=gradient",
+        "algo.starts=2",
+        "algo.steps=10",
+        f"out_dir={tmp_path}/results",
+        f"artifacts_dir={tmp_path}/a",
+        f"hydra.run.dir={tmp_path}/run",
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     with open(tmp_path / "results" / "comparison.csv") as f:
         rows = {(int(r["rule"]), r["algorithm"]): r for r in csv.DictReader(f)}

@@ -21,8 +21,13 @@ def test_rsl_rl_contract_shapes_dtypes_and_autoreset():
     obs2, rew, done, extras = env.step(a)
     assert rew.shape == (64,) and rew.dtype == torch.float32 and done.dtype == torch.bool and bool(done.all())
     assert extras["time_outs"].shape == (64,) and extras["time_outs"].dtype == torch.bool
-    assert set(extras["log"]) == {"Episode/fitness", "Episode/log10_fitness", "Episode/c_avg", "Episode/c_min",
-                                  "Episode/collision_rate"}
+    assert set(extras["log"]) == {
+        "Episode/fitness",
+        "Episode/log10_fitness",
+        "Episode/c_avg",
+        "Episode/c_min",
+        "Episode/collision_rate",
+    }
     # auto-reset inside step: new starts, and the returned observation is the post-reset one
     assert not torch.equal(env.core.starts, starts_before)
     assert torch.equal(obs2["policy"], env.get_observations()["policy"])
@@ -44,8 +49,12 @@ def test_step_agrees_with_the_per_environment_python_reference():
         a = torch.rand(40, 8, generator=torch.Generator().manual_seed(rule)) * 2 - 1
         reward = core.step(a)[0]
         rng = random.Random(0)
-        ref = [reference.epoch_env_step([tuple(p) for p in starts[i]], tuple(jam[i]), a[i].double().tolist(), cfg, rng,
-                                        rule=rule)[0] for i in range(40)]
+        ref = [
+            reference.epoch_env_step(
+                [tuple(p) for p in starts[i]], tuple(jam[i]), a[i].double().tolist(), cfg, rng, rule=rule
+            )[0]
+            for i in range(40)
+        ]
         ref = torch.tensor(ref, dtype=torch.float32)
         assert torch.equal(reward == 0, ref == 0), rule  # the same plans violate the rule
         assert torch.allclose(reward, ref, rtol=2e-5), rule
@@ -89,7 +98,7 @@ def test_timeslot_mode_speed_limit_rewards_and_time_outs():
     env = RslRlVecEnv(cfg)
     f0 = torch.log10(1.0 + env.core.observe(env.core.pos, env.core.nulls, env.core.jammer, env.core.t)[1][0])
     rewards = []
-    for k in range(5):
+    for _ in range(5):
         _, rew, done, ex = env.step(torch.zeros(16, 8))
         rewards.append(rew)
     assert all(torch.allclose(r, f0, rtol=1e-5) for r in rewards[:4])
@@ -194,8 +203,9 @@ def test_observation_values_against_a_hand_computed_scene():
 
     starts = [(10.0, 10.0), (10.0, 50.0), (50.0, 10.0), (50.0, 50.0)]
     jam = (60.0, 500.0)
-    core = SwarmEnvCore(EnvConfig(num_envs=2, random_starts=False, random_jammer=False, fixed_starts=tuple(starts),
-                                  fixed_jammer=jam))
+    core = SwarmEnvCore(
+        EnvConfig(num_envs=2, random_starts=False, random_jammer=False, fixed_starts=tuple(starts), fixed_jammer=jam)
+    )
     obs = core.observations()["policy"][0].double()
     nulls = [math.degrees(math.atan2(jam[1] - y, jam[0] - x)) for x, y in starts]
     cap = reference.link_metrics(starts, nulls, jam, RadioConfig.preset("standard"))[0]

@@ -10,13 +10,17 @@ import os
 import pytest
 import torch
 
-from uavswarm.learning.env import EnvConfig, RslRlVecEnv, SwarmEnvCore
+from uavswarm.learning.env import EnvConfig, SwarmEnvCore
 from uavswarm.physics.jammers import Patrol
 from uavswarm.problems.epoch import score_finals
 from uavswarm.problems.worlds import WorldConfig
 
-TWO = WorldConfig(n_uavs=6, jammers=((0.0, 150.0, 400.0, 400.0), (0.0, 150.0, -350.0, -350.0)),
-                  motion={"model": "patrol", "waypoints": [[150.0, 0.0]], "speed_mps": 20.0}, scenes=8)
+TWO = WorldConfig(
+    n_uavs=6,
+    jammers=((0.0, 150.0, 400.0, 400.0), (0.0, 150.0, -350.0, -350.0)),
+    motion={"model": "patrol", "waypoints": [[150.0, 0.0]], "speed_mps": 20.0},
+    scenes=8,
+)
 
 
 def _core(world=TWO, **kw):
@@ -44,7 +48,7 @@ def test_the_observation_layout(jammer_obs):
     per_jammer = 4 if jammer_obs == "position" else 2 * n
     assert obs["policy"].shape == (e, core.obs_dims["policy"]) == (e, 2 * n + 2 * n + j * per_jammer + n * (n - 1))
     assert obs["critic"].shape == (e, core.obs_dims["critic"])
-    block = obs["policy"][:, 4 * n: 4 * n + j * per_jammer].view(e, j, per_jammer)
+    block = obs["policy"][:, 4 * n : 4 * n + j * per_jammer].view(e, j, per_jammer)
     if jammer_obs == "position":
         rel = (core.jammer - core.starts.mean(1, keepdim=True)) / 1000.0
         assert torch.allclose(block[..., :2], rel, atol=1e-6)
@@ -55,13 +59,13 @@ def test_the_observation_layout(jammer_obs):
         b = torch.atan2(d[..., 1], d[..., 0]).transpose(1, 2)  # [E, J, N]
         want = torch.stack([torch.cos(b), torch.sin(b)], -1).reshape(e, j, -1)
         assert torch.allclose(block, want, atol=1e-6)
-    capacities = obs["policy"][:, -n * (n - 1):]
+    capacities = obs["policy"][:, -n * (n - 1) :]
     assert bool(torch.isfinite(capacities).all())
 
 
 def test_noisy_bearings_have_the_configured_spread():
     core = SwarmEnvCore(EnvConfig(num_envs=2000, world=TWO, jammer_obs="bearing", bearing_noise_deg=8.0))
-    obs = core.observations()["policy"][:, 24: 24 + 24].reshape(2000, 2, 6, 2)
+    obs = core.observations()["policy"][:, 24 : 24 + 24].reshape(2000, 2, 6, 2)
     noisy = torch.atan2(obs[..., 1], obs[..., 0])
     d = core.jammer.unsqueeze(1) - core.starts.unsqueeze(2)
     exact = torch.atan2(d[..., 1], d[..., 0]).transpose(1, 2)
@@ -117,8 +121,14 @@ def test_ppo_trains_in_a_world_and_its_policy_plans_the_worlds_scenes(tmp_path):
     from uavswarm.learning.rl import PPOConfig, load_policy, policy_finals, train_ppo
 
     env_cfg = EnvConfig(num_envs=64, world=TWO, rule=1)
-    cfg = PPOConfig(hidden_dims=(32, 32), iterations_fixed=0, iterations_random=2, num_steps_per_env=2,
-                    logger="none", save_interval=10)
+    cfg = PPOConfig(
+        hidden_dims=(32, 32),
+        iterations_fixed=0,
+        iterations_random=2,
+        num_steps_per_env=2,
+        logger="none",
+        save_interval=10,
+    )
     res = train_ppo(env_cfg, cfg, log_dir=str(tmp_path), progress=lambda *_: None)
     assert len(res.history) == 4 and all(math.isfinite(h[0]) for h in res.history)
     prob = TWO.problems(1)
@@ -130,16 +140,33 @@ def test_ppo_trains_in_a_world_and_its_policy_plans_the_worlds_scenes(tmp_path):
 
 
 def test_train_py_algo_ppo_in_a_world_and_its_row_in_the_worlds_table(tmp_path):
-    from uavswarm.workflows.config import build_run_config
     from uavswarm.workflows import evaluate, train
+    from uavswarm.workflows.config import build_run_config
 
-    cfg = {"algo": {"name": "ppo", "num_envs": 64, "iterations_random": 2, "num_steps_per_env": 2,
-                    "hidden_dims": [32, 32], "logger": "none", "bc": False},
-           "scenario": {"name": "world", "label": "tiny", "n_uavs": 5, "scenes": 3,
-                        "jammers": [[0.0, 120.0, 300.0, 300.0]], "motion": {"model": "reactive", "speed_mps": 15.0},
-                        "jammer_obs": "bearing"},
-           "rule": 1, "artifacts_dir": str(tmp_path / "art"), "out_dir": str(tmp_path / "out"),
-           "eval": {"rules": [1, 2], "algorithms": ["ppo", "random"], "figures": False}}
+    cfg = {
+        "algo": {
+            "name": "ppo",
+            "num_envs": 64,
+            "iterations_random": 2,
+            "num_steps_per_env": 2,
+            "hidden_dims": [32, 32],
+            "logger": "none",
+            "bc": False,
+        },
+        "scenario": {
+            "name": "world",
+            "label": "tiny",
+            "n_uavs": 5,
+            "scenes": 3,
+            "jammers": [[0.0, 120.0, 300.0, 300.0]],
+            "motion": {"model": "reactive", "speed_mps": 15.0},
+            "jammer_obs": "bearing",
+        },
+        "rule": 1,
+        "artifacts_dir": str(tmp_path / "art"),
+        "out_dir": str(tmp_path / "out"),
+        "eval": {"rules": [1, 2], "algorithms": ["ppo", "random"], "figures": False},
+    }
     run = build_run_config(cfg)
     lines = []
     out = train(run, str(tmp_path / "run"), log=lines.append)
@@ -152,8 +179,13 @@ def test_train_py_algo_ppo_in_a_world_and_its_row_in_the_worlds_table(tmp_path):
     run = build_run_config({**cfg, "scenario": {**cfg["scenario"], "scenes": 5}})
     lines = []
     res = evaluate(run, log=lines.append)
-    assert [(r["rule"], r["algorithm"]) for r in res["rows"]] == [(1, "ppo"), (1, "random"), (1, "null_to_jammer"),
-                                                                  (2, "random"), (2, "null_to_jammer")]
+    assert [(r["rule"], r["algorithm"]) for r in res["rows"]] == [
+        (1, "ppo"),
+        (1, "random"),
+        (1, "null_to_jammer"),
+        (2, "random"),
+        (2, "null_to_jammer"),
+    ]
     assert any("python train.py algo=ppo scenario=tiny rule=2 trains it" in x for x in lines)
     assert res["rows"][0]["n"] == 5 and res["rows"][0]["collision_pct"] == 0.0
 
@@ -174,17 +206,34 @@ def test_the_safety_layer_in_a_world_executes_only_feasible_plans(world, rule):
 
 
 def test_ppo_in_a_world_clones_the_worlds_data_set_first(tmp_path):
-    from uavswarm.workflows.config import build_run_config
     from uavswarm.learning.rl import world_bc_targets
     from uavswarm.workflows import train
+    from uavswarm.workflows.config import build_run_config
     from uavswarm.workflows.learners import world_training_set
 
-    cfg = {"algo": {"name": "ppo", "num_envs": 32, "iterations_random": 1, "num_steps_per_env": 2,
-                    "hidden_dims": [32, 32], "logger": "none", "bc_epochs": 40},
-           "teacher": "ga", "rule": 2, "artifacts_dir": str(tmp_path / "art"),
-           "scenario": {"name": "world", "label": "bcw", "n_uavs": 5, "scenes": 3, "train_scenes": 24,
-                        "jammers": [[0.0, 130.0, 350.0, 350.0], [0.0, 130.0, -300.0, -300.0]],
-                        "motion": {"model": "patrol", "waypoints": [[100.0, 0.0]], "speed_mps": 10.0}}}
+    cfg = {
+        "algo": {
+            "name": "ppo",
+            "num_envs": 32,
+            "iterations_random": 1,
+            "num_steps_per_env": 2,
+            "hidden_dims": [32, 32],
+            "logger": "none",
+            "bc_epochs": 40,
+        },
+        "teacher": "ga",
+        "rule": 2,
+        "artifacts_dir": str(tmp_path / "art"),
+        "scenario": {
+            "name": "world",
+            "label": "bcw",
+            "n_uavs": 5,
+            "scenes": 3,
+            "train_scenes": 24,
+            "jammers": [[0.0, 130.0, 350.0, 350.0], [0.0, 130.0, -300.0, -300.0]],
+            "motion": {"model": "patrol", "waypoints": [[100.0, 0.0]], "speed_mps": 10.0},
+        },
+    }
     run = build_run_config(cfg)
     data = world_training_set(run, 2, log=lambda *_: None)
     core = SwarmEnvCore(EnvConfig(num_envs=8, world=run.scenario_params, rule=2))
@@ -213,8 +262,9 @@ def _paired_paper_world(e=16, seed=3):
     from uavswarm.physics.radio import nulls_toward
 
     paper = SwarmEnvCore(EnvConfig(num_envs=e, mode="timeslot", rule=3, epochs_per_episode=2, seed=seed))
-    world = SwarmEnvCore(EnvConfig(num_envs=e, mode="timeslot", rule=3, epochs_per_episode=2, seed=seed,
-                                   world=WorldConfig.paper()))
+    world = SwarmEnvCore(
+        EnvConfig(num_envs=e, mode="timeslot", rule=3, epochs_per_episode=2, seed=seed, world=WorldConfig.paper())
+    )
     world.starts[:] = world.pos[:] = paper.pos
     world.jammer[:] = paper.jammer.unsqueeze(1)
     world.jammer_path[:] = paper.jammer.view(e, 1, 1, 2)  # a static jammer's path
@@ -233,12 +283,14 @@ def test_a_world_s_closed_loop_with_one_static_jammer_is_the_paper_s():
     drift = torch.zeros(16, 8)
     drift[:, 0::2] = 12.0 / 44.6  # one cell per epoch along +x, plus noise
     seen_timeout = seen_failure = False
-    for step in range(10):
+    for _ in range(10):
         po, wo = paper.observations()["policy"], world.observations()["policy"]
         n = 4
         cut = 4 * n + 2  # x, y, cos, sin, then the jammer's relative position
-        assert torch.allclose(wo[:, :cut], po[:, :cut], atol=1e-6) and torch.equal(wo[:, cut:cut + 2], torch.zeros(16, 2))
-        assert torch.allclose(wo[:, cut + 2:], po[:, cut:], atol=1e-5)  # the capacities and the phase
+        assert torch.allclose(wo[:, :cut], po[:, :cut], atol=1e-6) and torch.equal(
+            wo[:, cut : cut + 2], torch.zeros(16, 2)
+        )
+        assert torch.allclose(wo[:, cut + 2 :], po[:, cut:], atol=1e-5)  # the capacities and the phase
         act = drift + 0.6 * torch.randn(16, 8, generator=g) * (torch.arange(16) >= 8).view(-1, 1)  # 8 formation-kept
         rp, tp, up, ip = paper.step(act)
         rw, tw, uw, iw = world.step(act)
@@ -271,7 +323,7 @@ def test_a_patrolling_jammer_moves_along_its_path_in_the_closed_loop():
     for k in range(1, 11):
         obs = core.observations()["policy"]
         v = (path[:, k] - path[:, k - 1]) / core.geometry.timeslot_s / 50.0
-        assert torch.allclose(obs[:, vel_at:vel_at + 2], v[:, 0], atol=1e-5)
+        assert torch.allclose(obs[:, vel_at : vel_at + 2], v[:, 0], atol=1e-5)
         r, term, trunc, info = core.step(act)
         assert torch.allclose(core.jammer, path[:, k], atol=1e-4)
         m = link_metrics(core.pos, "strongest", path[:, k], core.radio, multi_jammer=True)
@@ -359,8 +411,10 @@ def _flown_problem(world, rule, scenes=8, seed=2):
     return dataclasses.replace(world, scenes=scenes).problems(rule, seed=seed)
 
 
-@pytest.mark.parametrize("motion", [{"model": "patrol", "waypoints": [[150.0, 0.0]], "speed_mps": 20.0},
-                                    {"model": "reactive", "speed_mps": 20.0}])
+@pytest.mark.parametrize(
+    "motion",
+    [{"model": "patrol", "waypoints": [[150.0, 0.0]], "speed_mps": 20.0}, {"model": "reactive", "speed_mps": 20.0}],
+)
 @pytest.mark.parametrize("rule", [1, 3])
 def test_the_closed_loop_flight_scores_as_the_environment_rewards_it(motion, rule):
     """``rl.closed_loop`` flies a world's test scenes step by step as the environment does, and
@@ -391,13 +445,19 @@ def test_the_closed_loop_flight_scores_as_the_environment_rewards_it(motion, rul
     # the environment itself, from the same state, stepped with the same actions
     from uavswarm.physics.radio import link_metrics, nulls_at_strongest
 
-    state = {"starts": prob.starts.float(), "pos": prob.starts.float(), "jammer": prob.jammers().float(),
-             "t": torch.zeros(8, dtype=torch.long), "nulls": nulls_at_strongest(prob.starts.float(), prob.jammers().float(),
-                                                                                 recorder.radio)}
+    state = {
+        "starts": prob.starts.float(),
+        "pos": prob.starts.float(),
+        "jammer": prob.jammers().float(),
+        "t": torch.zeros(8, dtype=torch.long),
+        "nulls": nulls_at_strongest(prob.starts.float(), prob.jammers().float(), recorder.radio),
+    }
     if recorder.jammer_path is not None:
         state["jammer_path"] = prob.jammer_path.float()
     recorder.set_state(torch.arange(8), state)
-    f0 = link_metrics(prob.starts.float(), "strongest", prob.jammers().float(), recorder.radio, multi_jammer=True).fitness
+    f0 = link_metrics(
+        prob.starts.float(), "strongest", prob.jammers().float(), recorder.radio, multi_jammer=True
+    ).fitness
     for k in range(5):
         assert torch.allclose(recorder.observations()["policy"], seen[k], atol=1e-6)
         r, term, trunc, info = recorder.step(drive[:, k])
@@ -425,7 +485,9 @@ def test_score_flown_scores_a_blend_as_score_finals_and_fails_a_missed_target_ce
         prob = _flown_problem(TWO, rule)
         g = prob.geometry
         lo, hi = (torch.tensor(b, dtype=torch.float64) for b in g.bounds(g.target_cell))
-        finals = lo + torch.rand(8, 6, 2, generator=torch.Generator().manual_seed(rule), dtype=torch.float64) * (hi - lo)
+        finals = lo + torch.rand(8, 6, 2, generator=torch.Generator().manual_seed(rule), dtype=torch.float64) * (
+            hi - lo
+        )
         blend = interpolate(prob.starts, finals, g.timeslots)
         a, b = score_flown(prob, blend), score_finals(prob, finals)
         assert torch.allclose(a.fitness, b.fitness, rtol=1e-9) and torch.equal(a.feasible, b.feasible)
@@ -439,15 +501,27 @@ def test_closed_loop_cloning_rows_fly_the_teachers_plan():
     """The closed loop's cloning rows of a planned scene: one per timeslot, its observation the
     one the environment shows while the teacher's plan is flown as the blend, its action the
     blend's step; flying those actions reaches the teacher's finals."""
-    from uavswarm.workflows.config import build_run_config
     from uavswarm.learning.rl import closed_loop, world_bc_targets
     from uavswarm.problems.epoch import EpochProblem
+    from uavswarm.workflows.config import build_run_config
     from uavswarm.workflows.learners import world_training_set
 
-    run = build_run_config({"teacher": "ga", "rule": 3, "artifacts_dir": "/tmp/_unused",
-                            "scenario": {"name": "world", "label": "cl", "n_uavs": 5, "train_scenes": 6,
-                                         "jammers": [[0.0, 130.0, 350.0, 350.0]],
-                                         "motion": {"model": "reactive", "speed_mps": 15.0}}, "algo": {"name": "ga"}})
+    run = build_run_config(
+        {
+            "teacher": "ga",
+            "rule": 3,
+            "artifacts_dir": "/tmp/_unused",
+            "scenario": {
+                "name": "world",
+                "label": "cl",
+                "n_uavs": 5,
+                "train_scenes": 6,
+                "jammers": [[0.0, 130.0, 350.0, 350.0]],
+                "motion": {"model": "reactive", "speed_mps": 15.0},
+            },
+            "algo": {"name": "ga"},
+        }
+    )
     data = world_training_set(run, 3, log=lambda *_: None)
     w = run.scenario_params
     core = SwarmEnvCore(EnvConfig(num_envs=4, world=w, mode="timeslot", rule=3))
@@ -473,20 +547,38 @@ def test_ppo_trains_in_a_worlds_closed_loop_and_its_row_is_what_it_flies(tmp_pat
     closed-loop rows, PPO in timeslot mode (no safety layer), the policy saved under its own key;
     the world's table then has a ``ppo_timeslot`` row scored as flown, beside the epoch policy's
     ``ppo``; the paper's world refuses the mode by name."""
-    from uavswarm.workflows.config import ConfigError, build_run_config
     from uavswarm.workflows import train
     from uavswarm.workflows.algorithms import ppo as ppo_wf
+    from uavswarm.workflows.config import ConfigError, build_run_config
     from uavswarm.workflows.scenarios.world import evaluate, problems
 
-    scen = {"name": "world", "label": "clw", "n_uavs": 5, "scenes": 3, "train_scenes": 12,
-            "jammers": [[0.0, 130.0, 350.0, 350.0]], "motion": {"model": "patrol", "waypoints": [[100.0, 0.0]],
-                                                               "speed_mps": 10.0}}
-    base = {"num_envs": 32, "iterations_random": 2, "num_steps_per_env": 5, "hidden_dims": [32, 32], "logger": "none",
-            "bc_min_steps": 50}
+    scen = {
+        "name": "world",
+        "label": "clw",
+        "n_uavs": 5,
+        "scenes": 3,
+        "train_scenes": 12,
+        "jammers": [[0.0, 130.0, 350.0, 350.0]],
+        "motion": {"model": "patrol", "waypoints": [[100.0, 0.0]], "speed_mps": 10.0},
+    }
+    base = {
+        "num_envs": 32,
+        "iterations_random": 2,
+        "num_steps_per_env": 5,
+        "hidden_dims": [32, 32],
+        "logger": "none",
+        "bc_min_steps": 50,
+    }
     runs = {}
     for mode in ("epoch", "timeslot"):
-        cfg = {"algo": {"name": "ppo", **base, "mode": mode}, "teacher": "ga", "rule": 2,
-               "artifacts_dir": str(tmp_path / "art"), "out_dir": str(tmp_path / "out"), "scenario": scen}
+        cfg = {
+            "algo": {"name": "ppo", **base, "mode": mode},
+            "teacher": "ga",
+            "rule": 2,
+            "artifacts_dir": str(tmp_path / "art"),
+            "out_dir": str(tmp_path / "out"),
+            "scenario": scen,
+        }
         run = runs[mode] = build_run_config(cfg)
         lines = []
         out = train(run, str(tmp_path / f"run_{mode}"), log=lines.append)
@@ -498,16 +590,22 @@ def test_ppo_trains_in_a_worlds_closed_loop_and_its_row_is_what_it_flies(tmp_pat
             assert prov["params"]["safety_rules"] == [] and prov["command"].endswith("algo.mode=timeslot rule=2 seed=0")
     r = runs["timeslot"]
     p = ppo_wf.effective_params(r, r.params)
-    keys = {m: ppo_wf.policy_key(runs[m], 2, runs[m].params, ppo_wf._bc_fingerprint(runs[m], 2, runs[m].params, False))
-            for m in runs}
+    keys = {
+        m: ppo_wf.policy_key(runs[m], 2, runs[m].params, ppo_wf._bc_fingerprint(runs[m], 2, runs[m].params, False))
+        for m in runs
+    }
     assert keys["epoch"] != keys["timeslot"] and not ppo_wf.env_config(r, 2, p).safety_layer
     prob = problems(r, 2)
     plans = ppo_wf.plan_problem(runs["epoch"], prob)  # both policies: the epoch one and the closed loop's
     assert set(plans) == {"ppo", "ppo_timeslot"}
     flown = plans["ppo_timeslot"]
     assert flown.trajectory.shape == (3, 6, 5, 2) and torch.equal(flown.finals, flown.trajectory[:, -1])
-    res = evaluate(dataclasses.replace(runs["epoch"], eval=dataclasses.replace(runs["epoch"].eval, rules=(2,),
-                                                                               algorithms=("ga", "ppo"))), log=lambda *_: None)
+    res = evaluate(
+        dataclasses.replace(
+            runs["epoch"], eval=dataclasses.replace(runs["epoch"].eval, rules=(2,), algorithms=("ga", "ppo"))
+        ),
+        log=lambda *_: None,
+    )
     names = {row["algorithm"] for row in res["rows"]}
     assert {"ppo", "ppo_timeslot", "ga", "null_to_jammer"} <= names
     with pytest.raises(ConfigError, match="mode=timeslot trains PPO in a world's closed loop"):

@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from uavswarm import RadioConfig
-from uavswarm.planners.exhaustive import MAX_PLANS, ExhaustiveConfig, exhaustive_discrete, plan_count
 from uavswarm.physics.geometry import GeometryConfig
+from uavswarm.planners.exhaustive import MAX_PLANS, ExhaustiveConfig, exhaustive_discrete, plan_count
 from uavswarm.problems.epoch import EpochProblem, score_finals
 from uavswarm.problems.inputs import discrete_runs
 
@@ -16,8 +16,10 @@ def brute_force(prob: EpochProblem) -> torch.Tensor:
     """The best rank key of every scene, every grid plan scored by the kernel (score_finals)."""
     grid = prob.target_cell.grid(prob.geometry.grid_n)
     combos = torch.tensor(list(itertools.product(range(grid.shape[0]), repeat=prob.n_uavs)))
-    keys = [score_finals(prob, grid[c].unsqueeze(0).expand(prob.n_scenarios, -1, -1, -1)).rank_key()
-            for c in combos.split(4096)]
+    keys = [
+        score_finals(prob, grid[c].unsqueeze(0).expand(prob.n_scenarios, -1, -1, -1)).rank_key()
+        for c in combos.split(4096)
+    ]
     return torch.cat(keys, 1).amax(1)
 
 
@@ -52,8 +54,9 @@ def test_exhaustive_equals_scoring_every_plan_for_the_paper_swarm():
 
 def test_exhaustive_on_another_grid_and_cell():
     # a 3 x 3 grid on a shifted, non-square target cell: the centroid table follows the lattice
-    geo = GeometryConfig.from_dict({"grid_n": 3, "target_cell": {"x_min": 70.0, "x_max": 130.0, "y_min": -10.0,
-                                                                 "y_max": 80.0}})
+    geo = GeometryConfig.from_dict(
+        {"grid_n": 3, "target_cell": {"x_min": 70.0, "x_max": 130.0, "y_min": -10.0, "y_max": 80.0}}
+    )
     starts, jam = scenes(4, 3, seed=7)
     prob = EpochProblem(starts, jam, 2, geometry=geo)
     assert plan_count(prob) == 9**4
@@ -79,8 +82,14 @@ def test_exhaustive_is_the_teacher_of_a_data_set(tmp_path):
     from uavswarm.learning import datasets as ds
     from uavswarm.planners.optimize import planner_to_dict
 
-    spec = ds.DatasetSpec(kind="discrete", rule=2, runs=(0, 12740, 3185), chunk_runs=2, orderings=False,
-                          planner=planner_to_dict(ExhaustiveConfig()))
+    spec = ds.DatasetSpec(
+        kind="discrete",
+        rule=2,
+        runs=(0, 12740, 3185),
+        chunk_runs=2,
+        orderings=False,
+        planner=planner_to_dict(ExhaustiveConfig()),
+    )
     assert spec.teacher == "exhaustive"
     data = ds.load(ds.generate(spec, str(tmp_path / "d.npz"), progress=False))
     starts, jam = ds.run_inputs(spec)

@@ -4,10 +4,8 @@ import pytest
 import torch
 
 from uavswarm import RadioConfig
-from uavswarm.planners.ga import GAConfig, GeneSpace, crossover, evolve, mutate, tournament
 from uavswarm.physics.geometry import AdaptiveFrame, GeometryConfig, check_collisions, speed_violations
-from uavswarm.problems.epoch import EpochProblem, Score, score_finals
-from uavswarm.problems.inputs import FORMATIONS, discrete_runs, sample_disc
+from uavswarm.planners.ga import GAConfig, GeneSpace, crossover, evolve, mutate, tournament
 from uavswarm.planners.scenarios import (
     adaptive,
     exhaustive_discrete,
@@ -19,6 +17,8 @@ from uavswarm.planners.scenarios import (
     static_antenna,
     static_formation,
 )
+from uavswarm.problems.epoch import EpochProblem, Score, score_finals
+from uavswarm.problems.inputs import FORMATIONS, discrete_runs, sample_disc
 
 SMALL = GAConfig(population=30, generations=25)
 
@@ -120,7 +120,9 @@ def test_elites_survive_every_generation(elitism):
 
 def test_early_stop_and_history():
     space = GeneSpace(torch.zeros(2), torch.ones(2))
-    flat = lambda g: Score(*(torch.ones(g.shape[:2]),) * 3, torch.ones(g.shape[:2], dtype=torch.bool), torch.zeros(g.shape[:2]))  # noqa: E731
+    flat = lambda g: Score(
+        *(torch.ones(g.shape[:2]),) * 3, torch.ones(g.shape[:2], dtype=torch.bool), torch.zeros(g.shape[:2])
+    )  # noqa: E731
     res = evolve(flat, space, GAConfig(population=8, generations=40, early_stop_patience=3), 2, generator=gen())
     assert res.generations_run == 3
     assert res.history["best"].shape == (4, 2)
@@ -203,7 +205,9 @@ def test_baselines_share_the_interface_and_lose_to_the_ga():
     rnd = solve_epoch("random", prob, generator=gen())
     rnd_nulls = random_finals(prob, generator=gen(), nulls="random")
     for sol in (ga, n2j, rnd, rnd_nulls):
-        assert sol.trajectory.shape == (10, 6, 4, 2) and sol.nulls.shape == (10, 6, 4) and sol.score.fitness.shape == (10,)
+        assert (
+            sol.trajectory.shape == (10, 6, 4, 2) and sol.nulls.shape == (10, 6, 4) and sol.score.fitness.shape == (10,)
+        )
     assert torch.allclose(n2j.finals, starts + torch.tensor([60.0, 0.0]))
     assert ga.score.fitness.mean() > n2j.score.fitness.mean()
     assert ga.score.fitness.mean() > rnd.score.fitness.mean()
@@ -253,9 +257,13 @@ def test_mission_chains_epochs_until_the_goal():
 
 def test_adaptive_rotation_round_trip_and_heading():
     starts = sample_disc(5, generator=gen(9), dtype=torch.float64)
-    target = torch.tensor([[-300.0, 250.0], [30.0, -400.0], [500.0, 30.0], [-200.0, -200.0], [30.0, 420.0]], dtype=torch.float64)
+    target = torch.tensor(
+        [[-300.0, 250.0], [30.0, -400.0], [500.0, 30.0], [-200.0, -200.0], [30.0, 420.0]], dtype=torch.float64
+    )
     jam = torch.tensor([[0.0, 500.0]], dtype=torch.float64).expand(5, 2)
-    m = adaptive(starts, jam, target, rule=2, cfg=GAConfig(population=16, generations=6), generator=gen(), dtype=torch.float64)
+    m = adaptive(
+        starts, jam, target, rule=2, cfg=GAConfig(population=16, generations=6), generator=gen(), dtype=torch.float64
+    )
     com = starts.mean(1)
     d = target - com
     assert torch.allclose(m.angle_deg, torch.rad2deg(torch.atan2(d[:, 1], d[:, 0])))
@@ -264,7 +272,9 @@ def test_adaptive_rotation_round_trip_and_heading():
         k = int(m.epochs[s])
         end = m.trajectory[s, k - 1, -1].mean(0)
         unit = d[s] / d[s].norm()
-        assert torch.dot(end - com[s], unit) >= d[s].norm() - 1e-6  # the centroid went past the target along its heading
+        assert (
+            torch.dot(end - com[s], unit) >= d[s].norm() - 1e-6
+        )  # the centroid went past the target along its heading
     frame = AdaptiveFrame.from_target(starts, target)
     pts = torch.rand(5, 3, 6, 4, 2, generator=gen(), dtype=torch.float64) * 100
     assert torch.allclose(frame.from_frame(frame.to_frame(pts)), pts, atol=1e-12)
@@ -281,8 +291,9 @@ def test_a_search_seeded_with_given_finals_polishes_them_and_never_returns_less(
     jam = torch.stack([torch.linspace(0, 120, 6), torch.full((6,), 500.0)], -1)
     prob = EpochProblem(starts, jam, 1)
     seed = prob.target_cell.sample(6, 4, generator=g)
-    got = progressing(prob, GAConfig(population=8, generations=1), generator=torch.Generator().manual_seed(0),
-                      seed_finals=seed)
+    got = progressing(
+        prob, GAConfig(population=8, generations=1), generator=torch.Generator().manual_seed(0), seed_finals=seed
+    )
     f_seed = score_finals(prob, seed).fitness
     assert bool((score_finals(prob, got.finals).fitness >= f_seed * (1 - 1e-6)).all())
     with pytest.raises(ValueError, match=r"seed_finals must have shape \(6, 4, 2\)"):

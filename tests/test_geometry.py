@@ -13,8 +13,8 @@ from uavswarm.physics.geometry import (
     pairwise_distances,
     rotate,
     speed_violations,
-    within_reach,
     step_lengths,
+    within_reach,
 )
 
 
@@ -155,7 +155,9 @@ def test_linear_blend_closest_approach_is_that_of_the_whole_segment():
     # start -> final equals checking the five timeslot-to-timeslot segments
     g = torch.Generator().manual_seed(5)
     start = torch.rand(3000, 4, 2, generator=g, dtype=torch.float64) * 60
-    final = torch.rand(3000, 4, 2, generator=g, dtype=torch.float64) * 60 + torch.tensor([60.0, 0.0], dtype=torch.float64)
+    final = torch.rand(3000, 4, 2, generator=g, dtype=torch.float64) * 60 + torch.tensor(
+        [60.0, 0.0], dtype=torch.float64
+    )
     traj = interpolate(start, final)
     full = check_collisions(traj, 3)
     seg = check_collisions(traj[..., [0, -1], :, :], 3)
@@ -169,7 +171,9 @@ def _ks(a, b):
 
     a, b = np.sort(a), np.sort(b)
     grid = np.concatenate([a, b])
-    return float(np.abs(np.searchsorted(a, grid, side="right") / a.size - np.searchsorted(b, grid, side="right") / b.size).max())
+    return float(
+        np.abs(np.searchsorted(a, grid, side="right") / a.size - np.searchsorted(b, grid, side="right") / b.size).max()
+    )
 
 
 def test_sample_separated_is_uniform_over_the_feasible_set():
@@ -196,7 +200,9 @@ def test_sample_separated_is_uniform_over_the_feasible_set():
     crit = 1.95 * math.sqrt(2.0 / k)  # KS critical value at alpha = 0.001
     ours = f.numpy()
     for name, stat in {
-        "min pair distance": lambda z: (np.linalg.norm(z[:, :, None] - z[:, None], axis=-1) + np.eye(4) * 1e9).min(axis=(1, 2)),
+        "min pair distance": lambda z: (np.linalg.norm(z[:, :, None] - z[:, None], axis=-1) + np.eye(4) * 1e9).min(
+            axis=(1, 2)
+        ),
         "x of UAV 0": lambda z: z[:, 0, 0],
         "y of UAV 3": lambda z: z[:, 3, 1],
         "distance of UAV 1 to UAV 2": lambda z: np.linalg.norm(z[:, 1] - z[:, 2], axis=-1),
@@ -315,9 +321,10 @@ def test_pairwise_distances_and_closest_approach_by_hand():
     # (0, 30) to (-10, 30) and only grows, so the closest approach is at the start, 30 m
     assert ca[0, 2].item() == pytest.approx(30.0, rel=1e-12)
     # a pair that passes at 5 m mid-segment: offset (-10, 5) -> (10, 5), closest at s = 1/2
-    assert closest_approach(torch.tensor([[0.0, 0.0], [10.0, 5.0]], dtype=torch.float64),
-                            torch.tensor([[0.0, 0.0], [-10.0, 5.0]], dtype=torch.float64))[0, 1].item() == \
-        pytest.approx(5.0, rel=1e-12)
+    assert closest_approach(
+        torch.tensor([[0.0, 0.0], [10.0, 5.0]], dtype=torch.float64),
+        torch.tensor([[0.0, 0.0], [-10.0, 5.0]], dtype=torch.float64),
+    )[0, 1].item() == pytest.approx(5.0, rel=1e-12)
     assert torch.equal(ca, ca.T)
 
 

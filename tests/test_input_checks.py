@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 import torch
 
-from uavswarm.learning import datasets as ds
 from uavswarm import link_metrics
 from uavswarm._io import ArtifactError
-from uavswarm.planners.ga import GAConfig
-from uavswarm.physics.geometry import check_collisions, interpolate
+from uavswarm.learning import datasets as ds
 from uavswarm.learning.rl import load_policy
+from uavswarm.learning.sl import SwarmRegressor
+from uavswarm.physics.geometry import check_collisions, interpolate
+from uavswarm.planners.ga import GAConfig
 from uavswarm.problems.epoch import EpochProblem, score_finals
 from uavswarm.problems.inputs import load_paper_test_inputs
-from uavswarm.learning.sl import SwarmRegressor
 from uavswarm.workflows.artifacts import shipped_dataset
 from uavswarm.workflows.evaluation import write_tables
 
@@ -55,15 +55,18 @@ def test_coordinates_beyond_the_float32_resolution_raise():
     assert bool(torch.isfinite(link_metrics(pos, "jammer", torch.tensor([1e12, 500.0])).fitness).all())
 
 
-@pytest.mark.parametrize("text, match", [
-    ("0.0,500.0,1,2,3,4,5,6,7,8\n", "line 1 must be the header jammer_x,jammer_y,start_x1"),
-    ("jammer_x,jammer_y,start_x1,start_y1,start_x2,start_y2\n0,500,1,2,3\n", "line 2: expected 6 values"),
-    ("jammer_x,jammer_y,start_x1,start_y1,start_x2,start_y2\n0,500,1,2,3,x\n", "line 2: expected numbers"),
-    ("jammer_x,jammer_y,start_x1,start_y1,start_x2,start_y2\n0,500,1,2,3,nan\n", "line 2: values must be finite"),
-    ("jammer_x,jammer_y,start_x1,start_y1,start_x2,start_y2\n", "no test inputs below the header"),
-    ("", "empty file"),
-    ("jammer_y,jammer_x,start_x1,start_y1,start_x2,start_y2\n0,500,1,2,3,4\n", "must be the header"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("0.0,500.0,1,2,3,4,5,6,7,8\n", "line 1 must be the header jammer_x,jammer_y,start_x1"),
+        ("jammer_x,jammer_y,start_x1,start_y1,start_x2,start_y2\n0,500,1,2,3\n", "line 2: expected 6 values"),
+        ("jammer_x,jammer_y,start_x1,start_y1,start_x2,start_y2\n0,500,1,2,3,x\n", "line 2: expected numbers"),
+        ("jammer_x,jammer_y,start_x1,start_y1,start_x2,start_y2\n0,500,1,2,3,nan\n", "line 2: values must be finite"),
+        ("jammer_x,jammer_y,start_x1,start_y1,start_x2,start_y2\n", "no test inputs below the header"),
+        ("", "empty file"),
+        ("jammer_y,jammer_x,start_x1,start_y1,start_x2,start_y2\n0,500,1,2,3,4\n", "must be the header"),
+    ],
+)
 def test_test_input_csvs_have_their_header_and_columns_checked(tmp_path, text, match):
     path = tmp_path / "inputs.csv"
     path.write_text(text)
@@ -90,7 +93,9 @@ def test_resume_re_solves_a_chunk_that_is_not_the_one_it_claims(tmp_path, capsys
     import shutil
 
     shutil.copy(os.path.join(parts, "chunk_00000.npz"), os.path.join(parts, "chunk_00001.npz"))
-    shutil.copy(os.path.join(str(tmp_path / "other.npz") + ".parts", "chunk_00002.npz"), os.path.join(parts, "chunk_00002.npz"))
+    shutil.copy(
+        os.path.join(str(tmp_path / "other.npz") + ".parts", "chunk_00002.npz"), os.path.join(parts, "chunk_00002.npz")
+    )
     with open(os.path.join(parts, "chunk_00003.npz"), "wb") as f:
         f.write(b"not a zip file")
     done = ds.load(ds.generate(spec, out, progress=False))
@@ -121,9 +126,27 @@ def test_unreadable_artefacts_raise_naming_the_file(tmp_path):
 
 
 def test_an_empty_table_is_refused_and_the_old_one_kept(tmp_path):
-    row = {"rule": 1, "algorithm": "ga", "n": 1, **{k: 1.0 for k in ("fitness_mean", "c_avg_mean", "c_min_mean",
-           "collision_pct", "time_per_decision_s", "med_m", "fitness_median", "fitness_ci_low", "fitness_ci_high",
-           "log10_fitness_mean", "fitness_feasible_mean")}}
+    row = {
+        "rule": 1,
+        "algorithm": "ga",
+        "n": 1,
+        **{
+            k: 1.0
+            for k in (
+                "fitness_mean",
+                "c_avg_mean",
+                "c_min_mean",
+                "collision_pct",
+                "time_per_decision_s",
+                "med_m",
+                "fitness_median",
+                "fitness_ci_low",
+                "fitness_ci_high",
+                "log10_fitness_mean",
+                "fitness_feasible_mean",
+            )
+        },
+    }
     write_tables([row], str(tmp_path))
     before = (tmp_path / "comparison.csv").read_text()
     with pytest.raises(ValueError, match="no rows to write"):

@@ -8,12 +8,11 @@ import pytest
 import torch
 
 from benchmarks import reference
-from uavswarm.physics.geometry import GeometryConfig, Cell
-from uavswarm.physics.jammers import (MOTIONS, ConstantVelocity, Patrol, RandomWalk, Reactive, Static, motion_from_dict)
+from uavswarm.physics.geometry import GeometryConfig, interpolate
+from uavswarm.physics.jammers import MOTIONS, ConstantVelocity, Patrol, RandomWalk, Reactive, Static, motion_from_dict
 from uavswarm.physics.radio import RadioConfig, link_metrics, nulls_at_strongest, nulls_toward
-from uavswarm.problems.epoch import EpochProblem, computed_nulls, score_finals, score_trajectories
-from uavswarm.physics.geometry import interpolate, keep_formation
-from uavswarm.planners.scenarios import solve_epoch, exhaustive_discrete
+from uavswarm.planners.scenarios import exhaustive_discrete, solve_epoch
+from uavswarm.problems.epoch import EpochProblem, computed_nulls, score_finals
 
 DT = GeometryConfig().timeslot_s  # 2.23 s
 
@@ -54,8 +53,21 @@ def test_patrol_follows_its_loop_at_constant_speed():
     sq = Patrol(((30.0, 0.0), (30.0, 40.0)), 1.0)
     assert sq.loop_length_m() == pytest.approx(120.0)
     q = sq.path(torch.zeros(1, 1, 2, dtype=torch.float64), 13, 10.0)[0, :, 0]
-    want = [(0, 0), (10, 0), (20, 0), (30, 0), (30, 10), (30, 20), (30, 30), (30, 40), (24, 32), (18, 24), (12, 16),
-            (6, 8), (0, 0)]
+    want = [
+        (0, 0),
+        (10, 0),
+        (20, 0),
+        (30, 0),
+        (30, 10),
+        (30, 20),
+        (30, 30),
+        (30, 40),
+        (24, 32),
+        (18, 24),
+        (12, 16),
+        (6, 8),
+        (0, 0),
+    ]
     assert torch.allclose(q, torch.tensor(want, dtype=torch.float64), atol=1e-9)
 
 
@@ -103,18 +115,21 @@ def test_reactive_jammer_closes_on_the_centroid_and_never_passes_it():
         Reactive().path(torch.zeros(1, 1, 2), 6, DT)
 
 
-@pytest.mark.parametrize("bad, match", [
-    ({"model": "teleport"}, "unknown jammer motion 'teleport'"),
-    ({"model": "patrol", "speed": 3}, r"unknown key\(s\) \['speed'\]"),
-    ({"model": "patrol", "speed_mps": -1}, "speed_mps: expected a positive number"),
-    ({"model": "patrol", "waypoints": []}, "waypoints: expected a non-empty list"),
-    ({"model": "patrol", "waypoints": [[0, 0]]}, "zero length"),
-    ({"model": "constant_velocity", "velocity_mps": [1, float("nan")]}, "velocity_mps: expected finite"),
-    ({"model": "random_walk", "sigma_mps": 0}, "^sigma_mps: expected a positive number, got 0$"),
-    ({"model": "random_walk", "max_speed_mps": -2.0}, "^max_speed_mps: expected a positive number, got -2.0$"),
-    ({"model": "reactive", "speed_mps": 0.0}, "^speed_mps: expected a positive number, got 0.0$"),
-    ({"speed_mps": 3.0}, r"^model: unknown jammer motion None"),
-])
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        ({"model": "teleport"}, "unknown jammer motion 'teleport'"),
+        ({"model": "patrol", "speed": 3}, r"unknown key\(s\) \['speed'\]"),
+        ({"model": "patrol", "speed_mps": -1}, "speed_mps: expected a positive number"),
+        ({"model": "patrol", "waypoints": []}, "waypoints: expected a non-empty list"),
+        ({"model": "patrol", "waypoints": [[0, 0]]}, "zero length"),
+        ({"model": "constant_velocity", "velocity_mps": [1, float("nan")]}, "velocity_mps: expected finite"),
+        ({"model": "random_walk", "sigma_mps": 0}, "^sigma_mps: expected a positive number, got 0$"),
+        ({"model": "random_walk", "max_speed_mps": -2.0}, "^max_speed_mps: expected a positive number, got -2.0$"),
+        ({"model": "reactive", "speed_mps": 0.0}, "^speed_mps: expected a positive number, got 0.0$"),
+        ({"speed_mps": 3.0}, r"^model: unknown jammer motion None"),
+    ],
+)
 def test_bad_motion_settings_are_refused_by_name(bad, match):
     with pytest.raises(ValueError, match=match):
         motion_from_dict(bad)
@@ -188,8 +203,9 @@ def _problem(motion=None, jammer=None, n=4, s=6, rule=2, path=None, seed=0):
     geo = GeometryConfig()
     starts = geo.start_cell.sample_separated(s, n, 20.0, generator=g, dtype=torch.float64)
     if jammer is None:
-        jammer = torch.stack([torch.rand(s, generator=g, dtype=torch.float64) * 120.0,
-                              torch.full((s,), 500.0, dtype=torch.float64)], -1)
+        jammer = torch.stack(
+            [torch.rand(s, generator=g, dtype=torch.float64) * 120.0, torch.full((s,), 500.0, dtype=torch.float64)], -1
+        )
     return EpochProblem(starts, jammer, rule, geometry=geo, jammer_motion=motion, jammer_path=path)
 
 
@@ -197,8 +213,11 @@ def test_one_static_jammer_scores_the_same_in_every_form():
     p = _problem()
     finals = p.target_cell.sample(p.n_scenarios, 5, 4, generator=torch.Generator().manual_seed(1), dtype=torch.float64)
     want = score_finals(p, finals)
-    for other in (_problem(jammer=p.jammer.unsqueeze(1)), _problem(Static()),
-                  _problem(ConstantVelocity((0.0, 0.0)), p.jammer.unsqueeze(1))):
+    for other in (
+        _problem(jammer=p.jammer.unsqueeze(1)),
+        _problem(Static()),
+        _problem(ConstantVelocity((0.0, 0.0)), p.jammer.unsqueeze(1)),
+    ):
         got = score_finals(other, finals)
         assert torch.allclose(got.fitness, want.fitness, rtol=1e-12) and torch.equal(got.feasible, want.feasible)
     assert p.paper_jammer and not _problem(ConstantVelocity((0.0, 0.0))).paper_jammer
@@ -212,8 +231,7 @@ def test_a_moving_jammer_is_scored_where_it_is_at_each_timeslot():
     got = score_finals(p, finals)
     traj = interpolate(p.starts.unsqueeze(1), finals, 6)  # [S, P, T, N, 2]
     path = motion.path(p.jammers(), 6, DT)  # [S, T, 1, 2]
-    per_t = torch.stack([link_metrics(traj[:, :, t], "jammer", path[:, t], p.radio).fitness
-                         for t in range(6)], -1)
+    per_t = torch.stack([link_metrics(traj[:, :, t], "jammer", path[:, t], p.radio).fitness for t in range(6)], -1)
     assert torch.allclose(got.fitness, per_t.mean(-1), rtol=1e-10)
     assert not torch.allclose(got.fitness, score_finals(p0, finals).fitness, rtol=1e-3)  # the motion matters
     # the computed nulls follow the jammer too
@@ -229,10 +247,12 @@ def test_a_reactive_jammer_answers_each_candidate_plan():
     got = score_finals(p, finals)
     traj = interpolate(p.starts.unsqueeze(1), finals, 6)
     for c in range(3):  # each candidate alone: its own jammer path
-        one = traj[:, c:c + 1]
+        one = traj[:, c : c + 1]
         path = motion.path(p.jammers(), 6, DT, swarm=one)[:, 0]  # [S, T, J, 2]
-        f = torch.stack([link_metrics(one[:, 0, t], "strongest", path[:, t], p.radio, multi_jammer=True).fitness
-                         for t in range(6)], -1).mean(-1)
+        f = torch.stack(
+            [link_metrics(one[:, 0, t], "strongest", path[:, t], p.radio, multi_jammer=True).fitness for t in range(6)],
+            -1,
+        ).mean(-1)
         assert torch.allclose(got.fitness[:, c], f, rtol=1e-10)
 
 

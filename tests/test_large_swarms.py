@@ -16,8 +16,9 @@ def swarm(batch, n, seed=0, dtype=torch.float64, spread=60.0):
     g = torch.Generator().manual_seed(seed)
     pos = torch.rand(batch, n, 2, generator=g, dtype=dtype) * spread
     nulls = torch.rand(batch, n, generator=g, dtype=dtype) * 360 - 180
-    jam = torch.stack([torch.rand(batch, generator=g, dtype=dtype) * 2 * spread,
-                       torch.full((batch,), 500.0, dtype=dtype)], -1)
+    jam = torch.stack(
+        [torch.rand(batch, generator=g, dtype=dtype) * 2 * spread, torch.full((batch,), 500.0, dtype=dtype)], -1
+    )
     return pos, nulls, jam
 
 
@@ -32,10 +33,13 @@ def test_the_tensorized_kernel_equals_the_unrolled_one(preset, n):
     jx = torch.rand(3, b, generator=g, dtype=torch.float64) * 300
     jy = torch.full((3, b), 500.0, dtype=torch.float64)
     p = n * (n - 1) // 2
-    su, sj = torch.randn(2 * p, b, generator=g, dtype=torch.float64), torch.randn(3, n, b, generator=g, dtype=torch.float64)
+    su, sj = (
+        torch.randn(2 * p, b, generator=g, dtype=torch.float64),
+        torch.randn(3, n, b, generator=g, dtype=torch.float64),
+    )
     for routed in (True, False):
         for args in ((x, y, None, jx[:1], jy[:1], None, None), (x, y, th, jx, jy, su, sj)):
-            for keep in ((True, False) if routed else (True,)):
+            for keep in (True, False) if routed else (True,):
                 want = _kernel(*args[:5], cfg, routed, args[5], args[6], keep)
                 got = _kernel_dense(*args[:5], cfg, routed, args[5], args[6], keep)
                 for w, v in zip(want, got):
@@ -104,8 +108,9 @@ def test_large_swarm_shadowing_and_gradients():
     plain = RadioConfig.preset("standard")
     p = pos[:1].clone().requires_grad_(True)
     t = nulls[:1].clone().requires_grad_(True)
-    assert torch.autograd.gradcheck(lambda q, u: torch.log(link_metrics(q, u, jam[:1], plain).fitness), (p, t),
-                                    eps=1e-6, atol=1e-5, rtol=1e-4)
+    assert torch.autograd.gradcheck(
+        lambda q, u: torch.log(link_metrics(q, u, jam[:1], plain).fitness), (p, t), eps=1e-6, atol=1e-5, rtol=1e-4
+    )
 
 
 @pytest.mark.slow
@@ -127,12 +132,12 @@ def test_the_compiled_tensorized_kernel_agrees_with_eager():
 def test_the_planners_take_eight_uavs(rule):
     """The GA and CMA-ES genes follow N: 8 UAVs on distinct start-grid points (20 m apart), both
     planners feasible and never below the formation-keeping plan they start from."""
+    from uavswarm.physics.geometry import GeometryConfig, keep_formation
     from uavswarm.planners.cmaes import CMAESConfig
     from uavswarm.planners.ga import GAConfig
-    from uavswarm.physics.geometry import GeometryConfig, keep_formation
     from uavswarm.planners.optimize import HybridConfig
-    from uavswarm.problems.epoch import EpochProblem, score_finals
     from uavswarm.planners.scenarios import progressing
+    from uavswarm.problems.epoch import EpochProblem, score_finals
 
     g = torch.Generator().manual_seed(rule)
     geo = GeometryConfig()
@@ -140,8 +145,10 @@ def test_the_planners_take_eight_uavs(rule):
     starts = torch.stack([grid[torch.randperm(16, generator=g)[:8]] for _ in range(3)])
     prob = EpochProblem(starts, torch.tensor([[30.0, 500.0], [60.0, 500.0], [500.0, 30.0]]), rule)
     kept = score_finals(prob, keep_formation(starts, prob.target_cell, geo.corridor_shift_m)).fitness
-    for cfg in (GAConfig(population=30, generations=8),
-                HybridConfig(stages=(GAConfig(population=30, generations=3), CMAESConfig(budget=400, restarts="none")))):
+    for cfg in (
+        GAConfig(population=30, generations=8),
+        HybridConfig(stages=(GAConfig(population=30, generations=3), CMAESConfig(budget=400, restarts="none"))),
+    ):
         sol = progressing(prob, cfg, generator=g)
         assert sol.finals.shape == (3, 8, 2) and bool(sol.score.feasible.all())
         assert bool((sol.score.fitness >= kept * (1 - 1e-5)).all())

@@ -107,7 +107,7 @@ def test_no_import_circle():
         stack.append(m)
         for t in sorted(edges.get(m, ())):
             if state.get(t) == 1:
-                cycles.append(" -> ".join(stack[stack.index(t):] + [t]))
+                cycles.append(" -> ".join(stack[stack.index(t) :] + [t]))
             elif t not in state:
                 visit(t, stack)
         stack.pop()
@@ -142,6 +142,9 @@ def test_private_names_stay_inside(folder):
             path = os.path.join(d, f)
             for node in ast.walk(ast.parse(open(path).read())):
                 if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("uavswarm"):
-                    bad += [f"{os.path.relpath(path, ROOT)}:{node.lineno} imports {node.module}.{a.name}"
-                            for a in node.names if a.name.startswith("_")]
+                    bad += [
+                        f"{os.path.relpath(path, ROOT)}:{node.lineno} imports {node.module}.{a.name}"
+                        for a in node.names
+                        if a.name.startswith("_")
+                    ]
     assert not bad, "\n".join(bad)

@@ -8,15 +8,14 @@ import pytest
 import torch
 
 from uavswarm import RadioConfig, link_metrics
-from uavswarm.planners.cmaes import CMAESConfig, cmaes, reflect
-from uavswarm.problems.inputs import default_test_inputs_path
-from uavswarm.planners.ga import GAConfig, GeneSpace
 from uavswarm.physics.geometry import check_collisions, interpolate, keep_formation
+from uavswarm.planners.cmaes import CMAESConfig, cmaes, reflect
+from uavswarm.planners.ga import GAConfig, GeneSpace
 from uavswarm.planners.gradient import GradientConfig, gradient_plan
 from uavswarm.planners.optimize import HybridConfig, optimize, planner_from_dict, planner_to_dict
-from uavswarm.problems.epoch import EpochProblem, Score, score_finals
-from uavswarm.problems.inputs import load_paper_test_inputs
 from uavswarm.planners.scenarios import progressing
+from uavswarm.problems.epoch import EpochProblem, Score, score_finals
+from uavswarm.problems.inputs import default_test_inputs_path, load_paper_test_inputs
 from uavswarm.workflows.algorithms.cmaes import Params
 
 N = 8
@@ -73,17 +72,35 @@ def test_cmaes_reaches_1e_8_on_the_sphere_and_a_rotated_ellipsoid_in_8_d():
     space = GeneSpace(torch.full((N,), -5.0, dtype=D64), torch.full((N,), 5.0, dtype=D64))
     xopt = torch.full((N,), 1.0, dtype=D64)
     cfg = dict(restarts="none", sigma0=0.3)
-    sph = cmaes(quadratic("sphere", xopt), space, CMAESConfig(budget=3000, **cfg), 16,
-                generator=torch.Generator().manual_seed(0), dtype=D64)
-    ell = cmaes(quadratic("ellipsoid", xopt), space, CMAESConfig(budget=12000, **cfg), 16,
-                generator=torch.Generator().manual_seed(0), dtype=D64)
+    sph = cmaes(
+        quadratic("sphere", xopt),
+        space,
+        CMAESConfig(budget=3000, **cfg),
+        16,
+        generator=torch.Generator().manual_seed(0),
+        dtype=D64,
+    )
+    ell = cmaes(
+        quadratic("ellipsoid", xopt),
+        space,
+        CMAESConfig(budget=12000, **cfg),
+        16,
+        generator=torch.Generator().manual_seed(0),
+        dtype=D64,
+    )
     gs, ge = generations_to(sph), generations_to(ell)
     assert 60 <= int(gs.min()) and int(gs.max()) <= 200, gs.tolist()
     assert int(ge.min()) > int(gs.max()) and int(ge.max()) <= 900, ge.tolist()
     assert sph.evaluations == 16 * (1 + sph.generations_run * 10)
     # the active covariance update learns the ellipsoid's shape faster (measured 296-518 generations)
-    act = cmaes(quadratic("ellipsoid", xopt), space, CMAESConfig(budget=12000, active=True, **cfg), 16,
-                generator=torch.Generator().manual_seed(0), dtype=D64)
+    act = cmaes(
+        quadratic("ellipsoid", xopt),
+        space,
+        CMAESConfig(budget=12000, active=True, **cfg),
+        16,
+        generator=torch.Generator().manual_seed(0),
+        dtype=D64,
+    )
     ga_ = generations_to(act)
     assert float(ga_.double().mean()) < 0.9 * float(ge.double().mean()), (ga_.tolist(), ge.tolist())
 
@@ -119,8 +136,14 @@ def test_bounds_are_a_reflection_and_an_optimum_on_a_bound_is_reached():
     assert reflect(x, lo, hi).tolist() == [-5.0, 5.0, 4.0, -3.0, -4.0, 0.5, 4.5, 5.0]
     xopt = torch.tensor([5.0, -5.0, 5.0, -5.0, 0.0, 1.0, 2.0, 3.0], dtype=D64)  # half on the bounds
     seen = []
-    res = cmaes(quadratic("sphere", xopt, seen), GeneSpace(lo, hi), CMAESConfig(budget=3000, restarts="none", sigma0=0.3),
-                8, generator=torch.Generator().manual_seed(2), dtype=D64)
+    res = cmaes(
+        quadratic("sphere", xopt, seen),
+        GeneSpace(lo, hi),
+        CMAESConfig(budget=3000, restarts="none", sigma0=0.3),
+        8,
+        generator=torch.Generator().manual_seed(2),
+        dtype=D64,
+    )
     assert bool((-res.score.fitness < 1e-8).all())
     allx = torch.cat([s.reshape(-1, N) for s in seen])
     assert bool(((allx >= lo) & (allx <= hi)).all())  # every candidate evaluated inside the box
@@ -171,12 +194,16 @@ def test_a_planner_scoring_through_the_repair_returns_the_repair_of_its_best_and
     assert torch.allclose(rep.finals, fixed, rtol=0, atol=1e-4)  # (the trajectory's last timeslot, rounded)
     assert torch.allclose(rep.score.fitness, score_finals(prob, fixed).fitness, rtol=1e-5)
     assert bool(rep.score.feasible.all())
-    assert not bool(check_collisions(interpolate(starts.double(), rep.finals.double()), rule, continuous=True).violated.any())
+    assert not bool(
+        check_collisions(interpolate(starts.double(), rep.finals.double()), rule, continuous=True).violated.any()
+    )
     kept = score_finals(prob, keep_formation(starts, prob.target_cell, 60.0))
     assert bool((rep.score.fitness >= kept.fitness * (1 - 1e-5)).all())
     cands = prob.target_cell.sample(20 * 16, 4, generator=torch.Generator().manual_seed(1)).view(20, 16, 4, 2)
     batch = repair_plan(prob, cands, iterations=40, blend_steps=0)
-    alone = torch.stack([repair_plan(prob, cands[:, j:j + 1], iterations=40, blend_steps=0)[:, 0] for j in range(16)], 1)
+    alone = torch.stack(
+        [repair_plan(prob, cands[:, j : j + 1], iterations=40, blend_steps=0)[:, 0] for j in range(16)], 1
+    )
     assert torch.equal(batch, alone)
     f_rep, f_ga, f_bare = (float(x.score.fitness.double().mean()) for x in (rep, ga, bare))
     assert f_rep > 2.0 * f_ga and f_rep > 2.0 * f_bare
@@ -190,9 +217,12 @@ def test_the_planners_repair_leaves_rule_1_and_the_grid_alone():
     cma = CMAESConfig(budget=200, population=10)
     for rule, discrete in ((1, False), (2, True)):
         prob = EpochProblem(starts, jam, rule)
-        a = progressing(prob, HybridConfig(stages=(cma,), repair=20), generator=torch.Generator().manual_seed(0),
-                        discrete=discrete)
-        b = progressing(prob, HybridConfig(stages=(cma,)), generator=torch.Generator().manual_seed(0), discrete=discrete)
+        a = progressing(
+            prob, HybridConfig(stages=(cma,), repair=20), generator=torch.Generator().manual_seed(0), discrete=discrete
+        )
+        b = progressing(
+            prob, HybridConfig(stages=(cma,)), generator=torch.Generator().manual_seed(0), discrete=discrete
+        )
         assert torch.equal(a.finals, b.finals)
     with pytest.raises(ValueError, match="HybridConfig.repair must be an int >= 0"):
         HybridConfig(repair=-1)
@@ -220,7 +250,9 @@ def test_a_hybrid_s_cmaes_budget_follows_the_gene_count():
         return Score(-f, z, z, torch.ones_like(f, dtype=torch.bool), z)
 
     r8 = optimize(sphere, space, HybridConfig(stages=(ga, cma)), 2, generator=torch.Generator().manual_seed(0))
-    r16 = optimize(sphere, space, HybridConfig(stages=(ga, cma), budget_genes=8), 2, generator=torch.Generator().manual_seed(0))
+    r16 = optimize(
+        sphere, space, HybridConfig(stages=(ga, cma), budget_genes=8), 2, generator=torch.Generator().manual_seed(0)
+    )
     # CMA-ES's generations (lambda = 10): 200 / 10 = 20 at the budget given, 40 at twice it; the GA's alike
     assert r16.generations_run - r8.generations_run == 20 and r16.evaluations > r8.evaluations
     with pytest.raises(ValueError, match="HybridConfig.budget_genes must be an int >= 0"):
@@ -228,13 +260,20 @@ def test_a_hybrid_s_cmaes_budget_follows_the_gene_count():
 
 
 def test_planner_configurations_round_trip():
-    for cfg in (GAConfig(population=7), CMAESConfig(population=12), HybridConfig(),
-                HybridConfig(stages=(CMAESConfig(),), polish=GradientConfig(starts=0, steps=5)), GradientConfig(starts=3),
-                HybridConfig(stages=(CMAESConfig(),), repair=12), HybridConfig(budget_genes=8)):
+    for cfg in (
+        GAConfig(population=7),
+        CMAESConfig(population=12),
+        HybridConfig(),
+        HybridConfig(stages=(CMAESConfig(),), polish=GradientConfig(starts=0, steps=5)),
+        GradientConfig(starts=3),
+        HybridConfig(stages=(CMAESConfig(),), repair=12),
+        HybridConfig(budget_genes=8),
+    ):
         assert planner_from_dict(planner_to_dict(cfg)) == cfg
     with pytest.raises(TypeError, match="no optimiser for a GradientConfig"):
-        optimize(lambda g: None, GeneSpace(torch.zeros(2), torch.ones(2)), GradientConfig(), 1,
-                 generator=torch.Generator())
+        optimize(
+            lambda g: None, GeneSpace(torch.zeros(2), torch.ones(2)), GradientConfig(), 1, generator=torch.Generator()
+        )
     with pytest.raises(ValueError, match="sigma0 must lie in"):
         CMAESConfig(sigma0=0)
 
@@ -246,10 +285,12 @@ def test_log_fitness_passes_gradcheck_in_float64(preset):
     pos = (torch.rand(3, 4, 2, generator=g, dtype=D64) * 60).requires_grad_()
     nul = (torch.rand(3, 4, generator=g, dtype=D64) * 360 - 180).requires_grad_()
     jam = torch.tensor([40.0, 500.0], dtype=D64)
-    assert torch.autograd.gradcheck(lambda p, n: torch.log(link_metrics(p, n, jam, cfg).fitness), (pos, nul),
-                                    eps=1e-6, atol=1e-6, rtol=1e-4)
-    assert torch.autograd.gradcheck(lambda p: torch.log(link_metrics(p, "jammer", jam, cfg).fitness), (pos,),
-                                    eps=1e-6, atol=1e-6, rtol=1e-4)
+    assert torch.autograd.gradcheck(
+        lambda p, n: torch.log(link_metrics(p, n, jam, cfg).fitness), (pos, nul), eps=1e-6, atol=1e-6, rtol=1e-4
+    )
+    assert torch.autograd.gradcheck(
+        lambda p: torch.log(link_metrics(p, "jammer", jam, cfg).fitness), (pos,), eps=1e-6, atol=1e-6, rtol=1e-4
+    )
     # the out-of-place path computes the same values as the in-place no-grad path
     with torch.no_grad():
         plain = link_metrics(pos, nul, jam, cfg).fitness
@@ -269,8 +310,9 @@ def test_gradient_planning_is_feasible_and_never_below_its_seed(rule):
     assert float(sol.score.fitness.double().mean()) > 2 * float(base.double().mean())
     # as a polish of the GA: never below the GA's plan
     ga = progressing(prob, GAConfig(generations=10), generator=torch.Generator().manual_seed(0))
-    pol = gradient_plan(prob, GradientConfig(starts=0, steps=30), generator=torch.Generator().manual_seed(0),
-                        seed=ga.finals)
+    pol = gradient_plan(
+        prob, GradientConfig(starts=0, steps=30), generator=torch.Generator().manual_seed(0), seed=ga.finals
+    )
     assert bool((pol.score.fitness >= ga.score.fitness * (1 - 1e-5)).all())
     assert math.isfinite(float(pol.score.fitness.double().mean()))
 
@@ -279,8 +321,8 @@ def test_cmaes_and_the_hybrid_solve_the_other_scenarios():
     """CMA-ES is a solver for every scenario the GA solves: static antenna (nulls only), static
     formation, a multi-epoch mission; never below the baseline it starts from."""
     from uavswarm.physics.radio import nulls_toward
-    from uavswarm.problems.inputs import FORMATIONS
     from uavswarm.planners.scenarios import mission, static_antenna, static_formation
+    from uavswarm.problems.inputs import FORMATIONS
 
     g = torch.Generator().manual_seed(0)
     pos = torch.tensor(list(FORMATIONS.values()))
@@ -291,8 +333,9 @@ def test_cmaes_and_the_hybrid_solve_the_other_scenarios():
     sf = static_formation(torch.tensor([[60.0, 500.0]]), None, None, HybridConfig(), generator=g, rule=2)
     assert bool(sf.feasible.all())
     starts, jm = scenes(3)
-    m = mission(starts, jm, 330.0, 3, cfg=HybridConfig(stages=(GAConfig(generations=5), CMAESConfig(budget=200))),
-                generator=g)
+    m = mission(
+        starts, jm, 330.0, 3, cfg=HybridConfig(stages=(GAConfig(generations=5), CMAESConfig(budget=200))), generator=g
+    )
     assert bool(m.reached.all())
     flown = torch.arange(m.feasible.shape[1]).unsqueeze(0) < m.epochs.unsqueeze(1)  # epochs before arrival
     assert bool(m.feasible[flown].all())

@@ -26,7 +26,9 @@ def test_matches_per_sample_reference(preset, links):
     pos, nulls, jam = scene(64, seed=1)
     m = link_metrics(pos, nulls, jam, cfg, links)
     for b in range(64):
-        cap, used, c_avg, c_min, fit = reference.link_metrics(pos[b].tolist(), nulls[b].tolist(), jam[b].tolist(), cfg, links)
+        cap, used, c_avg, c_min, fit = reference.link_metrics(
+            pos[b].tolist(), nulls[b].tolist(), jam[b].tolist(), cfg, links
+        )
         assert torch.allclose(m.capacity[b], torch.tensor(cap, dtype=torch.float64), rtol=1e-10, atol=0)
         assert m.used[b].tolist() == used
         assert m.fitness[b].item() == pytest.approx(fit, rel=1e-10)
@@ -104,7 +106,9 @@ def test_float32_agrees_with_float64(preset):
     # the routed set may differ only on near-ties; on random scenes there are essentially none
     assert (m32.used != m64.used).flatten(1).any(1).float().mean() < 0.002
     # dtype on request
-    assert link_metrics(pos.float(), nulls.float(), jam.float(), cfg, dtype=torch.float64).fitness.dtype == torch.float64
+    assert (
+        link_metrics(pos.float(), nulls.float(), jam.float(), cfg, dtype=torch.float64).fitness.dtype == torch.float64
+    )
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
@@ -248,4 +252,4 @@ def test_capacity_links_are_the_off_diagonal_of_the_matrix():
     assert torch.equal(m.capacity_links, m.capacity[..., off])
     assert torch.equal(m.capacity_links[2, 3, 5], m.capacity[2, 3, 1, 2])  # (0,1)..(0,4), (1,0), then 1 -> 2
     with pytest.raises(ValueError, match="keep_links=False"):
-        link_metrics(pos, nulls, jam, keep_links=False).capacity_links
+        link_metrics(pos, nulls, jam, keep_links=False).capacity_links  # noqa: B018 - reading it must raise

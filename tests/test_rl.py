@@ -5,7 +5,6 @@ import pytest
 import torch
 
 from uavswarm.learning import datasets as ds
-from uavswarm.workflows.artifacts import shipped_dataset
 from uavswarm.learning.env import EnvConfig, RslRlVecEnv
 from uavswarm.learning.rl import (
     PPOConfig,
@@ -20,6 +19,7 @@ from uavswarm.learning.rl import (
     train_ppo,
 )
 from uavswarm.problems.epoch import EpochProblem
+from uavswarm.workflows.artifacts import shipped_dataset
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -55,7 +55,10 @@ def test_bc_schedule_gives_a_small_set_its_gradient_steps_and_leaves_the_papers_
     assert bc_schedule(2000, 30, 4096, 2000) == (250, 250)
     # the paper's drawn set under rule 2 (4,000 scenes x 24 orderings, 24 batches): as before, 720 steps
     assert bc_schedule(96_000, 30, 4096, 2000) == (30, 4096)
-    assert bc_schedule(8 * 4096, 30, 4096, 2000) == (30, 4096) and bc_schedule(8 * 4096 - 1, 30, 4096, 2000) == (250, 4096)
+    assert bc_schedule(8 * 4096, 30, 4096, 2000) == (30, 4096) and bc_schedule(8 * 4096 - 1, 30, 4096, 2000) == (
+        250,
+        4096,
+    )
     assert bc_schedule(3, 5, 4096, 0) == (5, 1) and bc_schedule(10, 0, 4096, 0) == (0, 2)
     with pytest.raises(ValueError, match="at least one row"):
         bc_schedule(0, 30, 4096, 2000)
@@ -70,8 +73,16 @@ def test_bc_on_a_small_set_runs_its_min_steps_and_fits_it_closer():
     for steps in (0, 600):
         runner = make_runner(env, PPOConfig(logger="none", hidden_dims=(32, 32)))
         seen = []
-        fits[steps] = behaviour_clone(runner.alg.actor, obs, actions, epochs=3, lr=1e-3, batch=4096, min_steps=steps,
-                                      progress=lambda e, n, l: seen.append((e, n)))
+        fits[steps] = behaviour_clone(
+            runner.alg.actor,
+            obs,
+            actions,
+            epochs=3,
+            lr=1e-3,
+            batch=4096,
+            min_steps=steps,
+            progress=lambda e, n, loss: seen.append((e, n)),
+        )
         assert seen[-1] == (len(fits[steps]) - 1,) * 2 and len(seen) <= 31
     assert len(fits[0]) == 3 + 1 and len(fits[600]) == 75 + 1  # 8 batches of 50 an epoch: 75 epochs for 600 steps
     assert fits[600][-1] < 0.7 * fits[0][-1]
@@ -79,8 +90,16 @@ def test_bc_on_a_small_set_runs_its_min_steps_and_fits_it_closer():
 
 def test_short_seeded_ppo_on_a_fixed_scenario_raises_the_reward(tmp_path):
     env_cfg = EnvConfig(num_envs=256, rule=1, random_starts=False, random_jammer=False, seed=0)
-    cfg = PPOConfig(iterations_fixed=25, iterations_random=0, num_steps_per_env=4, learning_rate=1e-3, init_std=0.5,
-                    logger="tensorboard", save_interval=10, seed=0)
+    cfg = PPOConfig(
+        iterations_fixed=25,
+        iterations_random=0,
+        num_steps_per_env=4,
+        learning_rate=1e-3,
+        init_std=0.5,
+        logger="tensorboard",
+        save_interval=10,
+        seed=0,
+    )
     res = train_ppo(env_cfg, cfg, log_dir=str(tmp_path / "run"), progress=lambda *a: None)
     h = np.asarray(res.history)[:, 0].reshape(25, 4).mean(1)
     assert h[-5:].mean() > h[:5].mean() + 0.3  # log10 units: more than a factor 2 in fitness
@@ -90,8 +109,13 @@ def test_short_seeded_ppo_on_a_fixed_scenario_raises_the_reward(tmp_path):
     # resume continues after the checkpoint's iteration (24: iterations 0..24 ran), numbering on
     ckpt_iter = torch.load(res.checkpoint, weights_only=False)["iter"]
     assert ckpt_iter == res.runner.current_learning_iteration == 24
-    again = train_ppo(env_cfg, PPOConfig(**{**cfg.__dict__, "iterations_fixed": 2}), resume=res.checkpoint,
-                      log_dir=str(tmp_path / "resumed"), progress=lambda *a: None)
+    again = train_ppo(
+        env_cfg,
+        PPOConfig(**{**cfg.__dict__, "iterations_fixed": 2}),
+        resume=res.checkpoint,
+        log_dir=str(tmp_path / "resumed"),
+        progress=lambda *a: None,
+    )
     assert again.runner.current_learning_iteration == ckpt_iter + 2  # iterations 25 and 26 ran
     assert torch.load(again.checkpoint, weights_only=False)["iter"] == 26
     # the exported policy plans finals in the target cell
@@ -130,10 +154,10 @@ def test_bc_on_drawn_paper_scenes_sees_every_ordering_as_the_environment_observe
     that ordering, with the teacher's finals permuted alike as the action."""
     import itertools
 
-    from uavswarm.physics.radio import nulls_toward
     from uavswarm.learning.rl import world_bc_targets
-    from uavswarm.problems.worlds import WorldConfig, feature_names, target_names
     from uavswarm.learning.world_datasets import WorldDataset
+    from uavswarm.physics.radio import nulls_toward
+    from uavswarm.problems.worlds import WorldConfig, feature_names, target_names
 
     g = torch.Generator().manual_seed(3)
     m = 5
@@ -142,8 +166,9 @@ def test_bc_on_drawn_paper_scenes_sees_every_ordering_as_the_environment_observe
     finals = torch.rand(m, 4, 2, generator=g) * 60.0 + torch.tensor([60.0, 0.0])  # in the target cell
     w = WorldConfig.paper()
     feats = torch.cat([jam, torch.zeros(m, 2), starts.reshape(m, -1)], -1).numpy()
-    data = WorldDataset(feats, finals.reshape(m, -1).numpy(), {"feature_names": feature_names(w),
-                                                                 "target_names": target_names(w)})
+    data = WorldDataset(
+        feats, finals.reshape(m, -1).numpy(), {"feature_names": feature_names(w), "target_names": target_names(w)}
+    )
     core = RslRlVecEnv(EnvConfig(num_envs=8, rule=2)).core
     obs, act = world_bc_targets(data, core)
     assert obs["policy"].shape == (m * 24, 30) and act.shape == (m * 24, 8)
@@ -156,7 +181,9 @@ def test_bc_on_drawn_paper_scenes_sees_every_ordering_as_the_environment_observe
         assert torch.allclose(obs["policy"][row], want["policy"][0], atol=1e-6)
         assert torch.allclose(core.finals_from_action(act[row : row + 1])[0], finals[s, p], atol=1e-4)
     # a data set of another world is refused by name
-    bad = WorldDataset(feats, data.targets, {"feature_names": feature_names(WorldConfig(n_uavs=4, jammers=((0, 1, 2, 2),) * 2))})
+    bad = WorldDataset(
+        feats, data.targets, {"feature_names": feature_names(WorldConfig(n_uavs=4, jammers=((0, 1, 2, 2),) * 2))}
+    )
     with pytest.raises(ValueError, match="are not those of this environment's world"):
         world_bc_targets(bad, core)
 
@@ -173,8 +200,9 @@ def test_the_learning_curve_scores_the_executed_plans_and_changes_no_weight(tmp_
     g = torch.Generator().manual_seed(1)
     starts = torch.tensor(env_cfg.fixed_starts).expand(6, 4, 2) + torch.rand(6, 4, 2, generator=g)
     prob = EpochProblem(starts, torch.stack([torch.linspace(0, 120, 6), torch.full((6,), 500.0)], -1), 2)
-    res = train_ppo(env_cfg, cfg, log_dir=str(tmp_path / "a"), progress=lambda *a: None, eval_problem=prob,
-                    eval_interval=2)
+    res = train_ppo(
+        env_cfg, cfg, log_dir=str(tmp_path / "a"), progress=lambda *a: None, eval_problem=prob, eval_interval=2
+    )
     curve = res.eval_curve
     assert [c["iteration"] for c in curve] == [0, 2, 4, 5]
     assert [c["env_steps"] for c in curve] == [0, 256, 512, 640]
@@ -182,7 +210,9 @@ def test_the_learning_curve_scores_the_executed_plans_and_changes_no_weight(tmp_
     assert res.runner.current_learning_iteration == 4  # iterations 0..4 ran, numbered on across the chunks
     assert all(c["collision_pct"] == 0.0 for c in curve)  # executed through the safety layer
     finals, _ = executed_finals(load_policy(res.policy_path), prob, env_cfg)
-    assert curve[-1]["fitness_mean"] == pytest.approx(float(score_finals(prob, finals).fitness.double().mean()), rel=1e-5)
+    assert curve[-1]["fitness_mean"] == pytest.approx(
+        float(score_finals(prob, finals).fitness.double().mean()), rel=1e-5
+    )
     plain = train_ppo(env_cfg, cfg, log_dir=str(tmp_path / "b"), progress=lambda *a: None)
     assert plain.eval_curve == []
     for a, b in zip(res.runner.alg.actor.parameters(), plain.runner.alg.actor.parameters()):

@@ -5,15 +5,18 @@ import pytest
 import torch
 
 from uavswarm.learning import datasets as ds
-from uavswarm.workflows.artifacts import shipped_dataset
-from uavswarm.physics.geometry import GeometryConfig, check_collisions, interpolate
-from uavswarm.problems.metrics import bootstrap_ci, plan_metrics
 from uavswarm.learning.sl import SLConfig, SwarmRegressor, evaluate_learner, sweep_knn
+from uavswarm.physics.geometry import GeometryConfig, check_collisions, interpolate
 from uavswarm.planners.scenarios import random_finals
+from uavswarm.problems.metrics import bootstrap_ci, plan_metrics
+from uavswarm.workflows.artifacts import shipped_dataset
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-FAST = {"knn": SLConfig(learner="knn", k=2), "rf": SLConfig(learner="rf", rf_trees=20),
-        "xgb": SLConfig(learner="xgb", xgb_trees=60, xgb_max_depth=6)}
+FAST = {
+    "knn": SLConfig(learner="knn", k=2),
+    "rf": SLConfig(learner="rf", rf_trees=20),
+    "xgb": SLConfig(learner="xgb", xgb_trees=60, xgb_max_depth=6),
+}
 
 
 def small(rule):

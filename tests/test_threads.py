@@ -65,13 +65,31 @@ def test_bad_values_are_refused(bad):
 
 
 def test_a_users_own_choice_is_left_alone():
-    out = subprocess.run([sys.executable, "-c", "import torch, uavswarm; torch.set_num_threads(1); "
-                          "from uavswarm.learning.env import EnvConfig, SwarmEnvCore; SwarmEnvCore(EnvConfig(num_envs=2)); "
-                          "print(torch.get_num_threads(), uavswarm.threads._STATE['mode'])"],
-                         capture_output=True, text=True, check=True, env={**os.environ, "UAVSWARM_THREADS": ""})
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import torch, uavswarm; torch.set_num_threads(1); "
+            "from uavswarm.learning.env import EnvConfig, SwarmEnvCore; SwarmEnvCore(EnvConfig(num_envs=2)); "
+            "print(torch.get_num_threads(), uavswarm.threads._STATE['mode'])",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "UAVSWARM_THREADS": ""},
+    )
     assert out.stdout.split() == ["1", "user"]
-    out = subprocess.run([sys.executable, "-c", "import torch, uavswarm; "
-                          "from uavswarm.learning.env import EnvConfig, SwarmEnvCore; SwarmEnvCore(EnvConfig(num_envs=2)); "
-                          "print(uavswarm.threads._STATE['mode'])"],
-                         capture_output=True, text=True, check=True, env={**os.environ, "UAVSWARM_THREADS": "off"})
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import torch, uavswarm; "
+            "from uavswarm.learning.env import EnvConfig, SwarmEnvCore; SwarmEnvCore(EnvConfig(num_envs=2)); "
+            "print(uavswarm.threads._STATE['mode'])",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "UAVSWARM_THREADS": "off"},
+    )
     assert out.stdout.split() == ["off"]

@@ -8,9 +8,15 @@ import math
 import pytest
 import torch
 
+from uavswarm.physics.geometry import (
+    GeometryConfig,
+    check_collisions,
+    interpolate,
+    keep_formation,
+    sample_separated_box,
+)
+from uavswarm.physics.radio import RadioConfig, link_metrics
 from uavswarm.planners.cmaes import CMAESConfig
-from uavswarm.physics.geometry import GeometryConfig, check_collisions, interpolate, keep_formation, sample_separated_box
-from uavswarm.physics.radio import RadioConfig, link_metrics, nulls_at_strongest
 from uavswarm.problems.epoch import EpochProblem, score_finals
 from uavswarm.problems.worlds import WorldConfig
 
@@ -70,11 +76,30 @@ def _ref3(pos, jams, cfg):
         return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
     cen = [sum(p[i] for p in pos) / n for i in range(3)]
-    p0 = [[reference.received_dbm(cfg.jammer_power_dbm, reference.jammer_gain_db(ang(sub(pj, jm), sub(cen, jm))), 0.0,
-                                  math.dist(jm, pj), cfg) for jm in jams] for pj in pos]
+    p0 = [
+        [
+            reference.received_dbm(
+                cfg.jammer_power_dbm,
+                reference.jammer_gain_db(ang(sub(pj, jm), sub(cen, jm))),
+                0.0,
+                math.dist(jm, pj),
+                cfg,
+            )
+            for jm in jams
+        ]
+        for pj in pos
+    ]
     axis = [sub(jams[max(range(len(jams)), key=lambda k: p0[i][k])], pos[i]) for i in range(n)]
-    interf = [10 * math.log10(sum(10 ** ((p0[i][k] + reference.null_gain_db(ang(sub(jams[k], pos[i]), axis[i]))) / 10)
-                                  for k in range(len(jams)))) for i in range(n)]
+    interf = [
+        10
+        * math.log10(
+            sum(
+                10 ** ((p0[i][k] + reference.null_gain_db(ang(sub(jams[k], pos[i]), axis[i]))) / 10)
+                for k in range(len(jams))
+            )
+        )
+        for i in range(n)
+    ]
     noise = 10 ** (cfg.noise_dbm / 10)
     cap = [[0.0] * n for _ in range(n)]
     for i in range(n):
@@ -92,10 +117,12 @@ def _ref3(pos, jams, cfg):
 def test_the_3d_kernel_matches_a_per_sample_3d_reference(n, j):
     cfg = RadioConfig.preset("standard")
     g = torch.Generator().manual_seed(3 * n + j)
-    pos = torch.rand(10, n, 3, generator=g, dtype=torch.float64) * torch.tensor([80.0, 80.0, 100.0], dtype=torch.float64)
-    jam = torch.rand(10, j, 3, generator=g, dtype=torch.float64) * torch.tensor([1000.0, 1000.0, 50.0],
-                                                                                 dtype=torch.float64) - torch.tensor(
-        [500.0, 500.0, 0.0], dtype=torch.float64)
+    pos = torch.rand(10, n, 3, generator=g, dtype=torch.float64) * torch.tensor(
+        [80.0, 80.0, 100.0], dtype=torch.float64
+    )
+    jam = torch.rand(10, j, 3, generator=g, dtype=torch.float64) * torch.tensor(
+        [1000.0, 1000.0, 50.0], dtype=torch.float64
+    ) - torch.tensor([500.0, 500.0, 0.0], dtype=torch.float64)
     m = link_metrics(pos, "strongest", jam, cfg, multi_jammer=True)
     for b in range(10):
         cap, used, c_avg, c_min, fit = _ref3(pos[b].tolist(), jam[b].tolist(), cfg)
@@ -132,8 +159,9 @@ def test_3d_scenes_are_invariant_to_a_turn_about_the_vertical_and_to_permuting_u
     jam = torch.rand(30, 2, 3, generator=g, dtype=torch.float64) * 800.0 - 400.0
     base = link_metrics(pos, "strongest", jam, multi_jammer=True)
     a = 1.1
-    rot = torch.tensor([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]],
-                       dtype=torch.float64)
+    rot = torch.tensor(
+        [[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]], dtype=torch.float64
+    )
     turned = link_metrics(pos @ rot.T, "strongest", jam @ rot.T, multi_jammer=True)
     assert torch.allclose(base.fitness, turned.fitness, rtol=1e-9)
     perm = torch.tensor([3, 0, 5, 1, 4, 2])
@@ -183,7 +211,10 @@ def test_the_problem_and_its_plans_in_3d():
     from uavswarm.planners.scenarios import null_to_jammer, solve_epoch
 
     base = null_to_jammer(prob).score
-    for algo, cfg in (("ga", GAConfig(population=16, generations=6)), ("cmaes", CMAESConfig(budget=300, population=12))):
+    for algo, cfg in (
+        ("ga", GAConfig(population=16, generations=6)),
+        ("cmaes", CMAESConfig(budget=300, population=12)),
+    ):
         sol = solve_epoch(algo, prob, generator=torch.Generator().manual_seed(0), cfg=cfg)
         assert sol.finals.shape == (5, 6, 3) and bool(sol.score.feasible.all())
         assert bool((sol.finals[..., 2] >= 30.0 - 1e-4).all() and (sol.finals[..., 2] <= 120.0 + 1e-4).all())
@@ -218,9 +249,9 @@ def test_the_16_uav_3d_world_with_arrays_plans_through_the_3d_repair():
     candidate through the 3-D repair) returns feasible plans inside the cell and the band."""
     from tests.test_entry_points import composed
     from uavswarm.physics.antenna import ArrayAntenna
-    from uavswarm.workflows.config import build_run_config
     from uavswarm.planners.scenarios import null_to_jammer, progressing
     from uavswarm.workflows import artifacts
+    from uavswarm.workflows.config import build_run_config
 
     run = build_run_config(composed("scenario=swarm16_3d_array", "scenario.scenes=2"))
     assert run.radio.uav_antenna == ArrayAntenna() and run.scenario_params.altitude_m == (30.0, 120.0)

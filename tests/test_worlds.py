@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import torch
 
-from uavswarm.workflows.config import ConfigError, build_run_config
 from uavswarm.physics.geometry import Cell, GeometryConfig
 from uavswarm.physics.jammers import Patrol, RandomWalk
 from uavswarm.problems.worlds import WorldConfig
+from uavswarm.workflows.config import ConfigError, build_run_config
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONPATH": ROOT}
@@ -60,18 +60,21 @@ def test_a_random_walk_world_draws_its_paths_with_the_seed():
     assert isinstance(w.jammer_motion(), RandomWalk)
 
 
-@pytest.mark.parametrize("kw, match", [
-    ({"label": "a b"}, "label: expected a folder name"),
-    ({"n_uavs": 1}, "n_uavs: expected an int >= 2"),
-    ({"scenes": 0}, "scenes: expected an int >= 1"),
-    ({"jammers": ()}, "jammers: expected a non-empty list"),
-    ({"jammers": ((0.0, 1.0, 2.0),)}, r"jammers\[0\]: expected \[x_min, x_max, y_min, y_max\]"),
-    ({"jammers": ((5.0, 1.0, 2.0, 3.0),)}, r"jammers\[0\]: Cell needs x_min <= x_max"),
-    ({"motion": {"model": "orbit"}}, "motion: model: unknown jammer motion 'orbit'"),
-    ({"scale_cells": "yes"}, "scale_cells: expected true or false"),
-    ({"nulls": "random"}, "nulls: expected 'strongest' or 'optimised'"),
-    ({"nulls": "optimised", "altitude_m": (30.0, 90.0)}, "nulls: 'optimised' turns azimuth nulls in the plane"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"label": "a b"}, "label: expected a folder name"),
+        ({"n_uavs": 1}, "n_uavs: expected an int >= 2"),
+        ({"scenes": 0}, "scenes: expected an int >= 1"),
+        ({"jammers": ()}, "jammers: expected a non-empty list"),
+        ({"jammers": ((0.0, 1.0, 2.0),)}, r"jammers\[0\]: expected \[x_min, x_max, y_min, y_max\]"),
+        ({"jammers": ((5.0, 1.0, 2.0, 3.0),)}, r"jammers\[0\]: Cell needs x_min <= x_max"),
+        ({"motion": {"model": "orbit"}}, "motion: model: unknown jammer motion 'orbit'"),
+        ({"scale_cells": "yes"}, "scale_cells: expected true or false"),
+        ({"nulls": "random"}, "nulls: expected 'strongest' or 'optimised'"),
+        ({"nulls": "optimised", "altitude_m": (30.0, 90.0)}, "nulls: 'optimised' turns azimuth nulls in the plane"),
+    ],
+)
 def test_bad_world_settings_are_refused_by_name(kw, match):
     with pytest.raises(ValueError, match=match):
         WorldConfig(**kw)
@@ -87,13 +90,21 @@ def test_a_bad_world_value_from_the_configuration_names_the_key():
 def test_evaluate_a_world_from_python(tmp_path):
     from uavswarm.workflows import evaluate
 
-    run = build_run_config({
-        "scenario": {"name": "world", "label": "duo", "n_uavs": 6, "scenes": 4,
-                     "jammers": [[0.0, 150.0, 400.0, 400.0], [0.0, 150.0, -400.0, -400.0]],
-                     "motion": {"model": "constant_velocity", "velocity_mps": [-10.0, 0.0]}},
-        "algo": {"name": "ga", "population": 12, "generations": 4},
-        "out_dir": str(tmp_path), "eval": {"rules": [2], "algorithms": ["ga", "exhaustive", "knn", "random"]},
-    })
+    run = build_run_config(
+        {
+            "scenario": {
+                "name": "world",
+                "label": "duo",
+                "n_uavs": 6,
+                "scenes": 4,
+                "jammers": [[0.0, 150.0, 400.0, 400.0], [0.0, 150.0, -400.0, -400.0]],
+                "motion": {"model": "constant_velocity", "velocity_mps": [-10.0, 0.0]},
+            },
+            "algo": {"name": "ga", "population": 12, "generations": 4},
+            "out_dir": str(tmp_path),
+            "eval": {"rules": [2], "algorithms": ["ga", "exhaustive", "knn", "random"]},
+        }
+    )
     lines = []
     out = evaluate(run, log=lines.append)
     assert out["skipped"] == ["exhaustive"] and any("skipping ['exhaustive']" in x for x in lines)
@@ -115,20 +126,41 @@ def test_evaluate_a_world_from_python(tmp_path):
 
 
 def test_evaluate_and_train_a_preset_from_the_command_line(tmp_path):
-    cmd = [sys.executable, "evaluate.py", "scenario=swarm8_patrol", "scenario.scenes=3", "eval.rules=[1]",
-           "eval.algorithms=[ga,random]", "algo.population=10", "algo.generations=3", f"out_dir={tmp_path}",
-           f"hydra.run.dir={tmp_path}/hydra"]
+    cmd = [
+        sys.executable,
+        "evaluate.py",
+        "scenario=swarm8_patrol",
+        "scenario.scenes=3",
+        "eval.rules=[1]",
+        "eval.algorithms=[ga,random]",
+        "algo.population=10",
+        "algo.generations=3",
+        f"out_dir={tmp_path}",
+        f"hydra.run.dir={tmp_path}/hydra",
+    ]
     r = subprocess.run(cmd, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     folder = tmp_path / "worlds" / "swarm8_patrol"
     s = np.load(folder / "samples.npz")
     jp = s["random_rule1_jammer"]  # the patrol's closed form: out along +x at 20 m/s
     want = Patrol(((170.0, 0.0),), 20.0).path(torch.from_numpy(jp[:, 0]).double(), 6, 2.23).numpy()
-    assert np.allclose(jp, want, atol=1e-3) and float(jp[0, -1, 0, 0] - jp[0, 0, 0, 0]) == pytest.approx(170 - 53.0, abs=0.1)
+    assert np.allclose(jp, want, atol=1e-3) and float(jp[0, -1, 0, 0] - jp[0, 0, 0, 0]) == pytest.approx(
+        170 - 53.0, abs=0.1
+    )
     assert s["ga_rule1_trajectories"].shape == (3, 6, 8, 2)
-    cmd = [sys.executable, "train.py", "algo=cmaes", "scenario=swarm8_reactive", "rule=2", "scenario.scenes=2",
-           "algo.budget=120", "algo.ga_generations=1", "algo.population=10", "~algo.by_rule.rule2",
-           f"hydra.run.dir={tmp_path}/train"]
+    cmd = [
+        sys.executable,
+        "train.py",
+        "algo=cmaes",
+        "scenario=swarm8_reactive",
+        "rule=2",
+        "scenario.scenes=2",
+        "algo.budget=120",
+        "algo.ga_generations=1",
+        "algo.population=10",
+        "~algo.by_rule.rule2",
+        f"hydra.run.dir={tmp_path}/train",
+    ]
     r = subprocess.run(cmd, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     w = np.load(tmp_path / "train" / "world.npz")
@@ -152,8 +184,8 @@ def test_optimised_nulls_turn_each_uav_s_null_and_never_lose_to_the_strongest_ja
     strongest-jammer plan's, and against two jammers (a null can sit between them or favour
     the weakest link) it gains on average; the world table's planner rows carry their nulls."""
     from uavswarm.planners.ga import GAConfig
-    from uavswarm.problems.epoch import computed_nulls, score_finals, score_trajectories
     from uavswarm.planners.scenarios import progressing
+    from uavswarm.problems.epoch import computed_nulls, score_finals, score_trajectories
     from uavswarm.workflows.planners import make_plan_problem
 
     base = WorldConfig(n_uavs=6, jammers=TWO_JAMMERS, scenes=12)
@@ -175,8 +207,18 @@ def test_optimised_nulls_turn_each_uav_s_null_and_never_lose_to_the_strongest_ja
     assert bool((b.score.fitness >= a.score.fitness * (1 - 1e-9)).all()) and bool(b.score.feasible.all())
     assert float(b.score.fitness.mean()) > 1.5 * float(a.score.fitness.mean())
     assert not torch.allclose(b.nulls, a.nulls)
-    run = build_run_config({"scenario": {"name": "world", "n_uavs": 6, "jammers": [list(j) for j in TWO_JAMMERS],
-                                         "scenes": 12, "nulls": "optimised"}, "algo": {"name": "ga"}})
+    run = build_run_config(
+        {
+            "scenario": {
+                "name": "world",
+                "n_uavs": 6,
+                "jammers": [list(j) for j in TWO_JAMMERS],
+                "scenes": 12,
+                "nulls": "optimised",
+            },
+            "algo": {"name": "ga"},
+        }
+    )
     assert run.scenario_params.nulls == "optimised"
     plan = make_plan_problem("ga")(run, p1)
     assert plan.nulls is not None and plan.nulls.shape == (12, 6, 6)

@@ -23,8 +23,11 @@ def _register_gymnasium() -> None:
     from gymnasium.envs.registration import register, registry
 
     if "UAVSwarm-v0" not in registry:
-        register(id="UAVSwarm-v0", entry_point="uavswarm.learning.env:SwarmGymEnv",
-                 vector_entry_point="uavswarm.learning.env:make_gym_vector_env")
+        register(
+            id="UAVSwarm-v0",
+            entry_point="uavswarm.learning.env:SwarmGymEnv",
+            vector_entry_point="uavswarm.learning.env:make_gym_vector_env",
+        )
 
 
 _register_gymnasium()

@@ -34,8 +34,9 @@ def check_device(device, key: str = "device") -> str:
         raise ValueError(f"{key}: expected 'cpu' or 'cuda[:k]', got {device!r}")
     if name.startswith("cuda"):
         if not torch.cuda.is_available():
-            raise ValueError(f"{key}: {name!r} asked for, but torch sees no CUDA device (torch {torch.__version__}); "
-                             "use 'cpu'")
+            raise ValueError(
+                f"{key}: {name!r} asked for, but torch sees no CUDA device (torch {torch.__version__}); use 'cpu'"
+            )
         k = int(name[5:]) if ":" in name else 0
         if k >= torch.cuda.device_count():
             raise ValueError(f"{key}: {name!r} asked for, but torch sees {torch.cuda.device_count()} CUDA device(s)")

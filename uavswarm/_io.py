@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import os
 import tempfile
-from typing import Callable, IO
+from collections.abc import Callable
+from typing import IO
 
 
 def _umask_mode() -> int:
@@ -59,12 +60,25 @@ def read_artifact(path: str, what: str, loader: Callable[[str], object]):
         raise FileNotFoundError(f"{what} not found: {path!r}")
     try:
         return loader(path)
-    except (EOFError, pickle.UnpicklingError, zipfile.BadZipFile, UnicodeDecodeError, OSError, KeyError, IndexError,
-            RuntimeError, ValueError, TypeError, AttributeError, ImportError) as exc:
+    except (
+        EOFError,
+        pickle.UnpicklingError,
+        zipfile.BadZipFile,
+        UnicodeDecodeError,
+        OSError,
+        KeyError,
+        IndexError,
+        RuntimeError,
+        ValueError,
+        TypeError,
+        AttributeError,
+        ImportError,
+    ) as exc:
         if isinstance(exc, ArtifactError):
             raise
-        raise ArtifactError(f"{what} {path!r} is unreadable ({type(exc).__name__}: {str(exc)[:200]}); "
-                            f"delete it to have it made again") from exc
+        raise ArtifactError(
+            f"{what} {path!r} is unreadable ({type(exc).__name__}: {str(exc)[:200]}); delete it to have it made again"
+        ) from exc
 
 
 def check_writable(path: str, key: str) -> str:
@@ -76,8 +90,10 @@ def check_writable(path: str, key: str) -> str:
         os.close(fd)
         os.remove(tmp)
     except OSError as exc:
-        raise PermissionError(f"{key}: cannot write into {path!r} ({type(exc).__name__}: {exc.strerror or exc}); "
-                              f"choose a writable folder ({key}=...)") from None
+        raise PermissionError(
+            f"{key}: cannot write into {path!r} ({type(exc).__name__}: {exc.strerror or exc}); "
+            f"choose a writable folder ({key}=...)"
+        ) from None
     return path
 
 

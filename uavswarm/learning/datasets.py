@@ -34,15 +34,29 @@ import torch
 
 from uavswarm._fingerprint import fingerprint
 from uavswarm._io import ArtifactError, atomic_write, read_artifact
-from uavswarm.planners.ga import GAConfig
 from uavswarm.physics.geometry import GeometryConfig, check_rule
 from uavswarm.physics.radio import LINK_MODES, RadioConfig
-from uavswarm.problems.epoch import EpochProblem
-from uavswarm.problems.inputs import continuous_test_inputs, default_test_inputs_path, discrete_runs, load_paper_test_inputs
+from uavswarm.planners.ga import GAConfig
 from uavswarm.planners.scenarios import progressing
+from uavswarm.problems.epoch import EpochProblem
+from uavswarm.problems.inputs import (
+    continuous_test_inputs,
+    default_test_inputs_path,
+    discrete_runs,
+    load_paper_test_inputs,
+)
 
-__all__ = ["FORMAT_VERSION", "DatasetSpec", "GADataset", "generate", "merge", "load", "run_inputs", "feature_names",
-           "target_names"]
+__all__ = [
+    "FORMAT_VERSION",
+    "DatasetSpec",
+    "GADataset",
+    "generate",
+    "merge",
+    "load",
+    "run_inputs",
+    "feature_names",
+    "target_names",
+]
 
 FORMAT_VERSION = 1
 #: the version of the scorer's results, part of every spec's fingerprint: bumped when scoring the
@@ -118,7 +132,7 @@ class DatasetSpec:
         return planner_from_dict(self.planner)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "DatasetSpec":
+    def from_dict(cls, d: dict) -> DatasetSpec:
         d = dict(d)
         d.pop("scorer", None)
         d["ga"] = GAConfig(**d["ga"])
@@ -127,8 +141,12 @@ class DatasetSpec:
 
     def world(self) -> dict:
         """The models the set was scored under (compare with ``RunConfig.world()``)."""
-        return {"radio": self.radio.to_dict(), "geometry": self.geometry.to_dict(), "links": self.links,
-                "continuous_rule3": self.continuous_rule3}
+        return {
+            "radio": self.radio.to_dict(),
+            "geometry": self.geometry.to_dict(),
+            "links": self.links,
+            "continuous_rule3": self.continuous_rule3,
+        }
 
     def fingerprint(self) -> str:
         return fingerprint(self.to_dict(), 16)
@@ -137,8 +155,15 @@ class DatasetSpec:
         """The spec's one-epoch problems for these starts and jammers (in the spec's dtype unless
         ``dtype`` says otherwise)."""
         dt = dtype or (torch.float64 if self.dtype == "float64" else torch.float32)
-        return EpochProblem(starts.to(device, dt), jammer.to(device, dt), self.rule, self.radio, self.geometry,
-                            continuous_rule3=self.continuous_rule3, links=self.links)
+        return EpochProblem(
+            starts.to(device, dt),
+            jammer.to(device, dt),
+            self.rule,
+            self.radio,
+            self.geometry,
+            continuous_rule3=self.continuous_rule3,
+            links=self.links,
+        )
 
 
 def run_inputs(spec: DatasetSpec):
@@ -268,8 +293,16 @@ def _progress_bar(total: int, desc: str, enabled: bool):
     return tqdm(total=total, desc=desc, unit="run", file=sys.stderr, dynamic_ncols=True)
 
 
-def generate(spec: DatasetSpec, out_path: str, *, shard: int | None = None, num_shards: int = 1,
-             device: str | torch.device = "cpu", progress: bool = True, max_chunks: int | None = None) -> str | None:
+def generate(
+    spec: DatasetSpec,
+    out_path: str,
+    *,
+    shard: int | None = None,
+    num_shards: int = 1,
+    device: str | torch.device = "cpu",
+    progress: bool = True,
+    max_chunks: int | None = None,
+) -> str | None:
     """Generate (or resume) a data set into ``out_path`` (.npz). Returns the path once the file
     is complete, or None when this call did only part of the work (a shard, or ``max_chunks``).
 
@@ -285,8 +318,10 @@ def generate(spec: DatasetSpec, out_path: str, *, shard: int | None = None, num_
         existing = _file_fingerprint(out_path)
         if existing == spec.fingerprint():
             return out_path
-        raise ValueError(f"{out_path} exists and holds another data-set spec (fingerprint {existing}, this spec "
-                         f"{spec.fingerprint()}); use another output path or delete it")
+        raise ValueError(
+            f"{out_path} exists and holds another data-set spec (fingerprint {existing}, this spec "
+            f"{spec.fingerprint()}); use another output path or delete it"
+        )
     starts, jam = run_inputs(spec)
     r = starts.shape[0]
     n_chunks = -(-r // spec.chunk_runs)
@@ -301,8 +336,9 @@ def generate(spec: DatasetSpec, out_path: str, *, shard: int | None = None, num_
             print(f"[data] {path} is not chunk {i} of this data set ({why}): solving it again", file=sys.stderr)
             os.remove(path)
     todo = [i for i in mine if not os.path.exists(_chunk_path(parts, i))]
-    bar = _progress_bar(sum(_chunk_rows(spec, r, i) for i in mine),
-                        f"data set {spec.kind} rule {spec.rule} ({spec.teacher})", progress)
+    bar = _progress_bar(
+        sum(_chunk_rows(spec, r, i) for i in mine), f"data set {spec.kind} rule {spec.rule} ({spec.teacher})", progress
+    )
     if bar is not None:
         bar.update(sum(_chunk_rows(spec, r, i) for i in mine if i not in todo))
     solved = 0
@@ -361,8 +397,10 @@ def merge(spec: DatasetSpec, out_path: str, *, keep_parts: bool = False) -> str:
     n_chunks = -(-starts.shape[0] // spec.chunk_runs)
     missing = [i for i in range(n_chunks) if not os.path.exists(_chunk_path(parts, i))]
     if missing:
-        raise FileNotFoundError(f"cannot merge {out_path}: chunks {missing[:10]}{'...' if len(missing) > 10 else ''} "
-                                f"of {n_chunks} are missing in {parts}")
+        raise FileNotFoundError(
+            f"cannot merge {out_path}: chunks {missing[:10]}{'...' if len(missing) > 10 else ''} "
+            f"of {n_chunks} are missing in {parts}"
+        )
     _check_parts(parts, spec)
     cols: dict[str, list] = {}
     r = starts.shape[0]
@@ -370,18 +408,31 @@ def merge(spec: DatasetSpec, out_path: str, *, keep_parts: bool = False) -> str:
         path = _chunk_path(parts, i)
         why = _chunk_problem(path, i, spec, _chunk_rows(spec, r, i))
         if why is not None:
-            raise ArtifactError(f"cannot merge {out_path}: {path} is not chunk {i} of this data set ({why}); "
-                                f"delete it and run the generation again to re-solve it")
+            raise ArtifactError(
+                f"cannot merge {out_path}: {path} is not chunk {i} of this data set ({why}); "
+                f"delete it and run the generation again to re-solve it"
+            )
         with np.load(path) as z:
             for k in _CHUNK_KEYS:
                 cols.setdefault(k, []).append(z[k])
     runs = {k: np.concatenate(v) for k, v in cols.items()}
     arrays = expand_orderings(runs, spec.orderings)
-    meta = {"format_version": FORMAT_VERSION, "spec": spec.to_dict(), "fingerprint": spec.fingerprint(),
-            "torch": torch.__version__, "numpy": np.__version__,
-            "ga_seconds_per_run": float(runs["seconds"].mean()) if "seconds" in runs else None}
-    _atomic_savez(out_path, **arrays, rule=np.int64(spec.rule), seed=np.int64(spec.seed),
-                  format_version=np.int64(FORMAT_VERSION), meta=np.array(json.dumps(meta)))
+    meta = {
+        "format_version": FORMAT_VERSION,
+        "spec": spec.to_dict(),
+        "fingerprint": spec.fingerprint(),
+        "torch": torch.__version__,
+        "numpy": np.__version__,
+        "ga_seconds_per_run": float(runs["seconds"].mean()) if "seconds" in runs else None,
+    }
+    _atomic_savez(
+        out_path,
+        **arrays,
+        rule=np.int64(spec.rule),
+        seed=np.int64(spec.seed),
+        format_version=np.int64(FORMAT_VERSION),
+        meta=np.array(json.dumps(meta)),
+    )
     if not keep_parts:  # the data set is complete and on disk: the chunks (and any stray temp files) can go
         shutil.rmtree(parts)
     return out_path
@@ -449,7 +500,7 @@ class GADataset:
         """Raise naming both when the set was made under other models than ``world``."""
         check_same_world(self.spec.world(), world, f"GA data set {self.path!r}", where)
 
-    def subset(self, rows) -> "GADataset":
+    def subset(self, rows) -> GADataset:
         """The rows selected by an index or boolean mask (e.g. ``d.subset(d.run_index % 5 == 0)``)."""
         cols = ("features", "targets", "fitness", "c_avg", "c_min", "feasible", "run_index", "perm_index")
         return dataclasses.replace(self, **{k: getattr(self, k)[rows] for k in cols})
@@ -458,44 +509,63 @@ class GADataset:
 def load(path: str, *, as_tensors: bool = False) -> GADataset:
     """Load a data set written by :func:`generate` (numpy arrays, or torch tensors)."""
     if not os.path.exists(path):
-        raise FileNotFoundError(f"GA data set not found: {path!r} (generate it with uavswarm.learning.datasets.generate)")
+        raise FileNotFoundError(
+            f"GA data set not found: {path!r} (generate it with uavswarm.learning.datasets.generate)"
+        )
 
     def read(p):
         with np.load(p, allow_pickle=False) as z:
             version = int(z["format_version"]) if "format_version" in z.files else None
             if version != FORMAT_VERSION:
-                raise ArtifactError(f"{p!r} has data-set format version {version}, this uavswarm reads {FORMAT_VERSION}")
+                raise ArtifactError(
+                    f"{p!r} has data-set format version {version}, this uavswarm reads {FORMAT_VERSION}"
+                )
             meta = json.loads(str(z["meta"]))
-            cols = {k: z[k] for k in ("features", "targets", "fitness", "c_avg", "c_min", "feasible", "run_index",
-                                      "perm_index")}
+            cols = {
+                k: z[k]
+                for k in ("features", "targets", "fitness", "c_avg", "c_min", "feasible", "run_index", "perm_index")
+            }
             return meta, cols, (list(z["feature_names"]), list(z["target_names"])), int(z["rule"]), int(z["seed"])
 
     meta, cols, names, rule, seed = read_artifact(path, "GA data set", read)
     if as_tensors:
         cols = {k: torch.from_numpy(v) for k, v in cols.items()}
-    return GADataset(**cols, rule=rule, seed=seed, spec=DatasetSpec.from_dict(meta["spec"]),
-                     feature_names=[str(s) for s in names[0]], target_names=[str(s) for s in names[1]], path=path,
-                     meta=meta)
+    return GADataset(
+        **cols,
+        rule=rule,
+        seed=seed,
+        spec=DatasetSpec.from_dict(meta["spec"]),
+        feature_names=[str(s) for s in names[0]],
+        target_names=[str(s) for s in names[1]],
+        path=path,
+        meta=meta,
+    )
 
 
 def describe_world(world: dict) -> str:
     radio = RadioConfig.from_dict(world["radio"])
-    return (f"{radio.describe()}, geometry {fingerprint(world['geometry'])}, links={world['links']}, "
-            f"continuous_rule3={world['continuous_rule3']}")
+    return (
+        f"{radio.describe()}, geometry {fingerprint(world['geometry'])}, links={world['links']}, "
+        f"continuous_rule3={world['continuous_rule3']}"
+    )
 
 
 def check_same_world(stored: dict, expected: dict, what: str, where: str = "this run") -> None:
     """Raise :class:`ArtifactError` naming both configurations when ``stored != expected``."""
     if fingerprint(stored) != fingerprint(expected):
-        raise ArtifactError(f"{what} was made under {describe_world(stored)} [world {fingerprint(stored)}], "
-                            f"but {where} uses {describe_world(expected)} [world {fingerprint(expected)}]")
+        raise ArtifactError(
+            f"{what} was made under {describe_world(stored)} [world {fingerprint(stored)}], "
+            f"but {where} uses {describe_world(expected)} [world {fingerprint(expected)}]"
+        )
 
 
 def main(argv=None) -> None:
     """``python -m uavswarm.learning.datasets``: generate (or resume) a GA data set from the command line."""
     import argparse
 
-    ap = argparse.ArgumentParser(prog="python -m uavswarm.learning.datasets", description="Generate a GA data set (resumable).")
+    ap = argparse.ArgumentParser(
+        prog="python -m uavswarm.learning.datasets", description="Generate a GA data set (resumable)."
+    )
     ap.add_argument("out", help="output .npz path")
     ap.add_argument("--kind", default="discrete", choices=list(KINDS))
     ap.add_argument("--rule", type=int, default=1)
@@ -510,11 +580,20 @@ def main(argv=None) -> None:
     ap.add_argument("--num-shards", type=int, default=1)
     ap.add_argument("--device", default="cpu")
     a = ap.parse_args(argv)
-    spec = DatasetSpec(kind=a.kind, rule=a.rule, radio=a.radio, seed=a.seed, chunk_runs=a.chunk_runs,
-                       ga=GAConfig(population=a.population, generations=a.generations),
-                       runs=tuple(a.runs) if a.runs else None, test_inputs=a.test_inputs)
+    spec = DatasetSpec(
+        kind=a.kind,
+        rule=a.rule,
+        radio=a.radio,
+        seed=a.seed,
+        chunk_runs=a.chunk_runs,
+        ga=GAConfig(population=a.population, generations=a.generations),
+        runs=tuple(a.runs) if a.runs else None,
+        test_inputs=a.test_inputs,
+    )
     done = generate(spec, a.out, shard=a.shard, num_shards=a.num_shards, device=a.device)
-    print(f"wrote {done}" if done else f"shard {a.shard} of {a.num_shards} done; {a.out} is written once all shards are")
+    print(
+        f"wrote {done}" if done else f"shard {a.shard} of {a.num_shards} done; {a.out} is written once all shards are"
+    )
 
 
 if __name__ == "__main__":

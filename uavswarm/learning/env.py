@@ -70,9 +70,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from uavswarm import threads
 from uavswarm._checks import check_device
 from uavswarm.physics.geometry import GeometryConfig, check_collisions, check_rule
-from uavswarm import threads
 from uavswarm.physics.radio import LINK_MODES, RadioConfig, link_metrics, nulls_at_strongest, nulls_toward
 from uavswarm.problems.epoch import EpochProblem, jammer_velocity, repair_plan, score_finals
 
@@ -142,10 +142,15 @@ class EnvConfig:
             if isinstance(self.world, dict):
                 self.world = WorldConfig(**self.world)
             if not isinstance(self.world, WorldConfig):
-                raise TypeError(f"EnvConfig.world must be a uavswarm.problems.worlds.WorldConfig or None, got {type(self.world).__name__}")
+                raise TypeError(
+                    "EnvConfig.world must be a uavswarm.problems.worlds.WorldConfig or None, "
+                    f"got {type(self.world).__name__}"
+                )
             if self.control_nulls and self.world.altitude_m is not None:
-                raise ValueError("control_nulls=True: the controlled nulls are azimuths in the plane; a 3-D world's "
-                                 "nulls point at the strongest jammer in elevation too")
+                raise ValueError(
+                    "control_nulls=True: the controlled nulls are azimuths in the plane; a 3-D world's "
+                    "nulls point at the strongest jammer in elevation too"
+                )
             if not (self.random_starts and self.random_jammer):
                 raise ValueError("a world draws its own scenes: random_starts=random_jammer=True")
         elif self.jammer_obs != "position":
@@ -216,8 +221,9 @@ class SwarmEnvCore:
     def _sample_starts(self, k: int) -> torch.Tensor:
         if not self.cfg.random_starts:
             return self._fixed_starts.expand(k, -1, -1).clone()
-        return self.geometry.start_cell.sample_separated(k, self.n, self.cfg.start_min_separation,
-                                                         generator=self.generator, device=self.device)
+        return self.geometry.start_cell.sample_separated(
+            k, self.n, self.cfg.start_min_separation, generator=self.generator, device=self.device
+        )
 
     def _sample_jammer(self, k: int) -> torch.Tensor:
         if not self.cfg.random_jammer:
@@ -238,11 +244,16 @@ class SwarmEnvCore:
             starts, jammer = self._sample_starts(k), self._sample_jammer(k)
             nulls = nulls_toward(starts, jammer)
         else:
-            starts, jammer, path = self.world.draw(k, self.geometry, self.cfg.start_min_separation,
-                                                   generator=self.generator, device=self.device)
+            starts, jammer, path = self.world.draw(
+                k, self.geometry, self.cfg.start_min_separation, generator=self.generator, device=self.device
+            )
             if self.cfg.mode == "timeslot" and self.jammer_path is not None:  # the whole episode's path
-                path = self.motion.path(jammer, self.jammer_path.shape[1], self.geometry.timeslot_s,
-                                        generator=self.generator if self.motion.random else None)
+                path = self.motion.path(
+                    jammer,
+                    self.jammer_path.shape[1],
+                    self.geometry.timeslot_s,
+                    generator=self.generator if self.motion.random else None,
+                )
             if path is not None:
                 self.jammer_path[ids] = path
             nulls = nulls_at_strongest(starts, jammer, self.radio)
@@ -274,13 +285,22 @@ class SwarmEnvCore:
     def problem(self, env_ids=None) -> EpochProblem:
         """The epoch problems the environments face now (their starts, jammers and the world's motion)."""
         if self.world is not None and self.cfg.mode == "timeslot":
-            raise ValueError("problem(): a world's epoch problem is epoch mode's; in timeslot mode the jammers move "
-                             "step by step over the episode (SwarmEnvCore.jammer, jammer_path)")
+            raise ValueError(
+                "problem(): a world's epoch problem is epoch mode's; in timeslot mode the jammers move "
+                "step by step over the episode (SwarmEnvCore.jammer, jammer_path)"
+            )
         sl = slice(None) if env_ids is None else env_ids
-        return EpochProblem(self.starts[sl], self.jammer[sl], self.cfg.rule, self.radio, self.geometry,
-                            continuous_rule3=self.cfg.continuous_rule3, links=self.cfg.links,
-                            jammer_motion=self.motion,
-                            jammer_path=None if self.jammer_path is None else self.jammer_path[sl])
+        return EpochProblem(
+            self.starts[sl],
+            self.jammer[sl],
+            self.cfg.rule,
+            self.radio,
+            self.geometry,
+            continuous_rule3=self.cfg.continuous_rule3,
+            links=self.cfg.links,
+            jammer_motion=self.motion,
+            jammer_path=None if self.jammer_path is None else self.jammer_path[sl],
+        )
 
     # -- geometry of the current epoch ------------------------------------------------------------
     def _epoch_index(self) -> torch.Tensor:
@@ -306,8 +326,10 @@ class SwarmEnvCore:
         (steps into the episode). Returns (groups, (fitness, c_avg, c_min) of the formation)."""
         shift = torch.div(t, self.steps_per_epoch, rounding_mode="floor").to(pos.dtype) * self.geometry.corridor_shift_m
         m = link_metrics(pos, nulls, jammer, self.radio, self.cfg.links, validate=False)
-        parts = self._swarm_parts(pos, nulls, shift) + [(jammer - pos.mean(1)) / 1000.0,
-                                                         torch.log10(1.0 + m.capacity_links) / 10.0]
+        parts = self._swarm_parts(pos, nulls, shift) + [
+            (jammer - pos.mean(1)) / 1000.0,
+            torch.log10(1.0 + m.capacity_links) / 10.0,
+        ]
         if self.cfg.mode == "timeslot":
             phase = (t % self.steps_per_epoch).to(pos.dtype) / self.steps_per_epoch
             parts.append(phase.unsqueeze(-1) * 2 - 1)
@@ -334,7 +356,9 @@ class SwarmEnvCore:
         (that, log10(1 + F) / 20 and each UAV's jammer power / 100 dBm)."""
         b = parts[0].shape[0]
         policy = torch.cat([p.reshape(b, -1) for p in parts], dim=-1)
-        critic = torch.cat([policy, (torch.log10(1.0 + m.fitness) / 20.0).unsqueeze(-1), m.interference_dbm / 100.0], -1)
+        critic = torch.cat(
+            [policy, (torch.log10(1.0 + m.fitness) / 20.0).unsqueeze(-1), m.interference_dbm / 100.0], -1
+        )
         return {"policy": policy, "critic": critic}
 
     def _observe_world(self):
@@ -345,7 +369,11 @@ class SwarmEnvCore:
         closed = self.cfg.mode == "timeslot"
         parts = self._swarm_parts(pos, self.nulls, self._shift() if closed else None)
         if self.cfg.jammer_obs == "position":  # (an epoch observation: pos are the starts)
-            vel = (self._jammers_next(pos) - jam) / self.geometry.timeslot_s if closed else jammer_velocity(self.problem())
+            vel = (
+                (self._jammers_next(pos) - jam) / self.geometry.timeslot_s
+                if closed
+                else jammer_velocity(self.problem())
+            )
             rel = (jam - pos.mean(1, keepdim=True)) / 1000.0
             parts.append(torch.cat([rel, vel / 50.0], -1).reshape(b, -1))  # per jammer: relative position, velocity
         else:
@@ -366,8 +394,9 @@ class SwarmEnvCore:
         their episode's path, or (reactive) a step toward the swarm's centroid ``pos`` [E, N, D]
         now (as in the epoch's scorer: during timeslot t, toward the centroid at t)."""
         if self.jammer_path is not None:  # (past the horizon, the path's last point)
-            return self.jammer_path[torch.arange(self.num_envs, device=self.device),
-                                    (self.t + 1).clamp_max(self.jammer_path.shape[1] - 1)]
+            return self.jammer_path[
+                torch.arange(self.num_envs, device=self.device), (self.t + 1).clamp_max(self.jammer_path.shape[1] - 1)
+            ]
         hover = pos.unsqueeze(1).unsqueeze(1).expand(-1, 1, 2, -1, -1)  # [E, 1, 2, N, D]
         return self.motion.path(self.jammer, 2, self.geometry.timeslot_s, swarm=hover)[:, 0, 1]
 
@@ -385,8 +414,10 @@ class SwarmEnvCore:
     # -- stepping --------------------------------------------------------------------------------
     def _action_bounds(self, dtype=torch.float32, device=None):
         lo, hi = self.geometry.bounds(self.geometry.target_cell)  # the target cell (and the altitude band)
-        return (torch.tensor(lo, dtype=dtype, device=device or self.device),
-                torch.tensor(hi, dtype=dtype, device=device or self.device))
+        return (
+            torch.tensor(lo, dtype=dtype, device=device or self.device),
+            torch.tensor(hi, dtype=dtype, device=device or self.device),
+        )
 
     def finals_from_action(self, actions: torch.Tensor) -> torch.Tensor:
         """Epoch mode: actions [E, D N] in [-1, 1] -> finals [E, N, D] in the target cell (D = 2, or 3 in 3-D)."""
@@ -422,8 +453,11 @@ class SwarmEnvCore:
         reward = torch.log10(1.0 + sc.fitness) * sc.feasible
         self.pos[:] = finals
         # (an epoch episode ends here: these nulls are only read through state(), at the start jammers)
-        self.nulls[:] = nulls_toward(finals, self.jammer) if self.world is None else nulls_at_strongest(
-            finals, self.jammer, self.radio)
+        self.nulls[:] = (
+            nulls_toward(finals, self.jammer)
+            if self.world is None
+            else nulls_at_strongest(finals, self.jammer, self.radio)
+        )
         self.t += 1
         self._first = None
         done = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
@@ -454,8 +488,16 @@ class SwarmEnvCore:
         if self.world is None:
             m = link_metrics(new, nulls, jam, self.radio, self.cfg.links, validate=False, keep_links=False)
         else:
-            m = link_metrics(new, nulls if self.cfg.control_nulls else "strongest", jam, self.radio, self.cfg.links,
-                             multi_jammer=True, validate=False, keep_links=False)
+            m = link_metrics(
+                new,
+                nulls if self.cfg.control_nulls else "strongest",
+                jam,
+                self.radio,
+                self.cfg.links,
+                multi_jammer=True,
+                validate=False,
+                keep_links=False,
+            )
         phase = self.t % self.steps_per_epoch + 1  # timeslot reached, 1..5
         epoch_end = phase == self.steps_per_epoch
         violation = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
@@ -515,8 +557,13 @@ class RslRlVecEnv(VecEnv):
         ids = done.nonzero().squeeze(-1)
         self.core.reset(ids)
         self.episode_length_buf[ids] = 0
-        self.history.append((float(reward.mean()), float(torch.log10(1.0 + info["fitness"]).mean()),
-                             float(info["violation"].float().mean())))
+        self.history.append(
+            (
+                float(reward.mean()),
+                float(torch.log10(1.0 + info["fitness"]).mean()),
+                float(info["violation"].float().mean()),
+            )
+        )
         extras = {
             "time_outs": truncated,
             "log": {
@@ -547,8 +594,11 @@ class SwarmVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, num_envs: int = 16, autoreset_mode: str | AutoresetMode = "next_step", **cfg_kwargs):
-        mode = AutoresetMode(autoreset_mode) if isinstance(autoreset_mode, AutoresetMode) else {
-            "next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}.get(autoreset_mode)
+        mode = (
+            AutoresetMode(autoreset_mode)
+            if isinstance(autoreset_mode, AutoresetMode)
+            else {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}.get(autoreset_mode)
+        )
         if mode is None:
             raise ValueError(f"autoreset_mode must be 'next_step' or 'same_step', got {autoreset_mode!r}")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
@@ -619,7 +669,9 @@ def _episode_steps(cfg_kwargs: dict) -> None:
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < per_epoch or steps % per_epoch:
         raise ValueError(f"max_episode_steps={steps!r}: timeslot-mode episodes last whole epochs of {per_epoch} steps")
     if cfg_kwargs.setdefault("epochs_per_episode", steps // per_epoch) != steps // per_epoch:
-        raise ValueError(f"max_episode_steps={steps} disagrees with epochs_per_episode={cfg_kwargs['epochs_per_episode']}")
+        raise ValueError(
+            f"max_episode_steps={steps} disagrees with epochs_per_episode={cfg_kwargs['epochs_per_episode']}"
+        )
 
 
 class SwarmGymEnv(gym.Env):

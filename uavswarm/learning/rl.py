@@ -28,17 +28,29 @@ from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.wandb_log_writer import WandbLogWriter
 from tensordict import TensorDict
 
-from uavswarm.problems import plots
 from uavswarm._checks import require_ints
-from uavswarm._io import ArtifactError, atomic_json, atomic_torch_save, atomic_write, read_artifact
-
+from uavswarm._io import atomic_json, atomic_torch_save, atomic_write, read_artifact
 from uavswarm.learning.datasets import GADataset
 from uavswarm.learning.env import EnvConfig, RslRlVecEnv, SwarmEnvCore
 from uavswarm.physics.radio import nulls_at_strongest, nulls_toward
+from uavswarm.problems import plots
 from uavswarm.problems.epoch import EpochProblem, repair_plan, score_finals, score_flown
 
-__all__ = ["PPOConfig", "train_cfg", "make_runner", "bc_targets", "behaviour_clone", "check_warm_start", "train_ppo",
-           "TrainResult", "policy_finals", "executed_finals", "executed_score", "closed_loop", "load_policy"]
+__all__ = [
+    "PPOConfig",
+    "train_cfg",
+    "make_runner",
+    "bc_targets",
+    "behaviour_clone",
+    "check_warm_start",
+    "train_ppo",
+    "TrainResult",
+    "policy_finals",
+    "executed_finals",
+    "executed_score",
+    "closed_loop",
+    "load_policy",
+]
 
 
 @dataclass
@@ -82,7 +94,9 @@ class PPOConfig:
         if self.logger not in ("tensorboard", "wandb", "none"):
             raise ValueError(f"PPOConfig.logger must be 'tensorboard', 'wandb' or 'none', got {self.logger!r}")
         require_ints(self, ("iterations_fixed", "iterations_random", "bc_epochs", "bc_min_steps"), 0)
-        require_ints(self, ("num_steps_per_env", "num_learning_epochs", "num_mini_batches", "save_interval", "bc_batch"))
+        require_ints(
+            self, ("num_steps_per_env", "num_learning_epochs", "num_mini_batches", "save_interval", "bc_batch")
+        )
         require_ints(self, ("bc_rows",), allow_none=True)
         for key in ("init_std", "learning_rate", "bc_lr"):
             v = getattr(self, key)
@@ -92,8 +106,11 @@ class PPOConfig:
 
 def train_cfg(cfg: PPOConfig) -> dict:
     """rsl-rl's runner configuration (a plain dict)."""
-    logger = {"tensorboard": "tensorboard", "none": "tensorboard",
-              "wandb": {"class_name": "uavswarm.learning.rl:RunWandbWriter", "project_name": cfg.wandb_project}}[cfg.logger]
+    logger = {
+        "tensorboard": "tensorboard",
+        "none": "tensorboard",
+        "wandb": {"class_name": "uavswarm.learning.rl:RunWandbWriter", "project_name": cfg.wandb_project},
+    }[cfg.logger]
     return {
         "num_steps_per_env": cfg.num_steps_per_env,
         "save_interval": cfg.save_interval,
@@ -101,16 +118,33 @@ def train_cfg(cfg: PPOConfig) -> dict:
         "logger": logger,
         "check_for_nan": True,
         "algorithm": {
-            "class_name": "PPO", "num_learning_epochs": cfg.num_learning_epochs, "num_mini_batches": cfg.num_mini_batches,
-            "clip_param": cfg.clip_param, "gamma": cfg.gamma, "lam": cfg.lam, "value_loss_coef": 1.0,
-            "entropy_coef": cfg.entropy_coef, "learning_rate": cfg.learning_rate, "max_grad_norm": 1.0,
-            "use_clipped_value_loss": True, "schedule": cfg.schedule, "desired_kl": cfg.desired_kl,
+            "class_name": "PPO",
+            "num_learning_epochs": cfg.num_learning_epochs,
+            "num_mini_batches": cfg.num_mini_batches,
+            "clip_param": cfg.clip_param,
+            "gamma": cfg.gamma,
+            "lam": cfg.lam,
+            "value_loss_coef": 1.0,
+            "entropy_coef": cfg.entropy_coef,
+            "learning_rate": cfg.learning_rate,
+            "max_grad_norm": 1.0,
+            "use_clipped_value_loss": True,
+            "schedule": cfg.schedule,
+            "desired_kl": cfg.desired_kl,
         },
-        "actor": {"class_name": "MLPModel", "hidden_dims": list(cfg.hidden_dims), "activation": cfg.activation,
-                  "obs_normalization": False,
-                  "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": cfg.init_std}},
-        "critic": {"class_name": "MLPModel", "hidden_dims": list(cfg.hidden_dims), "activation": cfg.activation,
-                   "obs_normalization": False},
+        "actor": {
+            "class_name": "MLPModel",
+            "hidden_dims": list(cfg.hidden_dims),
+            "activation": cfg.activation,
+            "obs_normalization": False,
+            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": cfg.init_std},
+        },
+        "critic": {
+            "class_name": "MLPModel",
+            "hidden_dims": list(cfg.hidden_dims),
+            "activation": cfg.activation,
+            "obs_normalization": False,
+        },
     }
 
 
@@ -128,8 +162,13 @@ class RunWandbWriter(WandbLogWriter):
         self.logged_videos: set[str] = set()
         if wandb.run is None:
             os.makedirs(log_dir, exist_ok=True)
-            wandb.init(project=project_name, entity=os.environ.get("WANDB_USERNAME"), dir=log_dir,
-                       name=os.path.basename(os.path.normpath(log_dir)), config={"log_dir": log_dir})
+            wandb.init(
+                project=project_name,
+                entity=os.environ.get("WANDB_USERNAME"),
+                dir=log_dir,
+                name=os.path.basename(os.path.normpath(log_dir)),
+                config={"log_dir": log_dir},
+            )
 
     def stop(self) -> None:
         self.flush()
@@ -144,7 +183,9 @@ class RunWandbWriter(WandbLogWriter):
 
 def make_runner(env: RslRlVecEnv, cfg: PPOConfig, log_dir: str | None = None) -> OnPolicyRunner:
     torch.manual_seed(cfg.seed)
-    runner = OnPolicyRunner(env, train_cfg(cfg), log_dir=None if cfg.logger == "none" else log_dir, device=str(env.device))
+    runner = OnPolicyRunner(
+        env, train_cfg(cfg), log_dir=None if cfg.logger == "none" else log_dir, device=str(env.device)
+    )
     runner.save = types.MethodType(_atomic_save, runner)  # rsl-rl's periodic checkpoints, written atomically
     return runner
 
@@ -161,8 +202,9 @@ def _atomic_save(runner: OnPolicyRunner, path: str, infos: dict | None = None) -
 # behaviour cloning
 
 
-def _observe_scenes(core: SwarmEnvCore, starts: torch.Tensor, jammer: torch.Tensor,
-                    jammer_path: torch.Tensor | None = None) -> dict:
+def _observe_scenes(
+    core: SwarmEnvCore, starts: torch.Tensor, jammer: torch.Tensor, jammer_path: torch.Tensor | None = None
+) -> dict:
     """The observation groups of M scenes at their first timeslot, as the environment observes
     them (the nulls at the jammer; at the strongest one in a world): starts [M, N, D], jammer
     [M, 2] in the paper's world or [M, J, D] (and a random motion's paths [M, T, J, D]) in a
@@ -176,8 +218,15 @@ def _observe_scenes(core: SwarmEnvCore, starts: torch.Tensor, jammer: torch.Tens
     return core.observations()
 
 
-def _set_scenes(core: SwarmEnvCore, starts: torch.Tensor, jammer: torch.Tensor, jammer_path: torch.Tensor | None = None,
-                *, pos: torch.Tensor | None = None, t: torch.Tensor | None = None) -> None:
+def _set_scenes(
+    core: SwarmEnvCore,
+    starts: torch.Tensor,
+    jammer: torch.Tensor,
+    jammer_path: torch.Tensor | None = None,
+    *,
+    pos: torch.Tensor | None = None,
+    t: torch.Tensor | None = None,
+) -> None:
     """Put M scenes into a world's core of exactly M environments: the epoch's starts [M, N, D],
     the UAVs at ``pos`` (default: the starts) ``t`` steps into the episode (default 0), the jammers
     [M, J, D] with the episode's path [M, T, J, D] where the core keeps one, each null at its
@@ -187,8 +236,13 @@ def _set_scenes(core: SwarmEnvCore, starts: torch.Tensor, jammer: torch.Tensor, 
         raise ValueError(f"setting {m} scenes of a world needs a core of {m} environments, got {core.num_envs}")
     pos = starts if pos is None else pos
     t = torch.zeros(m, dtype=torch.long, device=starts.device) if t is None else t
-    state = {"starts": starts, "pos": pos, "jammer": jammer, "t": t,
-             "nulls": nulls_at_strongest(pos, jammer, core.radio)}
+    state = {
+        "starts": starts,
+        "pos": pos,
+        "jammer": jammer,
+        "t": t,
+        "nulls": nulls_at_strongest(pos, jammer, core.radio),
+    }
     if core.jammer_path is not None:
         state["jammer_path"] = jammer_path
     core.set_state(torch.arange(m, device=core.device), state)
@@ -224,24 +278,27 @@ def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed
     ``max_rows`` caps the rows after that expansion (drawn with the seed)."""
     import itertools
 
-    from uavswarm.problems.worlds import WorldConfig, feature_names
-
     from uavswarm.learning.world_datasets import WorldDataset
+    from uavswarm.problems.worlds import WorldConfig, feature_names
 
     if not isinstance(data, WorldDataset):
         raise ValueError(f"world_bc_targets takes a data set of drawn scenes (WorldDataset), got {type(data).__name__}")
     w = core.world if core.world is not None else WorldConfig.paper(core.geometry)
     if core.motion is not None and core.motion.random:
-        raise ValueError(f"motion {core.motion.name!r} is random and its data set keeps no paths: no behaviour "
-                         "cloning for it (set algo.bc=false)")
+        raise ValueError(
+            f"motion {core.motion.name!r} is random and its data set keeps no paths: no behaviour "
+            "cloning for it (set algo.bc=false)"
+        )
     d, n, j = core.dims, core.n, w.n_jammers
     if data.meta["feature_names"] != feature_names(w):
-        raise ValueError(f"the data set's features {data.meta['feature_names'][:4]}... are not those of this "
-                         f"environment's world ({w.describe()})")
+        raise ValueError(
+            f"the data set's features {data.meta['feature_names'][:4]}... are not those of this "
+            f"environment's world ({w.describe()})"
+        )
     f = torch.as_tensor(np.asarray(data.features), dtype=torch.float32)
     y = torch.as_tensor(np.asarray(data.targets), dtype=torch.float32)
     m = f.shape[0]
-    jam, starts, finals = f[:, : j * d].view(m, j, d), f[:, 2 * j * d:].view(m, n, d), y.view(m, n, d)
+    jam, starts, finals = f[:, : j * d].view(m, j, d), f[:, 2 * j * d :].view(m, n, d), y.view(m, n, d)
     if n <= BC_ALL_ORDERINGS_UP_TO:
         perms = torch.tensor(list(itertools.permutations(range(n))))
         k = perms.shape[0]
@@ -253,7 +310,9 @@ def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed
     dev = core.device
     if core.cfg.mode == "timeslot":
         obs, actions = _timeslot_targets(core, starts, jam, finals)
-        return TensorDict({k: v.to(dev) for k, v in obs.items()}, batch_size=[actions.shape[0]], device=dev), actions.to(dev)
+        return TensorDict(
+            {k: v.to(dev) for k, v in obs.items()}, batch_size=[actions.shape[0]], device=dev
+        ), actions.to(dev)
     # the paper's environment observes the scenes itself (one jammer [M, 2]); a world's, a scratch core of M
     observer = core if core.world is None else SwarmEnvCore(dataclasses.replace(core.cfg, num_envs=m, device="cpu"))
     obs = _observe_scenes(observer, starts, jam[:, 0] if core.world is None else jam)
@@ -270,14 +329,24 @@ def _timeslot_targets(core: SwarmEnvCore, starts: torch.Tensor, jam: torch.Tenso
     from uavswarm.physics.geometry import interpolate
 
     if core.world is None or core.cfg.epochs_per_episode != 1:
-        raise ValueError("closed-loop cloning rows are a world's one-epoch episodes (EnvConfig.world, epochs_per_episode=1)")
+        raise ValueError(
+            "closed-loop cloning rows are a world's one-epoch episodes (EnvConfig.world, epochs_per_episode=1)"
+        )
     g, m, n, d = core.geometry, starts.shape[0], core.n, core.dims
     if core.num_actions != n * d:
         raise ValueError("closed-loop cloning rows: the teacher plans positions only (control_nulls=False)")
     steps = g.timeslots - 1
     traj = interpolate(starts, finals, g.timeslots)  # [M, T, N, D]
-    prob = EpochProblem(starts, jam, core.cfg.rule, core.radio, g, links=core.cfg.links,
-                        continuous_rule3=core.cfg.continuous_rule3, jammer_motion=core.motion)
+    prob = EpochProblem(
+        starts,
+        jam,
+        core.cfg.rule,
+        core.radio,
+        g,
+        links=core.cfg.links,
+        continuous_rule3=core.cfg.continuous_rule3,
+        jammer_motion=core.motion,
+    )
     path = prob.jammers_at(traj.unsqueeze(1)).squeeze(1).expand(m, g.timeslots, *jam.shape[1:])  # [M, T, J, D]
     k = torch.arange(steps).repeat(m)  # the step within the epoch, per row
     rows = torch.arange(m).repeat_interleave(steps)
@@ -318,8 +387,18 @@ def bc_schedule(rows: int, epochs: int, batch: int, min_steps: int = 0) -> tuple
     return max(epochs, -(-min_steps // per_epoch)), batch
 
 
-def behaviour_clone(actor, obs: TensorDict, actions: torch.Tensor, *, epochs: int = 30, lr: float = 1e-3,
-                    batch: int = 4096, seed: int = 0, progress=None, min_steps: int = 0) -> list[float]:
+def behaviour_clone(
+    actor,
+    obs: TensorDict,
+    actions: torch.Tensor,
+    *,
+    epochs: int = 30,
+    lr: float = 1e-3,
+    batch: int = 4096,
+    seed: int = 0,
+    progress=None,
+    min_steps: int = 0,
+) -> list[float]:
     """Fit the actor's deterministic output to the actions (MSE) on the schedule of
     :func:`bc_schedule`; returns the loss before and after each epoch (len = that schedule's epochs + 1).
     ``progress(epoch, epochs, loss)`` is called after about 30 of the epochs, evenly spaced, and the last."""
@@ -343,15 +422,18 @@ def behaviour_clone(actor, obs: TensorDict, actions: torch.Tensor, *, epochs: in
     return losses
 
 
-def check_warm_start(runner: OnPolicyRunner, obs: TensorDict, actions: torch.Tensor, expected_loss: float,
-                     rtol: float = 1e-5) -> float:
+def check_warm_start(
+    runner: OnPolicyRunner, obs: TensorDict, actions: torch.Tensor, expected_loss: float, rtol: float = 1e-5
+) -> float:
     """The imitation loss of the policy PPO will run must equal the behaviour-cloning loss."""
     policy = runner.get_inference_policy(device=str(actions.device))
     got = _bc_loss(policy, obs, actions)
     runner.alg.train_mode()
     if not np.isclose(got, expected_loss, rtol=rtol, atol=1e-9):
-        raise RuntimeError(f"warm start did not arrive: PPO's policy has imitation loss {got:.6g}, "
-                           f"behaviour cloning ended at {expected_loss:.6g}")
+        raise RuntimeError(
+            f"warm start did not arrive: PPO's policy has imitation loss {got:.6g}, "
+            f"behaviour cloning ended at {expected_loss:.6g}"
+        )
     return got
 
 
@@ -377,9 +459,17 @@ def _phase_env(env_cfg: EnvConfig, fixed: bool) -> RslRlVecEnv:
     return RslRlVecEnv(dataclasses.replace(env_cfg, random_starts=not fixed, random_jammer=not fixed))
 
 
-def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data=None, log_dir: str | None = None,
-              resume: str | None = None, progress=print, eval_problem: EpochProblem | None = None,
-              eval_interval: int = 25) -> TrainResult:
+def train_ppo(
+    env_cfg: EnvConfig,
+    cfg: PPOConfig = PPOConfig(),
+    *,
+    bc_data=None,
+    log_dir: str | None = None,
+    resume: str | None = None,
+    progress=print,
+    eval_problem: EpochProblem | None = None,
+    eval_interval: int = 25,
+) -> TrainResult:
     """PPO (the paper's optional phase 1 on a fixed start and jammer, then random scenes),
     optionally warm-started by behaviour cloning on a data set: a discrete GA data set
     (:class:`uavswarm.learning.datasets.GADataset`) or one of drawn scenes
@@ -403,11 +493,15 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data=None,
     if isinstance(eval_interval, bool) or not isinstance(eval_interval, int) or eval_interval < 1:
         raise ValueError(f"eval_interval must be an int >= 1 (iterations between scores), got {eval_interval!r}")
     if env_cfg.mode == "timeslot" and env_cfg.world is None:
-        raise ValueError("train_ppo trains the closed loop (mode='timeslot') in a world (EnvConfig.world); the "
-                         "paper's environment trains epoch mode")
+        raise ValueError(
+            "train_ppo trains the closed loop (mode='timeslot') in a world (EnvConfig.world); the "
+            "paper's environment trains epoch mode"
+        )
     if env_cfg.world is not None and cfg.iterations_fixed > 0:
-        raise ValueError(f"a world draws a new scene every episode: it has no fixed phase (iterations_fixed="
-                         f"{cfg.iterations_fixed}; pass 0)")
+        raise ValueError(
+            f"a world draws a new scene every episode: it has no fixed phase (iterations_fixed="
+            f"{cfg.iterations_fixed}; pass 0)"
+        )
     env = _phase_env(env_cfg, fixed=cfg.iterations_fixed > 0)
     runner = make_runner(env, cfg, log_dir)
     bc_losses: list[float] = []
@@ -421,8 +515,17 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data=None,
         targets = bc_targets if isinstance(bc_data, GADataset) else world_bc_targets
         obs, actions = targets(bc_data, env.core, max_rows=cfg.bc_rows, seed=cfg.seed)
         actor = runner.alg.actor
-        bc_losses = behaviour_clone(actor, obs, actions, epochs=cfg.bc_epochs, lr=cfg.bc_lr, batch=cfg.bc_batch,
-                                    seed=cfg.seed, min_steps=cfg.bc_min_steps, progress=lambda e, n, l: progress(f"BC epoch {e}/{n}: MSE {l:.5f}"))
+        bc_losses = behaviour_clone(
+            actor,
+            obs,
+            actions,
+            epochs=cfg.bc_epochs,
+            lr=cfg.bc_lr,
+            batch=cfg.bc_batch,
+            seed=cfg.seed,
+            min_steps=cfg.bc_min_steps,
+            progress=lambda e, n, loss: progress(f"BC epoch {e}/{n}: MSE {loss:.5f}"),
+        )
         check_warm_start(runner, obs, actions, bc_losses[-1])
         progress(f"behaviour cloning: MSE {bc_losses[0]:.4f} -> {bc_losses[-1]:.4f}; PPO starts from these weights")
     history = env.history
@@ -434,10 +537,13 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data=None,
             return
         row = executed_score(runner.get_inference_policy(), eval_problem, env_cfg)
         runner.alg.train_mode()
-        curve.append({"iteration": done_its, "env_steps": done_its * steps_per_it,
-                      "seconds": time.perf_counter() - t0, **row})
-        progress(f"eval after {done_its} iterations: mean F {curve[-1]['fitness_mean']:.3e}, "
-                 f"collisions {curve[-1]['collision_pct']:.1f} %")
+        curve.append(
+            {"iteration": done_its, "env_steps": done_its * steps_per_it, "seconds": time.perf_counter() - t0, **row}
+        )
+        progress(
+            f"eval after {done_its} iterations: mean F {curve[-1]['fitness_mean']:.3e}, "
+            f"collisions {curve[-1]['collision_pct']:.1f} %"
+        )
 
     def learn(n: int, done: int) -> int:  # n iterations in chunks of eval_interval, scored after each
         while n > 0:
@@ -469,16 +575,30 @@ def train_ppo(env_cfg: EnvConfig, cfg: PPOConfig = PPOConfig(), *, bc_data=None,
             ckpt = os.path.join(log_dir, "model_final.pt")
             runner.save(ckpt)
             policy_path = export_policy(runner, os.path.join(log_dir, "policy.pt"))
-            atomic_json(os.path.join(log_dir, "history.json"),
-                        {"history": history, "bc_losses": bc_losses, "steps_per_iteration": cfg.num_steps_per_env,
-                         "env": env_cfg.to_dict(), "ppo": dataclasses.asdict(cfg), "eval": curve}, indent=None)
-            curve_png = plots.reward_curve(history, os.path.join(log_dir, "reward_curve.png"), cfg.num_steps_per_env,
-                                       phase_split=cfg.iterations_fixed)
+            atomic_json(
+                os.path.join(log_dir, "history.json"),
+                {
+                    "history": history,
+                    "bc_losses": bc_losses,
+                    "steps_per_iteration": cfg.num_steps_per_env,
+                    "env": env_cfg.to_dict(),
+                    "ppo": dataclasses.asdict(cfg),
+                    "eval": curve,
+                },
+                indent=None,
+            )
+            curve_png = plots.reward_curve(
+                history,
+                os.path.join(log_dir, "reward_curve.png"),
+                cfg.num_steps_per_env,
+                phase_split=cfg.iterations_fixed,
+            )
     finally:
         if cfg.logger == "wandb":
             RunWandbWriter.finish()
-    return TrainResult(runner, history, bc_losses, ckpt, policy_path, curve_png, time.perf_counter() - t0,
-                       eval_curve=curve)
+    return TrainResult(
+        runner, history, bc_losses, ckpt, policy_path, curve_png, time.perf_counter() - t0, eval_curve=curve
+    )
 
 
 def _act(policy, obs: dict, b: int) -> torch.Tensor:
@@ -491,12 +611,21 @@ def _act(policy, obs: dict, b: int) -> torch.Tensor:
 def _problem_core(env_cfg: EnvConfig, problem: EpochProblem, **kw) -> SwarmEnvCore:
     """A core of the policy's world (``env_cfg``, ``kw`` replaced) with one environment per
     problem, under the problems' rule and models; problems of another world are refused."""
-    cfg = dataclasses.replace(env_cfg, num_envs=problem.n_scenarios, rule=problem.rule, radio=problem.radio,
-                              links=problem.links, continuous_rule3=problem.continuous_rule3, **kw)
+    cfg = dataclasses.replace(
+        env_cfg,
+        num_envs=problem.n_scenarios,
+        rule=problem.rule,
+        radio=problem.radio,
+        links=problem.links,
+        continuous_rule3=problem.continuous_rule3,
+        **kw,
+    )
     core = SwarmEnvCore(cfg)
     if problem.geometry != core.geometry or problem.n_uavs != core.n or problem.n_jammers != core.world.n_jammers:
-        raise ValueError(f"the policy's world ({core.world.describe()}, {core.geometry}) is not the problems' "
-                         f"({problem.n_uavs} UAVs, {problem.n_jammers} jammer(s), {problem.geometry})")
+        raise ValueError(
+            f"the policy's world ({core.world.describe()}, {core.geometry}) is not the problems' "
+            f"({problem.n_uavs} UAVs, {problem.n_jammers} jammer(s), {problem.geometry})"
+        )
     return core
 
 
@@ -524,8 +653,11 @@ def closed_loop(policy, problem: EpochProblem, env_cfg: EnvConfig) -> tuple[torc
     starts, jam, path = problem.starts.float(), problem.jammers().float(), None
     if core.jammer_path is not None:  # every motion but a reactive one: the problem's path over the epoch
         slots = core.jammer_path.shape[1]
-        path = problem.jammer_path if problem.jammer_path is not None else core.motion.path(
-            problem.jammers(), slots, core.geometry.timeslot_s)
+        path = (
+            problem.jammer_path
+            if problem.jammer_path is not None
+            else core.motion.path(problem.jammers(), slots, core.geometry.timeslot_s)
+        )
         path = path.float()[:, :slots]
     _set_scenes(core, starts, jam, path)
     traj, nulls = [starts], [core.nulls.clone()]
@@ -559,17 +691,28 @@ def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = Non
     moving jammers, 3-D: finals [S, N, D]); the environment observes them as it does in training."""
     if env_cfg is not None and env_cfg.world is not None:
         return _world_policy_finals(policy, problem, env_cfg)
-    cfg = dataclasses.replace(env_cfg or EnvConfig(), num_envs=1, rule=problem.rule, random_starts=False,
-                              random_jammer=False, radio=problem.radio, geometry=problem.geometry,
-                              links=problem.links, continuous_rule3=problem.continuous_rule3)
+    cfg = dataclasses.replace(
+        env_cfg or EnvConfig(),
+        num_envs=1,
+        rule=problem.rule,
+        random_starts=False,
+        random_jammer=False,
+        radio=problem.radio,
+        geometry=problem.geometry,
+        links=problem.links,
+        continuous_rule3=problem.continuous_rule3,
+    )
     core = SwarmEnvCore(cfg)
     if not problem.paper_jammer:
-        raise ValueError(f"the policy's environment has one static jammer; the problems have {problem.n_jammers} "
-                         f"jammer(s) ({getattr(problem.jammer_motion, 'name', 'static')})")
+        raise ValueError(
+            f"the policy's environment has one static jammer; the problems have {problem.n_jammers} "
+            f"jammer(s) ({getattr(problem.jammer_motion, 'name', 'static')})"
+        )
     starts = problem.starts.float()
     t0 = time.perf_counter()
     finals = problem.within_reach(
-        core.finals_from_action(_act(policy, _observe_scenes(core, starts, problem.jammer.float()), starts.shape[0])))
+        core.finals_from_action(_act(policy, _observe_scenes(core, starts, problem.jammer.float()), starts.shape[0]))
+    )
     return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
 
 
@@ -594,5 +737,8 @@ def executed_score(policy, problem: EpochProblem, env_cfg: EnvConfig | None = No
     else:
         sc = score_finals(problem, executed_finals(policy, problem, env_cfg)[0].to(problem.starts.dtype))
     f = sc.fitness.double()
-    return {"fitness_mean": float(f.mean()), "log10_fitness_mean": float(torch.log10(1.0 + f).mean()),
-            "collision_pct": float((~sc.feasible).double().mean() * 100.0)}
+    return {
+        "fitness_mean": float(f.mean()),
+        "log10_fitness_mean": float(torch.log10(1.0 + f).mean()),
+        "collision_pct": float((~sc.feasible).double().mean() * 100.0),
+    }

@@ -27,9 +27,8 @@ import torch
 from uavswarm._checks import require_ints
 from uavswarm._io import ArtifactError, atomic_write, read_artifact
 from uavswarm.learning.datasets import GADataset, check_same_world
-from uavswarm.problems.metrics import plan_metrics
 from uavswarm.problems.epoch import EpochProblem, repair_plan
-
+from uavswarm.problems.metrics import plan_metrics
 
 __all__ = ["SLConfig", "SwarmRegressor", "LEARNERS", "evaluate_learner", "sweep_knn", "MODEL_FORMAT_VERSION"]
 
@@ -72,8 +71,12 @@ def _versions() -> dict:
     import sklearn
     import xgboost
 
-    return {"numpy": np.__version__, "sklearn": sklearn.__version__, "xgboost": xgboost.__version__,
-            "torch": torch.__version__}
+    return {
+        "numpy": np.__version__,
+        "sklearn": sklearn.__version__,
+        "xgboost": xgboost.__version__,
+        "torch": torch.__version__,
+    }
 
 
 def _build(cfg: SLConfig):
@@ -86,16 +89,30 @@ def _build(cfg: SLConfig):
         from sklearn.pipeline import make_pipeline
         from sklearn.preprocessing import StandardScaler
 
-        return make_pipeline(StandardScaler(), KNeighborsRegressor(n_neighbors=cfg.k, weights="distance", n_jobs=cfg.n_jobs))
+        return make_pipeline(
+            StandardScaler(), KNeighborsRegressor(n_neighbors=cfg.k, weights="distance", n_jobs=cfg.n_jobs)
+        )
     if cfg.learner == "rf":
         from sklearn.ensemble import RandomForestRegressor
 
-        return RandomForestRegressor(n_estimators=cfg.rf_trees, max_depth=cfg.rf_max_depth,
-                                     min_samples_leaf=cfg.rf_min_samples_leaf, n_jobs=cfg.n_jobs, random_state=cfg.seed)
+        return RandomForestRegressor(
+            n_estimators=cfg.rf_trees,
+            max_depth=cfg.rf_max_depth,
+            min_samples_leaf=cfg.rf_min_samples_leaf,
+            n_jobs=cfg.n_jobs,
+            random_state=cfg.seed,
+        )
     from xgboost import XGBRegressor
 
-    return XGBRegressor(n_estimators=cfg.xgb_trees, max_depth=cfg.xgb_max_depth, learning_rate=cfg.xgb_learning_rate,
-                        tree_method="hist", device=cfg.device, n_jobs=cfg.n_jobs, random_state=cfg.seed)
+    return XGBRegressor(
+        n_estimators=cfg.xgb_trees,
+        max_depth=cfg.xgb_max_depth,
+        learning_rate=cfg.xgb_learning_rate,
+        tree_method="hist",
+        device=cfg.device,
+        n_jobs=cfg.n_jobs,
+        random_state=cfg.seed,
+    )
 
 
 def _fit(model, cfg: SLConfig, x, y, progress: bool):
@@ -151,16 +168,26 @@ class SwarmRegressor:
     meta: dict = field(default_factory=dict)
 
     # -- fitting and prediction ------------------------------------------------------------
-    def fit(self, data: GADataset, progress: bool = False) -> "SwarmRegressor":
+    def fit(self, data: GADataset, progress: bool = False) -> SwarmRegressor:
         """Fit on every row of the data set; ``progress`` shows a bar over the trees (RF, XGBoost)."""
         if len(data) == 0:
             raise ValueError(f"cannot fit {self.cfg.learner} on an empty data set ({data.path})")
         x, y = _numpy(data.features).astype(np.float32), _numpy(data.targets).astype(np.float32)
-        return self._fit_arrays(x, y, {"rule": data.rule, "dataset": data.spec.fingerprint(),
-                                       "dataset_path": os.path.abspath(data.path), "feature_names": list(data.feature_names),
-                                       "target_names": list(data.target_names), "world": data.spec.world()}, progress)
+        return self._fit_arrays(
+            x,
+            y,
+            {
+                "rule": data.rule,
+                "dataset": data.spec.fingerprint(),
+                "dataset_path": os.path.abspath(data.path),
+                "feature_names": list(data.feature_names),
+                "target_names": list(data.target_names),
+                "world": data.spec.world(),
+            },
+            progress,
+        )
 
-    def fit_world(self, data, progress: bool = False) -> "SwarmRegressor":
+    def fit_world(self, data, progress: bool = False) -> SwarmRegressor:
         """Fit on a world's data set (:class:`uavswarm.learning.world_datasets.WorldDataset`: N UAVs, J jammers,
         2-D or 3-D, UAVs in canonical order); its plans come from :meth:`plan_world`."""
         from uavswarm._fingerprint import fingerprint
@@ -168,17 +195,34 @@ class SwarmRegressor:
         if len(data) == 0:
             raise ValueError(f"cannot fit {self.cfg.learner} on an empty world data set")
         m = data.meta
-        return self._fit_arrays(np.asarray(data.features, np.float32), np.asarray(data.targets, np.float32),
-                                {"rule": m["rule"], "dataset": fingerprint(m), "feature_names": m["feature_names"],
-                                 "target_names": m["target_names"], "world": m["models"], "scenario": m["world"],
-                                 "teacher": m["teacher"], "dims": m["dims"]}, progress)
+        return self._fit_arrays(
+            np.asarray(data.features, np.float32),
+            np.asarray(data.targets, np.float32),
+            {
+                "rule": m["rule"],
+                "dataset": fingerprint(m),
+                "feature_names": m["feature_names"],
+                "target_names": m["target_names"],
+                "world": m["models"],
+                "scenario": m["world"],
+                "teacher": m["teacher"],
+                "dims": m["dims"],
+            },
+            progress,
+        )
 
-    def _fit_arrays(self, x, y, meta: dict, progress: bool) -> "SwarmRegressor":
+    def _fit_arrays(self, x, y, meta: dict, progress: bool) -> SwarmRegressor:
         t0 = time.perf_counter()
         self.model = _fit(_build(self.cfg), self.cfg, x, y, progress)
-        self.meta = {"format_version": MODEL_FORMAT_VERSION, "learner": self.cfg.learner,
-                     "config": dataclasses.asdict(self.cfg), "rows": int(x.shape[0]), **meta, "versions": _versions(),
-                     "fit_seconds": time.perf_counter() - t0}
+        self.meta = {
+            "format_version": MODEL_FORMAT_VERSION,
+            "learner": self.cfg.learner,
+            "config": dataclasses.asdict(self.cfg),
+            "rows": int(x.shape[0]),
+            **meta,
+            "versions": _versions(),
+            "fit_seconds": time.perf_counter() - t0,
+        }
         return self
 
     @property
@@ -193,8 +237,10 @@ class SwarmRegressor:
         """Raise if a data set's feature order differs from the one this model was fitted on."""
         expected = self.meta.get("feature_names")
         if expected is not None and list(names) != list(expected):
-            raise ValueError(f"feature layout mismatch: the {self.cfg.learner} model was fitted on {expected}, "
-                             f"the data has {list(names)}")
+            raise ValueError(
+                f"feature layout mismatch: the {self.cfg.learner} model was fitted on {expected}, "
+                f"the data has {list(names)}"
+            )
 
     def predict(self, features) -> np.ndarray:
         """Raw predicted finals [M, N, 2] (not clipped)."""
@@ -212,9 +258,11 @@ class SwarmRegressor:
         with ``repair=True``, moved apart to satisfy the problems' rule (under
         their geometry and rule-3 check). Returns (finals, seconds per decision)."""
         if not problem.paper_jammer or problem.n_uavs != self.n_uavs:
-            raise ValueError(f"this model was fitted on {self.n_uavs} UAVs and one static jammer; the problems have "
-                             f"{problem.n_uavs} UAVs and {problem.n_jammers} jammer(s) "
-                             f"({getattr(problem.jammer_motion, 'name', 'static')})")
+            raise ValueError(
+                f"this model was fitted on {self.n_uavs} UAVs and one static jammer; the problems have "
+                f"{problem.n_uavs} UAVs and {problem.n_jammers} jammer(s) "
+                f"({getattr(problem.jammer_motion, 'name', 'static')})"
+            )
         starts, jammer = problem.starts, problem.jammer
         feats = torch.cat([jammer, starts.reshape(starts.shape[0], -1)], dim=-1)
         t0 = time.perf_counter()
@@ -237,7 +285,9 @@ class SwarmRegressor:
         pred = torch.from_numpy(self.predict(feats)).to(problem.starts.dtype)  # canonical order
         finals = torch.empty_like(pred).scatter_(1, order.unsqueeze(-1).expand(*pred.shape), pred)
         lo, hi = problem.geometry.bounds(problem.target_cell)
-        finals = torch.maximum(torch.minimum(finals, torch.tensor(hi, dtype=finals.dtype)), torch.tensor(lo, dtype=finals.dtype))
+        finals = torch.maximum(
+            torch.minimum(finals, torch.tensor(hi, dtype=finals.dtype)), torch.tensor(lo, dtype=finals.dtype)
+        )
         finals = problem.within_reach(finals)
         if repair:
             finals = repair_plan(problem, finals)
@@ -252,10 +302,12 @@ class SwarmRegressor:
         return atomic_write(path, lambda f: pickle.dump(blob, f))
 
     @classmethod
-    def load(cls, path: str, *, expect_features=None, expect_rule: int | None = None,
-             expect_world: dict | None = None) -> "SwarmRegressor":
+    def load(
+        cls, path: str, *, expect_features=None, expect_rule: int | None = None, expect_world: dict | None = None
+    ) -> SwarmRegressor:
         """A saved model; a missing or unreadable file, another format version, another feature
         layout, rule or set of models (``expect_world``) raise, naming the file."""
+
         def read(p):
             with open(p, "rb") as f:
                 blob = pickle.load(f)
@@ -266,8 +318,10 @@ class SwarmRegressor:
         blob = read_artifact(path, "model file", read)
         meta = blob.get("meta", {})
         if meta.get("format_version") != MODEL_FORMAT_VERSION:
-            raise ArtifactError(f"{path!r} has model format version {meta.get('format_version')}, "
-                                f"this uavswarm reads {MODEL_FORMAT_VERSION}")
+            raise ArtifactError(
+                f"{path!r} has model format version {meta.get('format_version')}, "
+                f"this uavswarm reads {MODEL_FORMAT_VERSION}"
+            )
         obj = cls(SLConfig(**blob["cfg"]), blob["model"], meta)
         if expect_world is not None:
             check_same_world(meta.get("world", {}), expect_world, f"model {path!r}")

@@ -27,8 +27,8 @@ class WorldDataset:
     """Rows of a world: features (:func:`world_features`), the teacher's finals in canonical
     order [M, N D], and what made them (``meta``: world, rule, teacher, models, seed)."""
 
-    features: "np.ndarray"
-    targets: "np.ndarray"
+    features: np.ndarray
+    targets: np.ndarray
     meta: dict
 
     def __len__(self) -> int:
@@ -41,11 +41,14 @@ class WorldDataset:
 
         from uavswarm._io import atomic_write
 
-        return atomic_write(path, lambda f: np.savez(f, features=self.features, targets=self.targets,
-                                                     meta=np.array(json.dumps(self.meta))), suffix=".npz")
+        return atomic_write(
+            path,
+            lambda f: np.savez(f, features=self.features, targets=self.targets, meta=np.array(json.dumps(self.meta))),
+            suffix=".npz",
+        )
 
     @classmethod
-    def load(cls, path: str) -> "WorldDataset":
+    def load(cls, path: str) -> WorldDataset:
         import json
 
         import numpy as np
@@ -61,9 +64,22 @@ class WorldDataset:
         return read_artifact(path, "world data set", read)
 
 
-def world_dataset(world: "WorldConfig", rule: int, planner, *, rows: int, radio: RadioConfig, geometry: GeometryConfig,
-                  seed: int = 0, links: str = "routed", continuous_rule3: bool = True, batch: int = 500,
-                  path: str | None = None, teacher: str = "", progress: bool = True) -> WorldDataset:
+def world_dataset(
+    world: WorldConfig,
+    rule: int,
+    planner,
+    *,
+    rows: int,
+    radio: RadioConfig,
+    geometry: GeometryConfig,
+    seed: int = 0,
+    links: str = "routed",
+    continuous_rule3: bool = True,
+    batch: int = 500,
+    path: str | None = None,
+    teacher: str = "",
+    progress: bool = True,
+) -> WorldDataset:
     """``rows`` scenes of the world (drawn with their own seed, apart from the test scenes) under
     the base ``geometry`` (scaled with N and lifted to 3-D here, as :meth:`WorldConfig.geometry` does),
     planned by ``planner`` (a GA / CMA-ES / hybrid configuration), in batches of ``batch``. With
@@ -86,8 +102,14 @@ def world_dataset(world: "WorldConfig", rule: int, planner, *, rows: int, radio:
         os.makedirs(parts, exist_ok=True)
     feats, targs = [], []
     n_batches = -(-rows // batch)
-    bar = tqdm(total=rows, desc=f"world data set {world.label} rule {rule}", unit="scene", file=sys.stderr,
-               dynamic_ncols=True, disable=not progress)
+    bar = tqdm(
+        total=rows,
+        desc=f"world data set {world.label} rule {rule}",
+        unit="scene",
+        file=sys.stderr,
+        dynamic_ncols=True,
+        disable=not progress,
+    )
     try:
         for b in range(n_batches):
             k = min(batch, rows - b * batch)
@@ -101,9 +123,18 @@ def world_dataset(world: "WorldConfig", rule: int, planner, *, rows: int, radio:
             bseed = int(fingerprint({"world_dataset": seed, "batch": b}, 12), 16)  # never the test scenes' stream
             g = torch.Generator().manual_seed(bseed)
             starts, jam, jpath = world.draw(k, geo, radio.min_separation_m, generator=g, dtype=torch.float64)
-            prob = EpochProblem(starts, jam, rule, radio, geo, continuous_rule3=continuous_rule3, links=links,
-                                jammer_motion=world.jammer_motion(), jammer_path=jpath,
-                                optimise_nulls=world.nulls == "optimised")
+            prob = EpochProblem(
+                starts,
+                jam,
+                rule,
+                radio,
+                geo,
+                continuous_rule3=continuous_rule3,
+                links=links,
+                jammer_motion=world.jammer_motion(),
+                jammer_path=jpath,
+                optimise_nulls=world.nulls == "optimised",
+            )
             sol = progressing(prob, planner, generator=torch.Generator().manual_seed(bseed + 1), dtype=torch.float64)
             x, order = world_features(prob)
             y = sol.finals.gather(1, order.unsqueeze(-1).expand(*sol.finals.shape))
@@ -117,10 +148,22 @@ def world_dataset(world: "WorldConfig", rule: int, planner, *, rows: int, radio:
             bar.update(k)
     finally:
         bar.close()
-    meta = {"world": world.to_dict(), "rule": rule, "teacher": teacher, "rows": rows, "seed": seed,
-            "models": {"radio": radio.to_dict(), "geometry": geo.to_dict(), "links": links,
-                       "continuous_rule3": bool(continuous_rule3)},
-            "feature_names": feature_names(world), "target_names": target_names(world), "dims": geo.dims}
+    meta = {
+        "world": world.to_dict(),
+        "rule": rule,
+        "teacher": teacher,
+        "rows": rows,
+        "seed": seed,
+        "models": {
+            "radio": radio.to_dict(),
+            "geometry": geo.to_dict(),
+            "links": links,
+            "continuous_rule3": bool(continuous_rule3),
+        },
+        "feature_names": feature_names(world),
+        "target_names": target_names(world),
+        "dims": geo.dims,
+    }
     import json
 
     data = WorldDataset(np.concatenate(feats), np.concatenate(targs), json.loads(json.dumps(meta)))  # as stored

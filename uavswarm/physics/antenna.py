@@ -234,8 +234,13 @@ class ArrayAntenna:
         """Element positions (wavelengths), centred on the UAV."""
         m, o = self.elements, math.radians(self.orientation_deg)
         if self.layout == "ula":
-            return [((k - (m - 1) / 2) * self.spacing_wavelengths * math.cos(o),
-                     (k - (m - 1) / 2) * self.spacing_wavelengths * math.sin(o)) for k in range(m)]
+            return [
+                (
+                    (k - (m - 1) / 2) * self.spacing_wavelengths * math.cos(o),
+                    (k - (m - 1) / 2) * self.spacing_wavelengths * math.sin(o),
+                )
+                for k in range(m)
+            ]
         r = self.spacing_wavelengths / (2.0 * math.sin(math.pi / m))  # adjacent chord = spacing
         return [(r * math.cos(o + 2 * math.pi * k / m), r * math.sin(o + 2 * math.pi * k / m)) for k in range(m)]
 
@@ -252,11 +257,14 @@ class ArrayAntenna:
         return torch.polar(torch.ones_like(phase), phase)
 
     def gain_db(self, delta_deg: torch.Tensor) -> torch.Tensor:
-        raise TypeError("an ArrayAntenna has no fixed pattern: its gain follows its weights, which the radio kernel "
-                        "computes per link (uavswarm.physics.radio.link_metrics); use ArrayAntenna.weight_gain_db")
+        raise TypeError(
+            "an ArrayAntenna has no fixed pattern: its gain follows its weights, which the radio kernel "
+            "computes per link (uavswarm.physics.radio.link_metrics); use ArrayAntenna.weight_gain_db"
+        )
 
-    def weight_gain_db(self, weights: torch.Tensor, phi_deg: torch.Tensor,
-                       el_deg: torch.Tensor | None = None) -> torch.Tensor:
+    def weight_gain_db(
+        self, weights: torch.Tensor, phi_deg: torch.Tensor, el_deg: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """10 log10(|w^H a(phi[, el])|^2 / |w|^2), floored: weights [..., M] (complex), phi [...]
         degrees (and the elevation in 3-D)."""
         a = self.steering(phi_deg, el_deg)
@@ -276,7 +284,8 @@ _PATTERNS = {
 
 
 def pattern_from_name(name: str, **params) -> AntennaPattern:
-    """Build a pattern from its config name (``null_steering``, ``jammer_table``, ``omni``, ``two_element``, ``array``)."""
+    """Build a pattern from its config name (``null_steering``, ``jammer_table``, ``omni``, ``two_element``,
+    ``array``); an unknown name raises ``ValueError`` naming the known ones."""
     try:
         cls = _PATTERNS[name]
     except KeyError:
@@ -295,8 +304,10 @@ def pattern_to_dict(pattern) -> dict:
     for name, cls in _PATTERNS.items():
         if type(pattern) is cls:
             return {"pattern": name, **{f.name: getattr(pattern, f.name) for f in dataclasses.fields(cls)}}
-    raise TypeError(f"antenna pattern {pattern!r} is not registered in uavswarm.physics.antenna._PATTERNS, so it cannot be "
-                    f"stored with an artefact; register its class under a name")
+    raise TypeError(
+        f"antenna pattern {pattern!r} is not registered in uavswarm.physics.antenna._PATTERNS, so it cannot be "
+        f"stored with an artefact; register its class under a name"
+    )
 
 
 def pattern_from_dict(d: dict):

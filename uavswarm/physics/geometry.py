@@ -15,7 +15,7 @@ import torch
 
 from uavswarm._checks import check_keys
 from uavswarm._fingerprint import fingerprint
-from uavswarm.physics.radio import RadioConfig, pair_list, check_coordinates
+from uavswarm.physics.radio import RadioConfig, check_coordinates, pair_list
 
 __all__ = [
     "Cell",
@@ -78,15 +78,13 @@ class Cell:
         """(low [2], high [2]) tensors."""
         return (torch.tensor(self.low, dtype=dtype, device=device), torch.tensor(self.high, dtype=dtype, device=device))
 
-    def shifted(self, dx: float = 0.0, dy: float = 0.0) -> "Cell":
+    def shifted(self, dx: float = 0.0, dy: float = 0.0) -> Cell:
         return Cell(self.x_min + dx, self.x_max + dx, self.y_min + dy, self.y_max + dy)
 
     def contains(self, points: torch.Tensor, atol: float = 0.0) -> torch.Tensor:
         """Per point [..., 2] -> bool [...]: inside the closed cell (within ``atol``)."""
         x, y = points[..., 0], points[..., 1]
-        return (
-            (x >= self.x_min - atol) & (x <= self.x_max + atol) & (y >= self.y_min - atol) & (y <= self.y_max + atol)
-        )
+        return (x >= self.x_min - atol) & (x <= self.x_max + atol) & (y >= self.y_min - atol) & (y <= self.y_max + atol)
 
     def clip(self, points: torch.Tensor) -> torch.Tensor:
         lo, hi = self.bounds(points.dtype, points.device)
@@ -107,16 +105,46 @@ class Cell:
         lo, hi = self.bounds(dtype, u.device)
         return lo + u * (hi - lo)
 
-    def sample_separated(self, k: int, n: int, min_separation: float, *, generator: torch.Generator | None = None,
-                         dtype=torch.float32, device=None, accept: float = 0.15) -> torch.Tensor:
+    def sample_separated(
+        self,
+        k: int,
+        n: int,
+        min_separation: float,
+        *,
+        generator: torch.Generator | None = None,
+        dtype=torch.float32,
+        device=None,
+        accept: float = 0.15,
+    ) -> torch.Tensor:
         """k formations of n points in the cell, uniform over those with every pair >=
         min_separation apart: [k, n, 2] (exact staged rejection: :func:`sample_separated_box`)."""
-        return sample_separated_box(k, n, self.low, self.high, min_separation, generator=generator, dtype=dtype,
-                                    device=device, accept=accept, where=str(self))
+        return sample_separated_box(
+            k,
+            n,
+            self.low,
+            self.high,
+            min_separation,
+            generator=generator,
+            dtype=dtype,
+            device=device,
+            accept=accept,
+            where=str(self),
+        )
 
 
-def sample_separated_box(k: int, n: int, low, high, min_separation: float, *, generator: torch.Generator | None = None,
-                         dtype=torch.float32, device=None, accept: float = 0.15, where: str | None = None) -> torch.Tensor:
+def sample_separated_box(
+    k: int,
+    n: int,
+    low,
+    high,
+    min_separation: float,
+    *,
+    generator: torch.Generator | None = None,
+    dtype=torch.float32,
+    device=None,
+    accept: float = 0.15,
+    where: str | None = None,
+) -> torch.Tensor:
     """k formations of n points in the box [low, high] (2 or 3 coordinates: a cell, or a cell and
     an altitude band), uniform over those with every pair >= min_separation apart: [k, n, D].
 
@@ -192,8 +220,9 @@ class GeometryConfig:
             try:
                 lo, hi = (float(v) for v in self.altitude_m)
             except (TypeError, ValueError):
-                raise ValueError(f"GeometryConfig.altitude_m must be [z_min, z_max] in metres or None, "
-                                 f"got {self.altitude_m!r}") from None
+                raise ValueError(
+                    f"GeometryConfig.altitude_m must be [z_min, z_max] in metres or None, got {self.altitude_m!r}"
+                ) from None
             if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi):
                 raise ValueError(f"GeometryConfig.altitude_m needs finite 0 <= z_min <= z_max, got {self.altitude_m!r}")
             object.__setattr__(self, "altitude_m", (lo, hi))
@@ -201,7 +230,8 @@ class GeometryConfig:
             raise ValueError(f"GeometryConfig.timeslots must be an int >= 2, got {self.timeslots!r}")
         if not (self.timeslot_s > 0 and self.max_speed_mps > 0):
             raise ValueError(
-                f"GeometryConfig needs timeslot_s > 0 and max_speed_mps > 0, got {self.timeslot_s!r}, {self.max_speed_mps!r}"
+                "GeometryConfig needs timeslot_s > 0 and max_speed_mps > 0, "
+                f"got {self.timeslot_s!r}, {self.max_speed_mps!r}"
             )
         self.check_reachable()
 
@@ -226,12 +256,14 @@ class GeometryConfig:
                 f"GeometryConfig: the mission cannot be flown: a UAV at {corner} in the start cell needs {need:.4g} m "
                 f"to reach the target cell [{t.x_min:g}, {t.x_max:g}] x [{t.y_min:g}, {t.y_max:g}], but {speeds} "
                 f"reach {reach:.4g} m; max_speed_mps must "
-                f"be at least {need / ((self.timeslots - 1) * self.timeslot_s):.4g}")
+                f"be at least {need / ((self.timeslots - 1) * self.timeslot_s):.4g}"
+            )
         if self.corridor_shift_m > reach + tol:
             raise ValueError(
                 f"GeometryConfig: the mission cannot be flown: the corridor shifts by corridor_shift_m = "
                 f"{self.corridor_shift_m} m per epoch, but {speeds} reach {reach:.4g} m; max_speed_mps must be at "
-                f"least {self.corridor_shift_m / ((self.timeslots - 1) * self.timeslot_s):.4g}")
+                f"least {self.corridor_shift_m / ((self.timeslots - 1) * self.timeslot_s):.4g}"
+            )
 
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
@@ -245,7 +277,7 @@ class GeometryConfig:
         return d
 
     @classmethod
-    def from_dict(cls, d) -> "GeometryConfig":
+    def from_dict(cls, d) -> GeometryConfig:
         """The inverse of :meth:`to_dict` (cells as dicts or [x_min, x_max, y_min, y_max]); a
         GeometryConfig passes through. Unknown keys raise, naming them."""
         if isinstance(d, GeometryConfig):
@@ -278,7 +310,7 @@ class GeometryConfig:
             return cell.low, cell.high
         return (*cell.low, self.altitude_m[0]), (*cell.high, self.altitude_m[1])
 
-    def for_swarm(self, n_uavs: int, reference_uavs: int = 4) -> "GeometryConfig":
+    def for_swarm(self, n_uavs: int, reference_uavs: int = 4) -> GeometryConfig:
         """The geometry scaled for a swarm of ``n_uavs``: the cells, the corridor shift and the
         jammers' x range stretched by sqrt(n_uavs / reference_uavs) about the start cell's lower
         left corner, so the area per UAV stays that of the paper's 4 UAVs in 60 x 60 m (8 UAVs:
@@ -292,12 +324,18 @@ class GeometryConfig:
         ox, oy = self.start_cell.x_min, self.start_cell.y_min
 
         def scaled(c: Cell) -> Cell:
-            return Cell(ox + k * (c.x_min - ox), ox + k * (c.x_max - ox), oy + k * (c.y_min - oy), oy + k * (c.y_max - oy))
+            return Cell(
+                ox + k * (c.x_min - ox), ox + k * (c.x_max - ox), oy + k * (c.y_min - oy), oy + k * (c.y_max - oy)
+            )
 
         lo, hi = self.jammer_x_range_m
-        return dataclasses.replace(self, start_cell=scaled(self.start_cell), target_cell=scaled(self.target_cell),
-                                   corridor_shift_m=k * self.corridor_shift_m,
-                                   jammer_x_range_m=(ox + k * (lo - ox), ox + k * (hi - ox)))
+        return dataclasses.replace(
+            self,
+            start_cell=scaled(self.start_cell),
+            target_cell=scaled(self.target_cell),
+            corridor_shift_m=k * self.corridor_shift_m,
+            jammer_x_range_m=(ox + k * (lo - ox), ox + k * (hi - ox)),
+        )
 
     @property
     def max_step_m(self) -> float:
@@ -318,8 +356,10 @@ class GeometryConfig:
 def interpolate(start: torch.Tensor, final: torch.Tensor, timeslots: int = 6) -> torch.Tensor:
     """Linear blend p_t = p_0 + (t / (T-1)) (p_final - p_0), t = 0..T-1: [..., N, 2] -> [..., T, N, 2]."""
     if start.shape[-1] not in (2, 3) or final.shape[-1] != start.shape[-1]:
-        raise ValueError(f"start and final must have shape [..., N, 2] (or [..., N, 3] in 3-D), got "
-                         f"{tuple(start.shape)}, {tuple(final.shape)}")
+        raise ValueError(
+            f"start and final must have shape [..., N, 2] (or [..., N, 3] in 3-D), got "
+            f"{tuple(start.shape)}, {tuple(final.shape)}"
+        )
     if not (isinstance(timeslots, int) and timeslots >= 2):
         raise ValueError(f"timeslots must be an int >= 2, got {timeslots!r}")
     dtype = torch.promote_types(start.dtype, final.dtype)
@@ -342,8 +382,9 @@ def step_lengths(trajectory: torch.Tensor) -> torch.Tensor:
 SPEED_RTOL = 1e-6
 
 
-def within_reach(start: torch.Tensor, final: torch.Tensor, max_displacement_m: float, low=None, high=None,
-                 rounds: int = 8) -> torch.Tensor:
+def within_reach(
+    start: torch.Tensor, final: torch.Tensor, max_displacement_m: float, low=None, high=None, rounds: int = 8
+) -> torch.Tensor:
     """Finals [..., N, D] a linear blend from ``start`` (broadcasting) can reach under the speed
     limit: a final farther than ``max_displacement_m`` from its start is moved into the disc of
     that radius about the start and, with ``low``/``high`` (the target cell's bounds, [D]
@@ -445,7 +486,7 @@ class AdaptiveFrame:
     angle_deg: torch.Tensor
 
     @classmethod
-    def from_target(cls, starts: torch.Tensor, target: torch.Tensor) -> "AdaptiveFrame":
+    def from_target(cls, starts: torch.Tensor, target: torch.Tensor) -> AdaptiveFrame:
         """starts [..., N, 2], target [..., 2]."""
         starts = torch.as_tensor(starts)
         if starts.dim() < 2 or starts.shape[-1] != 2:
@@ -589,7 +630,9 @@ class CollisionReport:
         """Offending pairs (i < j) of one sample, e.g. ``report.pair_list((3,))``."""
         m = self.pairs[index]
         if m.dim() != 2:
-            raise ValueError(f"index {index!r} must select one sample; pairs has batch shape {tuple(self.pairs.shape[:-2])}")
+            raise ValueError(
+                f"index {index!r} must select one sample; pairs has batch shape {tuple(self.pairs.shape[:-2])}"
+            )
         return [(int(i), int(j)) for i, j in torch.triu(m, diagonal=1).nonzero().tolist()]
 
 
@@ -628,7 +671,9 @@ def check_collisions(
     rule = check_rule(rule)
     traj = torch.as_tensor(trajectory)
     if traj.dim() < 3 or traj.shape[-1] not in (2, 3):
-        raise ValueError(f"trajectory must have shape [..., T, N, 2] (or [..., T, N, 3] in 3-D), got {tuple(traj.shape)}")
+        raise ValueError(
+            f"trajectory must have shape [..., T, N, 2] (or [..., T, N, 3] in 3-D), got {tuple(traj.shape)}"
+        )
     if not traj.is_floating_point():
         traj = traj.to(torch.float32)
     if validate:
@@ -637,14 +682,23 @@ def check_collisions(
         raise ValueError(f"min_separation must be a finite number >= 0, got {min_separation!r}")
     n = traj.shape[-2]
     if traj.shape[-3] < 1 or n < 2:
-        raise ValueError(f"trajectory [..., T, N, D] needs T >= 1 timeslots and N >= 2 UAVs (pairs to check), got "
-                         f"T = {traj.shape[-3]}, N = {n} (shape {tuple(traj.shape)})")
+        raise ValueError(
+            f"trajectory [..., T, N, D] needs T >= 1 timeslots and N >= 2 UAVs (pairs to check), got "
+            f"T = {traj.shape[-3]}, N = {n} (shape {tuple(traj.shape)})"
+        )
     batch = traj.shape[:-3]
     a, b = _pair_index(n, traj.device)
     if rule == 1:
         rows = torch.full((*batch, a.numel()), math.inf, dtype=traj.dtype, device=traj.device)
-        return CollisionReport(1, continuous, torch.zeros(batch, dtype=torch.bool, device=traj.device), rows,
-                               rows[..., 0] if a.numel() else torch.full(batch, math.inf), min_separation, n)
+        return CollisionReport(
+            1,
+            continuous,
+            torch.zeros(batch, dtype=torch.bool, device=traj.device),
+            rows,
+            rows[..., 0] if a.numel() else torch.full(batch, math.inf),
+            min_separation,
+            n,
+        )
     # pair differences in float64: a planner that converges onto the 20 m boundary must not be
     # judged by float32 rounding of the differences (about 1e-5 m at 100 m, the size of rtol)
     out_dtype = traj.dtype
@@ -669,8 +723,7 @@ def _pair_sum(push: torch.Tensor, a, b, n: int) -> torch.Tensor:
     return out.index_add_(-1, b, push).index_add_(-1, a, -push)
 
 
-def _push_apart(f, a, b, sep: float, box, iterations: int, coincident: torch.Tensor, starts=None,
-                min_tau: float = 0.1):
+def _push_apart(f, a, b, sep: float, box, iterations: int, coincident: torch.Tensor, starts=None, min_tau: float = 0.1):
     """Push apart every pair of finals [..., N, D] (pairs ``a`` < ``b``) that falls short of
     ``sep``, half the shortfall each, clipped to ``box`` ((low, high) per coordinate: the cell,
     and in 3-D the altitude band), until none does (at most ``iterations`` rounds).
@@ -693,7 +746,9 @@ def _push_apart(f, a, b, sep: float, box, iterations: int, coincident: torch.Ten
     xs = [f[..., c].contiguous() for c in range(d)]
     if starts is not None:
         r0 = [starts[..., c] @ m for c in range(d)]
-    split = [coincident[:, 0].to(f.dtype), coincident[:, 1].to(f.dtype)] + [torch.zeros_like(coincident[:, 0], dtype=f.dtype)] * (d - 2)
+    split = [coincident[:, 0].to(f.dtype), coincident[:, 1].to(f.dtype)] + [
+        torch.zeros_like(coincident[:, 0], dtype=f.dtype)
+    ] * (d - 2)
     for _ in range(iterations):
         r = [x @ m for x in xs]
         if starts is not None:  # the pair where its paths come closest
@@ -718,15 +773,28 @@ def _push_apart(f, a, b, sep: float, box, iterations: int, coincident: torch.Ten
             if d == 3:  # a vertical relative motion: across it along the split direction
                 flat = vh <= 1e-18
                 across = [torch.where(flat, sc, ac) for sc, ac in zip(split, across)]
-        xs = [(x + _pair_sum(torch.where(far, rc / dc, ac) * k, a, b, n)).clamp(lo, hi)
-              for x, rc, ac, lo, hi in zip(xs, r, across, box[0], box[1])]
+        xs = [
+            (x + _pair_sum(torch.where(far, rc / dc, ac) * k, a, b, n)).clamp(lo, hi)
+            for x, rc, ac, lo, hi in zip(xs, r, across, box[0], box[1])
+        ]
     return torch.stack(xs, -1)
 
 
-def repair_finals(starts: torch.Tensor, finals: torch.Tensor, rule: int, cell: Cell,
-                  min_separation: float = DEFAULT_MIN_SEPARATION_M, *, timeslots: int = 6, continuous: bool = True,
-                  iterations: int = 60, margin: float = 1e-3, blend_steps: int = 20,
-                  corridor_shift: float | None = None, altitude_m: tuple | None = None) -> torch.Tensor:
+def repair_finals(
+    starts: torch.Tensor,
+    finals: torch.Tensor,
+    rule: int,
+    cell: Cell,
+    min_separation: float = DEFAULT_MIN_SEPARATION_M,
+    *,
+    timeslots: int = 6,
+    continuous: bool = True,
+    iterations: int = 60,
+    margin: float = 1e-3,
+    blend_steps: int = 20,
+    corridor_shift: float | None = None,
+    altitude_m: tuple | None = None,
+) -> torch.Tensor:
     """Move planned finals [..., N, 2] (in 3-D [..., N, 3], with ``altitude_m`` = (z_min,
     z_max)) apart so the plan satisfies the rule, staying in ``cell`` (and the altitude band).
 
@@ -755,8 +823,10 @@ def repair_finals(starts: torch.Tensor, finals: torch.Tensor, rule: int, cell: C
             raise ValueError(f"repair_finals: {name} must be an int >= 0, got {v!r}")
     dims = finals.shape[-1]
     if dims not in (2, 3) or (dims == 3) != (altitude_m is not None):
-        raise ValueError(f"repair_finals: finals [..., N, 2] in the plane, or [..., N, 3] with altitude_m=(z_min, "
-                         f"z_max); got shape {tuple(finals.shape)} and altitude_m={altitude_m!r}")
+        raise ValueError(
+            f"repair_finals: finals [..., N, 2] in the plane, or [..., N, 3] with altitude_m=(z_min, "
+            f"z_max); got shape {tuple(finals.shape)} and altitude_m={altitude_m!r}"
+        )
     box = ([cell.x_min, cell.y_min], [cell.x_max, cell.y_max])
     if dims == 3:
         box = (box[0] + [float(altitude_m[0])], box[1] + [float(altitude_m[1])])
@@ -782,10 +852,13 @@ def repair_finals(starts: torch.Tensor, finals: torch.Tensor, rule: int, cell: C
 
     if bool(ok(f.unsqueeze(-3)).all()):
         return f
-    kept = keep_formation(starts.to(f.dtype), cell, cell.x_max - cell.x_min if corridor_shift is None else corridor_shift,
-                          altitude_m)
+    kept = keep_formation(
+        starts.to(f.dtype), cell, cell.x_max - cell.x_min if corridor_shift is None else corridor_shift, altitude_m
+    )
     lam = torch.linspace(1.0, 0.0, blend_steps + 1, dtype=f.dtype, device=f.device).view(-1, 1, 1)
     cands = lam * f.unsqueeze(-3) + (1.0 - lam) * kept.unsqueeze(-3)  # [..., K, N, D]
     good = ok(cands)
-    first = torch.where(good.any(-1), good.to(torch.int64).argmax(-1), torch.full_like(good[..., 0], blend_steps, dtype=torch.int64))
+    first = torch.where(
+        good.any(-1), good.to(torch.int64).argmax(-1), torch.full_like(good[..., 0], blend_steps, dtype=torch.int64)
+    )
     return cands.gather(-3, first[..., None, None, None].expand(*first.shape, 1, n, dims)).squeeze(-3)

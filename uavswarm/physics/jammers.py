@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar, Mapping
+from typing import Any, ClassVar
 
 import torch
 
@@ -43,7 +44,13 @@ def _finite_pair(v, name: str) -> tuple[float, float]:
 
 
 def _positive(v, name: str, allow_zero: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+    if (
+        isinstance(v, bool)
+        or not isinstance(v, (int, float))
+        or not math.isfinite(v)
+        or v < 0
+        or (v == 0 and not allow_zero)
+    ):
         raise ValueError(f"{name}: expected a {'non-negative' if allow_zero else 'positive'} number, got {v!r}")
     return float(v)
 
@@ -58,13 +65,21 @@ class Motion:
     #: the path is drawn at random (``path`` needs a generator)
     random: ClassVar[bool] = False
 
-    def path(self, initial: torch.Tensor, timeslots: int, dt: float, *, generator: torch.Generator | None = None,
-             swarm: torch.Tensor | None = None) -> torch.Tensor:
+    def path(
+        self,
+        initial: torch.Tensor,
+        timeslots: int,
+        dt: float,
+        *,
+        generator: torch.Generator | None = None,
+        swarm: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """initial [S, J, 2] -> [S, T, J, 2] (``reactive``: swarm [S, P, T, N, 2] -> [S, P, T, J, 2])."""
         initial = torch.as_tensor(initial)
         if initial.dim() != 3 or initial.shape[-1] not in (2, 3):
-            raise ValueError(f"initial jammer positions must have shape [S, J, 2] (or [S, J, 3] in 3-D), "
-                             f"got {tuple(initial.shape)}")
+            raise ValueError(
+                f"initial jammer positions must have shape [S, J, 2] (or [S, J, 3] in 3-D), got {tuple(initial.shape)}"
+            )
         if not (isinstance(timeslots, int) and timeslots >= 1):
             raise ValueError(f"timeslots must be an int >= 1, got {timeslots!r}")
         if self.random and generator is None:
@@ -166,8 +181,12 @@ class RandomWalk(Motion):
 
     def _path(self, initial, timeslots, dt, generator, swarm):
         s, j = initial.shape[:2]
-        v = torch.randn(s, max(timeslots - 1, 0), j, 2, generator=generator, dtype=initial.dtype,
-                        device=generator.device).to(initial.device) * self.sigma_mps
+        v = (
+            torch.randn(
+                s, max(timeslots - 1, 0), j, 2, generator=generator, dtype=initial.dtype, device=generator.device
+            ).to(initial.device)
+            * self.sigma_mps
+        )
         speed = torch.linalg.vector_norm(v, dim=-1, keepdim=True)
         v = _horizontal(v * (self.max_speed_mps / speed.clamp_min(1e-12)).clamp_max(1.0), initial)
         steps = torch.cat([torch.zeros_like(initial).unsqueeze(1), v * dt], dim=1)
@@ -185,9 +204,15 @@ class Reactive(Motion):
 
     def _path(self, initial, timeslots, dt, generator, swarm):
         d = initial.shape[-1]
-        if swarm.dim() != 5 or swarm.shape[0] != initial.shape[0] or swarm.shape[2] != timeslots or swarm.shape[-1] != d:
-            raise ValueError(f"swarm must have shape [S={initial.shape[0]}, P, T={timeslots}, N, {d}], "
-                             f"got {tuple(swarm.shape)}")
+        if (
+            swarm.dim() != 5
+            or swarm.shape[0] != initial.shape[0]
+            or swarm.shape[2] != timeslots
+            or swarm.shape[-1] != d
+        ):
+            raise ValueError(
+                f"swarm must have shape [S={initial.shape[0]}, P, T={timeslots}, N, {d}], got {tuple(swarm.shape)}"
+            )
         centroid = swarm.mean(dim=-2)  # [S, P, T, 2]
         step = self.speed_mps * dt
         j = initial.unsqueeze(1).expand(-1, swarm.shape[1], -1, -1).to(swarm.dtype)  # [S, P, J, 2]
@@ -216,5 +241,9 @@ def motion_from_dict(d: Mapping[str, Any] | Motion | None) -> Motion:
     unknown = sorted(set(d) - fields)
     if unknown:
         raise ValueError(f"unknown key(s) {unknown} for jammer motion {name!r}; expected some of {sorted(fields)}")
-    return cls(**{k: tuple(tuple(x) if isinstance(x, (list, tuple)) else x for x in v) if isinstance(v, (list, tuple))
-                  else v for k, v in d.items()})
+    return cls(
+        **{
+            k: tuple(tuple(x) if isinstance(x, (list, tuple)) else x for x in v) if isinstance(v, (list, tuple)) else v
+            for k, v in d.items()
+        }
+    )

@@ -107,9 +107,13 @@ class RadioConfig:
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"RadioConfig.{key} must be a finite number, got {value!r}")
         if self.distance_floor_m is not None and not (
-                isinstance(self.distance_floor_m, (int, float)) and math.isfinite(self.distance_floor_m)
-                and self.distance_floor_m > 0):
-            raise ValueError(f"RadioConfig.distance_floor_m must be a finite number > 0 or None, got {self.distance_floor_m!r}")
+            isinstance(self.distance_floor_m, (int, float))
+            and math.isfinite(self.distance_floor_m)
+            and self.distance_floor_m > 0
+        ):
+            raise ValueError(
+                f"RadioConfig.distance_floor_m must be a finite number > 0 or None, got {self.distance_floor_m!r}"
+            )
         if not (math.isfinite(self.shadowing_sigma_db) and self.shadowing_sigma_db >= 0):
             raise ValueError(f"RadioConfig.shadowing_sigma_db must be >= 0, got {self.shadowing_sigma_db!r}")
         if self.min_separation_m < 0:
@@ -127,7 +131,7 @@ class RadioConfig:
     PRESETS = ("standard", "released")
 
     @classmethod
-    def preset(cls, name: str, **overrides) -> "RadioConfig":
+    def preset(cls, name: str, **overrides) -> RadioConfig:
         """``standard``: the paper's link budget with the directional jammer.
 
         ``released``: the authors' code: isotropic 0 dB jammer, (a) the released Friis term,
@@ -149,7 +153,7 @@ class RadioConfig:
             raise ValueError(f"unknown radio preset {name!r}; expected one of {list(cls.PRESETS)}")
         return dataclasses.replace(base, **overrides) if overrides else base
 
-    def replace(self, **changes) -> "RadioConfig":
+    def replace(self, **changes) -> RadioConfig:
         return dataclasses.replace(self, **changes)
 
     # derived constants, in one place
@@ -169,14 +173,16 @@ class RadioConfig:
         return d
 
     @classmethod
-    def from_dict(cls, d) -> "RadioConfig":
+    def from_dict(cls, d) -> RadioConfig:
         """A RadioConfig from :meth:`to_dict`'s output, or a preset name (the shorthand)."""
         if isinstance(d, RadioConfig):
             return d
         if isinstance(d, str):
             return cls.preset(d)
         if not isinstance(d, dict):
-            raise TypeError(f"a radio configuration must be a RadioConfig, a preset name or a dict, got {type(d).__name__}")
+            raise TypeError(
+                f"a radio configuration must be a RadioConfig, a preset name or a dict, got {type(d).__name__}"
+            )
         d = dict(d)
         check_keys(cls, d)
         for key in ("uav_antenna", "jammer_antenna"):
@@ -296,7 +302,9 @@ def check_coordinates(x: torch.Tensor, name: str) -> None:
         if ulp > COORDINATE_RESOLUTION_M:
             raise ValueError(
                 f"{name} reach |{big:.4g}| m, where {x.dtype} rounds to {ulp:.3g} m (the model needs "
-                f"{COORDINATE_RESOLUTION_M} m): pass float64 or coordinates relative to the scene (e.g. minus its centroid)")
+                f"{COORDINATE_RESOLUTION_M} m): pass float64 or coordinates relative to the scene "
+                "(e.g. minus its centroid)"
+            )
 
 
 def _result_dtype(dtype, *xs) -> torch.dtype:
@@ -334,8 +342,10 @@ def _prepare(positions, nulls_deg, jammer, multi_jammer: bool, dtype, validate: 
         raise ValueError(f"nulls_deg must have shape [..., N] with N = {n} (from positions), got {tuple(nul.shape)}")
     if multi_jammer:
         if jam.dim() < 2 or jam.shape[-1] != dims:
-            raise ValueError(f"with multi_jammer=True, jammer must have shape [..., J, {dims}] (as the positions), "
-                             f"got {tuple(jam.shape)}")
+            raise ValueError(
+                f"with multi_jammer=True, jammer must have shape [..., J, {dims}] (as the positions), "
+                f"got {tuple(jam.shape)}"
+            )
     else:
         if jam.dim() < 1 or jam.shape[-1] != dims:
             raise ValueError(
@@ -407,12 +417,14 @@ def _pairs(n: int, device: torch.device) -> _PairIndex:
         flat = src * n + dst
         offdiag = torch.argsort(flat)  # row-major (i, j) order of the directed rows
         to = dict(device=device)
-        _PAIR_CACHE[key] = _PairIndex(n, a.to(**to), b.to(**to), src.to(**to), dst.to(**to), flat.to(**to),
-                                      offdiag.to(**to))
+        _PAIR_CACHE[key] = _PairIndex(
+            n, a.to(**to), b.to(**to), src.to(**to), dst.to(**to), flat.to(**to), offdiag.to(**to)
+        )
     return _PAIR_CACHE[key]
 
 
 # -- the building blocks shared with planners.exhaustive (its incremental grid search) -----------
+
 
 def pair_list(n: int) -> tuple[tuple[int, int], ...]:
     """The unordered pairs (a, b), a < b, in the row order of :func:`_pairs` (and of the
@@ -423,8 +435,19 @@ def pair_list(n: int) -> tuple[tuple[int, int], ...]:
 class Budget:
     """The link-budget constants of a configuration (dB terms shared by every link)."""
 
-    __slots__ = ("uav_pat", "jam_pat", "omni", "d0_sq", "slope", "const", "jconst", "at_rx", "to_bps", "noise_mw",
-                 "truncate")
+    __slots__ = (
+        "uav_pat",
+        "jam_pat",
+        "omni",
+        "d0_sq",
+        "slope",
+        "const",
+        "jconst",
+        "at_rx",
+        "to_bps",
+        "noise_mw",
+        "truncate",
+    )
 
     def __init__(self, cfg: RadioConfig):
         ten_n = 10.0 * cfg.pl_exponent
@@ -473,8 +496,10 @@ def _jammer_lobes(xs, ys, jxs, jys, zs=None, jzs=None) -> list:
     if zs is None:
         return [torch.atan2(cy - jy, cx - jx) * _RAD2DEG for jx, jy in zip(jxs, jys)]
     cz = sum(zs) / n
-    return [(torch.atan2(cy - jy, cx - jx) * _RAD2DEG, _elevation(cx - jx, cy - jy, cz - jz))
-            for jx, jy, jz in zip(jxs, jys, jzs)]
+    return [
+        (torch.atan2(cy - jy, cx - jx) * _RAD2DEG, _elevation(cx - jx, cy - jy, cz - jz))
+        for jx, jy, jz in zip(jxs, jys, jzs)
+    ]
 
 
 def _jammer_terms(bud: Budget, x, y, jxs, jys, lobes, shadow=None, z=None, jzs=None):
@@ -546,12 +571,20 @@ def pair_signal(bud: Budget, xa, ya, xb, yb, th_a, th_b, za=None, zb=None):
     phi = torch.atan2(dy, dx) * _RAD2DEG
     if za is None:
         s = torch.log10(torch.clamp_min(dx * dx + dy * dy, bud.d0_sq)) * bud.slope + bud.const
-        return s + bud.uav_pat.gain_db(wrapped_angle_deg(phi, th_a)) + bud.uav_pat.gain_db(wrapped_angle_deg(phi + 180.0, th_b))
+        return (
+            s
+            + bud.uav_pat.gain_db(wrapped_angle_deg(phi, th_a))
+            + bud.uav_pat.gain_db(wrapped_angle_deg(phi + 180.0, th_b))
+        )
     dz = zb - za
     e = _elevation(dx, dy, dz)
     s = torch.log10(torch.clamp_min(dx * dx + dy * dy + dz * dz, bud.d0_sq)) * bud.slope + bud.const
     (a_az, a_el), (b_az, b_el) = (t if isinstance(t, tuple) else (t, None) for t in (th_a, th_b))
-    return s + bud.uav_pat.gain_db(_off_axis(phi, e, a_az, a_el)) + bud.uav_pat.gain_db(_off_axis(phi + 180.0, -e, b_az, b_el))
+    return (
+        s
+        + bud.uav_pat.gain_db(_off_axis(phi, e, a_az, a_el))
+        + bud.uav_pat.gain_db(_off_axis(phi + 180.0, -e, b_az, b_el))
+    )
 
 
 def capacity(bud: Budget, sig, noise_in):
@@ -577,8 +610,10 @@ def count_links(cap: dict, n: int, routed: bool, dtype):
             if k != i and k != j:
                 dist[(i, j)] = torch.minimum(dist[(i, j)], dist[(i, k)] + dist[(k, j)])
     # dist <= w always holds, so >= means ==; an edge counts with its reverse (0/1 floats: bool ops are slow on CPU)
-    used_pair = [torch.maximum(torch.ge(dist[(a, b)], w[(a, b)]).to(dtype), torch.ge(dist[(b, a)], w[(b, a)]).to(dtype))
-                 for a, b in pairs]
+    used_pair = [
+        torch.maximum(torch.ge(dist[(a, b)], w[(a, b)]).to(dtype), torch.ge(dist[(b, a)], w[(b, a)]).to(dtype))
+        for a, b in pairs
+    ]
     big = torch.finfo(dtype).max
     total = sum(u * (cap[(a, b)] + cap[(b, a)]) for u, (a, b) in zip(used_pair, pairs))
     c_avg = total / (sum(used_pair) * 2.0)
@@ -605,8 +640,16 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     # ---- jammer k -> UAV j: bearing, path loss, both antenna gains; the nulls at the strongest jammer when th is None
     ths, interf, in_db = [], [], []
     for j in range(n):
-        null, i_dbm, noise_j = jammer_at(bud, xs[j], ys[j], None if th is None else th[j], jxs, jys, lobes,
-                                          None if shadow_jam is None else shadow_jam[:, j])
+        null, i_dbm, noise_j = jammer_at(
+            bud,
+            xs[j],
+            ys[j],
+            None if th is None else th[j],
+            jxs,
+            jys,
+            lobes,
+            None if shadow_jam is None else shadow_jam[:, j],
+        )
         ths.append(null)
         interf.append(i_dbm)
         in_db.append(noise_j)
@@ -630,8 +673,9 @@ def _kernel(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow
     return cap_rows, used_rows, torch.stack(interf), c_avg, c_min, fitness
 
 
-def _kernel_dense(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True,
-                  z=None, jz=None):
+def _kernel_dense(
+    x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True, z=None, jz=None
+):
     """The same computation as :func:`_kernel`, tensorized over the UAVs and pairs instead of
     unrolled in Python: link tensors ``[P, B]`` and a batched min-plus Floyd-Warshall over
     ``[N, N, B]`` (N passes). Its graph does not grow with N, so it is the path for large
@@ -643,13 +687,24 @@ def _kernel_dense(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     a, b = idx.a, idx.b
     three = z is not None
     jzs = list(jz.unsqueeze(1).unbind(0)) if three else None
-    lobes = None if bud.omni else _jammer_lobes([x.mean(0)], [y.mean(0)], list(jx.unbind(0)), list(jy.unbind(0)),
-                                                [z.mean(0)] if three else None, list(jz.unbind(0)) if three else None)
+    lobes = (
+        None
+        if bud.omni
+        else _jammer_lobes(
+            [x.mean(0)],
+            [y.mean(0)],
+            list(jx.unbind(0)),
+            list(jy.unbind(0)),
+            [z.mean(0)] if three else None,
+            list(jz.unbind(0)) if three else None,
+        )
+    )
     if lobes is not None:
         lobes = [tuple(c.unsqueeze(0) for c in lo) if three else lo.unsqueeze(0) for lo in lobes]
     shadow = None if shadow_jam is None else list(shadow_jam.unbind(0))  # per jammer, [N, B]
-    ths, interf, in_db = jammer_at(bud, x, y, th, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)),
-                                    lobes, shadow, z, jzs)  # [N, B]
+    ths, interf, in_db = jammer_at(
+        bud, x, y, th, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)), lobes, shadow, z, jzs
+    )  # [N, B]
     if isinstance(ths, tuple):  # 3-D nulls at the jammer: (azimuth, elevation)
         th_a, th_b = (ths[0][a], ths[1][a]), (ths[0][b], ths[1][b])
     else:
@@ -682,7 +737,7 @@ def _route_dense(cap_rows, idx: _PairIndex, routed: bool):
     dist[diag, diag] = 0.0
     needs_grad = torch.is_grad_enabled() and dist.requires_grad
     for k in range(n):  # min-plus relaxation through node k, all pairs at once (row and column k stay)
-        via = dist[:, k:k + 1] + dist[k:k + 1]
+        via = dist[:, k : k + 1] + dist[k : k + 1]
         dist = torch.minimum(dist, via) if needs_grad else torch.minimum(dist, via, out=dist)
     on_path = torch.ge(dist.view(n * n, -1)[idx.flat], w.view(n * n, -1)[idx.flat]).to(dtype)  # [2P, B]
     used = torch.maximum(on_path[:n_pairs], on_path[n_pairs:])  # [P, B]
@@ -691,8 +746,9 @@ def _route_dense(cap_rows, idx: _PairIndex, routed: bool):
     return used, c_avg, c_min
 
 
-def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True,
-                  z=None, jz=None):
+def _kernel_array(
+    x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, shadow_jam, keep_links: bool = True, z=None, jz=None
+):
     """The kernel for UAVs with an adaptive array (``antenna.ArrayAntenna``); same arguments and
     results as :func:`_kernel_dense` (``th`` must be None: the array computes its weights; in 3-D
     ``z`` [N, B], ``jz`` [J, B]: every steering vector at its direction's elevation, the 3-D
@@ -713,13 +769,31 @@ def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     src, dst, n_pairs = idx.src, idx.dst, idx.a.numel()
     n_jam = jx.shape[0]
     three = z is not None
-    lobes = None if bud.omni else _jammer_lobes([x.mean(0)], [y.mean(0)], list(jx.unbind(0)), list(jy.unbind(0)),
-                                                [z.mean(0)] if three else None, list(jz.unbind(0)) if three else None)
+    lobes = (
+        None
+        if bud.omni
+        else _jammer_lobes(
+            [x.mean(0)],
+            [y.mean(0)],
+            list(jx.unbind(0)),
+            list(jy.unbind(0)),
+            [z.mean(0)] if three else None,
+            list(jz.unbind(0)) if three else None,
+        )
+    )
     if lobes is not None:
         lobes = [tuple(c.unsqueeze(0) for c in lo) if three else lo.unsqueeze(0) for lo in lobes]
-    psis, els, p0s = _jammer_terms(bud, x, y, list(jx.unsqueeze(1).unbind(0)), list(jy.unsqueeze(1).unbind(0)), lobes,
-                                   None if shadow_jam is None else list(shadow_jam.unbind(0)), z,
-                                   list(jz.unsqueeze(1).unbind(0)) if three else None)
+    psis, els, p0s = _jammer_terms(
+        bud,
+        x,
+        y,
+        list(jx.unsqueeze(1).unbind(0)),
+        list(jy.unsqueeze(1).unbind(0)),
+        lobes,
+        None if shadow_jam is None else list(shadow_jam.unbind(0)),
+        z,
+        list(jz.unsqueeze(1).unbind(0)) if three else None,
+    )
     beta = torch.stack(psis) + 180.0  # [J, N, B]: UAV -> jammer
     beta_el = -torch.stack(els) if three else None  # [J, N, B]: its elevation seen from the UAV
     p0 = torch.stack(p0s)  # [J, N, B]
@@ -731,7 +805,9 @@ def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
         for q in basis:
             v = v - q * (q.conj() * v).sum(-1, keepdim=True)
         norm = v.abs().square().sum(-1, keepdim=True).sqrt()
-        basis.append(torch.where(norm > 1e-6, v / norm.clamp_min(1e-30), torch.zeros_like(v)))  # a repeated bearing: no new null
+        basis.append(
+            torch.where(norm > 1e-6, v / norm.clamp_min(1e-30), torch.zeros_like(v))
+        )  # a repeated bearing: no new null
     dx, dy = x[dst] - x[src], y[dst] - y[src]  # [2P, B]
     dz = z[dst] - z[src] if three else None
     r = arr.steering(torch.atan2(dy, dx) * _RAD2DEG, _elevation(dx, dy, dz) if three else None)  # [2P, B, M]
@@ -747,8 +823,12 @@ def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     base = torch.log10(torch.clamp_min(d2, bud.d0_sq)) * bud.slope + bud.const
     s = base + g_db[:n_pairs] + g_db[n_pairs:]  # [P, B], a -> b (= b -> a)
     sig = torch.cat([s, s]) if shadow_uav is None else torch.cat([s, s]) - shadow_uav
-    hear = (r.conj().unsqueeze(0) * arr.steering(beta[:, src], None if beta_el is None else beta_el[:, src])
-            ).sum(-1).abs().square()  # [J, 2P, B]
+    hear = (
+        (r.conj().unsqueeze(0) * arr.steering(beta[:, src], None if beta_el is None else beta_el[:, src]))
+        .sum(-1)
+        .abs()
+        .square()
+    )  # [J, 2P, B]
     g_jam = (torch.log10((hear / g_lin.clamp_min(1e-30)).clamp_min(1e-30)) * 10.0).clamp_min(floor)
     p = p0[:, src] + g_jam
     i_row = p[0] if n_jam == 1 else torch.log10(torch.exp(p * _DB_TO_LN).sum(0)) * 10.0  # at each row's src
@@ -762,7 +842,8 @@ def _kernel_array(x, y, th, jx, jy, cfg: RadioConfig, routed: bool, shadow_uav, 
     heard = i_row[flip] if bud.at_rx else i_row  # the interference of each link at its receiving (or sending) end
     end = dst if bud.at_rx else src
     interf = torch.full((n, b), -math.inf, dtype=x.dtype, device=x.device).scatter_reduce_(
-        0, end.unsqueeze(1).expand(-1, b), heard, reduce="amax")
+        0, end.unsqueeze(1).expand(-1, b), heard, reduce="amax"
+    )
     used_rows = torch.ones_like(cap_rows) if used is None else torch.cat([used, used])
     return cap_rows, used_rows, interf, c_avg, c_min, fitness
 
@@ -845,8 +926,16 @@ def _padded_width(width: int, chunk: int) -> int:
 # public API
 
 
-def draw_shadowing(batch_shape, n_uavs: int, cfg: RadioConfig, generator: torch.Generator, *, n_jammers: int = 1,
-                   dtype=torch.float32, device=None) -> tuple[torch.Tensor, torch.Tensor]:
+def draw_shadowing(
+    batch_shape,
+    n_uavs: int,
+    cfg: RadioConfig,
+    generator: torch.Generator,
+    *,
+    n_jammers: int = 1,
+    dtype=torch.float32,
+    device=None,
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Log-normal shadowing draws chi ~ N(0, sigma^2) dB: ([..., N, N] UAV links, [..., J, N] jammer links).
 
     Each directed UAV link and each jammer-UAV link has its own draw; the diagonal is zero.
@@ -883,7 +972,8 @@ def link_metrics(
     single jammer) or ``"strongest"`` (each UAV's null at the jammer it receives most strongly
     before its own antenna; the same as "jammer" with one jammer): computed inside the kernel from
     the bearings it needs anyway. jammer [..., 2] m, or [..., J, 2] with ``multi_jammer=True``
-    (interference of the J jammers summed in mW; each jammer's main lobe at the swarm's centroid). Leading dims broadcast.
+    (interference of the J jammers summed in mW; each jammer's main lobe at the swarm's centroid).
+    Leading dims broadcast.
     ``links``: ``"routed"`` (edges on the all-pairs shortest paths of weight 1/C, and their
     reverses) or ``"all"``. Float32 unless an input is float64 or ``dtype`` says otherwise; the
     device is the inputs'. With ``cfg.shadowing_sigma_db > 0`` pass ``generator`` (draws made by
@@ -900,10 +990,14 @@ def link_metrics(
         raise ValueError(f"chunk_size must be a positive int, got {chunk_size!r}")
     if isinstance(nulls_deg, str):
         if nulls_deg not in NULL_POLICIES:
-            raise ValueError(f"nulls_deg must be a tensor of degrees or one of {list(NULL_POLICIES)}, got {nulls_deg!r}")
+            raise ValueError(
+                f"nulls_deg must be a tensor of degrees or one of {list(NULL_POLICIES)}, got {nulls_deg!r}"
+            )
         if multi_jammer and nulls_deg == "jammer":
-            raise ValueError("nulls_deg='jammer' is ambiguous with several jammers: pass 'strongest' (each UAV's "
-                             "strongest jammer) or the null angles")
+            raise ValueError(
+                "nulls_deg='jammer' is ambiguous with several jammers: pass 'strongest' (each UAV's "
+                "strongest jammer) or the null angles"
+            )
         nulls_deg = None
     pos, nul, jam, batch, dtype, device = _prepare(positions, nulls_deg, jammer, multi_jammer, dtype, validate)
     n, n_jam = pos.shape[-2], jam.shape[-2]
@@ -940,8 +1034,10 @@ def link_metrics(
         kernel = _kernel_dense
     elif array:  # per-link weights: [J, 2P, chunk, M] complex temporaries (eager: not compiled; 3-D too)
         if nul is not None:
-            raise ValueError("an array antenna computes its own weights (steered to each partner, nulls at the "
-                             "strongest jammers): pass nulls_deg='strongest', not null angles")
+            raise ValueError(
+                "an array antenna computes its own weights (steered to each partner, nulls at the "
+                "strongest jammers): pass nulls_deg='strongest', not null angles"
+            )
         kernel = _kernel_array
         chunk_size = min(chunk_size, max(64, _ARRAY_CHUNK_ELEMENTS // (n * (n - 1) * cfg.uav_antenna.elements * n_jam)))
     else:
@@ -951,15 +1047,23 @@ def link_metrics(
     parts = None
     for s in range(0, b, chunk_size):
         sl = slice(s, min(b, s + chunk_size))
-        args = [x[:, sl], y[:, sl], None if th is None else th[:, sl], jx[:, sl], jy[:, sl],
-                None if shadow_uav is None else shadow_uav[..., sl], None if shadow_jam is None else shadow_jam[..., sl]]
+        args = [
+            x[:, sl],
+            y[:, sl],
+            None if th is None else th[:, sl],
+            jx[:, sl],
+            jy[:, sl],
+            None if shadow_uav is None else shadow_uav[..., sl],
+            None if shadow_jam is None else shadow_jam[..., sl],
+        ]
         if three:
             args += [xyz[2][:, sl], jxyz[2][:, sl]]
         width = sl.stop - sl.start
         pad = _padded_width(width, chunk_size) if _COMPILE["enabled"] and not (array or three) else width
         if pad > width:  # compiled: pad to a few fixed widths, one graph per width rather than per batch size
-            args = [None if a is None else torch.cat([a, a[..., :1].expand(*a.shape[:-1], pad - width)], -1)
-                    for a in args]
+            args = [
+                None if a is None else torch.cat([a, a[..., :1].expand(*a.shape[:-1], pad - width)], -1) for a in args
+            ]
         part = kernel(*args[:5], cfg, routed, args[5], args[6], keep_links, *args[7:])
         if pad == width and b == width:  # one chunk, no padding: the kernel's tensors are the result
             parts = list(part)
@@ -1009,8 +1113,18 @@ def nulls_at_strongest(positions, jammer, cfg: RadioConfig | None = None, *, sha
     z = pos[..., 2] if three else None
     jxs, jys = list(jam[..., 0:1].unbind(-2)), list(jam[..., 1:2].unbind(-2))  # per jammer [..., 1]
     jzs = list(jam[..., 2:3].unbind(-2)) if three else None
-    lobes = None if bud.omni else _jammer_lobes([x.mean(-1, keepdim=True)], [y.mean(-1, keepdim=True)], jxs, jys,
-                                                [z.mean(-1, keepdim=True)] if three else None, jzs)
+    lobes = (
+        None
+        if bud.omni
+        else _jammer_lobes(
+            [x.mean(-1, keepdim=True)],
+            [y.mean(-1, keepdim=True)],
+            jxs,
+            jys,
+            [z.mean(-1, keepdim=True)] if three else None,
+            jzs,
+        )
+    )
     shadow = None if shadowing_jam is None else list(torch.as_tensor(shadowing_jam, dtype=pos.dtype).unbind(-2))
     psis, els, p0s = _jammer_terms(bud, x, y, jxs, jys, lobes, shadow, z, jzs)
     null = _strongest_null(psis, p0s, els)

@@ -38,14 +38,22 @@ once, and randomness comes from an explicit ``torch.Generator``. The update is t
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import torch
 
 from uavswarm import threads
 from uavswarm._checks import require_ints
-from uavswarm.planners.ga import GAResult, GeneSpace, gather_genes, take_scores, where_scores, new_history, record_generation
+from uavswarm.planners.ga import (
+    GAResult,
+    GeneSpace,
+    gather_genes,
+    new_history,
+    record_generation,
+    take_scores,
+    where_scores,
+)
 from uavswarm.problems.epoch import Score
 
 __all__ = ["CMAESConfig", "cmaes", "reflect"]
@@ -94,7 +102,7 @@ class CMAESConfig:
 
     def ipop_generations(self, n_genes: int) -> int:
         """Generations per IPOP segment: the budget over lambda (1 + 2 + 4 + ...)."""
-        return max(1, (self.budget - 1) // (self.lam(n_genes) * (2 ** IPOP_SEGMENTS - 1)))
+        return max(1, (self.budget - 1) // (self.lam(n_genes) * (2**IPOP_SEGMENTS - 1)))
 
 
 def reflect(x: torch.Tensor, lo: torch.Tensor, hi: torch.Tensor) -> torch.Tensor:
@@ -114,7 +122,7 @@ class _State:
         mu = lam // 2
         w = math.log((lam + 1) / 2) - torch.log(torch.arange(1, mu + 1, dtype=dt, device=dev))
         self.w = w / w.sum()
-        self.mu, self.mueff = mu, float(1.0 / (self.w ** 2).sum())
+        self.mu, self.mueff = mu, float(1.0 / (self.w**2).sum())
         me = self.mueff
         self.cs = (me + 2) / (n + me + 5)
         self.ds = 1 + 2 * max(0.0, math.sqrt((me - 1) / (n + 1)) - 1) + self.cs
@@ -128,7 +136,7 @@ class _State:
         if active:
             wall = math.log((lam + 1) / 2) - torch.log(torch.arange(1, lam + 1, dtype=dt, device=dev))
             neg = wall[mu:]
-            mueff_neg = float(neg.sum() ** 2 / (neg ** 2).sum())
+            mueff_neg = float(neg.sum() ** 2 / (neg**2).sum())
             scale = min(1 + self.c1 / self.cmu, 1 + 2 * mueff_neg / (me + 2), (1 - self.c1 - self.cmu) / (n * self.cmu))
             self.w_all = torch.cat([self.w, neg * (scale / neg.abs().sum())])
         self.mean, self.sigma = mean.clone(), sigma.clone()
@@ -171,11 +179,13 @@ class _State:
         self.mean = self.mean + self.sigma.unsqueeze(-1) * yw
         inv_sqrt = torch.einsum("sij,sj,skj->sik", self.B, 1.0 / self.D, self.B)  # C^(-1/2)
         self.ps = (1 - self.cs) * self.ps + math.sqrt(self.cs * (2 - self.cs) * self.mueff) * torch.einsum(
-            "sij,sj->si", inv_sqrt, yw)
+            "sij,sj->si", inv_sqrt, yw
+        )
         self.gen = self.gen + 1
         ps_norm = torch.linalg.vector_norm(self.ps, dim=-1)
-        hsig = (ps_norm / torch.sqrt(1 - (1 - self.cs) ** (2 * self.gen)) / self.chin
-                < 1.4 + 2 / (self.n + 1)).to(y.dtype)
+        hsig = (ps_norm / torch.sqrt(1 - (1 - self.cs) ** (2 * self.gen)) / self.chin < 1.4 + 2 / (self.n + 1)).to(
+            y.dtype
+        )
         self.pc = (1 - self.cc) * self.pc + (hsig * math.sqrt(self.cc * (2 - self.cc) * self.mueff)).unsqueeze(-1) * yw
         if self.active:
             yall = gather_genes(y, order)  # [S, lambda, G], best first
@@ -220,8 +230,16 @@ def cmaes(
     device = torch.device(device) if device is not None else generator.device
     s, n = n_scenarios, space.n_genes
     sd = torch.float64
-    lo = space._b(space.low).to(device, sd).expand(s, n) if space.low.dim() == 2 else space.low.to(device, sd).expand(s, n)
-    hi = space._b(space.high).to(device, sd).expand(s, n) if space.high.dim() == 2 else space.high.to(device, sd).expand(s, n)
+    lo = (
+        space._b(space.low).to(device, sd).expand(s, n)
+        if space.low.dim() == 2
+        else space.low.to(device, sd).expand(s, n)
+    )
+    hi = (
+        space._b(space.high).to(device, sd).expand(s, n)
+        if space.high.dim() == 2
+        else space.high.to(device, sd).expand(s, n)
+    )
     lo, hi = lo.reshape(s, n), hi.reshape(s, n)
     if init is None:
         mean = 0.5 * (lo + hi)
@@ -229,7 +247,9 @@ def cmaes(
         init = init.to(device, sd)
         mean = init[:, 0] if init.dim() == 3 else init
         if tuple(mean.shape) != (s, n):
-            raise ValueError(f"init must have shape {(s, n)} or [S, P, G] with S, G = {(s, n)}, got {tuple(init.shape)}")
+            raise ValueError(
+                f"init must have shape {(s, n)} or [S, P, G] with S, G = {(s, n)}, got {tuple(init.shape)}"
+            )
     lam = cfg.lam(n)
     span = (hi - lo).mean(-1)
     st = _State(mean, cfg.sigma0 * span.clamp_min(1e-12), lam, active=cfg.active)

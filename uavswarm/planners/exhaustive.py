@@ -35,11 +35,11 @@ from dataclasses import dataclass
 import torch
 
 from uavswarm import threads
-from uavswarm.physics.geometry import SPEED_RTOL, check_collisions, interpolate
 from uavswarm.physics.antenna import ArrayAntenna
+from uavswarm.physics.geometry import SPEED_RTOL, check_collisions, interpolate
 from uavswarm.physics.radio import Budget, capacity, count_links, fitness_of, jammer_at, pair_list, pair_signal
-from uavswarm.problems.epoch import EpochProblem, start_metrics
 from uavswarm.planners.solution import make_solution
+from uavswarm.problems.epoch import EpochProblem, start_metrics
 
 __all__ = ["ExhaustiveConfig", "exhaustive_discrete", "MAX_PLANS", "plan_count"]
 
@@ -55,7 +55,7 @@ class ExhaustiveConfig:
 
 def plan_count(problem: EpochProblem) -> int:
     """K^N: the number of plans on the problem's target grid."""
-    return (problem.geometry.grid_n ** 2) ** problem.n_uavs
+    return (problem.geometry.grid_n**2) ** problem.n_uavs
 
 
 def _tables(problem: EpochProblem, dtype, device):
@@ -99,9 +99,21 @@ def _tables(problem: EpochProblem, dtype, device):
     null = null.squeeze(3)  # [S, N, K, T']
 
     pairs = pair_list(n)
-    sig = torch.stack([pair_signal(bud, x[:, a].unsqueeze(2), y[:, a].unsqueeze(2), x[:, b].unsqueeze(1),
-                                    y[:, b].unsqueeze(1), null[:, a].unsqueeze(2), null[:, b].unsqueeze(1))
-                       for a, b in pairs], 1)  # [S, P, K, K, T']
+    sig = torch.stack(
+        [
+            pair_signal(
+                bud,
+                x[:, a].unsqueeze(2),
+                y[:, a].unsqueeze(2),
+                x[:, b].unsqueeze(1),
+                y[:, b].unsqueeze(1),
+                null[:, a].unsqueeze(2),
+                null[:, b].unsqueeze(1),
+            )
+            for a, b in pairs
+        ],
+        1,
+    )  # [S, P, K, K, T']
 
     # collisions per pair: the two UAVs' trajectories [S, K, K, T, 2, 2] checked as a 2-UAV swarm
     viol = short = None
@@ -109,15 +121,22 @@ def _tables(problem: EpochProblem, dtype, device):
         fin = grid.view(1, k, 1, 2)
         rows_v, rows_s = [], []
         for a, b in pairs:
-            ta = interpolate(starts[:, a].view(s_n, 1, 1, 1, 2).expand(s_n, k, k, 1, 2),
-                             fin.view(1, k, 1, 1, 2).expand(s_n, k, k, 1, 2), t_all)
-            tb = interpolate(starts[:, b].view(s_n, 1, 1, 1, 2).expand(s_n, k, k, 1, 2),
-                             fin.view(1, 1, k, 1, 2).expand(s_n, k, k, 1, 2), t_all)
+            ta = interpolate(
+                starts[:, a].view(s_n, 1, 1, 1, 2).expand(s_n, k, k, 1, 2),
+                fin.view(1, k, 1, 1, 2).expand(s_n, k, k, 1, 2),
+                t_all,
+            )
+            tb = interpolate(
+                starts[:, b].view(s_n, 1, 1, 1, 2).expand(s_n, k, k, 1, 2),
+                fin.view(1, 1, k, 1, 2).expand(s_n, k, k, 1, 2),
+                t_all,
+            )
             traj = torch.cat([ta, tb], -2)  # [S, K, K, T, 2, 2]
             if problem.rule == 3 and problem.continuous_rule3:
                 traj = traj[..., [0, -1], :, :]  # linear motion: one segment start -> final (score_trajectories)
-            rep = check_collisions(traj, problem.rule, cfg.min_separation_m, continuous=problem.continuous_rule3,
-                                   validate=False)
+            rep = check_collisions(
+                traj, problem.rule, cfg.min_separation_m, continuous=problem.continuous_rule3, validate=False
+            )
             rows_v.append(rep.violated)
             rows_s.append(rep.shortfall().to(dtype))
         viol, short = torch.stack(rows_v, 1), torch.stack(rows_s, 1)  # [S, P, K, K]
@@ -135,8 +154,9 @@ def _centroid_index(digits: torch.Tensor, n_grid: int, n: int) -> torch.Tensor:
     return (digits % n_grid).sum(-1) * span + (digits // n_grid).sum(-1)
 
 
-def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = ExhaustiveConfig(), *, dtype=torch.float32,
-                        elements: int = 1 << 17):
+def exhaustive_discrete(
+    problem: EpochProblem, cfg: ExhaustiveConfig = ExhaustiveConfig(), *, dtype=torch.float32, elements: int = 1 << 17
+):
     """The exact optimum over the target grid for each of the S problems (an ``EpochSolution``:
     finals, trajectory, nulls at the jammer, the kernel's score of the winner). Batched over
     scenes and plans; feasibility first (under rules 2-3 a feasible plan always beats an
@@ -147,22 +167,30 @@ def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = Exhaustiv
     if not isinstance(cfg, ExhaustiveConfig):
         raise TypeError(f"cfg must be an ExhaustiveConfig, got {type(cfg).__name__}")
     if isinstance(problem.radio.uav_antenna, ArrayAntenna):
-        raise ValueError("the exhaustive search's tables hold one gain per UAV pair and cell; an ArrayAntenna's gains "
-                         "follow each link's weights: use algo=ga or algo=cmaes")
+        raise ValueError(
+            "the exhaustive search's tables hold one gain per UAV pair and cell; an ArrayAntenna's gains "
+            "follow each link's weights: use algo=ga or algo=cmaes"
+        )
     if not problem.paper_jammer:
-        raise ValueError(f"the exhaustive search's tables assume one static jammer; this problem has "
-                         f"{problem.n_jammers} jammer(s) with motion {getattr(problem.jammer_motion, 'name', 'static')!r}: "
-                         "use algo=ga or algo=cmaes")
+        raise ValueError(
+            f"the exhaustive search's tables assume one static jammer; this problem has "
+            f"{problem.n_jammers} jammer(s) with motion {getattr(problem.jammer_motion, 'name', 'static')!r}: "
+            "use algo=ga or algo=cmaes"
+        )
     total = plan_count(problem)
     if total > MAX_PLANS:
-        raise ValueError(f"the exhaustive search over {problem.geometry.grid_n}^2 grid cells for {problem.n_uavs} UAVs "
-                         f"has {total:.3g} plans, more than MAX_PLANS = {MAX_PLANS:.3g}: it does not scale to this "
-                         "swarm; use a planner (algo=ga or algo=cmaes)")
+        raise ValueError(
+            f"the exhaustive search over {problem.geometry.grid_n}^2 grid cells for {problem.n_uavs} UAVs "
+            f"has {total:.3g} plans, more than MAX_PLANS = {MAX_PLANS:.3g}: it does not scale to this "
+            "swarm; use a planner (algo=ga or algo=cmaes)"
+        )
     if isinstance(elements, bool) or not isinstance(elements, int) or elements < 1024:
         raise ValueError(f"elements must be an int >= 1024, got {elements!r}")
     if problem.radio.shadowing_sigma_db > 0:
-        raise ValueError(f"the exhaustive search scores without shadowing; radio.shadowing_sigma_db = "
-                         f"{problem.radio.shadowing_sigma_db} must be 0")
+        raise ValueError(
+            f"the exhaustive search scores without shadowing; radio.shadowing_sigma_db = "
+            f"{problem.radio.shadowing_sigma_db} must be 0"
+        )
     t0 = time.perf_counter()
     threads.ensure()
     device = problem.starts.device
@@ -213,7 +241,7 @@ def exhaustive_discrete(problem: EpochProblem, cfg: ExhaustiveConfig = Exhaustiv
             better = kmax > best_key
             best_key = torch.where(better, kmax, best_key)
             best = torch.where(better, idx[kidx], best)
-        best_idx[g0:g0 + s_n] = best
+        best_idx[g0 : g0 + s_n] = best
     digits = (best_idx.unsqueeze(-1) // base) % k
     grid = problem.target_cell.grid(n_grid, dtype=dtype, device=device)
     traj = interpolate(problem.starts.to(dtype), grid[digits], t_all)

@@ -17,8 +17,8 @@ early stop. Genes live in a box per scenario and may be discrete (a grid step pe
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import torch
 
@@ -71,7 +71,7 @@ class GAConfig:
         if self.early_stop_patience is not None and self.early_stop_patience < 1:
             raise ValueError(f"GAConfig.early_stop_patience must be >= 1 or None, got {self.early_stop_patience!r}")
 
-    def replace(self, **changes) -> "GAConfig":
+    def replace(self, **changes) -> GAConfig:
         import dataclasses
 
         return dataclasses.replace(self, **changes)
@@ -136,18 +136,33 @@ class GAResult:
 
 def take_scores(score: Score, idx: torch.Tensor) -> Score:
     """Gather individuals idx [S, K] from a score [S, P]."""
-    return Score(*(x.gather(1, idx) for x in (score.fitness, score.c_avg, score.c_min, score.feasible, score.violation)))
+    return Score(
+        *(x.gather(1, idx) for x in (score.fitness, score.c_avg, score.c_min, score.feasible, score.violation))
+    )
 
 
 def _put(score: Score, idx: torch.Tensor, src: Score) -> Score:
-    return Score(*(x.scatter(1, idx, y) for x, y in zip(
-        (score.fitness, score.c_avg, score.c_min, score.feasible, score.violation),
-        (src.fitness, src.c_avg, src.c_min, src.feasible, src.violation))))
+    return Score(
+        *(
+            x.scatter(1, idx, y)
+            for x, y in zip(
+                (score.fitness, score.c_avg, score.c_min, score.feasible, score.violation),
+                (src.fitness, src.c_avg, src.c_min, src.feasible, src.violation),
+            )
+        )
+    )
 
 
 def where_scores(mask: torch.Tensor, a: Score, b: Score) -> Score:
-    return Score(*(torch.where(mask, x, y) for x, y in zip(
-        (a.fitness, a.c_avg, a.c_min, a.feasible, a.violation), (b.fitness, b.c_avg, b.c_min, b.feasible, b.violation))))
+    return Score(
+        *(
+            torch.where(mask, x, y)
+            for x, y in zip(
+                (a.fitness, a.c_avg, a.c_min, a.feasible, a.violation),
+                (b.fitness, b.c_avg, b.c_min, b.feasible, b.violation),
+            )
+        )
+    )
 
 
 def new_history() -> dict[str, list]:

@@ -35,8 +35,8 @@ import torch
 from uavswarm._checks import require_ints
 from uavswarm.physics.geometry import interpolate, keep_formation
 from uavswarm.physics.radio import link_metrics
-from uavswarm.problems.epoch import EpochProblem, score_finals
 from uavswarm.planners.solution import EpochSolution, make_solution
+from uavswarm.problems.epoch import EpochProblem, score_finals
 
 __all__ = ["GradientConfig", "gradient_plan", "plan_objective"]
 
@@ -87,17 +87,30 @@ def _shortfall(problem: EpochProblem, starts: torch.Tensor, finals: torch.Tensor
 
 def plan_objective(problem: EpochProblem, finals: torch.Tensor, penalty: float) -> torch.Tensor:
     """J [S, K] of finals [S, K, N, 2] (see the module docstring)."""
-    s = problem.n_scenarios
     starts = problem.starts.to(finals.dtype).unsqueeze(1)
     traj = interpolate(starts, finals, problem.geometry.timeslots)  # [S, K, T, N, 2]
-    m = link_metrics(traj, "strongest", problem.jammers_at(traj), problem.radio, problem.links, multi_jammer=True,
-                     validate=False, keep_links=False)
+    m = link_metrics(
+        traj,
+        "strongest",
+        problem.jammers_at(traj),
+        problem.radio,
+        problem.links,
+        multi_jammer=True,
+        validate=False,
+        keep_links=False,
+    )
     fit = m.fitness.mean(-1)
     return torch.log10(fit.clamp_min(1e-30)) - penalty * _shortfall(problem, starts, finals)
 
 
-def gradient_plan(problem: EpochProblem, cfg: GradientConfig = GradientConfig(), *, generator: torch.Generator,
-                  seed: torch.Tensor | None = None, dtype=torch.float32):
+def gradient_plan(
+    problem: EpochProblem,
+    cfg: GradientConfig = GradientConfig(),
+    *,
+    generator: torch.Generator,
+    seed: torch.Tensor | None = None,
+    dtype=torch.float32,
+):
     """Finals [S, N, 2] by multi-start projected Adam, with their exact score and the counts of
     work. ``seed``: a plan [S, N, 2] (e.g. the GA's) to start one run from and to never fall
     below; default: the formation-keeping plan. Returns an ``EpochSolution``."""

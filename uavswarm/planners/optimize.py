@@ -10,16 +10,15 @@ it as its initial mean). Every scenario solver in :mod:`uavswarm.planners.scenar
 
 from __future__ import annotations
 
-from typing import Callable
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import torch
 
-import dataclasses
-from dataclasses import dataclass
-
 from uavswarm.planners.cmaes import CMAESConfig, cmaes
-from uavswarm.planners.ga import GAConfig, GAResult, GeneSpace, evolve
 from uavswarm.planners.exhaustive import ExhaustiveConfig
+from uavswarm.planners.ga import GAConfig, GAResult, GeneSpace, evolve
 from uavswarm.planners.gradient import GradientConfig
 from uavswarm.problems.epoch import Score
 
@@ -53,10 +52,14 @@ class HybridConfig:
         if not self.stages:
             raise ValueError("HybridConfig needs at least one stage")
         if isinstance(self.repair, bool) or not isinstance(self.repair, int) or self.repair < 0:
-            raise ValueError(f"HybridConfig.repair must be an int >= 0 (push-apart rounds; 0: off), got {self.repair!r}")
+            raise ValueError(
+                f"HybridConfig.repair must be an int >= 0 (push-apart rounds; 0: off), got {self.repair!r}"
+            )
         if isinstance(self.budget_genes, bool) or not isinstance(self.budget_genes, int) or self.budget_genes < 0:
-            raise ValueError("HybridConfig.budget_genes must be an int >= 0 (the gene count the CMA-ES budgets are "
-                             f"set for; 0: as given), got {self.budget_genes!r}")
+            raise ValueError(
+                "HybridConfig.budget_genes must be an int >= 0 (the gene count the CMA-ES budgets are "
+                f"set for; 0: as given), got {self.budget_genes!r}"
+            )
         for st in self.stages:
             _entry(st)  # a known optimiser
             if isinstance(st, HybridConfig):
@@ -76,7 +79,9 @@ def _ga(evaluate, space, cfg: GAConfig, s, *, generator, dtype, device, seed, pr
     if seed is not None:
         init = space.sample((s, cfg.population), generator, dtype, device)
         init[:, 0] = seed.to(device, dtype)
-    return evolve(evaluate, space, cfg, s, generator=generator, dtype=dtype, device=device, init=init, progress=progress)
+    return evolve(
+        evaluate, space, cfg, s, generator=generator, dtype=dtype, device=device, init=init, progress=progress
+    )
 
 
 def _cmaes(evaluate, space, cfg: CMAESConfig, s, *, generator, dtype, device, seed, progress) -> GAResult:
@@ -87,15 +92,22 @@ def _hybrid(evaluate, space, cfg: HybridConfig, s, *, generator, dtype, device, 
     results = []
     for st in cfg.stages:
         st = scaled_stage(st, cfg.budget_genes, int(space.low.shape[-1]))
-        res = _entry(st)[1](evaluate, space, st, s, generator=generator, dtype=dtype, device=device, seed=seed,
-                            progress=progress)
+        res = _entry(st)[1](
+            evaluate, space, st, s, generator=generator, dtype=dtype, device=device, seed=seed, progress=progress
+        )
         results.append(res)
         seed = res.best_genes
     best = results[-1]  # every stage starts from the previous best and keeps its best-so-far
     history = {k: torch.cat([r.history[k] for r in results]) for k in best.history}
-    return GAResult(best.best_genes, best.score, history, sum(r.generations_run for r in results),
-                    sum(r.evaluations for r in results), population=best.population,
-                    extras={"stages": [optimizer_name(st) for st in cfg.stages]})
+    return GAResult(
+        best.best_genes,
+        best.score,
+        history,
+        sum(r.generations_run for r in results),
+        sum(r.evaluations for r in results),
+        population=best.population,
+        extras={"stages": [optimizer_name(st) for st in cfg.stages]},
+    )
 
 
 def scaled_stage(st, budget_genes: int, genes: int):
@@ -121,12 +133,22 @@ def optimizer_name(cfg) -> str:
     return _entry(cfg)[0]
 
 
-def optimize(evaluate: Callable[[torch.Tensor], Score], space: GeneSpace, cfg, n_scenarios: int, *,
-             generator: torch.Generator, dtype=torch.float32, device=None, seed: torch.Tensor | None = None,
-             progress=None) -> GAResult:
+def optimize(
+    evaluate: Callable[[torch.Tensor], Score],
+    space: GeneSpace,
+    cfg,
+    n_scenarios: int,
+    *,
+    generator: torch.Generator,
+    dtype=torch.float32,
+    device=None,
+    seed: torch.Tensor | None = None,
+    progress=None,
+) -> GAResult:
     device = torch.device(device) if device is not None else generator.device
-    return _entry(cfg)[1](evaluate, space, cfg, n_scenarios, generator=generator, dtype=dtype, device=device,
-                          seed=seed, progress=progress)
+    return _entry(cfg)[1](
+        evaluate, space, cfg, n_scenarios, generator=generator, dtype=dtype, device=device, seed=seed, progress=progress
+    )
 
 
 #: planners that plan whole problems rather than optimise genes through an evaluate callback
@@ -137,8 +159,11 @@ def planner_to_dict(cfg) -> dict:
     """A JSON-able dict of a planner configuration (an optimiser's, the gradient planner's or the exhaustive search's),
     with its kind; the inverse of :func:`planner_from_dict`."""
     if isinstance(cfg, HybridConfig):
-        d = {"kind": "hybrid", "stages": [planner_to_dict(st) for st in cfg.stages],
-             "polish": None if cfg.polish is None else dataclasses.asdict(cfg.polish)}
+        d = {
+            "kind": "hybrid",
+            "stages": [planner_to_dict(st) for st in cfg.stages],
+            "polish": None if cfg.polish is None else dataclasses.asdict(cfg.polish),
+        }
         if cfg.repair:  # only when on: the data sets taught without it keep their fingerprints
             d["repair"] = cfg.repair
         if cfg.budget_genes:  # likewise
@@ -154,9 +179,12 @@ def planner_from_dict(d: dict):
     d = dict(d)
     kind = d.pop("kind", None)
     if kind == "hybrid":
-        return HybridConfig(stages=tuple(planner_from_dict(st) for st in d["stages"]),
-                            polish=None if d.get("polish") is None else GradientConfig(**d["polish"]),
-                            repair=d.get("repair", 0), budget_genes=d.get("budget_genes", 0))
+        return HybridConfig(
+            stages=tuple(planner_from_dict(st) for st in d["stages"]),
+            polish=None if d.get("polish") is None else GradientConfig(**d["polish"]),
+            repair=d.get("repair", 0),
+            budget_genes=d.get("budget_genes", 0),
+        )
     for cls, name in _PLAN_ONLY.items():
         if name == kind:
             return cls(**d)

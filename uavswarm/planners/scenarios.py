@@ -22,15 +22,23 @@ from dataclasses import dataclass, field
 
 import torch
 
+from uavswarm.physics.geometry import (
+    AdaptiveFrame,
+    Cell,
+    GeometryConfig,
+    check_collisions,
+    check_rule,
+    interpolate,
+    keep_formation,
+    limit_steps,
+)
+from uavswarm.physics.radio import RadioConfig, link_metrics, nulls_toward
 from uavswarm.planners.cmaes import CMAESConfig
+from uavswarm.planners.exhaustive import ExhaustiveConfig, exhaustive_discrete  # noqa: F401 - part of the solvers API
 from uavswarm.planners.ga import GAConfig, GAResult, GeneSpace
 from uavswarm.planners.optimize import optimize, optimizer_name
-from uavswarm.planners.exhaustive import ExhaustiveConfig, exhaustive_discrete  # noqa: F401 - part of the solvers API
-from uavswarm.physics.geometry import (AdaptiveFrame, Cell, GeometryConfig, check_collisions, check_rule, interpolate, keep_formation,
-                       limit_steps)
-from uavswarm.physics.radio import RadioConfig, link_metrics, nulls_toward
-from uavswarm.problems.epoch import EpochProblem, Score, computed_nulls, repair_plan, score_finals, score_trajectories
 from uavswarm.planners.solution import EpochSolution, make_solution
+from uavswarm.problems.epoch import EpochProblem, Score, computed_nulls, repair_plan, score_finals, score_trajectories
 
 __all__ = [
     "EpochSolution",
@@ -59,7 +67,9 @@ def _finals_space(problem: EpochProblem, discrete: bool, dtype, device) -> GeneS
     step = None
     if discrete:
         if problem.geometry.dims == 3:
-            raise ValueError("discrete=True puts the finals on the target cell's grid, a plane: 3-D plans are continuous")
+            raise ValueError(
+                "discrete=True puts the finals on the target cell's grid, a plane: 3-D plans are continuous"
+            )
         k = problem.geometry.grid_n - 1
         step = ((high - low) / k).clamp_min(1e-9)
     return GeneSpace(low, high, step)
@@ -99,13 +109,15 @@ def progressing(
     s, n, tt = problem.n_scenarios, problem.n_uavs, problem.geometry.timeslots
     dims = problem.geometry.dims
     starts = problem.starts.to(device, dtype)
-    kept = keep_formation(starts, problem.target_cell, problem.geometry.corridor_shift_m,
-                          problem.geometry.altitude_m)  # [S, N, D]
+    kept = keep_formation(
+        starts, problem.target_cell, problem.geometry.corridor_shift_m, problem.geometry.altitude_m
+    )  # [S, N, D]
 
     if seed_finals is not None:
         if tuple(seed_finals.shape) != (s, n, dims):
-            raise ValueError(f"seed_finals must have shape {(s, n, dims)} (the problems' finals), got "
-                             f"{tuple(seed_finals.shape)}")
+            raise ValueError(
+                f"seed_finals must have shape {(s, n, dims)} (the problems' finals), got {tuple(seed_finals.shape)}"
+            )
         kept = problem.target_cell.clip(seed_finals.to(device, dtype)) if dims == 2 else seed_finals.to(device, dtype)
         seed_formation = True
 
@@ -116,8 +128,10 @@ def progressing(
     # nothing to repair, and grid finals or per-timeslot genes are scored as they are (as documented)
     repair = getattr(cfg, "repair", 0) if problem.rule > 1 and not (discrete or per_timeslot) else 0
     if problem.optimise_nulls and (discrete or per_timeslot):
-        raise ValueError("optimise_nulls: the null stage turns the nulls of continuous finals; not with "
-                         + ("discrete=True" if discrete else "per_timeslot=True"))
+        raise ValueError(
+            "optimise_nulls: the null stage turns the nulls of continuous finals; not with "
+            + ("discrete=True" if discrete else "per_timeslot=True")
+        )
     if not per_timeslot:
         space = _finals_space(problem, discrete, dtype, device)
 
@@ -128,9 +142,17 @@ def progressing(
                 f = problem.within_reach(f)
             return repair_plan(problem, f, iterations=repair, blend_steps=0) if repair else f
 
-        res = optimize(lambda g: score_finals(problem, plan(g)), space, cfg, s,
-                       generator=generator, dtype=dtype, device=device, progress=progress,
-                       seed=seeded(kept.reshape(s, -1)))
+        res = optimize(
+            lambda g: score_finals(problem, plan(g)),
+            space,
+            cfg,
+            s,
+            generator=generator,
+            dtype=dtype,
+            device=device,
+            progress=progress,
+            seed=seeded(kept.reshape(s, -1)),
+        )
         finals = plan(res.best_genes.unsqueeze(1)).squeeze(1)
         polish = getattr(cfg, "polish", None)
         if polish is not None and not discrete:  # the memetic step: gradient ascent from the best plan
@@ -145,10 +167,16 @@ def progressing(
     if discrete:
         raise ValueError("per_timeslot=True takes continuous genes; discrete=True is for finals only")
     if dims == 3:
-        raise ValueError("per_timeslot=True plans in the plane; 3-D plans take the finals as genes (per_timeslot=False)")
+        raise ValueError(
+            "per_timeslot=True plans in the plane; 3-D plans take the finals as genes (per_timeslot=False)"
+        )
     start_cell, target = problem.geometry.start_cell, problem.target_cell
-    box = Cell(min(start_cell.x_min, target.x_min), max(start_cell.x_max, target.x_max),
-               min(start_cell.y_min, target.y_min), max(start_cell.y_max, target.y_max))
+    box = Cell(
+        min(start_cell.x_min, target.x_min),
+        max(start_cell.x_max, target.x_max),
+        min(start_cell.y_min, target.y_min),
+        max(start_cell.y_max, target.y_max),
+    )
     lows = [box.low] * (tt - 2) + [target.low]
     highs = [box.high] * (tt - 2) + [target.high]
     low = torch.tensor([c for xy in lows for _ in range(n) for c in xy], dtype=dtype, device=device)
@@ -161,9 +189,17 @@ def progressing(
         return limit_steps(full, max_step)
 
     space = GeneSpace(low, high)
-    res = optimize(lambda g: score_trajectories(problem, plan(g)), space, cfg, s,
-                   generator=generator, dtype=dtype, device=device, progress=progress,
-                   seed=seeded(interpolate(starts, kept, tt)[:, 1:].reshape(s, -1)))
+    res = optimize(
+        lambda g: score_trajectories(problem, plan(g)),
+        space,
+        cfg,
+        s,
+        generator=generator,
+        dtype=dtype,
+        device=device,
+        progress=progress,
+        seed=seeded(interpolate(starts, kept, tt)[:, 1:].reshape(s, -1)),
+    )
     traj = plan(res.best_genes.unsqueeze(1)).squeeze(1)
     return make_solution(problem, traj, optimizer_name(cfg), t0, ga=res)
 
@@ -182,9 +218,16 @@ def _null_stage(problem: EpochProblem, finals: torch.Tensor, generator: torch.Ge
     s, n = problem.n_scenarios, problem.n_uavs
     f = finals.to(dtype).unsqueeze(1)
     wide = torch.full((n,), 180.0, dtype=dtype, device=f.device)
-    res = optimize(lambda g: score_finals(problem, f.expand(-1, g.shape[1], -1, -1), null_offsets=g),
-                   GeneSpace(-wide, wide), NULL_STAGE, s, generator=generator, dtype=dtype, device=f.device,
-                   seed=torch.zeros(s, n, dtype=dtype, device=f.device))
+    res = optimize(
+        lambda g: score_finals(problem, f.expand(-1, g.shape[1], -1, -1), null_offsets=g),
+        GeneSpace(-wide, wide),
+        NULL_STAGE,
+        s,
+        generator=generator,
+        dtype=dtype,
+        device=f.device,
+        seed=torch.zeros(s, n, dtype=dtype, device=f.device),
+    )
     return res.best_genes
 
 
@@ -197,8 +240,9 @@ def null_to_jammer(problem: EpochProblem, *, generator=None, dtype=torch.float32
     return make_solution(problem, interpolate(starts, finals, problem.geometry.timeslots), "null_to_jammer", t0)
 
 
-def random_finals(problem: EpochProblem, *, generator: torch.Generator, nulls: str = "jammer",
-                  dtype=torch.float32, **_) -> EpochSolution:
+def random_finals(
+    problem: EpochProblem, *, generator: torch.Generator, nulls: str = "jammer", dtype=torch.float32, **_
+) -> EpochSolution:
     """Baseline: finals uniform in the target cell; nulls at the jammer or uniform random
     (``nulls="random"``, one direction per UAV held over the epoch)."""
     t0 = time.perf_counter()
@@ -263,8 +307,17 @@ def _static_score(pos, nulls, jam, radio, links, rule):
     return Score(m.fitness, m.c_avg, m.c_min, (~rep.violated).expand(shape), rep.shortfall().expand(shape))
 
 
-def static_antenna(positions, jammer, radio: RadioConfig | None = None, cfg: GAConfig = STATIC_ANTENNA_GA, *,
-                   generator: torch.Generator, links: str = "routed", dtype=torch.float32, progress=None) -> StaticSolution:
+def static_antenna(
+    positions,
+    jammer,
+    radio: RadioConfig | None = None,
+    cfg: GAConfig = STATIC_ANTENNA_GA,
+    *,
+    generator: torch.Generator,
+    links: str = "routed",
+    dtype=torch.float32,
+    progress=None,
+) -> StaticSolution:
     """GA over the null directions only (genes in [-180, 180] degrees), UAVs fixed: positions
     [S, N, 2], jammer [S, 2]. Released defaults: population 100, 100 generations. One initial
     individual is the baseline (every null at the jammer), so the GA never returns less."""
@@ -277,14 +330,28 @@ def static_antenna(positions, jammer, radio: RadioConfig | None = None, cfg: GAC
     def evaluate(g):
         return _static_score(pos.unsqueeze(1), g, jam.unsqueeze(1), radio, links, 1)
 
-    res = optimize(evaluate, space, cfg, s, generator=generator, dtype=dtype, progress=progress,
-                   seed=nulls_toward(pos, jam))
-    return StaticSolution(pos, res.best_genes, res.score.fitness, res.score.c_avg, res.score.c_min, res.score.feasible, res)
+    res = optimize(
+        evaluate, space, cfg, s, generator=generator, dtype=dtype, progress=progress, seed=nulls_toward(pos, jam)
+    )
+    return StaticSolution(
+        pos, res.best_genes, res.score.fitness, res.score.c_avg, res.score.c_min, res.score.feasible, res
+    )
 
 
-def static_formation(jammer, cell: Cell | None = None, radio: RadioConfig | None = None, cfg: GAConfig = GAConfig(), *,
-                     generator: torch.Generator, n_uavs: int = 4, rule: int = 1, optimise_nulls: bool = True,
-                     links: str = "routed", dtype=torch.float32, progress=None) -> StaticSolution:
+def static_formation(
+    jammer,
+    cell: Cell | None = None,
+    radio: RadioConfig | None = None,
+    cfg: GAConfig = GAConfig(),
+    *,
+    generator: torch.Generator,
+    n_uavs: int = 4,
+    rule: int = 1,
+    optimise_nulls: bool = True,
+    links: str = "routed",
+    dtype=torch.float32,
+    progress=None,
+) -> StaticSolution:
     """GA over the positions in a fixed cell (default: the start cell) and, with
     ``optimise_nulls=True``, the null directions too; otherwise the nulls point at the jammer.
     Rules 2 and 3 both require the (static) positions pairwise >= the minimum separation."""
@@ -335,9 +402,22 @@ class MissionSolution:
     history: list = field(default_factory=list)
 
 
-def mission(starts, jammer, goal_x, rule: int = 1, radio: RadioConfig | None = None,
-            geometry: GeometryConfig | None = None, cfg: GAConfig = GAConfig(), *, generator: torch.Generator,
-            algorithm: str = "ga", max_epochs: int = 20, dtype=torch.float32, progress=None, **solver_kw) -> MissionSolution:
+def mission(
+    starts,
+    jammer,
+    goal_x,
+    rule: int = 1,
+    radio: RadioConfig | None = None,
+    geometry: GeometryConfig | None = None,
+    cfg: GAConfig = GAConfig(),
+    *,
+    generator: torch.Generator,
+    algorithm: str = "ga",
+    max_epochs: int = 20,
+    dtype=torch.float32,
+    progress=None,
+    **solver_kw,
+) -> MissionSolution:
     """Chain one-epoch plans along +x: the finals of epoch k start epoch k+1 and the corridor
     shifts by one cell per epoch, until each swarm's centroid x reaches goal_x ([S] or a float).
     The jammer stays where it is. Swarms that arrived drop out of the batch."""
@@ -360,8 +440,15 @@ def mission(starts, jammer, goal_x, rule: int = 1, radio: RadioConfig | None = N
         if active.numel() == 0:
             break
         shift = e * geometry.corridor_shift_m
-        prob = EpochProblem(cur[active], jam[active], rule, radio, geometry,
-                            target_cell=geometry.target_cell.shifted(shift), **_problem_kw(solver_kw))
+        prob = EpochProblem(
+            cur[active],
+            jam[active],
+            rule,
+            radio,
+            geometry,
+            target_cell=geometry.target_cell.shifted(shift),
+            **_problem_kw(solver_kw),
+        )
         kw = {k: v for k, v in solver_kw.items() if k not in ("continuous_rule3", "links")}
         if algorithm in PLANNERS:
             kw["cfg"] = cfg
@@ -377,17 +464,38 @@ def mission(starts, jammer, goal_x, rule: int = 1, radio: RadioConfig | None = N
             progress(e + 1, max_epochs)
     reached = cur.mean(1)[:, 0] >= goal
     used = int(epochs.max()) if s else 0
-    return MissionSolution(traj[:, :used], nulls[:, :used], fit[:, :used], ca[:, :used], cm[:, :used], feas[:, :used],
-                           epochs, reached, torch.zeros(s, dtype=dtype), history)
+    return MissionSolution(
+        traj[:, :used],
+        nulls[:, :used],
+        fit[:, :used],
+        ca[:, :used],
+        cm[:, :used],
+        feas[:, :used],
+        epochs,
+        reached,
+        torch.zeros(s, dtype=dtype),
+        history,
+    )
 
 
 def _problem_kw(kw):
     return {k: kw[k] for k in ("continuous_rule3", "links") if k in kw}
 
 
-def adaptive(starts, jammer, target, rule: int = 1, radio: RadioConfig | None = None,
-             geometry: GeometryConfig | None = None, cfg: GAConfig = GAConfig(), *, generator: torch.Generator,
-             max_epochs: int = 20, dtype=torch.float32, **kw) -> MissionSolution:
+def adaptive(
+    starts,
+    jammer,
+    target,
+    rule: int = 1,
+    radio: RadioConfig | None = None,
+    geometry: GeometryConfig | None = None,
+    cfg: GAConfig = GAConfig(),
+    *,
+    generator: torch.Generator,
+    max_epochs: int = 20,
+    dtype=torch.float32,
+    **kw,
+) -> MissionSolution:
     """Adaptive Movement Model: rotate starts, jammer and target about the swarm's centre of mass
     so the target lies along +x, fly the mission there until the centroid reaches the target's
     x, and rotate the plan back. starts [S, N, 2] (e.g. ``scenarios.sample_disc``), jammer and
@@ -397,8 +505,19 @@ def adaptive(starts, jammer, target, rule: int = 1, radio: RadioConfig | None = 
     jam = torch.as_tensor(jammer, dtype=dtype).expand(s, 2)
     tgt = torch.as_tensor(target, dtype=dtype).expand(s, 2)
     frame = AdaptiveFrame.from_target(starts, tgt)
-    m = mission(frame.to_frame(starts), frame.to_frame(jam), frame.to_frame(tgt)[:, 0], rule, radio, geometry, cfg,
-                generator=generator, max_epochs=max_epochs, dtype=dtype, **kw)
+    m = mission(
+        frame.to_frame(starts),
+        frame.to_frame(jam),
+        frame.to_frame(tgt)[:, 0],
+        rule,
+        radio,
+        geometry,
+        cfg,
+        generator=generator,
+        max_epochs=max_epochs,
+        dtype=dtype,
+        **kw,
+    )
     m.trajectory = frame.from_frame(m.trajectory)
     m.nulls = m.nulls + frame.angle_deg.view(s, 1, 1, 1)
     m.angle_deg = frame.angle_deg

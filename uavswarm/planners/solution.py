@@ -32,8 +32,9 @@ class EpochSolution:
     ga: GAResult | None = None
 
 
-def make_solution(problem: EpochProblem, traj: torch.Tensor, algorithm: str, t0: float, nulls=None,
-                  ga: GAResult | None = None) -> EpochSolution:
+def make_solution(
+    problem: EpochProblem, traj: torch.Tensor, algorithm: str, t0: float, nulls=None, ga: GAResult | None = None
+) -> EpochSolution:
     """Score trajectories ``traj`` [S, T, N, 2] (with ``nulls`` [S, T, N] degrees, or the
     problem's computed nulls when None) and wrap them; ``t0`` is the planner's
     ``time.perf_counter()`` at its start, so ``seconds`` is its wall time."""

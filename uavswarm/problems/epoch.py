@@ -17,10 +17,19 @@ from dataclasses import dataclass, field
 
 import torch
 
-from uavswarm.physics.geometry import (Cell, GeometryConfig, check_collisions, check_rule, interpolate, repair_finals, speed_excess,
-                       speed_violations, within_reach)
-from uavswarm.physics.jammers import Motion, Static
 from uavswarm.physics.antenna import ArrayAntenna
+from uavswarm.physics.geometry import (
+    Cell,
+    GeometryConfig,
+    check_collisions,
+    check_rule,
+    interpolate,
+    repair_finals,
+    speed_excess,
+    speed_violations,
+    within_reach,
+)
+from uavswarm.physics.jammers import Motion, Static
 from uavswarm.physics.radio import RadioConfig, check_coordinates, link_metrics, nulls_at_strongest
 
 __all__ = [
@@ -86,17 +95,31 @@ class EpochProblem:
         if not isinstance(self.optimise_nulls, bool):
             raise ValueError(f"optimise_nulls must be true or false, got {self.optimise_nulls!r}")
         if self.optimise_nulls and (self.geometry.dims == 3 or isinstance(self.radio.uav_antenna, ArrayAntenna)):
-            raise ValueError("optimise_nulls: the null offsets are azimuths of a pattern antenna in the plane; "
-                             + ("3-D nulls point at the jammer in elevation too" if self.geometry.dims == 3 else
-                                "an ArrayAntenna computes its own weights"))
+            raise ValueError(
+                "optimise_nulls: the null offsets are azimuths of a pattern antenna in the plane; "
+                + (
+                    "3-D nulls point at the jammer in elevation too"
+                    if self.geometry.dims == 3
+                    else "an ArrayAntenna computes its own weights"
+                )
+            )
         d = self.geometry.dims  # 3 with an altitude band (3-D flight), 2 in the plane
         if self.starts.dim() != 3 or self.starts.shape[-1] != d:
-            raise ValueError(f"starts must have shape [S, N, {d}] (geometry.altitude_m = {self.geometry.altitude_m}), "
-                             f"got {tuple(self.starts.shape)}")
+            raise ValueError(
+                f"starts must have shape [S, N, {d}] (geometry.altitude_m = {self.geometry.altitude_m}), "
+                f"got {tuple(self.starts.shape)}"
+            )
         s, t = self.starts.shape[0], self.geometry.timeslots
-        if self.jammer.shape[:1] != (s,) or self.jammer.shape[-1:] != (d,) or self.jammer.dim() not in (2, 3) \
-                or self.jammer.dim() == 3 and self.jammer.shape[1] < 1:
-            raise ValueError(f"jammer must have shape [S, {d}] or [S, J, {d}] with S = {s}, got {tuple(self.jammer.shape)}")
+        if (
+            self.jammer.shape[:1] != (s,)
+            or self.jammer.shape[-1:] != (d,)
+            or self.jammer.dim() not in (2, 3)
+            or self.jammer.dim() == 3
+            and self.jammer.shape[1] < 1
+        ):
+            raise ValueError(
+                f"jammer must have shape [S, {d}] or [S, J, {d}] with S = {s}, got {tuple(self.jammer.shape)}"
+            )
         check_coordinates(self.starts, "starts")
         if not bool(torch.isfinite(self.jammer).all()):
             raise ValueError("jammer contains NaN or infinite values")
@@ -104,7 +127,9 @@ class EpochProblem:
             self.target_cell = self.geometry.target_cell
         motion = self.jammer_motion
         if motion is not None and not isinstance(motion, Motion):
-            raise TypeError(f"jammer_motion must be a uavswarm.physics.jammers motion model or None, got {type(motion).__name__}")
+            raise TypeError(
+                f"jammer_motion must be a uavswarm.physics.jammers motion model or None, got {type(motion).__name__}"
+            )
         if self.jammer_path is None and motion is not None and not motion.reactive and not isinstance(motion, Static):
             self.jammer_path = motion.path(self.jammers(), t, self.geometry.timeslot_s)  # random ones raise here
         if self.jammer_path is not None:
@@ -112,7 +137,9 @@ class EpochProblem:
                 raise ValueError("a reactive jammer's path follows the plan: pass jammer_path=None")
             want = (s, t, self.n_jammers, d)
             if tuple(self.jammer_path.shape) != want:
-                raise ValueError(f"jammer_path must have shape [S, T, J, {d}] = {want}, got {tuple(self.jammer_path.shape)}")
+                raise ValueError(
+                    f"jammer_path must have shape [S, T, J, {d}] = {want}, got {tuple(self.jammer_path.shape)}"
+                )
             if not bool(torch.isfinite(self.jammer_path).all()):
                 raise ValueError("jammer_path contains NaN or infinite values")
             if not torch.allclose(self.jammer_path[:, 0], self.jammers().to(self.jammer_path.dtype), atol=1e-4):
@@ -133,8 +160,11 @@ class EpochProblem:
     @property
     def paper_jammer(self) -> bool:
         """One static jammer, as in the paper (what the exhaustive search and the learners assume)."""
-        return self.jammer.dim() == 2 and self.jammer_path is None and (
-            self.jammer_motion is None or isinstance(self.jammer_motion, Static))
+        return (
+            self.jammer.dim() == 2
+            and self.jammer_path is None
+            and (self.jammer_motion is None or isinstance(self.jammer_motion, Static))
+        )
 
     def jammers(self) -> torch.Tensor:
         """The jammers' start positions [S, J, 2]."""
@@ -148,7 +178,7 @@ class EpochProblem:
         if self.jammer_motion is not None and self.jammer_motion.reactive:
             return self.jammer_motion.path(jam, traj.shape[2], self.geometry.timeslot_s, swarm=traj)
         if self.jammer_path is not None:
-            return self.jammer_path.to(traj.device, traj.dtype)[:, None, :traj.shape[2]]
+            return self.jammer_path.to(traj.device, traj.dtype)[:, None, : traj.shape[2]]
         return jam.view(s, 1, 1, *jam.shape[-2:])
 
     def within_reach(self, finals: torch.Tensor) -> torch.Tensor:
@@ -161,18 +191,30 @@ class EpochProblem:
         lo, hi = self.geometry.bounds(self.target_cell)
         return within_reach(starts, finals, self.geometry.max_displacement_m, lo, hi)
 
-    def subset(self, index) -> "EpochProblem":
-        return dataclasses.replace(self, starts=self.starts[index], jammer=self.jammer[index],
-                                   jammer_path=None if self.jammer_path is None else self.jammer_path[index])
+    def subset(self, index) -> EpochProblem:
+        return dataclasses.replace(
+            self,
+            starts=self.starts[index],
+            jammer=self.jammer[index],
+            jammer_path=None if self.jammer_path is None else self.jammer_path[index],
+        )
 
 
-def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tensor | None = None,
-                       skip_first=None, linear: bool = False, null_offsets: torch.Tensor | None = None) -> Score:
+def score_trajectories(
+    problem: EpochProblem,
+    traj: torch.Tensor,
+    *,
+    nulls: torch.Tensor | None = None,
+    skip_first=None,
+    linear: bool = False,
+    null_offsets: torch.Tensor | None = None,
+) -> Score:
     """Score full trajectories [S, P, T, N, 2] under the problem's rule.
 
     ``nulls`` [S, P, T, N] degrees; None points every null at the UAV's strongest jammer (with
     one jammer, at the jammer), turned by ``null_offsets`` [S, P, N] degrees when given (each
-    UAV's offset held over the epoch: the planners' genes of a problem with ``optimise_nulls``). ``skip_first``: the metrics (fitness, c_avg, c_min) of timeslot
+    UAV's offset held over the epoch: the planners' genes of a problem with ``optimise_nulls``).
+    ``skip_first``: the metrics (fitness, c_avg, c_min) of timeslot
     0, [S] each, when every candidate shares the start positions and the computed nulls (the
     jammers are at their start positions at t = 0 whatever the plan); timeslot 0 is then not
     recomputed P times.
@@ -192,16 +234,25 @@ def score_trajectories(problem: EpochProblem, traj: torch.Tensor, *, nulls: torc
     body = traj[:, :, 1:] if skip_first is not None else traj
     if skip_first is not None and jam.shape[2] > 1:
         jam = jam[:, :, 1:]
-    m = link_metrics(body, "strongest" if nulls is None else nulls, jam, problem.radio, problem.links,
-                     multi_jammer=True, validate=False, keep_links=False)
+    m = link_metrics(
+        body,
+        "strongest" if nulls is None else nulls,
+        jam,
+        problem.radio,
+        problem.links,
+        multi_jammer=True,
+        validate=False,
+        keep_links=False,
+    )
     if skip_first is not None:
         f0, a0, c0 = (x.view(s, 1) for x in skip_first)
         fit, ca, cm = ((x0 + x.sum(-1)) / t for x0, x in ((f0, m.fitness), (a0, m.c_avg), (c0, m.c_min)))
     else:
         fit, ca, cm = m.fitness.mean(-1), m.c_avg.mean(-1), m.c_min.mean(-1)
     span = traj[:, :, [0, -1]] if linear and problem.rule == 3 and problem.continuous_rule3 else traj
-    rep = check_collisions(span, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3,
-                           validate=False)
+    rep = check_collisions(
+        span, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3, validate=False
+    )
     feasible, violation = ~rep.violated, rep.shortfall()
     # the speed limit binds under every rule: a plan with a step beyond it breaks the epoch's
     # rules as a collision does (its excess in metres adds to the violation)
@@ -220,8 +271,10 @@ def score_flown(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tenso
     the epoch's rule too, as the closed-loop environment ends such an episode (returning 0).
     ``nulls`` [S, T, N] degrees (controlled nulls); None: at each UAV's strongest jammer."""
     if traj.dim() != 4 or traj.shape[0] != problem.n_scenarios or traj.shape[1] != problem.geometry.timeslots:
-        raise ValueError(f"flown trajectories must have shape [S, T, N, D] with S = {problem.n_scenarios}, "
-                         f"T = {problem.geometry.timeslots}, got {tuple(traj.shape)}")
+        raise ValueError(
+            f"flown trajectories must have shape [S, T, N, D] with S = {problem.n_scenarios}, "
+            f"T = {problem.geometry.timeslots}, got {tuple(traj.shape)}"
+        )
     sc = score_trajectories(problem, traj.unsqueeze(1), nulls=None if nulls is None else nulls.unsqueeze(1))
     lo, hi = problem.geometry.bounds(problem.target_cell)
     lo, hi = (torch.tensor(b, dtype=traj.dtype, device=traj.device) for b in (lo, hi))
@@ -230,8 +283,9 @@ def score_flown(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tenso
     return Score(sc.fitness[:, 0], sc.c_avg[:, 0], sc.c_min[:, 0], sc.feasible[:, 0] & arrived, sc.violation[:, 0])
 
 
-def repair_plan(problem: EpochProblem, finals: torch.Tensor, *, iterations: int = 60,
-                blend_steps: int = 20) -> torch.Tensor:
+def repair_plan(
+    problem: EpochProblem, finals: torch.Tensor, *, iterations: int = 60, blend_steps: int = 20
+) -> torch.Tensor:
     """The problems' finals [S, N, D] (or candidates [S, P, N, D]) through the safety layer
     (:func:`geometry.repair_finals` under their rule, target cell, separation and rule-3 check;
     the fallback is the formation translated by the geometry's corridor shift). Rule 1: clipped
@@ -242,11 +296,19 @@ def repair_plan(problem: EpochProblem, finals: torch.Tensor, *, iterations: int 
     starts = problem.starts.to(finals.device, finals.dtype)
     if finals.dim() == 4:  # candidates [S, P, N, 2]
         starts = starts.unsqueeze(1).expand_as(finals)
-    fixed = repair_finals(starts, finals, problem.rule, problem.target_cell,
-                          problem.radio.min_separation_m, timeslots=problem.geometry.timeslots,
-                          continuous=problem.continuous_rule3, corridor_shift=problem.geometry.corridor_shift_m,
-                          iterations=iterations, blend_steps=blend_steps,
-                          altitude_m=problem.geometry.altitude_m if problem.geometry.dims == 3 else None)
+    fixed = repair_finals(
+        starts,
+        finals,
+        problem.rule,
+        problem.target_cell,
+        problem.radio.min_separation_m,
+        timeslots=problem.geometry.timeslots,
+        continuous=problem.continuous_rule3,
+        corridor_shift=problem.geometry.corridor_shift_m,
+        iterations=iterations,
+        blend_steps=blend_steps,
+        altitude_m=problem.geometry.altitude_m if problem.geometry.dims == 3 else None,
+    )
     return problem.within_reach(fixed)
 
 
@@ -270,13 +332,20 @@ def computed_nulls(problem: EpochProblem, traj: torch.Tensor) -> torch.Tensor:
 def start_metrics(problem: EpochProblem, dtype, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     starts = problem.starts.to(device, dtype)
     jam = problem.jammers().to(device, dtype)  # at t = 0 every motion model is at its start
-    m = link_metrics(starts, "strongest", jam, problem.radio, problem.links, multi_jammer=True, validate=False,
-                     keep_links=False)
+    m = link_metrics(
+        starts, "strongest", jam, problem.radio, problem.links, multi_jammer=True, validate=False, keep_links=False
+    )
     return m.fitness, m.c_avg, m.c_min
 
 
-def score_finals(problem: EpochProblem, finals: torch.Tensor, *, first=None, nulls: torch.Tensor | None = None,
-                 null_offsets: torch.Tensor | None = None) -> Score:
+def score_finals(
+    problem: EpochProblem,
+    finals: torch.Tensor,
+    *,
+    first=None,
+    nulls: torch.Tensor | None = None,
+    null_offsets: torch.Tensor | None = None,
+) -> Score:
     """Score candidate finals [S, P, N, 2] (or [S, N, 2]) of the one-epoch problems.
 
     ``first``: (fitness, c_avg, c_min) [S] of the start formation with the nulls at the jammer,
@@ -301,8 +370,9 @@ def score_finals(problem: EpochProblem, finals: torch.Tensor, *, first=None, nul
         nulls = nulls.to(traj.device, traj.dtype)
         sc = score_trajectories(problem, traj, nulls=nulls.unsqueeze(1) if squeeze else nulls, linear=True)
     else:
-        sc = score_trajectories(problem, traj, skip_first=first or start_metrics(problem, finals.dtype, finals.device),
-                                linear=True)
+        sc = score_trajectories(
+            problem, traj, skip_first=first or start_metrics(problem, finals.dtype, finals.device), linear=True
+        )
     if squeeze:
         sc = Score(*(x.squeeze(1) for x in (sc.fitness, sc.c_avg, sc.c_min, sc.feasible, sc.violation)))
     return sc

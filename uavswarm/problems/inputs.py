@@ -16,8 +16,17 @@ import torch
 
 from uavswarm.physics.geometry import GeometryConfig
 
-__all__ = ["default_test_inputs_path", "discrete_start_sets", "discrete_jammers", "discrete_runs",
-           "load_paper_test_inputs", "test_input_columns", "continuous_test_inputs", "FORMATIONS", "sample_disc"]
+__all__ = [
+    "default_test_inputs_path",
+    "discrete_start_sets",
+    "discrete_jammers",
+    "discrete_runs",
+    "load_paper_test_inputs",
+    "test_input_columns",
+    "continuous_test_inputs",
+    "FORMATIONS",
+    "sample_disc",
+]
 
 
 def default_test_inputs_path() -> str:
@@ -83,8 +92,9 @@ def load_paper_test_inputs(path: str, dtype=torch.float32, geometry: GeometryCon
     header = [h.strip() for h in rows[0]]
     n = (len(header) - 2) // 2
     if len(header) < 6 or len(header) % 2 or header != test_input_columns(n):
-        raise ValueError(f"{path!r}: line 1 must be the header {','.join(test_input_columns(max(n, 2)))}; "
-                         f"got {','.join(header)!r}")
+        raise ValueError(
+            f"{path!r}: line 1 must be the header {','.join(test_input_columns(max(n, 2)))}; got {','.join(header)!r}"
+        )
     values, lines = [], []
     for k, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
@@ -109,14 +119,24 @@ def load_paper_test_inputs(path: str, dtype=torch.float32, geometry: GeometryCon
         if bool(outside.any()):
             r, i = (int(v) for v in outside.nonzero()[0])
             x, y = starts[r, i].tolist()
-            raise ValueError(f"{path!r} line {lines[r]}: start {i + 1} ({x:g}, {y:g}) is outside the start cell "
-                             f"[{c.x_min:g}, {c.x_max:g}] x [{c.y_min:g}, {c.y_max:g}] m; every start must be in it")
+            raise ValueError(
+                f"{path!r} line {lines[r]}: start {i + 1} ({x:g}, {y:g}) is outside the start cell "
+                f"[{c.x_min:g}, {c.x_max:g}] x [{c.y_min:g}, {c.y_max:g}] m; every start must be in it"
+            )
     t = t.to(dtype)
     return t[:, 2:].reshape(t.shape[0], -1, 2), t[:, :2]
 
 
-def continuous_test_inputs(n_formations: int = 10, n_jammers: int = 10, n_uavs: int = 4, *, generator=None,
-                           geometry: GeometryConfig | None = None, min_separation: float = 20.0, dtype=torch.float32):
+def continuous_test_inputs(
+    n_formations: int = 10,
+    n_jammers: int = 10,
+    n_uavs: int = 4,
+    *,
+    generator=None,
+    geometry: GeometryConfig | None = None,
+    min_separation: float = 20.0,
+    dtype=torch.float32,
+):
     """Fresh continuous test inputs: formations uniform in the start cell with every pair at least
     ``min_separation`` apart (rejection sampling, as the authors' inputs: their closest pair is
     21.4 m) x jammer x evenly spaced over [0, 120] at y = 500, jammer-major:
@@ -129,7 +149,9 @@ def continuous_test_inputs(n_formations: int = 10, n_jammers: int = 10, n_uavs: 
     return forms.repeat(n_jammers, 1, 1), jams.repeat_interleave(n_formations, dim=0)
 
 
-def sample_disc(n: int, n_uavs: int = 4, center=(30.0, 30.0), radius: float = 30.0, *, generator=None, dtype=torch.float32):
+def sample_disc(
+    n: int, n_uavs: int = 4, center=(30.0, 30.0), radius: float = 30.0, *, generator=None, dtype=torch.float32
+):
     """Uniform points in a disc (Adaptive Movement Model starts): [n, n_uavs, 2]."""
     r = radius * torch.sqrt(torch.rand(n, n_uavs, generator=generator, dtype=dtype))
     a = 2 * math.pi * torch.rand(n, n_uavs, generator=generator, dtype=dtype)

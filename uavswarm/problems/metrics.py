@@ -33,9 +33,15 @@ def bootstrap_ci(x, n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> t
     return float(lo), float(hi)
 
 
-def plan_metrics(problem: EpochProblem, finals: torch.Tensor, *, reference_finals: torch.Tensor | None = None,
-                 seconds: float | None = None, nulls: torch.Tensor | None = None,
-                 trajectory: torch.Tensor | None = None) -> dict:
+def plan_metrics(
+    problem: EpochProblem,
+    finals: torch.Tensor,
+    *,
+    reference_finals: torch.Tensor | None = None,
+    seconds: float | None = None,
+    nulls: torch.Tensor | None = None,
+    trajectory: torch.Tensor | None = None,
+) -> dict:
     """Per-sample arrays and the summary of planned finals [S, N, 2] for the problems (scored in
     the problems' dtype; ``nulls`` [S, T, N] degrees, None: at the jammer). ``trajectory`` [S, T,
     N, D]: the positions flown per timeslot (a closed loop's, whose finals are its last ones),

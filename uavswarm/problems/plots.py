@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import torch
 
-__all__ = ["radiation_pattern", "trajectories", "world_trajectories", "ga_fitness", "mission_path", "reward_curve",
-           "save"]
+__all__ = [
+    "radiation_pattern",
+    "trajectories",
+    "world_trajectories",
+    "ga_fitness",
+    "mission_path",
+    "reward_curve",
+    "save",
+]
 
 
 def _plt():
@@ -38,11 +43,18 @@ def radiation_pattern(path: str) -> str:
     plt = _plt()
     ang = torch.linspace(-180, 180, 721, dtype=torch.float64)
     fig = plt.figure(figsize=(9, 4.2))
-    for k, (title, pats) in enumerate([
-        ("UAV antenna, null at 0 deg", [("paper's null-steering pattern", NullSteeringPattern()),
-                                        ("2-element endfire array", TwoElementNullPattern())]),
-        ("Jammer antenna, main lobe at 0 deg", [("released table (standard preset)", TablePattern())]),
-    ]):
+    for k, (title, pats) in enumerate(
+        [
+            (
+                "UAV antenna, null at 0 deg",
+                [
+                    ("paper's null-steering pattern", NullSteeringPattern()),
+                    ("2-element endfire array", TwoElementNullPattern()),
+                ],
+            ),
+            ("Jammer antenna, main lobe at 0 deg", [("released table (standard preset)", TablePattern())]),
+        ]
+    ):
         ax = fig.add_subplot(1, 2, k + 1, projection="polar")
         for label, p in pats:
             g = p.gain_db(ang.abs()).numpy()
@@ -58,9 +70,22 @@ def radiation_pattern(path: str) -> str:
 def _cells(ax, geometry, shift=0.0):
     from matplotlib.patches import Rectangle
 
-    for cell, color, label in ((geometry.start_cell, "tab:blue", "start cell"), (geometry.target_cell, "tab:green", "target cell")):
-        ax.add_patch(Rectangle((cell.x_min + shift, cell.y_min), cell.x_max - cell.x_min, cell.y_max - cell.y_min,
-                               fill=False, ls="--", lw=0.8, color=color, label=label))
+    for cell, color, label in (
+        (geometry.start_cell, "tab:blue", "start cell"),
+        (geometry.target_cell, "tab:green", "target cell"),
+    ):
+        ax.add_patch(
+            Rectangle(
+                (cell.x_min + shift, cell.y_min),
+                cell.x_max - cell.x_min,
+                cell.y_max - cell.y_min,
+                fill=False,
+                ls="--",
+                lw=0.8,
+                color=color,
+                label=label,
+            )
+        )
 
 
 def trajectories(samples: dict, path: str, index: int = 0, title: str = "") -> str:
@@ -82,14 +107,15 @@ def trajectories(samples: dict, path: str, index: int = 0, title: str = "") -> s
         c = traj[0].mean(0)
         d = np.asarray(jam) - c
         d = d / (np.linalg.norm(d) + 1e-9) * 25
-        ax.annotate("", xy=(c[0] + d[0], c[1] + d[1]), xytext=(c[0], c[1]),
-                    arrowprops=dict(arrowstyle="->", color="red", lw=1))
+        ax.annotate(
+            "", xy=(c[0] + d[0], c[1] + d[1]), xytext=(c[0], c[1]), arrowprops=dict(arrowstyle="->", color="red", lw=1)
+        )
         ax.set_title(f"{name}: F = {fit:.2e}" + (" (collision)" if coll else ""), fontsize=8)
         ax.set_xlim(-5, 125)
         ax.set_ylim(-5, 65)
         ax.set_aspect("equal")
         ax.tick_params(labelsize=6)
-    for ax in list(axes.flat)[len(names):]:
+    for ax in list(axes.flat)[len(names) :]:
         ax.axis("off")
     fig.suptitle(title or "Planned trajectories (squares: starts; red arrow: toward the jammer)", fontsize=10)
     fig.tight_layout()
@@ -118,14 +144,26 @@ def world_trajectories(samples: dict, geometry, path: str, title: str = "") -> s
     for k, name in enumerate(names):
         jp = samples[name][1]
         for j in range(jp.shape[1]):
-            ax.plot(jp[:, j, 0], jp[:, j, 1], styles[k % len(styles)], marker="o", ms=2.5, lw=1, color="red",
-                    label="jammer paths" if k == 0 and j == 0 else None)
+            ax.plot(
+                jp[:, j, 0],
+                jp[:, j, 1],
+                styles[k % len(styles)],
+                marker="o",
+                ms=2.5,
+                lw=1,
+                color="red",
+                label="jammer paths" if k == 0 and j == 0 else None,
+            )
             ax.plot(jp[0, j, 0], jp[0, j, 1], "kx", ms=5)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_title("scene: swarm (blue) and jammers (red; x at t = 0)", fontsize=8)
     ax.tick_params(labelsize=6)
-    box = [min(geometry.start_cell.x_min, geometry.target_cell.x_min), max(geometry.start_cell.x_max, geometry.target_cell.x_max),
-           min(geometry.start_cell.y_min, geometry.target_cell.y_min), max(geometry.start_cell.y_max, geometry.target_cell.y_max)]
+    box = [
+        min(geometry.start_cell.x_min, geometry.target_cell.x_min),
+        max(geometry.start_cell.x_max, geometry.target_cell.x_max),
+        min(geometry.start_cell.y_min, geometry.target_cell.y_min),
+        max(geometry.start_cell.y_max, geometry.target_cell.y_max),
+    ]
     pad = 0.08 * (box[1] - box[0])
     for ax, name in zip(list(axes.flat)[1:], names):
         traj, jp, fit, coll = samples[name]
@@ -137,14 +175,18 @@ def world_trajectories(samples: dict, geometry, path: str, title: str = "") -> s
         for j in range(jp.shape[1]):
             d = jp[-1, j] - c
             d = d / (np.linalg.norm(d) + 1e-9) * 0.2 * (box[1] - box[0])
-            ax.annotate("", xy=(c[0] + d[0], c[1] + d[1]), xytext=(c[0], c[1]),
-                        arrowprops=dict(arrowstyle="->", color="red", lw=1))
+            ax.annotate(
+                "",
+                xy=(c[0] + d[0], c[1] + d[1]),
+                xytext=(c[0], c[1]),
+                arrowprops=dict(arrowstyle="->", color="red", lw=1),
+            )
         ax.set_title(f"{name}: F = {fit:.2e}" + (" (collision)" if coll else ""), fontsize=8)
         ax.set_xlim(box[0] - pad, box[1] + pad)
         ax.set_ylim(box[2] - pad, box[3] + pad)
         ax.set_aspect("equal")
         ax.tick_params(labelsize=6)
-    for ax in list(axes.flat)[len(names) + 1:]:
+    for ax in list(axes.flat)[len(names) + 1 :]:
         ax.axis("off")
     fig.suptitle(title or "Planned trajectories against several or moving jammers", fontsize=10)
     fig.tight_layout()
@@ -159,7 +201,9 @@ def ga_fitness(history: dict, path: str, title: str = "GA fitness evolution") ->
     g = np.arange(best.shape[0])
     fig, ax = plt.subplots(figsize=(6.5, 4))
     ax.plot(g, best.mean(1), label="best so far (mean over scenarios)")
-    ax.fill_between(g, np.percentile(best, 10, 1), np.percentile(best, 90, 1), alpha=0.2, label="best: 10-90 % of scenarios")
+    ax.fill_between(
+        g, np.percentile(best, 10, 1), np.percentile(best, 90, 1), alpha=0.2, label="best: 10-90 % of scenarios"
+    )
     ax.plot(g, mean.mean(1), label="population mean")
     ax.set_xlabel("generation")
     ax.set_ylabel("log10(1 + F)")
@@ -190,7 +234,9 @@ def mission_path(traj: np.ndarray, epochs: int, path: str, jammer=None, target=N
         c = t[0].mean(0)
         d = np.asarray(jammer) - c
         d = d / (np.linalg.norm(d) + 1e-9) * 40
-        ax.annotate("", xy=(c[0] + d[0], c[1] + d[1]), xytext=(c[0], c[1]), arrowprops=dict(arrowstyle="->", color="red"))
+        ax.annotate(
+            "", xy=(c[0] + d[0], c[1] + d[1]), xytext=(c[0], c[1]), arrowprops=dict(arrowstyle="->", color="red")
+        )
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

@@ -33,13 +33,17 @@ __all__ = ["WorldConfig", "world_features", "feature_names", "target_names", "ca
 def _regions(regions) -> tuple[tuple[Cell, tuple[float, float]], ...]:
     """Each jammer's start region: (its cell, its altitude range; (0, 0) for 4 values)."""
     if not isinstance(regions, (list, tuple)) or not regions:
-        raise ValueError(f"jammers: expected a non-empty list of regions [x_min, x_max, y_min, y_max] (m), one per "
-                         f"jammer, got {regions!r}")
+        raise ValueError(
+            f"jammers: expected a non-empty list of regions [x_min, x_max, y_min, y_max] (m), one per "
+            f"jammer, got {regions!r}"
+        )
     out = []
     for k, r in enumerate(regions):
         if not isinstance(r, (list, tuple)) or len(r) not in (4, 6):
-            raise ValueError(f"jammers[{k}]: expected [x_min, x_max, y_min, y_max] or, in 3-D, [x_min, x_max, y_min, "
-                             f"y_max, z_min, z_max] in metres, got {r!r}")
+            raise ValueError(
+                f"jammers[{k}]: expected [x_min, x_max, y_min, y_max] or, in 3-D, [x_min, x_max, y_min, "
+                f"y_max, z_min, z_max] in metres, got {r!r}"
+            )
         try:
             v = [float(c) for c in r]
             z = (v[4], v[5]) if len(v) == 6 else (0.0, 0.0)
@@ -95,12 +99,17 @@ class WorldConfig:
         if self.nulls not in ("strongest", "optimised"):
             raise ValueError(f"nulls: expected 'strongest' or 'optimised', got {self.nulls!r}")
         if self.nulls == "optimised" and self.altitude_m is not None:
-            raise ValueError("nulls: 'optimised' turns azimuth nulls in the plane; a 3-D world's nulls point at the "
-                             "strongest jammer in elevation too")
+            raise ValueError(
+                "nulls: 'optimised' turns azimuth nulls in the plane; a 3-D world's nulls point at the "
+                "strongest jammer in elevation too"
+            )
         if self.jammer_obs not in ("position", "bearing"):
             raise ValueError(f"jammer_obs: expected 'position' or 'bearing', got {self.jammer_obs!r}")
-        if isinstance(self.bearing_noise_deg, bool) or not isinstance(self.bearing_noise_deg, (int, float)) \
-                or not 0.0 <= self.bearing_noise_deg <= 180.0:
+        if (
+            isinstance(self.bearing_noise_deg, bool)
+            or not isinstance(self.bearing_noise_deg, (int, float))
+            or not 0.0 <= self.bearing_noise_deg <= 180.0
+        ):
             raise ValueError(f"bearing_noise_deg: expected a number in [0, 180], got {self.bearing_noise_deg!r}")
         regions = _regions(self.jammers)
         if self.altitude_m is not None:
@@ -116,15 +125,22 @@ class WorldConfig:
             raise ValueError(f"motion: {exc}") from None
 
     @classmethod
-    def paper(cls, geometry: GeometryConfig | None = None, **kw) -> "WorldConfig":
+    def paper(cls, geometry: GeometryConfig | None = None, **kw) -> WorldConfig:
         """The paper's own world as a world: 4 UAVs, one static jammer drawn on the jammer line
         (``geometry.jammer_x_range_m`` at ``jammer_y_m``), the paper's cells. Drawn scenes follow
         the paper environment's distribution (starts 20 m apart in the start cell, the jammer
         uniform on its line), so its data sets teach the paper's PPO (``algo.bc_drawn_rules``)."""
         g = geometry or GeometryConfig()
         (x0, x1), y = g.jammer_x_range_m, g.jammer_y_m
-        return cls(**{"label": "paper", "n_uavs": 4, "jammers": ((float(x0), float(x1), float(y), float(y)),),
-                      "scale_cells": False, **kw})
+        return cls(
+            **{
+                "label": "paper",
+                "n_uavs": 4,
+                "jammers": ((float(x0), float(x1), float(y), float(y)),),
+                "scale_cells": False,
+                **kw,
+            }
+        )
 
     @property
     def n_jammers(self) -> int:
@@ -138,9 +154,18 @@ class WorldConfig:
         geo = base.for_swarm(self.n_uavs) if self.scale_cells else base
         return geo if self.altitude_m is None else dataclasses.replace(geo, altitude_m=self.altitude_m)
 
-    def problems(self, rule: int, radio: RadioConfig | None = None, geometry: GeometryConfig | None = None, *,
-                 seed: int = 0, dtype=torch.float32, links: str = "routed", continuous_rule3: bool = True,
-                 min_separation_m: float | None = None) -> EpochProblem:
+    def problems(
+        self,
+        rule: int,
+        radio: RadioConfig | None = None,
+        geometry: GeometryConfig | None = None,
+        *,
+        seed: int = 0,
+        dtype=torch.float32,
+        links: str = "routed",
+        continuous_rule3: bool = True,
+        min_separation_m: float | None = None,
+    ) -> EpochProblem:
         """The world's ``scenes`` test problems under ``rule``: the same scenes for every rule
         (they depend on the seed only). ``geometry``: the base geometry (scaled with N unless
         ``scale_cells`` is false)."""
@@ -153,20 +178,44 @@ class WorldConfig:
             path = self.draw_paths(jam, geo, g)
         else:
             starts, jam, path = self.draw(self.scenes, geo, sep, generator=g, dtype=torch.float64)
-        return EpochProblem(starts.to(dtype), jam.to(dtype), rule, radio, geo, continuous_rule3=continuous_rule3,
-                            links=links, jammer_motion=self.jammer_motion(),
-                            jammer_path=None if path is None else path.to(dtype),
-                            optimise_nulls=self.nulls == "optimised")
+        return EpochProblem(
+            starts.to(dtype),
+            jam.to(dtype),
+            rule,
+            radio,
+            geo,
+            continuous_rule3=continuous_rule3,
+            links=links,
+            jammer_motion=self.jammer_motion(),
+            jammer_path=None if path is None else path.to(dtype),
+            optimise_nulls=self.nulls == "optimised",
+        )
 
-    def draw(self, k: int, geometry: GeometryConfig, min_separation_m: float, *, generator: torch.Generator,
-             dtype=torch.float32, device=None):
+    def draw(
+        self,
+        k: int,
+        geometry: GeometryConfig,
+        min_separation_m: float,
+        *,
+        generator: torch.Generator,
+        dtype=torch.float32,
+        device=None,
+    ):
         """k scenes of this world under ``geometry`` (this world's, :meth:`geometry`): starts
         [k, N, D] uniform over the formations ``min_separation_m`` apart, jammers [k, J, D] from
         their regions, and the jammers' paths [k, T, J, D] when the motion is random (else None)."""
         lo, hi = geometry.bounds(geometry.start_cell)
-        starts = sample_separated_box(k, self.n_uavs, lo, hi, min_separation_m, generator=generator, dtype=dtype,
-                                      device=device,
-                                      where=f"the start cell {geometry.start_cell} and altitudes {geometry.altitude_m}")
+        starts = sample_separated_box(
+            k,
+            self.n_uavs,
+            lo,
+            hi,
+            min_separation_m,
+            generator=generator,
+            dtype=dtype,
+            device=device,
+            where=f"the start cell {geometry.start_cell} and altitudes {geometry.altitude_m}",
+        )
         jam = []
         for cell, (z0, z1) in _regions(self.jammers):
             xy = cell.sample(k, generator=generator, dtype=dtype, device=device)
@@ -189,19 +238,25 @@ class WorldConfig:
         path = default_test_inputs_path() if self.inputs == "paper" else self.inputs
         starts, jam = load_paper_test_inputs(path, dtype=torch.float64, geometry=self.geometry())
         if starts.shape[1] != self.n_uavs or self.n_jammers != 1 or self.altitude_m is not None:
-            raise ValueError(f"inputs: {path!r} holds {starts.shape[1]} UAVs and one jammer per scene; this world has "
-                             f"n_uavs={self.n_uavs}, {self.n_jammers} jammer region(s) and altitude_m={self.altitude_m}")
+            raise ValueError(
+                f"inputs: {path!r} holds {starts.shape[1]} UAVs and one jammer per scene; this world has "
+                f"n_uavs={self.n_uavs}, {self.n_jammers} jammer region(s) and altitude_m={self.altitude_m}"
+            )
         if starts.shape[0] < self.scenes:
             raise ValueError(f"scenes: {path!r} holds {starts.shape[0]} scenes, fewer than scenes={self.scenes}")
-        return starts[:self.scenes], jam[:self.scenes].unsqueeze(1)
+        return starts[: self.scenes], jam[: self.scenes].unsqueeze(1)
 
     def describe(self) -> str:
         m = self.jammer_motion()
         extra = {k: v for k, v in m.to_dict().items() if k != "model"}
-        return (f"{self.n_uavs} UAVs" + (f" in 3-D at {self.altitude_m[0]:g}-{self.altitude_m[1]:g} m" if self.altitude_m else "")
-                + f", {self.n_jammers} jammer(s), motion {m.name}"
-                + (f" {extra}" if extra else "") + f", {self.scenes} scenes"
-                + (f" from {self.inputs}" if self.inputs else ""))
+        return (
+            f"{self.n_uavs} UAVs"
+            + (f" in 3-D at {self.altitude_m[0]:g}-{self.altitude_m[1]:g} m" if self.altitude_m else "")
+            + f", {self.n_jammers} jammer(s), motion {m.name}"
+            + (f" {extra}" if extra else "")
+            + f", {self.scenes} scenes"
+            + (f" from {self.inputs}" if self.inputs else "")
+        )
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -211,7 +266,6 @@ class WorldConfig:
         if self.nulls == "strongest":  # the default, left out: the keys made before the option stay
             d.pop("nulls")
         return d
-
 
 
 # ----------------------------------------------------------------------------------------------
@@ -239,13 +293,13 @@ def world_features(problem: EpochProblem) -> tuple[torch.Tensor, torch.Tensor]:
     return torch.cat([jam.reshape(s, -1), vel.reshape(s, -1), ordered.reshape(s, -1)], -1), order
 
 
-def feature_names(world: "WorldConfig") -> list[str]:
+def feature_names(world: WorldConfig) -> list[str]:
     axes = "xyz"[: 3 if world.altitude_m is not None else 2]
     names = [f"jammer{k + 1}_{a}" for k in range(world.n_jammers) for a in axes]
     names += [f"jammer{k + 1}_v{a}" for k in range(world.n_jammers) for a in axes]
     return names + [f"start{i + 1}_{a}" for i in range(world.n_uavs) for a in axes]
 
 
-def target_names(world: "WorldConfig") -> list[str]:
+def target_names(world: WorldConfig) -> list[str]:
     axes = "xyz"[: 3 if world.altitude_m is not None else 2]
     return [f"final{i + 1}_{a}" for i in range(world.n_uavs) for a in axes]

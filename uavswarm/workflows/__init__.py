@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Callable
+from collections.abc import Callable
 
 from uavswarm import threads
+from uavswarm._io import atomic_json, check_writable
 from uavswarm.physics import radio
 from uavswarm.workflows import registry
-from uavswarm._io import atomic_json, check_writable
 from uavswarm.workflows.config import RunConfig, check_output_dirs
 
 __all__ = ["train", "evaluate", "prepare"]

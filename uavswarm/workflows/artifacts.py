@@ -16,13 +16,13 @@ configuration, rebuilt by ``scripts/make_assets.py``), and makes what it finds i
 from __future__ import annotations
 
 import os
-from typing import Callable
+from collections.abc import Callable
 
-from uavswarm.learning import datasets as ds
 from uavswarm._fingerprint import fingerprint
 from uavswarm._io import ArtifactError, atomic_json, build_lock
-from uavswarm.workflows.config import RunConfig
+from uavswarm.learning import datasets as ds
 from uavswarm.planners.ga import GAConfig
+from uavswarm.workflows.config import RunConfig
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ASSETS = os.path.join(ROOT, "assets")
@@ -52,17 +52,31 @@ def planner_spec(planner) -> dict | None:
 def dataset_spec(run: RunConfig, rule: int, kind: str, small: bool = False, planner=None) -> ds.DatasetSpec:
     """The spec of a data set of this run; ``planner``: the teacher (default: the GA)."""
     ga = planner if isinstance(planner, GAConfig) else ga_config(run)
-    common = dict(rule=rule, radio=run.radio, geometry=run.geometry, links=run.links,
-                  continuous_rule3=run.continuous_rule3, dtype=run.dtype_name, seed=run.seed, ga=ga,
-                  planner=planner_spec(planner))
+    common = dict(
+        rule=rule,
+        radio=run.radio,
+        geometry=run.geometry,
+        links=run.links,
+        continuous_rule3=run.continuous_rule3,
+        dtype=run.dtype_name,
+        seed=run.seed,
+        ga=ga,
+        planner=planner_spec(planner),
+    )
     if kind == "discrete":
-        return ds.DatasetSpec(kind="discrete", runs=SMALL_RUNS if small else None, chunk_runs=455 if small else 1820,
-                              **common)
+        return ds.DatasetSpec(
+            kind="discrete", runs=SMALL_RUNS if small else None, chunk_runs=455 if small else 1820, **common
+        )
     if kind != "continuous":
         raise ValueError(f"unknown data-set kind {kind!r}; expected 'discrete' or 'continuous'")
     k = run.eval.max_inputs
-    return ds.DatasetSpec(kind="continuous", test_inputs=run.eval.test_inputs, chunk_runs=100,
-                          runs=(0, k, 1) if k is not None else None, **common)
+    return ds.DatasetSpec(
+        kind="continuous",
+        test_inputs=run.eval.test_inputs,
+        chunk_runs=100,
+        runs=(0, k, 1) if k is not None else None,
+        **common,
+    )
 
 
 def dataset_name(spec: ds.DatasetSpec) -> str:
@@ -92,8 +106,10 @@ def find_or_make(run: RunConfig, spec: ds.DatasetSpec, log: Callable, what: str,
             if os.path.exists(path):
                 data = ds.load(path)
                 if data.spec.fingerprint() != spec.fingerprint():
-                    raise ArtifactError(f"{path!r} holds data-set spec {data.spec.fingerprint()}, its name says "
-                                        f"{spec.fingerprint()}: delete it to have it made again")
+                    raise ArtifactError(
+                        f"{path!r} holds data-set spec {data.spec.fingerprint()}, its name says "
+                        f"{spec.fingerprint()}: delete it to have it made again"
+                    )
                 return data
         return None
 
@@ -129,7 +145,9 @@ def training_set(run: RunConfig, rule: int, log: Callable = print, small: bool |
     or ``eval.quick``)."""
     small = (run.dataset == "small") if small is None else small
     spec = training_spec(run, rule, small)
-    return find_or_make(run, spec, log, f"the {'small' if small else 'full'} discrete data set ({spec.teacher} teacher)")
+    return find_or_make(
+        run, spec, log, f"the {'small' if small else 'full'} discrete data set ({spec.teacher} teacher)"
+    )
 
 
 def test_set(run: RunConfig, rule: int, log: Callable = print) -> ds.GADataset:
@@ -144,13 +162,22 @@ def test_set(run: RunConfig, rule: int, log: Callable = print) -> ds.GADataset:
 def model_key(run: RunConfig, learner: str, data: ds.GADataset) -> str:
     import dataclasses
 
-    return fingerprint({"learner": learner, "params": dataclasses.asdict(run.params_for(learner)), "seed": run.seed,
-                        "dataset": data.spec.fingerprint(), "world": run.world()}, 10)
+    return fingerprint(
+        {
+            "learner": learner,
+            "params": dataclasses.asdict(run.params_for(learner)),
+            "seed": run.seed,
+            "dataset": data.spec.fingerprint(),
+            "world": run.world(),
+        },
+        10,
+    )
 
 
 def model_path(run: RunConfig, learner: str, rule: int, data: ds.GADataset) -> str:
-    return os.path.join(run.artifacts_dir, "models",
-                        f"{learner}_rule{rule}_{run.radio.name}-{model_key(run, learner, data)}.pkl")
+    return os.path.join(
+        run.artifacts_dir, "models", f"{learner}_rule{rule}_{run.radio.name}-{model_key(run, learner, data)}.pkl"
+    )
 
 
 def ppo_dir_name(rule: int, radio_name: str, key: str) -> str:

@@ -15,8 +15,13 @@ def make_train(name: str, plan_fn):
         test.check_world(run.world())
         prob, ga_finals = test.to_problem(run.dtype)
         plan: Plan = plan_fn(run, prob)
-        out = plan_metrics(prob, plan.finals, reference_finals=ga_finals, nulls=plan.nulls,
-                           seconds=plan.seconds_per_decision * prob.n_scenarios)["summary"]
+        out = plan_metrics(
+            prob,
+            plan.finals,
+            reference_finals=ga_finals,
+            nulls=plan.nulls,
+            seconds=plan.seconds_per_decision * prob.n_scenarios,
+        )["summary"]
         log(f"[{name}] rule {run.rule}: {json.dumps(out)}")
         return out
 

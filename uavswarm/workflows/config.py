@@ -12,22 +12,33 @@ environment, PPO, learners and evaluation all read their models from it.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import torch
 
-from uavswarm.workflows import registry
 from uavswarm._checks import check_device
 from uavswarm._fingerprint import fingerprint
 from uavswarm.physics.antenna import pattern_from_name
 from uavswarm.physics.geometry import GeometryConfig, check_rule
 from uavswarm.physics.radio import LINK_MODES, RadioConfig
 from uavswarm.threads import parse_threads
+from uavswarm.workflows import registry
 
-__all__ = ["RunConfig", "EvalConfig", "build_run_config", "from_hydra", "check_output_dirs", "ConfigError",
-           "make_dataclass_from", "MAX_SEED",
-           "ALGORITHMS", "SCENARIOS", "TOP_LEVEL_KEYS"]
+__all__ = [
+    "RunConfig",
+    "EvalConfig",
+    "build_run_config",
+    "from_hydra",
+    "check_output_dirs",
+    "ConfigError",
+    "make_dataclass_from",
+    "MAX_SEED",
+    "ALGORITHMS",
+    "SCENARIOS",
+    "TOP_LEVEL_KEYS",
+]
 
 ALGORITHMS = tuple(registry.ALGORITHMS)
 SCENARIOS = tuple(registry.SCENARIOS)
@@ -106,8 +117,9 @@ class EvalConfig:
         for key in ("repair", "quick", "figures", "resume"):
             if not isinstance(getattr(self, key), bool):
                 raise ValueError(f"{key}: expected true or false, got {getattr(self, key)!r}")
-        if self.max_inputs is not None and not (isinstance(self.max_inputs, int) and not isinstance(self.max_inputs, bool)
-                                                and self.max_inputs >= 1):
+        if self.max_inputs is not None and not (
+            isinstance(self.max_inputs, int) and not isinstance(self.max_inputs, bool) and self.max_inputs >= 1
+        ):
             raise ValueError(f"max_inputs: expected an int >= 1 or null, got {self.max_inputs!r}")
         for key in ("small_ppo_iterations", "small_ppo_envs"):
             v = getattr(self, key)
@@ -180,12 +192,34 @@ class RunConfig:
 
 
 def world_dict(radio: RadioConfig, geometry: GeometryConfig, links: str, continuous_rule3: bool) -> dict:
-    return {"radio": radio.to_dict(), "geometry": geometry.to_dict(), "links": links,
-            "continuous_rule3": bool(continuous_rule3)}
+    return {
+        "radio": radio.to_dict(),
+        "geometry": geometry.to_dict(),
+        "links": links,
+        "continuous_rule3": bool(continuous_rule3),
+    }
 
 
-TOP_LEVEL_KEYS = ("algo", "scenario", "radio", "antenna", "geometry", "links", "continuous_rule3", "rule", "seed",
-                  "device", "dtype", "compile", "threads", "out_dir", "artifacts_dir", "dataset", "teacher", "eval")
+TOP_LEVEL_KEYS = (
+    "algo",
+    "scenario",
+    "radio",
+    "antenna",
+    "geometry",
+    "links",
+    "continuous_rule3",
+    "rule",
+    "seed",
+    "device",
+    "dtype",
+    "compile",
+    "threads",
+    "out_dir",
+    "artifacts_dir",
+    "dataset",
+    "teacher",
+    "eval",
+)
 #: the planners that can teach the discrete training sets (their Params have planner_config), or "auto"
 TEACHERS = ("auto", "ga", "cmaes", "exhaustive")
 #: teacher=auto, per collision rule: what gave the best learners' rows (README, Results). The
@@ -269,7 +303,9 @@ def build_run_config(cfg: Mapping[str, Any], *, launcher_jobs: int = 1, launcher
     uses_scenario = getattr(params, "task", None) == "scenario" or (sname == "world" and "world" in entry.scenarios)
     if not uses_scenario and sparams != sentry.params():
         changed = sorted(k for k, v in dataclasses.asdict(sparams).items() if v != getattr(sentry.params(), k))
-        raise ConfigError(f"scenario: {changed} only apply to a planner's algo.task=scenario; algo={name} would ignore them")
+        raise ConfigError(
+            f"scenario: {changed} only apply to a planner's algo.task=scenario; algo={name} would ignore them"
+        )
 
     try:
         device = check_device(cfg.get("device", "cpu"))
@@ -282,8 +318,10 @@ def build_run_config(cfg: Mapping[str, Any], *, launcher_jobs: int = 1, launcher
         raise ConfigError(f"dtype: algo={name} runs in float32 only (its environment and policy), got dtype=float64")
     seed = _as_int(cfg.get("seed", 0), "seed")
     if not 0 <= seed <= MAX_SEED:
-        raise ConfigError(f"seed: expected an int in [0, {MAX_SEED}] (2^32 - 1: what numpy and scikit-learn seed "
-                          f"with, and torch accepts), got {seed}")
+        raise ConfigError(
+            f"seed: expected an int in [0, {MAX_SEED}] (2^32 - 1: what numpy and scikit-learn seed "
+            f"with, and torch accepts), got {seed}"
+        )
     links = cfg.get("links", "routed")
     if links not in LINK_MODES:
         raise ConfigError(f"links: expected one of {list(LINK_MODES)}, got {links!r}")
@@ -306,12 +344,27 @@ def build_run_config(cfg: Mapping[str, Any], *, launcher_jobs: int = 1, launcher
         raise ConfigError(f"threads: {exc}") from None
     evc = make_dataclass_from(EvalConfig, dict(cfg.get("eval") or {}), "eval")
     return RunConfig(
-        algo=name, params=params, scenario=sname, scenario_params=sparams, rule=rule, seed=seed, device=device,
-        dtype=DTYPES[dname], radio=_radio(cfg.get("radio") or {"preset": "standard"}, cfg.get("antenna")),
-        geometry=geometry, links=links, continuous_rule3=cfg.get("continuous_rule3", True),
-        out_dir=str(cfg.get("out_dir", "results")), artifacts_dir=str(cfg.get("artifacts_dir", "artifacts")),
-        dataset=dataset, teacher=teacher, compile=cfg.get("compile", False), threads=threads, launcher_jobs=launcher_jobs,
-        launcher_cap=launcher_cap, eval=evc,
+        algo=name,
+        params=params,
+        scenario=sname,
+        scenario_params=sparams,
+        rule=rule,
+        seed=seed,
+        device=device,
+        dtype=DTYPES[dname],
+        radio=_radio(cfg.get("radio") or {"preset": "standard"}, cfg.get("antenna")),
+        geometry=geometry,
+        links=links,
+        continuous_rule3=cfg.get("continuous_rule3", True),
+        out_dir=str(cfg.get("out_dir", "results")),
+        artifacts_dir=str(cfg.get("artifacts_dir", "artifacts")),
+        dataset=dataset,
+        teacher=teacher,
+        compile=cfg.get("compile", False),
+        threads=threads,
+        launcher_jobs=launcher_jobs,
+        launcher_cap=launcher_cap,
+        eval=evc,
     )
 
 

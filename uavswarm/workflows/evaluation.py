@@ -11,25 +11,24 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import torch
 
-from uavswarm.workflows import registry
 from uavswarm._io import atomic_write
-from uavswarm.workflows.config import RunConfig
 from uavswarm.learning.datasets import GADataset
-from uavswarm.problems.inputs import default_test_inputs_path
 from uavswarm.physics.geometry import interpolate
-from uavswarm.problems.metrics import plan_metrics
 from uavswarm.problems.epoch import EpochProblem, repair_plan
-from uavswarm.problems.inputs import load_paper_test_inputs, sample_disc
-from uavswarm.workflows import artifacts
+from uavswarm.problems.inputs import default_test_inputs_path, load_paper_test_inputs, sample_disc
+from uavswarm.problems.metrics import plan_metrics
+from uavswarm.workflows import artifacts, registry
+from uavswarm.workflows.config import RunConfig
 from uavswarm.workflows.outputs import COLUMNS, write_tables
 
 __all__ = ["evaluate", "Plan", "EvalContext", "score_row"]
+
 
 @dataclass
 class Plan:
@@ -87,14 +86,24 @@ def rows_fingerprint(run: RunConfig, algorithms=None) -> str:
     from uavswarm._fingerprint import fingerprint
 
     ev = run.eval
-    return fingerprint({
-        "world": run.world(), "scenario": run.scenario, "scenario_params": dataclasses.asdict(run.scenario_params),
-        "seed": run.seed, "dtype": run.dtype_name, "device": run.device, "dataset": run.dataset,
-        "teacher": run.teacher, "compile": run.compile,
-        "params": {a: dataclasses.asdict(run.params_for(a)) for a in sorted(algorithms or ev.algorithms)},
-        "eval": {k: getattr(ev, k) for k in ("test_inputs", "max_inputs", "quick", "repair", "small_ppo_iterations",
-                                             "small_ppo_envs")},
-    })
+    return fingerprint(
+        {
+            "world": run.world(),
+            "scenario": run.scenario,
+            "scenario_params": dataclasses.asdict(run.scenario_params),
+            "seed": run.seed,
+            "dtype": run.dtype_name,
+            "device": run.device,
+            "dataset": run.dataset,
+            "teacher": run.teacher,
+            "compile": run.compile,
+            "params": {a: dataclasses.asdict(run.params_for(a)) for a in sorted(algorithms or ev.algorithms)},
+            "eval": {
+                k: getattr(ev, k)
+                for k in ("test_inputs", "max_inputs", "quick", "repair", "small_ppo_iterations", "small_ppo_envs")
+            },
+        }
+    )
 
 
 def evaluate(run: RunConfig, log: Callable = print) -> dict:
@@ -124,8 +133,10 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
                     samples.update(unit["samples"])
                     examples.setdefault(rule, {}).update(unit["examples"])
                     for row in unit["rows"]:
-                        log(f"[eval] rule {rule} {row['algorithm']:<12} F {row['fitness_mean']:.3e}  (kept from the "
-                            f"earlier run)")
+                        log(
+                            f"[eval] rule {rule} {row['algorithm']:<12} F {row['fitness_mean']:.3e}  (kept from the "
+                            f"earlier run)"
+                        )
                     bar.update(1)
                     continue
                 if ctx is None:
@@ -151,13 +162,24 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     if ev.figures:
         figures.append(plots.radiation_pattern(os.path.join(out_dir, "radiation_pattern.png")))
         for rule, ex in examples.items():
-            figures.append(plots.trajectories(ex, os.path.join(out_dir, f"trajectories_rule{rule}.png"),
-                                              title=f"One test scene, every algorithm, rule {rule}"))
+            figures.append(
+                plots.trajectories(
+                    ex,
+                    os.path.join(out_dir, f"trajectories_rule{rule}.png"),
+                    title=f"One test scene, every algorithm, rule {rule}",
+                )
+            )
         figures += _scenario_figures(run, out_dir)
-    out.wrote(os.path.join(out_dir, "comparison.csv"), os.path.join(out_dir, "comparison.md"),
-              os.path.join(out_dir, "samples.npz"), *figures)
+    out.wrote(
+        os.path.join(out_dir, "comparison.csv"),
+        os.path.join(out_dir, "comparison.md"),
+        os.path.join(out_dir, "samples.npz"),
+        *figures,
+    )
     _warn_dead_links(rows, run, log)
-    log(f"[eval] wrote {os.path.join(out_dir, 'comparison.csv')}, comparison.md, samples.npz and {len(figures)} figures")
+    log(
+        f"[eval] wrote {os.path.join(out_dir, 'comparison.csv')}, comparison.md, samples.npz and {len(figures)} figures"
+    )
     out.finish()
     return {"rows": rows, "figures": figures}
 
@@ -169,25 +191,45 @@ def _warn_dead_links(rows: list[dict], run: RunConfig, log: Callable) -> None:
         mine = [r for r in rows if r["rule"] == rule]
         if mine and all(r["fitness_mean"] == 0.0 for r in mine):
             r = run.radio
-            log(f"[eval] WARNING: rule {rule}: every row's mean F is 0 (every plan of every algorithm loses a link "
+            log(
+                f"[eval] WARNING: rule {rule}: every row's mean F is 0 (every plan of every algorithm loses a link "
                 f"at every timeslot): the radio settings leave no working link (pl_exponent {r.pl_exponent}, "
-                f"UAV power {r.uav_power_dbm} dBm, jammer {r.jammer_power_dbm} dBm); the table compares nothing")
+                f"UAV power {r.uav_power_dbm} dBm, jammer {r.jammer_power_dbm} dBm); the table compares nothing"
+            )
 
 
-def score_row(prob: EpochProblem, rule: int, name: str, plan: Plan, reference: torch.Tensor | None, samples: dict,
-              jammer: Callable | None = None) -> tuple[dict, dict, torch.Tensor]:
+def score_row(
+    prob: EpochProblem,
+    rule: int,
+    name: str,
+    plan: Plan,
+    reference: torch.Tensor | None,
+    samples: dict,
+    jammer: Callable | None = None,
+) -> tuple[dict, dict, torch.Tensor]:
     """One row of a comparison table: the plans scored (:func:`uavswarm.problems.metrics.plan_metrics`, MED
     against ``reference``), their samples stored (``<row>_rule<r>_trajectories``, ``_jammer``,
     ``_fitness``; ``jammer(traj)`` gives what ``_jammer`` holds, default the problems' jammers).
     Returns (table row, metrics, trajectories [S, T, N, D])."""
     finals = plan.finals.to(prob.starts.dtype)
-    m = plan_metrics(prob, finals, reference_finals=reference, seconds=plan.seconds_per_decision * prob.n_scenarios,
-                     nulls=plan.nulls, trajectory=plan.trajectory)
+    m = plan_metrics(
+        prob,
+        finals,
+        reference_finals=reference,
+        seconds=plan.seconds_per_decision * prob.n_scenarios,
+        nulls=plan.nulls,
+        trajectory=plan.trajectory,
+    )
     key = name.replace("+", "_")
-    traj = interpolate(prob.starts, finals, prob.geometry.timeslots) if plan.trajectory is None else \
-        plan.trajectory.to(prob.starts.dtype)
+    traj = (
+        interpolate(prob.starts, finals, prob.geometry.timeslots)
+        if plan.trajectory is None
+        else plan.trajectory.to(prob.starts.dtype)
+    )
     samples[f"{key}_rule{rule}_trajectories"] = traj.cpu().numpy().astype(np.float32)
-    samples[f"{key}_rule{rule}_jammer"] = (prob.jammer if jammer is None else jammer(traj)).cpu().numpy().astype(np.float32)
+    samples[f"{key}_rule{rule}_jammer"] = (
+        (prob.jammer if jammer is None else jammer(traj)).cpu().numpy().astype(np.float32)
+    )
     samples[f"{key}_rule{rule}_fitness"] = m["fitness"]
     s = m["summary"]
     return {"rule": rule, "algorithm": name, **{k: s[k] for k in COLUMNS[2:-1]}, "n": prob.n_scenarios}, m, traj
@@ -197,37 +239,64 @@ def _score(ctx: EvalContext, name: str, plan: Plan, samples: dict, examples: dic
     prob, rule = ctx.problem, ctx.rule
     row, m, traj = score_row(prob, rule, name, plan, ctx.ga_finals, samples)
     s = m["summary"]
-    examples[name] = (traj[0].cpu().numpy(), prob.jammer[0].cpu().numpy(), float(m["fitness"][0]),
-                      bool(m["collision"][0]))
-    ctx.log(f"[eval] rule {rule} {name:<12} F {s['fitness_mean']:.3e}  C_avg {s['c_avg_mean']:.3e}  "
-            f"C_min {s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  MED {s['med_m']:.1f} m")
+    examples[name] = (
+        traj[0].cpu().numpy(),
+        prob.jammer[0].cpu().numpy(),
+        float(m["fitness"][0]),
+        bool(m["collision"][0]),
+    )
+    ctx.log(
+        f"[eval] rule {rule} {name:<12} F {s['fitness_mean']:.3e}  C_avg {s['c_avg_mean']:.3e}  "
+        f"C_min {s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  MED {s['med_m']:.1f} m"
+    )
     return row
 
 
 def _scenario_figures(run: RunConfig, out_dir: str) -> list[str]:
     """GA fitness evolution, a multi-epoch mission and an adaptive-movement path (small GA runs),
     under the run's models."""
-    from uavswarm.problems import plots
     from uavswarm.planners.ga import GAConfig
     from uavswarm.planners.scenarios import adaptive, mission, progressing
+    from uavswarm.problems import plots
 
     g = torch.Generator().manual_seed(run.seed)
     starts, jam = load_paper_test_inputs(run.eval.test_inputs or default_test_inputs_path(), geometry=run.geometry)
     k = min(20, starts.shape[0])
-    prob = EpochProblem(starts[:k], jam[:k], 2, run.radio, run.geometry, continuous_rule3=run.continuous_rule3,
-                        links=run.links)
+    prob = EpochProblem(
+        starts[:k], jam[:k], 2, run.radio, run.geometry, continuous_rule3=run.continuous_rule3, links=run.links
+    )
     sol = progressing(prob, artifacts.ga_config(run), generator=g)  # the GA's history: the paper's figure
-    figs = [plots.ga_fitness(sol.ga.history, os.path.join(out_dir, "ga_fitness.png"),
-                             f"GA fitness evolution (progressing swarm, rule 2, {k} test scenes)")]
+    figs = [
+        plots.ga_fitness(
+            sol.ga.history,
+            os.path.join(out_dir, "ga_fitness.png"),
+            f"GA fitness evolution (progressing swarm, rule 2, {k} test scenes)",
+        )
+    ]
     small = GAConfig(population=30, generations=20)
     kw = dict(continuous_rule3=run.continuous_rule3, links=run.links)
     m = mission(starts[:1], jam[:1], 330.0, 2, run.radio, run.geometry, small, generator=g, **kw)
-    figs.append(plots.mission_path(m.trajectory[0].numpy(), int(m.epochs[0]), os.path.join(out_dir, "mission.png"),
-                                   jam[0].numpy(), title=f"Multi-epoch mission, rule 2: {int(m.epochs[0])} epochs"))
+    figs.append(
+        plots.mission_path(
+            m.trajectory[0].numpy(),
+            int(m.epochs[0]),
+            os.path.join(out_dir, "mission.png"),
+            jam[0].numpy(),
+            title=f"Multi-epoch mission, rule 2: {int(m.epochs[0])} epochs",
+        )
+    )
     s = sample_disc(1, generator=g)
     tgt, j = torch.tensor([[-250.0, 300.0]]), torch.tensor([[0.0, 500.0]])
     a = adaptive(s, j, tgt, 2, run.radio, run.geometry, small, generator=g, **kw)
-    figs.append(plots.mission_path(a.trajectory[0].numpy(), int(a.epochs[0]), os.path.join(out_dir, "adaptive.png"),
-                                   j[0].numpy(), tgt[0].numpy(), f"Adaptive Movement Model: target at {tgt[0].tolist()}, "
-                                   f"rotation {float(a.angle_deg[0]):.1f} deg, {int(a.epochs[0])} epochs"))
+    figs.append(
+        plots.mission_path(
+            a.trajectory[0].numpy(),
+            int(a.epochs[0]),
+            os.path.join(out_dir, "adaptive.png"),
+            j[0].numpy(),
+            tgt[0].numpy(),
+            f"Adaptive Movement Model: target at {tgt[0].tolist()}, "
+            f"rotation {float(a.angle_deg[0]):.1f} deg, {int(a.epochs[0])} epochs",
+        )
+    )
     return figs

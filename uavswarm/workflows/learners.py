@@ -13,8 +13,12 @@ from uavswarm.workflows.evaluation import Plan
 
 
 def sl_config(run, learner: str) -> SLConfig:
-    return SLConfig(learner=learner, device="cuda" if run.device.startswith("cuda") else "cpu", seed=run.seed,
-                    **dataclasses.asdict(run.params_for(learner)))
+    return SLConfig(
+        learner=learner,
+        device="cuda" if run.device.startswith("cuda") else "cpu",
+        seed=run.seed,
+        **dataclasses.asdict(run.params_for(learner)),
+    )
 
 
 def fit(run, learner: str, rule: int, log, data=None) -> tuple[SwarmRegressor, str]:
@@ -53,8 +57,10 @@ WORLD_AUTO_TEACHER = "cmaes"
 def world_teacher(run) -> str:
     t = WORLD_AUTO_TEACHER if run.teacher == "auto" else run.teacher
     if t == "exhaustive":
-        raise ValueError("teacher=exhaustive: the exhaustive search plans the paper's discrete grid; a data set of "
-                         "drawn scenes (a world's, or the paper PPO's drawn set, algo.bc_drawn_rules) is taught by ga or cmaes")
+        raise ValueError(
+            "teacher=exhaustive: the exhaustive search plans the paper's discrete grid; a data set of "
+            "drawn scenes (a world's, or the paper PPO's drawn set, algo.bc_drawn_rules) is taught by ga or cmaes"
+        )
     return t
 
 
@@ -65,12 +71,21 @@ def world_dataset_path(run, rule: int, world=None) -> tuple[str, dict]:
 
     w = run.scenario_params if world is None else world
     teacher = world_teacher(run)
-    world = {k: v for k, v in w.to_dict().items() if k not in ("scenes", "inputs", "label", "jammer_obs",
-                                                                 "bearing_noise_deg")}
+    world = {
+        k: v
+        for k, v in w.to_dict().items()
+        if k not in ("scenes", "inputs", "label", "jammer_obs", "bearing_noise_deg")
+    }
     from uavswarm.planners.optimize import planner_to_dict
 
-    spec = {"world": world, "rule": rule, "teacher": teacher, "seed": run.seed, "models": run.world(),
-            "planner": planner_to_dict(artifacts.planner_of(run, teacher, rule))}
+    spec = {
+        "world": world,
+        "rule": rule,
+        "teacher": teacher,
+        "seed": run.seed,
+        "models": run.world(),
+        "planner": planner_to_dict(artifacts.planner_of(run, teacher, rule)),
+    }
     name = f"{w.label}_rule{rule}_{teacher}-{fingerprint(spec, 10)}.npz"
     return os.path.join(run.artifacts_dir, "worlds", name), spec
 
@@ -79,8 +94,15 @@ def world_model_path(run, learner: str, rule: int) -> str:
     from uavswarm._fingerprint import fingerprint
 
     data_path, _ = world_dataset_path(run, rule)
-    key = fingerprint({"learner": learner, "params": dataclasses.asdict(run.params_for(learner)), "seed": run.seed,
-                       "dataset": os.path.basename(data_path)}, 10)
+    key = fingerprint(
+        {
+            "learner": learner,
+            "params": dataclasses.asdict(run.params_for(learner)),
+            "seed": run.seed,
+            "dataset": os.path.basename(data_path),
+        },
+        10,
+    )
     return os.path.join(run.artifacts_dir, "models", f"{run.scenario_params.label}_{learner}_rule{rule}-{key}.pkl")
 
 
@@ -97,9 +119,19 @@ def world_training_set(run, rule: int, log, world=None):
         if os.path.exists(path):  # built by another process while this one waited
             return WorldDataset.load(path)
         log(f"[world] building {path}: {w.train_scenes} scenes of {w.label} taught by {teacher} (rule {rule})")
-        return world_dataset(w, rule, artifacts.planner_of(run, teacher, rule), rows=w.train_scenes, radio=run.radio,
-                             geometry=run.geometry, seed=run.seed, links=run.links,
-                             continuous_rule3=run.continuous_rule3, path=path, teacher=teacher)
+        return world_dataset(
+            w,
+            rule,
+            artifacts.planner_of(run, teacher, rule),
+            rows=w.train_scenes,
+            radio=run.radio,
+            geometry=run.geometry,
+            seed=run.seed,
+            links=run.links,
+            continuous_rule3=run.continuous_rule3,
+            path=path,
+            teacher=teacher,
+        )
 
 
 def _train_world(run, learner: str, run_dir: str, log) -> dict:
@@ -115,8 +147,10 @@ def _train_world(run, learner: str, run_dir: str, log) -> dict:
     prob = problems(run, run.rule)
     finals, per = model.plan_world(prob)
     s = plan_metrics(prob, finals, seconds=per * prob.n_scenarios)["summary"]
-    log(f"[{learner}] {run.scenario_params.label} rule {run.rule} on its test scenes: mean F {s['fitness_mean']:.3e}, "
-        f"collisions {s['collision_pct']:.1f} % -> {path}")
+    log(
+        f"[{learner}] {run.scenario_params.label} rule {run.rule} on its test scenes: mean F {s['fitness_mean']:.3e}, "
+        f"collisions {s['collision_pct']:.1f} % -> {path}"
+    )
     return {"model": path, "fit_s": model.meta["fit_seconds"], **{"test_" + k: v for k, v in s.items()}}
 
 
@@ -124,6 +158,7 @@ def make_plan_problem(learner: str):
     """A world's rows: the model fitted on that world's data set (``python train.py algo=<learner>
     scenario=<label> rule=R``) and, under rules 2-3, the same through the safety layer;
     None when no such model exists (the row is left out and the command named)."""
+
     def plan_problem(run, prob):
         if run.scenario != "world":
             raise ValueError(f"{learner} plans a world's problems with scenario=world (a preset)")
@@ -133,7 +168,9 @@ def make_plan_problem(learner: str):
         from uavswarm.workflows.config import world_dict
 
         world = world_dict(run.radio, run.scenario_params.geometry(run.geometry), run.links, run.continuous_rule3)
-        model = SwarmRegressor.load(path, expect_rule=prob.rule, expect_world=world)  # the world's (scaled, 3-D) geometry
+        model = SwarmRegressor.load(
+            path, expect_rule=prob.rule, expect_world=world
+        )  # the world's (scaled, 3-D) geometry
         out = {learner: Plan(*model.plan_world(prob))}
         if run.eval.repair and prob.rule > 1:
             out[learner + "+repair"] = Plan(*model.plan_world(prob, repair=True))
@@ -152,8 +189,10 @@ def make_train(learner: str):
         from uavswarm.learning.sl import evaluate_learner
 
         s = evaluate_learner(model, test)["summary"]
-        log(f"[{learner}] rule {run.rule} on the test set: mean F {s['fitness_mean']:.3e}, "
-            f"collisions {s['collision_pct']:.1f} %")
+        log(
+            f"[{learner}] rule {run.rule} on the test set: mean F {s['fitness_mean']:.3e}, "
+            f"collisions {s['collision_pct']:.1f} %"
+        )
         return {"model": path, "fit_s": model.meta["fit_seconds"], **{"test_" + k: v for k, v in s.items()}}
 
     return train

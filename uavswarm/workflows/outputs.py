@@ -25,21 +25,44 @@ import io
 import json
 import os
 import pickle
-from typing import Callable
+from collections.abc import Callable
 
 from uavswarm._io import atomic_json, atomic_write, check_writable
 
 __all__ = ["RunOutputs", "OUTPUT_NAMES", "COLUMNS", "write_tables"]
 
 #: the columns of comparison.csv and comparison.md, in order
-COLUMNS = ["rule", "algorithm", "fitness_mean", "c_avg_mean", "c_min_mean", "collision_pct", "time_per_decision_s",
-           "med_m", "fitness_median", "fitness_ci_low", "fitness_ci_high", "log10_fitness_mean",
-           "fitness_feasible_mean", "n"]
+COLUMNS = [
+    "rule",
+    "algorithm",
+    "fitness_mean",
+    "c_avg_mean",
+    "c_min_mean",
+    "collision_pct",
+    "time_per_decision_s",
+    "med_m",
+    "fitness_median",
+    "fitness_ci_low",
+    "fitness_ci_high",
+    "log10_fitness_mean",
+    "fitness_feasible_mean",
+    "n",
+]
 
 #: the files an evaluation writes into its folder (globs): cleared when another run starts there
 #: (by name: other files there, such as the benchmarks' figures in results/, are left alone)
-OUTPUT_NAMES = ("comparison.csv", "comparison.md", "samples.npz", "evaluate.log", "radiation_pattern.png",
-                "trajectories_rule*.png", "ga_fitness.png", "mission.png", "adaptive.png", "ppo_reward_rule*.png")
+OUTPUT_NAMES = (
+    "comparison.csv",
+    "comparison.md",
+    "samples.npz",
+    "evaluate.log",
+    "radiation_pattern.png",
+    "trajectories_rule*.png",
+    "ga_fitness.png",
+    "mission.png",
+    "adaptive.png",
+    "ppo_reward_rule*.png",
+)
 MANIFEST = ".run.json"
 UNITS = ".rows"
 
@@ -55,8 +78,9 @@ class RunOutputs:
         self.files: set[str] = set()
 
     @classmethod
-    def open(cls, out_dir: str, fingerprint: str, *, resume: bool = True, log: Callable = print,
-             key: str = "out_dir") -> "RunOutputs":
+    def open(
+        cls, out_dir: str, fingerprint: str, *, resume: bool = True, log: Callable = print, key: str = "out_dir"
+    ) -> RunOutputs:
         check_writable(out_dir, key)
         out = cls(out_dir, fingerprint, log)
         old = out._manifest()
@@ -77,8 +101,10 @@ class RunOutputs:
         done = out.finished_units()
         if done:
             names = ", ".join(done[:6]) + (", ..." if len(done) > 6 else "")
-            out.log(f"[eval] resuming the run in {out_dir}: {len(done)} finished (rule, algorithm) unit(s) kept "
-                    f"({names}); eval.resume=false starts over")
+            out.log(
+                f"[eval] resuming the run in {out_dir}: {len(done)} finished (rule, algorithm) unit(s) kept "
+                f"({names}); eval.resume=false starts over"
+            )
         elif same and not resume:
             out.log(f"[eval] eval.resume=false: the earlier run in {out_dir} is cleared and started over")
         return out
@@ -115,11 +141,19 @@ class RunOutputs:
         self.rows.extend(blob["rows"])
         return blob
 
-    def save_unit(self, rule: int, algo: str, rows: list[dict], samples: dict, examples: dict | None = None,
-                  extra=None) -> None:
+    def save_unit(
+        self, rule: int, algo: str, rows: list[dict], samples: dict, examples: dict | None = None, extra=None
+    ) -> None:
         """Keep a finished unit (atomically), then rewrite the tables with every row so far."""
-        blob = {"fingerprint": self.fingerprint, "rule": rule, "algo": algo, "rows": rows, "samples": samples,
-                "examples": examples or {}, "extra": extra}
+        blob = {
+            "fingerprint": self.fingerprint,
+            "rule": rule,
+            "algo": algo,
+            "rows": rows,
+            "samples": samples,
+            "examples": examples or {},
+            "extra": extra,
+        }
         atomic_write(self._unit_path(rule, algo), lambda f: pickle.dump(blob, f), suffix=".pkl")
         self.rows.extend(rows)
         if self.rows:
@@ -133,8 +167,10 @@ class RunOutputs:
             self.files.add(os.path.relpath(p, self.out_dir))
 
     def finish(self) -> None:
-        atomic_json(os.path.join(self.out_dir, MANIFEST),
-                    {"fingerprint": self.fingerprint, "complete": True, "files": sorted(self.files)})
+        atomic_json(
+            os.path.join(self.out_dir, MANIFEST),
+            {"fingerprint": self.fingerprint, "complete": True, "files": sorted(self.files)},
+        )
 
     def _manifest(self) -> dict | None:
         try:

@@ -7,8 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from uavswarm.learning import datasets as ds
-from uavswarm.workflows import registry
-from uavswarm.workflows import artifacts
+from uavswarm.workflows import artifacts, registry
 from uavswarm.workflows.evaluation import Plan
 
 TASKS = ("scenario", "dataset")
@@ -43,8 +42,10 @@ def train(run, run_dir: str, log) -> dict:
         return registry.scenario(run.scenario).function("run")(run, run_dir, log)
     spec = artifacts.dataset_spec(run, run.rule, p.kind, planner=artifacts.planner_of(run, run.algo, run.rule))
     path = artifacts.dataset_path(run, spec)
-    log(f"[{run.algo}] building the {p.kind} data set for rule {run.rule} ({spec.teacher} teacher) into {path}"
-        + (f" (shard {p.shard} of {p.num_shards})" if p.shard is not None else ""))
+    log(
+        f"[{run.algo}] building the {p.kind} data set for rule {run.rule} ({spec.teacher} teacher) into {path}"
+        + (f" (shard {p.shard} of {p.num_shards})" if p.shard is not None else "")
+    )
     done = ds.generate(spec, path, shard=p.shard, num_shards=p.num_shards, device=run.device)
     return {"dataset": done, "complete": done is not None, "fingerprint": spec.fingerprint()}
 
@@ -52,6 +53,7 @@ def train(run, run_dir: str, log) -> dict:
 def make_plan_problem(name: str):
     """Plan any one-epoch problems with this planner under the run's settings for their rule
     (the rows of a world's table; ``Entry.worlds``)."""
+
     def plan_problem(run, prob) -> Plan:
         import torch
 
@@ -67,8 +69,11 @@ def make_plan_problem(name: str):
 
 def make_plan(name: str):
     """The evaluation row of a planner: its plans for the test inputs (the continuous set it teaches)."""
+
     def plan(ctx) -> dict:
-        spec = artifacts.dataset_spec(ctx.run, ctx.rule, "continuous", planner=artifacts.planner_of(ctx.run, name, ctx.rule))
+        spec = artifacts.dataset_spec(
+            ctx.run, ctx.rule, "continuous", planner=artifacts.planner_of(ctx.run, name, ctx.rule)
+        )
         test = artifacts.find_or_make(ctx.run, spec, ctx.log, f"the {name}-planned test set")
         if test.features.shape != ctx.test.features.shape or (test.features != ctx.test.features).any():
             raise ValueError(f"the {name} test set's rows are not the GA test set's: {test.path!r}")

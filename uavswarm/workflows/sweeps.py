@@ -19,8 +19,10 @@ class FailureReport(Callback):
         if job_return.status != JobStatus.FAILED:
             return
         overrides = " ".join(job_return.overrides or [])
-        line = f"job {config.hydra.job.get('num', '?')} ({overrides}) failed: " \
-               f"{type(job_return._return_value).__name__}: {job_return._return_value}"
+        line = (
+            f"job {config.hydra.job.get('num', '?')} ({overrides}) failed: "
+            f"{type(job_return._return_value).__name__}: {job_return._return_value}"
+        )
         print(f"[sweep] {line}; the other jobs go on", file=sys.stderr)
         sweep_dir = config.hydra.sweep.dir
         try:

@@ -10,7 +10,8 @@ candidate through the repair (``repair`` push-apart rounds of the safety layer: 
 handling by repair), which costs time, so at about the GA's wall time it gets fewer
 evaluations: rule 2, 5 GA generations and 1,200 evaluations in all, 15 rounds; rule 3, CMA-ES
 alone, 500 evaluations for 8 genes (the paper's 4 UAVs; ``budget_genes``: 1,000 for 8 UAVs, 3,000
-for 16 in 3-D, whose 500 fell below the GA's plans), 40 rounds. ``by_rule`` holds the differences; ``~algo.by_rule.rule2``
+for 16 in 3-D, whose 500 fell below the GA's plans), 40 rounds. ``by_rule`` holds the differences;
+``~algo.by_rule.rule2``
 uses the top-level values for rule 2 (``algo.by_rule={}`` would merge into it and change
 nothing), ``algo.by_rule.rule3.repair=0`` turns rule 3's repair off, and
 ``+algo.by_rule.rule1.sigma0=0.2`` adds one for rule 1.
@@ -29,13 +30,14 @@ from uavswarm.planners.optimize import HybridConfig
 from uavswarm.workflows import planners
 from uavswarm.workflows.planners import TaskFields
 
-
 RULE_KEYS = ("rule1", "rule2", "rule3")
 
 
 def _by_rule_defaults() -> dict:
-    return {"rule2": {"ga_generations": 5, "budget": 1200, "repair": 15},
-            "rule3": {"ga_generations": 0, "budget": 500, "repair": 40, "budget_genes": 8}}
+    return {
+        "rule2": {"ga_generations": 5, "budget": 1200, "repair": 15},
+        "rule3": {"ga_generations": 0, "budget": 500, "repair": 40, "budget_genes": 8},
+    }
 
 
 @dataclass(frozen=True)
@@ -71,8 +73,9 @@ class Params(CMAESConfig, TaskFields):
         if not isinstance(self.by_rule, dict):
             raise ValueError(f"by_rule must map collision rules to settings, got {self.by_rule!r}")
         fixed = {}
-        names = ({f.name for f in dataclasses.fields(self)} - {f.name for f in dataclasses.fields(TaskFields)}
-                 - {"by_rule"})
+        names = (
+            {f.name for f in dataclasses.fields(self)} - {f.name for f in dataclasses.fields(TaskFields)} - {"by_rule"}
+        )
         for key, changes in self.by_rule.items():
             if key not in RULE_KEYS:
                 raise ValueError(f"by_rule: keys are {list(RULE_KEYS)}, got {key!r}")
@@ -87,22 +90,30 @@ class Params(CMAESConfig, TaskFields):
         else:
             self._check_budget()
 
-    def for_rule(self, rule: int) -> "Params":
+    def for_rule(self, rule: int) -> Params:
         """These settings with the rule's differences applied (and no more per-rule table)."""
         return dataclasses.replace(self, **self.by_rule.get(f"rule{rule}", {}), by_rule={})
 
     def _check_budget(self) -> None:
         if self.budget <= self._ga_budget():
-            raise ValueError(f"budget={self.budget} leaves nothing for CMA-ES after {self.ga_generations} GA "
-                             f"generations ({self._ga_budget()} evaluations)")
+            raise ValueError(
+                f"budget={self.budget} leaves nothing for CMA-ES after {self.ga_generations} GA "
+                f"generations ({self._ga_budget()} evaluations)"
+            )
 
     def _ga_budget(self) -> int:
         return 0 if self.ga_generations == 0 else GAConfig().population * (self.ga_generations + 1)
 
     def cmaes_config(self) -> CMAESConfig:
-        return CMAESConfig(budget=self.budget - self._ga_budget(), population=self.population, sigma0=self.sigma0,
-                           restarts=self.restarts, tol_sigma=self.tol_sigma, stall_generations=self.stall_generations,
-                           active=self.active)
+        return CMAESConfig(
+            budget=self.budget - self._ga_budget(),
+            population=self.population,
+            sigma0=self.sigma0,
+            restarts=self.restarts,
+            tol_sigma=self.tol_sigma,
+            stall_generations=self.stall_generations,
+            active=self.active,
+        )
 
     def planner_config(self, rule: int):
         p = self.for_rule(rule)

@@ -20,8 +20,10 @@ class Params(TaskFields):
     def __post_init__(self) -> None:
         self.check_task()
         if self.task == "scenario":
-            raise ValueError("task: the exhaustive search plans one-epoch finals on the target grid: use "
-                             "task=dataset (or evaluate.py's exhaustive row)")
+            raise ValueError(
+                "task: the exhaustive search plans one-epoch finals on the target grid: use "
+                "task=dataset (or evaluate.py's exhaustive row)"
+            )
 
     def planner_config(self, rule: int) -> ExhaustiveConfig:
         return ExhaustiveConfig()

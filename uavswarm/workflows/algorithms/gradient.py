@@ -24,8 +24,9 @@ class Params(GradientConfig, TaskFields):
         if self.kind != "continuous":
             raise ValueError(f"kind: the gradient planner plans continuous finals, got kind={self.kind!r}")
         if self.task == "scenario":
-            raise ValueError("task: the gradient planner plans one-epoch finals: use task=dataset "
-                             "(or evaluate.py's gradient row)")
+            raise ValueError(
+                "task: the gradient planner plans one-epoch finals: use task=dataset (or evaluate.py's gradient row)"
+            )
 
     def planner_config(self, rule: int) -> GradientConfig:
         return GradientConfig(**{f.name: getattr(self, f.name) for f in dataclasses.fields(GradientConfig)})

@@ -21,8 +21,8 @@ from uavswarm._fingerprint import fingerprint
 from uavswarm._io import ArtifactError, atomic_write
 from uavswarm.learning.datasets import check_same_world
 from uavswarm.learning.env import MODES, EnvConfig
-from uavswarm.physics.geometry import REPAIR_VERSION
 from uavswarm.learning.rl import PPOConfig
+from uavswarm.physics.geometry import REPAIR_VERSION
 from uavswarm.workflows import artifacts
 from uavswarm.workflows.evaluation import Plan
 
@@ -72,13 +72,16 @@ class Params(PPOConfig):
     def check_scenario(self, scenario: str) -> None:
         """The closed loop (``mode=timeslot``) is a world's: the paper's rows are epoch decisions."""
         if self.mode == "timeslot" and scenario != "world":
-            raise ValueError(f"mode=timeslot trains PPO in a world's closed loop (scenario=<a world preset>, e.g. "
-                             f"swarm8_patrol); the paper's world trains epoch mode, got scenario={scenario}")
+            raise ValueError(
+                f"mode=timeslot trains PPO in a world's closed loop (scenario=<a world preset>, e.g. "
+                f"swarm8_patrol); the paper's world trains epoch mode, got scenario={scenario}"
+            )
 
     def ppo_config(self, seed: int) -> PPOConfig:
         """The PPOConfig part, with the run's seed."""
-        return PPOConfig(**{f.name: getattr(self, f.name) for f in dataclasses.fields(PPOConfig) if f.name != "seed"},
-                         seed=seed)
+        return PPOConfig(
+            **{f.name: getattr(self, f.name) for f in dataclasses.fields(PPOConfig) if f.name != "seed"}, seed=seed
+        )
 
 
 def small_params(run) -> Params:
@@ -110,9 +113,19 @@ def env_config(run, rule: int, p: Params, device: str | None = None, rank: int =
     if in_world(run):
         w = run.scenario_params
         kw = dict(world=w, jammer_obs=w.jammer_obs, bearing_noise_deg=w.bearing_noise_deg)
-    return EnvConfig(num_envs=p.num_envs, mode=p.mode, rule=rule, radio=run.radio, geometry=run.geometry,
-                     links=run.links, continuous_rule3=run.continuous_rule3, device=device or run.device,
-                     seed=run.seed + rank, safety_layer=rule in p.safety_rules, **kw)
+    return EnvConfig(
+        num_envs=p.num_envs,
+        mode=p.mode,
+        rule=rule,
+        radio=run.radio,
+        geometry=run.geometry,
+        links=run.links,
+        continuous_rule3=run.continuous_rule3,
+        device=device or run.device,
+        seed=run.seed + rank,
+        safety_layer=rule in p.safety_rules,
+        **kw,
+    )
 
 
 def _prefix(run) -> str:
@@ -167,9 +180,12 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
 
     if in_world(run):
         p = effective_params(run, p)
-        log(f"[ppo] world {run.scenario_params.label}{' (the closed loop)' if p.mode == 'timeslot' else ''}: no fixed "
-            "scene; " + ("behaviour cloning on the world's data set, then " if p.bc else "from scratch, ")
-            + f"{p.iterations_random} PPO iterations on drawn scenes")
+        log(
+            f"[ppo] world {run.scenario_params.label}{' (the closed loop)' if p.mode == 'timeslot' else ''}: no fixed "
+            "scene; "
+            + ("behaviour cloning on the world's data set, then " if p.bc else "from scratch, ")
+            + f"{p.iterations_random} PPO iterations on drawn scenes"
+        )
     # under torchrun (rsl-rl's multi-GPU mode) every rank steps its own environments on its GPU
     world, rank = int(os.environ.get("WORLD_SIZE", "1")), int(os.environ.get("RANK", "0"))
     device = run.device
@@ -188,18 +204,34 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
         bc.check_world(run.world())
     log_dir = os.path.join(run_dir, f"ppo_rule{rule}") if rank == 0 else None  # rank 0 logs and saves
     test = test_problem(run, rule, log) if rank == 0 else None
-    res = train_ppo(env_cfg, p.ppo_config(run.seed), bc_data=bc, log_dir=log_dir,
-                    progress=lambda msg: log(f"[ppo] {msg}"), eval_problem=test, eval_interval=p.eval_interval)
+    res = train_ppo(
+        env_cfg,
+        p.ppo_config(run.seed),
+        bc_data=bc,
+        log_dir=log_dir,
+        progress=lambda msg: log(f"[ppo] {msg}"),
+        eval_problem=test,
+        eval_interval=p.eval_interval,
+    )
     if log_dir is None:
         return {"rank": rank, "train_s": res.seconds}
     # the table row of the policy as saved (TorchScript, re-loaded): what evaluate.py will report
     from uavswarm.learning.rl import executed_score, load_policy
 
     row = executed_score(load_policy(os.path.join(log_dir, "policy.pt")), test, env_config(run, rule, p, device="cpu"))
-    executed = ("the closed loop" if p.mode == "timeslot" else
-                "through the safety layer" if rule in effective_params(run, p).safety_rules else "raw")
-    test_row = {"fitness_mean": row["fitness_mean"], "rows": test.n_scenarios, "collision_pct": row["collision_pct"],
-                "executed": executed}
+    executed = (
+        "the closed loop"
+        if p.mode == "timeslot"
+        else "through the safety layer"
+        if rule in effective_params(run, p).safety_rules
+        else "raw"
+    )
+    test_row = {
+        "fitness_mean": row["fitness_mean"],
+        "rows": test.n_scenarios,
+        "collision_pct": row["collision_pct"],
+        "executed": executed,
+    }
     bc_fp = _bc_fingerprint(run, rule, p, small)
     key = policy_key(run, rule, p, bc_fp)
     dest = os.path.join(run.artifacts_dir, "ppo", _prefix(run) + artifacts.ppo_dir_name(rule, run.radio.name, key))
@@ -208,17 +240,34 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
         with open(os.path.join(log_dir, name), "rb") as src:
             atomic_write(os.path.join(dest, name), lambda f: shutil.copyfileobj(src, f))
     scene = (f" scenario={run.scenario_params.label}" if in_world(run) else "") + (
-        " algo.mode=timeslot" if p.mode == "timeslot" else "")
-    artifacts.write_provenance(dest, key=key, rule=rule, seed=run.seed, world=run.world(),
-                               params=dataclasses.asdict(p), bc_dataset=bc_fp,
-                               command=f"python train.py algo=ppo{scene} rule={rule} seed={run.seed}" if not small else
-                               "evaluate.py's stand-in (eval.small_ppo_*)", train_s=res.seconds,
-                               torch=torch.__version__, test_row=test_row, learning_curve=res.eval_curve,
-                               **({"scenario": run.scenario_params.to_dict()} if in_world(run) else {}))
+        " algo.mode=timeslot" if p.mode == "timeslot" else ""
+    )
+    artifacts.write_provenance(
+        dest,
+        key=key,
+        rule=rule,
+        seed=run.seed,
+        world=run.world(),
+        params=dataclasses.asdict(p),
+        bc_dataset=bc_fp,
+        command=f"python train.py algo=ppo{scene} rule={rule} seed={run.seed}"
+        if not small
+        else "evaluate.py's stand-in (eval.small_ppo_*)",
+        train_s=res.seconds,
+        torch=torch.__version__,
+        test_row=test_row,
+        learning_curve=res.eval_curve,
+        **({"scenario": run.scenario_params.to_dict()} if in_world(run) else {}),
+    )
     log(f"[ppo] policy for rule {rule} -> {dest}")
-    return {"policy": os.path.join(dest, "policy.pt"), "train_s": res.seconds,
-            "bc_loss": res.bc_losses[-1] if res.bc_losses else None, "key": key, "test_row": test_row,
-            "learning_curve": res.eval_curve}
+    return {
+        "policy": os.path.join(dest, "policy.pt"),
+        "train_s": res.seconds,
+        "bc_loss": res.bc_losses[-1] if res.bc_losses else None,
+        "key": key,
+        "test_row": test_row,
+        "learning_curve": res.eval_curve,
+    }
 
 
 def test_problem(run, rule: int, log=print):
@@ -256,9 +305,12 @@ def find_policy(run, rule: int, log):
         folder = artifacts.find_ppo(run, rule, skey)  # trained by another process while this one waited
         if folder is not None:
             return folder
-        log(f"[ppo] no trained policy of this configuration (key {key}) for rule {rule}: training a small stand-in "
-            f"(BC on {f'{sp.bc_scenes} drawn scenes' if bc_world(run, rule, sp) is not None else 'the small data set'}, "
-            f"{sp.iterations_random} PPO iterations)")
+        log(
+            f"[ppo] no trained policy of this configuration (key {key}) for rule {rule}: training a small stand-in "
+            f"(BC on {f'{sp.bc_scenes} drawn scenes' if bc_world(run, rule, sp) is not None else 'the small data set'}"
+            ", "
+            f"{sp.iterations_random} PPO iterations)"
+        )
         out = _train(run, rule, sp, os.path.join(run.out_dir, "ppo_small"), log, small=True)
         return os.path.dirname(out["policy"])
 
@@ -306,8 +358,8 @@ def plan_problem(run, prob):
 
 
 def plan(ctx) -> dict:
-    from uavswarm.problems import plots
     from uavswarm.learning.rl import policy_finals
+    from uavswarm.problems import plots
 
     run, rule = ctx.run, ctx.rule
     folder = find_policy(run, rule, ctx.log)
@@ -322,7 +374,11 @@ def plan(ctx) -> dict:
     if os.path.exists(hist) and run.eval.figures:
         with open(hist) as f:
             h = json.load(f)
-        plots.reward_curve(h["history"], os.path.join(ctx.out_dir, f"ppo_reward_rule{rule}.png"),
-                           h.get("steps_per_iteration", 1), h["ppo"].get("iterations_fixed"))
+        plots.reward_curve(
+            h["history"],
+            os.path.join(ctx.out_dir, f"ppo_reward_rule{rule}.png"),
+            h.get("steps_per_iteration", 1),
+            h["ppo"].get("iterations_fixed"),
+        )
     ctx.log(f"[ppo] rule {rule}: policy {folder}{' (trained inside the safety layer)' if safety else ''}")
     return out

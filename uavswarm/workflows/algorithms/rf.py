@@ -13,8 +13,12 @@ class Params:
     rf_min_samples_leaf: int = SLConfig.rf_min_samples_leaf
 
     def __post_init__(self) -> None:
-        SLConfig(learner="rf", rf_trees=self.rf_trees, rf_max_depth=self.rf_max_depth,
-                 rf_min_samples_leaf=self.rf_min_samples_leaf)  # validates
+        SLConfig(
+            learner="rf",
+            rf_trees=self.rf_trees,
+            rf_max_depth=self.rf_max_depth,
+            rf_min_samples_leaf=self.rf_min_samples_leaf,
+        )  # validates
 
 
 train, plan, plan_problem = make_train("rf"), make_plan("rf"), make_plan_problem("rf")

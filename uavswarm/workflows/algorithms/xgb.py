@@ -13,8 +13,12 @@ class Params:
     xgb_learning_rate: float = SLConfig.xgb_learning_rate
 
     def __post_init__(self) -> None:
-        SLConfig(learner="xgb", xgb_trees=self.xgb_trees, xgb_max_depth=self.xgb_max_depth,
-                 xgb_learning_rate=self.xgb_learning_rate)  # validates
+        SLConfig(
+            learner="xgb",
+            xgb_trees=self.xgb_trees,
+            xgb_max_depth=self.xgb_max_depth,
+            xgb_learning_rate=self.xgb_learning_rate,
+        )  # validates
 
 
 train, plan, plan_problem = make_train("xgb"), make_plan("xgb"), make_plan_problem("xgb")

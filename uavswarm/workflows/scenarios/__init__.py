@@ -27,9 +27,9 @@ def generator(run) -> torch.Generator:
 
 
 def test_inputs(run):
-    from uavswarm.problems.inputs import default_test_inputs_path
-    from uavswarm.problems.inputs import load_paper_test_inputs
+    from uavswarm.problems.inputs import default_test_inputs_path, load_paper_test_inputs
 
-    starts, jam = load_paper_test_inputs(run.eval.test_inputs or default_test_inputs_path(), dtype=run.dtype,
-                                         geometry=run.geometry)
+    starts, jam = load_paper_test_inputs(
+        run.eval.test_inputs or default_test_inputs_path(), dtype=run.dtype, geometry=run.geometry
+    )
     return starts, jam

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 
 import torch
 
-from uavswarm.problems.inputs import sample_disc
-from uavswarm.planners.scenarios import adaptive
 from uavswarm._checks import require_ints
+from uavswarm.planners.scenarios import adaptive
+from uavswarm.problems.inputs import sample_disc
 from uavswarm.workflows.artifacts import planner_of
-from uavswarm.workflows.scenarios import generator, save_npz, paper_evaluation
+from uavswarm.workflows.scenarios import generator, paper_evaluation, save_npz
 
 
 @dataclass(frozen=True)
@@ -38,12 +38,34 @@ def run(run, run_dir: str, log) -> dict:
     starts = sample_disc(sp.swarms, generator=g, dtype=run.dtype)
     tgt = torch.tensor(sp.target, dtype=run.dtype).expand(sp.swarms, 2)
     jam = torch.tensor(sp.jammer, dtype=run.dtype).expand(sp.swarms, 2)
-    m = adaptive(starts, jam, tgt, run.rule, run.radio, run.geometry, planner_of(run, run.algo, run.rule), generator=g,
-                 max_epochs=sp.max_epochs, dtype=run.dtype, continuous_rule3=run.continuous_rule3, links=run.links)
-    save_npz(os.path.join(run_dir, "adaptive.npz"), trajectory=m.trajectory.numpy(), angle_deg=m.angle_deg.numpy(),
-             epochs=m.epochs.numpy())
-    plots.mission_path(m.trajectory[0].numpy(), int(m.epochs[0]), os.path.join(run_dir, "adaptive.png"), jam[0].numpy(),
-                       tgt[0].numpy(), f"Adaptive Movement Model: rotation {float(m.angle_deg[0]):.1f} deg")
+    m = adaptive(
+        starts,
+        jam,
+        tgt,
+        run.rule,
+        run.radio,
+        run.geometry,
+        planner_of(run, run.algo, run.rule),
+        generator=g,
+        max_epochs=sp.max_epochs,
+        dtype=run.dtype,
+        continuous_rule3=run.continuous_rule3,
+        links=run.links,
+    )
+    save_npz(
+        os.path.join(run_dir, "adaptive.npz"),
+        trajectory=m.trajectory.numpy(),
+        angle_deg=m.angle_deg.numpy(),
+        epochs=m.epochs.numpy(),
+    )
+    plots.mission_path(
+        m.trajectory[0].numpy(),
+        int(m.epochs[0]),
+        os.path.join(run_dir, "adaptive.png"),
+        jam[0].numpy(),
+        tgt[0].numpy(),
+        f"Adaptive Movement Model: rotation {float(m.angle_deg[0]):.1f} deg",
+    )
     return {"angle_deg": m.angle_deg.tolist(), "epochs": m.epochs.tolist()}
 
 

@@ -9,7 +9,7 @@ import torch
 
 from uavswarm.planners.scenarios import static_formation
 from uavswarm.workflows.artifacts import planner_of
-from uavswarm.workflows.scenarios import generator, save_npz, paper_evaluation
+from uavswarm.workflows.scenarios import generator, paper_evaluation, save_npz
 
 
 @dataclass(frozen=True)
@@ -24,11 +24,24 @@ def run(run, run_dir: str, log) -> dict:
 
     sp = run.scenario_params
     jam = torch.tensor(sp.jammers, dtype=run.dtype)
-    sol = static_formation(jam, run.geometry.start_cell, run.radio, planner_of(run, run.algo, run.rule), generator=generator(run),
-                           rule=run.rule, optimise_nulls=sp.optimise_nulls, links=run.links,
-                           dtype=run.dtype)
-    save_npz(os.path.join(run_dir, "static_formation.npz"), positions=sol.positions.numpy(), nulls=sol.nulls.numpy(),
-             fitness=sol.fitness.numpy(), jammer=jam.numpy())
+    sol = static_formation(
+        jam,
+        run.geometry.start_cell,
+        run.radio,
+        planner_of(run, run.algo, run.rule),
+        generator=generator(run),
+        rule=run.rule,
+        optimise_nulls=sp.optimise_nulls,
+        links=run.links,
+        dtype=run.dtype,
+    )
+    save_npz(
+        os.path.join(run_dir, "static_formation.npz"),
+        positions=sol.positions.numpy(),
+        nulls=sol.nulls.numpy(),
+        fitness=sol.fitness.numpy(),
+        jammer=jam.numpy(),
+    )
     plots.ga_fitness(sol.ga.history, os.path.join(run_dir, "ga_fitness.png"), "GA fitness evolution: static formation")
     log(f"[{run.algo}] static formation, rule {run.rule}: mean F {float(sol.fitness.double().mean()):.3e}")
     return {"fitness_mean": float(sol.fitness.double().mean())}

@@ -8,9 +8,10 @@ motion model). The presets in ``conf/scenario/`` (``swarm8_two_jammers``, ``swar
   worlds (registry ``Entry.worlds``: the planners and the baselines) under every rule of
   ``eval.rules``, and the formation-keeping baseline ``null_to_jammer`` always (PPO and the
   learners where trained for this world: ``python train.py algo=ppo|knn|rf|xgb scenario=<preset>
-  rule=R``; a learner also through the safety layer, ``+repair``); ``comparison.csv`` / ``.md``, ``samples.npz`` and one trajectory figure per rule
-  (with the jammers' paths) into ``<out_dir>/worlds/<label>``. The others are named and skipped
-  (the exhaustive search and the gradient planner plan the paper's world only).
+  rule=R``; a learner also through the safety layer, ``+repair``); ``comparison.csv`` / ``.md``,
+  ``samples.npz`` and one trajectory figure per rule (with the jammers' paths) into
+  ``<out_dir>/worlds/<label>``. The others are named and skipped (the exhaustive search and the
+  gradient planner plan the paper's world only).
 """
 
 from __future__ import annotations
@@ -21,9 +22,9 @@ import sys
 import numpy as np
 import torch
 
-from uavswarm.workflows import registry
 from uavswarm._io import atomic_write
 from uavswarm.problems.worlds import WorldConfig
+from uavswarm.workflows import registry
 from uavswarm.workflows.scenarios import save_npz
 
 
@@ -32,8 +33,15 @@ class Params(WorldConfig):
 
 
 def problems(run, rule: int):
-    return run.scenario_params.problems(rule, run.radio, run.geometry, seed=run.seed, dtype=run.dtype, links=run.links,
-                                        continuous_rule3=run.continuous_rule3)
+    return run.scenario_params.problems(
+        rule,
+        run.radio,
+        run.geometry,
+        seed=run.seed,
+        dtype=run.dtype,
+        links=run.links,
+        continuous_rule3=run.continuous_rule3,
+    )
 
 
 def jammer_paths(prob, traj: torch.Tensor) -> torch.Tensor:
@@ -53,19 +61,34 @@ def run(run, run_dir: str, log) -> dict:
     from uavswarm.physics.geometry import interpolate
 
     traj = interpolate(prob.starts, plan.finals.to(prob.starts.dtype), prob.geometry.timeslots)
-    save_npz(os.path.join(run_dir, "world.npz"), trajectory=traj.numpy(), jammer_path=jammer_paths(prob, traj).numpy(),
-             fitness=m["fitness"], collision=m["collision"])
-    plots.world_trajectories({run.algo: _example(prob, traj, m)}, prob.geometry, os.path.join(run_dir, "world.png"),
-                             title=f"{sp.label}: {sp.describe()}, rule {run.rule}")
+    save_npz(
+        os.path.join(run_dir, "world.npz"),
+        trajectory=traj.numpy(),
+        jammer_path=jammer_paths(prob, traj).numpy(),
+        fitness=m["fitness"],
+        collision=m["collision"],
+    )
+    plots.world_trajectories(
+        {run.algo: _example(prob, traj, m)},
+        prob.geometry,
+        os.path.join(run_dir, "world.png"),
+        title=f"{sp.label}: {sp.describe()}, rule {run.rule}",
+    )
     s = m["summary"]
-    log(f"[{run.algo}] world {sp.label} ({sp.describe()}), rule {run.rule}: mean F {s['fitness_mean']:.3e}, "
-        f"collisions {s['collision_pct']:.1f} %")
+    log(
+        f"[{run.algo}] world {sp.label} ({sp.describe()}), rule {run.rule}: mean F {s['fitness_mean']:.3e}, "
+        f"collisions {s['collision_pct']:.1f} %"
+    )
     return {"fitness_mean": s["fitness_mean"], "collision_pct": s["collision_pct"]}
 
 
 def _example(prob, traj, m, index: int = 0):
-    return (traj[index].cpu().numpy(), jammer_paths(prob, traj)[index].cpu().numpy(), float(m["fitness"][index]),
-            bool(m["collision"][index]))
+    return (
+        traj[index].cpu().numpy(),
+        jammer_paths(prob, traj)[index].cpu().numpy(),
+        float(m["fitness"][index]),
+        bool(m["collision"][index]),
+    )
 
 
 def evaluate(run, log) -> dict:
@@ -80,22 +103,30 @@ def evaluate(run, log) -> dict:
     if algos and "null_to_jammer" not in algos:  # every world's table has its no-planning baseline
         algos.append("null_to_jammer")
     if not algos:
-        raise ValueError(f"eval.algorithms {list(ev.algorithms)}: none plans a world beyond the paper; expected some of "
-                         f"{[n for n, e in registry.ALGORITHMS.items() if e.worlds]}")
+        raise ValueError(
+            f"eval.algorithms {list(ev.algorithms)}: none plans a world beyond the paper; expected some of "
+            f"{[n for n, e in registry.ALGORITHMS.items() if e.worlds]}"
+        )
     if skipped:
-        log(f"[eval] world {sp.label}: skipping {skipped}: they plan the paper's world only (one static jammer, "
-            "the grid)")
+        log(
+            f"[eval] world {sp.label}: skipping {skipped}: they plan the paper's world only (one static jammer, "
+            "the grid)"
+        )
     from uavswarm.workflows.evaluation import rows_fingerprint
     from uavswarm.workflows.outputs import RunOutputs
 
     out_dir = os.path.join(run.out_dir, "worlds", sp.label)
-    out = RunOutputs.open(out_dir, rows_fingerprint(run, algos), resume=ev.resume, log=log,
-                          key=f"out_dir ({out_dir})")
+    out = RunOutputs.open(out_dir, rows_fingerprint(run, algos), resume=ev.resume, log=log, key=f"out_dir ({out_dir})")
     log = out.log
     log(f"[eval] world {sp.label}: {sp.describe()}; results into {out_dir}")
     samples, figures = {}, []
-    bar = tqdm(total=len(ev.rules) * len(algos), desc=f"evaluate {sp.label} (rule x algorithm)", unit="step",
-               file=sys.stderr, dynamic_ncols=True)
+    bar = tqdm(
+        total=len(ev.rules) * len(algos),
+        desc=f"evaluate {sp.label} (rule x algorithm)",
+        unit="step",
+        file=sys.stderr,
+        dynamic_ncols=True,
+    )
     try:
         for rule in ev.rules:
             prob = None
@@ -114,38 +145,50 @@ def evaluate(run, log) -> dict:
                 prob = problems(run, rule) if prob is None else prob
                 plans = registry.algorithm(algo).function("plan_problem")(run, prob)
                 if plans is None:  # nothing trained for this world (PPO, the learners): named, the row left out
-                    log(f"[eval] {sp.label} rule {rule} {algo}: nothing of this world trained; "
-                        f"python train.py algo={algo} scenario={sp.label} rule={rule} trains it")
+                    log(
+                        f"[eval] {sp.label} rule {rule} {algo}: nothing of this world trained; "
+                        f"python train.py algo={algo} scenario={sp.label} rule={rule} trains it"
+                    )
                     bar.update(1)
                     continue
                 rows, unit_samples, unit_examples, first = [], {}, {}, reference is None
-                for name, plan in (plans.items() if isinstance(plans, dict) else [(algo, plans)]):
+                for name, plan in plans.items() if isinstance(plans, dict) else [(algo, plans)]:
                     # MED against the GA's plans (or the first row's)
                     reference = plan.finals.to(prob.starts.dtype) if reference is None else reference
-                    row, m, traj = score_row(prob, rule, name, plan, reference, unit_samples,
-                                             jammer=lambda tr: jammer_paths(prob, tr))
+                    row, m, traj = score_row(
+                        prob, rule, name, plan, reference, unit_samples, jammer=lambda tr: jammer_paths(prob, tr)
+                    )
                     s = m["summary"]
                     label = registry.algorithm(algo).label or algo
-                    unit_examples[label + name[len(algo):]] = _example(prob, traj, m)
+                    unit_examples[label + name[len(algo) :]] = _example(prob, traj, m)
                     rows.append(row)
-                    log(f"[eval] {sp.label} rule {rule} {name:<14} F {s['fitness_mean']:.3e}  C_min "
+                    log(
+                        f"[eval] {sp.label} rule {rule} {name:<14} F {s['fitness_mean']:.3e}  C_min "
                         f"{s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  "
-                        f"{s['time_per_decision_s']:.2e} s/decision")
+                        f"{s['time_per_decision_s']:.2e} s/decision"
+                    )
                 out.save_unit(rule, algo, rows, unit_samples, unit_examples, extra=reference if first else None)
                 samples.update(unit_samples)
                 examples.update(unit_examples)
                 bar.update(1)
             if ev.figures and examples:
                 geo = (prob or problems(run, rule)).geometry
-                figures.append(plots.world_trajectories(
-                    examples, geo, os.path.join(out_dir, f"trajectories_rule{rule}.png"),
-                    title=f"{sp.label} ({sp.describe()}), rule {rule}: test scene 0"))
+                figures.append(
+                    plots.world_trajectories(
+                        examples,
+                        geo,
+                        os.path.join(out_dir, f"trajectories_rule{rule}.png"),
+                        title=f"{sp.label} ({sp.describe()}), rule {rule}: test scene 0",
+                    )
+                )
     finally:
         bar.close()
     rows = out.rows
     write_tables(rows, out_dir)
     atomic_write(os.path.join(out_dir, "samples.npz"), lambda f: np.savez_compressed(f, **samples), suffix=".npz")
     out.wrote(*(os.path.join(out_dir, f) for f in ("comparison.csv", "comparison.md", "samples.npz")), *figures)
-    log(f"[eval] wrote {os.path.join(out_dir, 'comparison.csv')}, comparison.md, samples.npz and {len(figures)} figures")
+    log(
+        f"[eval] wrote {os.path.join(out_dir, 'comparison.csv')}, comparison.md, samples.npz and {len(figures)} figures"
+    )
     out.finish()
     return {"rows": rows, "figures": figures, "out_dir": out_dir, "skipped": skipped}
