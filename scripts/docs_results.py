@@ -1,0 +1,335 @@
+"""Write docs/results.md and the README's results table from the outputs of the commands that give them.
+
+    python scripts/docs_results.py              # run every command below, then write the pages
+    python scripts/docs_results.py --no-run     # write the pages from the outputs already there
+    python scripts/docs_results.py --only paper released    # run some of the commands
+
+Each table is read from the ``comparison.csv`` that its ``evaluate.py`` command wrote, each benchmark
+from the JSON line it prints; every section names its command, and the page names the machine, the
+date and the commit. The paper's published rows come from ``assets/paper_tables.csv`` (the three
+comparison tables of Lourenço & Grilo, typed from the paper: source data, not a result of this code).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+OUT = os.path.join(ROOT, "results", "docs")
+PAGE = os.path.join(ROOT, "docs", "results.md")
+README = os.path.join(ROOT, "README.md")
+PAPER = os.path.join(ROOT, "assets", "paper_tables.csv")
+#: wall seconds of each command run now (kept beside the outputs, so --no-run can still say them)
+_WALL: dict[str, float] = {}
+MARK = ("<!-- results:start (scripts/docs_results.py writes this table) -->", "<!-- results:end -->")
+
+#: name -> (evaluate.py overrides, where its comparison.csv lands under OUT/<name>)
+EVALUATIONS = {
+    "paper": ([], "comparison.csv"),
+    "released": (["radio=released", "eval.algorithms=[ga,random]", "eval.figures=false"], "comparison.csv"),
+    "world": (["scenario=swarm8_patrol"], "worlds/swarm8_patrol/comparison.csv"),
+}
+BENCHMARKS = {
+    "kernel": ["benchmarks/kernel.py", "--quick", "--no-compile"],
+    "env": ["benchmarks/env.py", "--quick"],
+}
+LABELS = {
+    "ga": "GA (paper budget)",
+    "cmaes": "CMA-ES",
+    "exhaustive": "exhaustive (grid)",
+    "gradient": "gradient",
+    "knn": "KNN",
+    "rf": "RF",
+    "xgb": "XGBoost",
+    "ppo": "PPO",
+    "ppo_timeslot": "PPO (closed loop)",
+    "random": "random",
+    "null_to_jammer": "null to jammer",
+}
+
+
+def _label(algo: str) -> str:
+    base, _, extra = algo.partition("+")
+    return LABELS.get(base, base) + (f" +{extra}" if extra else "")
+
+
+def _cmd(name: str) -> str:
+    overrides = EVALUATIONS[name][0]
+    return " ".join(["python evaluate.py", *(f'"{o}"' if "[" in o else o for o in overrides)])
+
+
+def _run(args: list[str]) -> str:
+    env = dict(os.environ, WANDB_MODE="disabled")
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, *args], cwd=ROOT, env=env, capture_output=True, text=True)
+    _WALL[" ".join(args)] = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(args)} exited {proc.returncode}:\n{proc.stderr[-3000:]}")
+    return proc.stdout
+
+
+def run_evaluation(name: str) -> None:
+    overrides, _ = EVALUATIONS[name]
+    print(f"[results] {_cmd(name)}", flush=True)
+    # a fresh artifacts folder: the stamped wall time is what a new clone pays (data sets, models)
+    art = os.path.join(OUT, name, "artifacts")
+    shutil.rmtree(art, ignore_errors=True)
+    args = ["evaluate.py", *overrides, f"out_dir={os.path.join(OUT, name)}", f"artifacts_dir={art}"]
+    _run(args)
+    with open(os.path.join(OUT, name, "wall_s.txt"), "w") as f:
+        f.write(f"{_WALL[' '.join(args)]:.0f}\n")
+
+
+def _wall(name: str) -> str:
+    """How long the evaluation took when it last ran here, from an empty artifacts folder (as on a
+    fresh clone: the shipped assets/ are used, the rest is built)."""
+    path = os.path.join(OUT, name, "wall_s.txt")
+    if not os.path.exists(path):
+        return ""
+    with open(path) as f:
+        return f" ({int(f.read().strip())} s here)"
+
+
+def run_benchmark(name: str) -> None:
+    print(f"[results] python {' '.join(BENCHMARKS[name])}", flush=True)
+    lines = [ln for ln in _run(BENCHMARKS[name]).splitlines() if ln.startswith("{")]
+    if not lines:
+        raise SystemExit(f"{BENCHMARKS[name][0]} printed no JSON line")
+    os.makedirs(OUT, exist_ok=True)
+    with open(os.path.join(OUT, f"bench_{name}.json"), "w") as f:
+        f.write(lines[-1] + "\n")
+
+
+def _rows(name: str) -> list[dict] | None:
+    path = os.path.join(OUT, name, EVALUATIONS[name][1])
+    if not os.path.exists(path):
+        return None
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _g(v, digits: int = 3) -> str:
+    x = float(v)
+    if x != x:
+        return "nan"
+    return f"{x:.{digits - 1}e}" if x != 0 and (abs(x) >= 1e4 or abs(x) < 1e-2) else f"{x:.{digits}g}"
+
+
+def table_full(rows: list[dict]) -> list[str]:
+    out = [
+        "| rule | algorithm | F | C_avg (bit/s) | C_min (bit/s) | collisions % | s / decision | MED m |",
+        "|---:|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        out.append(
+            f"| {r['rule']} | {_label(r['algorithm'])} | {_g(r['fitness_mean'])} | {_g(r['c_avg_mean'])} | "
+            f"{_g(r['c_min_mean'])} | {float(r['collision_pct']):.1f} | {_g(r['time_per_decision_s'], 2)} | "
+            f"{float(r['med_m']):.1f} |"
+        )
+    return out
+
+
+def _paper() -> dict[tuple[int, str], dict]:
+    with open(PAPER, newline="") as f:
+        return {(int(r["rule"]), r["algorithm"]): r for r in csv.DictReader(f) if not r["rule"].startswith("#")}
+
+
+def table_beside_paper(ours_standard: list[dict] | None, ours_released: list[dict] | None) -> list[str]:
+    """Per rule: the paper's published rows, ours under the released link budget (what the paper ran),
+    and the best of ours under the standard preset (the paper's equations)."""
+    paper = _paper()
+    rel = {(int(r["rule"]), r["algorithm"]): r for r in ours_released or []}
+    std = {(int(r["rule"]), r["algorithm"]): r for r in ours_standard or []}
+    out = [
+        "| rule | row | paper F | ours F, `radio=released` | ours F, standard | collisions %: paper / ours (std) |",
+        "|---:|---|---:|---:|---:|---|",
+    ]
+    for rule in (1, 2, 3):
+        for algo, paper_name, ours_name in (
+            ("ga", "GA", "ga"),
+            ("knn", "KNN", "knn+repair"),
+            ("rf", "RF", "rf+repair"),
+            ("ppo", "RL", "ppo+repair"),
+            ("random", "Random", "random"),
+        ):
+            p = paper.get((rule, paper_name))
+            r = rel.get((rule, algo))
+            s = std.get((rule, ours_name)) or std.get((rule, algo))
+            if p is None and s is None:
+                continue
+            pc = p["collision_pct"] if p and p["collision_pct"] else "-"
+            label = _label(s["algorithm"]) if s else _label(algo)
+            out.append(
+                f"| {rule} | {label} | {_g(p['fitness']) if p else '-'} | {_g(r['fitness_mean']) if r else '-'} | "
+                f"{_g(s['fitness_mean']) if s else '-'} | {pc} / {float(s['collision_pct']):.1f} |"
+                if s
+                else f"| {rule} | {label} | {_g(p['fitness'])} | - | - | {pc} / - |"
+            )
+        best = max(
+            (r for (ru, _), r in std.items() if ru == rule), key=lambda r: float(r["fitness_mean"]), default=None
+        )
+        if best is not None and best["algorithm"] not in ("ga", "knn+repair", "rf+repair", "ppo+repair", "random"):
+            out.append(
+                f"| {rule} | {_label(best['algorithm'])} (our best) | - | - | {_g(best['fitness_mean'])} | - / "
+                f"{float(best['collision_pct']):.1f} |"
+            )
+    return out
+
+
+def _machine() -> str:
+    import torch
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else "no GPU"
+    return f"{cpu}, {os.cpu_count()} cores, {gpu}, Python {platform.python_version()}, torch {torch.__version__}"
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _bench(name: str):
+    path = os.path.join(OUT, f"bench_{name}.json")
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        return json.load(f)
+
+
+def _bench_lines() -> list[str]:
+    out = []
+    k = _bench("kernel")
+    if k:
+        out += [
+            f"**Radio kernel** (`python {' '.join(BENCHMARKS['kernel'])}`): swarm-timeslot evaluations per "
+            "second (N = 4, routed links, float32), against the plain per-sample Python reference timed in the "
+            "same run.",
+            "",
+            "```json",
+            json.dumps(k, indent=1)[:3000],
+            "```",
+            "",
+        ]
+    e = _bench("env")
+    if e:
+        out += [
+            f"**Environment** (`python {' '.join(BENCHMARKS['env'])}`): environment steps per second through "
+            "rsl-rl's `VecEnv.step`.",
+            "",
+            "```json",
+            json.dumps(e, indent=1)[:3000],
+            "```",
+            "",
+        ]
+    return out
+
+
+def write_pages() -> None:
+    paper_rows, released, world = _rows("paper"), _rows("released"), _rows("world")
+    stamp = (
+        f"Written by `python scripts/docs_results.py` on {datetime.date.today().isoformat()}, commit "
+        f"`{_commit()}`, on {_machine()}."
+    )
+    lines = [
+        "# Results",
+        "",
+        stamp,
+        "",
+        "Every table below is read from the output of the command above it; rerun the script after a change "
+        "that moves a number.",
+        "",
+    ]
+    if paper_rows:
+        lines += [
+            "## The paper's protocol",
+            "",
+            f"`{_cmd('paper')}`: every algorithm on the authors' 100 test scenes x 24 UAV orderings "
+            "(2,400 rows per rule), standard preset (the paper's equations). F is the mean fitness "
+            "C_avg * C_min; collisions % the share of plans that break the rule or the speed limit; MED the "
+            "mean distance of the finals to the GA's; `+repair` rows go through the collision repair.",
+            "",
+            *table_full(paper_rows),
+            "",
+        ]
+        if os.path.exists(os.path.join(OUT, "paper", "trajectories_rule2.png")):
+            shutil.copyfile(
+                os.path.join(OUT, "paper", "trajectories_rule2.png"),
+                os.path.join(ROOT, "docs", "figures", "trajectories_rule2.png"),
+            )
+            lines += ["![one test scene under rule 2, every algorithm](figures/trajectories_rule2.png)", ""]
+    if paper_rows or released:
+        lines += [
+            "## Beside the paper's published rows",
+            "",
+            "The paper's numbers (its Tables of the algorithm comparison) come from the authors' released "
+            f"code, whose link budget `radio=released` reproduces: `{_cmd('released')}` gives the "
+            "`radio=released` column. The standard column is the table above (the learners' and PPO's "
+            "`+repair` rows, which are what they execute).",
+            "",
+            *table_beside_paper(paper_rows, released),
+            "",
+        ]
+    if world:
+        lines += [
+            "## A world beyond the paper",
+            "",
+            f"`{_cmd('world')}`: 8 UAVs, one jammer patrolling 250 m north of the corridor.",
+            "",
+            *table_full(world),
+            "",
+        ]
+    bench = _bench_lines()
+    if bench:
+        lines += ["## Benchmarks", "", *bench]
+    with open(PAGE, "w") as f:
+        f.write("\n".join(lines).rstrip() + "\n")
+    print(f"[results] wrote {os.path.relpath(PAGE, ROOT)}")
+    if paper_rows:
+        with open(README) as f:
+            text = f.read()
+        if MARK[0] in text and MARK[1] in text:
+            head, rest = text.split(MARK[0], 1)
+            _, tail = rest.split(MARK[1], 1)
+            body = [
+                f"`{_cmd('paper')}` and `{_cmd('released')}`, {stamp[0].lower() + stamp[1:]}",
+                "",
+                *table_beside_paper(paper_rows, released),
+            ]
+            with open(README, "w") as f:
+                f.write(head + MARK[0] + "\n" + "\n".join(body) + "\n" + MARK[1] + tail)
+            print("[results] wrote the README's table")
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--no-run", action="store_true", help="write the pages from the outputs already there")
+    p.add_argument("--only", nargs="+", choices=[*EVALUATIONS, *BENCHMARKS], help="run only these commands")
+    args = p.parse_args(argv)
+    if not args.no_run:
+        for name in args.only or [*EVALUATIONS, *BENCHMARKS]:
+            (run_evaluation if name in EVALUATIONS else run_benchmark)(name)
+    write_pages()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
