@@ -114,27 +114,56 @@ def _api() -> dict[str, np.ndarray | str]:
                     out[f"{key}/fitness"] = m.fitness.numpy()
     two = ((0.0, 170.0, 500.0, 500.0), (0.0, 170.0, -420.0, -420.0))
     patrol = {"model": "patrol", "speed_mps": 5.0}
+    reactive = {"model": "reactive", "speed_mps": 20.0}
+    walk = {"model": "random_walk", "sigma_mps": 10.0}
     envs = {
         "paper_epoch": EnvConfig(num_envs=16, mode="epoch", rule=2, seed=3),
         "paper_timeslot": EnvConfig(num_envs=16, mode="timeslot", rule=1, seed=3),
+        "paper_timeslot_nulls": EnvConfig(
+            num_envs=8, mode="timeslot", rule=3, seed=4, control_nulls=True, epochs_per_episode=2
+        ),
+        "paper_fixed": EnvConfig(num_envs=4, mode="epoch", rule=1, seed=3, random_starts=False, random_jammer=False),
         "paper_safety": EnvConfig(num_envs=16, mode="epoch", rule=3, safety_layer=True, seed=3),
         "world_epoch": EnvConfig(
             num_envs=8, mode="epoch", rule=2, seed=3, world=WorldConfig(n_uavs=8, jammers=two, motion=patrol)
         ),
         "world_bearing": EnvConfig(
+            num_envs=8, mode="epoch", rule=1, seed=3, jammer_obs="bearing", world=WorldConfig(n_uavs=8, jammers=two)
+        ),
+        "world_3d": EnvConfig(
             num_envs=8,
             mode="epoch",
-            rule=1,
+            rule=3,
             seed=3,
-            jammer_obs="bearing",
+            safety_layer=True,
             world=WorldConfig(n_uavs=6, altitude_m=(20.0, 60.0)),
+        ),
+        "world_timeslot": EnvConfig(
+            num_envs=8,
+            mode="timeslot",
+            rule=2,
+            seed=3,
+            epochs_per_episode=2,
+            world=WorldConfig(n_uavs=6, jammers=two, motion=patrol),
+        ),
+        "world_timeslot_reactive": EnvConfig(
+            num_envs=8, mode="timeslot", rule=3, seed=5, world=WorldConfig(n_uavs=5, motion=reactive)
+        ),
+        "world_timeslot_walk_3d": EnvConfig(
+            num_envs=6,
+            mode="timeslot",
+            rule=1,
+            seed=5,
+            jammer_obs="bearing",
+            world=WorldConfig(n_uavs=4, motion=walk, altitude_m=(20.0, 60.0)),
         ),
     }
     for name, cfg in envs.items():
         core = SwarmEnvCore(cfg)
         core.reset()
+        out[f"env/{name}/obs_dims"] = np.array([core.obs_dims["policy"], core.obs_dims["critic"]])
         ga = torch.Generator().manual_seed(11)
-        for step in range(3):
+        for step in range(7):
             for k, v in core.observations().items():
                 out[f"env/{name}/{step}/obs/{k}"] = v.numpy()
             act = torch.rand(cfg.num_envs, core.num_actions, generator=ga) * 2 - 1
@@ -144,6 +173,7 @@ def _api() -> dict[str, np.ndarray | str]:
             for k in ("fitness", "violation"):
                 out[f"env/{name}/{step}/{k}"] = info[k].numpy()
             core.reset(torch.nonzero(terminated | truncated).flatten())
+    out.update(_cloning(envs))
     small = GAConfig(population=12, generations=4)
     g = torch.Generator().manual_seed(5)
     starts = torch.tensor([[[5.0, 5.0], [5.0, 55.0], [55.0, 5.0], [55.0, 55.0]]] * 2)
@@ -158,6 +188,44 @@ def _api() -> dict[str, np.ndarray | str]:
         starts, jam2, torch.tensor([[300.0, 100.0], [-100.0, 200.0]]), rule=1, cfg=small, generator=g, max_epochs=4
     )
     out["scenario/adaptive/trajectory"] = ad.trajectory.numpy()
+    return out
+
+
+def _cloning(envs) -> dict[str, np.ndarray]:
+    """Behaviour cloning's rows: from the shipped small GA data set (the paper's environment) and
+    from small planner-taught data sets of drawn scenes (the paper's world, a world; epoch mode
+    and the closed loop)."""
+    import dataclasses
+
+    from uavswarm.learning import datasets, rl
+    from uavswarm.learning.env import SwarmEnvCore
+    from uavswarm.learning.world_datasets import world_dataset
+    from uavswarm.planners.ga import GAConfig
+    from uavswarm.problems.worlds import WorldConfig
+    from uavswarm.workflows.artifacts import shipped_dataset
+
+    out: dict[str, np.ndarray] = {}
+    data = datasets.load(shipped_dataset("discrete", 2, small=True)).subset(np.arange(0, 10920, 997))
+    obs, act = rl.bc_targets(data, SwarmEnvCore(envs["paper_epoch"]), max_rows=8, seed=1)
+    out["bc/paper/policy"], out["bc/paper/actions"] = obs["policy"].numpy(), act.numpy()
+    tiny = GAConfig(population=8, generations=2)
+    cases = {
+        "paper_world": (WorldConfig.paper(), envs["paper_epoch"]),
+        "world_epoch": (envs["world_epoch"].world, envs["world_epoch"]),
+        "world_timeslot": (
+            envs["world_timeslot"].world,
+            dataclasses.replace(envs["world_timeslot"], epochs_per_episode=1),
+        ),
+    }
+    for name, (world, cfg) in cases.items():
+        wd = world_dataset(
+            world, cfg.rule, tiny, rows=3, radio=cfg.radio, geometry=cfg.geometry, seed=2, progress=False
+        )
+        out[f"bc/{name}/features"] = wd.features
+        out[f"bc/{name}/targets"] = wd.targets
+        obs, act = rl.world_bc_targets(wd, SwarmEnvCore(dataclasses.replace(cfg, num_envs=4)), max_rows=40, seed=1)
+        out[f"bc/{name}/policy"], out[f"bc/{name}/critic"] = obs["policy"].numpy(), obs["critic"].numpy()
+        out[f"bc/{name}/actions"] = act.numpy()
     return out
 
 
