@@ -255,3 +255,25 @@ def test_gymnasium_single_environment_passes_check_env():
         gym.make_vec("UAVSwarm-v0", num_envs=2, max_episode_steps=3)
     v = gym.make_vec("UAVSwarm-v0", num_envs=2, mode="timeslot", max_episode_steps=15)
     assert v.unwrapped.core.max_episode_length == 15
+
+
+def test_one_table_of_tasks_and_scene_sources():
+    """Every mode the configuration accepts is a task class of the one table, and the core takes its
+    task and its scene source from the configuration alone."""
+    from uavswarm.learning.env import MODES, TASKS
+    from uavswarm.learning.env.scenes import PaperScenes, WorldScenes
+    from uavswarm.problems.worlds import WorldConfig
+
+    assert tuple(TASKS) == MODES
+    for name, task in TASKS.items():
+        assert task.name == name
+        for attr in ("step", "episode_length", "phase", "path_slots", "keeps_path", "episode_steps"):
+            assert callable(getattr(task, attr)), (name, attr)
+    paper = SwarmEnvCore(EnvConfig(num_envs=2, mode="timeslot", rule=1, epochs_per_episode=2))
+    assert paper.task is TASKS["timeslot"] and isinstance(paper.scenes, PaperScenes)
+    assert paper.max_episode_length == 10 and paper.obs_dims["policy"] == 4 * 4 + 2 + 12 + 1
+    world = SwarmEnvCore(EnvConfig(num_envs=2, mode="epoch", rule=1, world=WorldConfig(n_uavs=5)))
+    assert world.task is TASKS["epoch"] and isinstance(world.scenes, WorldScenes)
+    assert world.max_episode_length == 1 and world.obs_dims["policy"] == 2 * 5 + 2 * 5 + 4 + 5 * 4
+    with pytest.raises(ValueError, match="unknown env mode 'agents'"):
+        EnvConfig(mode="agents")

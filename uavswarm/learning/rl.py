@@ -32,7 +32,6 @@ from uavswarm._checks import require_ints
 from uavswarm._io import atomic_json, atomic_torch_save, atomic_write, read_artifact
 from uavswarm.learning.datasets import GADataset
 from uavswarm.learning.env import EnvConfig, RslRlVecEnv, SwarmEnvCore
-from uavswarm.physics.radio import nulls_at_strongest, nulls_toward
 from uavswarm.problems import plots
 from uavswarm.problems.epoch import EpochProblem, repair_plan, score_finals, score_flown
 
@@ -202,52 +201,6 @@ def _atomic_save(runner: OnPolicyRunner, path: str, infos: dict | None = None) -
 # behaviour cloning
 
 
-def _observe_scenes(
-    core: SwarmEnvCore, starts: torch.Tensor, jammer: torch.Tensor, jammer_path: torch.Tensor | None = None
-) -> dict:
-    """The observation groups of M scenes at their first timeslot, as the environment observes
-    them (the nulls at the jammer; at the strongest one in a world): starts [M, N, D], jammer
-    [M, 2] in the paper's world or [M, J, D] (and a random motion's paths [M, T, J, D]) in a
-    world. ``core``: the paper's environment, any size (its observation is a function of the
-    state), or in a world a core of exactly M environments, whose state this sets (its
-    observation reads it)."""
-    if core.world is None:
-        t = torch.zeros(starts.shape[0], dtype=torch.long, device=starts.device)
-        return core.observe(starts, nulls_toward(starts, jammer), jammer, t)[0]
-    _set_scenes(core, starts, jammer, jammer_path)
-    return core.observations()
-
-
-def _set_scenes(
-    core: SwarmEnvCore,
-    starts: torch.Tensor,
-    jammer: torch.Tensor,
-    jammer_path: torch.Tensor | None = None,
-    *,
-    pos: torch.Tensor | None = None,
-    t: torch.Tensor | None = None,
-) -> None:
-    """Put M scenes into a world's core of exactly M environments: the epoch's starts [M, N, D],
-    the UAVs at ``pos`` (default: the starts) ``t`` steps into the episode (default 0), the jammers
-    [M, J, D] with the episode's path [M, T, J, D] where the core keeps one, each null at its
-    UAV's strongest jammer."""
-    m = starts.shape[0]
-    if core.num_envs != m:
-        raise ValueError(f"setting {m} scenes of a world needs a core of {m} environments, got {core.num_envs}")
-    pos = starts if pos is None else pos
-    t = torch.zeros(m, dtype=torch.long, device=starts.device) if t is None else t
-    state = {
-        "starts": starts,
-        "pos": pos,
-        "jammer": jammer,
-        "t": t,
-        "nulls": nulls_at_strongest(pos, jammer, core.radio),
-    }
-    if core.jammer_path is not None:
-        state["jammer_path"] = jammer_path
-    core.set_state(torch.arange(m, device=core.device), state)
-
-
 def bc_targets(data: GADataset, core: SwarmEnvCore, max_rows: int | None = None, seed: int = 0):
     """(observations TensorDict [R], actions [R, 2N]) for the epoch mode from a GA data set."""
     if core.cfg.mode != "epoch":
@@ -258,7 +211,7 @@ def bc_targets(data: GADataset, core: SwarmEnvCore, max_rows: int | None = None,
         idx = torch.randperm(f.shape[0], generator=torch.Generator().manual_seed(seed))[:max_rows].to(core.device)
         f, y = f[idx], y[idx]
     n = core.n
-    obs = _observe_scenes(core, f[:, 2:].reshape(-1, n, 2), f[:, :2])
+    obs = core.observe_scenes(f[:, 2:].reshape(-1, n, 2), f[:, :2])
     actions = core.action_from_finals(y.reshape(-1, n, 2)).clamp(-1.0, 1.0)
     return TensorDict(obs, batch_size=[f.shape[0]], device=core.device), actions
 
@@ -315,7 +268,7 @@ def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed
         ), actions.to(dev)
     # the paper's environment observes the scenes itself (one jammer [M, 2]); a world's, a scratch core of M
     observer = core if core.world is None else SwarmEnvCore(dataclasses.replace(core.cfg, num_envs=m, device="cpu"))
-    obs = _observe_scenes(observer, starts, jam[:, 0] if core.world is None else jam)
+    obs = observer.observe_scenes(starts, jam[:, 0] if core.world is None else jam)
     actions = observer.action_from_finals(finals).clamp(-1.0, 1.0)
     return TensorDict({k: v.to(dev) for k, v in obs.items()}, batch_size=[m], device=dev), actions.to(dev)
 
@@ -352,7 +305,7 @@ def _timeslot_targets(core: SwarmEnvCore, starts: torch.Tensor, jam: torch.Tenso
     rows = torch.arange(m).repeat_interleave(steps)
     observer = SwarmEnvCore(dataclasses.replace(core.cfg, num_envs=m * steps, device="cpu"))
     # (the episode's path, kept for non-reactive motions: where the plan's jammers are)
-    _set_scenes(observer, starts[rows], path[rows, k], path[rows], pos=traj[rows, k], t=k)
+    observer.set_scenes(starts[rows], path[rows, k], path[rows], pos=traj[rows, k], t=k)
     actions = ((finals - starts) / steps / g.max_step_m)[rows].reshape(m * steps, n * d)
     return observer.observations(), actions.clamp(-1.0, 1.0)
 
@@ -634,7 +587,7 @@ def _world_policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig) -> t
     core = _problem_core(env_cfg, problem)
     t0 = time.perf_counter()
     path = None if problem.jammer_path is None else problem.jammer_path.float()
-    obs = _observe_scenes(core, problem.starts.float(), problem.jammers().float(), path)
+    obs = core.observe_scenes(problem.starts.float(), problem.jammers().float(), path)
     finals = problem.within_reach(core.finals_from_action(_act(policy, obs, s)))
     return finals, (time.perf_counter() - t0) / max(1, s)
 
@@ -659,7 +612,7 @@ def closed_loop(policy, problem: EpochProblem, env_cfg: EnvConfig) -> tuple[torc
             else core.motion.path(problem.jammers(), slots, core.geometry.timeslot_s)
         )
         path = path.float()[:, :slots]
-    _set_scenes(core, starts, jam, path)
+    core.set_scenes(starts, jam, path)
     traj, nulls = [starts], [core.nulls.clone()]
     t0 = time.perf_counter()
     for _ in range(core.max_episode_length):
@@ -711,7 +664,7 @@ def policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig | None = Non
     starts = problem.starts.float()
     t0 = time.perf_counter()
     finals = problem.within_reach(
-        core.finals_from_action(_act(policy, _observe_scenes(core, starts, problem.jammer.float()), starts.shape[0]))
+        core.finals_from_action(_act(policy, core.observe_scenes(starts, problem.jammer.float()), starts.shape[0]))
     )
     return finals, (time.perf_counter() - t0) / max(1, starts.shape[0])
 

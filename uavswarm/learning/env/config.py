@@ -1,0 +1,110 @@
+"""uavswarm.learning.env.config: the environment's settings (:class:`EnvConfig`), checked when made.
+
+``mode`` names the task (:data:`uavswarm.learning.env.tasks.TASKS`: ``epoch``, the paper's one decision
+per epoch, or ``timeslot``, the closed loop); ``world`` the scenes (None: the paper's; a
+:class:`~uavswarm.problems.worlds.WorldConfig`: a world's). A bad value raises ``ValueError`` naming it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from uavswarm._checks import check_device
+from uavswarm.learning.env.scenes import scenes_class
+from uavswarm.physics.geometry import GeometryConfig, check_rule
+from uavswarm.physics.radio import LINK_MODES, RadioConfig
+
+__all__ = ["EnvConfig", "MODES", "JAMMER_OBS", "DEFAULT_FIXED_STARTS"]
+
+MODES = ("epoch", "timeslot")
+JAMMER_OBS = ("position", "bearing")
+DEFAULT_FIXED_STARTS = ((10.0, 10.0), (10.0, 50.0), (50.0, 10.0), (50.0, 50.0))
+
+
+@dataclass
+class EnvConfig:
+    """Environment settings (a dataclass: rsl-rl's writers call ``asdict`` on ``env.cfg``)."""
+
+    num_envs: int = 4096
+    mode: str = "epoch"
+    rule: int = 2
+    #: the radio model: a RadioConfig, or a preset name as shorthand (resolved here)
+    radio: RadioConfig | str = "standard"
+    geometry: GeometryConfig = dataclasses.field(default_factory=GeometryConfig)
+    links: str = "routed"
+    continuous_rule3: bool = True
+    random_starts: bool = True
+    random_jammer: bool = True
+    fixed_starts: tuple = DEFAULT_FIXED_STARTS
+    fixed_jammer: tuple = (60.0, 500.0)
+    start_min_separation: float = 20.0
+    epochs_per_episode: int = 1
+    control_nulls: bool = False
+    #: epoch mode, rules 2-3: execute every plan through ``geometry.repair_finals`` (the safety
+    #: layer the evaluation's "+repair" rows apply), so the policy learns inside it
+    safety_layer: bool = False
+    #: a world beyond the paper (uavswarm.problems.worlds.WorldConfig: N UAVs, J moving jammers, 3-D);
+    #: None: the paper's (4 UAVs, one static jammer, the plane). Epoch mode.
+    world: object = None
+    #: with a world: how the jammers are observed, "position" (relative position and velocity)
+    #: or "bearing" (each UAV's noisy bearing to each jammer: an unknown jammer position)
+    jammer_obs: str = "position"
+    bearing_noise_deg: float = 5.0
+    seed: int = 0
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"unknown env mode {self.mode!r}; expected one of {list(MODES)}")
+        check_rule(self.rule)
+        self.device = check_device(self.device, "EnvConfig.device")
+        self.radio = RadioConfig.from_dict(self.radio)
+        self.geometry = GeometryConfig.from_dict(self.geometry)
+        if self.links not in LINK_MODES:
+            raise ValueError(f"EnvConfig.links must be one of {list(LINK_MODES)}, got {self.links!r}")
+        if not (isinstance(self.num_envs, int) and self.num_envs >= 1):
+            raise ValueError(f"EnvConfig.num_envs must be an int >= 1, got {self.num_envs!r}")
+        if not (isinstance(self.epochs_per_episode, int) and self.epochs_per_episode >= 1):
+            raise ValueError(f"EnvConfig.epochs_per_episode must be an int >= 1, got {self.epochs_per_episode!r}")
+        if self.safety_layer and self.mode != "epoch":
+            raise ValueError("safety_layer=True needs mode='epoch' (it repairs whole-epoch plans)")
+        if self.control_nulls and self.mode != "timeslot":
+            raise ValueError("control_nulls=True needs mode='timeslot' (the epoch mode points the nulls at the jammer)")
+        if self.jammer_obs not in JAMMER_OBS:
+            raise ValueError(f"EnvConfig.jammer_obs must be one of {list(JAMMER_OBS)}, got {self.jammer_obs!r}")
+        if not (isinstance(self.bearing_noise_deg, (int, float)) and 0.0 <= self.bearing_noise_deg <= 180.0):
+            raise ValueError(f"EnvConfig.bearing_noise_deg must lie in [0, 180], got {self.bearing_noise_deg!r}")
+        if self.world is not None:
+            from uavswarm.problems.worlds import WorldConfig
+
+            if isinstance(self.world, dict):
+                self.world = WorldConfig(**self.world)
+            if not isinstance(self.world, WorldConfig):
+                raise TypeError(
+                    "EnvConfig.world must be a uavswarm.problems.worlds.WorldConfig or None, "
+                    f"got {type(self.world).__name__}"
+                )
+            if self.control_nulls and self.world.altitude_m is not None:
+                raise ValueError(
+                    "control_nulls=True: the controlled nulls are azimuths in the plane; a 3-D world's "
+                    "nulls point at the strongest jammer in elevation too"
+                )
+            if not (self.random_starts and self.random_jammer):
+                raise ValueError("a world draws its own scenes: random_starts=random_jammer=True")
+        elif self.jammer_obs != "position":
+            raise ValueError("jammer_obs='bearing' observes a world's jammers: set EnvConfig.world")
+
+    @property
+    def n_uavs(self) -> int:
+        return scenes_class(self).n_uavs(self)
+
+    def world_geometry(self) -> GeometryConfig:
+        """The geometry the environment flies: the configured one, or the world's (scaled with N, 3-D)."""
+        return scenes_class(self).geometry(self)
+
+    def to_dict(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["radio"], d["geometry"] = self.radio.to_dict(), self.geometry.to_dict()
+        d["fixed_starts"], d["fixed_jammer"] = [list(p) for p in self.fixed_starts], list(self.fixed_jammer)
+        return scenes_class(self).config_dict(self, d)
