@@ -223,7 +223,7 @@ def _cloning(envs) -> dict[str, np.ndarray]:
         )
         out[f"bc/{name}/features"] = wd.features
         out[f"bc/{name}/targets"] = wd.targets
-        obs, act = rl.world_bc_targets(wd, SwarmEnvCore(dataclasses.replace(cfg, num_envs=4)), max_rows=40, seed=1)
+        obs, act = rl.bc_targets(wd, SwarmEnvCore(dataclasses.replace(cfg, num_envs=4)), max_rows=40, seed=1)
         out[f"bc/{name}/policy"], out[f"bc/{name}/critic"] = obs["policy"].numpy(), obs["critic"].numpy()
         out[f"bc/{name}/actions"] = act.numpy()
     return out

@@ -206,7 +206,7 @@ def test_the_safety_layer_in_a_world_executes_only_feasible_plans(world, rule):
 
 
 def test_ppo_in_a_world_clones_the_worlds_data_set_first(tmp_path):
-    from uavswarm.learning.rl import world_bc_targets
+    from uavswarm.learning.rl import bc_targets
     from uavswarm.workflows import train
     from uavswarm.workflows.config import build_run_config
     from uavswarm.workflows.learners import world_training_set
@@ -237,7 +237,7 @@ def test_ppo_in_a_world_clones_the_worlds_data_set_first(tmp_path):
     run = build_run_config(cfg)
     data = world_training_set(run, 2, log=lambda *_: None)
     core = SwarmEnvCore(EnvConfig(num_envs=8, world=run.scenario_params, rule=2))
-    obs, act = world_bc_targets(data, core)
+    obs, act = bc_targets(data, core)
     assert obs["policy"].shape == (24, core.obs_dims["policy"]) and act.shape == (24, 10)
     assert float(act.abs().max()) <= 1.0
     # the observed starts are the data set's (canonical order), the actions its teacher's finals
@@ -251,7 +251,7 @@ def test_ppo_in_a_world_clones_the_worlds_data_set_first(tmp_path):
     assert prov["params"]["bc"] is True and prov["bc_dataset"].startswith("bcw_rule2_ga-")
     walk = WorldConfig(motion={"model": "random_walk"}, scenes=2)
     with pytest.raises(ValueError, match="random_walk.*no behaviour cloning"):
-        world_bc_targets(data, SwarmEnvCore(EnvConfig(num_envs=4, world=walk)))
+        bc_targets(data, SwarmEnvCore(EnvConfig(num_envs=4, world=walk)))
 
 
 # -- the closed loop (timeslot mode) in a world -------------------------------------------------
@@ -501,7 +501,7 @@ def test_closed_loop_cloning_rows_fly_the_teachers_plan():
     """The closed loop's cloning rows of a planned scene: one per timeslot, its observation the
     one the environment shows while the teacher's plan is flown as the blend, its action the
     blend's step; flying those actions reaches the teacher's finals."""
-    from uavswarm.learning.rl import closed_loop, world_bc_targets
+    from uavswarm.learning.rl import bc_targets, closed_loop
     from uavswarm.problems.epoch import EpochProblem
     from uavswarm.workflows.config import build_run_config
     from uavswarm.workflows.learners import world_training_set
@@ -525,7 +525,7 @@ def test_closed_loop_cloning_rows_fly_the_teachers_plan():
     data = world_training_set(run, 3, log=lambda *_: None)
     w = run.scenario_params
     core = SwarmEnvCore(EnvConfig(num_envs=4, world=w, mode="timeslot", rule=3))
-    obs, act = world_bc_targets(data, core)
+    obs, act = bc_targets(data, core)
     assert obs["policy"].shape == (30, core.obs_dims["policy"]) and act.shape == (30, 10)
     f = torch.as_tensor(data.features, dtype=torch.float32)
     jam, starts = f[:, :2].view(6, 1, 2), f[:, 4:].view(6, 5, 2)

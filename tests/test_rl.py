@@ -154,7 +154,7 @@ def test_bc_on_drawn_paper_scenes_sees_every_ordering_as_the_environment_observe
     that ordering, with the teacher's finals permuted alike as the action."""
     import itertools
 
-    from uavswarm.learning.rl import world_bc_targets
+    from uavswarm.learning.rl import bc_targets
     from uavswarm.learning.world_datasets import WorldDataset
     from uavswarm.physics.radio import nulls_toward
     from uavswarm.problems.worlds import WorldConfig, feature_names, target_names
@@ -170,7 +170,7 @@ def test_bc_on_drawn_paper_scenes_sees_every_ordering_as_the_environment_observe
         feats, finals.reshape(m, -1).numpy(), {"feature_names": feature_names(w), "target_names": target_names(w)}
     )
     core = RslRlVecEnv(EnvConfig(num_envs=8, rule=2)).core
-    obs, act = world_bc_targets(data, core)
+    obs, act = bc_targets(data, core)
     assert obs["policy"].shape == (m * 24, 30) and act.shape == (m * 24, 8)
     perms = list(itertools.permutations(range(4)))
     for row in (0, 7, 24 * 3 + 17):
@@ -185,7 +185,7 @@ def test_bc_on_drawn_paper_scenes_sees_every_ordering_as_the_environment_observe
         feats, data.targets, {"feature_names": feature_names(WorldConfig(n_uavs=4, jammers=((0, 1, 2, 2),) * 2))}
     )
     with pytest.raises(ValueError, match="are not those of this environment's world"):
-        world_bc_targets(bad, core)
+        bc_targets(bad, core)
 
 
 def test_the_learning_curve_scores_the_executed_plans_and_changes_no_weight(tmp_path):
@@ -217,3 +217,16 @@ def test_the_learning_curve_scores_the_executed_plans_and_changes_no_weight(tmp_
     assert plain.eval_curve == []
     for a, b in zip(res.runner.alg.actor.parameters(), plain.runner.alg.actor.parameters()):
         assert torch.equal(a, b)
+
+
+def test_one_cloning_builder_refuses_a_data_set_of_another_kind():
+    """bc_targets takes the paper's GA sets and drawn scenes alike; a GA set of the paper's scenes
+    for a world's environment, or anything else, is refused by name."""
+    from uavswarm.learning.env import SwarmEnvCore
+    from uavswarm.problems.worlds import WorldConfig
+
+    world = SwarmEnvCore(EnvConfig(num_envs=2, world=WorldConfig(n_uavs=6, label="six")))
+    with pytest.raises(ValueError, match="a GA data set holds the paper's scenes; .* world 'six'"):
+        bc_targets(small(2).subset(slice(0, 10)), world)
+    with pytest.raises(ValueError, match="takes a GADataset or a WorldDataset, got dict"):
+        bc_targets({"features": []}, world)

@@ -1,11 +1,11 @@
 """uavswarm.learning.rl: PPO from rsl-rl on the swarm environment, with a behaviour-cloning warm start.
 
 - :func:`train_cfg` builds rsl-rl's runner configuration from a :class:`PPOConfig`;
-- :func:`bc_targets` turns a GA data set into (observation, action) pairs of the environment;
-  :func:`behaviour_clone` fits the runner's actor to them (MSE on the normalised finals) and
-  :func:`check_warm_start` verifies that PPO really starts from those weights (the released
-  code's pretraining loaded nothing: its key names did not match); :func:`world_bc_targets` does
-  the same for a data set of drawn scenes (a world's, or the paper's own);
+- :func:`bc_targets` turns a GA data set or a data set of drawn scenes (a world's, or the paper's
+  own) into (observation, action) pairs of the environment; :func:`behaviour_clone` fits the
+  runner's actor to them (MSE on the normalised finals) and :func:`check_warm_start` verifies that
+  PPO really starts from those weights (the released code's pretraining loaded nothing: its key
+  names did not match);
 - :func:`train_ppo` runs PPO on random scenes (after the paper's optional phase 1 on a fixed
   start and jammer) with checkpoints, resume, TorchScript export of the inference policy,
   tensorboard (and optional offline W&B) logs, a reward-curve figure (``plots.reward_curve``)
@@ -201,75 +201,80 @@ def _atomic_save(runner: OnPolicyRunner, path: str, infos: dict | None = None) -
 # behaviour cloning
 
 
-def bc_targets(data: GADataset, core: SwarmEnvCore, max_rows: int | None = None, seed: int = 0):
-    """(observations TensorDict [R], actions [R, 2N]) for the epoch mode from a GA data set."""
-    if core.cfg.mode != "epoch":
-        raise ValueError("behaviour cloning targets are epoch-mode actions (the GA plans finals)")
-    f = torch.as_tensor(np.asarray(data.features), dtype=torch.float32, device=core.device)
-    y = torch.as_tensor(np.asarray(data.targets), dtype=torch.float32, device=core.device)
-    if max_rows is not None and f.shape[0] > max_rows:
-        idx = torch.randperm(f.shape[0], generator=torch.Generator().manual_seed(seed))[:max_rows].to(core.device)
-        f, y = f[idx], y[idx]
-    n = core.n
-    obs = core.observe_scenes(f[:, 2:].reshape(-1, n, 2), f[:, :2])
-    actions = core.action_from_finals(y.reshape(-1, n, 2)).clamp(-1.0, 1.0)
-    return TensorDict(obs, batch_size=[f.shape[0]], device=core.device), actions
-
-
 #: behaviour cloning on drawn scenes repeats every scene in all N! orderings of its UAVs up to
 #: this N (the 24 of the paper's 4, as its discrete data sets do), in canonical order beyond
 BC_ALL_ORDERINGS_UP_TO = 4
 
 
-def world_bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed: int = 0):
-    """(observations TensorDict [R], actions [R, D N]) from a data set of drawn scenes
-    (:class:`uavswarm.learning.world_datasets.WorldDataset`): a world's, with the environment of that world, or the
-    paper's (``WorldConfig.paper``), with the paper's environment. Each row's scene (jammers,
-    starts) is observed as the environment observes it, the teacher's finals are the action; with
-    N <= ``BC_ALL_ORDERINGS_UP_TO`` UAVs every scene comes in all N! orderings of its UAVs (the
-    rows are stored in canonical order), so the policy learns plans that do not hang on the labels.
-    ``max_rows`` caps the rows after that expansion (drawn with the seed)."""
+def _cloning_scenes(data, core: SwarmEnvCore) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The scenes of a data set's rows as cloning reads them: (jammers [M, J, D], starts [M, N, D],
+    the teacher's finals [M, N, D]), float32 on the CPU. A GA data set's rows are the paper's scenes
+    as stored (in all their orderings already); a data set of drawn scenes is checked against the
+    environment's world and, with N <= ``BC_ALL_ORDERINGS_UP_TO`` UAVs, each scene comes in all N!
+    orderings of its UAVs (the rows are stored in canonical order)."""
     import itertools
 
     from uavswarm.learning.world_datasets import WorldDataset
     from uavswarm.problems.worlds import WorldConfig, feature_names
 
-    if not isinstance(data, WorldDataset):
-        raise ValueError(f"world_bc_targets takes a data set of drawn scenes (WorldDataset), got {type(data).__name__}")
+    if not isinstance(data, (GADataset, WorldDataset)):
+        raise ValueError(f"bc_targets takes a GADataset or a WorldDataset, got {type(data).__name__}")
+    f = torch.as_tensor(np.asarray(data.features), dtype=torch.float32)
+    y = torch.as_tensor(np.asarray(data.targets), dtype=torch.float32)
+    m, n, d = f.shape[0], core.n, core.dims
+    if isinstance(data, GADataset):
+        if core.world is not None:
+            raise ValueError(
+                f"a GA data set holds the paper's scenes; this environment flies the world {core.world.label!r}: "
+                "clone a data set of that world's drawn scenes (WorldDataset)"
+            )
+        return f[:, :2].view(m, 1, 2), f[:, 2:].reshape(-1, n, 2), y.reshape(-1, n, 2)
     w = core.world if core.world is not None else WorldConfig.paper(core.geometry)
     if core.motion is not None and core.motion.random:
         raise ValueError(
             f"motion {core.motion.name!r} is random and its data set keeps no paths: no behaviour "
             "cloning for it (set algo.bc=false)"
         )
-    d, n, j = core.dims, core.n, w.n_jammers
+    j = w.n_jammers
     if data.meta["feature_names"] != feature_names(w):
         raise ValueError(
             f"the data set's features {data.meta['feature_names'][:4]}... are not those of this "
             f"environment's world ({w.describe()})"
         )
-    f = torch.as_tensor(np.asarray(data.features), dtype=torch.float32)
-    y = torch.as_tensor(np.asarray(data.targets), dtype=torch.float32)
-    m = f.shape[0]
     jam, starts, finals = f[:, : j * d].view(m, j, d), f[:, 2 * j * d :].view(m, n, d), y.view(m, n, d)
     if n <= BC_ALL_ORDERINGS_UP_TO:
         perms = torch.tensor(list(itertools.permutations(range(n))))
         k = perms.shape[0]
         starts, finals = starts[:, perms].reshape(m * k, n, d), finals[:, perms].reshape(m * k, n, d)
-        jam, m = jam.repeat_interleave(k, 0), m * k
+        jam = jam.repeat_interleave(k, 0)
+    return jam, starts, finals
+
+
+def bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed: int = 0):
+    """Behaviour cloning's rows: (observations TensorDict [R], actions [R, num_actions]) on the
+    core's device, from a GA data set (the paper's environment) or a data set of drawn scenes
+    (:class:`uavswarm.learning.world_datasets.WorldDataset`: a world's, with the environment of that
+    world, or the paper's own, ``WorldConfig.paper``, with the paper's environment). Each scene is
+    observed as the environment observes it and the teacher's finals are the action: the finals
+    themselves in the epoch task, the blend's steps in the closed loop (one row per timeslot).
+    ``max_rows`` caps the rows (drawn with ``seed``; after the orderings' expansion). A data set of
+    another world, or of a random motion (whose paths it does not keep), raises ``ValueError``."""
+    jam, starts, finals = _cloning_scenes(data, core)
+    m = starts.shape[0]
     if max_rows is not None and m > max_rows:
         idx = torch.randperm(m, generator=torch.Generator().manual_seed(seed))[:max_rows]
         jam, starts, finals, m = jam[idx], starts[idx], finals[idx], max_rows
     dev = core.device
-    if core.cfg.mode == "timeslot":
+    if core.task.episode_path:  # the closed loop: one row per timeslot of the plan flown as the blend
         obs, actions = _timeslot_targets(core, starts, jam, finals)
         return TensorDict(
             {k: v.to(dev) for k, v in obs.items()}, batch_size=[actions.shape[0]], device=dev
         ), actions.to(dev)
     # the paper's environment observes the scenes itself (one jammer [M, 2]); a world's, a scratch core of M
     observer = core if core.world is None else SwarmEnvCore(dataclasses.replace(core.cfg, num_envs=m, device="cpu"))
-    obs = observer.observe_scenes(starts, jam[:, 0] if core.world is None else jam)
-    actions = observer.action_from_finals(finals).clamp(-1.0, 1.0)
+    jam = jam[:, 0] if core.world is None else jam
+    obs = observer.observe_scenes(starts.to(observer.device), jam.to(observer.device))
+    actions = observer.action_from_finals(finals.to(observer.device)).clamp(-1.0, 1.0)
     return TensorDict({k: v.to(dev) for k, v in obs.items()}, batch_size=[m], device=dev), actions.to(dev)
 
 
@@ -465,7 +470,7 @@ def train_ppo(
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done: go on with the next one
         progress(f"resumed from {resume}: continuing at iteration {runner.current_learning_iteration}")
     elif bc_data is not None:
-        targets = bc_targets if isinstance(bc_data, GADataset) else world_bc_targets
+        targets = bc_targets
         obs, actions = targets(bc_data, env.core, max_rows=cfg.bc_rows, seed=cfg.seed)
         actor = runner.alg.actor
         bc_losses = behaviour_clone(
