@@ -118,10 +118,14 @@ def _rows(name: str) -> list[dict] | None:
 
 
 def _g(v, digits: int = 3) -> str:
+    """3 significant digits; 1.23e14 rather than 1.23e+14."""
     x = float(v)
     if x != x:
         return "nan"
-    return f"{x:.{digits - 1}e}" if x != 0 and (abs(x) >= 1e4 or abs(x) < 1e-2) else f"{x:.{digits}g}"
+    if x != 0 and (abs(x) >= 1e3 or abs(x) < 1e-2):
+        mant, exp = f"{x:.{digits - 1}e}".split("e")
+        return f"{mant}e{int(exp)}"
+    return f"{x:.{digits}g}"
 
 
 def table_full(rows: list[dict]) -> list[str]:
@@ -154,6 +158,7 @@ def table_beside_paper(ours_standard: list[dict] | None, ours_released: list[dic
         "|---:|---|---:|---:|---:|---|",
     ]
     for rule in (1, 2, 3):
+        shown = []
         for algo, paper_name, ours_name in (
             ("ga", "GA", "ga"),
             ("knn", "KNN", "knn+repair"),
@@ -166,6 +171,8 @@ def table_beside_paper(ours_standard: list[dict] | None, ours_released: list[dic
             s = std.get((rule, ours_name)) or std.get((rule, algo))
             if p is None and s is None:
                 continue
+            if s is not None:
+                shown.append(s)
             pc = p["collision_pct"] if p and p["collision_pct"] else "-"
             label = _label(s["algorithm"]) if s else _label(algo)
             out.append(
@@ -174,10 +181,10 @@ def table_beside_paper(ours_standard: list[dict] | None, ours_released: list[dic
                 if s
                 else f"| {rule} | {label} | {_g(p['fitness'])} | - | - | {pc} / - |"
             )
-        best = max(
-            (r for (ru, _), r in std.items() if ru == rule), key=lambda r: float(r["fitness_mean"]), default=None
-        )
-        if best is not None and best["algorithm"] not in ("ga", "knn+repair", "rf+repair", "ppo+repair", "random"):
+        # our best collision-free row, where the rows above do not show it already
+        feasible = [row for (ru, _), row in std.items() if ru == rule and float(row["collision_pct"]) == 0.0]
+        best = max(feasible, key=lambda row: float(row["fitness_mean"]), default=None)
+        if best is not None and float(best["fitness_mean"]) > max(float(row["fitness_mean"]) for row in shown):
             out.append(
                 f"| {rule} | {_label(best['algorithm'])} (our best) | - | - | {_g(best['fitness_mean'])} | - / "
                 f"{float(best['collision_pct']):.1f} |"
@@ -216,38 +223,62 @@ def _bench(name: str):
 
 
 def _bench_lines() -> list[str]:
+    """The benchmarks' JSON lines as tables: throughput and the ratio against the reference
+    implementation timed in the same run."""
     out = []
     k = _bench("kernel")
     if k:
+        ref = k["reference_evals_per_s"]
         out += [
-            f"**Radio kernel** (`python {' '.join(BENCHMARKS['kernel'])}`): swarm-timeslot evaluations per "
-            "second (N = 4, routed links, float32), against the plain per-sample Python reference timed in the "
-            "same run.",
+            f"**Radio kernel** (`python {' '.join(BENCHMARKS['kernel'])}`; {k['machine']}): swarm-timeslot "
+            f"evaluations per second (N = 4, {k['links']} links, {k['dtype']}, {k['preset']} preset), against the "
+            f"plain per-sample Python reference timed in the same run ({_g(ref)} evaluations/s). " + _made("kernel"),
             "",
-            "```json",
-            json.dumps(k, indent=1)[:3000],
-            "```",
-            "",
+            "| batch | evaluations/s | x reference | differentiable (forward + backward)/s |",
+            "|---:|---:|---:|---:|",
         ]
+        for key, rate in k["rates"].items():
+            dev, _, batch = key.partition("_")
+            if batch.isdigit():
+                grad = k["rates"].get(f"{dev}_grad_{batch}")
+                out.append(f"| {int(batch):,} ({dev}) | {_g(rate)} | {rate / ref:.0f} | {_g(grad) if grad else '-'} |")
+        out.append("")
     e = _bench("env")
     if e:
+        ref = e["reference_steps_per_s"]
         out += [
-            f"**Environment** (`python {' '.join(BENCHMARKS['env'])}`): environment steps per second through "
-            "rsl-rl's `VecEnv.step`.",
+            f"**Environment** (`python {' '.join(BENCHMARKS['env'])}`; {e['machine']}, {e['threads']} threads): "
+            "epoch-mode steps per second through rsl-rl's `VecEnv.step` (reset and next observation included), "
+            f"against the same step per environment in plain Python ({_g(ref)} steps/s). " + _made("env"),
             "",
-            "```json",
-            json.dumps(e, indent=1)[:3000],
-            "```",
-            "",
+            "| environments | steps/s | x reference |",
+            "|---:|---:|---:|",
         ]
+        for key, rate in e["env_steps_per_s"].items():
+            dev, _, n = key.partition("_")
+            out.append(f"| {int(n):,} ({dev}) | {_g(rate)} | {rate / ref:.1f} |")
+        for key, rate in e.get("ppo_steps_per_s", {}).items():
+            dev, _, n = key.partition("_")
+            out.append(f"| PPO with learning, {int(n):,} ({dev}) | {_g(rate)} | - |")
+        out.append("")
     return out
+
+
+def _made(name: str) -> str:
+    """When, at which commit and where the output of ``name`` was made."""
+    path = os.path.join(OUT, "made", f"{name}.json")
+    if not os.path.exists(path):
+        return "Made at an unrecorded commit."
+    with open(path) as f:
+        m = json.load(f)
+    return f"Made on {m['date']} at commit `{m['commit']}` on {m['machine']}."
 
 
 def write_pages() -> None:
     paper_rows, released, world = _rows("paper"), _rows("released"), _rows("world")
     stamp = (
-        f"Written by `python scripts/docs_results.py` on {datetime.date.today().isoformat()}, commit "
-        f"`{_commit()}`, on {_machine()}."
+        "Written by `python scripts/docs_results.py`; each section says when, at which commit and on which "
+        "machine its command ran."
     )
     lines = [
         "# Results",
@@ -262,10 +293,11 @@ def write_pages() -> None:
         lines += [
             "## The paper's protocol",
             "",
-            f"`{_cmd('paper')}`: every algorithm on the authors' 100 test scenes x 24 UAV orderings "
+            f"`{_cmd('paper')}`{_wall('paper')}: every algorithm on the authors' 100 test scenes x 24 UAV orderings "
             "(2,400 rows per rule), standard preset (the paper's equations). F is the mean fitness "
             "C_avg * C_min; collisions % the share of plans that break the rule or the speed limit; MED the "
-            "mean distance of the finals to the GA's; `+repair` rows go through the collision repair.",
+            "mean distance of the finals to the GA's; `+repair` rows go through the collision repair. "
+            + _made("paper"),
             "",
             *table_full(paper_rows),
             "",
@@ -283,7 +315,7 @@ def write_pages() -> None:
             "The paper's numbers (its Tables of the algorithm comparison) come from the authors' released "
             f"code, whose link budget `radio=released` reproduces: `{_cmd('released')}` gives the "
             "`radio=released` column. The standard column is the table above (the learners' and PPO's "
-            "`+repair` rows, which are what they execute).",
+            "`+repair` rows, which are what they execute). " + _made("released"),
             "",
             *table_beside_paper(paper_rows, released),
             "",
@@ -292,7 +324,8 @@ def write_pages() -> None:
         lines += [
             "## A world beyond the paper",
             "",
-            f"`{_cmd('world')}`: 8 UAVs, one jammer patrolling 250 m north of the corridor.",
+            f"`{_cmd('world')}`{_wall('world')}: 8 UAVs, one jammer patrolling 250 m north of the corridor. "
+            + _made("world"),
             "",
             *table_full(world),
             "",
@@ -310,7 +343,7 @@ def write_pages() -> None:
             head, rest = text.split(MARK[0], 1)
             _, tail = rest.split(MARK[1], 1)
             body = [
-                f"`{_cmd('paper')}` and `{_cmd('released')}`, {stamp[0].lower() + stamp[1:]}",
+                f"From `{_cmd('paper')}` and `{_cmd('released')}`. {_made('paper')}",
                 "",
                 *table_beside_paper(paper_rows, released),
             ]
@@ -327,6 +360,9 @@ def main(argv=None) -> int:
     if not args.no_run:
         for name in args.only or [*EVALUATIONS, *BENCHMARKS]:
             (run_evaluation if name in EVALUATIONS else run_benchmark)(name)
+            os.makedirs(os.path.join(OUT, "made"), exist_ok=True)
+            with open(os.path.join(OUT, "made", f"{name}.json"), "w") as f:  # what made the output, for its stamp
+                json.dump({"date": datetime.date.today().isoformat(), "commit": _commit(), "machine": _machine()}, f)
     write_pages()
     return 0
 
