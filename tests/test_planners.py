@@ -339,3 +339,39 @@ def test_cmaes_and_the_hybrid_solve_the_other_scenarios():
     assert bool(m.reached.all())
     flown = torch.arange(m.feasible.shape[1]).unsqueeze(0) < m.epochs.unsqueeze(1)  # epochs before arrival
     assert bool(m.feasible[flown].all())
+
+
+def test_one_planner_table_names_plans_and_stores_every_kind():
+    """Every planner configuration type has one entry: its name round-trips through the data sets'
+    dicts, plan_epoch plans with it, and unknown types or names are refused by name."""
+    from uavswarm.planners.exhaustive import ExhaustiveConfig
+    from uavswarm.planners.gradient import GradientConfig
+    from uavswarm.planners.optimize import PLANNER_KINDS, plan_epoch, planner_kind
+    from uavswarm.problems.epoch import EpochProblem
+    from uavswarm.workflows import registry
+
+    configs = {
+        "ga": GAConfig(population=6, generations=1),
+        "cmaes": CMAESConfig(budget=24),
+        "hybrid": HybridConfig(stages=(GAConfig(population=6, generations=1), CMAESConfig(budget=12))),
+        "gradient": GradientConfig(starts=1, steps=2),
+        "exhaustive": ExhaustiveConfig(),
+    }
+    assert [k.name for k in PLANNER_KINDS] == list(configs)
+    starts = torch.tensor([[[5.0, 5.0], [5.0, 55.0], [55.0, 5.0], [55.0, 55.0]]] * 2)
+    prob = EpochProblem(starts, torch.tensor([[60.0, 500.0], [10.0, 500.0]]), rule=2)
+    for name, cfg in configs.items():
+        assert planner_kind(cfg).name == name
+        assert planner_from_dict(planner_to_dict(cfg)) == cfg and planner_to_dict(cfg)["kind"] == name
+        sol = plan_epoch(prob, cfg, generator=torch.Generator().manual_seed(0))
+        assert sol.finals.shape == (2, 4, 2) and bool(sol.score.feasible.all()), name
+    with pytest.raises(ValueError, match="cannot teach the discrete set"):
+        plan_epoch(prob, configs["gradient"], generator=torch.Generator(), discrete=True)
+    with pytest.raises(TypeError, match="no planner for a dict"):
+        planner_kind({})
+    with pytest.raises(ValueError, match="unknown planner kind 'annealing'"):
+        planner_from_dict({"kind": "annealing"})
+    # the teachers of the registry plan with configurations of the table
+    for name in registry.TEACHERS:
+        for rule in (1, 2, 3):
+            planner_kind(registry.algorithm(name).params().planner_config(rule))

@@ -37,7 +37,7 @@ from uavswarm._io import ArtifactError, atomic_write, read_artifact
 from uavswarm.physics.geometry import GeometryConfig, check_rule
 from uavswarm.physics.radio import LINK_MODES, RadioConfig
 from uavswarm.planners.ga import GAConfig
-from uavswarm.planners.scenarios import progressing
+from uavswarm.planners.optimize import plan_epoch
 from uavswarm.problems.epoch import EpochProblem
 from uavswarm.problems.inputs import (
     continuous_test_inputs,
@@ -232,17 +232,7 @@ def _solve_chunk(spec: DatasetSpec, starts, jam, i: int, device) -> dict:
     gen = torch.Generator(device=device).manual_seed(_chunk_seed(spec.seed, i))
     t0 = time.perf_counter()
     planner = spec.planner_config()
-    from uavswarm.planners.exhaustive import ExhaustiveConfig, exhaustive_discrete
-    from uavswarm.planners.gradient import GradientConfig, gradient_plan
-
-    if isinstance(planner, GradientConfig):
-        if spec.kind == "discrete":
-            raise ValueError("the gradient planner plans continuous finals: it cannot teach the discrete set")
-        sol = gradient_plan(prob, planner, generator=gen, dtype=prob.starts.dtype)
-    elif isinstance(planner, ExhaustiveConfig):  # the exact optimum on the target grid (for any inputs)
-        sol = exhaustive_discrete(prob, planner, dtype=prob.starts.dtype)
-    else:
-        sol = progressing(prob, planner, generator=gen, discrete=spec.kind == "discrete", dtype=prob.starts.dtype)
+    sol = plan_epoch(prob, planner, generator=gen, discrete=spec.kind == "discrete", dtype=prob.starts.dtype)
     seconds = time.perf_counter() - t0
     sc = sol.score
     return {

@@ -246,3 +246,10 @@ def exhaustive_discrete(
     grid = problem.target_cell.grid(n_grid, dtype=dtype, device=device)
     traj = interpolate(problem.starts.to(dtype), grid[digits], t_all)
     return make_solution(problem, traj, "exhaustive", t0)
+
+
+def plan_epoch(problem: EpochProblem, cfg: ExhaustiveConfig, *, generator=None, discrete: bool = True, dtype):
+    """The planner table's entry (``optimize.plan_epoch``): :func:`exhaustive_discrete`, the exact
+    optimum on the target grid, for any starts (``discrete`` either way: its plans are grid plans;
+    it draws nothing, so ``generator`` is unused)."""
+    return exhaustive_discrete(problem, cfg, dtype=dtype)

@@ -156,3 +156,13 @@ def gradient_plan(
 def grad_evaluations(cfg: GradientConfig) -> int:
     """Kernel evaluations (forward and backward) per scenario of one run."""
     return (cfg.starts + 1) * cfg.steps
+
+
+def plan_epoch(
+    problem: EpochProblem, cfg: GradientConfig, *, generator: torch.Generator, discrete: bool = False, dtype
+):
+    """The planner table's entry (``optimize.plan_epoch``): :func:`gradient_plan`. It plans
+    continuous finals: ``discrete=True`` raises ``ValueError``."""
+    if discrete:
+        raise ValueError("the gradient planner plans continuous finals: it cannot teach the discrete set")
+    return gradient_plan(problem, cfg, generator=generator, dtype=dtype)

@@ -1,16 +1,24 @@
-"""uavswarm.planners.optimize: the one entry to the population optimisers over ``[S, P, G]`` genes.
+"""uavswarm.planners.optimize: the one table of planners, and the one entry to the population optimisers.
+
+:data:`PLANNER_KINDS` holds one :class:`PlannerKind` per planner configuration type (GA, CMA-ES, a
+hybrid of stages, the gradient planner, the exhaustive search): its name (what a data set's spec
+stores), its optimiser over ``[S, P, G]`` genes where it has one, and how it plans a one-epoch
+problem. Everything that turns a planner configuration into code goes through it:
+:func:`optimize`, :func:`plan_epoch`, :func:`planner_to_dict` / :func:`planner_from_dict`.
 
 ``optimize(evaluate, space, cfg, S, generator=..., seed=plan)`` runs the GA for a
-:class:`~uavswarm.planners.ga.GAConfig` and CMA-ES for a :class:`~uavswarm.planners.cmaes.CMAESConfig` (the
-configuration's type picks the optimiser, in the one table ``OPTIMIZERS``), with the same
-feasibility-first ranking, explicit generator and per-generation history. ``seed``: a plan
-[S, G] the search starts from (the GA puts it into its random initial population, CMA-ES takes
+:class:`~uavswarm.planners.ga.GAConfig` and CMA-ES for a :class:`~uavswarm.planners.cmaes.CMAESConfig`,
+with the same feasibility-first ranking, explicit generator and per-generation history. ``seed``: a
+plan [S, G] the search starts from (the GA puts it into its random initial population, CMA-ES takes
 it as its initial mean). Every scenario solver in :mod:`uavswarm.planners.scenarios` calls this.
+An unknown configuration type raises ``TypeError``, an unknown kind name ``ValueError``; nothing
+falls back to another planner.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -22,7 +30,17 @@ from uavswarm.planners.ga import GAConfig, GAResult, GeneSpace, evolve
 from uavswarm.planners.gradient import GradientConfig
 from uavswarm.problems.epoch import Score
 
-__all__ = ["optimize", "OPTIMIZERS", "optimizer_name", "HybridConfig", "planner_to_dict", "planner_from_dict"]
+__all__ = [
+    "optimize",
+    "PLANNER_KINDS",
+    "PlannerKind",
+    "planner_kind",
+    "optimizer_name",
+    "plan_epoch",
+    "HybridConfig",
+    "planner_to_dict",
+    "planner_from_dict",
+]
 
 
 @dataclass(frozen=True)
@@ -118,15 +136,79 @@ def scaled_stage(st, budget_genes: int, genes: int):
     return dataclasses.replace(st, budget=max(1, round(st.budget * genes / budget_genes)))
 
 
-#: configuration type -> (name, optimiser)
-OPTIMIZERS = {GAConfig: ("ga", _ga), CMAESConfig: ("cmaes", _cmaes), HybridConfig: ("hybrid", _hybrid)}
+def _hybrid_to_dict(cfg: HybridConfig) -> dict:
+    d = {
+        "stages": [planner_to_dict(st) for st in cfg.stages],
+        "polish": None if cfg.polish is None else dataclasses.asdict(cfg.polish),
+    }
+    if cfg.repair:  # only when on: the data sets taught without it keep their fingerprints
+        d["repair"] = cfg.repair
+    if cfg.budget_genes:  # likewise
+        d["budget_genes"] = cfg.budget_genes
+    return d
+
+
+def _hybrid_from_dict(d: dict) -> HybridConfig:
+    return HybridConfig(
+        stages=tuple(planner_from_dict(st) for st in d["stages"]),
+        polish=None if d.get("polish") is None else GradientConfig(**d["polish"]),
+        repair=d.get("repair", 0),
+        budget_genes=d.get("budget_genes", 0),
+    )
+
+
+@dataclass(frozen=True)
+class PlannerKind:
+    """One planner configuration type. ``name``: what a data set's spec stores as its planner's
+    ``kind``; ``config``: the configuration class; ``optimiser``: the population optimiser that
+    :func:`optimize` runs for it (None: it plans whole problems, not genes through an evaluate
+    callback); ``plan``: ``"module:function"`` planning a one-epoch problem,
+    ``function(problem, cfg, *, generator, discrete, dtype) -> EpochSolution`` (named, not imported:
+    the GA's lives with the scenarios above this module); ``to_dict`` / ``from_dict``: the
+    configuration's fields (default: every dataclass field)."""
+
+    name: str
+    config: type
+    optimiser: Callable | None
+    plan: str
+    to_dict: Callable | None = None
+    from_dict: Callable | None = None
+
+    def plan_function(self) -> Callable:
+        module, _, function = self.plan.partition(":")
+        return getattr(importlib.import_module(module), function)
+
+
+_PROGRESSING = "uavswarm.planners.scenarios:progressing"
+#: the one table of planners, in lookup order (a configuration is of the first kind it is an instance of)
+PLANNER_KINDS: tuple[PlannerKind, ...] = (
+    PlannerKind("ga", GAConfig, _ga, _PROGRESSING),
+    PlannerKind("cmaes", CMAESConfig, _cmaes, _PROGRESSING),
+    PlannerKind("hybrid", HybridConfig, _hybrid, _PROGRESSING, _hybrid_to_dict, _hybrid_from_dict),
+    PlannerKind("gradient", GradientConfig, None, "uavswarm.planners.gradient:plan_epoch"),
+    PlannerKind("exhaustive", ExhaustiveConfig, None, "uavswarm.planners.exhaustive:plan_epoch"),
+)
+
+
+def planner_kind(cfg) -> PlannerKind:
+    """The kind of a planner configuration; another type raises ``TypeError`` naming the known ones."""
+    for kind in PLANNER_KINDS:
+        if type(cfg) is kind.config or isinstance(cfg, kind.config):
+            return kind
+    raise TypeError(
+        f"no planner for a {type(cfg).__name__}; expected one of {[k.config.__name__ for k in PLANNER_KINDS]}"
+    )
 
 
 def _entry(cfg):
-    for cls, entry in OPTIMIZERS.items():
-        if type(cfg) is cls or isinstance(cfg, cls):
-            return entry
-    raise TypeError(f"no optimiser for a {type(cfg).__name__}; expected one of {[c.__name__ for c in OPTIMIZERS]}")
+    """(name, optimiser) of a population optimiser's configuration."""
+    optimisers = [k for k in PLANNER_KINDS if k.optimiser is not None]
+    for kind in optimisers:
+        if type(cfg) is kind.config or isinstance(cfg, kind.config):
+            return kind.name, kind.optimiser
+    raise TypeError(
+        f"no optimiser for a {type(cfg).__name__}; expected one of {[k.config.__name__ for k in optimisers]}"
+    )
 
 
 def optimizer_name(cfg) -> str:
@@ -151,45 +233,25 @@ def optimize(
     )
 
 
-#: planners that plan whole problems rather than optimise genes through an evaluate callback
-_PLAN_ONLY = {GradientConfig: "gradient", ExhaustiveConfig: "exhaustive"}
+def plan_epoch(problem, cfg, *, generator, discrete: bool = False, dtype=None):
+    """Plan S one-epoch problems with any planner configuration (its kind's ``plan``): finals on
+    the target grid with ``discrete`` (a planner of continuous finals only refuses it). Returns an
+    :class:`~uavswarm.planners.solution.EpochSolution`."""
+    dtype = problem.starts.dtype if dtype is None else dtype
+    return planner_kind(cfg).plan_function()(problem, cfg, generator=generator, discrete=discrete, dtype=dtype)
 
 
 def planner_to_dict(cfg) -> dict:
-    """A JSON-able dict of a planner configuration (an optimiser's, the gradient planner's or the exhaustive search's),
-    with its kind; the inverse of :func:`planner_from_dict`."""
-    if isinstance(cfg, HybridConfig):
-        d = {
-            "kind": "hybrid",
-            "stages": [planner_to_dict(st) for st in cfg.stages],
-            "polish": None if cfg.polish is None else dataclasses.asdict(cfg.polish),
-        }
-        if cfg.repair:  # only when on: the data sets taught without it keep their fingerprints
-            d["repair"] = cfg.repair
-        if cfg.budget_genes:  # likewise
-            d["budget_genes"] = cfg.budget_genes
-        return d
-    for cls, kind in _PLAN_ONLY.items():
-        if isinstance(cfg, cls):
-            return {"kind": kind, **dataclasses.asdict(cfg)}
-    return {"kind": optimizer_name(cfg), **dataclasses.asdict(cfg)}
+    """A JSON-able dict of a planner configuration, with its kind; the inverse of :func:`planner_from_dict`."""
+    kind = planner_kind(cfg)
+    return {"kind": kind.name, **(kind.to_dict(cfg) if kind.to_dict else dataclasses.asdict(cfg))}
 
 
 def planner_from_dict(d: dict):
+    """The planner configuration of :func:`planner_to_dict`'s dict; an unknown kind raises ``ValueError``."""
     d = dict(d)
-    kind = d.pop("kind", None)
-    if kind == "hybrid":
-        return HybridConfig(
-            stages=tuple(planner_from_dict(st) for st in d["stages"]),
-            polish=None if d.get("polish") is None else GradientConfig(**d["polish"]),
-            repair=d.get("repair", 0),
-            budget_genes=d.get("budget_genes", 0),
-        )
-    for cls, name in _PLAN_ONLY.items():
-        if name == kind:
-            return cls(**d)
-    for cls, (name, _) in OPTIMIZERS.items():
-        if name == kind:
-            return cls(**d)
-    kinds = [n for n, _ in OPTIMIZERS.values()] + list(_PLAN_ONLY.values())
-    raise ValueError(f"unknown planner kind {kind!r}; expected one of {kinds}")
+    name = d.pop("kind", None)
+    for kind in PLANNER_KINDS:
+        if kind.name == name:
+            return kind.from_dict(d) if kind.from_dict else kind.config(**d)
+    raise ValueError(f"unknown planner kind {name!r}; expected one of {[k.name for k in PLANNER_KINDS]}")

@@ -79,7 +79,8 @@ class EvalConfig:
     """What ``python evaluate.py`` scores (the ``eval`` section of the Hydra config)."""
 
     rules: tuple = (1, 2, 3)
-    algorithms: tuple = ("ga", "cmaes", "exhaustive", "knn", "rf", "xgb", "ppo", "random")
+    #: the rows (registry entries with ``default_row``)
+    algorithms: tuple = registry.DEFAULT_ROWS
     #: supervised learners and PPO also through the collision repair, as separate rows
     repair: bool = True
     #: csv of test inputs (header jammer_x, jammer_y, start_x1, ...); None: the authors' 100
@@ -220,8 +221,8 @@ TOP_LEVEL_KEYS = (
     "teacher",
     "eval",
 )
-#: the planners that can teach the discrete training sets (their Params have planner_config), or "auto"
-TEACHERS = ("auto", "ga", "cmaes", "exhaustive")
+#: the planners that can teach the discrete training sets (registry entries with ``teacher``), or "auto"
+TEACHERS = ("auto", *registry.TEACHERS)
 #: teacher=auto, per collision rule: what gave the best learners' rows (README, Results). The
 #: exact grid optimum under rules 1 and 3; under rule 2 the GA, from which PPO learns 6x better
 #: plans (the learners KNN, RF and XGBoost do 1.1-1.5x better from the exhaustive search)

@@ -10,7 +10,9 @@ them equal) and to the module with its functions:
   scenario=<name>``) and ``evaluate(run, log) -> dict`` (``python evaluate.py scenario=<name>``:
   the paper's comparison for the paper's scenarios, the world's own table for ``world``).
 
-Adding an algorithm: one module with ``Params``, ``train`` and ``plan``, one yaml, one line below.
+Adding an algorithm: one module with ``Params``, ``train`` and ``plan``, one yaml, one line below;
+the line says whether it teaches the data sets (``teacher``) and is a row of the default table
+(``default_row``), from which ``teacher=`` and ``eval.algorithms`` take their lists.
 Unknown names raise, naming the known ones; nothing falls back to another entry.
 """
 
@@ -32,6 +34,11 @@ class Entry:
     #: an algorithm that plans any one-epoch problem (several or moving jammers, any N): its
     #: module has ``plan_problem(run, problem) -> Plan``, a row of the ``world`` scenario's table
     worlds: bool = False
+    #: a planner that can teach the discrete training sets (``teacher=<name>``): its ``Params`` has
+    #: ``planner_config(rule)``, a configuration of the planner table (``planners.optimize.PLANNER_KINDS``)
+    teacher: bool = False
+    #: a row of ``python evaluate.py``'s default table (``eval.algorithms``)
+    default_row: bool = False
 
     def load(self):
         return importlib.import_module(self.module)
@@ -50,17 +57,24 @@ _ALL_SCENARIOS = _PAPER_SCENARIOS + ("world",)
 
 _A, _S = "uavswarm.workflows.algorithms.", "uavswarm.workflows.scenarios."
 ALGORITHMS: dict[str, Entry] = {
-    "ga": Entry("ga", _A + "ga", "GA", scenarios=_ALL_SCENARIOS, worlds=True),
-    "cmaes": Entry("cmaes", _A + "cmaes", "CMA-ES", scenarios=_ALL_SCENARIOS, worlds=True),
+    "ga": Entry("ga", _A + "ga", "GA", scenarios=_ALL_SCENARIOS, worlds=True, teacher=True, default_row=True),
+    "cmaes": Entry(
+        "cmaes", _A + "cmaes", "CMA-ES", scenarios=_ALL_SCENARIOS, worlds=True, teacher=True, default_row=True
+    ),
     "gradient": Entry("gradient", _A + "gradient", "gradient"),
-    "exhaustive": Entry("exhaustive", _A + "exhaustive", "exhaustive (grid)"),
-    "knn": Entry("knn", _A + "knn", "KNN", scenarios=("progressing", "world"), worlds=True),
-    "rf": Entry("rf", _A + "rf", "RF", scenarios=("progressing", "world"), worlds=True),
-    "xgb": Entry("xgb", _A + "xgb", "XGBoost", scenarios=("progressing", "world"), worlds=True),
-    "ppo": Entry("ppo", _A + "ppo", "PPO", scenarios=("progressing", "world"), float64=False, worlds=True),
-    "random": Entry("random", _A + "random_baseline", "random", worlds=True),
+    "exhaustive": Entry("exhaustive", _A + "exhaustive", "exhaustive (grid)", teacher=True, default_row=True),
+    "knn": Entry("knn", _A + "knn", "KNN", scenarios=("progressing", "world"), worlds=True, default_row=True),
+    "rf": Entry("rf", _A + "rf", "RF", scenarios=("progressing", "world"), worlds=True, default_row=True),
+    "xgb": Entry("xgb", _A + "xgb", "XGBoost", scenarios=("progressing", "world"), worlds=True, default_row=True),
+    "ppo": Entry(
+        "ppo", _A + "ppo", "PPO", scenarios=("progressing", "world"), float64=False, worlds=True, default_row=True
+    ),
+    "random": Entry("random", _A + "random_baseline", "random", worlds=True, default_row=True),
     "null_to_jammer": Entry("null_to_jammer", _A + "null_to_jammer", "null_to_jammer", worlds=True),
 }
+#: the planners that can teach the discrete training sets, and the rows of the default table (in order)
+TEACHERS: tuple[str, ...] = tuple(name for name, e in ALGORITHMS.items() if e.teacher)
+DEFAULT_ROWS: tuple[str, ...] = tuple(name for name, e in ALGORITHMS.items() if e.default_row)
 
 SCENARIOS: dict[str, Entry] = {name: Entry(name, _S + name) for name in _ALL_SCENARIOS}
 
