@@ -10,7 +10,9 @@ import hydra
 from omegaconf import DictConfig
 
 from uavswarm.workflows import evaluate
-from uavswarm.workflows.config import from_hydra
+from uavswarm.workflows.config import from_hydra, register_configs
+
+register_configs()  # algo=<name> and scenario=<name> come from the registry's dataclasses
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")

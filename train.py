@@ -11,7 +11,9 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from uavswarm.workflows import train
-from uavswarm.workflows.config import from_hydra
+from uavswarm.workflows.config import from_hydra, register_configs
+
+register_configs()  # algo=<name> and scenario=<name> come from the registry's dataclasses
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")

@@ -1,9 +1,15 @@
 # uavswarm: the default configuration. `python train.py algo=ppo rule=2`, `python evaluate.py`.
+# The options of the groups algo, scenario, radio, antenna, geometry and eval, with every key and
+# default, come from the code (uavswarm.workflows.config.hydra_nodes, registered by the entry
+# points); conf/ holds only presets that change some values. `python train.py algo=cmaes --cfg job`
+# prints the whole composed configuration.
 defaults:
   - algo: ga
   - radio: standard
   - antenna: null_steering
   - scenario: progressing   # after antenna: a scenario preset may choose the antenna (override /antenna)
+  - geometry: default       # uavswarm.physics.geometry.GeometryConfig() (geometry.max_speed_mps=5, ...)
+  - eval: default           # uavswarm.workflows.config.EvalConfig() (eval.rules=[2], eval.quick=true, ...)
   - _self_
 
 rule: 2            # collision rule: 1, 2 or 3 (an int key, not a config group)
@@ -20,29 +26,6 @@ artifacts_dir: artifacts   # data sets, models and policies that evaluate.py fin
 dataset: full      # full: the 305,760-row GA data sets (generated when missing); small: the shipped ones
 teacher: auto      # the planner of the discrete training sets: auto (per rule: exhaustive, ga, exhaustive) |
                    # exhaustive (the exact grid optimum) | ga (the paper's) | cmaes
-
-geometry:          # uavswarm.physics.geometry.GeometryConfig (values = its defaults, tested)
-  timeslots: 6
-  timeslot_s: 2.23
-  max_speed_mps: 20.0
-  start_cell: {x_min: 0.0, x_max: 60.0, y_min: 0.0, y_max: 60.0}
-  target_cell: {x_min: 60.0, x_max: 120.0, y_min: 0.0, y_max: 60.0}
-  corridor_shift_m: 60.0
-  grid_n: 4
-  jammer_y_m: 500.0
-  jammer_x_range_m: [0.0, 120.0]
-
-eval:              # uavswarm.workflows.config.EvalConfig (values = its defaults, tested)
-  rules: [1, 2, 3]
-  algorithms: [ga, cmaes, exhaustive, knn, rf, xgb, ppo, random]
-  repair: true               # supervised learners and PPO also with the collision repair, as separate rows
-  test_inputs: null          # csv of test inputs; null: the authors' (assets/paper_test_inputs.csv)
-  max_inputs: null           # use only the first k test inputs (tiny runs)
-  quick: false               # smoke run: learners fit on the shipped small data sets (about 40 s)
-  small_ppo_iterations: 40   # PPO iterations per phase when evaluate.py trains a stand-in policy itself
-  small_ppo_envs: 1024
-  figures: true
-  resume: true               # continue an interrupted run of this configuration in out_dir (false: start over)
 
 hydra:
   callbacks:

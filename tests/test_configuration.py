@@ -20,7 +20,7 @@ from uavswarm.physics.antenna import OmniPattern, pattern_from_name
 from uavswarm.physics.geometry import GeometryConfig
 from uavswarm.workflows import artifacts, registry
 from uavswarm.workflows.algorithms import ppo
-from uavswarm.workflows.config import EvalConfig, RunConfig, build_run_config, make_dataclass_from
+from uavswarm.workflows.config import EvalConfig, RunConfig, build_run_config
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONF = os.path.join(ROOT, "conf")
@@ -163,7 +163,7 @@ def test_the_run_seed_and_dtype_reach_the_stages(tmp_path):
 
 
 # ----------------------------------------------------------------------------------------------
-# the YAML files mirror the dataclasses
+# one source of defaults: Hydra composes every option from the code; conf/ holds presets only
 
 
 def _yaml(*parts):
@@ -171,55 +171,57 @@ def _yaml(*parts):
         return yaml.safe_load(f)
 
 
-def _plain(v):
-    return [_plain(x) for x in v] if isinstance(v, (list, tuple)) else v
+def _compose(*overrides):
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from uavswarm.workflows.config import register_configs
+
+    register_configs()
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        return OmegaConf.to_container(compose("config", overrides=list(overrides)), resolve=False)
 
 
-def _defaults(cls, skip=("seed",)):
-    return {f.name: _plain(getattr(cls(), f.name)) for f in dataclasses.fields(cls) if f.name not in skip}
-
-
-@pytest.mark.parametrize("kind, table", [("algo", registry.ALGORITHMS), ("scenario", registry.SCENARIOS)])
-def test_every_yaml_equals_its_dataclass_defaults(kind, table):
-    files = {f[:-5] for f in os.listdir(os.path.join(CONF, kind)) if f.endswith(".yaml")}
-    assert set(table) <= files, "one yaml per registry entry"
-    for name, entry in table.items():
-        values = _yaml(kind, f"{name}.yaml")
-        assert values.pop("name") == name
-        assert values == _defaults(entry.params), f"conf/{kind}/{name}.yaml drifted from {entry.params.__qualname__}"
-    for preset in sorted(files - set(table)):  # presets: another entry's values (the worlds beyond the paper)
-        values = _yaml(kind, f"{preset}.yaml")
-        for d in values.pop("defaults", []):  # a preset may choose another group's option (the antenna)
-            ((key, option),) = d.items()
-            group = key.split()[-1].strip("/").split("@")[0]
-            assert os.path.exists(os.path.join(CONF, group, f"{option}.yaml")), (preset, d)
-        name = values.pop("name")
-        assert name in table, f"conf/{kind}/{preset}.yaml names {name!r}, not a registry entry"
-        assert sorted(values) == sorted(f.name for f in dataclasses.fields(table[name].params)), preset
-        assert make_dataclass_from(table[name].params, values, preset) != table[name].params(), preset
-        assert values.get("label", preset) == preset, f"{preset}.yaml: its label names its results folder"
-
-
-def test_radio_antenna_geometry_and_eval_yaml_equal_the_code():
+def test_every_option_composes_to_the_codes_defaults():
+    """algo=<name> and scenario=<name> give their dataclass's defaults, radio=<preset> the preset,
+    antenna=<pattern> the pattern's defaults, and the default composition the default RunConfig's
+    geometry and evaluation settings: Hydra reads them from the code, so nothing can drift."""
+    for name, entry in registry.ALGORITHMS.items():
+        scenario = "world" if "progressing" not in entry.scenarios else "progressing"
+        run = build_run_config(_compose(f"algo={name}", f"scenario={scenario}"))
+        assert run.params == entry.params(), name
+    for name, entry in registry.SCENARIOS.items():
+        assert build_run_config(_compose("algo=ga", f"scenario={name}")).scenario_params == entry.params(), name
     for preset in RadioConfig.PRESETS:
-        values = _yaml("radio", f"{preset}.yaml")
-        assert values.pop("preset") == preset
-        full = RadioConfig.preset(preset).to_dict()
-        assert values == {k: full[k] for k in values}, preset
-        assert RadioConfig.preset(preset, **values) == RadioConfig.preset(preset)
-    for f in os.listdir(os.path.join(CONF, "antenna")):
-        values = _yaml("antenna", f)
-        name = values.pop("pattern")
-        if f == f"{name}.yaml":  # a pattern's own file holds its defaults; the others are presets of it
-            assert values == _defaults(type(pattern_from_name(name)), skip=()), f
-        else:
-            assert sorted(values) == sorted(_defaults(type(pattern_from_name(name)), skip=())), f
-            assert pattern_from_name(name, **values) != pattern_from_name(name), f
+        assert build_run_config(_compose(f"radio={preset}")).radio == RadioConfig.preset(preset), preset
+    for pattern in ("null_steering", "omni", "two_element", "array"):
+        assert build_run_config(_compose(f"antenna={pattern}")).radio.uav_antenna == pattern_from_name(pattern)
+    run = build_run_config(_compose())
+    assert run.geometry == GeometryConfig() and run.eval == EvalConfig() and run.radio == RadioConfig.preset("standard")
+    # and a command line still sets any key by name
+    run = build_run_config(_compose("algo=knn", "algo.k=5", "radio.pl_exponent=3.0", "geometry.max_speed_mps=25"))
+    assert (run.params.k, run.radio.pl_exponent, run.geometry.max_speed_mps) == (5, 3.0, 25.0)
+
+
+def test_conf_holds_presets_only():
+    """No yaml repeats a registry entry's or a pattern's defaults: each file left is a preset that
+    extends one option and changes some of its values."""
+    assert sorted(os.listdir(CONF)) == ["antenna", "config.yaml", "hydra", "scenario"]
     top = _yaml("config.yaml")
-    assert GeometryConfig.from_dict(top["geometry"]) == GeometryConfig()
-    assert top["geometry"] == GeometryConfig().to_dict()
-    assert top["eval"] == _defaults(EvalConfig, skip=())
-    assert build_run_config({k: v for k, v in top.items() if k not in ("defaults", "hydra")}).eval == EvalConfig()
+    assert "geometry" not in top and "eval" not in top
+    for f in sorted(os.listdir(os.path.join(CONF, "scenario"))):
+        preset = f[:-5]
+        assert preset not in registry.SCENARIOS, f"conf/scenario/{f} repeats a registry entry"
+        values = _yaml("scenario", f)
+        assert values.pop("defaults")[0] == "world", f
+        assert values.get("label") == preset, f"{f}: its label names its results folder"
+        run = build_run_config(_compose("algo=ga", f"scenario={preset}"))
+        assert run.scenario == "world" and run.scenario_params != registry.scenario("world").params(), f
+        assert run.scenario_params.label == preset
+    values = _yaml("antenna", "uca6.yaml")
+    assert values.pop("defaults")[0] == "array"
+    uca = build_run_config(_compose("antenna=uca6")).radio.uav_antenna
+    assert uca == pattern_from_name("array", layout="uca", elements=6) != pattern_from_name("array")
 
 
 @pytest.mark.parametrize("rule", [1, 2, 3])

@@ -12,7 +12,7 @@ from hydra import compose, initialize_config_dir
 
 from uavswarm.workflows import registry
 from uavswarm.workflows.config import ALGORITHMS, SCENARIOS, ConfigError, build_run_config
-from uavswarm.workflows.evaluation import COLUMNS
+from uavswarm.workflows.outputs import COLUMNS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONF = os.path.join(ROOT, "conf")
@@ -21,6 +21,9 @@ CONF = os.path.join(ROOT, "conf")
 def composed(*overrides):
     from omegaconf import OmegaConf
 
+    from uavswarm.workflows.config import register_configs
+
+    register_configs()  # as the entry points do: the options come from the code
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         cfg = compose(config_name="config", overrides=list(overrides))
     return OmegaConf.to_container(cfg, resolve=True)

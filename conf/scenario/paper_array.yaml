@@ -2,19 +2,12 @@
 # array on every UAV instead of the paper's null-steering pattern: a 4-element ULA (antenna=array)
 # that steers toward each partner and nulls the jammer. `antenna=...` on the command line wins.
 defaults:
+  - world      # every key and default of the world scenario (uavswarm.problems.worlds.WorldConfig)
   - override /antenna@_global_.antenna: array
-name: world
+  - _self_
 label: paper_array
 n_uavs: 4
 jammers:
-  - [0.0, 120.0, 500.0, 500.0]
-motion:
-  model: static
+- [0.0, 120.0, 500.0, 500.0]
 scenes: 100
-scale_cells: true
-altitude_m: null
-train_scenes: 2000
-jammer_obs: position
-bearing_noise_deg: 5.0
-nulls: strongest
 inputs: paper

@@ -184,7 +184,7 @@ class RunConfig:
 
     def params_for(self, algo: str):
         """The parameters of ``algo`` in this run: the configured ones for ``run.algo``, the
-        registry's defaults (the yaml's) for the others."""
+        registry's defaults for the others."""
         return self.params if algo == self.algo else registry.algorithm(algo).params()
 
     @property
@@ -417,6 +417,69 @@ def _in_multirun() -> bool:
         return HydraConfig.get().mode == RunMode.MULTIRUN
     except ValueError:
         return False
+
+
+def _plain(v):
+    return [_plain(x) for x in v] if isinstance(v, (list, tuple)) else v
+
+
+#: the radio model's keys a command line can set by name (``radio.pl_exponent=3.5``); the other
+#: fields (the released code's quirks, the antennas) belong to the presets and the antenna group
+RADIO_KEYS = (
+    "wavelength_m",
+    "bandwidth_hz",
+    "uav_power_dbm",
+    "jammer_power_dbm",
+    "noise_dbm",
+    "d0_m",
+    "distance_floor_m",
+    "pl_d0_db",
+    "pl_exponent",
+    "min_separation_m",
+    "alpha",
+    "beta",
+    "shadowing_sigma_db",
+)
+#: the antenna patterns that are options of the ``antenna`` group (their defaults)
+ANTENNA_OPTIONS = ("null_steering", "omni", "two_element", "array")
+
+
+def hydra_nodes() -> dict[tuple[str, str], dict]:
+    """(group, option) -> what Hydra composes for it, read from the code (the one source of every
+    default; ``conf/`` holds only presets that change some values, such as the worlds of
+    ``conf/scenario/`` extending ``world``):
+
+    - ``algo=<name>``, ``scenario=<name>``: the registry entry's name and its parameter
+      dataclass's defaults, field by field (``seed`` is the run's, a top-level key);
+    - ``radio=<preset>``: the preset's :data:`RADIO_KEYS`;
+    - ``antenna=<pattern>``: the pattern's defaults;
+    - ``geometry=default`` and ``eval=default``: ``GeometryConfig()`` and ``EvalConfig()``."""
+    nodes = {}
+    for group, table in (("algo", registry.ALGORITHMS), ("scenario", registry.SCENARIOS)):
+        for name, entry in table.items():
+            params = entry.params()
+            fields = {f.name: _plain(getattr(params, f.name)) for f in dataclasses.fields(params) if f.name != "seed"}
+            nodes[group, name] = {"name": name, **fields}
+    for preset in RadioConfig.PRESETS:
+        full = RadioConfig.preset(preset).to_dict()
+        nodes["radio", preset] = {"preset": preset, **{k: full[k] for k in RADIO_KEYS}}
+    for pattern in ANTENNA_OPTIONS:
+        from uavswarm.physics.antenna import pattern_to_dict
+
+        nodes["antenna", pattern] = _plain(pattern_to_dict(pattern_from_name(pattern)))
+    nodes["geometry", "default"] = GeometryConfig().to_dict()
+    ev = EvalConfig()
+    nodes["eval", "default"] = {f.name: _plain(getattr(ev, f.name)) for f in dataclasses.fields(ev)}
+    return nodes
+
+
+def register_configs() -> None:
+    """Register :func:`hydra_nodes` with Hydra's ConfigStore (the entry points do, before composing)."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    for (group, name), node in hydra_nodes().items():
+        cs.store(group=group, name=name, node=node)
 
 
 def from_hydra(cfg, purpose: str | None = None) -> RunConfig:

@@ -1,8 +1,8 @@
 """uavswarm.workflows.registry: the one place where an algorithm or a scenario name becomes code.
 
-Each entry maps a name to its parameter dataclass (what ``conf/algo/<name>.yaml`` or
-``conf/scenario/<name>.yaml`` holds: the YAML repeats the dataclass defaults, and a test keeps
-them equal) and to the module with its functions:
+Each entry maps a name to its parameter dataclass (what ``algo=<name>`` or ``scenario=<name>``
+composes: Hydra takes every key and default from it, ``config.hydra_nodes``) and to the module
+with its functions:
 
 - an algorithm's module has ``train(run, run_dir, log) -> dict`` (``python train.py algo=<name>``)
   and ``plan(ctx) -> {row name: Plan}`` (its rows of ``python evaluate.py``'s table);
@@ -10,7 +10,8 @@ them equal) and to the module with its functions:
   scenario=<name>``) and ``evaluate(run, log) -> dict`` (``python evaluate.py scenario=<name>``:
   the paper's comparison for the paper's scenarios, the world's own table for ``world``).
 
-Adding an algorithm: one module with ``Params``, ``train`` and ``plan``, one yaml, one line below;
+Adding an algorithm: one module with ``Params``, ``train`` and ``plan`` and one line below (no
+yaml: its defaults are the dataclass's);
 the line says whether it teaches the data sets (``teacher``) and is a row of the default table
 (``default_row``), from which ``teacher=`` and ``eval.algorithms`` take their lists.
 Unknown names raise, naming the known ones; nothing falls back to another entry.

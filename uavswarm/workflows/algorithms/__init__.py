@@ -1,2 +1,2 @@
-"""One module per algorithm: ``Params`` (its dataclass, mirrored by ``conf/algo/<name>.yaml``),
+"""One module per algorithm: ``Params`` (its dataclass: what ``algo=<name>`` composes),
 ``train(run, run_dir, log) -> dict`` and ``plan(ctx) -> {row name: Plan}``; see uavswarm.workflows.registry."""

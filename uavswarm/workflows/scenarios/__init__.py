@@ -1,4 +1,4 @@
-"""One module per scenario: ``Params`` (mirrored by ``conf/scenario/<name>.yaml``),
+"""One module per scenario: ``Params`` (what ``scenario=<name>`` composes),
 ``run(run, run_dir, log) -> dict``, run by ``python train.py algo=ga scenario=<name>``, and
 ``evaluate(run, log) -> dict``, run by ``python evaluate.py scenario=<name>``: for the paper's
 five scenarios the paper's comparison table (:func:`paper_evaluation`), for ``world`` its own."""

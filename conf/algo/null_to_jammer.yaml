@@ -1,2 +1,0 @@
-# algo=null_to_jammer: no parameters
-name: null_to_jammer
