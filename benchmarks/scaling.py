@@ -4,7 +4,7 @@
     python benchmarks/scaling.py --quick         # smaller batches, N up to 32
 
 For each N: ``link_metrics`` with routed links (the default; the kernel picks the unrolled
-path below ``radio._DENSE_FROM_N`` UAVs and the tensorized one from it), the same with all
+path below ``radio.kernels.DENSE_FROM_N`` UAVs and the tensorized one from it), the same with all
 links, both routed paths forced (the unrolled one up to 32 UAVs), and the baseline measured in
 the same run: ``benchmarks/reference.plain_all_links``, the plain batch-first eager torch kernel
 over all N(N-1) links (no routing). Routed links need all-pairs shortest paths (Floyd-Warshall:
@@ -61,11 +61,11 @@ def forced(dense_from: int):
 
     class _Ctx:
         def __enter__(self):
-            self.old = radio._DENSE_FROM_N
-            radio._DENSE_FROM_N = dense_from
+            self.old = radio.kernels.DENSE_FROM_N
+            radio.kernels.DENSE_FROM_N = dense_from
 
         def __exit__(self, *exc):
-            radio._DENSE_FROM_N = self.old
+            radio.kernels.DENSE_FROM_N = self.old
 
     return _Ctx()
 
@@ -110,7 +110,7 @@ def main(argv=None) -> dict:
             f"{row['routed_over_plain']:>14.2f}",
             flush=True,
         )
-    out = {"machine": machine, "preset": args.preset, "rows": rows, "dense_from_n": radio._DENSE_FROM_N}
+    out = {"machine": machine, "preset": args.preset, "rows": rows, "dense_from_n": radio.kernels.DENSE_FROM_N}
     if len(rows) >= 2:
         a, z = rows[-2], rows[-1]
         slope = lambda k: math.log(a[k] / z[k]) / math.log(z["n"] / a["n"])  # noqa: E731  (cost ~ N^slope)

@@ -42,10 +42,10 @@ MODULES = {
     "exhaustive": ["tests/test_exhaustive.py"],
     "env": ["tests/test_env.py"],
 }
-#: module -> its file under uavswarm/
+#: module -> its file (or a package's files, a mutmut glob) under uavswarm/
 SOURCES = {
     "geometry": "physics/geometry.py",
-    "radio": "physics/radio.py",
+    "radio": "physics/radio/*",
     "antenna": "physics/antenna.py",
     "jammers": "physics/jammers.py",
     "epoch": "problems/epoch.py",
@@ -53,7 +53,7 @@ SOURCES = {
     "cmaes": "planners/cmaes.py",
     "gradient": "planners/gradient.py",
     "exhaustive": "planners/exhaustive.py",
-    "env": "learning/env.py",
+    "env": "learning/env/*",
 }
 COPY = ("uavswarm", "tests", "conf", "assets", "benchmarks", "pyproject.toml", "train.py", "evaluate.py")
 #: mutmut's result words -> our buckets

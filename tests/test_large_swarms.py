@@ -1,4 +1,4 @@
-"""Swarms beyond the paper's 4 UAVs: the tensorized kernel (from radio._DENSE_FROM_N UAVs)
+"""Swarms beyond the paper's 4 UAVs: the tensorized kernel (from radio.kernels.DENSE_FROM_N UAVs)
 against the unrolled one, the per-sample reference, the plain all-links baseline and autograd."""
 
 import pytest
@@ -7,7 +7,8 @@ import torch
 from benchmarks import reference
 from uavswarm import RadioConfig, link_metrics
 from uavswarm.physics import radio
-from uavswarm.physics.radio import _kernel, _kernel_dense, draw_shadowing
+from uavswarm.physics.radio import draw_shadowing, kernels
+from uavswarm.physics.radio.kernels import kernel_dense, kernel_unrolled
 
 PRESETS = ["standard", "released"]
 
@@ -40,8 +41,8 @@ def test_the_tensorized_kernel_equals_the_unrolled_one(preset, n):
     for routed in (True, False):
         for args in ((x, y, None, jx[:1], jy[:1], None, None), (x, y, th, jx, jy, su, sj)):
             for keep in (True, False) if routed else (True,):
-                want = _kernel(*args[:5], cfg, routed, args[5], args[6], keep)
-                got = _kernel_dense(*args[:5], cfg, routed, args[5], args[6], keep)
+                want = kernel_unrolled(*args[:5], cfg, routed, args[5], args[6], keep)
+                got = kernel_dense(*args[:5], cfg, routed, args[5], args[6], keep)
                 for w, v in zip(want, got):
                     if w is None:
                         assert v is None
@@ -55,7 +56,7 @@ def test_large_swarms_match_the_per_sample_reference(preset, n):
     cfg = RadioConfig.preset(preset)
     pos, nulls, jam = swarm(6, n, seed=n, spread=120.0)  # spread out: multi-hop routes
     m = link_metrics(pos, nulls, jam, cfg)
-    assert (n >= radio._DENSE_FROM_N) == (radio._kernel_for(n) is _kernel_dense)
+    assert (n >= kernels.DENSE_FROM_N) == (kernels.kernel_for(n) is kernel_dense)
     n_multi_hop = 0
     for b in range(6):
         cap, used, c_avg, c_min, fit = reference.link_metrics(pos[b].tolist(), nulls[b].tolist(), jam[b].tolist(), cfg)

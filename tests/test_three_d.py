@@ -48,7 +48,7 @@ def test_at_one_altitude_the_3d_kernel_is_the_2d_one_exactly(preset, n, j, monke
         p, q = pos.to(dtype), jam.to(dtype)
         unrolled = link_metrics(p, "strongest", q, cfg, multi_jammer=True)
         with monkeypatch.context() as mp:
-            mp.setattr(radio, "_DENSE_FROM_N", 2)  # the plane through the tensorized path too
+            mp.setattr(radio.kernels, "DENSE_FROM_N", 2)  # the plane through the tensorized path too
             flat = link_metrics(p, "strongest", q, cfg, multi_jammer=True)
             flat_nul = link_metrics(p, nul.to(dtype), q, cfg, multi_jammer=True)
         for z in (0.0, 75.0):

@@ -17,8 +17,8 @@ jammer, everything a link needs at a timeslot depends on few things:
   omnidirectional jammer);
 - the collision rules are pairwise: a table ``[P, K, K]`` of each pair's shortfall.
 
-Those tables are computed with the kernel's own link-budget functions (``radio._jammer_at``,
-``radio._pair_signal``, ``radio._capacity``, ``radio._count_links``: one set of formulas), and each
+Those tables are computed with the kernel's own link-budget functions (``radio.jammer_at``,
+``radio.pair_signal``, ``radio.capacity``, ``radio.count_links``: one set of formulas), and each
 plan then costs only gathers, 2P capacities and the routed-link count. The winner is re-scored by
 the kernel (:func:`uavswarm.problems.epoch.score_trajectories`), so the returned score is the kernel's.
 Tested against scoring every plan with the kernel (``tests/test_exhaustive.py``).
