@@ -44,7 +44,7 @@ MODULES = {
 }
 #: module -> its file (or a package's files, a mutmut glob) under uavswarm/
 SOURCES = {
-    "geometry": "physics/geometry.py",
+    "geometry": "physics/geometry/*",
     "radio": "physics/radio/*",
     "antenna": "physics/antenna.py",
     "jammers": "physics/jammers.py",
