@@ -148,3 +148,22 @@ def test_private_names_stay_inside(folder):
                         if a.name.startswith("_")
                     ]
     assert not bad, "\n".join(bad)
+
+
+def test_every_named_entry_point_resolves():
+    """Code named by a "module:attribute" string (gymnasium's entry points, rsl-rl's writer class,
+    the planner table) is found where the string says: a move that forgets one fails here, not at
+    the first run that needs it."""
+    import importlib
+    import re
+
+    found = []
+    for path in MODULES.values():
+        for node in ast.walk(ast.parse(open(path).read())):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                if re.fullmatch(r"uavswarm(\.\w+)+:\w+", node.value):
+                    found.append(node.value)
+    assert len(found) >= 6, found
+    for name in found:
+        module, _, attr = name.partition(":")
+        assert hasattr(importlib.import_module(module), attr), name

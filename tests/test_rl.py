@@ -8,7 +8,6 @@ from uavswarm.learning import datasets as ds
 from uavswarm.learning.env import EnvConfig, RslRlVecEnv
 from uavswarm.learning.rl import (
     PPOConfig,
-    _bc_loss,
     bc_schedule,
     bc_targets,
     behaviour_clone,
@@ -18,6 +17,7 @@ from uavswarm.learning.rl import (
     policy_finals,
     train_ppo,
 )
+from uavswarm.learning.rl.cloning import _bc_loss
 from uavswarm.problems.epoch import EpochProblem
 from uavswarm.workflows.artifacts import shipped_dataset
 
