@@ -140,3 +140,33 @@ def test_shipped_test_inputs_are_the_authors_copy():
     if not os.path.exists(shared):
         pytest.skip("shared/ is not beside this checkout")
     assert open(default_test_inputs_path()).read() == open(shared).read()
+
+
+def test_one_chunk_runner_resumes_and_names_a_foreign_chunk(tmp_path, capsys):
+    """The runner behind both kinds of data set: finished chunks are kept, a chunk that is not what
+    its name says is named and solved again, another job's folder is refused, and the merged
+    columns are those of one uninterrupted run."""
+    import shutil
+
+    from uavswarm.learning.chunks import ChunkRun
+
+    calls = []
+
+    def solve(i):
+        calls.append(i)
+        return {"x": np.arange(3, dtype=np.float32) + 10 * i}
+
+    def job(fp="abc"):
+        return ChunkRun(str(tmp_path / "parts"), fp, 3, lambda i: 3, ("x",), {"what": "test"})
+
+    run = job()
+    run.open()
+    assert run.run(solve, max_chunks=2) == 2 and calls == [0, 1] and not run.complete()
+    shutil.copyfile(run.path(0), run.path(1))  # chunk 1's file now holds chunk 0
+    assert run.run(solve) == 2 and calls == [0, 1, 1, 2]
+    assert "is not chunk 1 of this data set (it holds chunk 0, not chunk 1)" in capsys.readouterr().err
+    np.testing.assert_array_equal(
+        run.columns("out.npz", ValueError)["x"], np.concatenate([np.arange(3) + 10 * i for i in range(3)])
+    )
+    with pytest.raises(ValueError, match="holds chunks of another data-set spec"):
+        job("other").open()

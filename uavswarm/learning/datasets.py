@@ -34,6 +34,7 @@ import torch
 
 from uavswarm._fingerprint import fingerprint
 from uavswarm._io import ArtifactError, atomic_write, read_artifact
+from uavswarm.learning.chunks import ChunkRun
 from uavswarm.physics.geometry import GeometryConfig, check_rule
 from uavswarm.physics.radio import LINK_MODES, RadioConfig
 from uavswarm.planners.ga import GAConfig
@@ -192,16 +193,16 @@ def _atomic_savez(path: str, **arrays) -> None:
     atomic_write(path, lambda f: np.savez_compressed(f, **arrays), suffix=".npz")
 
 
-def _atomic_write_text(path: str, text: str) -> None:
-    atomic_write(path, lambda f: f.write(text), binary=False)
-
-
-def _parts_dir(out_path: str) -> str:
-    return out_path + ".parts"
-
-
-def _chunk_path(parts: str, i: int) -> str:
-    return os.path.join(parts, f"chunk_{i:05d}.npz")
+def _chunk_run(spec: DatasetSpec, out_path: str, runs: int) -> ChunkRun:
+    """The chunks of ``spec``'s data set at ``out_path`` (``runs`` runs in chunks of ``spec.chunk_runs``)."""
+    return ChunkRun(
+        out_path + ".parts",
+        spec.fingerprint(),
+        -(-runs // spec.chunk_runs),
+        lambda i: _chunk_rows(spec, runs, i),
+        _CHUNK_KEYS,
+        spec.to_dict(),
+    )
 
 
 def _chunk_rows(spec: DatasetSpec, runs: int, i: int) -> int:
@@ -211,20 +212,6 @@ def _chunk_rows(spec: DatasetSpec, runs: int, i: int) -> int:
 
 def _chunk_seed(seed: int, i: int) -> int:
     return (seed * 1_000_003 + i * 7_919 + 12_345) % (2**63 - 1)
-
-
-def _check_parts(parts: str, spec: DatasetSpec) -> None:
-    spec_file = os.path.join(parts, "spec.json")
-    if os.path.exists(spec_file):
-        with open(spec_file) as f:
-            old = json.load(f)
-        if old.get("fingerprint") != spec.fingerprint():
-            raise ValueError(
-                f"{parts} holds chunks of another data-set spec (fingerprint {old.get('fingerprint')}, this spec "
-                f"{spec.fingerprint()}); use another output path or delete that folder"
-            )
-    else:
-        _atomic_write_text(spec_file, json.dumps({"fingerprint": spec.fingerprint(), "spec": spec.to_dict()}, indent=1))
 
 
 def _solve_chunk(spec: DatasetSpec, starts, jam, i: int, device) -> dict:
@@ -244,33 +231,10 @@ def _solve_chunk(spec: DatasetSpec, starts, jam, i: int, device) -> dict:
         "c_min": sc.c_min.cpu().numpy().astype(np.float64),
         "feasible": sc.feasible.cpu().numpy(),
         "seconds": np.full(starts.shape[0], seconds / starts.shape[0]),  # GA wall time per run
-        "chunk_index": np.int64(i),
-        "spec_fingerprint": np.array(spec.fingerprint()),
     }
 
 
 _CHUNK_KEYS = ("starts", "jammer", "finals", "fitness", "c_avg", "c_min", "feasible", "seconds")
-
-
-def _chunk_problem(path: str, i: int, spec: DatasetSpec, rows: int) -> str | None:
-    """Why the chunk file cannot be merged as chunk ``i`` of ``spec`` with ``rows`` runs (None: it can)."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            if "chunk_index" not in z.files or "spec_fingerprint" not in z.files:
-                return "it carries no chunk index or spec fingerprint"
-            if int(z["chunk_index"]) != i:
-                return f"it holds chunk {int(z['chunk_index'])}, not chunk {i}"
-            if str(z["spec_fingerprint"]) != spec.fingerprint():
-                return f"it belongs to data-set spec {str(z['spec_fingerprint'])}, not {spec.fingerprint()}"
-            missing = [k for k in _CHUNK_KEYS if k not in z.files]
-            if missing:
-                return f"it lacks {missing}"
-            short = [k for k in _CHUNK_KEYS if z[k].shape[0] != rows]
-            if short:
-                return f"{short} hold {z[short[0]].shape[0]} runs, not {rows}"
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is reported by name
-        return f"it is unreadable ({type(exc).__name__}: {str(exc)[:120]})"
-    return None
 
 
 def _progress_bar(total: int, desc: str, enabled: bool):
@@ -314,35 +278,23 @@ def generate(
         )
     starts, jam = run_inputs(spec)
     r = starts.shape[0]
-    n_chunks = -(-r // spec.chunk_runs)
-    parts = _parts_dir(out_path)
-    os.makedirs(parts, exist_ok=True)
-    _check_parts(parts, spec)
-    mine = [i for i in range(n_chunks) if shard is None or i % num_shards == shard]
-    for i in mine:  # resume trusts only chunks that prove they are this spec's chunk i
-        path = _chunk_path(parts, i)
-        why = _chunk_problem(path, i, spec, _chunk_rows(spec, r, i)) if os.path.exists(path) else None
-        if why is not None:
-            print(f"[data] {path} is not chunk {i} of this data set ({why}): solving it again", file=sys.stderr)
-            os.remove(path)
-    todo = [i for i in mine if not os.path.exists(_chunk_path(parts, i))]
+    chunks = _chunk_run(spec, out_path, r)
+    chunks.open()
+    mine = [i for i in range(chunks.n_chunks) if shard is None or i % num_shards == shard]
     bar = _progress_bar(
-        sum(_chunk_rows(spec, r, i) for i in mine), f"data set {spec.kind} rule {spec.rule} ({spec.teacher})", progress
+        sum(chunks.rows(i) for i in mine), f"data set {spec.kind} rule {spec.rule} ({spec.teacher})", progress
     )
-    if bar is not None:
-        bar.update(sum(_chunk_rows(spec, r, i) for i in mine if i not in todo))
-    solved = 0
-    for i in todo:
-        if max_chunks is not None and solved >= max_chunks:
-            break
+
+    def solve(i: int) -> dict:
         sl = slice(i * spec.chunk_runs, min(r, (i + 1) * spec.chunk_runs))
-        _atomic_savez(_chunk_path(parts, i), **_solve_chunk(spec, starts[sl], jam[sl], i, torch.device(device)))
-        solved += 1
+        return _solve_chunk(spec, starts[sl], jam[sl], i, torch.device(device))
+
+    try:
+        chunks.run(solve, shard=shard, num_shards=num_shards, max_chunks=max_chunks, progress=bar)
+    finally:
         if bar is not None:
-            bar.update(sl.stop - sl.start)
-    if bar is not None:
-        bar.close()
-    if all(os.path.exists(_chunk_path(parts, i)) for i in range(n_chunks)) and _take_merge_lock(parts):
+            bar.close()
+    if chunks.complete() and chunks.take_merge_lock():
         return merge(spec, out_path)
     return None
 
@@ -355,57 +307,11 @@ def _file_fingerprint(path: str) -> str | None:
         return None
 
 
-def _take_merge_lock(parts: str) -> bool:
-    """One merger when shards finish together: the first to create merge.lock merges (a lock
-    left by a process that died is taken over)."""
-    lock = os.path.join(parts, "merge.lock")
-    for _ in range(2):
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            os.write(fd, str(os.getpid()).encode())
-            os.close(fd)
-            return True
-        except FileExistsError:
-            try:
-                pid = int(open(lock).read() or 0)
-                os.kill(pid, 0)
-                return pid == os.getpid()  # a live merger: leave it to that one
-            except (ValueError, ProcessLookupError, FileNotFoundError):
-                try:
-                    os.remove(lock)
-                except FileNotFoundError:
-                    pass
-            except PermissionError:
-                return False
-    return False
-
-
 def merge(spec: DatasetSpec, out_path: str, *, keep_parts: bool = False) -> str:
     """Join the chunks in ``<out_path>.parts/`` into the data-set file (atomically)."""
-    parts = _parts_dir(out_path)
     starts, _ = run_inputs(spec)
-    n_chunks = -(-starts.shape[0] // spec.chunk_runs)
-    missing = [i for i in range(n_chunks) if not os.path.exists(_chunk_path(parts, i))]
-    if missing:
-        raise FileNotFoundError(
-            f"cannot merge {out_path}: chunks {missing[:10]}{'...' if len(missing) > 10 else ''} "
-            f"of {n_chunks} are missing in {parts}"
-        )
-    _check_parts(parts, spec)
-    cols: dict[str, list] = {}
-    r = starts.shape[0]
-    for i in range(n_chunks):
-        path = _chunk_path(parts, i)
-        why = _chunk_problem(path, i, spec, _chunk_rows(spec, r, i))
-        if why is not None:
-            raise ArtifactError(
-                f"cannot merge {out_path}: {path} is not chunk {i} of this data set ({why}); "
-                f"delete it and run the generation again to re-solve it"
-            )
-        with np.load(path) as z:
-            for k in _CHUNK_KEYS:
-                cols.setdefault(k, []).append(z[k])
-    runs = {k: np.concatenate(v) for k, v in cols.items()}
+    chunks = _chunk_run(spec, out_path, starts.shape[0])
+    runs = chunks.columns(out_path, ArtifactError)
     arrays = expand_orderings(runs, spec.orderings)
     meta = {
         "format_version": FORMAT_VERSION,
@@ -424,7 +330,7 @@ def merge(spec: DatasetSpec, out_path: str, *, keep_parts: bool = False) -> str:
         meta=np.array(json.dumps(meta)),
     )
     if not keep_parts:  # the data set is complete and on disk: the chunks (and any stray temp files) can go
-        shutil.rmtree(parts)
+        shutil.rmtree(chunks.parts)
     return out_path
 
 

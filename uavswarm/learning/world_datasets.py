@@ -9,6 +9,7 @@ stores.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,72 +83,25 @@ def world_dataset(
 ) -> WorldDataset:
     """``rows`` scenes of the world (drawn with their own seed, apart from the test scenes) under
     the base ``geometry`` (scaled with N and lifted to 3-D here, as :meth:`WorldConfig.geometry` does),
-    planned by ``planner`` (a GA / CMA-ES / hybrid configuration), in batches of ``batch``. With
-    ``path`` every finished batch is kept in ``<path>.parts/`` and a rerun resumes from them; the
-    data set itself is written atomically at the end."""
-    import os
+    planned by ``planner`` (a GA / CMA-ES / hybrid configuration, planned through the planner table:
+    ``planners.optimize.plan_epoch``), in batches of ``batch``. With ``path`` every finished batch is
+    kept in ``<path>.parts/`` (:class:`uavswarm.learning.chunks.ChunkRun`: each batch proves its index
+    and the job's fingerprint) and a rerun resumes from them; the data set itself is written
+    atomically at the end. Without ``path`` the batches live in a temporary folder."""
+    import json
+    import shutil
     import sys
+    import tempfile
 
-    import numpy as np
     from tqdm.auto import tqdm
 
     from uavswarm._fingerprint import fingerprint
-    from uavswarm.planners.scenarios import progressing
+    from uavswarm.learning.chunks import ChunkRun
+    from uavswarm.planners.optimize import plan_epoch, planner_to_dict
 
     if isinstance(rows, bool) or not isinstance(rows, int) or rows < 1:
         raise ValueError(f"rows: expected an int >= 1, got {rows!r}")
     geo = world.geometry(geometry)
-    parts = None if path is None else path + ".parts"
-    if parts is not None:
-        os.makedirs(parts, exist_ok=True)
-    feats, targs = [], []
-    n_batches = -(-rows // batch)
-    bar = tqdm(
-        total=rows,
-        desc=f"world data set {world.label} rule {rule}",
-        unit="scene",
-        file=sys.stderr,
-        dynamic_ncols=True,
-        disable=not progress,
-    )
-    try:
-        for b in range(n_batches):
-            k = min(batch, rows - b * batch)
-            part = None if parts is None else os.path.join(parts, f"batch_{b:05d}.npz")
-            if part is not None and os.path.exists(part):
-                with np.load(part) as z:
-                    feats.append(z["features"])
-                    targs.append(z["targets"])
-                bar.update(k)
-                continue
-            bseed = int(fingerprint({"world_dataset": seed, "batch": b}, 12), 16)  # never the test scenes' stream
-            g = torch.Generator().manual_seed(bseed)
-            starts, jam, jpath = world.draw(k, geo, radio.min_separation_m, generator=g, dtype=torch.float64)
-            prob = EpochProblem(
-                starts,
-                jam,
-                rule,
-                radio,
-                geo,
-                continuous_rule3=continuous_rule3,
-                links=links,
-                jammer_motion=world.jammer_motion(),
-                jammer_path=jpath,
-                optimise_nulls=world.nulls == "optimised",
-            )
-            sol = progressing(prob, planner, generator=torch.Generator().manual_seed(bseed + 1), dtype=torch.float64)
-            x, order = world_features(prob)
-            y = sol.finals.gather(1, order.unsqueeze(-1).expand(*sol.finals.shape))
-            fx, fy = x.numpy().astype(np.float32), y.reshape(k, -1).numpy().astype(np.float32)
-            if part is not None:
-                from uavswarm._io import atomic_write
-
-                atomic_write(part, lambda f: np.savez(f, features=fx, targets=fy), suffix=".npz")
-            feats.append(fx)
-            targs.append(fy)
-            bar.update(k)
-    finally:
-        bar.close()
     meta = {
         "world": world.to_dict(),
         "rule": rule,
@@ -164,12 +118,60 @@ def world_dataset(
         "target_names": target_names(world),
         "dims": geo.dims,
     }
-    import json
+    job = {"meta": meta, "planner": planner_to_dict(planner), "batch": batch}
 
-    data = WorldDataset(np.concatenate(feats), np.concatenate(targs), json.loads(json.dumps(meta)))  # as stored
+    def solve(b: int) -> dict:
+        k = min(batch, rows - b * batch)
+        bseed = int(fingerprint({"world_dataset": seed, "batch": b}, 12), 16)  # never the test scenes' stream
+        g = torch.Generator().manual_seed(bseed)
+        starts, jam, jpath = world.draw(k, geo, radio.min_separation_m, generator=g, dtype=torch.float64)
+        prob = EpochProblem(
+            starts,
+            jam,
+            rule,
+            radio,
+            geo,
+            continuous_rule3=continuous_rule3,
+            links=links,
+            jammer_motion=world.jammer_motion(),
+            jammer_path=jpath,
+            optimise_nulls=world.nulls == "optimised",
+        )
+        sol = plan_epoch(prob, planner, generator=torch.Generator().manual_seed(bseed + 1), dtype=torch.float64)
+        x, order = world_features(prob)
+        y = sol.finals.gather(1, order.unsqueeze(-1).expand(*sol.finals.shape))
+        return {"features": x.numpy().astype(np.float32), "targets": y.reshape(k, -1).numpy().astype(np.float32)}
+
+    scratch = tempfile.TemporaryDirectory(prefix="uavswarm-world-") if path is None else None
+    parts = path + ".parts" if path is not None else os.path.join(scratch.name, "parts")
+    chunks = ChunkRun(
+        parts,
+        fingerprint(job),
+        -(-rows // batch),
+        lambda b: min(batch, rows - b * batch),
+        ("features", "targets"),
+        job,
+        what="world data set",
+        chunk_name="batch",
+    )
+    chunks.open()
+    bar = tqdm(
+        total=rows,
+        desc=f"world data set {world.label} rule {rule}",
+        unit="scene",
+        file=sys.stderr,
+        dynamic_ncols=True,
+        disable=not progress,
+    )
+    try:
+        chunks.run(solve, progress=bar)
+        cols = chunks.columns(path or parts, ValueError)
+    finally:
+        bar.close()
+        if scratch is not None:
+            scratch.cleanup()
+    data = WorldDataset(cols["features"], cols["targets"], json.loads(json.dumps(meta)))  # as stored
     if path is not None:
-        import shutil
-
         data.save(path)
         shutil.rmtree(parts, ignore_errors=True)
     return data
