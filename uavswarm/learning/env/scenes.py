@@ -150,6 +150,24 @@ class PaperScenes:
         n = self.core.n
         return 4 * n + 2 + n * (n - 1)
 
+    # -- behaviour cloning's view ------------------------------------------------------------------
+    def as_world(self):
+        """The paper's scenes as a world (``WorldConfig.paper``): what a data set of drawn scenes of
+        the paper's environment was drawn from."""
+        from uavswarm.problems.worlds import WorldConfig
+
+        return WorldConfig.paper(self.core.geometry)
+
+    def observer(self, m: int):
+        """The core that observes M scenes for cloning: this one (the observation is a function of
+        the state)."""
+        return self.core
+
+    @staticmethod
+    def scene_jammers(jammers: torch.Tensor) -> torch.Tensor:
+        """Jammers [M, 1, 2] in this scene source's layout: [M, 2]."""
+        return jammers[:, 0]
+
 
 class WorldScenes:
     """A world's scenes (see the module docstring)."""
@@ -258,6 +276,21 @@ class WorldScenes:
         environments takes them as its state (:meth:`SwarmEnvCore.set_scenes`) and observes it."""
         self.core.set_scenes(starts, jammer, jammer_path)
         return self.core.observations()
+
+    def as_world(self):
+        return self.world
+
+    def observer(self, m: int):
+        """The core that observes M scenes for cloning: a scratch core of exactly M environments on
+        the CPU, whose state the scenes become."""
+        import dataclasses
+
+        return type(self.core)(dataclasses.replace(self.core.cfg, num_envs=m, device="cpu"))
+
+    @staticmethod
+    def scene_jammers(jammers: torch.Tensor) -> torch.Tensor:
+        """Jammers [M, J, D], as they are."""
+        return jammers
 
     def obs_dim(self) -> int:
         core = self.core

@@ -34,7 +34,7 @@ def _cloning_scenes(data, core: SwarmEnvCore) -> tuple[torch.Tensor, torch.Tenso
     import itertools
 
     from uavswarm.learning.world_datasets import WorldDataset
-    from uavswarm.problems.worlds import WorldConfig, feature_names
+    from uavswarm.problems.worlds import feature_names
 
     if not isinstance(data, (GADataset, WorldDataset)):
         raise ValueError(f"bc_targets takes a GADataset or a WorldDataset, got {type(data).__name__}")
@@ -48,7 +48,7 @@ def _cloning_scenes(data, core: SwarmEnvCore) -> tuple[torch.Tensor, torch.Tenso
                 "clone a data set of that world's drawn scenes (WorldDataset)"
             )
         return f[:, :2].view(m, 1, 2), f[:, 2:].reshape(-1, n, 2), y.reshape(-1, n, 2)
-    w = core.world if core.world is not None else WorldConfig.paper(core.geometry)
+    w = core.scenes.as_world()
     if core.motion is not None and core.motion.random:
         raise ValueError(
             f"motion {core.motion.name!r} is random and its data set keeps no paths: no behaviour "
@@ -90,8 +90,8 @@ def bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed: int 
             {k: v.to(dev) for k, v in obs.items()}, batch_size=[actions.shape[0]], device=dev
         ), actions.to(dev)
     # the paper's environment observes the scenes itself (one jammer [M, 2]); a world's, a scratch core of M
-    observer = core if core.world is None else SwarmEnvCore(dataclasses.replace(core.cfg, num_envs=m, device="cpu"))
-    jam = jam[:, 0] if core.world is None else jam
+    observer = core.scenes.observer(m)
+    jam = core.scenes.scene_jammers(jam)
     obs = observer.observe_scenes(starts.to(observer.device), jam.to(observer.device))
     actions = observer.action_from_finals(finals.to(observer.device)).clamp(-1.0, 1.0)
     return TensorDict({k: v.to(dev) for k, v in obs.items()}, batch_size=[m], device=dev), actions.to(dev)
