@@ -51,3 +51,28 @@ def test_readme_example_runs():
     exec(compile(block, "README.md", "exec"), scope)
     assert scope["m"].fitness.shape == (100_000,)
     assert bool((scope["m"].fitness > 0).all())
+
+
+@pytest.mark.parametrize("path", [README, *PAGES], ids=lambda p: os.path.relpath(p, ROOT))
+def test_every_named_uavswarm_object_exists(path):
+    """Every `uavswarm.a.b.c` the page names (in backticks, outside code blocks) is a module or an
+    attribute of one: a move that leaves a page naming the old place fails here."""
+    text = re.sub(r"```.*?```", "", open(path, encoding="utf-8").read(), flags=re.S)
+    names = {n for n in re.findall(r"`(uavswarm(?:\.\w+)+)", text) if "mutmut" not in n}  # mutants are no objects
+    missing = []
+    for name in sorted(names):
+        parts = name.split(".")
+        for cut in range(len(parts), 0, -1):  # the longest importable prefix, then attributes
+            try:
+                obj = importlib.import_module(".".join(parts[:cut]))
+            except ImportError:
+                continue
+            try:
+                for attr in parts[cut:]:
+                    obj = getattr(obj, attr)
+            except AttributeError:
+                missing.append(name)
+            break
+        else:
+            missing.append(name)
+    assert not missing, missing
