@@ -223,9 +223,8 @@ TOP_LEVEL_KEYS = (
 )
 #: the planners that can teach the discrete training sets (registry entries with ``teacher``), or "auto"
 TEACHERS = ("auto", *registry.TEACHERS)
-#: teacher=auto, per collision rule: what gave the best learners' rows (README, Results). The
-#: exact grid optimum under rules 1 and 3; under rule 2 the GA, from which PPO learns 6x better
-#: plans (the learners KNN, RF and XGBoost do 1.1-1.5x better from the exhaustive search)
+#: teacher=auto, per collision rule: the exact grid optimum under rules 1 and 3, the GA under rule 2
+#: (the choice and its measurements: docs/notes.md, "Teachers")
 AUTO_TEACHER = {1: "exhaustive", 2: "ga", 3: "exhaustive"}
 
 

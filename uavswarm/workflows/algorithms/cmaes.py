@@ -2,19 +2,15 @@
 budget by default, optionally polished by gradient ascent: the ``cmaes`` row of evaluate.py and
 a teacher for the data sets (``algo.task=dataset``).
 
-The best settings depend on the collision rule (``benchmarks/planners.py``, the authors' 100
-scenes at the GA's wall time): under rule 1 a short GA (10 generations) and then CMA-ES with a
-wide step and a large population (sigma0 = 0.15 of the cell, lambda = 20, active update), at
-the GA's budget of 2,550 evaluations; under rules 2 and 3 the same CMA-ES scores every
-candidate through the repair (``repair`` push-apart rounds of the safety layer: constraint
-handling by repair), which costs time, so at about the GA's wall time it gets fewer
-evaluations: rule 2, 5 GA generations and 1,200 evaluations in all, 15 rounds; rule 3, CMA-ES
-alone, 500 evaluations for 8 genes (the paper's 4 UAVs; ``budget_genes``: 1,000 for 8 UAVs, 3,000
-for 16 in 3-D, whose 500 fell below the GA's plans), 40 rounds. ``by_rule`` holds the differences;
-``~algo.by_rule.rule2``
-uses the top-level values for rule 2 (``algo.by_rule={}`` would merge into it and change
-nothing), ``algo.by_rule.rule3.repair=0`` turns rule 3's repair off, and
-``+algo.by_rule.rule1.sigma0=0.2`` adds one for rule 1.
+The settings depend on the collision rule (chosen with ``benchmarks/planners.py`` at the GA's wall
+time; the measurements: docs/planners.md). Rule 1: a short GA (``ga_generations``) and then CMA-ES
+with a wide step and a large population (``sigma0``, ``population``, ``active``) at ``budget``
+evaluations. Rules 2 and 3: every candidate is scored through ``repair`` push-apart rounds of the
+safety layer (constraint handling by repair), which costs time, so they get smaller budgets; rule
+3's budget is set for ``budget_genes`` genes and scaled with the swarm's genes. ``by_rule`` holds
+the differences from the top-level values: ``~algo.by_rule.rule2`` uses the top-level values for
+rule 2 (``algo.by_rule={}`` would merge into it and change nothing), ``algo.by_rule.rule3.repair=0``
+turns rule 3's repair off, and ``+algo.by_rule.rule1.sigma0=0.2`` adds one for rule 1.
 """
 
 from __future__ import annotations
