@@ -19,29 +19,35 @@ CONF = os.path.join(ROOT, "conf")
 
 
 def composed(*overrides):
+    """The configuration Hydra composes for ``overrides`` (as the entry points do: the options come
+    from the code), as a plain dict; one Hydra initialisation for the whole test module."""
     from omegaconf import OmegaConf
 
+    return OmegaConf.to_container(compose(config_name="config", overrides=list(overrides)), resolve=True)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _hydra():
     from uavswarm.workflows.config import register_configs
 
-    register_configs()  # as the entry points do: the options come from the code
+    register_configs()
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose(config_name="config", overrides=list(overrides))
-    return OmegaConf.to_container(cfg, resolve=True)
+        yield
 
 
 def test_every_algo_and_scenario_composes_with_every_rule():
-    for algo in ALGORITHMS:
-        for scenario in SCENARIOS:
-            for rule in (1, 2, 3):
-                overrides = (f"algo={algo}", f"scenario={scenario}", f"rule={rule}")
-                if scenario in registry.algorithm(algo).scenarios:
-                    run = build_run_config(composed(*overrides))
-                    assert (run.algo, run.scenario, run.rule) == (algo, scenario, rule)
-                    assert isinstance(run.params, registry.algorithm(algo).params)
-                    assert isinstance(run.scenario_params, registry.scenario(scenario).params)
-                else:  # only the GA runs the other scenarios: refused, not ignored
-                    with pytest.raises(ConfigError, match=f"algo={algo} runs under"):
-                        build_run_config(composed(*overrides))
+    combos = [(algo, scenario) for algo in ALGORITHMS for scenario in SCENARIOS]
+    for k, (algo, scenario) in enumerate(combos):
+        rule = 1 + k % 3  # the rules in turn (6 scenarios: each algorithm meets every rule)
+        overrides = (f"algo={algo}", f"scenario={scenario}", f"rule={rule}")
+        if scenario in registry.algorithm(algo).scenarios:
+            run = build_run_config(composed(*overrides))
+            assert (run.algo, run.scenario, run.rule) == (algo, scenario, rule)
+            assert isinstance(run.params, registry.algorithm(algo).params)
+            assert isinstance(run.scenario_params, registry.scenario(scenario).params)
+        else:  # only the GA runs the other scenarios: refused, not ignored
+            with pytest.raises(ConfigError, match=f"algo={algo} runs under"):
+                build_run_config(composed(*overrides))
     run = build_run_config(composed("algo=ppo", "radio=released", "antenna=omni"))
     assert run.radio.name == "released" and run.radio.interference_at == "transmitter"
     assert run.radio.uav_antenna.gain_db.__self__.__class__.__name__ == "OmniPattern"
@@ -186,6 +192,7 @@ def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
     out = run_cli(
         "evaluate.py",
         "eval.max_inputs=2",
+        "eval.rules=[1,3]",  # rule 2 trains on CMA-ES-planned drawn scenes: test_benchmarks runs that (ppo --quick)
         "eval.small_ppo_iterations=2",
         "eval.small_ppo_envs=128",
         "antenna=two_element",
@@ -201,7 +208,7 @@ def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
         rows = list(csv.DictReader(f))
     assert list(rows[0]) == COLUMNS
     algos = {(int(r["rule"]), r["algorithm"]) for r in rows}
-    for rule in (1, 2, 3):
+    for rule in (1, 3):
         for a in ("ga", "knn", "rf", "xgb", "ppo", "random"):
             assert (rule, a) in algos
         if rule > 1:
@@ -209,7 +216,7 @@ def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
     assert all(float(r["collision_pct"]) == 0.0 for r in rows if r["algorithm"] in ("ga", "knn+repair"))
     assert (res / "comparison.md").read_text().startswith("| rule | algorithm | fitness_mean")
     z = np.load(res / "samples.npz")
-    for rule in (1, 2, 3):
+    for rule in (1, 3):
         for a in ("ga", "knn", "rf", "xgb", "ppo", "random"):
             assert z[f"{a}_rule{rule}_trajectories"].shape == (48, 6, 4, 2)
             assert z[f"{a}_rule{rule}_jammer"].shape == (48, 2) and z[f"{a}_rule{rule}_fitness"].shape == (48,)
@@ -218,7 +225,7 @@ def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
         "trajectories_rule1",
         "trajectories_rule3",
         "ga_fitness",
-        "ppo_reward_rule2",
+        "ppo_reward_rule3",
         "mission",
         "adaptive",
     ):

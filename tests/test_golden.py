@@ -1,6 +1,8 @@
-"""Bit for bit against the outputs stored in tests/golden/ (scripts/golden.py): two small evaluations
-(the paper's table and a world's), kernel values, environment observations and the paper's
-scenarios. A change that moves any of them on purpose stores a new reference with
+"""Bit for bit against the outputs stored in tests/golden/ (scripts/golden.py): the paper's table (a
+small evaluation: a row per algorithm under every rule), kernel values, environment observations,
+behaviour cloning's rows and the paper's scenarios. The world's evaluation is part of the stored copy
+too; ``python scripts/golden.py --check`` compares it as well (about 30 s more, before a
+restructuring). A change that moves any of them on purpose stores a new reference with
 ``python scripts/golden.py --write`` and says why in its commit."""
 
 import os
@@ -12,7 +14,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 def test_outputs_bit_for_bit():
     proc = subprocess.run(
-        [sys.executable, os.path.join(ROOT, "scripts", "golden.py"), "--check"],
+        [sys.executable, os.path.join(ROOT, "scripts", "golden.py"), "--check", "--only", "paper", "api"],
         cwd=ROOT,
         capture_output=True,
         text=True,
