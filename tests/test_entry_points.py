@@ -19,20 +19,16 @@ CONF = os.path.join(ROOT, "conf")
 
 
 def composed(*overrides):
-    """The configuration Hydra composes for ``overrides`` (as the entry points do: the options come
-    from the code), as a plain dict; one Hydra initialisation for the whole test module."""
+    """The configuration Hydra composes for ``overrides``, as a plain dict (as the entry points do:
+    the options come from the code). Other test modules import it."""
     from omegaconf import OmegaConf
 
-    return OmegaConf.to_container(compose(config_name="config", overrides=list(overrides)), resolve=True)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _hydra():
     from uavswarm.workflows.config import register_configs
 
     register_configs()
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        yield
+        cfg = compose(config_name="config", overrides=list(overrides))
+    return OmegaConf.to_container(cfg, resolve=True)
 
 
 def test_every_algo_and_scenario_composes_with_every_rule():
