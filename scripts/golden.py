@@ -15,28 +15,46 @@ What is compared:
   paper's scenarios (static antennas, static formation, mission, adaptive).
 
 A reference is written once, before a change that must not move any number; ``--check`` after it.
+The reference is made and checked with pinned numerical paths (``PINS``: AVX2 kernels, one thread)
+and records its machine (``machine.json``): on the same CPU model and libraries the check is bit for
+bit; on another it compares names, integers and non-iterative numbers to float rounding (the GA's
+and CMA-ES's searches turn on every last bit, and an AVX-512 and an AVX2 machine round differently).
 """
 
 from __future__ import annotations
 
-import argparse
-import csv
-import json
 import os
-import subprocess
-import sys
-import tempfile
 
-import numpy as np
-import torch
+#: the numerical code paths the reference is made and checked with: torch's AVX2 kernels (not AVX-512,
+#: which some machines have and others not), MKL and OpenBLAS likewise, one thread. Set before torch
+#: is imported; the evaluations' processes inherit them.
+PINS = {
+    "ATEN_CPU_CAPABILITY": "avx2",
+    "MKL_ENABLE_INSTRUCTIONS": "AVX2",
+    "OPENBLAS_CORETYPE": "Haswell",
+    "OMP_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+}
+os.environ.update(PINS)
+
+import argparse  # noqa: E402
+import csv  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GOLDEN = os.path.join(ROOT, "tests", "golden")
 #: columns that are measured, not computed
 TIMING_COLUMNS = ("time_per_decision_s",)
 EVAL_RUNS = {
-    "paper": ["eval.max_inputs=4", "eval.quick=true", "eval.figures=false"],
-    "world": ["scenario=swarm8_patrol", "scenario.scenes=6", "eval.figures=false"],
+    "paper": ["eval.max_inputs=4", "eval.quick=true", "eval.figures=false", "threads=1"],
+    "world": ["scenario=swarm8_patrol", "scenario.scenes=6", "eval.figures=false", "threads=1"],
 }
 
 
@@ -240,6 +258,35 @@ def collect(only=None) -> dict[str, np.ndarray | str]:
     return outputs
 
 
+def machine() -> dict:
+    """What the numbers depend on beyond the code: the CPU, its instruction set and the libraries."""
+    cpu = platform.processor()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return {
+        "arch": platform.machine(),
+        "cpu": cpu,
+        "capability": torch.backends.cpu.get_cpu_capability(),
+        "torch": torch.__version__,
+        "numpy": np.__version__,
+    }
+
+
+#: on another machine, outputs of iterative searches (a GA's evolution turns on every last bit) are
+#: not compared; the kernel's values, observations and cloning rows are, to float rounding
+CHAOTIC = (
+    "paper/samples/",
+    "world/samples/",
+    "api/scenario/",
+    "api/bc/paper_world/",
+    "api/bc/world_epoch/",
+    "api/bc/world_timeslot/",
+)
+
+
 def _save(outputs, path):
     arrays = {k: v for k, v in outputs.items() if not isinstance(v, str)}
     texts = {k: v for k, v in outputs.items() if isinstance(v, str)}
@@ -247,10 +294,28 @@ def _save(outputs, path):
     np.savez_compressed(os.path.join(path, "arrays.npz"), **arrays)
     with open(os.path.join(path, "texts.json"), "w") as f:
         json.dump(texts, f, indent=1, sort_keys=True)
+    with open(os.path.join(path, "machine.json"), "w") as f:
+        json.dump(machine(), f, indent=1, sort_keys=True)
 
 
-def compare(outputs, path, only=None) -> list[str]:
-    """The differences between ``outputs`` and the stored copy in ``path`` (empty: bit for bit)."""
+def same_machine(path) -> bool:
+    """Whether this machine is the one the reference was stored on (CPU model and libraries)."""
+    try:
+        with open(os.path.join(path, "machine.json")) as f:
+            return json.load(f) == machine()
+    except OSError:
+        return False
+
+
+def _rows_skeleton(text: str) -> str:
+    """A table's rows without their numbers (rule, algorithm, n): what another machine must match."""
+    return json.dumps([{k: r[k] for k in ("rule", "algorithm", "n")} for r in json.loads(text)])
+
+
+def compare(outputs, path, only=None, exact: bool = True) -> list[str]:
+    """The differences between ``outputs`` and the stored copy in ``path`` (empty: bit for bit).
+    ``exact=False`` (another machine): texts, names and integer arrays still exactly; float arrays to
+    rtol 1e-4 except those of iterative searches (``CHAOTIC``), tables by their rows' names only."""
     with open(os.path.join(path, "texts.json")) as f:
         texts = json.load(f)
     with np.load(os.path.join(path, "arrays.npz")) as z:
@@ -262,10 +327,17 @@ def compare(outputs, path, only=None) -> list[str]:
     for k in sorted(set(stored) & set(outputs)):
         a, b = stored[k], outputs[k]
         if isinstance(a, str) or isinstance(b, str):
+            if not exact and k.endswith("/comparison") and isinstance(a, str) and isinstance(b, str):
+                a, b = _rows_skeleton(a), _rows_skeleton(b)
             if a != b:
                 diffs.append(f"{k}: differs\n  stored: {str(a)[:300]}\n  now:    {str(b)[:300]}")
-        elif a.dtype != b.dtype or a.shape != b.shape or not np.array_equal(a, b, equal_nan=True):
+        elif a.dtype != b.dtype or a.shape != b.shape:
             diffs.append(f"{k}: differs (stored {a.dtype}{list(a.shape)}, now {b.dtype}{list(b.shape)})")
+        elif exact or not np.issubdtype(a.dtype, np.floating):
+            if not np.array_equal(a, b, equal_nan=True):
+                diffs.append(f"{k}: differs (stored {a.dtype}{list(a.shape)}, now {b.dtype}{list(b.shape)})")
+        elif not k.startswith(CHAOTIC) and not np.allclose(a, b, rtol=1e-4, atol=0.0, equal_nan=True):
+            diffs.append(f"{k}: differs beyond float rounding (stored {a.dtype}{list(a.shape)})")
     return diffs
 
 
@@ -284,10 +356,14 @@ def main(argv=None) -> int:
         _save(outputs, args.dir)
         print(f"stored {len(outputs)} outputs in {args.dir}")
         return 0
-    diffs = compare(outputs, args.dir, args.only)
+    exact = same_machine(args.dir)
+    if not exact:
+        print(f"this machine ({machine()}) is not the reference's: numbers to float rounding, searches by names only")
+    diffs = compare(outputs, args.dir, args.only, exact=exact)
     for d in diffs:
         print(d)
-    print(f"{len(outputs)} outputs compared: " + ("bit for bit" if not diffs else f"{len(diffs)} differ"))
+    verdict = ("bit for bit" if exact else "as far as another machine allows") if not diffs else f"{len(diffs)} differ"
+    print(f"{len(outputs)} outputs compared: {verdict}")
     return 1 if diffs else 0
 
 
