@@ -35,7 +35,8 @@ PINS = {
     "OMP_NUM_THREADS": "1",
     "MKL_NUM_THREADS": "1",
 }
-os.environ.update(PINS)
+if __name__ == "__main__":  # the script's own process (and its children); importing it changes nothing
+    os.environ.update(PINS)
 
 import argparse  # noqa: E402
 import csv  # noqa: E402
