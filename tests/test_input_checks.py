@@ -18,7 +18,7 @@ from uavswarm.planners.ga import GAConfig
 from uavswarm.problems.epoch import EpochProblem, score_finals
 from uavswarm.problems.inputs import load_paper_test_inputs
 from uavswarm.workflows.artifacts import shipped_dataset
-from uavswarm.workflows.evaluation import write_tables
+from uavswarm.workflows.outputs import COLUMNS, write_tables
 
 TINY = GAConfig(population=4, generations=1)
 
@@ -126,27 +126,7 @@ def test_unreadable_artefacts_raise_naming_the_file(tmp_path):
 
 
 def test_an_empty_table_is_refused_and_the_old_one_kept(tmp_path):
-    row = {
-        "rule": 1,
-        "algorithm": "ga",
-        "n": 1,
-        **{
-            k: 1.0
-            for k in (
-                "fitness_mean",
-                "c_avg_mean",
-                "c_min_mean",
-                "collision_pct",
-                "time_per_decision_s",
-                "med_m",
-                "fitness_median",
-                "fitness_ci_low",
-                "fitness_ci_high",
-                "log10_fitness_mean",
-                "fitness_feasible_mean",
-            )
-        },
-    }
+    row = {**{k: 1.0 for k in COLUMNS}, "rule": 1, "algorithm": "ga", "n": 1}
     write_tables([row], str(tmp_path))
     before = (tmp_path / "comparison.csv").read_text()
     with pytest.raises(ValueError, match="no rows to write"):

@@ -95,7 +95,8 @@ def evaluate(run, log) -> dict:
     from tqdm.auto import tqdm
 
     from uavswarm.problems import plots
-    from uavswarm.workflows.evaluation import score_row, write_tables
+    from uavswarm.workflows.evaluation import score_row
+    from uavswarm.workflows.outputs import write_tables
 
     sp, ev = run.scenario_params, run.eval
     algos = [a for a in ev.algorithms if registry.algorithm(a).worlds]  # PPO's row where a policy is trained
