@@ -18,8 +18,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
+import random
 import re
 import shutil
 import signal
@@ -29,10 +31,15 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-#: module -> its own test files (the physics, the planners and the environment)
+#: module -> its own test files (the physics, the planners, the problem and the environment)
 MODULES = {
-    "geometry": ["tests/test_geometry.py", "tests/test_three_d.py"],
-    "radio": ["tests/test_radio_budget.py", "tests/test_radio_properties.py", "tests/test_large_swarms.py"],
+    "geometry": ["tests/test_geometry.py", "tests/test_three_d.py", "tests/test_input_checks.py"],
+    "radio": [
+        "tests/test_radio_budget.py",
+        "tests/test_radio_properties.py",
+        "tests/test_large_swarms.py",
+        "tests/test_errors.py",
+    ],
     "antenna": ["tests/test_antenna.py", "tests/test_arrays.py"],
     "jammers": ["tests/test_jammers.py"],
     "epoch": ["tests/test_radio_budget.py", "tests/test_input_checks.py"],
@@ -40,20 +47,27 @@ MODULES = {
     "cmaes": ["tests/test_planners.py"],
     "gradient": ["tests/test_planners.py"],
     "exhaustive": ["tests/test_exhaustive.py"],
+    "planning": ["tests/test_planners.py", "tests/test_ga.py", "tests/test_exhaustive.py"],
     "env": ["tests/test_env.py"],
 }
-#: module -> its file (or a package's files, a mutmut glob) under uavswarm/
+#: module -> its files under uavswarm/ (mutmut globs)
 SOURCES = {
-    "geometry": "physics/geometry/*",
-    "radio": "physics/radio/*",
-    "antenna": "physics/antenna.py",
-    "jammers": "physics/jammers.py",
-    "epoch": "problems/epoch.py",
-    "ga": "planners/ga.py",
-    "cmaes": "planners/cmaes.py",
-    "gradient": "planners/gradient.py",
-    "exhaustive": "planners/exhaustive.py",
-    "env": "learning/env/*",
+    "geometry": ["physics/geometry/*"],
+    "radio": ["physics/radio/*"],
+    "antenna": ["physics/antenna.py"],
+    "jammers": ["physics/jammers.py"],
+    "epoch": ["problems/epoch.py"],
+    "ga": ["planners/ga.py"],
+    "cmaes": ["planners/cmaes.py"],
+    "gradient": ["planners/gradient.py"],
+    "exhaustive": ["planners/exhaustive.py"],
+    "planning": ["planners/optimize.py", "planners/scenarios.py", "planners/solution.py"],
+    "env": ["learning/env/*"],
+}
+#: the layers the target (90 % killed) is stated for, and their modules
+LAYERS = {
+    "physics": ("geometry", "radio", "antenna", "jammers"),
+    "planners": ("ga", "cmaes", "gradient", "exhaustive", "planning"),
 }
 COPY = ("uavswarm", "tests", "conf", "assets", "benchmarks", "pyproject.toml", "train.py", "evaluate.py")
 #: mutmut's result words -> our buckets
@@ -85,61 +99,160 @@ def _prepare(work: str, name: str, tests: list[str]) -> None:
     with open(os.path.join(work, "setup.cfg"), "w") as f:
         f.write(
             "[mutmut]\nsource_paths=uavswarm\n"
-            f"only_mutate=uavswarm/{SOURCES[name]}\n"
+            "only_mutate=" + "\n    ".join(f"uavswarm/{src}" for src in SOURCES[name]) + "\n"
             "also_copy=conf\n    assets\n    benchmarks\n    train.py\n    evaluate.py\n"
             f"pytest_add_cli_args_test_selection={chr(10).join('    ' + t for t in tests).strip()}\n"
             "pytest_add_cli_args=-p no:cacheprovider\n    -q\n    -x\n"
         )
 
 
-def run_module(name: str, tests: list[str], max_children: int, work_root: str, minutes: float | None, log) -> dict:
+def _population(work: str) -> dict[str, int | None]:
+    """Every mutant mutmut generated in ``work``, with its exit code so far (None: not checked)."""
+    found: dict[str, int | None] = {}
+    for root, _, files in os.walk(os.path.join(work, "mutants")):
+        for f in files:
+            if f.endswith(".meta"):
+                with open(os.path.join(root, f)) as fh:
+                    found.update(json.load(fh)["exit_code_by_key"])
+    return dict(sorted(found.items()))
+
+
+def _results(mm: list[str], work: str, env: dict) -> dict[str, str]:
+    """mutant -> our bucket, from ``mutmut results``."""
+    res = subprocess.run([*mm, "results", "--all", "true"], cwd=work, env=env, capture_output=True, text=True)
+    out = {}
+    for line in res.stdout.splitlines():
+        m = re.match(r"\s*(\S+): (.+)$", line)
+        if m:
+            out[m.group(1)] = BUCKETS.get(m.group(2).strip(), m.group(2).strip())
+    return out
+
+
+def sample_of(population: list[str], size: int, seed: int, name: str) -> list[str]:
+    """The module's sample: ``size`` mutants drawn without replacement by a generator seeded with
+    the seed and the module's name (all of them when size is 0 or at least the population)."""
+    if not size or size >= len(population):
+        return sorted(population)
+    return sorted(random.Random(f"{seed}:{name}").sample(sorted(population), size))
+
+
+def run_module(
+    name: str,
+    tests: list[str],
+    max_children: int,
+    work_root: str,
+    minutes: float | None,
+    log,
+    sample: int = 0,
+    seed: int = 0,
+    recheck: bool = False,
+) -> dict:
+    """Mutate one module and test its mutants (a seeded random ``sample`` of them, or all with 0)
+    within ``minutes``. ``recheck``: test again the sampled mutants that survived (after new tests)."""
     work = os.path.join(work_root, name)
     os.makedirs(work, exist_ok=True)
     _prepare(work, name, tests)
     env = {**os.environ, "WANDB_MODE": "disabled", "PYTHONPATH": ""}
     mm = [sys.executable, "-m", "mutmut"]
     t0 = time.perf_counter()
-    proc = subprocess.Popen(
-        [*mm, "run", "--max-children", str(max_children)],
+    # generate the mutants and the per-test statistics: a run filtered to no mutant stops right after
+    gen = subprocess.run(
+        [*mm, "run", "--max-children", str(max_children), "__no_such_mutant__"],
         cwd=work,
         env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
+        capture_output=True,
         text=True,
-        start_new_session=True,
     )
+    population = _population(work)
+    if not population:
+        log((gen.stdout or "")[-3000:] + (gen.stderr or "")[-2000:])
+        raise RuntimeError(f"mutmut generated no mutants for {name} (exit {gen.returncode})")
+    chosen = sample_of(list(population), sample, seed, name)
+    before = _results(mm, work, env)
+    redo = {"survived", "untested"} if recheck else set()
+    pending = [m for m in chosen if population[m] is None or before.get(m) in redo]
     stopped = False
-    try:
-        out, _ = proc.communicate(timeout=None if minutes is None else 60 * minutes)
-    except subprocess.TimeoutExpired:  # the budget is spent: keep what is checked, a rerun goes on
-        os.killpg(proc.pid, signal.SIGTERM)
-        out, _ = proc.communicate()
-        stopped = True
+    if pending:
+        log(f"[mutation] {name}: {len(pending)} of {len(chosen)} sampled mutants to test ({len(population)} in all)")
+        proc = subprocess.Popen(
+            [*mm, "run", "--max-children", str(max_children), *pending],
+            cwd=work,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
+        try:
+            out, _ = proc.communicate(timeout=None if minutes is None else 60 * minutes)
+        except subprocess.TimeoutExpired:  # the budget is spent: keep what is checked, a rerun goes on
+            os.killpg(proc.pid, signal.SIGTERM)
+            out, _ = proc.communicate()
+            stopped = True
+        if proc.returncode not in (0, None) and not stopped:
+            log((out or "")[-3000:])
     seconds = time.perf_counter() - t0
-    res = subprocess.run([*mm, "results", "--all", "true"], cwd=work, env=env, capture_output=True, text=True)
-    counts, survivors = {}, []
-    for line in res.stdout.splitlines():
-        m = re.match(r"\s*(\S+): (.+)$", line)
-        if not m:
-            continue
-        bucket = BUCKETS.get(m.group(2).strip(), m.group(2).strip())
+    results = _results(mm, work, env)
+    counts: dict[str, int] = {}
+    survivors = []
+    for m in chosen:
+        bucket = results.get(m, "not checked")
         counts[bucket] = counts.get(bucket, 0) + 1
-        if bucket == "survived":
-            survivors.append(m.group(1))
-    if not counts:
-        log((out or "")[-3000:] + res.stderr[-2000:])
-        raise RuntimeError(f"mutmut gave no results for {name} (exit {proc.returncode})")
-    tested = counts.get("killed", 0) + counts.get("survived", 0) + counts.get("timeout", 0)
-    score = (counts.get("killed", 0) + counts.get("timeout", 0)) / tested if tested else float("nan")
+        if bucket in ("survived", "untested"):
+            survivors.append(m)
     return {
         "module": name,
+        "sources": SOURCES[name],
         "tests": tests,
+        "population": len(population),
+        "sampled": len(chosen),
+        "seed": seed,
         "counts": counts,
-        "score": score,
+        "score": _score(counts),
         "seconds": round(seconds, 1),
         "complete": not stopped and "not checked" not in counts,
         "survivors": survivors,
     }
+
+
+def _score(counts: dict) -> float:
+    """Killed share of the checked mutants; a timeout is a kill, a mutant no test reaches is not."""
+    killed = counts.get("killed", 0) + counts.get("timeout", 0)
+    checked = killed + counts.get("survived", 0) + counts.get("untested", 0)
+    return killed / checked if checked else float("nan")
+
+
+def wilson(k: float, n: float, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % Wilson interval of a proportion k / n."""
+    if n == 0:
+        return float("nan"), float("nan")
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return c - h, c + h
+
+
+def layer_estimate(modules: dict[str, dict], names) -> dict | None:
+    """The killed share of a layer's whole mutant population, estimated from its modules' samples
+    (stratified: each module weighs by its population; the variance with the finite-population
+    correction, a normal 95 % interval). None if a module of the layer has no result."""
+    rs = [modules.get(n) for n in names]
+    if any(r is None for r in rs):
+        return None
+    total = sum(r["population"] for r in rs)
+    est = var = 0.0
+    for r in rs:
+        c = r["counts"]
+        n = c.get("killed", 0) + c.get("timeout", 0) + c.get("survived", 0) + c.get("untested", 0)
+        w = r["population"] / total
+        p = _score(c)
+        est += w * p
+        if n > 1:
+            fpc = (r["population"] - n) / max(1, r["population"] - 1)
+            var += w * w * p * (1 - p) / (n - 1) * fpc
+    h = 1.96 * math.sqrt(var)
+    return {"mutants": total, "estimate": est, "low": est - h, "high": min(1.0, est + h)}
 
 
 def main(argv=None) -> int:
@@ -158,6 +271,14 @@ def main(argv=None) -> int:
         default=None,
         help="stop each module after this long; what is checked is reported, a rerun goes on",
     )
+    ap.add_argument(
+        "--sample",
+        type=int,
+        default=0,
+        help="test a seeded random sample of this many mutants per module (0: all of them)",
+    )
+    ap.add_argument("--seed", type=int, default=0, help="the sample's seed")
+    ap.add_argument("--recheck", action="store_true", help="test the sampled survivors again (after new tests)")
     ap.add_argument("--report", action="store_true", help="only write mutation.md from <out>/mutation.json")
     ap.add_argument("--markdown", default=None, help="where mutation.md goes (default <out>/mutation.md)")
     args = ap.parse_args(argv)
@@ -170,6 +291,8 @@ def main(argv=None) -> int:
     bad = [m for m in args.modules if m not in MODULES]
     if bad:
         ap.error(f"unknown module(s) {bad}; expected some of {list(MODULES)}")
+    if args.sample < 0 or args.max_children < 1:
+        ap.error(f"--sample must be >= 0 and --max-children >= 1, got {args.sample} and {args.max_children}")
     os.makedirs(args.out, exist_ok=True)
     path = os.path.join(args.out, "mutation.json")
     report = {
@@ -179,10 +302,20 @@ def main(argv=None) -> int:
     }
     if os.path.exists(path):  # a run of some modules adds to the earlier runs of the others
         with open(path) as f:
-            report["modules"] = json.load(f).get("modules", {})
+            report["modules"] = {k: v for k, v in json.load(f).get("modules", {}).items() if k in MODULES}
     for name in args.modules:
-        print(f"[mutation] {name}: mutating uavswarm/{SOURCES[name]} against {MODULES[name]}", flush=True)
-        r = run_module(name, MODULES[name], args.max_children, args.work, args.minutes, print)
+        print(f"[mutation] {name}: mutating {SOURCES[name]} against {MODULES[name]}", flush=True)
+        r = run_module(
+            name,
+            MODULES[name],
+            args.max_children,
+            args.work,
+            args.minutes,
+            print,
+            sample=args.sample,
+            seed=args.seed,
+            recheck=args.recheck,
+        )
         r["command"], r["machine"] = report["command"], report["machine"]
         report["modules"][name] = r
         print(
@@ -195,38 +328,63 @@ def main(argv=None) -> int:
 
 
 def write_markdown(report: dict, path: str) -> None:
+    mods = report["modules"]
     lines = [
         "# Mutation testing",
         "",
-        "How many deliberate bugs the tests catch, module by module: written by `scripts/mutation.py`",
-        "(mutmut 3.8.1, outside CI: hours on 2 cores) from its `mutation.json`, each module mutated against its",
-        "own test files. A module with mutants not yet checked was stopped at its time budget (`--minutes`);",
-        "its score is over the checked ones, and a rerun goes on from there.",
+        "How many deliberate bugs the tests catch: written by `scripts/mutation.py` (mutmut 3.8.1, outside",
+        "CI) from its `mutation.json`. Each module is mutated on its own and tested against its own test files",
+        "(mutmut runs, for each mutant, those of the files' tests that reach the mutated function). Testing",
+        "every mutant of the core takes many hours on 2 cores, so each module tests a seeded random sample",
+        "of its mutants (`--sample`); the killed share of the sample estimates the module's, and the",
+        "layers' figures weigh each module by its number of mutants.",
         "",
-        "| module | mutants | killed | survived | timeout | no test | not yet checked | killed % | minutes |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "killed % = (killed + timeout) / (killed + timeout + survived + no test), over the sampled mutants",
+        "checked: a mutant that no test of the module reaches counts as surviving.",
+        "",
+        "| layer | mutants | killed % (estimate) | 95 % interval |",
+        "|---|---:|---:|---|",
     ]
-    for name, r in report["modules"].items():
+    for layer, names in LAYERS.items():
+        e = layer_estimate(mods, names)
+        if e is None:
+            missing = [n for n in names if n not in mods]
+            lines.append(f"| {layer} | - | - | not yet run: {', '.join(missing)} |")
+        else:
+            lines.append(
+                f"| {layer} | {e['mutants']} | {100 * e['estimate']:.1f} | "
+                f"{100 * e['low']:.1f} - {100 * e['high']:.1f} |"
+            )
+    lines += [
+        "",
+        "| module | mutants | sampled | killed | timeout | survived | no test | not yet checked | killed % "
+        "| 95 % interval | minutes |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|",
+    ]
+    for name, r in mods.items():
         c = r["counts"]
+        k = c.get("killed", 0) + c.get("timeout", 0)
+        n = k + c.get("survived", 0) + c.get("untested", 0)
+        lo, hi = wilson(k, n)
         lines.append(
-            f"| {name} | {sum(c.values())} | {c.get('killed', 0)} | {c.get('survived', 0)} | "
-            f"{c.get('timeout', 0)} | {c.get('untested', 0)} | {c.get('not checked', 0)} | "
-            f"{100 * r['score']:.1f} | {r['seconds'] / 60:.0f} |"
+            f"| {name} | {r.get('population', sum(c.values()))} | {r.get('sampled', sum(c.values()))} | "
+            f"{c.get('killed', 0)} | {c.get('timeout', 0)} | {c.get('survived', 0)} | {c.get('untested', 0)} | "
+            f"{c.get('not checked', 0)} | {100 * r['score']:.1f} | {100 * lo:.0f} - {100 * hi:.0f} | "
+            f"{r['seconds'] / 60:.0f} |"
         )
-    lines += ["", "Commands and machines:", ""]
-    for name, r in report["modules"].items():
+    lines += ["", "Commands, sources and machines:", ""]
+    for name, r in mods.items():
         lines.append(
             f"- {name}: `{r.get('command', report['command'])}` on {r.get('machine', report['machine'])}; "
+            f"mutated {', '.join('uavswarm/' + s for s in r.get('sources', SOURCES.get(name, [])))}; "
             f"tests {', '.join(r['tests'])}"
         )
     lines += [
         "",
-        "killed % = (killed + timeout) / (killed + survived + timeout), over the mutants checked so far.",
-        "",
-        "Surviving mutants (`mutmut show <name>` in the module's scratch copy shows each):",
+        "Surviving sampled mutants (`mutmut show <name>` in the module's scratch copy shows each):",
         "",
     ]
-    for name, r in report["modules"].items():
+    for name, r in mods.items():
         if r["survivors"]:
             lines.append(f"- {name}: " + ", ".join(f"`{s}`" for s in r["survivors"]))
     with open(path, "w") as f:

@@ -52,6 +52,34 @@ def test_exhaustive_equals_scoring_every_plan_for_the_paper_swarm():
         torch.testing.assert_close(exhaustive_discrete(prob).score.rank_key(), brute_force(prob), rtol=2e-6, atol=0.0)
 
 
+@pytest.mark.parametrize("rule", [1, 3])
+def test_relabelled_scenes_are_searched_once_and_get_the_relabelled_optimum(rule, monkeypatch):
+    # 3 distinct scenes, each also with its UAVs numbered otherwise (as the test sets' orderings):
+    # the search runs over the 3 distinct ones only, and every relabelling gets the same cells for
+    # the same UAVs, its key that of the searched scene (and of scoring every plan)
+    from uavswarm.planners import exhaustive as ex
+
+    starts, jam = scenes(3, 3, seed=11)
+    perms = [torch.tensor(p) for p in ([0, 1, 2], [2, 0, 1], [1, 2, 0], [0, 2, 1])]
+    rel_starts = torch.cat([starts[:, p] for p in perms])  # [12, 3, 2]: scene i at rows i, 3 + i, ...
+    rel_jam = jam.repeat(len(perms), 1)
+    prob = EpochProblem(rel_starts, rel_jam, rule)
+    first, order, rep_of = ex.relabellings(prob)
+    assert first.tolist() == [0, 1, 2] and rep_of.tolist() == [0, 1, 2] * 4
+    searched = []
+    tables = ex._tables
+    monkeypatch.setattr(ex, "_tables", lambda sub, *a: searched.append(sub.n_scenarios) or tables(sub, *a))
+    sol = exhaustive_discrete(prob)
+    assert sum(searched) == 3
+    alone = exhaustive_discrete(EpochProblem(starts, jam, rule))
+    for j, p in enumerate(perms):
+        rows = slice(3 * j, 3 * j + 3)
+        torch.testing.assert_close(sol.finals[rows], alone.finals[:, p])  # UAV i of the relabelling is UAV p[i]
+        # the same key but for float32 sums in another order
+        torch.testing.assert_close(sol.score.rank_key()[rows], alone.score.rank_key(), rtol=2e-6, atol=0.0)
+    torch.testing.assert_close(sol.score.rank_key(), brute_force(prob), rtol=2e-6, atol=0.0)
+
+
 def test_exhaustive_on_another_grid_and_cell():
     # a 3 x 3 grid on a shifted, non-square target cell: the centroid table follows the lattice
     geo = GeometryConfig.from_dict(

@@ -149,6 +149,32 @@ def _tables(problem: EpochProblem, dtype, device):
     return bud, grid, sig, in_db, viol, short, reach_tables
 
 
+def relabellings(problem: EpochProblem) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The scenes that are one another with the UAVs numbered otherwise (same jammer, the same
+    starts as a set: the test sets' 24 orderings of each scene). Returns ``first`` [U], the index
+    of each distinct scene's first occurrence; ``order`` [S, N], each scene's UAVs sorted by
+    their start (x, then y: the canonical numbering, ``order[s, i]`` the UAV of rank i);
+    ``rep_of`` [S], the row of ``first`` each scene is a relabelling of. The problem's models
+    treat the UAVs alike (the kernel, the collision rules and the speed limit), so a relabelled
+    scene's optimum is the relabelled optimum."""
+    starts = problem.starts
+    s_n = starts.shape[0]
+    by_y = torch.argsort(starts[..., 1], dim=1, stable=True)
+    order = by_y.gather(1, torch.argsort(starts[..., 0].gather(1, by_y), dim=1, stable=True))  # [S, N]
+    canon = starts.gather(1, order.unsqueeze(-1).expand_as(starts)).reshape(s_n, -1)
+    key = torch.cat([canon, problem.jammer.reshape(s_n, -1).to(canon.dtype)], dim=1)
+    _, rep_of = torch.unique(key, dim=0, return_inverse=True)
+    n_u = int(rep_of.max()) + 1 if s_n else 0
+    idx = torch.arange(s_n, device=starts.device)
+    first_of = torch.full((n_u,), s_n, dtype=torch.long, device=starts.device).scatter_reduce(
+        0, rep_of, idx, reduce="amin"
+    )
+    # number the distinct scenes by first occurrence, so a set without relabellings keeps its order
+    rank = torch.empty_like(first_of)
+    rank[torch.argsort(first_of)] = torch.arange(n_u, device=starts.device)
+    return first_of.sort().values, order, rank[rep_of]
+
+
 def _centroid_index(digits: torch.Tensor, n_grid: int, n: int) -> torch.Tensor:
     span = n * (n_grid - 1) + 1
     return (digits % n_grid).sum(-1) * span + (digits // n_grid).sum(-1)
@@ -194,16 +220,21 @@ def exhaustive_discrete(
     t0 = time.perf_counter()
     threads.ensure()
     device = problem.starts.device
-    s_all, n, n_grid, t_all = problem.n_scenarios, problem.n_uavs, problem.geometry.grid_n, problem.geometry.timeslots
+    n, n_grid, t_all = problem.n_uavs, problem.geometry.grid_n, problem.geometry.timeslots
     k = n_grid * n_grid
     base = k ** torch.arange(n - 1, -1, -1, device=device)
+    # a scene that is another one with its UAVs numbered otherwise (the test sets' orderings) has
+    # that one's optimum, renumbered: only the first of each is searched
+    first, order, rep_of = relabellings(problem)
+    searched = problem.subset(first)
+    s_all = searched.n_scenarios
     pairs = pair_list(n)
     routed = problem.links == "routed"
     # scenes per group: the tables of a group are small; the per-plan batch gets what is left
     group = max(1, min(s_all, elements // (1 << 12) // (t_all - 1)))
     best_idx = torch.zeros(s_all, dtype=torch.long, device=device)
     for g0 in range(0, s_all, group):
-        sub = problem.subset(slice(g0, min(s_all, g0 + group)))
+        sub = searched.subset(slice(g0, min(s_all, g0 + group)))
         s_n = sub.n_scenarios
         bud, grid, sig, in_db, viol, short, reach_tables = _tables(sub, dtype, device)
         f0, _, _ = start_metrics(sub, dtype, device)
@@ -242,7 +273,11 @@ def exhaustive_discrete(
             best_key = torch.where(better, kmax, best_key)
             best = torch.where(better, idx[kidx], best)
         best_idx[g0 : g0 + s_n] = best
-    digits = (best_idx.unsqueeze(-1) // base) % k
+    found = (best_idx.unsqueeze(-1) // base) % k  # [U, N], the searched scenes' UAVs
+    # scene s's UAV order[s, i] takes the cell of its first relabelling's UAV order[first, i]
+    by_rank = found.gather(1, order[first])  # [U, N]: the cell of each canonical rank
+    digits = torch.empty((problem.n_scenarios, n), dtype=torch.long, device=device)
+    digits.scatter_(1, order, by_rank[rep_of])
     grid = problem.target_cell.grid(n_grid, dtype=dtype, device=device)
     traj = interpolate(problem.starts.to(dtype), grid[digits], t_all)
     return make_solution(problem, traj, "exhaustive", t0)
