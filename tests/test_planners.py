@@ -259,6 +259,47 @@ def test_a_hybrid_s_cmaes_budget_follows_the_gene_count():
         HybridConfig(budget_genes=-8)
 
 
+@pytest.mark.parametrize("rule", [1, 2, 3])
+def test_a_seeded_planner_is_never_below_the_grid_optimum_nor_a_pileup(rule):
+    """HybridConfig(seeds=...): scene by scene the plan is at least the exact grid optimum, the
+    formation plan and (rule 1, where a pile-up is legal) every pile-up on a grid point, by the
+    scorer's rank key; and the seeds change nothing where the search beats them."""
+    from uavswarm.planners.exhaustive import exhaustive_discrete
+
+    starts, jam = scenes(6)
+    prob = EpochProblem(starts, jam, rule)
+    stages = (CMAESConfig(budget=150, population=10, sigma0=0.15),)
+    repair = 0 if rule == 1 else 15
+    seeded = HybridConfig(stages=stages, repair=repair, seeds=("grid", "pileup"), seed_polish=60)
+    plain = HybridConfig(stages=stages, repair=repair)
+    best = progressing(prob, seeded, generator=torch.Generator().manual_seed(0))
+    bare = progressing(prob, plain, generator=torch.Generator().manual_seed(0))
+    grid = exhaustive_discrete(prob)
+    key = best.score.rank_key().double()
+    tol = 1e-5 * key.abs()
+    assert bool((key >= grid.score.rank_key().double() - tol).all())
+    assert bool((key >= bare.score.rank_key().double() - tol).all())
+    assert bool((key >= score_finals(prob, keep_formation(starts, prob.target_cell, 60.0)).rank_key() - tol).all())
+    if rule == 1:  # the grid optimum of rule 1 is near a pile-up; a short search from the formation misses it
+        points = prob.target_cell.grid(4)
+        piles = score_finals(prob, points.view(1, 16, 1, 2).expand(6, 16, 4, 2)).rank_key().amax(1)
+        assert bool((key >= piles - tol).all())
+        assert float(bare.score.fitness.double().mean()) < float(grid.score.fitness.double().mean())
+    else:
+        assert bool(best.score.feasible.all())
+    # the search runs as without seeds; a seed replaces its plan only where it ranks above it
+    moved = (best.finals != bare.finals).flatten(1).any(1)
+    assert bool((best.score.rank_key()[moved] > bare.score.rank_key()[moved]).all())
+    with pytest.raises(ValueError, match="seeds .*continuous finals; not with discrete=True"):
+        progressing(prob, seeded, generator=torch.Generator().manual_seed(0), discrete=True)
+    with pytest.raises(ValueError, match=r"unknown seed\(s\) \['grdi'\]"):
+        HybridConfig(seeds=("grdi",))
+    with pytest.raises(ValueError, match="seeds names one twice"):
+        HybridConfig(seeds=("grid", "grid"))
+    with pytest.raises(ValueError, match="seed_polish must be an int >= 0"):
+        HybridConfig(seeds=("grid",), seed_polish=-1)
+
+
 def test_planner_configurations_round_trip():
     for cfg in (
         GAConfig(population=7),
@@ -268,6 +309,7 @@ def test_planner_configurations_round_trip():
         GradientConfig(starts=3),
         HybridConfig(stages=(CMAESConfig(),), repair=12),
         HybridConfig(budget_genes=8),
+        HybridConfig(seeds=("grid", "pileup"), seed_polish=40),
     ):
         assert planner_from_dict(planner_to_dict(cfg)) == cfg
     with pytest.raises(TypeError, match="no optimiser for a GradientConfig"):

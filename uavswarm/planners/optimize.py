@@ -28,6 +28,7 @@ from uavswarm.planners.cmaes import CMAESConfig, cmaes
 from uavswarm.planners.exhaustive import ExhaustiveConfig
 from uavswarm.planners.ga import GAConfig, GAResult, GeneSpace, evolve
 from uavswarm.planners.gradient import GradientConfig
+from uavswarm.planners.seeds import check_seeds
 from uavswarm.problems.epoch import Score
 
 __all__ = [
@@ -57,6 +58,11 @@ class HybridConfig:
     finals on the discrete grid (a repair would move them off it) and per-timeslot genes have no
     repair: their candidates are scored as they are.
 
+    ``seeds``: plans of :data:`uavswarm.planners.seeds.SEEDS` (the grid optimum, the pile-ups)
+    scored after the search; on a scene where the best of them ranks above the search's plan, a
+    CMA-ES of ``seed_polish`` evaluations starts from it, so the plan returned is never below any
+    seed. One-epoch continuous finals only.
+
     ``budget_genes``: the CMA-ES stages' budgets are set for a search over this many genes; a
     search over G genes gets ``round(budget * G / budget_genes)`` evaluations per stage (8 UAVs'
     finals, 16 genes, twice the 4 UAVs' 8; altitude genes too). 0: the budgets as given."""
@@ -65,8 +71,17 @@ class HybridConfig:
     polish: GradientConfig | None = None
     repair: int = 0
     budget_genes: int = 0
+    #: more plans to start from than the formation-keeping one (names of
+    #: ``uavswarm.planners.seeds.SEEDS``): the search starts from the best, so it never ends below
+    #: any of them (one-epoch continuous finals)
+    seeds: tuple = ()
+    #: CMA-ES evaluations from the best seed on the scenes where it beats the search (0: the seed as it is)
+    seed_polish: int = 500
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "seeds", check_seeds(self.seeds))
+        if isinstance(self.seed_polish, bool) or not isinstance(self.seed_polish, int) or self.seed_polish < 0:
+            raise ValueError(f"HybridConfig.seed_polish must be an int >= 0 (evaluations), got {self.seed_polish!r}")
         if not self.stages:
             raise ValueError("HybridConfig needs at least one stage")
         if isinstance(self.repair, bool) or not isinstance(self.repair, int) or self.repair < 0:
@@ -145,6 +160,9 @@ def _hybrid_to_dict(cfg: HybridConfig) -> dict:
         d["repair"] = cfg.repair
     if cfg.budget_genes:  # likewise
         d["budget_genes"] = cfg.budget_genes
+    if cfg.seeds:  # likewise
+        d["seeds"] = list(cfg.seeds)
+        d["seed_polish"] = cfg.seed_polish
     return d
 
 
@@ -154,6 +172,8 @@ def _hybrid_from_dict(d: dict) -> HybridConfig:
         polish=None if d.get("polish") is None else GradientConfig(**d["polish"]),
         repair=d.get("repair", 0),
         budget_genes=d.get("budget_genes", 0),
+        seeds=tuple(d.get("seeds", ())),
+        seed_polish=d.get("seed_polish", 500),
     )
 
 

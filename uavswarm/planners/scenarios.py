@@ -37,6 +37,7 @@ from uavswarm.planners.cmaes import CMAESConfig
 from uavswarm.planners.exhaustive import ExhaustiveConfig, exhaustive_discrete  # noqa: F401 - part of the solvers API
 from uavswarm.planners.ga import GAConfig, GAResult, GeneSpace
 from uavswarm.planners.optimize import optimize, optimizer_name
+from uavswarm.planners.seeds import seed_plans
 from uavswarm.planners.solution import EpochSolution, make_solution
 from uavswarm.problems.epoch import EpochProblem, Score, computed_nulls, repair_plan, score_finals, score_trajectories
 
@@ -132,16 +133,16 @@ def progressing(
             "optimise_nulls: the null stage turns the nulls of continuous finals; not with "
             + ("discrete=True" if discrete else "per_timeslot=True")
         )
+    seeds = getattr(cfg, "seeds", ())
+    if seeds and (discrete or per_timeslot):
+        raise ValueError(
+            f"seeds {list(seeds)}: the seeds are one-epoch continuous finals; not with "
+            + ("discrete=True" if discrete else "per_timeslot=True")
+        )
     if not per_timeslot:
         space = _finals_space(problem, discrete, dtype, device)
 
-        def plan(genes):  # [S, P, G] -> the finals scored [S, P, N, D]: the genes within the speed
-            # limit's reach (grid finals as they are: the scorer counts an unreachable one), or their repair
-            f = genes.view(s, -1, n, dims)
-            if not discrete:
-                f = problem.within_reach(f)
-            return repair_plan(problem, f, iterations=repair, blend_steps=0) if repair else f
-
+        plan = _finals_plan(problem, discrete, repair)
         res = optimize(
             lambda g: score_finals(problem, plan(g)),
             space,
@@ -153,7 +154,10 @@ def progressing(
             progress=progress,
             seed=seeded(kept.reshape(s, -1)),
         )
-        finals = plan(res.best_genes.unsqueeze(1)).squeeze(1)
+        genes = res.best_genes
+        if seeds:
+            genes = _from_seeds(problem, cfg, space, res, repair, generator, dtype)
+        finals = plan(genes.unsqueeze(1)).squeeze(1)
         polish = getattr(cfg, "polish", None)
         if polish is not None and not discrete:  # the memetic step: gradient ascent from the best plan
             from uavswarm.planners.gradient import gradient_plan
@@ -203,6 +207,53 @@ def progressing(
     traj = plan(res.best_genes.unsqueeze(1)).squeeze(1)
     return make_solution(problem, traj, optimizer_name(cfg), t0, ga=res)
 
+
+def _finals_plan(problem: EpochProblem, discrete: bool, repair: int):
+    """genes [S, P, G] -> the finals scored [S, P, N, D]: the genes within the speed limit's reach
+    (grid finals as they are: the scorer counts an unreachable one), or their repair."""
+    s, n, dims = problem.n_scenarios, problem.n_uavs, problem.geometry.dims
+
+    def plan(genes):
+        f = genes.view(s, -1, n, dims)
+        if not discrete:
+            f = problem.within_reach(f)
+        return repair_plan(problem, f, iterations=repair, blend_steps=0) if repair else f
+
+    return plan
+
+
+def _from_seeds(problem: EpochProblem, cfg, space: GeneSpace, res: GAResult, repair: int, generator, dtype):
+    """The search's best genes [S, G], or, on the scenes where the best of the seed plans
+    (``cfg.seeds``, scored as the search scores its candidates) ranks above them, that seed
+    polished by ``cfg.seed_polish`` CMA-ES evaluations from it (which keep it if nothing beats it)."""
+    s, device = problem.n_scenarios, res.best_genes.device
+    cand = seed_plans(problem, cfg.seeds, dtype, device)  # [S, M, N, D]
+    keys = score_finals(problem, _finals_plan(problem, False, repair)(cand.reshape(s, cand.shape[1], -1))).rank_key()
+    seed_key, pick = keys.max(1)
+    won = torch.nonzero(seed_key > res.score.rank_key().to(seed_key.dtype)).squeeze(1)
+    if won.numel() == 0:
+        return res.best_genes
+    start = cand[won, pick[won]].reshape(won.numel(), -1)
+    if cfg.seed_polish:
+        sub = problem.subset(won.to(problem.starts.device))
+        sub_plan = _finals_plan(sub, False, repair)
+        start = optimize(
+            lambda g: score_finals(sub, sub_plan(g)),
+            space,
+            CMAESConfig(budget=cfg.seed_polish, sigma0=SEED_POLISH_SIGMA, restarts="none"),
+            sub.n_scenarios,
+            generator=generator,
+            dtype=dtype,
+            device=device,
+            seed=start,
+        ).best_genes
+    out = res.best_genes.clone()
+    out[won] = start.to(out.dtype)
+    return out
+
+
+#: the step size of the CMA-ES polish from a winning seed (a fraction of the target cell's side)
+SEED_POLISH_SIGMA = 0.05
 
 #: the null stage of a problem with ``optimise_nulls``: CMA-ES over the N offsets (degrees, in
 #: [-180, 180], from 0: every null at the strongest jammer), the finals fixed
