@@ -188,7 +188,10 @@ def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
     out = run_cli(
         "evaluate.py",
         "eval.max_inputs=2",
-        "eval.rules=[1,3]",  # rule 2 trains on CMA-ES-planned drawn scenes: test_benchmarks runs that (ppo --quick)
+        # rule 3 only (its data set, models and stand-in policy are built here; rule 2 trains on
+        # CMA-ES-planned drawn scenes, which test_benchmarks runs: ppo --quick; every rule's rows
+        # with the shipped artefacts: test_golden)
+        "eval.rules=[3]",
         "eval.small_ppo_iterations=2",
         "eval.small_ppo_envs=128",
         "antenna=two_element",
@@ -204,21 +207,19 @@ def test_tiny_end_to_end_evaluate_writes_every_file(tmp_path):
         rows = list(csv.DictReader(f))
     assert list(rows[0]) == COLUMNS
     algos = {(int(r["rule"]), r["algorithm"]) for r in rows}
-    for rule in (1, 3):
+    for rule in (3,):
         for a in ("ga", "knn", "rf", "xgb", "ppo", "random"):
             assert (rule, a) in algos
-        if rule > 1:
-            assert {(rule, "knn+repair"), (rule, "rf+repair"), (rule, "xgb+repair")} <= algos
+        assert {(rule, "knn+repair"), (rule, "rf+repair"), (rule, "xgb+repair")} <= algos
     assert all(float(r["collision_pct"]) == 0.0 for r in rows if r["algorithm"] in ("ga", "knn+repair"))
     assert (res / "comparison.md").read_text().startswith("| rule | algorithm | fitness_mean")
     z = np.load(res / "samples.npz")
-    for rule in (1, 3):
+    for rule in (3,):
         for a in ("ga", "knn", "rf", "xgb", "ppo", "random"):
             assert z[f"{a}_rule{rule}_trajectories"].shape == (48, 6, 4, 2)
             assert z[f"{a}_rule{rule}_jammer"].shape == (48, 2) and z[f"{a}_rule{rule}_fitness"].shape == (48,)
     for fig in (
         "radiation_pattern",
-        "trajectories_rule1",
         "trajectories_rule3",
         "ga_fitness",
         "ppo_reward_rule3",
@@ -233,7 +234,7 @@ def test_planner_rows_and_samples_in_the_evaluation(tmp_path):
         "evaluate.py",
         "eval.max_inputs=2",
         "eval.rules=[2,3]",
-        "eval.algorithms=[ga,cmaes,gradient,exhaustive]",
+        "eval.algorithms=[ga,cmaes,best,gradient,exhaustive]",
         "eval.figures=false",
         "algo=gradient",
         "algo.starts=2",
@@ -245,9 +246,13 @@ def test_planner_rows_and_samples_in_the_evaluation(tmp_path):
     assert out.returncode == 0, out.stderr[-3000:]
     with open(tmp_path / "results" / "comparison.csv") as f:
         rows = {(int(r["rule"]), r["algorithm"]): r for r in csv.DictReader(f)}
-    assert set(rows) == {(r, a) for r in (2, 3) for a in ("ga", "cmaes", "gradient", "exhaustive")}
+    assert set(rows) == {(r, a) for r in (2, 3) for a in ("ga", "cmaes", "best", "gradient", "exhaustive")}
     assert all(float(r["collision_pct"]) == 0.0 for r in rows.values())
     z = np.load(tmp_path / "results" / "samples.npz")
+    for rule in (2, 3):  # the best row, scene by scene, at least the grid optimum and CMA-ES
+        best = z[f"best_rule{rule}_fitness"]
+        assert (best >= z[f"exhaustive_rule{rule}_fitness"] * (1 - 1e-5)).all()
+        assert (best >= z[f"cmaes_rule{rule}_fitness"] * (1 - 1e-5)).all()
     grid = torch.tensor([[x, y] for y in (0.0, 20.0, 40.0, 60.0) for x in (60.0, 80.0, 100.0, 120.0)])
     finals = torch.as_tensor(z["exhaustive_rule2_trajectories"][:, -1])  # [48, 4, 2]: on the target grid
     assert float((finals.unsqueeze(-2) - grid).abs().sum(-1).amin(-1).max()) < 1e-3
