@@ -62,7 +62,10 @@ EVAL_RUNS = {
 def _evaluate(name: str, overrides: list[str], work: str) -> dict[str, np.ndarray | str]:
     """Run evaluate.py into fresh folders; return its comparable outputs as named arrays/strings."""
     out, art = os.path.join(work, name, "out"), os.path.join(work, name, "art")
-    env = dict(os.environ, WANDB_MODE="disabled", PYTHONHASHSEED="0")
+    # no best-known table: its gap columns move whenever assets/best_known.csv gains a plan
+    # (tests/test_best_known.py checks them), which is no change of the code's outputs
+    none = os.path.join(work, "no_best_known.csv")
+    env = dict(os.environ, WANDB_MODE="disabled", PYTHONHASHSEED="0", UAVSWARM_BEST_KNOWN=none)
     cmd = [
         sys.executable,
         os.path.join(ROOT, "evaluate.py"),

@@ -69,6 +69,8 @@ LAYERS = {
     "physics": ("geometry", "radio", "antenna", "jammers"),
     "planners": ("ga", "cmaes", "gradient", "exhaustive", "planning"),
 }
+#: mutmut's timeout_multiplier: a mutant's tests get (clean time + 1 s) x 2 x this many CPU seconds
+TIMEOUT_MULTIPLIER = 4.0
 COPY = ("uavswarm", "tests", "conf", "assets", "benchmarks", "pyproject.toml", "train.py", "evaluate.py")
 #: mutmut's result words -> our buckets
 BUCKETS = {
@@ -103,6 +105,9 @@ def _prepare(work: str, name: str, tests: list[str]) -> None:
             "also_copy=conf\n    assets\n    benchmarks\n    train.py\n    evaluate.py\n"
             f"pytest_add_cli_args_test_selection={chr(10).join('    ' + t for t in tests).strip()}\n"
             "pytest_add_cli_args=-p no:cacheprovider\n    -q\n    -x\n"
+            # a mutant whose tests run past TIMEOUT_MULTIPLIER x their clean time counts as killed
+            # (mutmut's default, 15, spends minutes of a 2-core machine on each such mutant)
+            f"timeout_multiplier={TIMEOUT_MULTIPLIER}\n"
         )
 
 

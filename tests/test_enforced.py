@@ -272,8 +272,11 @@ def test_rows_are_kept_as_they_finish_and_a_rerun_continues(tmp_path, monkeypatc
     seen = []
     rows = evaluate(tiny(tmp_path), log=seen.append)["rows"]
     assert sum("kept from the earlier run" in m for m in seen) == 5
-    strip = [{k: v for k, v in r.items() if k != "time_per_decision_s"} for r in rows]
-    assert strip == [{k: v for k, v in r.items() if k != "time_per_decision_s"} for r in whole]
+
+    def strip(rs):  # NaN (e.g. no best-known plan) compares as its string
+        return [{k: (str(v) if v != v else v) for k, v in r.items() if k != "time_per_decision_s"} for r in rs]
+
+    assert strip(rows) == strip(whole)
     assert [float(r["fitness_mean"]) for r in read_rows(tmp_path / "r" / "comparison.csv")] == [
         r["fitness_mean"] for r in whole
     ]

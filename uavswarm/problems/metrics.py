@@ -41,11 +41,15 @@ def plan_metrics(
     seconds: float | None = None,
     nulls: torch.Tensor | None = None,
     trajectory: torch.Tensor | None = None,
+    best_known=None,
 ) -> dict:
     """Per-sample arrays and the summary of planned finals [S, N, 2] for the problems (scored in
     the problems' dtype; ``nulls`` [S, T, N] degrees, None: at the jammer). ``trajectory`` [S, T,
     N, D]: the positions flown per timeslot (a closed loop's, whose finals are its last ones),
-    scored as flown (:func:`uavswarm.problems.epoch.score_flown`) instead of as the blend to the finals."""
+    scored as flown (:func:`uavswarm.problems.epoch.score_flown`) instead of as the blend to the finals.
+    ``best_known`` [S]: the best known fitness of each sample's scene (NaN: none), for the gap
+    columns ``best_known_ratio`` (mean F / F_best) and ``within_5pct_best`` (% of samples with a
+    feasible plan at least 0.95 F_best), over the samples whose scene has one (NaN if none has)."""
     if trajectory is not None:
         sc = score_flown(problem, trajectory.to(problem.starts.dtype), nulls=nulls)
     else:
@@ -70,6 +74,14 @@ def plan_metrics(
         "log10_fitness_mean": float(np.log10(1.0 + out["fitness"]).mean()),
     }
     summary["fitness_ci_low"], summary["fitness_ci_high"] = bootstrap_ci(out["fitness"])
+    summary["best_known_ratio"] = summary["within_5pct_best"] = float("nan")
+    if best_known is not None:
+        bk = np.asarray(best_known, dtype=np.float64)
+        known = np.isfinite(bk) & (bk > 0)
+        if known.any():
+            summary["best_known_ratio"] = float((out["fitness"][known] / bk[known]).mean())
+            feasible_f = (out["fitness"] * ~out["collision"])[known]
+            summary["within_5pct_best"] = float((feasible_f >= 0.95 * bk[known]).mean() * 100.0)
     if reference_finals is not None:
         out["med"] = med(finals.to(reference_finals.dtype), reference_finals).double().cpu().numpy()
         summary["med_m"] = float(out["med"].mean())

@@ -20,6 +20,7 @@ import torch
 from uavswarm._io import atomic_write
 from uavswarm.learning.datasets import GADataset
 from uavswarm.physics.geometry import interpolate
+from uavswarm.problems.best_known import BestKnown, models_key
 from uavswarm.problems.epoch import EpochProblem, repair_plan
 from uavswarm.problems.inputs import default_test_inputs_path, load_paper_test_inputs, sample_disc
 from uavswarm.problems.metrics import plan_metrics
@@ -54,6 +55,8 @@ class EvalContext:
     ga_finals: torch.Tensor
     out_dir: str
     log: Callable
+    #: [S] the best known fitness of each test row's scene (``uavswarm.problems.best_known``; NaN: none)
+    best_known: np.ndarray | None = None
 
     @property
     def repair_rows(self) -> bool:
@@ -143,7 +146,8 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
                     test = artifacts.test_set(run, rule, log)
                     test.check_world(run.world(), "this evaluation")
                     prob, ga_finals = test.to_problem(run.dtype)
-                    ctx = EvalContext(run, rule, test, prob, ga_finals, out_dir, log)
+                    known = BestKnown.load().fitness(models_key(test.spec.world(), rule), prob.starts, prob.jammer)
+                    ctx = EvalContext(run, rule, test, prob, ga_finals, out_dir, log, known)
                     log(f"[eval] rule {rule}: {prob.n_scenarios} test rows")
                 plans = registry.algorithm(algo).function("plan")(ctx)
                 rows, unit_samples, unit_examples = [], {}, {}
@@ -206,6 +210,7 @@ def score_row(
     reference: torch.Tensor | None,
     samples: dict,
     jammer: Callable | None = None,
+    best_known=None,
 ) -> tuple[dict, dict, torch.Tensor]:
     """One row of a comparison table: the plans scored (:func:`uavswarm.problems.metrics.plan_metrics`, MED
     against ``reference``), their samples stored (``<row>_rule<r>_trajectories``, ``_jammer``,
@@ -219,6 +224,7 @@ def score_row(
         seconds=plan.seconds_per_decision * prob.n_scenarios,
         nulls=plan.nulls,
         trajectory=plan.trajectory,
+        best_known=best_known,
     )
     key = name.replace("+", "_")
     traj = (
@@ -237,7 +243,7 @@ def score_row(
 
 def _score(ctx: EvalContext, name: str, plan: Plan, samples: dict, examples: dict) -> dict:
     prob, rule = ctx.problem, ctx.rule
-    row, m, traj = score_row(prob, rule, name, plan, ctx.ga_finals, samples)
+    row, m, traj = score_row(prob, rule, name, plan, ctx.ga_finals, samples, best_known=ctx.best_known)
     s = m["summary"]
     examples[name] = (
         traj[0].cpu().numpy(),

@@ -46,6 +46,8 @@ COLUMNS = [
     "fitness_ci_high",
     "log10_fitness_mean",
     "fitness_feasible_mean",
+    "best_known_ratio",
+    "within_5pct_best",
     "n",
 ]
 
