@@ -25,6 +25,25 @@ if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
 
+def score_alone(problem, finals):
+    """Each scene's plan scored on its own (a batch of one), as the table's test re-scores it.
+
+    A plan on a tie of the routed-link rule (a direct link exactly as short as a relayed path)
+    is judged by the last bit of its capacities, and torch's vectorised transcendentals round
+    an element by its place in the batch; long searches converge onto such ties. Scoring
+    every plan alone makes the stored F reproducible."""
+    import torch
+
+    from uavswarm.problems.epoch import score_finals
+
+    fit, feas = [], []
+    for i in range(problem.n_scenarios):
+        sc = score_finals(problem.subset(slice(i, i + 1)), finals[i : i + 1].to(problem.starts.dtype))
+        fit.append(sc.fitness.double())
+        feas.append(sc.feasible)
+    return torch.cat(fit).cpu().numpy(), torch.cat(feas).cpu().numpy()
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scale", type=float, default=0.0, help="plan with algo=best at this many times its budget")
@@ -42,7 +61,7 @@ def main(argv=None) -> int:
     from uavswarm.planners.cmaes import CMAESConfig
     from uavswarm.planners.exhaustive import relabellings
     from uavswarm.planners.scenarios import progressing
-    from uavswarm.problems.best_known import BestKnown, default_best_known_path, models_key
+    from uavswarm.problems.best_known import BestKnown, default_best_known_path, models_key, scene_keys
     from uavswarm.problems.epoch import score_finals
     from uavswarm.workflows import artifacts
     from uavswarm.workflows.config import from_hydra, register_configs
@@ -74,19 +93,11 @@ def main(argv=None) -> int:
             planner = dataclasses.replace(best, stages=stages)
             t0 = time.perf_counter()
             sol = progressing(scenes, planner, generator=torch.Generator().manual_seed(run.seed), dtype=run.dtype)
-            n = table.merge(
-                models,
-                rule,
-                scenes.starts,
-                scenes.jammer,
-                sol.finals,
-                sol.score.fitness.double().cpu().numpy(),
-                sol.score.feasible.cpu().numpy(),
-                f"best x{args.scale:g}",
-            )
+            fit, feas = score_alone(scenes, sol.finals)
+            n = table.merge(models, rule, scenes.starts, scenes.jammer, sol.finals, fit, feas, f"best x{args.scale:g}")
             print(
                 f"[best_known] rule {rule}: algo=best x{args.scale:g} on {scenes.n_scenarios} scenes in "
-                f"{time.perf_counter() - t0:.0f} s, mean F {float(sol.score.fitness.double().mean()):.3e}: "
+                f"{time.perf_counter() - t0:.0f} s, mean F {fit.mean():.3e}: "
                 f"{n} scene(s) improved",
                 flush=True,
             )
@@ -96,18 +107,18 @@ def main(argv=None) -> int:
                 if traj.shape[0] != prob.n_scenarios or not torch.allclose(traj[:, 0], prob.starts, atol=1e-4):
                     print(f"[best_known] {d}: {key} is not this configuration's test set; skipped")
                     continue
+                # one row per scene: the first of its orderings that is fittest as the batch scored it
                 sc = score_finals(prob, traj[:, -1])
+                keys, _ = scene_keys(prob.starts, prob.jammer)
+                pick = {}
+                for i, (k, f, ok) in enumerate(zip(keys, sc.fitness.tolist(), sc.feasible.tolist())):
+                    if ok and (k not in pick or f > pick[k][0]):
+                        pick[k] = (f, i)
+                rows = torch.tensor(sorted(i for _, i in pick.values()), dtype=torch.long)
+                sub = prob.subset(rows)
+                fit, feas = score_alone(sub, traj[rows, -1])
                 name = key[: -len(f"_rule{rule}_trajectories")]
-                n = table.merge(
-                    models,
-                    rule,
-                    prob.starts,
-                    prob.jammer,
-                    traj[:, -1],
-                    sc.fitness.double().cpu().numpy(),
-                    sc.feasible.cpu().numpy(),
-                    name,
-                )
+                n = table.merge(models, rule, sub.starts, sub.jammer, traj[rows, -1], fit, feas, name)
                 print(f"[best_known] rule {rule}: {name} from {d}: {n} scene(s) improved", flush=True)
         table.save(path)
     print(f"[best_known] {len(table.entries)} scenes in {path}")

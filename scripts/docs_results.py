@@ -35,7 +35,10 @@ MARK = ("<!-- results:start (scripts/docs_results.py writes this table) -->", "<
 #: name -> (evaluate.py overrides, where its comparison.csv lands under OUT/<name>)
 EVALUATIONS = {
     "paper": ([], "comparison.csv"),
-    "released": (["radio=released", "eval.algorithms=[ga,random]", "eval.figures=false"], "comparison.csv"),
+    "released": (
+        ["radio=released", "eval.algorithms=[ga,cmaes,best,exhaustive,random]", "eval.figures=false"],
+        "comparison.csv",
+    ),
     "world": (["scenario=swarm8_patrol"], "worlds/swarm8_patrol/comparison.csv"),
 }
 BENCHMARKS = {
@@ -45,6 +48,7 @@ BENCHMARKS = {
 LABELS = {
     "ga": "GA (paper budget)",
     "cmaes": "CMA-ES",
+    "best": "best (CMA-ES + grid seeds)",
     "exhaustive": "exhaustive (grid)",
     "gradient": "gradient",
     "knn": "KNN",
@@ -130,14 +134,17 @@ def _g(v, digits: int = 3) -> str:
 
 def table_full(rows: list[dict]) -> list[str]:
     out = [
-        "| rule | algorithm | F | C_avg (bit/s) | C_min (bit/s) | collisions % | s / decision | MED m |",
-        "|---:|---|---:|---:|---:|---:|---:|---:|",
+        "| rule | algorithm | F | C_avg (bit/s) | C_min (bit/s) | collisions % | s / decision | MED m "
+        "| x best known | within 5 % of it |",
+        "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
+        ratio, near = r.get("best_known_ratio", "nan"), r.get("within_5pct_best", "nan")
         out.append(
             f"| {r['rule']} | {_label(r['algorithm'])} | {_g(r['fitness_mean'])} | {_g(r['c_avg_mean'])} | "
             f"{_g(r['c_min_mean'])} | {float(r['collision_pct']):.1f} | {_g(r['time_per_decision_s'], 2)} | "
-            f"{float(r['med_m']):.1f} |"
+            f"{float(r['med_m']):.1f} | {'-' if float(ratio) != float(ratio) else f'{float(ratio):.3f}'} | "
+            f"{'-' if float(near) != float(near) else f'{float(near):.0f} %'} |"
         )
     return out
 
@@ -185,9 +192,10 @@ def table_beside_paper(ours_standard: list[dict] | None, ours_released: list[dic
         feasible = [row for (ru, _), row in std.items() if ru == rule and float(row["collision_pct"]) == 0.0]
         best = max(feasible, key=lambda row: float(row["fitness_mean"]), default=None)
         if best is not None and float(best["fitness_mean"]) > max(float(row["fitness_mean"]) for row in shown):
+            r = rel.get((rule, best["algorithm"]))
             out.append(
-                f"| {rule} | {_label(best['algorithm'])} (our best) | - | - | {_g(best['fitness_mean'])} | - / "
-                f"{float(best['collision_pct']):.1f} |"
+                f"| {rule} | {_label(best['algorithm'])} (our best) | - | {_g(r['fitness_mean']) if r else '-'} | "
+                f"{_g(best['fitness_mean'])} | - / {float(best['collision_pct']):.1f} |"
             )
     return out
 
@@ -296,8 +304,10 @@ def write_pages() -> None:
             f"`{_cmd('paper')}`{_wall('paper')}: every algorithm on the authors' 100 test scenes x 24 UAV orderings "
             "(2,400 rows per rule), standard preset (the paper's equations). F is the mean fitness "
             "C_avg * C_min; collisions % the share of plans that break the rule or the speed limit; MED the "
-            "mean distance of the finals to the GA's; `+repair` rows go through the collision repair. "
-            + _made("paper"),
+            "mean distance of the finals to the GA's; `+repair` rows go through the collision repair; `x best "
+            "known` the mean of F / F_best, F_best the best plan any planner found for the scene "
+            "(`assets/best_known.csv`, filled by `python scripts/best_known.py`), and `within 5 % of it` the "
+            "share of rows with a feasible plan at least 0.95 F_best. " + _made("paper"),
             "",
             *table_full(paper_rows),
             "",
@@ -318,6 +328,18 @@ def write_pages() -> None:
             "`+repair` rows, which are what they execute). " + _made("released"),
             "",
             *table_beside_paper(paper_rows, released),
+            "",
+        ]
+    if released:
+        lines += [
+            "## The planners under the released link budget",
+            "",
+            f"`{_cmd('released')}`{_wall('released')}: the same 2,400 rows per rule under the released "
+            "code's link budget. `x best known` is the mean of F / F_best over the rows, F_best the best "
+            "plan any planner found for the scene (`assets/best_known.csv`, `python scripts/best_known.py`); "
+            "`within 5 % of it` the share of rows with a feasible plan at least 0.95 F_best. " + _made("released"),
+            "",
+            *table_full(released),
             "",
         ]
     if world:

@@ -38,6 +38,24 @@ def test_a_conventional_beam_is_the_closed_form_array_factor(m, d, o):
     assert float(got.max()) == pytest.approx(10 * math.log10(m), abs=1e-9)  # the peak: M over isotropic
 
 
+def test_the_beam_gain_does_not_depend_on_the_weights_scale_and_arrays_have_no_fixed_pattern():
+    # |w^H a|^2 / |w|^2: weights of any norm, however small, give the same gains
+    arr = ArrayAntenna("uca", 6, 0.5, 0.0, floor_db=-200.0)
+    w = arr.steering(torch.tensor(35.0, dtype=torch.float64)) * torch.tensor(0.3 - 0.2j, dtype=torch.complex128)
+    phis = torch.linspace(-180.0, 180.0, 73, dtype=torch.float64)
+    ref = arr.weight_gain_db(w, phis)
+    for scale in (1e-6, 1e-2, 7.0):
+        torch.testing.assert_close(arr.weight_gain_db(w * scale, phis), ref, rtol=0.0, atol=1e-9)
+    with pytest.raises(TypeError, match=r"an ArrayAntenna has no fixed pattern: .* use ArrayAntenna.weight_gain_db"):
+        arr.gain_db(phis)
+
+    class Unregistered:
+        pass
+
+    with pytest.raises(TypeError, match=r"is not registered in uavswarm.physics.antenna._PATTERNS"):
+        pattern_to_dict(Unregistered())
+
+
 def test_the_elements_sit_where_the_layout_says():
     ula = ArrayAntenna("ula", 4, 0.5)
     assert [c for xy in ula.positions() for c in xy] == pytest.approx([-0.75, 0, -0.25, 0, 0.25, 0, 0.75, 0])

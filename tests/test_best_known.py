@@ -68,11 +68,6 @@ def test_the_gap_columns():
     assert bad["collision_pct"] == 100.0 and bad["within_5pct_best"] == 0.0
 
 
-def _scene(key: str):
-    v = torch.tensor([float(x) for x in key.split(",")], dtype=torch.float64)
-    return v[2:].view(1, -1, 2), v[:2].view(1, 2)
-
-
 @pytest.mark.parametrize("preset", ["standard", "released"])
 def test_the_shipped_best_known_plans_are_feasible_and_score_what_the_table_says(preset):
     table = BestKnown.load(default_best_known_path())
@@ -82,12 +77,15 @@ def test_the_shipped_best_known_plans_are_feasible_and_score_what_the_table_says
         for (models, key), e in table.entries.items():
             if models != m:
                 continue
-            starts, jam = _scene(key)
-            finals = torch.as_tensor(e["finals"], dtype=torch.float64).view(1, -1, 2)
-            prob = EpochProblem(starts, jam, rule, RadioConfig.preset(preset))
+            starts = torch.as_tensor(e["starts"], dtype=torch.float32).view(1, -1, 2)
+            jam = torch.as_tensor(e["jammer"], dtype=torch.float32).view(1, 2)
+            assert scene_keys(starts, jam)[0] == [key]
+            finals = torch.as_tensor(e["finals"], dtype=torch.float32).view(1, -1, 2)
+            prob = EpochProblem(starts, jam, rule, RadioConfig.preset(preset))  # float32, as the tables score
             sc = score_finals(prob, finals)
             assert bool(sc.feasible.all()), (preset, rule, key)
-            assert not bool(check_collisions(interpolate(starts, finals), rule, continuous=True).violated.any())
+            traj = interpolate(starts.double(), finals.double())
+            assert not bool(check_collisions(traj, rule, continuous=True).violated.any()), (preset, rule, key)
             assert float(sc.fitness) == pytest.approx(e["fitness"], rel=1e-4), (preset, rule, key)
             found += 1
     if found == 0:

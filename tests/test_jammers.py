@@ -2,6 +2,7 @@
 and the summed interference against the per-sample reference, the scorer per timeslot, and the
 planners on such problems."""
 
+import json
 import math
 
 import pytest
@@ -98,6 +99,11 @@ def test_random_walk_steps_are_the_drawn_velocities_below_the_cap():
     assert one.shape == (50, 1, 2, 2) and torch.equal(one[:, 0], j0)
     lists = motion_from_dict({"model": "patrol", "waypoints": [[1.0, 0.0], [0.0, 1.0]]})
     assert lists.waypoints == ((1.0, 0.0), (0.0, 1.0))  # lists from YAML become tuples (hashable, frozen)
+    # and back: what an artefact stores is plain JSON (nested lists), which reads back to the same model
+    stored = lists.to_dict()
+    assert stored == {"model": "patrol", **{k: v for k, v in stored.items() if k != "model"}}
+    assert stored["waypoints"] == [[1.0, 0.0], [0.0, 1.0]] and json.loads(json.dumps(stored)) == stored
+    assert motion_from_dict(stored) == lists
 
 
 def test_reactive_jammer_closes_on_the_centroid_and_never_passes_it():

@@ -23,7 +23,9 @@ plan then costs only gathers, 2P capacities and the routed-link count. The winne
 the kernel (:func:`uavswarm.problems.epoch.score_trajectories`), so the returned score is the kernel's.
 Tested against scoring every plan with the kernel (``tests/test_exhaustive.py``).
 
-The search grows as K^N: it refuses by name beyond ``MAX_PLANS`` plans (e.g. 8 UAVs on a 4 x 4 grid).
+Scenes that are one another with the UAVs numbered otherwise (a test set's orderings) are searched
+once and the optimum renumbered (:func:`relabellings`). The search grows as K^N: it refuses by
+name beyond ``MAX_PLANS`` plans (e.g. 8 UAVs on a 4 x 4 grid).
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from uavswarm.physics.radio import Budget, capacity, count_links, fitness_of, ja
 from uavswarm.planners.solution import make_solution
 from uavswarm.problems.epoch import EpochProblem, start_metrics
 
-__all__ = ["ExhaustiveConfig", "exhaustive_discrete", "MAX_PLANS", "plan_count"]
+__all__ = ["ExhaustiveConfig", "exhaustive_discrete", "MAX_PLANS", "plan_count", "relabellings"]
 
 #: the largest search this module accepts (16^5 plans: about half a second per scene here)
 MAX_PLANS = 16**5

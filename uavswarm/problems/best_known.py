@@ -57,7 +57,8 @@ def scene_keys(starts: torch.Tensor, jammer: torch.Tensor) -> tuple[list[str], t
 
 class BestKnown:
     """The table of best known plans (see the module docstring): ``entries[(models, scene)]`` ->
-    {"rule", "fitness", "planner", "finals": [N, 2] in the scene's canonical order}."""
+    {"rule", "fitness", "planner", "finals": [N, 2] and "starts": [N, 2] in the scene's canonical
+    order, "jammer": [2]}, the coordinates as the plan was scored (float32 values, written exactly)."""
 
     def __init__(self, entries: dict | None = None):
         self.entries: dict[tuple[str, str], dict] = entries or {}
@@ -77,6 +78,8 @@ class BestKnown:
                         "fitness": float(row["fitness"]),
                         "planner": row["planner"],
                         "finals": finals,
+                        "starts": np.array([float(v) for v in row["starts"].split(",")]).reshape(-1, 2),
+                        "jammer": np.array([float(v) for v in row["jammer"].split(",")]),
                     }
                 except (KeyError, ValueError) as e:
                     raise ValueError(f"{path}, line {line}: not a best-known row ({e})") from None
@@ -87,10 +90,13 @@ class BestKnown:
 
         def write(f):
             w = csv.writer(f)
-            w.writerow(["models", "rule", "scene", "fitness", "planner", "finals"])
+            w.writerow(["models", "rule", "scene", "fitness", "planner", "finals", "starts", "jammer"])
             for (models, scene), e in sorted(self.entries.items(), key=lambda kv: (kv[1]["rule"], kv[0])):
-                fin = ",".join(f"{v:.6f}" for v in np.asarray(e["finals"]).reshape(-1))
-                w.writerow([models, e["rule"], scene, repr(float(e["fitness"])), e["planner"], fin])
+                exact = [
+                    ",".join(repr(float(v)) for v in np.asarray(e[c]).reshape(-1))
+                    for c in ("finals", "starts", "jammer")
+                ]
+                w.writerow([models, e["rule"], scene, repr(float(e["fitness"])), e["planner"], *exact])
 
         atomic_write(path, write, binary=False, suffix=".csv")
 
@@ -113,6 +119,8 @@ class BestKnown:
         """Keep each feasible plan that beats the scene's best known one; returns how many did."""
         keys, order = scene_keys(starts, jammer)
         canon = finals.gather(1, order.unsqueeze(-1).expand_as(finals)).double().cpu().numpy()
+        canon_starts = starts.gather(1, order.unsqueeze(-1).expand_as(starts)).double().cpu().numpy()
+        jam = jammer.reshape(starts.shape[0], -1).double().cpu().numpy()
         fitness = np.asarray(fitness, dtype=np.float64)
         feasible = np.asarray(feasible, dtype=bool)
         better = 0
@@ -124,6 +132,8 @@ class BestKnown:
                     "fitness": float(fitness[i]),
                     "planner": planner,
                     "finals": canon[i],
+                    "starts": canon_starts[i],
+                    "jammer": jam[i],
                 }
                 better += 1
         return better
