@@ -20,28 +20,76 @@ import os
 import sys
 import time
 
+import numpy as np
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
 
 def score_alone(problem, finals):
-    """Each scene's plan scored on its own (a batch of one), as the table's test re-scores it.
+    """Each scene's plan scored on its own, its UAVs in the table's order (by start), in float32
+    and float64: (the lower fitness, feasible under both) per scene.
 
     A plan on a tie of the routed-link rule (a direct link exactly as short as a relayed path)
     is judged by the last bit of its capacities, and torch's vectorised transcendentals round
-    an element by its place in the batch; long searches converge onto such ties. Scoring
-    every plan alone makes the stored F reproducible."""
+    an element by its place in the batch, the UAVs' order and the CPU's vector width; long
+    searches converge onto such ties. The lower of the two scores is one the plan reaches
+    however it is rounded, so the table stores that."""
+    import dataclasses
+
     import torch
 
+    from uavswarm.problems.best_known import canonical_order
     from uavswarm.problems.epoch import score_finals
 
+    order = canonical_order(problem.starts)
+    idx = order.unsqueeze(-1).expand_as(problem.starts)
+    starts, fin = problem.starts.gather(1, idx), finals.to(problem.starts.dtype).gather(1, idx)
     fit, feas = [], []
     for i in range(problem.n_scenarios):
-        sc = score_finals(problem.subset(slice(i, i + 1)), finals[i : i + 1].to(problem.starts.dtype))
-        fit.append(sc.fitness.double())
-        feas.append(sc.feasible)
-    return torch.cat(fit).cpu().numpy(), torch.cat(feas).cpu().numpy()
+        one = dataclasses.replace(problem.subset(slice(i, i + 1)), starts=starts[i : i + 1])
+        scores = [
+            score_finals(
+                dataclasses.replace(one, starts=one.starts.to(dt), jammer=one.jammer.to(dt)), fin[i : i + 1].to(dt)
+            )
+            for dt in (torch.float32, torch.float64)
+        ]
+        fit.append(min(float(sc.fitness[0]) for sc in scores))
+        feas.append(all(bool(sc.feasible[0]) for sc in scores))
+    return np.array(fit), np.array(feas)
+
+
+def rescore(table, run, rules) -> int:
+    """Score every stored plan of the run's models again (:func:`score_alone`) and store that F
+    (after a change of the scorer); returns how many changed by more than 1e-6."""
+    import torch
+
+    from uavswarm.problems.best_known import models_key
+    from uavswarm.problems.epoch import EpochProblem
+
+    changed = 0
+    for rule in rules:
+        models = models_key(run.world(), rule)
+        for (m, _), e in table.entries.items():
+            if m != models:
+                continue
+            prob = EpochProblem(
+                torch.as_tensor(e["starts"], dtype=torch.float32).view(1, -1, 2),
+                torch.as_tensor(e["jammer"], dtype=torch.float32).view(1, 2),
+                rule,
+                run.radio,
+                run.geometry,
+                continuous_rule3=run.continuous_rule3,
+                links=run.links,
+            )
+            fit, feas = score_alone(prob, torch.as_tensor(e["finals"], dtype=torch.float32).view(1, -1, 2))
+            if not feas[0]:
+                raise SystemExit(f"a stored plan of rule {rule} is not feasible under this scorer: {e}")
+            if abs(fit[0] - e["fitness"]) > 1e-6 * abs(e["fitness"]):
+                changed += 1
+            e["fitness"] = float(fit[0])
+    return changed
 
 
 def main(argv=None) -> int:
@@ -49,12 +97,12 @@ def main(argv=None) -> int:
     ap.add_argument("--scale", type=float, default=0.0, help="plan with algo=best at this many times its budget")
     ap.add_argument("--from", dest="sources", action="append", default=[], help="an evaluation's out_dir")
     ap.add_argument("--table", default=None, help="the table (default assets/best_known.csv)")
+    ap.add_argument("--rescore", action="store_true", help="score the stored plans again (after a scorer change)")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides, as evaluate.py takes them")
     args = ap.parse_args(argv)
-    if args.scale < 0 or (not args.scale and not args.sources):
-        ap.error("give --scale K > 0 and/or --from <an evaluation's out_dir>")
+    if args.scale < 0 or (not args.scale and not args.sources and not args.rescore):
+        ap.error("give --scale K > 0, --from <an evaluation's out_dir> and/or --rescore")
 
-    import numpy as np
     import torch
     from hydra import compose, initialize_config_dir
 
@@ -72,13 +120,17 @@ def main(argv=None) -> int:
     run = from_hydra(cfg, "evaluate")
     path = args.table or default_best_known_path()
     table = BestKnown.load(path)
+    if args.rescore:
+        n = rescore(table, run, run.eval.rules)
+        table.save(path)
+        print(f"[best_known] re-scored the stored plans of this configuration: {n} changed")
     samples = []
     for d in args.sources:
         f = os.path.join(d, "samples.npz")
         if not os.path.exists(f):
             ap.error(f"--from {d!r}: no samples.npz there (an evaluate.py out_dir holds one)")
         samples.append((d, np.load(f)))
-    for rule in run.eval.rules:
+    for rule in run.eval.rules if args.scale or samples else ():
         test = artifacts.test_set(run, rule, print)
         prob, _ = test.to_problem(run.dtype)
         models = models_key(test.spec.world(), rule)

@@ -81,12 +81,16 @@ def test_the_shipped_best_known_plans_are_feasible_and_score_what_the_table_says
             jam = torch.as_tensor(e["jammer"], dtype=torch.float32).view(1, 2)
             assert scene_keys(starts, jam)[0] == [key]
             finals = torch.as_tensor(e["finals"], dtype=torch.float32).view(1, -1, 2)
-            prob = EpochProblem(starts, jam, rule, RadioConfig.preset(preset))  # float32, as the tables score
-            sc = score_finals(prob, finals)
-            assert bool(sc.feasible.all()), (preset, rule, key)
+            # alone, in the table's UAV order, in float32 (as the tables score) and float64: the plan
+            # reaches at least the stored F (the lower of the two: a plan on a routed-link tie scores
+            # by the last bit of its capacities), and is feasible
+            for dt in (torch.float32, torch.float64):
+                prob = EpochProblem(starts.to(dt), jam.to(dt), rule, RadioConfig.preset(preset))
+                sc = score_finals(prob, finals.to(dt))
+                assert bool(sc.feasible.all()), (preset, rule, key)
+                assert float(sc.fitness) >= e["fitness"] * (1 - 1e-5), (preset, rule, key, dt)
             traj = interpolate(starts.double(), finals.double())
             assert not bool(check_collisions(traj, rule, continuous=True).violated.any()), (preset, rule, key)
-            assert float(sc.fitness) == pytest.approx(e["fitness"], rel=1e-4), (preset, rule, key)
             found += 1
     if found == 0:
         pytest.skip(f"no best-known plans for {preset} in {default_best_known_path()}")

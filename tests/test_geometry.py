@@ -10,8 +10,10 @@ from uavswarm.physics.geometry import (
     check_collisions,
     closest_approach,
     interpolate,
+    limit_steps,
     pairwise_distances,
     rotate,
+    speed_excess,
     speed_violations,
     step_lengths,
     within_reach,
@@ -345,3 +347,22 @@ def test_rotation_keeps_float64_and_the_adaptive_frame_refuses_an_undefined_dire
     frame = AdaptiveFrame.from_target(starts, torch.tensor([[1.0, 5.0], [0.0, -9.0]], dtype=torch.float64))
     assert frame.angle_deg.dtype == torch.float64
     assert frame.angle_deg.tolist() == pytest.approx([90.0, -90.0])  # the bearing of each target
+
+
+def test_limit_steps_clips_each_step_along_its_direction_and_speed_excess_sums_the_overshoot():
+    # one UAV: steps of 30 m east, 10 m north, then 40 m back west, under a 20 m limit
+    traj = torch.tensor([[0.0, 0.0], [30.0, 0.0], [30.0, 10.0], [-10.0, 10.0]], dtype=torch.float64).view(4, 1, 2)
+    assert float(speed_excess(traj, 20.0)) == pytest.approx(10.0 + 0.0 + 20.0)
+    out = limit_steps(traj, 20.0)
+    # t1 clipped to 20 m east; t2 heads from (20, 0) toward (30, 10): sqrt(200) < 20, kept;
+    # t3 heads from (30, 10) toward (-10, 10): 40 m west, clipped to 20 m
+    want = torch.tensor([[0.0, 0.0], [20.0, 0.0], [30.0, 10.0], [10.0, 10.0]], dtype=torch.float64).view(4, 1, 2)
+    torch.testing.assert_close(out, want)
+    assert float(speed_excess(out, 20.0)) == 0.0 and torch.equal(out[0], traj[0])
+    # batched over leading dims and UAVs: each clipped on its own; a trajectory within the limit is kept
+    both = torch.stack([traj, traj * 0.1], 0).expand(2, 4, 1, 2).reshape(2, 4, 1, 2)
+    got = limit_steps(torch.cat([both, both.flip(-1)], -2), 20.0)
+    torch.testing.assert_close(got[0, :, 0], want[:, 0])
+    torch.testing.assert_close(got[1, :, 0], traj[:, 0] * 0.1)
+    torch.testing.assert_close(got[0, :, 1], want[:, 0].flip(-1))
+    assert speed_excess(got, 20.0).shape == (2,)
