@@ -39,6 +39,8 @@ MODULES = {
         "tests/test_radio_properties.py",
         "tests/test_large_swarms.py",
         "tests/test_errors.py",
+        "tests/test_three_d.py",  # the kernel's 3-D paths
+        "tests/test_arrays.py",  # the array kernel
     ],
     "antenna": ["tests/test_antenna.py", "tests/test_arrays.py"],
     "jammers": ["tests/test_jammers.py"],

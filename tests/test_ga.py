@@ -131,6 +131,32 @@ def test_early_stop_and_history():
     assert res.evaluations == 2 * 8 * 6
 
 
+@pytest.mark.parametrize("crossover_kind", ["swap", "sbx", "blend"])
+@pytest.mark.parametrize("mutation_kind", ["resample", "gaussian"])
+def test_every_operator_draws_from_the_given_generator_in_the_given_dtype(crossover_kind, mutation_kind):
+    """Two runs with the same generator agree bit for bit whatever the global RNG did in between
+    (every draw takes the generator); genes and history stay in the run's dtype whatever the
+    initial population's; the history has one column per scene (half the scenes feasible here)."""
+    space = GeneSpace(torch.zeros(3, dtype=torch.float64), torch.ones(3, dtype=torch.float64))
+
+    def ev(g):  # scene 0 feasible only below 0.5 on gene 0, scene 1 always
+        f = -(g - 0.3).pow(2).sum(-1)
+        ok = torch.stack([g[0, :, 0] < 0.5, torch.ones_like(g[1, :, 0], dtype=torch.bool)])
+        return Score(f, f, f, ok, (~ok).to(f.dtype))
+
+    cfg = GAConfig(population=12, generations=6, crossover=crossover_kind, mutation=mutation_kind, mutpb=1.0)
+    runs = []
+    for noise in (1, 2):
+        torch.manual_seed(noise)  # the global RNG in another state each time
+        init = torch.rand(2, 12, 3, generator=gen(5), dtype=torch.float32)  # float32 into a float64 run
+        runs.append(evolve(ev, space, cfg, 2, generator=gen(3), dtype=torch.float64, init=init))
+    a, b = runs
+    assert torch.equal(a.best_genes, b.best_genes) and torch.equal(a.population, b.population)
+    assert a.best_genes.dtype == torch.float64 and a.population.dtype == torch.float64
+    assert a.history["feasible"].shape == (7, 2) and a.history["feasible"].dtype == torch.float64
+    assert bool((a.history["feasible"][:, 1] == 1.0).all()) and bool((a.history["feasible"][:, 0] < 1.0).any())
+
+
 # ---------------------------------------------------------------------------- scenarios
 
 

@@ -214,6 +214,33 @@ def test_shadowing_is_reproducible_and_enters_as_a_loss():
     off = ~torch.eye(4, dtype=torch.bool)
     sinr = lambda m: 10 * torch.log10(torch.expm1(m.capacity * math.log(2) / 20e6))  # noqa: E731
     assert torch.allclose((sinr(plain) - sinr(shadowed))[:, off], s_u[:, off], atol=1e-6)
+    # either draw of the wrong shape is refused, naming both shapes
+    for bad in ((s_u[:, :3], torch.zeros(20, 1, 4)), (s_u, torch.zeros(20, 2, 4))):
+        with pytest.raises(ValueError, match=r"shadowing must be \(\[\.\.\., 4, 4\], \[\.\.\., 1, 4\]\)"):
+            link_metrics(pos, nulls, jam, cfg, shadowing=bad)
+
+
+def test_nulls_with_their_own_batch_dims_broadcast_over_one_formation():
+    # one formation, three sets of nulls [3, N]: three results, each that of its nulls alone
+    cfg = RadioConfig.preset("standard")
+    pos, nulls, jam = scene(3, seed=12)
+    m = link_metrics(pos[0], nulls, jam[0], cfg)
+    assert m.fitness.shape == (3,)
+    for i in range(3):
+        assert m.fitness[i].item() == pytest.approx(
+            link_metrics(pos[0], nulls[i], jam[0], cfg).fitness.item(), rel=1e-12
+        )
+
+
+def test_metrics_without_links_refuse_the_per_link_outputs_by_name():
+    pos, nulls, jam = scene(2, seed=13)
+    m = link_metrics(pos, nulls, jam, RadioConfig.preset("standard"), keep_links=False)
+    assert m.fitness.shape == (2,)
+    for name in ("capacity", "capacity_links", "used", "interference_dbm"):
+        with pytest.raises(ValueError, match="this LinkMetrics was computed with keep_links=False: only c_avg"):
+            getattr(m, name)
+    assert RadioConfig.from_dict("released") == RadioConfig.preset("released")
+    assert RadioConfig.from_dict("standard") == RadioConfig.preset("standard")
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")

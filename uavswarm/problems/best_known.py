@@ -85,6 +85,15 @@ class BestKnown:
                     raise ValueError(f"{path}, line {line}: not a best-known row ({e})") from None
         return cls(entries)
 
+    def fingerprint(self) -> str:
+        """A fingerprint of every entry (a resumed evaluation's rows must have read the same table)."""
+        return fingerprint(
+            sorted(
+                (m, k, e["rule"], repr(float(e["fitness"])), [repr(float(v)) for v in np.ravel(e["finals"])])
+                for (m, k), e in self.entries.items()
+            )
+        )
+
     def save(self, path: str | None = None) -> None:
         path = path or default_best_known_path()
 

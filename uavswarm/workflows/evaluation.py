@@ -82,8 +82,9 @@ def _bar(total: int, desc: str):
 def rows_fingerprint(run: RunConfig, algorithms=None) -> str:
     """A fingerprint of everything an evaluation's rows depend on: the models, the scenario and
     its parameters, the seed, dtype and device, the data sets, the teacher, every algorithm's
-    parameters and the evaluation's settings (not the rules or algorithms chosen: each unit is
-    kept by its own (rule, algorithm), nor threads, figures or where files go)."""
+    parameters, the evaluation's settings and the best-known table the gap columns are read from
+    (not the rules or algorithms chosen: each unit is kept by its own (rule, algorithm), nor
+    threads, figures or where files go)."""
     import dataclasses
 
     from uavswarm._fingerprint import fingerprint
@@ -105,6 +106,7 @@ def rows_fingerprint(run: RunConfig, algorithms=None) -> str:
                 k: getattr(ev, k)
                 for k in ("test_inputs", "max_inputs", "quick", "repair", "small_ppo_iterations", "small_ppo_envs")
             },
+            "best_known": BestKnown.load().fingerprint(),
         }
     )
 
