@@ -64,6 +64,51 @@ def test_cmaes_strategy_parameters_are_hansens_defaults():
     assert st.w.sum().item() == pytest.approx(1.0) and bool((st.w.diff() < 0).all())
 
 
+@pytest.mark.parametrize("scale", [0.3, 30.0])  # hsig 1, and 0 (a step far beyond the expected length)
+def test_one_cmaes_update_is_hansens_equations(scale):
+    """One generation of the (non-active) update from C = I and zero paths against Hansen's
+    tutorial written out in numpy: the mean, both evolution paths, the hsig switch, the
+    covariance (rank-one, rank-mu and the decay with its (1 - hsig) term) and the step size."""
+    import numpy as np
+
+    from uavswarm.planners.cmaes import _State
+
+    n, lam = 4, 8
+    g = torch.Generator().manual_seed(3)
+    mean0 = torch.rand(2, n, generator=g, dtype=D64)
+    st = _State(mean0, torch.full((2,), 0.5, dtype=D64), lam)
+    y = torch.randn(2, lam, n, generator=g, dtype=D64) * scale + scale  # biased steps: a long path when large
+    order = torch.stack([torch.randperm(lam, generator=g) for _ in range(2)])
+    st.update(y, order)
+    mu = lam // 2
+    w = np.log((lam + 1) / 2) - np.log(np.arange(1, mu + 1))
+    w = w / w.sum()
+    me = 1 / (w**2).sum()
+    cs = (me + 2) / (n + me + 5)
+    ds = 1 + 2 * max(0.0, np.sqrt((me - 1) / (n + 1)) - 1) + cs
+    cc = (4 + me / n) / (n + 4 + 2 * me / n)
+    c1 = 2 / ((n + 1.3) ** 2 + me)
+    cmu = min(1 - c1, 2 * (me - 2 + 1 / me) / ((n + 2) ** 2 + me))
+    chin = np.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n * n))
+    hs = []
+    for k in range(2):
+        ys = y[k].numpy()[order[k].numpy()[:mu]]
+        yw = w @ ys
+        np.testing.assert_allclose(st.mean[k].numpy(), mean0[k].numpy() + 0.5 * yw, rtol=1e-12)
+        ps = np.sqrt(cs * (2 - cs) * me) * yw  # C^(-1/2) = I
+        np.testing.assert_allclose(st.ps[k].numpy(), ps, rtol=1e-12)
+        h = float(np.linalg.norm(ps) / np.sqrt(1 - (1 - cs) ** 2) / chin < 1.4 + 2 / (n + 1))
+        hs.append(h)
+        pc = h * np.sqrt(cc * (2 - cc) * me) * yw
+        np.testing.assert_allclose(st.pc[k].numpy(), pc, rtol=1e-12, atol=1e-15)
+        c = (1 - c1 - cmu + (1 - h) * c1 * cc * (2 - cc)) * np.eye(n) + c1 * np.outer(pc, pc)
+        c += cmu * sum(wi * np.outer(yi, yi) for wi, yi in zip(w, ys))
+        np.testing.assert_allclose(st.C[k].numpy(), c, rtol=1e-10, atol=1e-14)
+        sigma = 0.5 * min(np.exp((cs / ds) * (np.linalg.norm(ps) / chin - 1)), 1e6)  # the factor capped at 1e6
+        assert float(st.sigma[k]) == pytest.approx(sigma, rel=1e-12)
+    assert hs == ([1.0, 1.0] if scale < 1 else [0.0, 0.0])  # both branches of hsig are covered
+
+
 def test_cmaes_reaches_1e_8_on_the_sphere_and_a_rotated_ellipsoid_in_8_d():
     """Default CMA-ES (lambda = 10 in 8-D) from sigma0 = 3 in [-5, 5]^8, 16 independent runs in one
     batch. Expected: the sphere converges linearly in about 100-140 generations (about 0.15 n
