@@ -91,6 +91,12 @@ def _prepare(work: str, name: str, tests: list[str]) -> None:
     """A scratch copy of the repository in ``work`` with mutmut's configuration for one module
     (made once: a later run resumes in it, mutmut re-testing only mutants it has no result for
     and functions whose source changed; the module's source is refreshed each time)."""
+    cfg_path = os.path.join(work, "setup.cfg")
+    timeout = TIMEOUT_MULTIPLIER
+    if os.path.exists(cfg_path):  # a scratch copy keeps the timeout it was made with (a change resets mutmut)
+        with open(cfg_path) as f:
+            m = re.search(r"^timeout_multiplier=(\S+)$", f.read(), re.M)
+        timeout = float(m.group(1)) if m else None
     for item in COPY:
         src = os.path.join(ROOT, item)
         dst = os.path.join(work, item)
@@ -109,7 +115,7 @@ def _prepare(work: str, name: str, tests: list[str]) -> None:
             "pytest_add_cli_args=-p no:cacheprovider\n    -q\n    -x\n"
             # a mutant whose tests run past TIMEOUT_MULTIPLIER x their clean time counts as killed
             # (mutmut's default, 15, spends minutes of a 2-core machine on each such mutant)
-            f"timeout_multiplier={TIMEOUT_MULTIPLIER}\n"
+            + (f"timeout_multiplier={timeout}\n" if timeout is not None else "")
         )
 
 

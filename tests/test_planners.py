@@ -384,6 +384,37 @@ def test_log_fitness_passes_gradcheck_in_float64(preset):
     assert torch.allclose(link_metrics(pos, nul, jam, cfg).fitness.detach(), plain, rtol=1e-12)
 
 
+def test_the_gradient_planners_penalty_is_the_summed_squared_shortfall_of_every_pair():
+    """Rule 2: three finals on a line at 0, 15 and 50 m: only the (0, 15) pair is short, by
+    20.02 - 15 m (the separation with its 0.1 % margin). Rule 3: two UAVs crossing, whose paths
+    meet at the midpoint (closest approach 0 m, not at either end), and a third far away.
+    Rule 1: none. The evaluations per scene: (starts + 1) x steps."""
+    from uavswarm.planners.gradient import _shortfall, grad_evaluations
+
+    sep = 20.0 * 1.001
+    fin = torch.tensor([[[[0.0, 0.0], [15.0, 0.0], [50.0, 0.0]]]], dtype=D64)  # [S=1, K=1, N=3, 2]
+    starts = torch.tensor([[[[0.0, 0.0], [0.0, 30.0], [50.0, 30.0]]]], dtype=D64)
+    p2 = EpochProblem(starts[0, 0].unsqueeze(0).float(), torch.tensor([[60.0, 500.0]]), 2)
+    assert float(_shortfall(p2, starts, fin)) == pytest.approx((sep - 15.0) ** 2, rel=1e-9)
+    cross_s = torch.tensor([[[[0.0, 0.0], [40.0, 0.0], [200.0, 0.0]]]], dtype=D64)
+    cross_f = torch.tensor([[[[40.0, 40.0], [0.0, 40.0], [200.0, 40.0]]]], dtype=D64)
+    p3 = EpochProblem(cross_s[0, 0].unsqueeze(0).float(), torch.tensor([[60.0, 500.0]]), 3)
+    got = float(_shortfall(p3, cross_s, cross_f))
+    assert got == pytest.approx(sep**2, rel=1e-6)  # the crossing pair meets mid-path; the far one is clear
+    # two UAVs closing on each other but stopping 40 m apart: the closest approach is the end, not
+    # the point their lines would meet beyond it
+    close_s = torch.tensor([[[[0.0, 0.0], [100.0, 0.0]]]], dtype=D64)
+    close_f = torch.tensor([[[[30.0, 0.0], [70.0, 0.0]]]], dtype=D64)
+    p3b = EpochProblem(close_s[0, 0].unsqueeze(0).float(), torch.tensor([[60.0, 500.0]]), 3)
+    assert float(_shortfall(p3b, close_s, close_f)) == 0.0
+    p1 = EpochProblem(starts[0, 0].unsqueeze(0).float(), torch.tensor([[60.0, 500.0]]), 1)
+    assert float(_shortfall(p1, starts, fin)) == 0.0
+    assert grad_evaluations(GradientConfig(starts=3, steps=50)) == 200
+    starts4, jam = scenes(2)
+    sol = gradient_plan(EpochProblem(starts4, jam, 2), GradientConfig(starts=1, steps=3), generator=torch.Generator())
+    assert 0.0 < sol.seconds < 60.0  # its wall time
+
+
 @pytest.mark.parametrize("rule", [2, 3])
 def test_gradient_planning_is_feasible_and_never_below_its_seed(rule):
     starts, jam = scenes(20)
