@@ -337,7 +337,10 @@ def write_pages() -> None:
             f"`{_cmd('released')}`{_wall('released')}: the same 2,400 rows per rule under the released "
             "code's link budget. `x best known` is the mean of F / F_best over the rows, F_best the best "
             "plan any planner found for the scene (`assets/best_known.csv`, `python scripts/best_known.py`); "
-            "`within 5 % of it` the share of rows with a feasible plan at least 0.95 F_best. " + _made("released"),
+            "`within 5 % of it` the share of rows with a feasible plan at least 0.95 F_best. The table keeps "
+            "the lower of a plan's float32 and float64 scores (`scripts/best_known.py`); plans that pile the "
+            "UAVs on one point can score far apart in the two under this link budget, whose distance has no "
+            "floor (MODEL.md 1(d)), so float32 rows can exceed it (ratios above 1). " + _made("released"),
             "",
             *table_full(released),
             "",

@@ -115,7 +115,7 @@ def _prepare(work: str, name: str, tests: list[str]) -> None:
             "pytest_add_cli_args=-p no:cacheprovider\n    -q\n    -x\n"
             # a mutant whose tests run past TIMEOUT_MULTIPLIER x their clean time counts as killed
             # (mutmut's default, 15, spends minutes of a 2-core machine on each such mutant)
-            + (f"timeout_multiplier={timeout}\n" if timeout is not None else "")
+             + (f"timeout_multiplier={timeout}\n" if timeout is not None else "")
         )
 
 
