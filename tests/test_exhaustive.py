@@ -80,6 +80,22 @@ def test_relabelled_scenes_are_searched_once_and_get_the_relabelled_optimum(rule
     torch.testing.assert_close(sol.score.rank_key(), brute_force(prob), rtol=2e-6, atol=0.0)
 
 
+def test_exhaustive_keeps_the_speed_limit_when_some_cells_are_out_of_reach():
+    # at 8 m/s a UAV reaches 89 m in the epoch's 5 x 2.23 s: from the start cell's west half the
+    # target grid's east column (x = 120) is out of reach; the optimum never takes such a cell,
+    # and equals scoring every plan (which counts the speed limit)
+    geo = GeometryConfig.from_dict({"max_speed_mps": 8.0})
+    starts, jam = scenes(3, 4, seed=5)
+    for rule in (1, 3):
+        prob = EpochProblem(starts, jam, rule, geometry=geo)
+        far = torch.linalg.vector_norm(prob.target_cell.grid(4).view(1, 1, -1, 2) - starts.unsqueeze(2), dim=-1)
+        assert bool((far > geo.max_displacement_m).any())  # some cells are out of some UAV's reach
+        sol = exhaustive_discrete(prob, elements=4096)
+        torch.testing.assert_close(sol.score.rank_key(), brute_force(prob), rtol=2e-6, atol=0.0)
+        reach = torch.linalg.vector_norm(sol.finals - starts, dim=-1)
+        assert bool((reach <= geo.max_displacement_m * (1 + 1e-6)).all())
+
+
 def test_exhaustive_on_another_grid_and_cell():
     # a 3 x 3 grid on a shifted, non-square target cell: the centroid table follows the lattice
     geo = GeometryConfig.from_dict(

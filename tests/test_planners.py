@@ -343,6 +343,8 @@ def test_a_seeded_planner_is_never_below_the_grid_optimum_nor_a_pileup(rule):
         HybridConfig(seeds=("grid", "grid"))
     with pytest.raises(ValueError, match="seed_polish must be an int >= 0"):
         HybridConfig(seeds=("grid",), seed_polish=-1)
+    assert HybridConfig(seeds=["grid", "pileup"]).seeds == ("grid", "pileup")  # a list (YAML) becomes a tuple
+    assert best.ga.extras["stages"] == ["cmaes"]  # the stages a hybrid ran, by name
 
 
 def test_planner_configurations_round_trip():
