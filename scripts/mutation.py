@@ -213,9 +213,11 @@ def run_module(
         counts[bucket] = counts.get(bucket, 0) + 1
         if bucket in ("survived", "untested"):
             survivors.append(m)
+    cpu_equivalent = [m for m in survivors if _device_only(_diff(mm, work, env, m))]
     return {
         "module": name,
         "sources": SOURCES[name],
+        "cpu_equivalent": cpu_equivalent,
         "tests": tests,
         "population": len(population),
         "sampled": len(chosen),
@@ -226,6 +228,28 @@ def run_module(
         "complete": not stopped and "not checked" not in counts,
         "survivors": survivors,
     }
+
+
+def _diff(mm: list[str], work: str, env: dict, mutant: str) -> tuple[list[str], list[str]]:
+    """The removed and added source lines of a mutant (``mutmut show``)."""
+    out = subprocess.run([*mm, "show", mutant], cwd=work, env=env, capture_output=True, text=True).stdout
+    lines = out.splitlines()
+    minus = [ln[1:] for ln in lines if ln.startswith("-") and not ln.startswith("---")]
+    plus = [ln[1:] for ln in lines if ln.startswith("+") and not ln.startswith("+++")]
+    return minus, plus
+
+
+def _device_only(diff: tuple[list[str], list[str]]) -> bool:
+    """Whether a mutant only changes or drops a ``device=`` argument: the same program on a machine
+    with one device, the CPU (such mutants need a GPU test to be killed)."""
+
+    def norm(lines):
+        text = " ".join(lines)
+        text = re.sub(r",?\s*device=[\w.]+", "", text)
+        return re.sub(r"\s+", "", text).replace(",)", ")")
+
+    minus, plus = diff
+    return bool(minus) and norm(minus) == norm(plus)
 
 
 def _score(counts: dict) -> float:
@@ -246,7 +270,15 @@ def wilson(k: float, n: float, z: float = 1.96) -> tuple[float, float]:
     return c - h, c + h
 
 
-def layer_estimate(modules: dict[str, dict], names) -> dict | None:
+def cpu_counts(r: dict) -> dict:
+    """A module's counts without its surviving mutants that only change a ``device=`` argument
+    (the same program on a CPU-only machine: equivalent there)."""
+    c = dict(r["counts"])
+    c["survived"] = c.get("survived", 0) - len([m for m in r.get("cpu_equivalent", []) if m in r["survivors"]])
+    return c
+
+
+def layer_estimate(modules: dict[str, dict], names, cpu: bool = False) -> dict | None:
     """The killed share of a layer's whole mutant population, estimated from its modules' samples
     (stratified: each module weighs by its population; the variance with the finite-population
     correction, a normal 95 % interval). None if a module of the layer has no result."""
@@ -256,7 +288,7 @@ def layer_estimate(modules: dict[str, dict], names) -> dict | None:
     total = sum(r["population"] for r in rs)
     est = var = 0.0
     for r in rs:
-        c = r["counts"]
+        c = cpu_counts(r) if cpu else r["counts"]
         n = c.get("killed", 0) + c.get("timeout", 0) + c.get("survived", 0) + c.get("untested", 0)
         w = r["population"] / total
         p = _score(c)
@@ -297,8 +329,18 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     md = args.markdown or os.path.join(args.out, "mutation.md")
     if args.report:
-        with open(os.path.join(args.out, "mutation.json")) as f:
-            write_markdown(json.load(f), md)
+        path = os.path.join(args.out, "mutation.json")
+        with open(path) as f:
+            report = json.load(f)
+        env = {**os.environ, "WANDB_MODE": "disabled", "PYTHONPATH": ""}
+        for name, r in report["modules"].items():  # results of an older script: classify the survivors here
+            work = os.path.join(args.work, name)
+            if "cpu_equivalent" not in r and os.path.isdir(work):
+                mm = [sys.executable, "-m", "mutmut"]
+                r["cpu_equivalent"] = [m for m in r["survivors"] if _device_only(_diff(mm, work, env, m))]
+        with open(path, "w") as f:
+            json.dump(report, f, indent=1)
+        write_markdown(report, md)
         print(f"[mutation] wrote {md}")
         return 0
     bad = [m for m in args.modules if m not in MODULES]
@@ -357,18 +399,23 @@ def write_markdown(report: dict, path: str) -> None:
         f"whose tests ran past {TIMEOUT_MULTIPLIER:g} x 2 x (their clean time + 1 s) of CPU (mutmut's",
         "timeout_multiplier; jammers and antenna ran at mutmut's default, 15).",
         "",
-        "| layer | mutants | killed % (estimate) | 95 % interval |",
-        "|---|---:|---:|---|",
+        "The second estimate leaves out the surviving mutants that only change or drop a `device=`",
+        "argument: on this CPU-only machine they are the same program (a GPU test would kill them).",
+        "",
+        "| layer | mutants | killed % (estimate) | 95 % interval | killed %, device-only mutants left out "
+        "| 95 % interval |",
+        "|---|---:|---:|---|---:|---|",
     ]
     for layer, names in LAYERS.items():
-        e = layer_estimate(mods, names)
+        e, ec = layer_estimate(mods, names), layer_estimate(mods, names, cpu=True)
         if e is None:
             missing = [n for n in names if n not in mods]
-            lines.append(f"| {layer} | - | - | not yet run: {', '.join(missing)} |")
+            lines.append(f"| {layer} | - | - | not yet run: {', '.join(missing)} | - | - |")
         else:
             lines.append(
                 f"| {layer} | {e['mutants']} | {100 * e['estimate']:.1f} | "
-                f"{100 * e['low']:.1f} - {100 * e['high']:.1f} |"
+                f"{100 * e['low']:.1f} - {100 * e['high']:.1f} | {100 * ec['estimate']:.1f} | "
+                f"{100 * ec['low']:.1f} - {100 * ec['high']:.1f} |"
             )
     lines += [
         "",
@@ -401,7 +448,10 @@ def write_markdown(report: dict, path: str) -> None:
     ]
     for name, r in mods.items():
         if r["survivors"]:
-            lines.append(f"- {name}: " + ", ".join(f"`{s}`" for s in r["survivors"]))
+            dev = set(r.get("cpu_equivalent", []))
+            lines.append(
+                f"- {name}: " + ", ".join(f"`{s}`" + (" (device only)" if s in dev else "") for s in r["survivors"])
+            )
     with open(path, "w") as f:
         f.write("\n".join(lines) + "\n")
 
