@@ -5,6 +5,7 @@ import torch
 
 from uavswarm import RadioConfig
 from uavswarm.physics.geometry import AdaptiveFrame, GeometryConfig, check_collisions, speed_violations
+from uavswarm.planners.cmaes import CMAESConfig
 from uavswarm.planners.ga import GAConfig, GeneSpace, crossover, evolve, mutate, tournament
 from uavswarm.planners.scenarios import (
     adaptive,
@@ -322,5 +323,16 @@ def test_a_search_seeded_with_given_finals_polishes_them_and_never_returns_less(
     )
     f_seed = score_finals(prob, seed).fitness
     assert bool((score_finals(prob, got.finals).fitness >= f_seed * (1 - 1e-6)).all())
+    # a strong seed (the grid optimum, far beyond what 16 evaluations from scratch find) is kept
+    best = exhaustive_discrete(prob).finals
+    kept = progressing(
+        prob, GAConfig(population=8, generations=1), generator=torch.Generator().manual_seed(0), seed_finals=best
+    )
+    f_best = score_finals(prob, best).fitness
+    torch.testing.assert_close(score_finals(prob, kept.finals).fitness, f_best, rtol=1e-5, atol=0)
+    # the named solvers: cmaes without a configuration runs CMA-ES's defaults
+    sol = solve_epoch("cmaes", prob.subset(slice(0, 2)), generator=torch.Generator().manual_seed(0))
+    assert sol.algorithm == "cmaes" and sol.finals.shape == (2, 4, 2)
+    assert sol.ga.evaluations <= 2 * CMAESConfig().budget  # its default budget per scene
     with pytest.raises(ValueError, match=r"seed_finals must have shape \(6, 4, 2\)"):
         progressing(prob, GAConfig(population=8, generations=1), generator=torch.Generator(), seed_finals=seed[:, :3])

@@ -347,6 +347,25 @@ def test_a_seeded_planner_is_never_below_the_grid_optimum_nor_a_pileup(rule):
     assert best.ga.extras["stages"] == ["cmaes"]  # the stages a hybrid ran, by name
 
 
+def test_the_hybrids_polish_and_the_null_stage_run_where_asked():
+    """HybridConfig(polish=...) moves the search's plan by gradient steps and never below it;
+    a problem with optimise_nulls gets its nulls from the null stage, not the computed ones."""
+    from uavswarm.problems.epoch import computed_nulls
+
+    starts, jam = scenes(3)
+    prob = EpochProblem(starts, jam, 1)
+    cma = CMAESConfig(budget=100, population=10)
+    plain = progressing(prob, HybridConfig(stages=(cma,)), generator=torch.Generator().manual_seed(0))
+    hy = HybridConfig(stages=(cma,), polish=GradientConfig(starts=0, steps=5))
+    pol = progressing(prob, hy, generator=torch.Generator().manual_seed(0))
+    assert not torch.equal(plain.finals, pol.finals)
+    assert bool((pol.score.fitness >= plain.score.fitness * (1 - 1e-5)).all())
+    turned = EpochProblem(starts, jam, 1, optimise_nulls=True)
+    sol = progressing(turned, cma, generator=torch.Generator().manual_seed(0))
+    assert sol.nulls.shape == (3, 6, 4)
+    assert not torch.allclose(sol.nulls, computed_nulls(turned, sol.trajectory))  # offsets from the null stage
+
+
 def test_planner_configurations_round_trip():
     for cfg in (
         GAConfig(population=7),
