@@ -71,6 +71,10 @@ LAYERS = {
     "physics": ("geometry", "radio", "antenna", "jammers"),
     "planners": ("ga", "cmaes", "gradient", "exhaustive", "planning"),
 }
+#: one thread per test process: mutmut's timeout is in CPU seconds, which a multi-threaded test
+#: spends faster than wall seconds (the forked workers each took 2 threads, and surviving
+#: mutants that ran all their tests were cut as timeouts)
+ONE_THREAD = {"UAVSWARM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 #: mutmut's timeout_multiplier: a mutant's tests get (clean time + 1 s) x 2 x this many CPU seconds
 TIMEOUT_MULTIPLIER = 4.0
 COPY = ("uavswarm", "tests", "conf", "assets", "benchmarks", "pyproject.toml", "train.py", "evaluate.py")
@@ -165,7 +169,7 @@ def run_module(
     work = os.path.join(work_root, name)
     os.makedirs(work, exist_ok=True)
     _prepare(work, name, tests)
-    env = {**os.environ, "WANDB_MODE": "disabled", "PYTHONPATH": ""}
+    env = {**os.environ, **ONE_THREAD, "WANDB_MODE": "disabled", "PYTHONPATH": ""}
     mm = [sys.executable, "-m", "mutmut"]
     t0 = time.perf_counter()
     # generate the mutants and the per-test statistics: a run filtered to no mutant stops right after
@@ -268,6 +272,12 @@ def wilson(k: float, n: float, z: float = 1.96) -> tuple[float, float]:
     c = (p + z * z / (2 * n)) / d
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
     return c - h, c + h
+
+
+def _lost(r: dict) -> int:
+    """Not-killed mutants when every timeout counts as a survivor (the "untested" bucket carries them)."""
+    c = r["counts"]
+    return c.get("untested", 0) + c.get("timeout", 0)
 
 
 def cpu_counts(r: dict) -> dict:
@@ -402,20 +412,27 @@ def write_markdown(report: dict, path: str) -> None:
         "The second estimate leaves out the surviving mutants that only change or drop a `device=`",
         "argument: on this CPU-only machine they are the same program (a GPU test would kill them).",
         "",
+        "The last column counts every timeout as a survivor: a lower bound, since a mutant's tests were",
+        "cut by CPU time, which the runs before the one-thread setting spent on two threads each.",
+        "",
         "| layer | mutants | killed % (estimate) | 95 % interval | killed %, device-only mutants left out "
-        "| 95 % interval |",
-        "|---|---:|---:|---|---:|---|",
+        "| 95 % interval | killed %, timeouts as survivors |",
+        "|---|---:|---:|---|---:|---|---:|",
     ]
     for layer, names in LAYERS.items():
         e, ec = layer_estimate(mods, names), layer_estimate(mods, names, cpu=True)
         if e is None:
             missing = [n for n in names if n not in mods]
-            lines.append(f"| {layer} | - | - | not yet run: {', '.join(missing)} | - | - |")
+            lines.append(f"| {layer} | - | - | not yet run: {', '.join(missing)} | - | - | - |")
         else:
+            lb = sum(
+                mods[n]["population"] * _score({**mods[n]["counts"], "timeout": 0, "untested": _lost(mods[n])})
+                for n in names
+            ) / sum(mods[n]["population"] for n in names)
             lines.append(
                 f"| {layer} | {e['mutants']} | {100 * e['estimate']:.1f} | "
                 f"{100 * e['low']:.1f} - {100 * e['high']:.1f} | {100 * ec['estimate']:.1f} | "
-                f"{100 * ec['low']:.1f} - {100 * ec['high']:.1f} |"
+                f"{100 * ec['low']:.1f} - {100 * ec['high']:.1f} | {100 * lb:.1f} |"
             )
     lines += [
         "",
