@@ -40,8 +40,8 @@ def score_alone(problem, finals):
 
     import torch
 
-    from uavswarm.problems.best_known import canonical_order
     from uavswarm.problems.epoch import score_finals
+    from uavswarm.problems.worlds import canonical_order
 
     order = canonical_order(problem.starts)
     idx = order.unsqueeze(-1).expand_as(problem.starts)

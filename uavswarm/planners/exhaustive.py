@@ -42,6 +42,7 @@ from uavswarm.physics.geometry import SPEED_RTOL, check_collisions, interpolate
 from uavswarm.physics.radio import Budget, capacity, count_links, fitness_of, jammer_at, pair_list, pair_signal
 from uavswarm.planners.solution import make_solution
 from uavswarm.problems.epoch import EpochProblem, start_metrics
+from uavswarm.problems.worlds import canonical_order
 
 __all__ = ["ExhaustiveConfig", "exhaustive_discrete", "MAX_PLANS", "plan_count", "relabellings"]
 
@@ -161,8 +162,7 @@ def relabellings(problem: EpochProblem) -> tuple[torch.Tensor, torch.Tensor, tor
     scene's optimum is the relabelled optimum."""
     starts = problem.starts
     s_n = starts.shape[0]
-    by_y = torch.argsort(starts[..., 1], dim=1, stable=True)
-    order = by_y.gather(1, torch.argsort(starts[..., 0].gather(1, by_y), dim=1, stable=True))  # [S, N]
+    order = canonical_order(starts)  # [S, N]
     canon = starts.gather(1, order.unsqueeze(-1).expand_as(starts)).reshape(s_n, -1)
     key = torch.cat([canon, problem.jammer.reshape(s_n, -1).to(canon.dtype)], dim=1)
     _, rep_of = torch.unique(key, dim=0, return_inverse=True)

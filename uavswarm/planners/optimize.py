@@ -71,9 +71,8 @@ class HybridConfig:
     polish: GradientConfig | None = None
     repair: int = 0
     budget_genes: int = 0
-    #: more plans to start from than the formation-keeping one (names of
-    #: ``uavswarm.planners.seeds.SEEDS``): the search starts from the best, so it never ends below
-    #: any of them (one-epoch continuous finals)
+    #: plans the result must not fall below (names of ``uavswarm.planners.seeds.SEEDS``): scored
+    #: after the search, and polished from where one beats it (one-epoch continuous finals)
     seeds: tuple = ()
     #: CMA-ES evaluations from the best seed on the scenes where it beats the search (0: the seed as it is)
     seed_polish: int = 500

@@ -1,11 +1,12 @@
 """uavswarm.planners.seeds: plans a search starts from, so that it never ends below them.
 
 A continuous planner of one-epoch finals (``progressing``) starts from the formation-keeping plan.
-``HybridConfig.seeds`` names more starting plans from :data:`SEEDS`; every one is scored as the
-search scores its candidates (within the speed limit's reach, through the repair where the
-planner has one), and the search starts from the best of them per scene. The GA keeps its best
-individual and CMA-ES scores its initial mean, so the plan returned is at least the best seed
-(feasibility first, then fitness):
+``HybridConfig.seeds`` names more plans from :data:`SEEDS`. The search runs as without them; then
+every seed is scored as the search scores its candidates (within the speed limit's reach,
+through the repair where the planner has one), and on each scene where the best seed ranks
+above the search's plan a short CMA-ES starts from it (``HybridConfig.seed_polish``). CMA-ES
+scores its initial mean, so the plan returned is at least the best seed (feasibility first,
+then fitness):
 
 - ``grid``: the exact optimum with the finals on the target cell's grid
   (:func:`uavswarm.planners.exhaustive.exhaustive_discrete`; where that search applies: one static

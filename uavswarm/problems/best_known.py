@@ -23,6 +23,7 @@ import torch
 
 from uavswarm._fingerprint import fingerprint
 from uavswarm._io import atomic_write
+from uavswarm.problems.worlds import canonical_order
 
 __all__ = ["BestKnown", "models_key", "scene_keys", "default_best_known_path"]
 
@@ -39,12 +40,6 @@ def default_best_known_path() -> str:
 def models_key(world: dict, rule: int) -> str:
     """The key of a configuration of the models (``RunConfig.world()`` / ``DatasetSpec.world()``) and a rule."""
     return fingerprint({"world": world, "rule": int(rule)})
-
-
-def canonical_order(starts: torch.Tensor) -> torch.Tensor:
-    """[S, N]: each scene's UAVs sorted by their start, x then y (``order[s, i]``: the UAV of rank i)."""
-    by_y = torch.argsort(starts[..., 1], dim=1, stable=True)
-    return by_y.gather(1, torch.argsort(starts[..., 0].gather(1, by_y), dim=1, stable=True))
 
 
 def scene_keys(starts: torch.Tensor, jammer: torch.Tensor) -> tuple[list[str], torch.Tensor]:

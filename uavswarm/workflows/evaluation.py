@@ -127,6 +127,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     out = RunOutputs.open(out_dir, rows_fingerprint(run), resume=ev.resume, log=log)
     log = out.log
     samples, examples = {}, {}
+    best_known = BestKnown.load()
     bar = _bar(len(ev.rules) * len(ev.algorithms), "evaluate (rule x algorithm)")
     try:
         for rule in ev.rules:
@@ -148,7 +149,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
                     test = artifacts.test_set(run, rule, log)
                     test.check_world(run.world(), "this evaluation")
                     prob, ga_finals = test.to_problem(run.dtype)
-                    known = BestKnown.load().fitness(models_key(test.spec.world(), rule), prob.starts, prob.jammer)
+                    known = best_known.fitness(models_key(test.spec.world(), rule), prob.starts, prob.jammer)
                     ctx = EvalContext(run, rule, test, prob, ga_finals, out_dir, log, known)
                     log(f"[eval] rule {rule}: {prob.n_scenarios} test rows")
                 plans = registry.algorithm(algo).function("plan")(ctx)
