@@ -23,6 +23,8 @@ import subprocess
 import sys
 import time
 
+from uavswarm.workflows.registry import ALGORITHMS
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT = os.path.join(ROOT, "results", "docs")
 PAGE = os.path.join(ROOT, "docs", "results.md")
@@ -34,7 +36,7 @@ MARK = ("<!-- results:start (scripts/docs_results.py writes this table) -->", "<
 
 #: name -> (evaluate.py overrides, where its comparison.csv lands under OUT/<name>)
 EVALUATIONS = {
-    "paper": ([], "comparison.csv"),
+    "paper": (["eval.heldout=[near,beyond,drawn]"], "comparison.csv"),
     "released": (
         ["radio=released", "eval.algorithms=[ga,cmaes,best,exhaustive,random]", "eval.figures=false"],
         "comparison.csv",
@@ -45,18 +47,11 @@ BENCHMARKS = {
     "kernel": ["benchmarks/kernel.py", "--quick", "--no-compile"],
     "env": ["benchmarks/env.py", "--quick"],
 }
+#: how the docs name a row: the registry's labels, and those the registry has no entry for
 LABELS = {
+    **{name: e.label for name, e in ALGORITHMS.items()},
     "ga": "GA (paper budget)",
-    "cmaes": "CMA-ES",
-    "best": "best (CMA-ES + grid seeds)",
-    "exhaustive": "exhaustive (grid)",
-    "gradient": "gradient",
-    "knn": "KNN",
-    "rf": "RF",
-    "xgb": "XGBoost",
-    "ppo": "PPO",
     "ppo_timeslot": "PPO (closed loop)",
-    "random": "random",
     "null_to_jammer": "null to jammer",
 }
 

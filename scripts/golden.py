@@ -5,8 +5,9 @@
 
 What is compared:
 
-- ``paper``: ``python evaluate.py eval.max_inputs=4 eval.quick=true eval.figures=false`` from empty
-  folders: every row of ``comparison.csv`` but its timing column, every array of ``samples.npz``,
+- ``paper``: ``python evaluate.py eval.max_inputs=4 eval.quick=true eval.figures=false
+  eval.heldout=[beyond]`` from empty folders: every row of ``comparison.csv`` (and of the held-out
+  set's, ``heldout/beyond/``) but its timing column, every array of ``samples.npz``,
   the run's rows fingerprint and the names (fingerprints) of the artefacts it built. The shipped PPO
   policies of ``assets/`` load under their keys, or the run would train stand-ins and differ.
 - ``world``: the same for ``python evaluate.py scenario=swarm8_patrol scenario.scenes=6``.
@@ -40,6 +41,7 @@ if __name__ == "__main__":  # the script's own process (and its children); impor
 
 import argparse  # noqa: E402
 import csv  # noqa: E402
+import glob  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import subprocess  # noqa: E402
@@ -54,7 +56,7 @@ GOLDEN = os.path.join(ROOT, "tests", "golden")
 #: columns that are measured, not computed
 TIMING_COLUMNS = ("time_per_decision_s",)
 EVAL_RUNS = {
-    "paper": ["eval.max_inputs=4", "eval.quick=true", "eval.figures=false", "threads=1"],
+    "paper": ["eval.max_inputs=4", "eval.quick=true", "eval.figures=false", "eval.heldout=[beyond]", "threads=1"],
     "world": ["scenario=swarm8_patrol", "scenario.scenes=6", "eval.figures=false", "threads=1"],
 }
 
@@ -79,17 +81,22 @@ def _evaluate(name: str, overrides: list[str], work: str) -> dict[str, np.ndarra
         raise RuntimeError(f"{' '.join(cmd)} exited {proc.returncode}:\n{proc.stderr[-3000:]}")
     table_dir = out if name == "paper" else os.path.join(out, "worlds", "swarm8_patrol")
     result: dict[str, np.ndarray | str] = {}
-    with open(os.path.join(table_dir, "comparison.csv"), newline="") as f:
-        rows = list(csv.DictReader(f))
-    for row in rows:
-        for key in TIMING_COLUMNS:
-            row.pop(key, None)
-    result["comparison"] = json.dumps(rows, indent=0)
-    with np.load(os.path.join(table_dir, "samples.npz")) as z:
-        for key in z.files:
-            result[f"samples/{key}"] = z[key]
-    with open(os.path.join(table_dir, ".run.json")) as f:
-        result["rows_fingerprint"] = json.load(f)["fingerprint"]
+    tables = {"": table_dir}
+    if name == "paper":  # and the held-out sets' tables (eval.heldout)
+        for held in sorted(glob.glob(os.path.join(out, "heldout", "*", "comparison.csv"))):
+            tables[f"heldout/{os.path.basename(os.path.dirname(held))}/"] = os.path.dirname(held)
+    for prefix, folder in tables.items():
+        with open(os.path.join(folder, "comparison.csv"), newline="") as f:
+            rows = list(csv.DictReader(f))
+        for row in rows:
+            for key in TIMING_COLUMNS:
+                row.pop(key, None)
+        result[f"{prefix}comparison"] = json.dumps(rows, indent=0)
+        with np.load(os.path.join(folder, "samples.npz")) as z:
+            for key in z.files:
+                result[f"{prefix}samples/{key}"] = z[key]
+        with open(os.path.join(folder, ".run.json")) as f:
+            result[f"{prefix}rows_fingerprint"] = json.load(f)["fingerprint"]
     built = sorted(
         os.path.relpath(os.path.join(d, f), art) for d, _, fs in os.walk(art) for f in fs if ".locks" not in d
     )
@@ -283,6 +290,7 @@ def machine() -> dict:
 #: not compared; the kernel's values, observations and cloning rows are, to float rounding
 CHAOTIC = (
     "paper/samples/",
+    "paper/heldout/",
     "world/samples/",
     "api/scenario/",
     "api/bc/paper_world/",

@@ -16,6 +16,7 @@ versions) and refuse data with another feature layout.
 from __future__ import annotations
 
 import dataclasses
+import gzip
 import os
 import pickle
 import time
@@ -34,6 +35,8 @@ __all__ = ["SLConfig", "SwarmRegressor", "LEARNERS", "evaluate_learner", "sweep_
 
 LEARNERS = ("knn", "rf", "xgb")
 MODEL_FORMAT_VERSION = 1
+#: gzip level of the saved models (3: most of level 9's size at a fraction of its time)
+MODEL_COMPRESSLEVEL = 3
 
 
 @dataclass(frozen=True)
@@ -295,11 +298,18 @@ class SwarmRegressor:
 
     # -- persistence -------------------------------------------------------------------------
     def save(self, path: str) -> str:
-        """Write the model and its metadata atomically (a pickle: load only files you trust)."""
+        """Write the model and its metadata atomically: a gzip-compressed pickle (load only files
+        you trust). The forests' node arrays compress about 5x (a Random Forest of the full
+        discrete set: about 1 GB raw, 200 MB on disk)."""
         if self.model is None:
             raise RuntimeError("nothing to save: the model is not fitted")
         blob = {"meta": self.meta, "cfg": dataclasses.asdict(self.cfg), "model": self.model}
-        return atomic_write(path, lambda f: pickle.dump(blob, f))
+
+        def write(f):
+            with gzip.GzipFile(fileobj=f, mode="wb", compresslevel=MODEL_COMPRESSLEVEL, mtime=0) as z:
+                pickle.dump(blob, z, protocol=pickle.HIGHEST_PROTOCOL)
+
+        return atomic_write(path, write)
 
     @classmethod
     def load(
@@ -310,7 +320,9 @@ class SwarmRegressor:
 
         def read(p):
             with open(p, "rb") as f:
-                blob = pickle.load(f)
+                gz = f.read(2) == b"\x1f\x8b"  # compressed (this version) or a plain pickle (earlier ones)
+                f.seek(0)
+                blob = pickle.load(gzip.GzipFile(fileobj=f, mode="rb") if gz else f)
             if not isinstance(blob, dict) or "meta" not in blob or "model" not in blob:
                 raise ArtifactError(f"{p!r} is not a uavswarm model file")
             return blob

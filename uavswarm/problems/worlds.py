@@ -27,7 +27,15 @@ from uavswarm.physics.jammers import Motion, motion_from_dict
 from uavswarm.physics.radio import RadioConfig
 from uavswarm.problems.epoch import EpochProblem, jammer_velocity
 
-__all__ = ["WorldConfig", "world_features", "feature_names", "target_names", "canonical_order"]
+__all__ = [
+    "WorldConfig",
+    "world_features",
+    "feature_names",
+    "target_names",
+    "canonical_order",
+    "HELDOUT_SETS",
+    "heldout_problem",
+]
 
 
 def _regions(regions) -> tuple[tuple[Cell, tuple[float, float]], ...]:
@@ -270,6 +278,47 @@ class WorldConfig:
 
 # ----------------------------------------------------------------------------------------------
 # data sets of a world: drawn scenes planned by a teacher, for the supervised learners
+
+
+#: held-out scene sets of the paper's world, outside its training distribution (``eval.heldout``):
+#: name -> what it changes. The learners and PPO were fitted on the jammer line at jammer_y_m
+#: with x in jammer_x_range_m (the discrete data sets also on the start grid)
+HELDOUT_SETS = {
+    "near": "the jammer at half the distance (y = jammer_y_m / 2), x on the training range",
+    "beyond": "the jammer beyond the training x range (x in [x1, 2 x1 - x0], [120, 240] m for the "
+    "defaults), on the jammer line",
+    "drawn": "the paper world's own draw with a fresh seed: starts anywhere in the start cell "
+    "(off the discrete sets' grid), the jammer on its line",
+}
+
+
+def heldout_problem(
+    name: str,
+    rule: int,
+    radio: RadioConfig,
+    geometry: GeometryConfig,
+    *,
+    scenes: int,
+    seed: int = 0,
+    dtype=torch.float32,
+    links: str = "routed",
+    continuous_rule3: bool = True,
+) -> EpochProblem:
+    """``scenes`` problems of the held-out set ``name`` (:data:`HELDOUT_SETS`) under ``rule``: one
+    static jammer, four UAVs whose starts are drawn as the paper world draws them (20 m apart in
+    the start cell), with a seed of their own (the same scenes for every rule and algorithm)."""
+    from uavswarm._fingerprint import fingerprint
+
+    if name not in HELDOUT_SETS:
+        raise ValueError(f"unknown held-out set {name!r}; expected one of {list(HELDOUT_SETS)}")
+    (x0, x1), y = geometry.jammer_x_range_m, geometry.jammer_y_m
+    box = {"near": (x0, x1, y / 2, y / 2), "beyond": (x1, 2 * x1 - x0, y, y), "drawn": (x0, x1, y, y)}[name]
+    world = WorldConfig.paper(geometry, label=f"heldout_{name}", jammers=(tuple(float(v) for v in box),))
+    g = torch.Generator().manual_seed(int(fingerprint({"heldout": name, "seed": seed}, 12), 16))
+    starts, jam, _ = world.draw(scenes, geometry, radio.min_separation_m, generator=g, dtype=torch.float64)
+    return EpochProblem(
+        starts.to(dtype), jam[:, 0].to(dtype), rule, radio, geometry, continuous_rule3=continuous_rule3, links=links
+    )
 
 
 def canonical_order(starts: torch.Tensor) -> torch.Tensor:

@@ -85,8 +85,14 @@ class EvalConfig:
     repair: bool = True
     #: csv of test inputs (header jammer_x, jammer_y, start_x1, ...); None: the authors' 100
     test_inputs: str | None = None
-    #: use only the first k test inputs (tiny runs); None: all
+    #: use only the first k test inputs, and k scenes of each held-out set (tiny runs); None: all
     max_inputs: int | None = None
+    #: held-out sets outside the training distribution, every row scored on them too (some of
+    #: ``uavswarm.problems.worlds.HELDOUT_SETS``: near, beyond, drawn; tables in
+    #: ``<out_dir>/heldout/<name>/``); the paper's scenarios only; []: none
+    heldout: tuple = ()
+    #: scenes in each held-out set
+    heldout_scenes: int = 100
     #: a smoke run: learners fit on the shipped small data sets instead of the full ones
     quick: bool = False
     #: PPO iterations per phase and environments when evaluate.py must train a stand-in policy
@@ -122,7 +128,18 @@ class EvalConfig:
             isinstance(self.max_inputs, int) and not isinstance(self.max_inputs, bool) and self.max_inputs >= 1
         ):
             raise ValueError(f"max_inputs: expected an int >= 1 or null, got {self.max_inputs!r}")
-        for key in ("small_ppo_iterations", "small_ppo_envs"):
+        from uavswarm.problems.worlds import HELDOUT_SETS
+
+        if not isinstance(self.heldout, (list, tuple)):
+            raise ValueError(
+                f"heldout: expected a list of held-out sets (some of {list(HELDOUT_SETS)}), got {self.heldout!r}"
+            )
+        bad = [h for h in self.heldout if h not in HELDOUT_SETS]
+        if bad:
+            raise ValueError(f"heldout: unknown held-out set(s) {bad}; expected some of {list(HELDOUT_SETS)}")
+        if len(set(self.heldout)) != len(self.heldout):
+            raise ValueError(f"heldout: each held-out set once, got {list(self.heldout)}")
+        for key in ("small_ppo_iterations", "small_ppo_envs", "heldout_scenes"):
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{key}: expected an int >= 1, got {v!r}")
@@ -343,6 +360,12 @@ def build_run_config(cfg: Mapping[str, Any], *, launcher_jobs: int = 1, launcher
     except ValueError as exc:
         raise ConfigError(f"threads: {exc}") from None
     evc = make_dataclass_from(EvalConfig, dict(cfg.get("eval") or {}), "eval")
+    if evc.heldout and sname == "world":
+        raise ConfigError(
+            f"eval.heldout={list(evc.heldout)}: the held-out sets are scenes of the paper's world, scored "
+            "beside the paper's table; a world's table has its own test scenes (scenario.scenes): "
+            "give eval.heldout=[] with scenario=world"
+        )
     return RunConfig(
         algo=name,
         params=params,

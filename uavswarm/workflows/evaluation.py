@@ -57,6 +57,10 @@ class EvalContext:
     log: Callable
     #: [S] the best known fitness of each test row's scene (``uavswarm.problems.best_known``; NaN: none)
     best_known: np.ndarray | None = None
+    #: the held-out set ``problem`` holds (``uavswarm.problems.worlds.HELDOUT_SETS``); "": the test
+    #: set's problems. A held-out set has no GA test set behind it: ``ga_finals`` is None and the
+    #: planners plan its problems now (``uavswarm.workflows.planners.plan_now``)
+    heldout: str = ""
 
     @property
     def repair_rows(self) -> bool:
@@ -128,38 +132,19 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     log = out.log
     samples, examples = {}, {}
     best_known = BestKnown.load()
-    bar = _bar(len(ev.rules) * len(ev.algorithms), "evaluate (rule x algorithm)")
+
+    def test_context(rule: int) -> EvalContext:
+        test = artifacts.test_set(run, rule, log)
+        test.check_world(run.world(), "this evaluation")
+        prob, ga_finals = test.to_problem(run.dtype)
+        known = best_known.fitness(models_key(test.spec.world(), rule), prob.starts, prob.jammer)
+        log(f"[eval] rule {rule}: {prob.n_scenarios} test rows")
+        return EvalContext(run, rule, test, prob, ga_finals, out_dir, log, known)
+
+    bar = _bar(len(ev.rules) * len(ev.algorithms) * (1 + len(ev.heldout)), "evaluate (rule x algorithm)")
     try:
-        for rule in ev.rules:
-            ctx = None
-            for algo in ev.algorithms:
-                bar.set_postfix_str(f"rule {rule}, {algo}")
-                unit = out.unit(rule, algo)
-                if unit is not None:
-                    samples.update(unit["samples"])
-                    examples.setdefault(rule, {}).update(unit["examples"])
-                    for row in unit["rows"]:
-                        log(
-                            f"[eval] rule {rule} {row['algorithm']:<12} F {row['fitness_mean']:.3e}  (kept from the "
-                            f"earlier run)"
-                        )
-                    bar.update(1)
-                    continue
-                if ctx is None:
-                    test = artifacts.test_set(run, rule, log)
-                    test.check_world(run.world(), "this evaluation")
-                    prob, ga_finals = test.to_problem(run.dtype)
-                    known = best_known.fitness(models_key(test.spec.world(), rule), prob.starts, prob.jammer)
-                    ctx = EvalContext(run, rule, test, prob, ga_finals, out_dir, log, known)
-                    log(f"[eval] rule {rule}: {prob.n_scenarios} test rows")
-                plans = registry.algorithm(algo).function("plan")(ctx)
-                rows, unit_samples, unit_examples = [], {}, {}
-                for name, plan in plans.items():
-                    rows.append(_score(ctx, name, plan, unit_samples, unit_examples))
-                out.save_unit(rule, algo, rows, unit_samples, unit_examples)
-                samples.update(unit_samples)
-                examples.setdefault(rule, {}).update(unit_examples)
-                bar.update(1)
+        _units(run, out, test_context, samples, examples, bar)
+        heldout = [_heldout(run, name, out, bar) for name in ev.heldout]
     finally:
         bar.close()
     rows = out.rows
@@ -182,6 +167,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
         os.path.join(out_dir, "comparison.md"),
         os.path.join(out_dir, "samples.npz"),
         *figures,
+        *(p for h in heldout for p in h),
     )
     _warn_dead_links(rows, run, log)
     log(
@@ -189,6 +175,87 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     )
     out.finish()
     return {"rows": rows, "figures": figures}
+
+
+def _units(run: RunConfig, out, make_context: Callable, samples: dict, examples: dict, bar, what: str = "") -> None:
+    """Every (rule, algorithm) unit of the evaluation into ``out``: kept from an earlier run of the
+    same configuration, else planned (``plan(ctx)``, the context made once per rule by
+    ``make_context(rule)``), scored and saved as it finishes."""
+    for rule in run.eval.rules:
+        ctx = None
+        for algo in run.eval.algorithms:
+            bar.set_postfix_str(f"{what}rule {rule}, {algo}")
+            unit = out.unit(rule, algo)
+            if unit is not None:
+                samples.update(unit["samples"])
+                examples.setdefault(rule, {}).update(unit["examples"])
+                for row in unit["rows"]:
+                    out.log(
+                        f"[eval] {what}rule {rule} {row['algorithm']:<12} F {row['fitness_mean']:.3e}  (kept from the "
+                        f"earlier run)"
+                    )
+                bar.update(1)
+                continue
+            if ctx is None:
+                ctx = make_context(rule)
+            plans = registry.algorithm(algo).function("plan")(ctx)
+            rows, unit_samples, unit_examples = [], {}, {}
+            for name, plan in plans.items():
+                rows.append(_score(ctx, name, plan, unit_samples, unit_examples))
+            out.save_unit(rule, algo, rows, unit_samples, unit_examples)
+            samples.update(unit_samples)
+            examples.setdefault(rule, {}).update(unit_examples)
+            bar.update(1)
+
+
+def heldout_dir(run: RunConfig, name: str) -> str:
+    """Where the tables of the held-out set ``name`` go: ``<out_dir>/heldout/<name>/``."""
+    return os.path.join(run.out_dir, "heldout", name)
+
+
+def _heldout(run: RunConfig, name: str, main, bar) -> list[str]:
+    """Every row of the evaluation on the held-out set ``name``
+    (:func:`uavswarm.problems.worlds.heldout_problem`, ``eval.heldout_scenes`` scenes, at most
+    ``eval.max_inputs``), in its own folder (:func:`heldout_dir`: ``comparison.csv``, ``.md``,
+    ``samples.npz``, ``evaluate.log``), kept unit by unit as the main table is. Returns its files."""
+    from uavswarm._fingerprint import fingerprint
+    from uavswarm.problems.worlds import HELDOUT_SETS, heldout_problem
+    from uavswarm.workflows.outputs import RunOutputs
+
+    ev = run.eval
+    scenes = min(ev.heldout_scenes, ev.max_inputs or ev.heldout_scenes)
+    folder = heldout_dir(run, name)
+    out = RunOutputs.open(
+        folder,
+        fingerprint({"rows": rows_fingerprint(run), "heldout": name, "scenes": scenes}),
+        resume=ev.resume,
+        log=main.log,
+    )
+    samples: dict = {}
+
+    def context(rule: int) -> EvalContext:
+        prob = heldout_problem(
+            name,
+            rule,
+            run.radio,
+            run.geometry,
+            scenes=scenes,
+            seed=run.seed,
+            dtype=run.dtype,
+            links=run.links,
+            continuous_rule3=run.continuous_rule3,
+        )
+        out.log(f"[eval] held-out set {name!r}, rule {rule}: {scenes} scenes, {HELDOUT_SETS[name]}")
+        test = artifacts.test_set(run, rule, out.log)  # what the learners check their feature layout against
+        return EvalContext(run, rule, test, prob, None, folder, out.log, heldout=name)
+
+    _units(run, out, context, samples, {}, bar, what=f"{name}: ")
+    write_tables(out.rows, folder)
+    files = [os.path.join(folder, f) for f in ("comparison.csv", "comparison.md", "samples.npz")]
+    atomic_write(files[2], lambda f: np.savez_compressed(f, **samples), suffix=".npz")
+    out.wrote(*files)
+    out.finish()
+    return files + [os.path.join(folder, "evaluate.log")]
 
 
 def _warn_dead_links(rows: list[dict], run: RunConfig, log: Callable) -> None:
@@ -254,8 +321,9 @@ def _score(ctx: EvalContext, name: str, plan: Plan, samples: dict, examples: dic
         float(m["fitness"][0]),
         bool(m["collision"][0]),
     )
+    where = f"{ctx.heldout}: " if ctx.heldout else ""
     ctx.log(
-        f"[eval] rule {rule} {name:<12} F {s['fitness_mean']:.3e}  C_avg {s['c_avg_mean']:.3e}  "
+        f"[eval] {where}rule {rule} {name:<12} F {s['fitness_mean']:.3e}  C_avg {s['c_avg_mean']:.3e}  "
         f"C_min {s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  MED {s['med_m']:.1f} m"
     )
     return row

@@ -1,5 +1,12 @@
-"""What the supervised learners (algo=knn | rf | xgb) share: fit on the rule's discrete GA data
-set, save under the configuration's fingerprint, score on the test set, and plan for evaluation."""
+"""What the supervised learners share: fit, save under the configuration's fingerprint, score on
+the test set, and plan for evaluation.
+
+- ``algo=knn | rf | xgb``: the paper's protocol, fitted on the rule's discrete data set (the
+  paper's rows), or in a world on the world's data set;
+- ``algo=knn_cont | rf_cont | xgb_cont``: the same learners fitted on drawn scenes of the paper's
+  world (continuous starts, the jammer anywhere on its line) planned by the teacher (CMA-ES under
+  ``teacher=auto``), in canonical UAV order so that one row stands for every ordering: the data
+  set PPO's behaviour cloning learns from (:func:`drawn_world`)."""
 
 from __future__ import annotations
 
@@ -12,12 +19,30 @@ from uavswarm.workflows import artifacts
 from uavswarm.workflows.evaluation import Plan
 
 
-def sl_config(run, learner: str) -> SLConfig:
+@dataclasses.dataclass(frozen=True)
+class DrawnFields:
+    """What a learner fitted on drawn scenes adds to its settings: how many scenes its data set
+    draws (PPO's ``bc_scenes`` by default, so that the two share one data set)."""
+
+    scenes: int = 4000
+
+    def check_drawn(self) -> None:
+        if isinstance(self.scenes, bool) or not isinstance(self.scenes, int) or self.scenes < 1:
+            raise ValueError(f"scenes: expected an int >= 1 (drawn training scenes), got {self.scenes!r}")
+
+
+_DRAWN_KEYS = tuple(f.name for f in dataclasses.fields(DrawnFields))
+
+
+def sl_config(run, learner: str, algo: str | None = None) -> SLConfig:
+    """The learner's settings from the parameters of ``algo`` (default: the learner itself; e.g.
+    ``knn_cont`` for the KNN fitted on drawn scenes)."""
+    params = dataclasses.asdict(run.params_for(algo or learner))
     return SLConfig(
         learner=learner,
         device="cuda" if run.device.startswith("cuda") else "cpu",
         seed=run.seed,
-        **dataclasses.asdict(run.params_for(learner)),
+        **{k: v for k, v in params.items() if k not in _DRAWN_KEYS},
     )
 
 
@@ -90,20 +115,24 @@ def world_dataset_path(run, rule: int, world=None) -> tuple[str, dict]:
     return os.path.join(run.artifacts_dir, "worlds", name), spec
 
 
-def world_model_path(run, learner: str, rule: int) -> str:
+def world_model_path(run, learner: str, rule: int, world=None, algo: str | None = None) -> str:
+    """Where the model of ``learner`` (with the parameters of ``algo``, default the learner's)
+    fitted on the rule's data set of ``world`` (default: the run's world scenario) lives."""
     from uavswarm._fingerprint import fingerprint
 
-    data_path, _ = world_dataset_path(run, rule)
+    algo = algo or learner
+    data_path, _ = world_dataset_path(run, rule, world)
     key = fingerprint(
         {
             "learner": learner,
-            "params": dataclasses.asdict(run.params_for(learner)),
+            "params": dataclasses.asdict(run.params_for(algo)),
             "seed": run.seed,
             "dataset": os.path.basename(data_path),
         },
         10,
     )
-    return os.path.join(run.artifacts_dir, "models", f"{run.scenario_params.label}_{learner}_rule{rule}-{key}.pkl")
+    label = (run.scenario_params if world is None else world).label
+    return os.path.join(run.artifacts_dir, "models", f"{label}_{algo}_rule{rule}-{key}.pkl")
 
 
 def world_training_set(run, rule: int, log, world=None):
@@ -210,3 +239,74 @@ def make_plan(learner: str):
         return out
 
     return plan
+
+
+# -- learners fitted on drawn scenes of the paper's world (algo=knn_cont | rf_cont | xgb_cont) -----
+#: drawn scenes of the small data set (``dataset=small`` or ``eval.quick``), as the paper learners'
+#: small discrete sets stand in for the full ones
+SMALL_DRAWN_SCENES = 500
+
+
+def drawn_world(run, algo: str):
+    """The paper's world (``WorldConfig.paper`` under the run's geometry) with the ``scenes`` of
+    ``algo``'s parameters (at most :data:`SMALL_DRAWN_SCENES` under ``dataset=small`` or
+    ``eval.quick``): the world whose drawn, teacher-planned scenes the learner is fitted on."""
+    from uavswarm.problems.worlds import WorldConfig
+
+    scenes = run.params_for(algo).scenes
+    if run.dataset == "small" or run.eval.quick:
+        scenes = min(scenes, SMALL_DRAWN_SCENES)
+    return WorldConfig.paper(run.geometry, train_scenes=scenes)
+
+
+def load_or_fit_drawn(run, learner: str, algo: str, rule: int, log) -> SwarmRegressor:
+    """The model of ``algo`` (``learner`` fitted on the rule's drawn data set of the paper's world),
+    found by its fingerprint, else fitted (the data set made first when missing) and saved."""
+    world = drawn_world(run, algo)
+    path = world_model_path(run, learner, rule, world, algo)
+    if os.path.exists(path):
+        return SwarmRegressor.load(path, expect_rule=rule, expect_world=run.world())
+    with build_lock(artifacts.lock_dir(run), os.path.basename(path), f"the {algo} model of rule {rule}", log):
+        if os.path.exists(path):  # fitted by another process while this one waited
+            return SwarmRegressor.load(path, expect_rule=rule, expect_world=run.world())
+        data = world_training_set(run, rule, log, world)
+        log(f"[{algo}] fitting {learner} on {len(data):,} drawn scenes of the paper's world for rule {rule}")
+        model = SwarmRegressor(sl_config(run, learner, algo)).fit_world(data)
+        model.meta["key"] = os.path.basename(path)
+        model.save(path)
+        log(f"[{algo}] fitted in {model.meta['fit_seconds']:.1f} s -> {path}")
+        return model
+
+
+def make_drawn(learner: str, algo: str):
+    """(train, plan) of ``algo``: ``learner`` fitted on drawn scenes of the paper's world.
+    ``plan(ctx)`` gives its rows (``<algo>`` and, under rules 2-3, ``<algo>+repair``) on any of
+    the paper world's problems: the test set's, or a held-out set's."""
+
+    def plans(run, rule: int, problem, log, repair: bool) -> dict:
+        model = load_or_fit_drawn(run, learner, algo, rule, log)
+        out = {algo: Plan(*model.plan_world(problem))}
+        if repair and rule > 1:
+            out[algo + "+repair"] = Plan(*model.plan_world(problem, repair=True))
+        return out
+
+    def train(run, run_dir: str, log) -> dict:  # scenario=progressing only (the registry's entry)
+        from uavswarm.problems.metrics import plan_metrics
+
+        model = load_or_fit_drawn(run, learner, algo, run.rule, log)
+        model.save(os.path.join(run_dir, model.meta["key"]))
+        prob, _ = artifacts.test_set(run, run.rule, log).to_problem()
+        out = {"model": model.meta["key"], "fit_s": model.meta["fit_seconds"]}
+        for name, p in plans(run, run.rule, prob, log, True).items():
+            s = plan_metrics(prob, p.finals)["summary"]
+            log(
+                f"[{name}] rule {run.rule} on the test set: mean F {s['fitness_mean']:.3e}, "
+                f"collisions {s['collision_pct']:.1f} %"
+            )
+            out.update({f"test_{name}_{k}": v for k, v in s.items()})
+        return out
+
+    def plan(ctx) -> dict:
+        return plans(ctx.run, ctx.rule, ctx.problem, ctx.log, ctx.run.eval.repair)
+
+    return train, plan

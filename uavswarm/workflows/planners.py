@@ -52,15 +52,15 @@ def train(run, run_dir: str, log) -> dict:
 
 def make_plan_problem(name: str):
     """Plan any one-epoch problems with this planner under the run's settings for their rule
-    (the rows of a world's table; ``Entry.worlds``)."""
+    (the rows of a world's table, ``Entry.worlds``, and of the held-out sets)."""
 
     def plan_problem(run, prob) -> Plan:
         import torch
 
-        from uavswarm.planners.scenarios import progressing
+        from uavswarm.planners.optimize import plan_epoch
 
         g = torch.Generator(device=run.device).manual_seed(run.seed)
-        sol = progressing(prob, artifacts.planner_of(run, name, prob.rule), generator=g, dtype=prob.starts.dtype)
+        sol = plan_epoch(prob, artifacts.planner_of(run, name, prob.rule), generator=g, dtype=prob.starts.dtype)
         nulls = sol.nulls.to(prob.starts.dtype).cpu() if prob.optimise_nulls else None  # its chosen nulls
         return Plan(sol.finals.to(prob.starts.dtype).cpu(), sol.seconds / prob.n_scenarios, nulls)
 
@@ -68,9 +68,12 @@ def make_plan_problem(name: str):
 
 
 def make_plan(name: str):
-    """The evaluation row of a planner: its plans for the test inputs (the continuous set it teaches)."""
+    """The evaluation row of a planner: its plans for the test inputs (the continuous set it
+    teaches), or a held-out set's planned now."""
 
     def plan(ctx) -> dict:
+        if ctx.heldout:  # no test set behind a held-out set's problems: plan them now
+            return {name: make_plan_problem(name)(ctx.run, ctx.problem)}
         spec = artifacts.dataset_spec(
             ctx.run, ctx.rule, "continuous", planner=artifacts.planner_of(ctx.run, name, ctx.rule)
         )

@@ -68,6 +68,10 @@ ALGORITHMS: dict[str, Entry] = {
     "knn": Entry("knn", _A + "knn", "KNN", scenarios=("progressing", "world"), worlds=True, default_row=True),
     "rf": Entry("rf", _A + "rf", "RF", scenarios=("progressing", "world"), worlds=True, default_row=True),
     "xgb": Entry("xgb", _A + "xgb", "XGBoost", scenarios=("progressing", "world"), worlds=True, default_row=True),
+    # the same learners fitted on drawn scenes of the paper's world, planned by the teacher
+    "knn_cont": Entry("knn_cont", _A + "knn_cont", "KNN (drawn scenes)", default_row=True),
+    "rf_cont": Entry("rf_cont", _A + "rf_cont", "RF (drawn scenes)", default_row=True),
+    "xgb_cont": Entry("xgb_cont", _A + "xgb_cont", "XGBoost (drawn scenes)", default_row=True),
     "ppo": Entry(
         "ppo", _A + "ppo", "PPO", scenarios=("progressing", "world"), float64=False, worlds=True, default_row=True
     ),

@@ -42,6 +42,7 @@ plan_problem = planners.make_plan_problem("ga")
 
 
 def plan(ctx) -> dict:
-    if ctx.run.params_for("ga").polish:  # the polished GA plans the test set itself
+    # the polished GA plans the test set itself; a held-out set has no GA test set: planned now
+    if ctx.run.params_for("ga").polish or ctx.heldout:
         return planners.make_plan("ga")(ctx)
     return {"ga": Plan(ctx.ga_finals, ctx.test.meta.get("ga_seconds_per_run") or float("nan"))}

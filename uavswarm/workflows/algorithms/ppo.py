@@ -371,7 +371,7 @@ def plan(ctx) -> dict:
     if ctx.repair_rows:  # the same safety layer as the learners' (what PPO trained in, with safety)
         out["ppo+repair"] = ctx.repaired(out["ppo"])
     hist = os.path.join(folder, "history.json")
-    if os.path.exists(hist) and run.eval.figures:
+    if os.path.exists(hist) and run.eval.figures and not ctx.heldout:
         with open(hist) as f:
             h = json.load(f)
         plots.reward_curve(

@@ -1,0 +1,181 @@
+"""The learners fitted on drawn scenes of the paper's world (algo=knn_cont | rf_cont | xgb_cont),
+the held-out sets outside the training distribution (eval.heldout) and the compressed model files."""
+
+import csv
+import gzip
+import os
+
+import pytest
+import torch
+
+from uavswarm.learning.sl import SLConfig, SwarmRegressor
+from uavswarm.physics.geometry import GeometryConfig
+from uavswarm.physics.radio import RadioConfig
+from uavswarm.problems.metrics import plan_metrics
+from uavswarm.problems.worlds import HELDOUT_SETS, heldout_problem
+from uavswarm.workflows.config import EvalConfig, build_run_config
+
+RADIO = RadioConfig.preset("standard")
+
+
+def read_rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+# -- the held-out sets --------------------------------------------------------------------------
+def test_each_heldout_set_lies_where_it_says():
+    geo = GeometryConfig()
+    (x0, x1), y = geo.jammer_x_range_m, geo.jammer_y_m  # 0..120 m at 500 m: the training line
+    where = {"near": ((x0, x1), y / 2), "beyond": ((x1, 2 * x1 - x0), y), "drawn": ((x0, x1), y)}
+    assert set(where) == set(HELDOUT_SETS)
+    c = geo.start_cell
+    sx0, sx1, sy0, sy1 = c.x_min, c.x_max, c.y_min, c.y_max
+    for name, ((lo, hi), jy) in where.items():
+        p = heldout_problem(name, 2, RADIO, geo, scenes=300, dtype=torch.float64)
+        jx = p.jammer[:, 0]
+        assert p.paper_jammer and p.n_scenarios == 300 and p.n_uavs == 4
+        assert torch.all(p.jammer[:, 1] == jy) and jx.min() >= lo and jx.max() <= hi
+        assert jx.max() - jx.min() > 0.9 * (hi - lo)  # spread over the whole range, not one point
+        s = p.starts
+        assert s[..., 0].min() >= sx0 and s[..., 0].max() <= sx1 and s[..., 1].min() >= sy0 and s[..., 1].max() <= sy1
+        d = torch.cdist(s, s) + torch.eye(4, dtype=s.dtype) * 1e9
+        assert d.amin() >= RADIO.min_separation_m
+        # the same scenes for every rule, other scenes for another seed
+        assert torch.equal(heldout_problem(name, 3, RADIO, geo, scenes=300, dtype=torch.float64).starts, s)
+        assert not torch.equal(heldout_problem(name, 2, RADIO, geo, scenes=300, seed=1, dtype=torch.float64).starts, s)
+    # the sets do not share their scenes
+    near, drawn = (heldout_problem(n, 2, RADIO, geo, scenes=5) for n in ("near", "drawn"))
+    assert not torch.equal(near.starts, drawn.starts)
+
+
+def test_heldout_names_are_checked():
+    with pytest.raises(ValueError, match=r"heldout: unknown held-out set\(s\) \['far'\]; expected some of"):
+        EvalConfig(heldout=("near", "far"))
+    with pytest.raises(ValueError, match="heldout: each held-out set once"):
+        EvalConfig(heldout=("near", "near"))
+    with pytest.raises(ValueError, match="heldout_scenes: expected an int >= 1, got 0"):
+        EvalConfig(heldout_scenes=0)
+    with pytest.raises(ValueError, match=r"eval.heldout=\['near'\]: the held-out sets are scenes of the paper's world"):
+        build_run_config({"scenario": {"name": "world"}, "eval": {"heldout": ["near"]}})
+    with pytest.raises(ValueError, match="unknown held-out set 'far'"):
+        heldout_problem("far", 2, RADIO, GeometryConfig(), scenes=2)
+
+
+# -- learners on drawn scenes -------------------------------------------------------------------
+def drawn_run(tmp_path, algo="knn_cont", **params):
+    return build_run_config(
+        {"algo": {"name": algo, "scenes": 40, **params}, "rule": 3, "artifacts_dir": str(tmp_path / "art")}
+    )
+
+
+def test_a_drawn_learner_learns_ppos_drawn_set_and_plans_every_ordering_alike(tmp_path):
+    from uavswarm.workflows.algorithms import ppo
+    from uavswarm.workflows.learners import drawn_world, load_or_fit_drawn, world_dataset_path
+
+    run = drawn_run(tmp_path, k=1)
+    world = drawn_world(run, "knn_cont")
+    assert world.train_scenes == 40 and world.label == "paper"
+    # the data set is the one PPO's behaviour cloning learns from with as many drawn scenes
+    p = ppo.Params(bc_scenes=40, bc_drawn_rules=(3,))
+    assert world_dataset_path(run, 3, world)[0] == world_dataset_path(run, 3, ppo.bc_world(run, 3, p))[0]
+    model = load_or_fit_drawn(run, "knn", "knn_cont", 3, log=lambda m: None)
+    assert model.meta["rows"] == 40 and model.meta["teacher"] == "cmaes" and model.cfg.k == 1
+    prob = heldout_problem("drawn", 3, run.radio, run.geometry, scenes=6)
+    finals, _ = model.plan_world(prob)
+    perm = torch.tensor([2, 0, 3, 1])
+    from uavswarm.problems.epoch import EpochProblem
+
+    swapped = EpochProblem(prob.starts[:, perm], prob.jammer, 3, run.radio, run.geometry)
+    assert torch.equal(model.plan_world(swapped)[0], finals[:, perm])  # the same plan, renumbered
+    # a second call finds the fitted model by its fingerprint instead of fitting again
+    again = load_or_fit_drawn(run, "knn", "knn_cont", 3, log=lambda m: pytest.fail(m))
+    assert again.meta["key"] == model.meta["key"]
+    # another k is another model; the scenes are the data set's, not the model's own
+    other = drawn_run(tmp_path, k=2)
+    assert load_or_fit_drawn(other, "knn", "knn_cont", 3, log=lambda m: None).meta["key"] != model.meta["key"]
+
+
+def test_a_drawn_learners_settings_reach_it_and_bad_ones_are_named(tmp_path):
+    from uavswarm.workflows.learners import sl_config
+
+    run = drawn_run(tmp_path, "rf_cont", rf_trees=7, rf_max_depth=5)
+    assert sl_config(run, "rf", "rf_cont") == SLConfig(learner="rf", rf_trees=7, rf_max_depth=5)
+    with pytest.raises(ValueError, match=r"scenes: expected an int >= 1 \(drawn training scenes\), got 0"):
+        drawn_run(tmp_path, scenes=0)
+    with pytest.raises(ValueError, match="SLConfig.k must be an int >= 1"):
+        drawn_run(tmp_path, k=0)
+    with pytest.raises(ValueError, match=r"algo=xgb_cont runs under \['progressing'\], got scenario=mission"):
+        build_run_config({"algo": {"name": "xgb_cont"}, "scenario": {"name": "mission"}})
+
+
+def test_models_are_saved_compressed_and_older_plain_files_still_load(tmp_path):
+    import pickle
+
+    from uavswarm.learning.world_datasets import world_dataset
+    from uavswarm.planners.ga import GAConfig
+    from uavswarm.problems.worlds import WorldConfig
+
+    data = world_dataset(
+        WorldConfig.paper(),
+        2,
+        GAConfig(population=6, generations=1),
+        rows=30,
+        radio=RADIO,
+        geometry=GeometryConfig(),
+        progress=False,
+    )
+    model = SwarmRegressor(SLConfig("rf", rf_trees=3)).fit_world(data)
+    path = model.save(str(tmp_path / "m.pkl"))
+    with open(path, "rb") as f:
+        assert f.read(2) == b"\x1f\x8b"  # gzip
+    prob = heldout_problem("near", 2, RADIO, GeometryConfig(), scenes=4)
+    want = model.plan_world(prob)[0]
+    assert torch.equal(SwarmRegressor.load(path, expect_rule=2).plan_world(prob)[0], want)
+    with gzip.open(path, "rb") as f:
+        blob = pickle.load(f)
+    plain = tmp_path / "plain.pkl"
+    plain.write_bytes(pickle.dumps(blob))  # the format before compression
+    assert torch.equal(SwarmRegressor.load(str(plain)).plan_world(prob)[0], want)
+    (tmp_path / "cut.pkl").write_bytes(open(path, "rb").read()[:200])
+    with pytest.raises(Exception, match="cut.pkl"):
+        SwarmRegressor.load(str(tmp_path / "cut.pkl"))
+
+
+# -- the evaluation's held-out tables -------------------------------------------------------------
+def test_evaluate_scores_every_row_on_each_heldout_set_in_its_own_folder(tmp_path):
+    from uavswarm.planners.optimize import plan_epoch
+    from uavswarm.workflows import artifacts, evaluate
+
+    cfg = {
+        "out_dir": str(tmp_path / "out"),
+        "artifacts_dir": str(tmp_path / "art"),
+        "eval": {
+            "rules": [2],
+            "max_inputs": 3,
+            "quick": True,
+            "figures": False,
+            "algorithms": ["ga", "random", "null_to_jammer"],
+            "heldout": ["beyond"],
+        },
+    }
+    run = build_run_config(cfg)
+    evaluate(run, log=lambda m: None)
+    folder = tmp_path / "out" / "heldout" / "beyond"
+    rows = read_rows(folder / "comparison.csv")
+    assert [(r["rule"], r["algorithm"], r["n"]) for r in rows] == [
+        ("2", "ga", "3"),
+        ("2", "random", "3"),
+        ("2", "null_to_jammer", "3"),
+    ]
+    # the GA row is the GA planning the held-out scenes (not the test set's plans)
+    prob = heldout_problem("beyond", 2, run.radio, run.geometry, scenes=3, seed=run.seed)
+    sol = plan_epoch(prob, artifacts.planner_of(run, "ga", 2), generator=torch.Generator().manual_seed(run.seed))
+    assert float(rows[0]["fitness_mean"]) == pytest.approx(plan_metrics(prob, sol.finals)["summary"]["fitness_mean"])
+    main = read_rows(tmp_path / "out" / "comparison.csv")
+    assert [r["algorithm"] for r in main] == ["ga", "random", "null_to_jammer"]
+    assert main[0]["fitness_mean"] != rows[0]["fitness_mean"]
+    assert os.path.exists(folder / "samples.npz")
+    # a later run without held-out sets leaves none of the old tables behind
+    evaluate(build_run_config({**cfg, "eval": {**cfg["eval"], "heldout": []}}), log=lambda m: None)
+    assert not os.path.exists(folder / "comparison.csv")
