@@ -139,3 +139,30 @@ def test_exhaustive_is_the_teacher_of_a_data_set(tmp_path):
     starts, jam = ds.run_inputs(spec)
     prob = spec.problem(starts, jam)
     torch.testing.assert_close(torch.as_tensor(data.fitness), brute_force(prob).double(), rtol=2e-6, atol=0.0)
+
+
+def test_rule_3_optimum_keeps_the_continuous_closest_approach():
+    """Against brute force over all 256 plans of two UAVs, with the rule-3 check in force: on some of
+    these scenes the best plan under the timeslot-only check crosses paths between timeslots, so the
+    continuous check changes the optimum, and the exhaustive search must follow it."""
+    import itertools
+
+    from uavswarm.physics.geometry import check_collisions, interpolate
+    from uavswarm.problems.epoch import EpochProblem, score_finals
+
+    g = torch.Generator().manual_seed(0)
+    starts = torch.rand(40, 2, 2, generator=g) * 60
+    starts = starts[(starts[:, 0] - starts[:, 1]).norm(dim=-1) >= 20]
+    jam = torch.stack([torch.rand(len(starts), generator=g) * 120, torch.full((len(starts),), 500.0)], -1)
+    best = {}
+    for cont in (True, False):
+        prob = EpochProblem(starts, jam, 3, continuous_rule3=cont)
+        cand = prob.target_cell.grid(4)[torch.tensor(list(itertools.product(range(16), repeat=2)))]
+        best[cont] = score_finals(prob, cand.unsqueeze(0).expand(len(starts), -1, -1, -1)).rank_key().amax(1)
+    assert bool((best[True] != best[False]).any())  # the check matters on these scenes
+    prob = EpochProblem(starts, jam, 3, continuous_rule3=True)
+    sol = exhaustive_discrete(prob)
+    got = score_finals(prob, sol.finals).rank_key()
+    assert torch.allclose(got, best[True], rtol=1e-5)  # the exhaustive tables round in float32
+    traj = interpolate(prob.starts, sol.finals, prob.geometry.timeslots)
+    assert not bool(check_collisions(traj, 3, continuous=True).violated.any())

@@ -336,3 +336,17 @@ def test_a_search_seeded_with_given_finals_polishes_them_and_never_returns_less(
     assert sol.ga.evaluations <= 2 * CMAESConfig().budget  # its default budget per scene
     with pytest.raises(ValueError, match=r"seed_finals must have shape \(6, 4, 2\)"):
         progressing(prob, GAConfig(population=8, generations=1), generator=torch.Generator(), seed_finals=seed[:, :3])
+
+
+def test_mission_passes_the_solvers_settings_to_every_epoch():
+    """The solver's keywords reach each epoch's plan: with discrete=True every epoch's finals lie on
+    that epoch's target grid (multiples of 20 m, the cell shifted by 60 m per epoch)."""
+    starts, jam = some_runs(2, seed=3)
+    m = mission(
+        starts, jam, goal_x=200.0, rule=1, cfg=GAConfig(population=8, generations=2), generator=gen(), discrete=True
+    )
+    for s in range(2):
+        for ep in range(int(m.epochs[s])):
+            finals = m.trajectory[s, ep, -1]
+            assert torch.allclose(finals, torch.round(finals / 20.0) * 20.0, atol=1e-4)
+            assert bool(((finals[:, 0] >= 60 * (ep + 1) - 1e-4) & (finals[:, 0] <= 60 * (ep + 2) + 1e-4)).all())

@@ -366,3 +366,47 @@ def test_limit_steps_clips_each_step_along_its_direction_and_speed_excess_sums_t
     torch.testing.assert_close(got[1, :, 0], traj[:, 0] * 0.1)
     torch.testing.assert_close(got[0, :, 1], want[:, 0].flip(-1))
     assert speed_excess(got, 20.0).shape == (2,)
+
+
+# -- the boundaries and the closed forms, one test per kind of bug ----------------------------------
+def test_cells_sample_from_the_given_generator_and_clip_in_the_points_dtype():
+    c = Cell(0.0, 60.1, 0.0, 60.1)  # 60.1 is no float32 number
+    a = c.sample(5, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    b = c.sample(5, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    assert torch.equal(a, b) and a.dtype == torch.float64
+    clipped = c.clip(torch.tensor([[100.0, -5.0]], dtype=torch.float64))
+    assert clipped.tolist() == [[60.1, 0.0]]
+
+
+def test_separated_formations_refuse_no_points_and_pack_densely():
+    from uavswarm.physics.geometry import sample_separated_box
+
+    with pytest.raises(ValueError, match=r"sample_separated needs ints k >= 0 and n >= 1, got k=3, n=0"):
+        sample_separated_box(3, 0, (0.0, 0.0), (60.0, 60.0), 20.0)
+    # 6 UAVs 20 m apart in 60 x 60 m: a small acceptance, so the sampler adapts over many rounds
+    f = sample_separated_box(40, 6, (0.0, 0.0), (60.0, 60.0), 20.0, generator=torch.Generator().manual_seed(0))
+    d = torch.cdist(f, f) + torch.eye(6) * 1e9
+    assert f.shape == (40, 6, 2) and d.amin() >= 20.0 and f.min() >= 0.0 and f.max() <= 60.0
+
+
+def test_geometry_refusals_name_the_numbers():
+    with pytest.raises(ValueError, match="GeometryConfig needs timeslot_s > 0 and max_speed_mps > 0, got 2.23, 0"):
+        GeometryConfig(max_speed_mps=0)
+    with pytest.raises(
+        ValueError,
+        match=r"the corridor shifts by corridor_shift_m = 300.0 m per epoch, but 5 timeslots of 2.23 s at "
+        r"max_speed_mps = 20.0 reach 223 m; max_speed_mps must be at least 26.91",
+    ):
+        GeometryConfig(corridor_shift_m=300.0).check_reachable()
+
+
+def test_the_geometry_for_a_larger_swarm_by_hand():
+    g = GeometryConfig().for_swarm(16)  # k = sqrt(16 / 4) = 2 about the start cell's corner (0, 0)
+    assert g.start_cell == Cell(0.0, 120.0, 0.0, 120.0)
+    assert g.target_cell == Cell(120.0, 240.0, 0.0, 120.0)
+    assert g.corridor_shift_m == 120.0
+
+
+def test_a_rule_1_report_says_rule_1():
+    r = check_collisions(torch.zeros(6, 4, 2), 1)
+    assert r.rule == 1 and not bool(r.violated) and r.min_distance.item() == math.inf

@@ -311,3 +311,43 @@ def test_the_exhaustive_search_refuses_several_or_moving_jammers():
         exhaustive_discrete(p)
     with pytest.raises(ValueError, match="motion 'patrol'"):
         exhaustive_discrete(_problem(Patrol()))
+
+
+# -- the boundaries and the closed forms, one test per kind of bug ----------------------------------
+def test_motion_settings_are_stored_as_given_and_non_finite_ones_refused():
+    v = ConstantVelocity(velocity_mps=[3, 4])
+    assert v.velocity_mps == (3.0, 4.0) and isinstance(v.velocity_mps, tuple)
+    for bad in (math.inf, math.nan):
+        with pytest.raises(ValueError, match=f"speed_mps: expected a positive number, got {bad}"):
+            Patrol(speed_mps=bad)
+        with pytest.raises(ValueError, match=f"max_speed_mps: expected a positive number, got {bad}"):
+            RandomWalk(max_speed_mps=bad)
+
+
+def test_motions_in_3d_keep_the_altitude():
+    initial = torch.tensor([[[10.0, 20.0, 35.0]]], dtype=torch.float64)  # [S, J, 3]
+    p = ConstantVelocity(velocity_mps=(2.0, -1.0)).path(initial, 4, 2.0)
+    t = torch.arange(4, dtype=torch.float64) * 2.0
+    want = torch.stack([10.0 + 2.0 * t, 20.0 - t, torch.full_like(t, 35.0)], -1)
+    assert p.shape == (1, 4, 1, 3) and torch.allclose(p[0, :, 0], want, atol=1e-12)
+    q = Patrol(waypoints=((30.0, 0.0),), speed_mps=5.0).path(initial, 3, 2.0)
+    want = torch.tensor([[10.0, 20.0, 35.0], [20.0, 20.0, 35.0], [30.0, 20.0, 35.0]], dtype=torch.float64)
+    assert torch.allclose(q[0, :, 0], want, atol=1e-12)
+
+
+def test_a_patrol_path_is_computed_in_the_positions_dtype():
+    """Past a corner at 100.3 m (not a float32 number) the float64 path is exact: out at 10 m/s to
+    100.3 m, back toward the start: at t = 12 s the jammer is at 100.3 - 19.7 = 80.6 m."""
+    initial = torch.zeros(1, 1, 2, dtype=torch.float64)
+    p = Patrol(waypoints=((100.3, 0.0),), speed_mps=10.0).path(initial, 2, 12.0)
+    assert p.dtype == torch.float64
+    assert p[0, 1, 0, 0].item() == pytest.approx(80.6, abs=1e-10)
+
+
+def test_a_reactive_jammer_checks_every_dimension_of_the_swarm():
+    initial = torch.zeros(2, 1, 2)
+    good = torch.zeros(2, 1, 3, 4, 2)  # [S, P, T, N, 2]
+    Reactive().path(initial, 3, 1.0, swarm=good)
+    for shape in ((3, 1, 3, 4, 2), (2, 1, 4, 4, 2), (2, 1, 3, 4, 3), (2, 3, 4, 2)):
+        with pytest.raises(ValueError, match=r"swarm must have shape \[S=2, P, T=3, N, 2\]"):
+            Reactive().path(initial, 3, 1.0, swarm=torch.zeros(shape))

@@ -514,3 +514,31 @@ def test_one_planner_table_names_plans_and_stores_every_kind():
     for name in registry.TEACHERS:
         for rule in (1, 2, 3):
             planner_kind(registry.algorithm(name).params().planner_config(rule))
+
+
+def test_a_3d_plan_on_the_grid_is_refused():
+    from uavswarm.physics.geometry import GeometryConfig
+    from uavswarm.planners.ga import GAConfig
+    from uavswarm.planners.scenarios import progressing
+    from uavswarm.problems.epoch import EpochProblem
+
+    geo = GeometryConfig(altitude_m=(30.0, 60.0))
+    starts = torch.tensor([[[0.0, 0.0, 30.0], [30.0, 0.0, 40.0], [0.0, 30.0, 50.0], [30.0, 30.0, 60.0]]])
+    prob = EpochProblem(starts, torch.tensor([[60.0, 500.0, 40.0]]), 2, geometry=geo)
+    with pytest.raises(ValueError, match="discrete=True puts the finals on the target cell's grid, a plane"):
+        progressing(prob, GAConfig(population=4, generations=1), generator=torch.Generator(), discrete=True)
+    sol = progressing(prob, GAConfig(population=4, generations=1), generator=torch.Generator())
+    assert sol.finals.shape == (1, 4, 3)
+
+
+def test_the_gradient_plan_flies_the_problems_timeslots():
+    from uavswarm.physics.geometry import GeometryConfig
+    from uavswarm.problems.epoch import EpochProblem, score_finals
+
+    geo = GeometryConfig(timeslots=4)
+    starts = torch.tensor([[[0.0, 0.0], [30.0, 0.0], [0.0, 30.0], [30.0, 30.0]]])
+    prob = EpochProblem(starts, torch.tensor([[60.0, 500.0]]), 2, geometry=geo)
+    sol = gradient_plan(prob, GradientConfig(starts=1, steps=3), generator=torch.Generator().manual_seed(0))
+    assert sol.trajectory.shape == (1, 4, 4, 2)
+    assert torch.allclose(sol.trajectory, interpolate(prob.starts, sol.finals, 4))
+    assert torch.allclose(sol.score.fitness, score_finals(prob, sol.finals).fitness, rtol=1e-5)
