@@ -23,6 +23,7 @@ import subprocess
 import sys
 import time
 
+from uavswarm.problems.worlds import HELDOUT_SETS
 from uavswarm.workflows.registry import ALGORITHMS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -125,6 +126,105 @@ def _g(v, digits: int = 3) -> str:
         mant, exp = f"{x:.{digits - 1}e}".split("e")
         return f"{mant}e{int(exp)}"
     return f"{x:.{digits}g}"
+
+
+def _heldout_rows(name: str) -> dict[str, list[dict]]:
+    """The held-out sets' tables of an evaluation (``<out_dir>/heldout/<set>/comparison.csv``)."""
+    out = {}
+    for h in HELDOUT_SETS:
+        path = os.path.join(OUT, name, "heldout", h, "comparison.csv")
+        if os.path.exists(path):
+            with open(path, newline="") as f:
+                out[h] = list(csv.DictReader(f))
+    return out
+
+
+#: the row every other row of the generalisation table is measured against
+REFERENCE_ROW = "cmaes"
+
+
+def held_n(held: dict[str, list[dict]]) -> str:
+    ns = {r["n"] for rows in held.values() for r in rows}
+    return "/".join(sorted(ns, key=int))
+
+
+def _executed(rows: list[dict]) -> list[dict]:
+    """The rows an algorithm executes: its ``+repair`` row where it has one (rules 2-3)."""
+    names = {r["algorithm"] for r in rows}
+    return [r for r in rows if "+" in r["algorithm"] or f"{r['algorithm']}+repair" not in names]
+
+
+def table_generalisation(test: list[dict], held: dict[str, list[dict]]) -> list[str]:
+    """Per rule and executed row: mean F and its ratio to CMA-ES on the same scenes, on the test
+    set and on each held-out set; collisions % (the largest over the sets)."""
+    sets = {"test": test, **held}
+    head = " | ".join(f"{n}: F (x CMA-ES)" for n in sets)
+    out = [f"| rule | row | {head} | collisions %, worst set |", "|---:|---|" + "---:|" * len(sets) + "---:|"]
+    by = {n: {(r["rule"], r["algorithm"]): r for r in rows} for n, rows in sets.items()}
+    for rule in sorted({r["rule"] for r in test}, key=int):
+        for row in _executed([r for r in test if r["rule"] == rule]):
+            cells, worst = [], 0.0
+            for n in sets:
+                r, ref = by[n].get((rule, row["algorithm"])), by[n].get((rule, REFERENCE_ROW))
+                if r is None:
+                    cells.append("-")
+                    continue
+                ratio = float(r["fitness_mean"]) / float(ref["fitness_mean"]) if ref else float("nan")
+                cells.append(f"{_g(r['fitness_mean'])} ({ratio:.2f})")
+                worst = max(worst, float(r["collision_pct"]))
+            out.append(f"| {rule} | {_label(row['algorithm'])} | {' | '.join(cells)} | {worst:.1f} |")
+    return out
+
+
+def closest_approach_line(rows: list[dict], name: str = "paper", algo: str = REFERENCE_ROW, rule: int = 2) -> str:
+    """How close the pairs of ``algo``'s plans come on the way under ``rule`` (the continuous closest
+    approach over the epoch's straight segments, from the run's samples.npz): why regressing its
+    rule-2 plans fails (rule 2 checks the epoch's end only)."""
+    import numpy as np
+    import torch
+
+    from uavswarm.physics.geometry import check_collisions
+
+    path = os.path.join(OUT, name, "samples.npz")
+    key = f"{algo}_rule{rule}_trajectories"
+    if not os.path.exists(path):
+        return ""
+    with np.load(path) as z:
+        if key not in z.files:
+            return ""
+        traj = torch.from_numpy(z[key]).double()
+    d = check_collisions(traj, 3).min_distance.numpy()
+    end = torch.cdist(traj[:, -1], traj[:, -1]) + torch.eye(traj.shape[-2], dtype=traj.dtype) * 1e9
+    q = np.quantile(d, [0.1, 0.5, 0.9])
+    return (
+        f"Under rule {rule}, which checks the epoch's end only, {_label(algo)}'s plans pass pairs of UAVs "
+        f"close on the way: the closest approach of any pair over the epoch is {q[1]:.2g} m in the median "
+        f"plan (10 % / 90 %: {q[0]:.2g} / {q[2]:.2g} m), with every pair at least "
+        f"{float(end.amin()):.4g} m apart at the end ({len(d):,} test rows, from the run's samples). "
+        "A regressor trained on such plans lands metres from them and loses the pass. " + drawn_vs_teacher(rows)
+    )
+
+
+#: the learners fitted on drawn scenes, and their teacher's row (teacher=auto)
+DRAWN = ("knn_cont", "rf_cont", "xgb_cont")
+
+
+def drawn_vs_teacher(rows: list[dict]) -> str:
+    """The ``(drawn scenes)`` learners' executed mean F as a share of their teacher's (CMA-ES), per rule."""
+    parts = []
+    for rule in ("2", "3"):
+        mine = {r["algorithm"]: float(r["fitness_mean"]) for r in rows if r["rule"] == rule}
+        if REFERENCE_ROW not in mine:
+            continue
+        ratios = [mine[a + "+repair"] / mine[REFERENCE_ROW] for a in DRAWN if a + "+repair" in mine]
+        if ratios:
+            parts.append(f"rule {rule}: {min(ratios):.2f} to {max(ratios):.2f}")
+    if not parts:
+        return ""
+    return (
+        "With the repair, the learners fitted on drawn scenes reach, as a share of their teacher's mean F on the "
+        "test set, " + "; ".join(parts) + " (target: 0.5)."
+    )
 
 
 def table_full(rows: list[dict]) -> list[str]:
@@ -313,6 +413,25 @@ def write_pages() -> None:
                 os.path.join(ROOT, "docs", "figures", "trajectories_rule2.png"),
             )
             lines += ["![one test scene under rule 2, every algorithm](figures/trajectories_rule2.png)", ""]
+    held = _heldout_rows("paper")
+    if paper_rows and held:
+        lines += [
+            "## Generalisation: scenes outside the training distribution",
+            "",
+            f"The same command's held-out sets (`eval.heldout`, {held_n(held)} scenes each, drawn with "
+            "their own seed; tables in `results/heldout/<set>/`): "
+            + "; ".join(f"`{n}`: {HELDOUT_SETS[n]}" for n in held)
+            + ". The learners and PPO were fitted on the jammer line at 500 m with x in [0, 120] m (the "
+            "paper's discrete data sets also on the start grid, the `(drawn scenes)` rows on drawn starts). "
+            "Each cell is the mean F and, in brackets, its ratio to CMA-ES's on the same scenes (CMA-ES "
+            "plans every scene anew, so it is the yardstick that moves with the scenes); rows are what each "
+            "algorithm executes (the `+repair` rows under rules 2-3). " + _made("paper"),
+            "",
+            *table_generalisation(paper_rows, held),
+            "",
+            closest_approach_line(paper_rows),
+            "",
+        ]
     if paper_rows or released:
         lines += [
             "## Beside the paper's published rows",
