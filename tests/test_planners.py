@@ -542,3 +542,36 @@ def test_the_gradient_plan_flies_the_problems_timeslots():
     assert sol.trajectory.shape == (1, 4, 4, 2)
     assert torch.allclose(sol.trajectory, interpolate(prob.starts, sol.finals, 4))
     assert torch.allclose(sol.score.fitness, score_finals(prob, sol.finals).fitness, rtol=1e-5)
+
+
+def test_the_gradient_objective_is_the_scorers_log_fitness_with_two_jammers():
+    """J = log10 F_epoch - penalty * shortfall^2: with no penalty, the log of the one scorer's
+    fitness, here with two jammers and every UAV's null at its strongest one."""
+    from uavswarm.planners.gradient import plan_objective
+    from uavswarm.problems.epoch import EpochProblem, score_finals
+
+    starts = torch.tensor([[[0.0, 0.0], [30.0, 0.0], [0.0, 30.0], [30.0, 30.0]]] * 2, dtype=torch.float64)
+    jams = torch.tensor([[[60.0, 500.0], [100.0, 300.0]], [[0.0, 400.0], [120.0, 200.0]]], dtype=torch.float64)
+    prob = EpochProblem(starts, jams, 2)
+    finals = torch.tensor([[[70.0, 10.0], [100.0, 10.0], [70.0, 45.0], [100.0, 45.0]]] * 2, dtype=torch.float64)
+    want = torch.log10(score_finals(prob, finals).fitness)
+    got = plan_objective(prob, finals.unsqueeze(1), 0.0)[:, 0]
+    assert torch.allclose(got, want, rtol=1e-12)
+
+
+def test_cmaes_restarts_only_once_its_step_has_shrunk_by_tol_sigma():
+    """restarts="local" restarts a scene when sigma * max(D) falls below tol_sigma * sigma0: with
+    tol_sigma = 0.05 the step must shrink 20-fold first, which on a 2-D sphere takes CMA-ES about
+    20 generations (3 to 5 restarts in these 99 generations); a threshold of tol_sigma / sigma0
+    (0.2, below the first step of 0.25) restarts every few generations."""
+    from uavswarm.problems.epoch import Score
+
+    space = GeneSpace(torch.zeros(2, dtype=torch.float64), torch.ones(2, dtype=torch.float64))
+
+    def ev(g):
+        f = -(g - 0.3).pow(2).sum(-1)
+        return Score(f, f, f, torch.ones_like(f, dtype=torch.bool), torch.zeros_like(f))
+
+    cfg = CMAESConfig(budget=600, population=6, sigma0=0.25, restarts="local", tol_sigma=0.05, stall_generations=1000)
+    r = cmaes(ev, space, cfg, 8, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    assert 1 <= int(r.extras["restarts"].min()) and int(r.extras["restarts"].max()) <= 7
