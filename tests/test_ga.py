@@ -350,3 +350,27 @@ def test_mission_passes_the_solvers_settings_to_every_epoch():
             finals = m.trajectory[s, ep, -1]
             assert torch.allclose(finals, torch.round(finals / 20.0) * 20.0, atol=1e-4)
             assert bool(((finals[:, 0] >= 60 * (ep + 1) - 1e-4) & (finals[:, 0] <= 60 * (ep + 2) + 1e-4)).all())
+
+
+def test_the_adaptive_heading_and_the_gene_box_are_in_the_runs_dtype():
+    """A target given as a list and a target cell whose bounds are no float32 numbers: the heading
+    is atan2 of the float64 offset, and the finals' gene box is the cell's bounds in float64."""
+    import math
+
+    from uavswarm.physics.geometry import Cell
+    from uavswarm.planners.scenarios import _finals_space
+
+    starts = sample_disc(2, generator=gen(4), dtype=torch.float64)
+    target = [[-300.3, 250.1], [40.7, -410.9]]
+    jam = torch.tensor([[0.0, 500.0]], dtype=torch.float64).expand(2, 2)
+    m = adaptive(
+        starts, jam, target, rule=2, cfg=GAConfig(population=6, generations=1), generator=gen(), dtype=torch.float64
+    )
+    com = starts.mean(1)
+    want = [math.degrees(math.atan2(t[1] - float(c[1]), t[0] - float(c[0]))) for t, c in zip(target, com)]
+    assert m.angle_deg.tolist() == pytest.approx(want, rel=1e-12, abs=1e-12)
+    cell = Cell(60.1, 120.3, 0.1, 60.3)
+    prob = EpochProblem(starts[:, :4], jam, 2, target_cell=cell)
+    space = _finals_space(prob, False, torch.float64, None)
+    assert space.low.dtype == torch.float64 and space.low[:2].tolist() == [60.1, 0.1]
+    assert space.high[:2].tolist() == [120.3, 60.3]
