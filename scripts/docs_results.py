@@ -227,6 +227,34 @@ def drawn_vs_teacher(rows: list[dict]) -> str:
     )
 
 
+#: the rows that plan every scene anew (the learned rows are the others)
+PLANNER_ROWS = ("ga", "cmaes", "best", "exhaustive", "gradient", "random", "null_to_jammer")
+
+
+def holds_up_line(test: list[dict], held: dict[str, list[dict]], share: float = 0.5) -> str:
+    """Per rule, the learned rows (learners and PPO, as executed) that keep at least ``share`` of
+    CMA-ES's mean F on every held-out set, and the smallest such share."""
+    by = {n: {(r["rule"], r["algorithm"]): float(r["fitness_mean"]) for r in rows} for n, rows in held.items()}
+    parts = []
+    for rule in sorted({r["rule"] for r in test}, key=int):
+        keep = []
+        for row in _executed([r for r in test if r["rule"] == rule]):
+            if row["algorithm"].split("+")[0] in PLANNER_ROWS:
+                continue
+            ratios = [
+                by[n][(rule, row["algorithm"])] / by[n][(rule, REFERENCE_ROW)]
+                for n in held
+                if (rule, row["algorithm"]) in by[n] and (rule, REFERENCE_ROW) in by[n]
+            ]
+            if len(ratios) == len(held) and min(ratios) >= share:
+                keep.append(f"{_label(row['algorithm'])} ({min(ratios):.2f})")
+        parts.append(f"rule {rule}: {', '.join(keep) if keep else 'none'}")
+    return (
+        f"Learned rows that keep at least {share:g} x CMA-ES's mean F on every held-out set (the smallest "
+        "ratio in brackets): " + "; ".join(parts) + "."
+    )
+
+
 def table_full(rows: list[dict]) -> list[str]:
     out = [
         "| rule | algorithm | F | C_avg (bit/s) | C_min (bit/s) | collisions % | s / decision | MED m "
@@ -428,6 +456,8 @@ def write_pages() -> None:
             "algorithm executes (the `+repair` rows under rules 2-3). " + _made("paper"),
             "",
             *table_generalisation(paper_rows, held),
+            "",
+            holds_up_line(paper_rows, held),
             "",
             closest_approach_line(paper_rows),
             "",
