@@ -3,6 +3,7 @@ the held-out sets outside the training distribution (eval.heldout) and the compr
 
 import csv
 import gzip
+import lzma
 import os
 
 import pytest
@@ -128,15 +129,15 @@ def test_models_are_saved_compressed_and_older_plain_files_still_load(tmp_path):
     model = SwarmRegressor(SLConfig("rf", rf_trees=3)).fit_world(data)
     path = model.save(str(tmp_path / "m.pkl"))
     with open(path, "rb") as f:
-        assert f.read(2) == b"\x1f\x8b"  # gzip
+        assert f.read(6) == b"\xfd7zXZ\x00"  # xz
     prob = heldout_problem("near", 2, RADIO, GeometryConfig(), scenes=4)
     want = model.plan_world(prob)[0]
     assert torch.equal(SwarmRegressor.load(path, expect_rule=2).plan_world(prob)[0], want)
-    with gzip.open(path, "rb") as f:
+    with lzma.open(path, "rb") as f:
         blob = pickle.load(f)
-    plain = tmp_path / "plain.pkl"
-    plain.write_bytes(pickle.dumps(blob))  # the format before compression
-    assert torch.equal(SwarmRegressor.load(str(plain)).plan_world(prob)[0], want)
+    for name, data in (("plain.pkl", pickle.dumps(blob)), ("gz.pkl", gzip.compress(pickle.dumps(blob)))):
+        (tmp_path / name).write_bytes(data)  # the formats of earlier versions
+        assert torch.equal(SwarmRegressor.load(str(tmp_path / name)).plan_world(prob)[0], want)
     (tmp_path / "cut.pkl").write_bytes(open(path, "rb").read()[:200])
     with pytest.raises(Exception, match="cut.pkl"):
         SwarmRegressor.load(str(tmp_path / "cut.pkl"))

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import gzip
+import lzma
 import os
 import pickle
 import time
@@ -35,8 +36,8 @@ __all__ = ["SLConfig", "SwarmRegressor", "LEARNERS", "evaluate_learner", "sweep_
 
 LEARNERS = ("knn", "rf", "xgb")
 MODEL_FORMAT_VERSION = 1
-#: gzip level of the saved models (3: most of level 9's size at a fraction of its time)
-MODEL_COMPRESSLEVEL = 3
+#: xz preset of the saved models (1: smaller than gzip -9 at a seventh of its time)
+MODEL_XZ_PRESET = 1
 
 
 @dataclass(frozen=True)
@@ -298,15 +299,15 @@ class SwarmRegressor:
 
     # -- persistence -------------------------------------------------------------------------
     def save(self, path: str) -> str:
-        """Write the model and its metadata atomically: a gzip-compressed pickle (load only files
-        you trust). The forests' node arrays compress about 5x (a Random Forest of the full
-        discrete set: about 1 GB raw, 200 MB on disk)."""
+        """Write the model and its metadata atomically: an xz-compressed pickle (load only files
+        you trust). The forests' node arrays compress about 7x (a Random Forest of the full
+        discrete set: about 1 GB raw, 135-185 MB on disk, under a minute to write, 15 s to read)."""
         if self.model is None:
             raise RuntimeError("nothing to save: the model is not fitted")
         blob = {"meta": self.meta, "cfg": dataclasses.asdict(self.cfg), "model": self.model}
 
         def write(f):
-            with gzip.GzipFile(fileobj=f, mode="wb", compresslevel=MODEL_COMPRESSLEVEL, mtime=0) as z:
+            with lzma.LZMAFile(f, mode="wb", preset=MODEL_XZ_PRESET) as z:
                 pickle.dump(blob, z, protocol=pickle.HIGHEST_PROTOCOL)
 
         return atomic_write(path, write)
@@ -320,9 +321,14 @@ class SwarmRegressor:
 
         def read(p):
             with open(p, "rb") as f:
-                gz = f.read(2) == b"\x1f\x8b"  # compressed (this version) or a plain pickle (earlier ones)
+                head = f.read(6)
                 f.seek(0)
-                blob = pickle.load(gzip.GzipFile(fileobj=f, mode="rb") if gz else f)
+                if head == b"\xfd7zXZ\x00":  # xz (this version)
+                    blob = pickle.load(lzma.LZMAFile(f, mode="rb"))
+                elif head[:2] == b"\x1f\x8b":  # gzip, or a plain pickle: earlier versions
+                    blob = pickle.load(gzip.GzipFile(fileobj=f, mode="rb"))
+                else:
+                    blob = pickle.load(f)
             if not isinstance(blob, dict) or "meta" not in blob or "model" not in blob:
                 raise ArtifactError(f"{p!r} is not a uavswarm model file")
             return blob
