@@ -277,3 +277,22 @@ def test_one_table_of_tasks_and_scene_sources():
     assert world.max_episode_length == 1 and world.obs_dims["policy"] == 2 * 5 + 2 * 5 + 4 + 5 * 4
     with pytest.raises(ValueError, match="unknown env mode 'agents'"):
         EnvConfig(mode="agents")
+
+
+def test_actions_beyond_the_box_are_clipped_and_episode_lengths_checked():
+    from uavswarm.learning.env.tasks import ClosedLoopTask
+
+    core = SwarmEnvCore(EnvConfig(num_envs=3))
+    cell = core.geometry.target_cell
+    low = core.finals_from_action(torch.full((3, 8), -5.0))
+    high = core.finals_from_action(torch.full((3, 8), 5.0))
+    assert torch.all(low[..., 0] == cell.x_min) and torch.all(low[..., 1] == cell.y_min)
+    assert torch.all(high[..., 0] == cell.x_max) and torch.all(high[..., 1] == cell.y_max)
+    for bad in (True, 4, 7):
+        with pytest.raises(ValueError, match="timeslot-mode episodes last whole epochs of 5 steps"):
+            ClosedLoopTask.episode_steps(bad, 5, {})
+    with pytest.raises(ValueError, match="max_episode_steps=True"):  # a bool is no step count, even 1 of 1
+        ClosedLoopTask.episode_steps(True, 1, {})
+    kw = {}
+    ClosedLoopTask.episode_steps(10, 5, kw)
+    assert kw == {"epochs_per_episode": 2}

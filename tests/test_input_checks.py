@@ -133,3 +133,59 @@ def test_an_empty_table_is_refused_and_the_old_one_kept(tmp_path):
         write_tables([], str(tmp_path))
     assert (tmp_path / "comparison.csv").read_text() == before
     assert sorted(os.listdir(tmp_path)) == ["comparison.csv", "comparison.md"]  # no temporary files left
+
+
+# -- the scorer's own checks, from surviving mutants of scripts/mutation.py ----------------------------
+def test_the_scorer_refuses_what_it_cannot_score_with_whole_messages():
+    import math
+
+    from uavswarm.physics.geometry import GeometryConfig
+    from uavswarm.problems.epoch import EpochProblem, score_trajectories
+
+    s3 = torch.tensor([[[0.0, 0.0, 30.0], [30.0, 0.0, 30.0], [0.0, 30.0, 30.0], [30.0, 30.0, 30.0]]])
+    with pytest.raises(
+        ValueError, match="optimise_nulls: the null offsets are azimuths of a pattern antenna in the plane"
+    ):
+        EpochProblem(
+            s3,
+            torch.tensor([[60.0, 500.0, 30.0]]),
+            2,
+            geometry=GeometryConfig(altitude_m=(20.0, 60.0)),
+            optimise_nulls=True,
+        )
+    starts = torch.tensor([[[0.0, 0.0], [30.0, 0.0], [0.0, 30.0], [30.0, 30.0]]])
+    with pytest.raises(ValueError, match="^jammer contains NaN or infinite values$"):
+        EpochProblem(starts, torch.tensor([[math.nan, 500.0]]), 2)
+    prob = EpochProblem(starts, torch.tensor([[60.0, 500.0]]), 2)
+    traj = starts.view(1, 1, 1, 4, 2).expand(1, 1, 6, 4, 2)
+    with pytest.raises(
+        ValueError, match=r"^skip_first assumes the computed nulls \(at the strongest jammer\); pass one or the other$"
+    ):
+        score_trajectories(prob, traj, nulls=torch.zeros(1, 1, 6, 4), skip_first=(None, None, None))
+
+
+def test_rule_3_without_the_continuous_check_sees_the_timeslots_only():
+    """Two UAVs swap places through the middle between two timeslots: the continuous closest
+    approach is 0 m (a collision), the timeslot positions never come closer than 20 m."""
+    from uavswarm.physics.geometry import GeometryConfig
+    from uavswarm.problems.epoch import EpochProblem, score_finals
+
+    geo = GeometryConfig(timeslots=2, max_speed_mps=60.0)  # one step of 134 m
+    starts = torch.tensor([[[40.0, 30.0], [0.0, 30.0], [20.0, 0.0], [20.0, 60.0]]], dtype=torch.float64)
+    finals = torch.tensor([[[60.0, 30.0], [100.0, 30.0], [80.0, 0.0], [80.0, 60.0]]], dtype=torch.float64)
+    jam = torch.tensor([[60.0, 500.0]], dtype=torch.float64)
+    cont = score_finals(EpochProblem(starts, jam, 3, geometry=geo), finals)
+    slots = score_finals(EpochProblem(starts, jam, 3, geometry=geo, continuous_rule3=False), finals)
+    assert not bool(cont.feasible[0]) and bool(slots.feasible[0])
+
+
+def test_a_flown_trajectory_must_end_in_the_target_cell():
+    from uavswarm.problems.epoch import EpochProblem, score_flown
+
+    starts = torch.tensor([[[0.0, 0.0], [30.0, 0.0], [0.0, 30.0], [30.0, 30.0]]] * 2, dtype=torch.float64)
+    prob = EpochProblem(starts, torch.tensor([[60.0, 500.0]] * 2, dtype=torch.float64), 2)
+    t = torch.linspace(0, 1, 6, dtype=torch.float64).view(1, 6, 1, 1)
+    shift = torch.tensor([[[60.0, 0.0]], [[50.0, 0.0]]], dtype=torch.float64).unsqueeze(1)  # in, and 10 m short
+    sc = score_flown(prob, starts.unsqueeze(1) + t * shift)
+    assert sc.feasible.tolist() == [True, False]
+    assert sc.fitness.shape == (2,) and bool((sc.fitness > 0).all())
