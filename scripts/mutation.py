@@ -44,13 +44,19 @@ MODULES = {
     ],
     "antenna": ["tests/test_antenna.py", "tests/test_arrays.py"],
     "jammers": ["tests/test_jammers.py"],
-    "epoch": ["tests/test_radio_budget.py", "tests/test_input_checks.py"],
+    "epoch": [
+        "tests/test_radio_budget.py",
+        "tests/test_input_checks.py",
+        "tests/test_jammers.py",  # the scorer per timeslot, moving jammers
+        "tests/test_three_d.py",
+        "tests/test_worlds.py",  # optimised nulls, the worlds' problems
+    ],
     "ga": ["tests/test_ga.py"],
     "cmaes": ["tests/test_planners.py"],
     "gradient": ["tests/test_planners.py"],
     "exhaustive": ["tests/test_exhaustive.py"],
     "planning": ["tests/test_planners.py", "tests/test_ga.py", "tests/test_exhaustive.py"],
-    "env": ["tests/test_env.py"],
+    "env": ["tests/test_env.py", "tests/test_env_worlds.py"],
 }
 #: module -> its files under uavswarm/ (mutmut globs)
 SOURCES = {
@@ -414,7 +420,9 @@ def write_markdown(report: dict, path: str) -> None:
         "The second estimate leaves out the surviving mutants that only change or drop a `device=`",
         "argument: on this CPU-only machine they are the same program (a GPU test would kill them).",
         "",
-        "The last column counts every timeout as a survivor: a lower bound.",
+        "The column of timeouts as survivors gives a lower bound. Read it for env and epoch, whose",
+        "tests are slow or were re-tested: on env's recheck, survivors that only change a `device=`",
+        "argument (the same program on a CPU) came back as timeouts.",
         "",
         "| layer | mutants | killed % (estimate) | 95 % interval | killed %, device-only mutants left out "
         "| 95 % interval | killed %, timeouts as survivors |",
@@ -438,8 +446,8 @@ def write_markdown(report: dict, path: str) -> None:
     lines += [
         "",
         "| module | mutants | sampled | killed | timeout | survived | no test | not yet checked | killed % "
-        "| 95 % interval | minutes |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|",
+        "| 95 % interval | killed %, timeouts as survivors | minutes |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|",
     ]
     for name, r in mods.items():
         c = r["counts"]
@@ -450,7 +458,7 @@ def write_markdown(report: dict, path: str) -> None:
             f"| {name} | {r.get('population', sum(c.values()))} | {r.get('sampled', sum(c.values()))} | "
             f"{c.get('killed', 0)} | {c.get('timeout', 0)} | {c.get('survived', 0)} | {c.get('untested', 0)} | "
             f"{c.get('not checked', 0)} | {100 * r['score']:.1f} | {100 * lo:.0f} - {100 * hi:.0f} | "
-            f"{r['seconds'] / 60:.0f} |"
+            f"{100 * c.get('killed', 0) / max(1, n):.1f} | {r['seconds'] / 60:.0f} |"
         )
     lines += ["", "Commands, sources and machines:", ""]
     for name, r in mods.items():
