@@ -97,6 +97,18 @@ def check_writable(path: str, key: str) -> str:
     return path
 
 
+def found_or_built(lock_dir: str, name: str, what: str, log: Callable, find: Callable, build: Callable):
+    """``find()`` (None: not there), else ``build()`` under :class:`build_lock`, after one more
+    ``find()`` with the lock held: another process may have built the artefact while this one
+    waited for it."""
+    found = find()
+    if found is not None:
+        return found
+    with build_lock(lock_dir, name, what, log):
+        found = find()  # built by another process while this one waited
+        return build() if found is None else found
+
+
 class build_lock:
     """``with build_lock(lock_dir, name, what, log):`` one process at a time builds the artefact
     ``name``: an exclusive ``flock`` on ``<lock_dir>/<name>.lock`` (released by the kernel when a

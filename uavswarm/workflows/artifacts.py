@@ -19,7 +19,7 @@ import os
 from collections.abc import Callable
 
 from uavswarm._fingerprint import fingerprint
-from uavswarm._io import ArtifactError, atomic_json, build_lock
+from uavswarm._io import ArtifactError, atomic_json, found_or_built
 from uavswarm.learning import datasets as ds
 from uavswarm.planners.ga import GAConfig
 from uavswarm.workflows.config import RunConfig
@@ -113,17 +113,13 @@ def find_or_make(run: RunConfig, spec: ds.DatasetSpec, log: Callable, what: str,
                 return data
         return None
 
-    data = found()
-    if data is not None:
-        return data
-    path = os.path.join(run.artifacts_dir, "datasets", name)
-    with build_lock(lock_dir(run), name, f"{what} for rule {spec.rule}", log):
-        data = found()  # made by another process while this one waited
-        if data is not None:
-            return data
+    def build():
+        path = os.path.join(run.artifacts_dir, "datasets", name)
         log(f"[data] {what} for rule {spec.rule} is not there yet: generating {path} ({_runs(spec):,} GA runs)")
         ds.generate(spec, path, progress=progress, device=run.device)
         return ds.load(path)
+
+    return found_or_built(lock_dir(run), name, f"{what} for rule {spec.rule}", log, found, build)
 
 
 def lock_dir(run: RunConfig) -> str:

@@ -133,9 +133,16 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     samples, examples = {}, {}
     best_known = BestKnown.load()
 
+    tests: dict[int, GADataset] = {}
+
+    def test_of(rule: int) -> GADataset:  # the rule's test set, read once for the table and the held-out sets
+        if rule not in tests:
+            tests[rule] = artifacts.test_set(run, rule, log)
+            tests[rule].check_world(run.world(), "this evaluation")
+        return tests[rule]
+
     def test_context(rule: int) -> EvalContext:
-        test = artifacts.test_set(run, rule, log)
-        test.check_world(run.world(), "this evaluation")
+        test = test_of(rule)
         prob, ga_finals = test.to_problem(run.dtype)
         known = best_known.fitness(models_key(test.spec.world(), rule), prob.starts, prob.jammer)
         log(f"[eval] rule {rule}: {prob.n_scenarios} test rows")
@@ -144,7 +151,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     bar = _bar(len(ev.rules) * len(ev.algorithms) * (1 + len(ev.heldout)), "evaluate (rule x algorithm)")
     try:
         _units(run, out, test_context, samples, examples, bar)
-        heldout = [_heldout(run, name, out, bar) for name in ev.heldout]
+        heldout = [_heldout(run, name, out, bar, test_of) for name in ev.heldout]
     finally:
         bar.close()
     rows = out.rows
@@ -213,11 +220,12 @@ def heldout_dir(run: RunConfig, name: str) -> str:
     return os.path.join(run.out_dir, "heldout", name)
 
 
-def _heldout(run: RunConfig, name: str, main, bar) -> list[str]:
+def _heldout(run: RunConfig, name: str, main, bar, test_of: Callable[[int], GADataset]) -> list[str]:
     """Every row of the evaluation on the held-out set ``name``
     (:func:`uavswarm.problems.worlds.heldout_problem`, ``eval.heldout_scenes`` scenes, at most
     ``eval.max_inputs``), in its own folder (:func:`heldout_dir`: ``comparison.csv``, ``.md``,
-    ``samples.npz``, ``evaluate.log``), kept unit by unit as the main table is. Returns its files."""
+    ``samples.npz``, ``evaluate.log``), kept unit by unit as the main table is. ``test_of(rule)``:
+    the rule's test set (the learners check their feature layout against it). Returns its files."""
     from uavswarm._fingerprint import fingerprint
     from uavswarm.problems.worlds import HELDOUT_SETS, heldout_problem
     from uavswarm.workflows.outputs import RunOutputs
@@ -246,8 +254,8 @@ def _heldout(run: RunConfig, name: str, main, bar) -> list[str]:
             continuous_rule3=run.continuous_rule3,
         )
         out.log(f"[eval] held-out set {name!r}, rule {rule}: {scenes} scenes, {HELDOUT_SETS[name]}")
-        test = artifacts.test_set(run, rule, out.log)  # what the learners check their feature layout against
-        return EvalContext(run, rule, test, prob, None, folder, out.log, heldout=name)
+        # the test set: what the learners check their feature layout against
+        return EvalContext(run, rule, test_of(rule), prob, None, folder, out.log, heldout=name)
 
     _units(run, out, context, samples, {}, bar, what=f"{name}: ")
     write_tables(out.rows, folder)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 import os
 
-from uavswarm._io import build_lock
+from uavswarm._io import found_or_built
 from uavswarm.learning.sl import SLConfig, SwarmRegressor
 from uavswarm.workflows import artifacts
 from uavswarm.workflows.evaluation import Plan
@@ -60,18 +60,29 @@ def fit(run, learner: str, rule: int, log, data=None) -> tuple[SwarmRegressor, s
     return model, path
 
 
+def _saved_model(run, path: str, rule: int) -> SwarmRegressor | None:
+    """The model saved at ``path`` (checked against the rule and the run's models), or None."""
+    return SwarmRegressor.load(path, expect_rule=rule, expect_world=run.world()) if os.path.exists(path) else None
+
+
 def load_or_fit(run, learner: str, rule: int, log, small: bool | None = None) -> SwarmRegressor:
     """The trained model of this configuration (found by its fingerprint), fitted first when missing."""
     data_small = run.dataset == "small" or run.eval.quick if small is None else small
     data = artifacts.training_set(run, rule, log, small=data_small)
     path = artifacts.model_path(run, learner, rule, data)
-    if os.path.exists(path):
-        return SwarmRegressor.load(path, expect_rule=rule, expect_world=run.world())
-    with build_lock(artifacts.lock_dir(run), os.path.basename(path), f"the {learner} model of rule {rule}", log):
-        if os.path.exists(path):  # fitted by another process while this one waited
-            return SwarmRegressor.load(path, expect_rule=rule, expect_world=run.world())
+
+    def build():
         log(f"[{learner}] no trained model at {path}: fitting it with this configuration")
         return fit(run, learner, rule, log, data)[0]
+
+    return found_or_built(
+        artifacts.lock_dir(run),
+        os.path.basename(path),
+        f"the {learner} model of rule {rule}",
+        log,
+        lambda: _saved_model(run, path, rule),
+        build,
+    )
 
 
 # -- worlds beyond the paper ----------------------------------------------------------------------
@@ -141,12 +152,9 @@ def world_training_set(run, rule: int, log, world=None):
     from uavswarm.learning.world_datasets import WorldDataset, world_dataset
 
     path, _ = world_dataset_path(run, rule, world)
-    if os.path.exists(path):
-        return WorldDataset.load(path)
     w, teacher = (run.scenario_params if world is None else world), world_teacher(run)
-    with build_lock(artifacts.lock_dir(run), os.path.basename(path), f"the {w.label} data set of rule {rule}", log):
-        if os.path.exists(path):  # built by another process while this one waited
-            return WorldDataset.load(path)
+
+    def build():
         log(f"[world] building {path}: {w.train_scenes} scenes of {w.label} taught by {teacher} (rule {rule})")
         return world_dataset(
             w,
@@ -161,6 +169,15 @@ def world_training_set(run, rule: int, log, world=None):
             path=path,
             teacher=teacher,
         )
+
+    return found_or_built(
+        artifacts.lock_dir(run),
+        os.path.basename(path),
+        f"the {w.label} data set of rule {rule}",
+        log,
+        lambda: WorldDataset.load(path) if os.path.exists(path) else None,
+        build,
+    )
 
 
 def _train_world(run, learner: str, run_dir: str, log) -> dict:
@@ -264,11 +281,8 @@ def load_or_fit_drawn(run, learner: str, algo: str, rule: int, log) -> SwarmRegr
     found by its fingerprint, else fitted (the data set made first when missing) and saved."""
     world = drawn_world(run, algo)
     path = world_model_path(run, learner, rule, world, algo)
-    if os.path.exists(path):
-        return SwarmRegressor.load(path, expect_rule=rule, expect_world=run.world())
-    with build_lock(artifacts.lock_dir(run), os.path.basename(path), f"the {algo} model of rule {rule}", log):
-        if os.path.exists(path):  # fitted by another process while this one waited
-            return SwarmRegressor.load(path, expect_rule=rule, expect_world=run.world())
+
+    def build():
         data = world_training_set(run, rule, log, world)
         log(f"[{algo}] fitting {learner} on {len(data):,} drawn scenes of the paper's world for rule {rule}")
         model = SwarmRegressor(sl_config(run, learner, algo)).fit_world(data)
@@ -276,6 +290,15 @@ def load_or_fit_drawn(run, learner: str, algo: str, rule: int, log) -> SwarmRegr
         model.save(path)
         log(f"[{algo}] fitted in {model.meta['fit_seconds']:.1f} s -> {path}")
         return model
+
+    return found_or_built(
+        artifacts.lock_dir(run),
+        os.path.basename(path),
+        f"the {algo} model of rule {rule}",
+        log,
+        lambda: _saved_model(run, path, rule),
+        build,
+    )
 
 
 def make_drawn(learner: str, algo: str):
