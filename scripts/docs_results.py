@@ -193,8 +193,8 @@ def closest_approach_line(rows: list[dict], name: str = "paper", algo: str = REF
         if key not in z.files:
             return ""
         traj = torch.from_numpy(z[key]).double()
-    d = check_collisions(traj, 3).min_distance.numpy()
-    end = torch.cdist(traj[:, -1], traj[:, -1]) + torch.eye(traj.shape[-2], dtype=traj.dtype) * 1e9
+    d = check_collisions(traj, 3).min_distance.numpy()  # over the whole epoch
+    end = check_collisions(traj, 2).min_distance  # at the epoch's end: rule 2's scope
     q = np.quantile(d, [0.1, 0.5, 0.9])
     return (
         f"Under rule {rule}, which checks the epoch's end only, {_label(algo)}'s plans pass pairs of UAVs "
