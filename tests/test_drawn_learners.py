@@ -9,6 +9,7 @@ import os
 import pytest
 import torch
 
+from uavswarm._io import ArtifactError
 from uavswarm.learning.sl import SLConfig, SwarmRegressor
 from uavswarm.physics.geometry import GeometryConfig
 from uavswarm.physics.radio import RadioConfig
@@ -139,7 +140,7 @@ def test_models_are_saved_compressed_and_older_plain_files_still_load(tmp_path):
         (tmp_path / name).write_bytes(data)  # the formats of earlier versions
         assert torch.equal(SwarmRegressor.load(str(tmp_path / name)).plan_world(prob)[0], want)
     (tmp_path / "cut.pkl").write_bytes(open(path, "rb").read()[:200])
-    with pytest.raises(Exception, match="cut.pkl"):
+    with pytest.raises(ArtifactError, match="cut.pkl"):
         SwarmRegressor.load(str(tmp_path / "cut.pkl"))
 
 
