@@ -192,8 +192,6 @@ def test_safety_layer_executes_the_repaired_plan(rule):
             pos = [(s0[0] + t / 5 * (f0[0] - s0[0]), s0[1] + t / 5 * (f0[1] - s0[1])) for s0, f0 in zip(st, fi)]
             total += reference.link_metrics(pos, [reference.bearing(p, jm) for p in pos], jm, cfg)[4]
         assert float(reward[i]) == pytest.approx(math.log10(1 + total / 6), rel=2e-5), i
-    with pytest.raises(ValueError, match="safety_layer"):
-        EnvConfig(mode="timeslot", safety_layer=True)
 
 
 def test_observation_values_against_a_hand_computed_scene():

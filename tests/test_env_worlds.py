@@ -587,14 +587,16 @@ def test_ppo_trains_in_a_worlds_closed_loop_and_its_row_is_what_it_flies(tmp_pat
         assert prov["params"]["mode"] == mode and prov["bc_dataset"].startswith("clw_rule2_ga-")
         if mode == "timeslot":
             assert any("(the closed loop)" in x for x in lines) and prov["test_row"]["executed"] == "the closed loop"
-            assert prov["params"]["safety_rules"] == [] and prov["command"].endswith("algo.mode=timeslot rule=2 seed=0")
+            assert prov["params"]["safety_rules"] == [2, 3] and prov["command"].endswith(
+                "algo.mode=timeslot rule=2 seed=0"
+            )
     r = runs["timeslot"]
     p = ppo_wf.effective_params(r, r.params)
     keys = {
         m: ppo_wf.policy_key(runs[m], 2, runs[m].params, ppo_wf._bc_fingerprint(runs[m], 2, runs[m].params, False))
         for m in runs
     }
-    assert keys["epoch"] != keys["timeslot"] and not ppo_wf.env_config(r, 2, p).safety_layer
+    assert keys["epoch"] != keys["timeslot"] and ppo_wf.env_config(r, 2, p).safety_layer  # the step's layer
     prob = problems(r, 2)
     plans = ppo_wf.plan_problem(runs["epoch"], prob)  # both policies: the epoch one and the closed loop's
     assert set(plans) == {"ppo", "ppo_timeslot"}
@@ -608,6 +610,8 @@ def test_ppo_trains_in_a_worlds_closed_loop_and_its_row_is_what_it_flies(tmp_pat
     )
     names = {row["algorithm"] for row in res["rows"]}
     assert {"ppo", "ppo_timeslot", "ga", "null_to_jammer"} <= names
+    (flown_row,) = [row for row in res["rows"] if row["algorithm"] == "ppo_timeslot"]
+    assert flown_row["collision_pct"] == 0.0  # a two-iteration policy, flown inside the step's safety layer
     with pytest.raises(ConfigError, match="mode=timeslot trains PPO in a world's closed loop"):
         build_run_config({"algo": {"name": "ppo", "mode": "timeslot"}})
     with pytest.raises(ConfigError, match="mode"):

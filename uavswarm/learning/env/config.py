@@ -42,7 +42,9 @@ class EnvConfig:
     epochs_per_episode: int = 1
     control_nulls: bool = False
     #: epoch mode, rules 2-3: execute every plan through ``geometry.repair_finals`` (the safety
-    #: layer the evaluation's "+repair" rows apply), so the policy learns inside it
+    #: layer the evaluation's "+repair" rows apply), so the policy learns inside it; the closed
+    #: loop: correct every step (``geometry.safety.safe_step``) so it keeps the rule, the speed
+    #: limit and the moving cell that reaches the target cell
     safety_layer: bool = False
     #: a world beyond the paper (uavswarm.problems.worlds.WorldConfig: N UAVs, J moving jammers, 3-D);
     #: None: the paper's (4 UAVs, one static jammer, the plane). Epoch mode.
@@ -67,8 +69,6 @@ class EnvConfig:
             raise ValueError(f"EnvConfig.num_envs must be an int >= 1, got {self.num_envs!r}")
         if not (isinstance(self.epochs_per_episode, int) and self.epochs_per_episode >= 1):
             raise ValueError(f"EnvConfig.epochs_per_episode must be an int >= 1, got {self.epochs_per_episode!r}")
-        if self.safety_layer and self.mode != "epoch":
-            raise ValueError("safety_layer=True needs mode='epoch' (it repairs whole-epoch plans)")
         if self.control_nulls and self.mode != "timeslot":
             raise ValueError("control_nulls=True needs mode='timeslot' (the epoch mode points the nulls at the jammer)")
         if self.jammer_obs not in JAMMER_OBS:
@@ -94,6 +94,10 @@ class EnvConfig:
                 raise ValueError("a world draws its own scenes: random_starts=random_jammer=True")
         elif self.jammer_obs != "position":
             raise ValueError("jammer_obs='bearing' observes a world's jammers: set EnvConfig.world")
+        if self.safety_layer and self.mode != "epoch":
+            from uavswarm.physics.geometry.safety import check_moving_cell
+
+            check_moving_cell(self.world_geometry())
 
     @property
     def n_uavs(self) -> int:

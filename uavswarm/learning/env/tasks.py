@@ -18,7 +18,9 @@ it in :data:`TASKS`, the one table; a new task (for example a per-agent view) is
   the corridor shifts by one cell per epoch, and at each epoch's end every UAV must be in the
   target cell (otherwise the epoch returns 0 and the episode ends), as must the rule-2 separation;
   a rule-3 violation (continuous over the step) ends it too. The horizon is a time-out. The
-  observation ends with the epoch's phase in [-1, 1].
+  observation ends with the epoch's phase in [-1, 1]. With ``safety_layer=True`` every step is
+  corrected first (:func:`uavswarm.physics.geometry.safety.safe_step`): the UAVs stay in the cell
+  moving from the start cell to the target cell, and no pair breaks the rule, so no epoch fails.
 
 ``step(core, actions)`` returns (reward [E], terminated [E], truncated [E], info) with info's
 per-env ``fitness``, ``c_avg``, ``c_min`` and ``violation``.
@@ -29,6 +31,7 @@ from __future__ import annotations
 import torch
 
 from uavswarm.physics.geometry import check_collisions
+from uavswarm.physics.geometry.safety import moving_cell, safe_step
 from uavswarm.problems.epoch import jammer_velocity, repair_plan, score_finals
 
 __all__ = ["EpochTask", "ClosedLoopTask", "TASKS"]
@@ -154,6 +157,18 @@ class ClosedLoopTask:
         lo, hi = torch.stack(lo, -1).unsqueeze(1), torch.stack(hi, -1).unsqueeze(1)
         old = core.pos
         new = torch.maximum(torch.minimum(old + disp, hi), lo)
+        if core.cfg.safety_layer:  # the corrected step (rules 2-3: no pair breaks the rule)
+            low, high = moving_cell(g, core.t % core.steps_per_epoch + 1, shift)
+            new = safe_step(
+                old,
+                old + disp,
+                core.cfg.rule,
+                low,
+                high,
+                step,
+                core.radio.min_separation_m,
+                continuous=core.cfg.continuous_rule3,
+            ).positions
         jam = core.scenes.jammers_next(old)  # the jammers at the new timeslot
         if core.cfg.control_nulls:
             nulls = actions[:, d * n :].clamp(-1.0, 1.0) * 180.0

@@ -23,6 +23,7 @@ from uavswarm.learning.datasets import check_same_world
 from uavswarm.learning.env import MODES, EnvConfig
 from uavswarm.learning.rl import PPOConfig
 from uavswarm.physics.geometry import REPAIR_VERSION
+from uavswarm.physics.geometry.safety import SAFETY_VERSION
 from uavswarm.workflows import artifacts
 from uavswarm.workflows.evaluation import Plan
 
@@ -52,7 +53,8 @@ class Params(PPOConfig):
     eval_interval: int = 25
     #: what PPO decides: "epoch" (one decision per scene: the N finals, as the planners) or, in a
     #: world, "timeslot" (the closed loop: a displacement per UAV every timeslot, the jammers seen
-    #: where they are; no safety layer: a collision or a missed target cell ends the episode)
+    #: where they are; under rules 2-3 inside the step's safety layer, which keeps the rule and
+    #: the target cell; under rule 1 a missed target cell ends the episode)
     mode: str = "epoch"
 
     def __post_init__(self) -> None:
@@ -99,13 +101,13 @@ def effective_params(run, p: Params) -> Params:
     """In a world there is no fixed scene: PPO trains on drawn scenes (``iterations_fixed`` 0),
     warm-started (``bc``) on the world's data set (drawn scenes taught by CMA-ES under
     teacher=auto; not for a random motion, whose paths the set does not keep), and inside the
-    safety layer under rules 2 and 3 (in 3-D too)."""
+    safety layer under rules 2 and 3 (in 3-D too; in the closed loop, the step's: every step
+    corrected to keep the rule)."""
     if not in_world(run):
         return p
     w = run.scenario_params
     bc = p.bc and not w.jammer_motion().random
-    safety = (2, 3) if p.mode == "epoch" else ()  # the closed loop has no safety layer
-    return dataclasses.replace(p, bc=bc, iterations_fixed=0, safety_rules=safety)
+    return dataclasses.replace(p, bc=bc, iterations_fixed=0, safety_rules=(2, 3))
 
 
 def env_config(run, rule: int, p: Params, device: str | None = None, rank: int = 0) -> EnvConfig:
@@ -151,6 +153,8 @@ def policy_key(run, rule: int, p: Params, bc_fingerprint: str | None) -> str:
     ppo = dataclasses.asdict(p)
     ppo.pop("logger"), ppo.pop("wandb_project"), ppo.pop("save_interval"), ppo.pop("eval_interval")
     ppo.pop("mode")  # the environment's settings hold it
+    if p.mode == "timeslot":  # its layer is keyed by env.safety_layer and SAFETY_VERSION; the tuple as before the
+        ppo["safety_rules"] = ()  # closed loop had one, so the shipped rule-1 policies keep their keys
     env = env_config(run, rule, p, device="cpu").to_dict()
     env.pop("device")
     if "world" in env:  # what the test scenes are (how many, from where) does not change the policy
@@ -158,7 +162,9 @@ def policy_key(run, rule: int, p: Params, bc_fingerprint: str | None) -> str:
             env["world"].pop(k)
         ppo.pop("bc_drawn_rules"), ppo.pop("bc_scenes")
     key = {"ppo": ppo, "seed": run.seed, "env": env, "bc_dataset": bc_fingerprint}
-    if env["safety_layer"] and REPAIR_VERSION[rule] > 1:  # (version 1 left out: the keys made before it)
+    if env["safety_layer"] and env["mode"] == "timeslot":
+        key["safety"] = SAFETY_VERSION
+    elif env["safety_layer"] and REPAIR_VERSION[rule] > 1:  # (version 1 left out: the keys made before it)
         key["repair"] = REPAIR_VERSION[rule]
     return fingerprint(key, 10)
 
