@@ -46,6 +46,7 @@ nav:
       - Worlds: worlds.md
       - Data sets and learners: learning.md
       - Environment and RL: rl.md
+      - Agents and safety: agents.md
       - Performance: performance.md
   - Developers:
       - Architecture: architecture.md

@@ -265,7 +265,17 @@ def test_one_table_of_tasks_and_scene_sources():
     assert tuple(TASKS) == MODES
     for name, task in TASKS.items():
         assert task.name == name
-        for attr in ("step", "episode_length", "phase", "path_slots", "keeps_path", "episode_steps"):
+        for attr in (
+            "step",
+            "episode_length",
+            "phase",
+            "path_slots",
+            "keeps_path",
+            "episode_steps",
+            "action_shape",
+            "observe",
+            "obs_dims",
+        ):
             assert callable(getattr(task, attr)), (name, attr)
     paper = SwarmEnvCore(EnvConfig(num_envs=2, mode="timeslot", rule=1, epochs_per_episode=2))
     assert paper.task is TASKS["timeslot"] and isinstance(paper.scenes, PaperScenes)
@@ -273,8 +283,8 @@ def test_one_table_of_tasks_and_scene_sources():
     world = SwarmEnvCore(EnvConfig(num_envs=2, mode="epoch", rule=1, world=WorldConfig(n_uavs=5)))
     assert world.task is TASKS["epoch"] and isinstance(world.scenes, WorldScenes)
     assert world.max_episode_length == 1 and world.obs_dims["policy"] == 2 * 5 + 2 * 5 + 4 + 5 * 4
-    with pytest.raises(ValueError, match="unknown env mode 'agents'"):
-        EnvConfig(mode="agents")
+    with pytest.raises(ValueError, match="unknown env mode 'swarm'"):
+        EnvConfig(mode="swarm")
 
 
 def test_actions_beyond_the_box_are_clipped_and_episode_lengths_checked():

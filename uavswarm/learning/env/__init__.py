@@ -14,9 +14,8 @@ the rsl-rl ``VecEnv`` and the gymnasium ``VectorEnv`` and ``Env`` (``UAVSwarm-v0
 """
 
 from uavswarm.learning.env.config import DEFAULT_FIXED_STARTS, JAMMER_OBS, MODES, EnvConfig
-from uavswarm.learning.env.core import SwarmEnvCore
+from uavswarm.learning.env.core import TASKS, SwarmEnvCore
 from uavswarm.learning.env.frontends import RslRlVecEnv, SwarmGymEnv, SwarmVectorEnv, make_gym_vector_env
-from uavswarm.learning.env.tasks import TASKS
 
 __all__ = [
     "EnvConfig",

@@ -1,8 +1,9 @@
 """uavswarm.learning.env.config: the environment's settings (:class:`EnvConfig`), checked when made.
 
-``mode`` names the task (:data:`uavswarm.learning.env.tasks.TASKS`: ``epoch``, the paper's one decision
-per epoch, or ``timeslot``, the closed loop); ``world`` the scenes (None: the paper's; a
-:class:`~uavswarm.problems.worlds.WorldConfig`: a world's). A bad value raises ``ValueError`` naming it.
+``mode`` names the task (:data:`uavswarm.learning.env.core.TASKS`: ``epoch``, the paper's one
+decision per epoch, ``timeslot``, the closed loop, or ``agents``, the closed loop with every UAV an
+agent); ``world`` the scenes (None: the paper's; a :class:`~uavswarm.problems.worlds.WorldConfig`:
+a world's). A bad value raises ``ValueError`` naming it.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from uavswarm.physics.radio import LINK_MODES, RadioConfig
 
 __all__ = ["EnvConfig", "MODES", "JAMMER_OBS", "DEFAULT_FIXED_STARTS"]
 
-MODES = ("epoch", "timeslot")
+MODES = ("epoch", "timeslot", "agents")
 JAMMER_OBS = ("position", "bearing")
 DEFAULT_FIXED_STARTS = ((10.0, 10.0), (10.0, 50.0), (50.0, 10.0), (50.0, 50.0))
 
@@ -53,6 +54,8 @@ class EnvConfig:
     #: or "bearing" (each UAV's noisy bearing to each jammer: an unknown jammer position)
     jammer_obs: str = "position"
     bearing_noise_deg: float = 5.0
+    #: the per-agent task (mode="agents"): how many nearest UAVs each agent observes
+    neighbours: int = 4
     seed: int = 0
     device: str = "cpu"
 
@@ -69,8 +72,14 @@ class EnvConfig:
             raise ValueError(f"EnvConfig.num_envs must be an int >= 1, got {self.num_envs!r}")
         if not (isinstance(self.epochs_per_episode, int) and self.epochs_per_episode >= 1):
             raise ValueError(f"EnvConfig.epochs_per_episode must be an int >= 1, got {self.epochs_per_episode!r}")
-        if self.control_nulls and self.mode != "timeslot":
-            raise ValueError("control_nulls=True needs mode='timeslot' (the epoch mode points the nulls at the jammer)")
+        if self.control_nulls and self.mode == "epoch":
+            raise ValueError(
+                "control_nulls=True needs mode='timeslot' or 'agents' (the epoch mode points the nulls at the jammer)"
+            )
+        if isinstance(self.neighbours, bool) or not isinstance(self.neighbours, int) or self.neighbours < 0:
+            raise ValueError(f"EnvConfig.neighbours must be an int >= 0, got {self.neighbours!r}")
+        if self.mode != "agents" and self.neighbours != 4:
+            raise ValueError(f"EnvConfig.neighbours={self.neighbours} is the per-agent task's: set mode='agents'")
         if self.jammer_obs not in JAMMER_OBS:
             raise ValueError(f"EnvConfig.jammer_obs must be one of {list(JAMMER_OBS)}, got {self.jammer_obs!r}")
         if not (isinstance(self.bearing_noise_deg, (int, float)) and 0.0 <= self.bearing_noise_deg <= 180.0):
@@ -111,4 +120,6 @@ class EnvConfig:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["radio"], d["geometry"] = self.radio.to_dict(), self.geometry.to_dict()
         d["fixed_starts"], d["fixed_jammer"] = [list(p) for p in self.fixed_starts], list(self.fixed_jammer)
+        if self.mode != "agents":  # the per-agent task's (left out elsewhere: the keys made before it)
+            del d["neighbours"]
         return scenes_class(self).config_dict(self, d)

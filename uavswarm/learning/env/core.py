@@ -13,12 +13,16 @@ from __future__ import annotations
 import torch
 
 from uavswarm import threads
+from uavswarm.learning.env.agents import AgentTask
 from uavswarm.learning.env.config import EnvConfig
 from uavswarm.learning.env.scenes import scenes_class
-from uavswarm.learning.env.tasks import TASKS
+from uavswarm.learning.env.tasks import ClosedLoopTask, EpochTask
 from uavswarm.problems.epoch import EpochProblem
 
-__all__ = ["SwarmEnvCore"]
+__all__ = ["SwarmEnvCore", "TASKS"]
+
+#: mode name -> task (``EnvConfig.mode``); unknown names are refused by the configuration
+TASKS: dict[str, type] = {task.name: task for task in (EpochTask, ClosedLoopTask, AgentTask)}
 
 
 class SwarmEnvCore:
@@ -39,7 +43,9 @@ class SwarmEnvCore:
         self.dims = self.geometry.dims
         self.steps_per_epoch = self.geometry.timeslots - 1
         self.max_episode_length = self.task.episode_length(self)
+        #: the closed loop's flat action size (D N, and N nulls); ``action_shape``: the task's
         self.num_actions = self.dims * self.n + (self.n if cfg.control_nulls else 0)
+        self.action_shape = self.task.action_shape(self)
         self.generator = torch.Generator(device=self.device).manual_seed(cfg.seed)
         e, n, dev = self.num_envs, self.n, self.device
         self.starts = torch.zeros(e, n, self.dims, device=dev)  # start of the current epoch
@@ -134,8 +140,9 @@ class SwarmEnvCore:
 
     # -- observations ----------------------------------------------------------------------------
     def observations(self) -> dict[str, torch.Tensor]:
-        """The ``policy`` and ``critic`` observation groups of every environment."""
-        obs, first = self.scenes.observation()
+        """The observation groups of every environment: ``policy`` and ``critic`` [E, obs] (the
+        per-agent task: ``policy`` and ``state`` [E, N, obs])."""
+        obs, first = self.task.observe(self)
         if self.task.caches_first:  # timeslot 0 of the epoch the step will score
             self.first_metrics = first
         return obs
@@ -152,8 +159,7 @@ class SwarmEnvCore:
 
     @property
     def obs_dims(self) -> dict[str, int]:
-        pol = self.scenes.obs_dim() + self.task.phase_dims
-        return {"policy": pol, "critic": pol + 1 + self.n}
+        return self.task.obs_dims(self)
 
     # -- stepping --------------------------------------------------------------------------------
     def _action_bounds(self, dtype=torch.float32, device=None):
@@ -176,12 +182,14 @@ class SwarmEnvCore:
         return ((finals - lo) / (hi - lo) * 2.0 - 1.0).flatten(-2)
 
     def step(self, actions: torch.Tensor):
-        """Apply actions [E, num_actions]: the task's step. Returns (reward [E], terminated [E],
+        """Apply actions [E, *action_shape] ([E, num_actions]; the per-agent task's [E, N, act]): the
+        task's step. Returns (reward [E], terminated [E],
         truncated [E], info) where info holds per-env fitness, c_avg, c_min, violation (this step).
         Finished environments are *not* reset here; front ends decide when (see :meth:`reset`).
         A wrong shape or a NaN raises ``ValueError``."""
-        if actions.shape != (self.num_envs, self.num_actions):
-            raise ValueError(f"actions must have shape {(self.num_envs, self.num_actions)}, got {tuple(actions.shape)}")
+        want = (self.num_envs, *self.action_shape)
+        if tuple(actions.shape) != want:
+            raise ValueError(f"actions must have shape {want}, got {tuple(actions.shape)}")
         actions = actions.to(self.device, torch.float32)
         if not bool(torch.isfinite(actions).all()):
             raise ValueError("actions contain NaN or infinite values")

@@ -18,8 +18,7 @@ from tensordict import TensorDict
 
 from uavswarm import threads
 from uavswarm.learning.env.config import EnvConfig
-from uavswarm.learning.env.core import SwarmEnvCore
-from uavswarm.learning.env.tasks import TASKS
+from uavswarm.learning.env.core import TASKS, SwarmEnvCore
 from uavswarm.physics.geometry import GeometryConfig
 
 __all__ = ["RslRlVecEnv", "SwarmVectorEnv", "SwarmGymEnv", "make_gym_vector_env"]

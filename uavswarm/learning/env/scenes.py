@@ -133,12 +133,18 @@ class PaperScenes:
         core = self.core
         shift = torch.div(t, core.steps_per_epoch, rounding_mode="floor").to(pos.dtype) * core.geometry.corridor_shift_m
         m = link_metrics(pos, nulls, jammer, core.radio, core.cfg.links, validate=False)
+        self.metrics = m
         parts = swarm_parts(core.geometry, pos, nulls, shift) + [
             (jammer - pos.mean(1)) / 1000.0,
             torch.log10(1.0 + m.capacity_links) / 10.0,
         ]
         parts += core.task.phase(core, t, pos.dtype)
         return groups(parts, m), (m.fitness, m.c_avg, m.c_min)
+
+    def jammer_view(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """The jammers as the agents see them: positions [E, 1, 2] and velocities (0: it stays)."""
+        jam = self.core.jammer.unsqueeze(1)
+        return jam, torch.zeros_like(jam)
 
     def observe_scenes(self, starts, jammer, jammer_path=None) -> dict[str, torch.Tensor]:
         """The observation groups of M scenes at their first timeslot, as the environment observes
@@ -267,9 +273,14 @@ class WorldScenes:
             parts.append(torch.stack([torch.cos(bearing), torch.sin(bearing)], -1).transpose(1, 2).reshape(b, -1))
         nulls = core.nulls if core.cfg.control_nulls else "strongest"
         m = link_metrics(pos, nulls, jam, core.radio, core.cfg.links, multi_jammer=True, validate=False)
+        self.metrics = m
         parts.append(torch.log10(1.0 + m.capacity_links) / 10.0)
         parts += core.task.phase(core, core.t, pos.dtype)
         return groups(parts, m), (m.fitness, m.c_avg, m.c_min)
+
+    def jammer_view(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """The jammers as the agents see them: positions [E, J, D] and velocities over the next timeslot."""
+        return self.core.jammer, self.core.task.jammer_velocity(self.core)
 
     def observe_scenes(self, starts, jammer, jammer_path=None) -> dict[str, torch.Tensor]:
         """The observation groups of M scenes at their first timeslot: a world's core of exactly M

@@ -1,8 +1,9 @@
 """uavswarm.learning.env.tasks: what an episode asks of the swarm, over one batched core.
 
 A task holds what differs between the environment's modes: the episode's length, the
-observation's last part, how the jammers' paths are kept, and the step. ``EnvConfig.mode`` names
-it in :data:`TASKS`, the one table; a new task (for example a per-agent view) is a new class there.
+observation's last part, how the jammers' paths are kept, the action's shape, the observation, and
+the step. ``EnvConfig.mode`` names it in :data:`uavswarm.learning.env.core.TASKS`, the one table;
+the per-agent task (:mod:`~uavswarm.learning.env.agents`) is one more class there.
 
 - :class:`EpochTask` (``mode="epoch"``, as released): one decision per episode. Action: the N
   final positions in the target cell, normalised to [-1, 1]^D; the plan is the linear blend over
@@ -34,7 +35,7 @@ from uavswarm.physics.geometry import check_collisions
 from uavswarm.physics.geometry.safety import moving_cell, safe_step
 from uavswarm.problems.epoch import jammer_velocity, repair_plan, score_finals
 
-__all__ = ["EpochTask", "ClosedLoopTask", "TASKS"]
+__all__ = ["EpochTask", "ClosedLoopTask"]
 
 
 class EpochTask:
@@ -50,6 +51,19 @@ class EpochTask:
     @staticmethod
     def episode_length(core) -> int:
         return 1
+
+    @staticmethod
+    def action_shape(core) -> tuple[int, ...]:
+        return (core.num_actions,)
+
+    @staticmethod
+    def observe(core):
+        return core.scenes.observation()
+
+    @staticmethod
+    def obs_dims(core) -> dict[str, int]:
+        pol = core.scenes.obs_dim() + core.task.phase_dims
+        return {"policy": pol, "critic": pol + 1 + core.n}
 
     @staticmethod
     def path_slots(core) -> int:
@@ -107,6 +121,10 @@ class ClosedLoopTask:
     @staticmethod
     def episode_length(core) -> int:
         return core.steps_per_epoch * core.cfg.epochs_per_episode
+
+    action_shape = EpochTask.action_shape
+    observe = EpochTask.observe
+    obs_dims = EpochTask.obs_dims
 
     @staticmethod
     def path_slots(core) -> int:
@@ -202,7 +220,3 @@ class ClosedLoopTask:
         truncated = horizon & ~failed
         info = {"fitness": m.fitness, "c_avg": m.c_avg, "c_min": m.c_min, "violation": failed}
         return reward, terminated, truncated, info
-
-
-#: mode name -> task (``EnvConfig.mode``); unknown names are refused by the configuration
-TASKS: dict[str, type] = {task.name: task for task in (EpochTask, ClosedLoopTask)}

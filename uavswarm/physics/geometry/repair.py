@@ -21,7 +21,7 @@ def _pair_sum(push: torch.Tensor, a, b, n: int) -> torch.Tensor:
     return out.index_add_(-1, b, push).index_add_(-1, a, -push)
 
 
-def _push_apart(f, a, b, sep: float, box, iterations: int, coincident: torch.Tensor, starts=None, min_tau: float = 0.1):
+def push_apart(f, a, b, sep: float, box, iterations: int, coincident: torch.Tensor, starts=None, min_tau: float = 0.1):
     """Push apart every pair of finals [..., N, D] (pairs ``a`` < ``b``) that falls short of
     ``sep``, half the shortfall each, clipped to ``box`` ((low, high) per coordinate: the cell,
     and in 3-D the altitude band), until none does (at most ``iterations`` rounds).
@@ -100,7 +100,7 @@ def repair_finals(
        apart along its axis by its shortfall (half each), the result clipped to the cell;
        repeated until no pair is short (at most ``iterations`` rounds). Coincident UAVs are
        split along a fixed horizontal direction per pair.
-    2. Rule 3: push apart along the paths (:func:`_push_apart`): every pair whose straight
+    2. Rule 3: push apart along the paths (:func:`push_apart`): every pair whose straight
        paths come closer than the minimum separation is pushed apart at its closest approach,
        the result clipped to the cell (at most ``iterations`` rounds).
     3. Fall back (whatever still violates the rule, e.g. paths that cross near the starts): blend the
@@ -138,9 +138,9 @@ def repair_finals(
     # a fixed split direction per pair, for coincident UAVs
     ang = torch.arange(a.numel(), dtype=f.dtype, device=f.device) * 2.399963  # golden angle
     split = torch.stack([torch.cos(ang), torch.sin(ang)], -1)
-    f = _push_apart(f, a, b, sep, box, iterations, split)  # 1. at the finals
+    f = push_apart(f, a, b, sep, box, iterations, split)  # 1. at the finals
     if rule == 3:  # 2. at the closest approach of each pair's straight paths
-        f = _push_apart(f, a, b, sep, box, iterations, split, starts=starts.to(f.dtype))
+        f = push_apart(f, a, b, sep, box, iterations, split, starts=starts.to(f.dtype))
     if blend_steps == 0:
         return f
 

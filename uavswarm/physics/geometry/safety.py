@@ -34,7 +34,7 @@ import torch
 
 from uavswarm.physics.geometry.cells import GeometryConfig
 from uavswarm.physics.geometry.collisions import check_collisions, check_rule, pair_index
-from uavswarm.physics.geometry.repair import _push_apart
+from uavswarm.physics.geometry.repair import push_apart
 
 __all__ = ["SAFETY_VERSION", "SafeStep", "moving_cell", "check_moving_cell", "safe_step"]
 
@@ -155,7 +155,7 @@ def safe_step(
         split = torch.stack([torch.cos(ang), torch.sin(ang)], -1)
         box = ([low[:, c : c + 1] for c in range(d)], [high[:, c : c + 1] for c in range(d)])
         for _ in range(iterations):
-            q = _push_apart(q, a, b, sep, box, 1, split, starts=old if rule == 3 else None)
+            q = push_apart(q, a, b, sep, box, 1, split, starts=old if rule == 3 else None)
             q = _into(old, fallback, q, low, high, step)
     dq = q - fallback
     kept = torch.ones(e, n, dtype=old.dtype, device=old.device)
