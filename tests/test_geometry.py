@@ -410,3 +410,29 @@ def test_the_geometry_for_a_larger_swarm_by_hand():
 def test_a_rule_1_report_says_rule_1():
     r = check_collisions(torch.zeros(6, 4, 2), 1)
     assert r.rule == 1 and not bool(r.violated) and r.min_distance.item() == math.inf
+
+
+def test_sequential_starts_place_dense_swarms_that_rejection_cannot():
+    """Random sequential addition: 16 UAVs 20 m apart in the 8-UAV world's 120 x 120 m cell (exact
+    joint rejection gives up), every pair >= 20 m, reproducible with the generator; a box with no
+    room raises, naming the point that found none."""
+    from uavswarm.physics.geometry import START_SAMPLERS, sample_separated_box, sample_sequential_box
+    from uavswarm.problems.worlds import WorldConfig
+
+    assert set(START_SAMPLERS) == {"uniform", "sequential"}
+    with pytest.raises(ValueError, match="could not place 16 points"):
+        sample_separated_box(8, 16, (0.0, 0.0), (120.0, 120.0), 20.0, generator=torch.Generator().manual_seed(0))
+    a = sample_sequential_box(200, 16, (0.0, 0.0), (120.0, 120.0), 20.0, generator=torch.Generator().manual_seed(0))
+    b = sample_sequential_box(200, 16, (0.0, 0.0), (120.0, 120.0), 20.0, generator=torch.Generator().manual_seed(0))
+    assert torch.equal(a, b) and a.shape == (200, 16, 2)
+    d = torch.cdist(a.double(), a.double()) + torch.eye(16, dtype=torch.float64) * 1e3
+    assert d.min() >= 20.0 and a.min() >= 0.0 and a.max() <= 120.0
+    assert a[:, 0].std(0).min() > 25.0  # the first point is uniform over the cell (std 34.6 m)
+    with pytest.raises(ValueError, match=r"could not place 10 points 20.0 m apart .*: point \d+ found no room"):
+        sample_sequential_box(4, 10, (0.0, 0.0), (40.0, 40.0), 20.0, generator=torch.Generator().manual_seed(0))
+    w = WorldConfig(n_uavs=16, start_sampler="sequential")
+    starts, *_ = w.draw(50, w.geometry(), 20.0, generator=torch.Generator().manual_seed(1))
+    assert starts.shape == (50, 16, 2) and w.to_dict()["start_sampler"] == "sequential"
+    assert "start_sampler" not in WorldConfig().to_dict()  # the default: the keys made before it stay
+    with pytest.raises(ValueError, match="start_sampler: expected one of"):
+        WorldConfig(start_sampler="grid")

@@ -22,7 +22,7 @@ from typing import Any
 
 import torch
 
-from uavswarm.physics.geometry import Cell, GeometryConfig, sample_separated_box
+from uavswarm.physics.geometry import START_SAMPLERS, Cell, GeometryConfig
 from uavswarm.physics.jammers import Motion, motion_from_dict
 from uavswarm.physics.radio import RadioConfig
 from uavswarm.problems.epoch import EpochProblem, jammer_velocity
@@ -94,6 +94,10 @@ class WorldConfig:
     #: one offset per UAV from that bearing, held over the epoch: EpochProblem.optimise_nulls; pattern
     #: antennas in the plane; PPO and the learners plan the finals, their nulls at the strongest jammer)
     nulls: str = "strongest"
+    #: how the starts are drawn (``geometry.START_SAMPLERS``): "uniform" (exact rejection: uniform over
+    #: the separated formations) or "sequential" (random sequential addition: dense planar swarms, such
+    #: as 16 UAVs or more in the plane, that exact rejection cannot place)
+    start_sampler: str = "uniform"
 
     def __post_init__(self) -> None:
         if not isinstance(self.label, str) or not self.label or any(c in self.label for c in "/\\ "):
@@ -104,6 +108,8 @@ class WorldConfig:
                 raise ValueError(f"{key}: expected an int >= {low}, got {v!r}")
         if not isinstance(self.scale_cells, bool):
             raise ValueError(f"scale_cells: expected true or false, got {self.scale_cells!r}")
+        if self.start_sampler not in START_SAMPLERS:
+            raise ValueError(f"start_sampler: expected one of {list(START_SAMPLERS)}, got {self.start_sampler!r}")
         if self.nulls not in ("strongest", "optimised"):
             raise ValueError(f"nulls: expected 'strongest' or 'optimised', got {self.nulls!r}")
         if self.nulls == "optimised" and self.altitude_m is not None:
@@ -210,10 +216,10 @@ class WorldConfig:
         device=None,
     ):
         """k scenes of this world under ``geometry`` (this world's, :meth:`geometry`): starts
-        [k, N, D] uniform over the formations ``min_separation_m`` apart, jammers [k, J, D] from
+        [k, N, D] ``min_separation_m`` apart (drawn by ``start_sampler``), jammers [k, J, D] from
         their regions, and the jammers' paths [k, T, J, D] when the motion is random (else None)."""
         lo, hi = geometry.bounds(geometry.start_cell)
-        starts = sample_separated_box(
+        starts = START_SAMPLERS[self.start_sampler](
             k,
             self.n_uavs,
             lo,
@@ -273,6 +279,8 @@ class WorldConfig:
         d["motion"] = self.jammer_motion().to_dict()
         if self.nulls == "strongest":  # the default, left out: the keys made before the option stay
             d.pop("nulls")
+        if self.start_sampler == "uniform":  # likewise
+            d.pop("start_sampler")
         return d
 
 

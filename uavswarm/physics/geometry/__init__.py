@@ -8,7 +8,15 @@ Modules: :mod:`~uavswarm.physics.geometry.cells`, :mod:`~uavswarm.physics.geomet
 :mod:`~uavswarm.physics.geometry.repair`.
 """
 
-from uavswarm.physics.geometry.cells import DEFAULT_MIN_SEPARATION_M, RULES, Cell, GeometryConfig, sample_separated_box
+from uavswarm.physics.geometry.cells import (
+    DEFAULT_MIN_SEPARATION_M,
+    RULES,
+    START_SAMPLERS,
+    Cell,
+    GeometryConfig,
+    sample_separated_box,
+    sample_sequential_box,
+)
 from uavswarm.physics.geometry.collisions import (
     CollisionReport,
     check_collisions,
@@ -35,6 +43,8 @@ __all__ = [
     "Cell",
     "GeometryConfig",
     "sample_separated_box",
+    "sample_sequential_box",
+    "START_SAMPLERS",
     "RULES",
     "interpolate",
     "step_lengths",

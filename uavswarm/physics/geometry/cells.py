@@ -165,6 +165,61 @@ def sample_separated_box(
     raise ValueError(f"could not place {n} points {min_separation} m apart in {where or (tuple(low), tuple(high))}")
 
 
+def sample_sequential_box(
+    k: int,
+    n: int,
+    low,
+    high,
+    min_separation: float,
+    *,
+    generator: torch.Generator | None = None,
+    dtype=torch.float32,
+    device=None,
+    tries: int = 64,
+    rounds: int = 200,
+    where: str | None = None,
+) -> torch.Tensor:
+    """k formations of n points in the box [low, high], every pair >= min_separation apart, by random
+    sequential addition: point j is uniform over the box less the disks (balls, in 3-D) of the points
+    before it, drawn by rejection per formation (``tries`` candidates a round, at most ``rounds``
+    rounds). Each point is uniform given the earlier ones, so the formation is not uniform over the
+    feasible set (as :func:`sample_separated_box`'s is), but dense swarms that joint rejection cannot
+    place (16 UAVs 20 m apart in a 120 x 120 m cell) are drawn in milliseconds. [k, n, D]."""
+    if not (isinstance(k, int) and k >= 0 and isinstance(n, int) and n >= 1):
+        raise ValueError(f"sample_sequential needs ints k >= 0 and n >= 1, got k={k!r}, n={n!r}")
+    dims = len(low)
+    lo = torch.tensor(low, dtype=dtype, device=device)
+    span = torch.tensor(high, dtype=dtype, device=device) - lo
+    out = torch.empty(k, n, dims, dtype=dtype, device=lo.device)
+    s2 = float(min_separation) ** 2
+    for j in range(n):
+        todo = torch.arange(k, device=lo.device)
+        for _ in range(rounds):
+            if todo.numel() == 0:
+                break
+            cand = lo + torch.rand(todo.numel(), tries, dims, generator=generator, dtype=dtype, device=lo.device) * span
+            if j:
+                d2 = ((cand.unsqueeze(2) - out[todo, :j].unsqueeze(1)) ** 2).sum(-1)  # [m, tries, j]
+                ok = (d2 >= s2).all(-1)
+            else:
+                ok = torch.ones(cand.shape[:2], dtype=torch.bool, device=lo.device)
+            found = ok.any(-1)
+            first = ok.to(torch.int8).argmax(-1)
+            hit = todo[found]
+            out[hit, j] = cand[found, first[found]]
+            todo = todo[~found]
+        if todo.numel():
+            raise ValueError(
+                f"could not place {n} points {min_separation} m apart in {where or (tuple(low), tuple(high))}: point "
+                f"{j + 1} found no room in {rounds * tries} tries"
+            )
+    return out
+
+
+#: how formations of separated starts are drawn: name -> sampler(k, n, low, high, min_separation, ...)
+START_SAMPLERS = {"uniform": sample_separated_box, "sequential": sample_sequential_box}
+
+
 @dataclass(frozen=True)
 class GeometryConfig:
     """Epoch geometry of the released scenario 3 (MODEL.md section 2)."""
