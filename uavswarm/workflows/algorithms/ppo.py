@@ -20,12 +20,16 @@ from uavswarm._checks import require_ints
 from uavswarm._fingerprint import fingerprint
 from uavswarm._io import ArtifactError, atomic_write
 from uavswarm.learning.datasets import check_same_world
-from uavswarm.learning.env import MODES, EnvConfig
+from uavswarm.learning.env import EnvConfig
 from uavswarm.learning.rl import PPOConfig
 from uavswarm.physics.geometry import REPAIR_VERSION
 from uavswarm.physics.geometry.safety import SAFETY_VERSION
 from uavswarm.workflows import artifacts
+from uavswarm.workflows.envs import run_env_config
 from uavswarm.workflows.evaluation import Plan
+
+#: what PPO decides (the environment's tasks but the per-agent one, which MAPPO and IPPO train)
+MODES = ("epoch", "timeslot")
 
 #: the rules on which PPO trains inside the safety layer by default
 DEFAULT_SAFETY_RULES = (2, 3)
@@ -64,7 +68,10 @@ class Params(PPOConfig):
             raise ValueError(f"bc must be true or false, got {self.bc!r}")
         require_ints(self, ("bc_scenes", "eval_interval"))
         if self.mode not in MODES:
-            raise ValueError(f"mode: expected one of {list(MODES)}, got {self.mode!r}")
+            raise ValueError(
+                f"mode: expected one of {list(MODES)}, got {self.mode!r}"
+                + (" (every UAV an agent: algo=mappo or algo=ippo)" if self.mode == "agents" else "")
+            )
         for key in ("safety_rules", "bc_drawn_rules"):
             rules = getattr(self, key)
             if not (isinstance(rules, (list, tuple)) and all(isinstance(r, int) and r in (1, 2, 3) for r in rules)):
@@ -111,22 +118,14 @@ def effective_params(run, p: Params) -> Params:
 
 
 def env_config(run, rule: int, p: Params, device: str | None = None, rank: int = 0) -> EnvConfig:
-    kw = {}
-    if in_world(run):
-        w = run.scenario_params
-        kw = dict(world=w, jammer_obs=w.jammer_obs, bearing_noise_deg=w.bearing_noise_deg)
-    return EnvConfig(
-        num_envs=p.num_envs,
+    return run_env_config(
+        run,
+        rule,
         mode=p.mode,
-        rule=rule,
-        radio=run.radio,
-        geometry=run.geometry,
-        links=run.links,
-        continuous_rule3=run.continuous_rule3,
-        device=device or run.device,
-        seed=run.seed + rank,
+        num_envs=p.num_envs,
         safety_layer=rule in p.safety_rules,
-        **kw,
+        seed=run.seed + rank,
+        device=device,
     )
 
 
