@@ -75,6 +75,9 @@ ALGORITHMS: dict[str, Entry] = {
     "ppo": Entry(
         "ppo", _A + "ppo", "PPO", scenarios=("progressing", "world"), float64=False, worlds=True, default_row=True
     ),
+    # every UAV an agent: one shared actor, trained with the agents as rsl-rl's rows (worlds only)
+    "mappo": Entry("mappo", _A + "mappo", "MAPPO", scenarios=("world",), float64=False, worlds=True),
+    "ippo": Entry("ippo", _A + "ippo", "IPPO", scenarios=("world",), float64=False, worlds=True),
     "random": Entry("random", _A + "random_baseline", "random", worlds=True, default_row=True),
     "null_to_jammer": Entry("null_to_jammer", _A + "null_to_jammer", "null_to_jammer", worlds=True),
 }

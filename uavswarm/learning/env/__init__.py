@@ -15,12 +15,19 @@ the rsl-rl ``VecEnv`` and the gymnasium ``VectorEnv`` and ``Env`` (``UAVSwarm-v0
 
 from uavswarm.learning.env.config import DEFAULT_FIXED_STARTS, JAMMER_OBS, MODES, EnvConfig
 from uavswarm.learning.env.core import TASKS, SwarmEnvCore
-from uavswarm.learning.env.frontends import RslRlVecEnv, SwarmGymEnv, SwarmVectorEnv, make_gym_vector_env
+from uavswarm.learning.env.frontends import (
+    RslRlAgentsVecEnv,
+    RslRlVecEnv,
+    SwarmGymEnv,
+    SwarmVectorEnv,
+    make_gym_vector_env,
+)
 
 __all__ = [
     "EnvConfig",
     "SwarmEnvCore",
     "RslRlVecEnv",
+    "RslRlAgentsVecEnv",
     "SwarmVectorEnv",
     "SwarmGymEnv",
     "make_gym_vector_env",

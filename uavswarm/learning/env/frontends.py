@@ -21,7 +21,7 @@ from uavswarm.learning.env.config import EnvConfig
 from uavswarm.learning.env.core import TASKS, SwarmEnvCore
 from uavswarm.physics.geometry import GeometryConfig
 
-__all__ = ["RslRlVecEnv", "SwarmVectorEnv", "SwarmGymEnv", "make_gym_vector_env"]
+__all__ = ["RslRlVecEnv", "RslRlAgentsVecEnv", "SwarmVectorEnv", "SwarmGymEnv", "make_gym_vector_env"]
 
 
 class RslRlVecEnv(VecEnv):
@@ -29,6 +29,8 @@ class RslRlVecEnv(VecEnv):
     (the returned observations are post-reset), ``extras["time_outs"]`` and ``extras["log"]``."""
 
     def __init__(self, cfg: EnvConfig):
+        if cfg.mode == "agents":
+            raise ValueError("RslRlVecEnv steps the centralised tasks; the per-agent task's is RslRlAgentsVecEnv")
         self.core = SwarmEnvCore(cfg)
         self.cfg = cfg
         self.num_envs = cfg.num_envs
@@ -68,6 +70,55 @@ class RslRlVecEnv(VecEnv):
             },
         }
         return self.get_observations(), reward, done, extras
+
+
+class RslRlAgentsVecEnv(RslRlVecEnv):
+    """rsl-rl ``VecEnv`` over the per-agent task (``EnvConfig.mode="agents"``) with the agents as rows:
+    ``num_envs`` = E N rows (environment-major: row e N + i is agent i of environment e), each with
+    its own ``policy`` observation and the global ``state``, its own action, and the team's reward,
+    done and time-out repeated per agent. One actor over the rows is parameter sharing; its critic
+    reads ``policy`` and ``state`` (MAPPO) or ``policy`` alone (IPPO), as the runner's ``obs_groups``
+    say."""
+
+    def __init__(self, cfg: EnvConfig):
+        if cfg.mode != "agents":
+            raise ValueError(f"RslRlAgentsVecEnv steps the per-agent task: EnvConfig(mode='agents'), got {cfg.mode!r}")
+        self.core = SwarmEnvCore(cfg)
+        self.cfg = cfg
+        self.n_agents = self.core.n
+        self.num_envs = cfg.num_envs * self.n_agents
+        self.num_actions = self.core.action_shape[-1]
+        self.max_episode_length = self.core.max_episode_length
+        self.device = self.core.device
+        self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
+        self.history: list[tuple[float, float, float]] = []
+
+    def get_observations(self) -> TensorDict:
+        obs = self.core.observations()
+        return TensorDict({k: v.reshape(self.num_envs, -1) for k, v in obs.items()}, batch_size=[self.num_envs])
+
+    def step(self, actions: torch.Tensor):
+        threads.rebalance()
+        e, n = self.cfg.num_envs, self.n_agents
+        reward, terminated, truncated, info = self.core.step(actions.reshape(e, n, -1))
+        done = terminated | truncated
+        self.episode_length_buf += 1
+        self.core.reset(done.nonzero().squeeze(-1))
+        rows = done.repeat_interleave(n)
+        self.episode_length_buf[rows] = 0
+        fit = torch.log10(1.0 + info["fitness"])
+        self.history.append((float(reward.mean()), float(fit.mean()), float(info["violation"].float().mean())))
+        extras = {
+            "time_outs": truncated.repeat_interleave(n),
+            "log": {
+                "Episode/fitness": info["fitness"].mean(),
+                "Episode/log10_fitness": fit.mean(),
+                "Episode/c_avg": info["c_avg"].mean(),
+                "Episode/c_min": info["c_min"].mean(),
+                "Episode/collision_rate": info["violation"].float().mean(),
+            },
+        }
+        return self.get_observations(), reward.repeat_interleave(n), rows, extras
 
 
 # ----------------------------------------------------------------------------------------------

@@ -86,6 +86,10 @@ def bc_targets(data, core: SwarmEnvCore, max_rows: int | None = None, seed: int 
     dev = core.device
     if core.task.episode_path:  # the closed loop: one row per timeslot of the plan flown as the blend
         obs, actions = _timeslot_targets(core, starts, jam, finals)
+        if core.task.name == "agents":  # every UAV an agent: one row per agent and timeslot, its own step
+            r, n = actions.shape[0], core.n
+            obs = {k: v.reshape(r * n, -1) for k, v in obs.items()}
+            actions = actions.reshape(r * n, -1)
         return TensorDict(
             {k: v.to(dev) for k, v in obs.items()}, batch_size=[actions.shape[0]], device=dev
         ), actions.to(dev)

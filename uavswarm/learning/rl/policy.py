@@ -61,8 +61,8 @@ def closed_loop(policy, problem: EpochProblem, env_cfg: EnvConfig) -> tuple[torc
     jammer follows the swarm as flown). Returns (trajectories [S, T, N, D], the flown nulls
     [S, T, N] with ``control_nulls``, else None: at each UAV's strongest jammer, seconds per decision:
     a scene's whole epoch of T - 1 steps)."""
-    if env_cfg.mode != "timeslot" or env_cfg.world is None:
-        raise ValueError("closed_loop flies a world's closed loop: EnvConfig(mode='timeslot', world=...)")
+    if env_cfg.mode not in ("timeslot", "agents") or env_cfg.world is None:
+        raise ValueError("closed_loop flies a world's closed loop: EnvConfig(mode='timeslot' or 'agents', world=...)")
     s = problem.n_scenarios
     core = _problem_core(env_cfg, problem, epochs_per_episode=1, device="cpu")
     starts, jam, path = problem.starts.float(), problem.jammers().float(), None
@@ -146,7 +146,7 @@ def executed_score(policy, problem: EpochProblem, env_cfg: EnvConfig | None = No
     """The summary of a policy's executed plans (:func:`executed_finals`; in the closed loop,
     ``env_cfg.mode == "timeslot"``, the trajectories :func:`closed_loop` flies, a missed target cell
     counted with the collisions) on the problems: mean fitness, mean log10(1 + F), collision %."""
-    if env_cfg is not None and env_cfg.mode == "timeslot":  # the closed loop: the trajectories flown
+    if env_cfg is not None and env_cfg.mode in ("timeslot", "agents"):  # the closed loop: the trajectories flown
         traj, nulls, _ = closed_loop(policy, problem, env_cfg)
         sc = score_flown(problem, traj.to(problem.starts.dtype), nulls=nulls)
     else:

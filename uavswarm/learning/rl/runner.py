@@ -67,8 +67,10 @@ class PPOConfig:
                 raise ValueError(f"PPOConfig.{key} must be a number > 0, got {v!r}")
 
 
-def train_cfg(cfg: PPOConfig) -> dict:
-    """rsl-rl's runner configuration (a plain dict)."""
+def train_cfg(cfg: PPOConfig, critic_groups: tuple[str, ...] = ("critic",)) -> dict:
+    """rsl-rl's runner configuration (a plain dict); ``critic_groups``: the observation groups the
+    critic reads (the centralised tasks' ``critic``; the agents' ``policy`` and ``state`` for MAPPO,
+    ``policy`` alone for IPPO)."""
     logger = {
         "tensorboard": "tensorboard",
         "none": "tensorboard",
@@ -77,7 +79,7 @@ def train_cfg(cfg: PPOConfig) -> dict:
     return {
         "num_steps_per_env": cfg.num_steps_per_env,
         "save_interval": cfg.save_interval,
-        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "obs_groups": {"actor": ["policy"], "critic": list(critic_groups)},
         "logger": logger,
         "check_for_nan": True,
         "algorithm": {
@@ -144,10 +146,12 @@ class RunWandbWriter(WandbLogWriter):
             wandb.finish()
 
 
-def make_runner(env: RslRlVecEnv, cfg: PPOConfig, log_dir: str | None = None) -> OnPolicyRunner:
+def make_runner(
+    env: RslRlVecEnv, cfg: PPOConfig, log_dir: str | None = None, critic_groups: tuple[str, ...] = ("critic",)
+) -> OnPolicyRunner:
     torch.manual_seed(cfg.seed)
     runner = OnPolicyRunner(
-        env, train_cfg(cfg), log_dir=None if cfg.logger == "none" else log_dir, device=str(env.device)
+        env, train_cfg(cfg, critic_groups), log_dir=None if cfg.logger == "none" else log_dir, device=str(env.device)
     )
     runner.save = types.MethodType(save_checkpoint, runner)  # rsl-rl's periodic checkpoints, written atomically
     return runner

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from rsl_rl.runners import OnPolicyRunner
 
 from uavswarm._io import atomic_json
-from uavswarm.learning.env import EnvConfig, RslRlVecEnv
+from uavswarm.learning.env import EnvConfig, RslRlAgentsVecEnv, RslRlVecEnv
 from uavswarm.learning.rl.cloning import bc_targets, behaviour_clone, check_warm_start
 from uavswarm.learning.rl.policy import executed_score, export_policy
 from uavswarm.learning.rl.runner import PPOConfig, RunWandbWriter, make_runner
@@ -38,7 +38,13 @@ class TrainResult:
 
 
 def _phase_env(env_cfg: EnvConfig, fixed: bool) -> RslRlVecEnv:
-    return RslRlVecEnv(dataclasses.replace(env_cfg, random_starts=not fixed, random_jammer=not fixed))
+    cls = RslRlAgentsVecEnv if env_cfg.mode == "agents" else RslRlVecEnv
+    return cls(dataclasses.replace(env_cfg, random_starts=not fixed, random_jammer=not fixed))
+
+
+#: what the critic reads (rsl-rl's ``obs_groups``): the centralised tasks' critic group; every UAV an
+#: agent, MAPPO's critic the agent's observation and the global state, IPPO's the observation alone
+CRITICS = {"central": ("critic",), "mappo": ("policy", "state"), "ippo": ("policy",)}
 
 
 def train_ppo(
@@ -51,6 +57,7 @@ def train_ppo(
     progress=print,
     eval_problem: EpochProblem | None = None,
     eval_interval: int = 25,
+    critic: str | None = None,
 ) -> TrainResult:
     """PPO (the paper's optional phase 1 on a fixed start and jammer, then random scenes),
     optionally warm-started by behaviour cloning on a data set: a discrete GA data set
@@ -70,7 +77,13 @@ def train_ppo(
     In a world's closed loop (``env_cfg.mode == "timeslot"``) cloning learns from the data set's
     plans flown as the blend, one row per timeslot (observation at that timeslot, the blend's step
     as the action), and ``eval_problem`` is scored by the trajectories the policy flies
-    (:func:`closed_loop`, :func:`uavswarm.problems.epoch.score_flown`)."""
+    (:func:`closed_loop`, :func:`uavswarm.problems.epoch.score_flown`).
+
+    Every UAV an agent (``env_cfg.mode == "agents"``): the agents are the rows of rsl-rl's
+    ``VecEnv`` (:class:`uavswarm.learning.env.RslRlAgentsVecEnv`), one actor shared by all of them;
+    ``critic`` (:data:`CRITICS`) is "mappo" (the default: the agent's observation and the global
+    state) or "ippo" (its observation alone); cloning learns per agent from the plans flown as the
+    blend, and ``eval_problem`` is scored by the closed loop the agents fly."""
     t0 = time.perf_counter()
     if isinstance(eval_interval, bool) or not isinstance(eval_interval, int) or eval_interval < 1:
         raise ValueError(f"eval_interval must be an int >= 1 (iterations between scores), got {eval_interval!r}")
@@ -84,8 +97,17 @@ def train_ppo(
             f"a world draws a new scene every episode: it has no fixed phase (iterations_fixed="
             f"{cfg.iterations_fixed}; pass 0)"
         )
+    agents = env_cfg.mode == "agents"
+    critic = critic or ("mappo" if agents else "central")
+    if critic not in CRITICS or agents != (critic != "central"):
+        raise ValueError(
+            f"critic={critic!r}: the per-agent task takes 'mappo' or 'ippo', the centralised tasks 'central' "
+            f"(env mode {env_cfg.mode!r})"
+        )
+    if agents and env_cfg.world is None:
+        raise ValueError("train_ppo trains the agents (mode='agents') in a world (EnvConfig.world)")
     env = _phase_env(env_cfg, fixed=cfg.iterations_fixed > 0)
-    runner = make_runner(env, cfg, log_dir)
+    runner = make_runner(env, cfg, log_dir, CRITICS[critic])
     bc_losses: list[float] = []
     if resume is not None:
         if not os.path.exists(resume):
