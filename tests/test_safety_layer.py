@@ -13,7 +13,7 @@ import torch
 
 from uavswarm.learning.env import EnvConfig, SwarmEnvCore
 from uavswarm.physics.geometry import Cell, GeometryConfig
-from uavswarm.physics.geometry.safety import check_moving_cell, moving_cell, safe_step
+from uavswarm.physics.geometry.safety import check_moving_cell, moving_cell, reference_finals, safe_step
 from uavswarm.problems.worlds import WorldConfig
 
 WORLD_3D = WorldConfig(
@@ -100,7 +100,7 @@ def test_the_adversarial_actions_do_break_the_rule_without_the_layer():
         assert failed.float().mean() > 0.9, kind
 
 
-def test_a_safe_step_passes_unchanged_and_a_crossing_is_corrected():
+def test_rule_3_a_safe_step_passes_unchanged_and_a_crossing_is_corrected():
     g = GeometryConfig()
     old = torch.tensor([[[10.0, 10.0], [10.0, 50.0], [50.0, 10.0], [50.0, 50.0]]])
     low, high = moving_cell(g, torch.tensor([1]), torch.tensor([0.0]))
@@ -111,28 +111,58 @@ def test_a_safe_step_passes_unchanged_and_a_crossing_is_corrected():
     # UAVs 0 and 2 (40 m apart on y = 10) swap places: their paths cross
     swap = old.clone()
     swap[0, 0], swap[0, 2] = torch.tensor([50.0, 10.0]), torch.tensor([13.0, 10.0])
-    for rule in (2, 3):
-        out = safe_step(old, swap, rule, low, high, g.max_step_m, 20.0)
-        p = out.positions[0].double()
-        steps = torch.linalg.vector_norm(p - old[0].double(), dim=-1)
-        assert steps.max() <= g.max_step_m and (p[:, 0] >= 12.0).all() and (p[:, 0] <= 72.0).all()
-        d = torch.cdist(p, p) + torch.eye(4) * 1e3
-        assert d.min() >= 20.0  # rule 2's and (at the ends) rule 3's separation
-    # the fallback is the smallest translation into the next cell: here the cell's back edge moved
-    # past UAVs 0 and 1 by 2 m
+    out = safe_step(old, swap, 3, low, high, g.max_step_m, 20.0)
+    p = out.positions[0].double()
+    assert torch.linalg.vector_norm(p - old[0].double(), dim=-1).max() <= g.max_step_m
+    assert (p[:, 0] >= 12.0).all() and (p[:, 0] <= 72.0).all()
+    r0, v = old[0, 2].double() - old[0, 0].double(), (p[2] - p[0]) - (old[0, 2].double() - old[0, 0].double())
+    s = float((-(r0 @ v) / (v @ v).clamp_min(1e-12)).clamp(0, 1))
+    assert torch.linalg.vector_norm(r0 + s * v) >= 20.0  # the pair's continuous closest approach
+    # the fallback is the smallest translation into the next cell: its back edge moved past UAVs 0 and 1 by 2 m
     assert torch.allclose(out.fallback - old, torch.tensor([2.0, 0.0]).expand(1, 4, 2))
 
 
-def test_rule_1_keeps_only_the_cell_and_the_speed_limit():
+def test_rule_2_lets_pairs_pass_mid_epoch_and_parts_them_at_its_end():
+    """Rule 2 asks for 20 m at the epoch's end only: mid-epoch a crossing passes as wanted, inside
+    the reach of the reference finals (the start formation moved into the target cell); at the end
+    two UAVs wanting one point are parted inside the target cell."""
+    g = GeometryConfig()
+    old = torch.tensor([[[10.0, 10.0], [10.0, 50.0], [50.0, 10.0], [50.0, 50.0]]])
+    ref = reference_finals(g, old)
+    assert torch.equal(ref, old + torch.tensor([60.0, 0.0]))
+    corridor = (torch.tensor([[0.0, 0.0]]), torch.tensor([[120.0, 60.0]]))
+    swap = old.clone()
+    swap[0, 0], swap[0, 2] = torch.tensor([50.0, 10.0]), torch.tensor([13.0, 10.0])
+    out = safe_step(old, swap, 2, *corridor, g.max_step_m, 20.0, reference=ref, remaining=torch.tensor([4]))
+    assert torch.equal(out.positions, swap)  # four steps left: nothing to correct
+    start = torch.tensor([[[70.0, 10.0], [70.0, 40.0], [100.0, 10.0], [100.0, 50.0]]])
+    near = torch.tensor([[[85.0, 25.0], [85.0, 25.0], [100.0, 10.0], [100.0, 50.0]]])  # 0 and 1 on one point
+    target = (torch.tensor([[60.0, 0.0]]), torch.tensor([[120.0, 60.0]]))
+    ref = start.clone()  # a separated reference formation in the target cell, within one step
+    out = safe_step(start, near, 2, *target, g.max_step_m, 20.0, reference=ref, remaining=torch.tensor([0]))
+    p = out.positions[0].double()
+    assert (torch.cdist(p, p) + torch.eye(4) * 1e3).min() >= 20.0
+    assert (p[:, 0] >= 60.0).all() and (p[:, 0] <= 120.0).all()
+    assert torch.linalg.vector_norm(p - start[0].double(), dim=-1).max() <= g.max_step_m
+
+
+def test_rule_1_keeps_only_the_speed_limit_and_the_reach():
     g = GeometryConfig()
     old = torch.tensor([[[10.0, 10.0], [10.0, 30.0]]])
-    low, high = moving_cell(g, torch.tensor([5]), torch.tensor([60.0]))  # the end of the second epoch
-    assert low.tolist() == [[120.0, 0.0]] and high.tolist() == [[180.0, 60.0]]
-    out = safe_step(old + 100.0, old + 100.0 + torch.tensor([0.0, 0.0]), 1, low, high, g.max_step_m, 20.0)
-    assert (out.positions[..., 0] >= 120.0 - 1e-4).all()  # dragged into the cell: the fallback
-    near = torch.tensor([[[130.0, 10.0], [131.0, 10.0]]])
-    out = safe_step(near, near, 1, low, high, g.max_step_m, 20.0)
-    assert torch.equal(out.positions, near)  # rule 1: a pair 1 m apart is no violation
+    ref = reference_finals(g, old)
+    corridor = (torch.tensor([[0.0, 0.0]]), torch.tensor([[120.0, 60.0]]))
+    # a swarm that hovers one step before the end is dragged within reach of the target: 44.6 m of its 60 m
+    out = safe_step(
+        old + 15.4, old + 15.4, 1, *corridor, g.max_step_m, 20.0, reference=ref, remaining=torch.tensor([1])
+    )
+    assert torch.linalg.vector_norm(out.positions - ref, dim=-1).max() <= g.max_step_m * (1 + 1e-6)
+    near = torch.tensor([[[70.0, 10.0], [71.0, 10.0]]])
+    ref = torch.tensor([[[90.0, 10.0], [90.0, 30.0]]])
+    target = (torch.tensor([[60.0, 0.0]]), torch.tensor([[120.0, 60.0]]))
+    out = safe_step(near, near, 1, *target, g.max_step_m, 20.0, reference=ref, remaining=torch.tensor([0]))
+    assert torch.equal(out.positions, near)  # the end: anywhere in the target cell; a pair 1 m apart is no violation
+    with pytest.raises(ValueError, match="pass reference"):
+        safe_step(near, near, 2, *corridor, g.max_step_m, 20.0)
 
 
 def test_the_moving_cell_needs_a_target_cell_that_is_the_start_cell_moved():

@@ -125,6 +125,7 @@ def world_dataset(
         bseed = int(fingerprint({"world_dataset": seed, "batch": b}, 12), 16)  # never the test scenes' stream
         g = torch.Generator().manual_seed(bseed)
         starts, jam, jpath = world.draw(k, geo, radio.min_separation_m, generator=g, dtype=torch.float64)
+        ppath = world.draw_powers(k, geo, g)
         prob = EpochProblem(
             starts,
             jam,
@@ -136,6 +137,8 @@ def world_dataset(
             jammer_motion=world.jammer_motion(),
             jammer_path=jpath,
             optimise_nulls=world.nulls == "optimised",
+            jammer_power=world.jammer_power(),
+            power_path=None if ppath is None else ppath.double(),
         )
         sol = plan_epoch(prob, planner, generator=torch.Generator().manual_seed(bseed + 1), dtype=torch.float64)
         x, order = world_features(prob)

@@ -18,6 +18,23 @@ it is at each timeslot (:class:`uavswarm.problems.epoch.EpochProblem` scores wit
 
 ``motion_from_dict({"model": "patrol", "speed_mps": 15, "waypoints": [[150, 0]]})`` builds one
 from a config mapping; an unknown model or key raises, naming the known ones.
+
+Beside the motions, one registry of **power schedules** (:data:`POWERS`): how each jammer's transmit
+power changes, as an offset in dB from ``RadioConfig.jammer_power_dbm``, ``[S, T, J]`` over the
+timeslots (``Power.offsets``), drawn from the same explicit generator:
+
+- ``constant``: ``offset_db`` all along (0: the paper).
+- ``ramp``: from 0 dB, ``rate_db_per_s`` from ``start_s`` on (plus a uniform ``start_jitter_s``
+  drawn per scene and jammer: a ramp that starts without warning), clamped to
+  [``min_db``, ``max_db``].
+- ``duty``: on/off duty cycles of ``period_s``, on for ``on_fraction`` of it at 0 dB, off at
+  ``off_db``; with ``random_phase`` each scene's and jammer's phase is drawn uniformly.
+- ``reactive``: the jammer raises its power when the swarm's links recover: after each timeslot
+  whose C_min reaches ``threshold_bps`` it adds ``step_db`` (up to ``max_db``), after any other it
+  takes off ``decay_db`` (down to ``min_db``). It follows the plan, so the scorer computes it per
+  candidate (``Power.react``).
+
+``power_from_dict({"model": "duty", "period_s": 4.46})`` builds one; unknown names and keys raise.
 """
 
 from __future__ import annotations
@@ -30,7 +47,23 @@ from typing import Any, ClassVar
 
 import torch
 
-__all__ = ["Motion", "Static", "ConstantVelocity", "Patrol", "RandomWalk", "Reactive", "MOTIONS", "motion_from_dict"]
+__all__ = [
+    "Motion",
+    "Static",
+    "ConstantVelocity",
+    "Patrol",
+    "RandomWalk",
+    "Reactive",
+    "MOTIONS",
+    "motion_from_dict",
+    "Power",
+    "ConstantPower",
+    "RampPower",
+    "DutyPower",
+    "ReactivePower",
+    "POWERS",
+    "power_from_dict",
+]
 
 
 def _finite_pair(v, name: str) -> tuple[float, float]:
@@ -232,18 +265,190 @@ def motion_from_dict(d: Mapping[str, Any] | Motion | None) -> Motion:
     """A motion model from ``{"model": name, **its fields}`` (None: static); unknown names and keys raise."""
     if isinstance(d, Motion):
         return d
-    d = dict(d or {"model": "static"})
+    return _from_dict(d, MOTIONS, "static", "jammer motion")
+
+
+def _from_dict(d, table: dict, default: str, what: str):
+    d = dict(d or {"model": default})
     name = d.pop("model", None)
-    if name not in MOTIONS:
-        raise ValueError(f"model: unknown jammer motion {name!r}; expected one of {list(MOTIONS)}")
-    cls = MOTIONS[name]
+    if name not in table:
+        raise ValueError(f"model: unknown {what} {name!r}; expected one of {list(table)}")
+    cls = table[name]
     fields = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(d) - fields)
     if unknown:
-        raise ValueError(f"unknown key(s) {unknown} for jammer motion {name!r}; expected some of {sorted(fields)}")
+        raise ValueError(f"unknown key(s) {unknown} for {what} {name!r}; expected some of {sorted(fields)}")
     return cls(
         **{
             k: tuple(tuple(x) if isinstance(x, (list, tuple)) else x for x in v) if isinstance(v, (list, tuple)) else v
             for k, v in d.items()
         }
     )
+
+
+# ----------------------------------------------------------------------------------------------
+# power schedules
+
+
+def _number(v, name: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ValueError(f"{name}: expected a finite number, got {v!r}")
+    return float(v)
+
+
+@dataclass(frozen=True)
+class Power:
+    """Base of the power schedules: ``offsets(S, J, timeslots, dt, ...)`` -> dB offsets [S, T, J]."""
+
+    name: ClassVar[str] = ""
+    #: the schedule follows the swarm's links (computed per candidate plan by the scorer: ``react``)
+    reactive: ClassVar[bool] = False
+    #: the schedule is drawn at random (``offsets`` needs a generator)
+    random: ClassVar[bool] = False
+
+    def offsets(
+        self,
+        s: int,
+        j: int,
+        timeslots: int,
+        dt: float,
+        *,
+        generator: torch.Generator | None = None,
+        dtype=torch.float32,
+        device=None,
+    ) -> torch.Tensor:
+        """The offsets (dB) of S scenes' J jammers at each of ``timeslots`` timeslots, [S, T, J]
+        (timeslot t is ``t dt`` seconds in); a reactive schedule's start, 0 dB, at every timeslot."""
+        if not (isinstance(timeslots, int) and timeslots >= 1):
+            raise ValueError(f"timeslots must be an int >= 1, got {timeslots!r}")
+        if self.random and generator is None:
+            raise ValueError(f"power schedule {self.name!r} is drawn at random: pass generator=torch.Generator(...)")
+        t = torch.arange(timeslots, dtype=dtype, device=device) * float(dt)
+        return self._offsets(s, j, t, generator, dtype, device)
+
+    def _offsets(self, s, j, t, generator, dtype, device):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def react(self, offset: torch.Tensor, c_min: torch.Tensor) -> torch.Tensor:
+        """A reactive schedule's next offsets [..., J] from the current ones and the swarm's C_min
+        [...] at the current timeslot."""
+        raise ValueError(f"power schedule {self.name!r} does not react to the swarm")
+
+    @property
+    def constant_zero(self) -> bool:
+        """Whether the jammers keep ``RadioConfig.jammer_power_dbm`` all along (the paper's)."""
+        return False
+
+    def to_dict(self) -> dict:
+        return {"model": self.name, **{k: _plain(v) for k, v in dataclasses.asdict(self).items()}}
+
+
+@dataclass(frozen=True)
+class ConstantPower(Power):
+    name: ClassVar[str] = "constant"
+    offset_db: float = 0.0
+
+    def __post_init__(self) -> None:
+        _number(self.offset_db, "offset_db")
+
+    @property
+    def constant_zero(self) -> bool:
+        return self.offset_db == 0.0
+
+    def _offsets(self, s, j, t, generator, dtype, device):
+        return torch.full((s, t.numel(), j), float(self.offset_db), dtype=dtype, device=device)
+
+
+@dataclass(frozen=True)
+class RampPower(Power):
+    name: ClassVar[str] = "ramp"
+    rate_db_per_s: float = 1.0
+    start_s: float = 0.0
+    start_jitter_s: float = 0.0
+    min_db: float = -30.0
+    max_db: float = 10.0
+
+    def __post_init__(self) -> None:
+        _number(self.rate_db_per_s, "rate_db_per_s")
+        _positive(self.start_s, "start_s", allow_zero=True)
+        _positive(self.start_jitter_s, "start_jitter_s", allow_zero=True)
+        if not _number(self.min_db, "min_db") <= 0.0 <= _number(self.max_db, "max_db"):
+            raise ValueError(f"min_db <= 0 <= max_db: the ramp starts at 0 dB, got [{self.min_db}, {self.max_db}]")
+
+    @property
+    def random(self) -> bool:  # type: ignore[override]
+        return self.start_jitter_s > 0.0
+
+    def _offsets(self, s, j, t, generator, dtype, device):
+        t0 = torch.full((s, 1, j), float(self.start_s), dtype=dtype, device=device)
+        if self.start_jitter_s > 0.0:
+            u = torch.rand(s, 1, j, generator=generator, dtype=dtype, device=generator.device).to(device)
+            t0 = t0 + u * self.start_jitter_s
+        ramp = (t.view(1, -1, 1) - t0).clamp_min(0.0) * self.rate_db_per_s
+        return ramp.clamp(self.min_db, self.max_db)
+
+
+@dataclass(frozen=True)
+class DutyPower(Power):
+    name: ClassVar[str] = "duty"
+    period_s: float = 6.69
+    on_fraction: float = 0.5
+    off_db: float = -40.0
+    random_phase: bool = True
+
+    def __post_init__(self) -> None:
+        _positive(self.period_s, "period_s")
+        if not (isinstance(self.on_fraction, (int, float)) and 0.0 <= self.on_fraction <= 1.0):
+            raise ValueError(f"on_fraction: expected a number in [0, 1], got {self.on_fraction!r}")
+        if _number(self.off_db, "off_db") > 0.0:
+            raise ValueError(f"off_db: the off phase is quieter than the on phase (<= 0 dB), got {self.off_db!r}")
+        if not isinstance(self.random_phase, bool):
+            raise ValueError(f"random_phase: expected true or false, got {self.random_phase!r}")
+
+    @property
+    def random(self) -> bool:  # type: ignore[override]
+        return self.random_phase
+
+    def _offsets(self, s, j, t, generator, dtype, device):
+        phase = torch.zeros(s, 1, j, dtype=dtype, device=device)
+        if self.random_phase:
+            u = torch.rand(s, 1, j, generator=generator, dtype=dtype, device=generator.device).to(device)
+            phase = u * self.period_s
+        frac = torch.remainder(t.view(1, -1, 1) + phase, self.period_s) / self.period_s
+        return torch.where(frac < self.on_fraction, 0.0, float(self.off_db)).to(dtype)
+
+
+@dataclass(frozen=True)
+class ReactivePower(Power):
+    name: ClassVar[str] = "reactive"
+    reactive: ClassVar[bool] = True
+    threshold_bps: float = 1e6
+    step_db: float = 3.0
+    decay_db: float = 1.0
+    min_db: float = 0.0
+    max_db: float = 12.0
+
+    def __post_init__(self) -> None:
+        _positive(self.threshold_bps, "threshold_bps", allow_zero=True)
+        _positive(self.step_db, "step_db", allow_zero=True)
+        _positive(self.decay_db, "decay_db", allow_zero=True)
+        if not _number(self.min_db, "min_db") <= 0.0 <= _number(self.max_db, "max_db"):
+            raise ValueError(f"min_db <= 0 <= max_db: the jammer starts at 0 dB, got [{self.min_db}, {self.max_db}]")
+
+    def _offsets(self, s, j, t, generator, dtype, device):
+        return torch.zeros(s, t.numel(), j, dtype=dtype, device=device)
+
+    def react(self, offset: torch.Tensor, c_min: torch.Tensor) -> torch.Tensor:
+        up = (c_min >= self.threshold_bps).unsqueeze(-1)
+        return torch.where(up, offset + self.step_db, offset - self.decay_db).clamp(self.min_db, self.max_db)
+
+
+POWERS: dict[str, type[Power]] = {p.name: p for p in (ConstantPower, RampPower, DutyPower, ReactivePower)}
+
+
+def power_from_dict(d: Mapping[str, Any] | Power | None) -> Power:
+    """A power schedule from ``{"model": name, **its fields}`` (None: constant at 0 dB); unknown names
+    and keys raise."""
+    if isinstance(d, Power):
+        return d
+    return _from_dict(d, POWERS, "constant", "jammer power schedule")

@@ -89,6 +89,11 @@ def plan_objective(problem: EpochProblem, finals: torch.Tensor, penalty: float) 
     """J [S, K] of finals [S, K, N, 2] (see the module docstring)."""
     starts = problem.starts.to(finals.dtype).unsqueeze(1)
     traj = interpolate(starts, finals, problem.geometry.timeslots)  # [S, K, T, N, 2]
+    if problem.jammer_power is not None and problem.jammer_power.reactive:
+        raise ValueError(
+            f"the gradient planner: a reactive power schedule ({problem.jammer_power.name!r}) switches on "
+            "thresholds of the plan's C_min and has no gradient; use algo=cmaes or algo=ga"
+        )
     m = link_metrics(
         traj,
         "strongest",
@@ -98,6 +103,7 @@ def plan_objective(problem: EpochProblem, finals: torch.Tensor, penalty: float) 
         multi_jammer=True,
         validate=False,
         keep_links=False,
+        jammer_power_db=problem.powers(traj.shape[2], traj.dtype, traj.device),
     )
     fit = m.fitness.mean(-1)
     return torch.log10(fit.clamp_min(1e-30)) - penalty * _shortfall(problem, starts, finals)

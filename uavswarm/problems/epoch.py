@@ -29,7 +29,7 @@ from uavswarm.physics.geometry import (
     speed_violations,
     within_reach,
 )
-from uavswarm.physics.jammers import Motion, Static
+from uavswarm.physics.jammers import Motion, Power, Static
 from uavswarm.physics.radio import RadioConfig, check_coordinates, link_metrics, nulls_at_strongest
 
 __all__ = [
@@ -89,6 +89,12 @@ class EpochProblem:
     jammer_motion: Motion | None = None
     jammer_path: torch.Tensor | None = None
     optimise_nulls: bool = False
+    #: how the jammers' power changes over the epoch (a :mod:`uavswarm.physics.jammers` power
+    #: schedule; None: ``radio.jammer_power_dbm`` all along, the paper's); ``power_path`` [S, T, J]:
+    #: the offsets (dB) at every timeslot of a schedule drawn at random, computed here for the
+    #: deterministic ones; a ``reactive`` schedule follows each candidate plan, computed when scored
+    jammer_power: Power | None = None
+    power_path: torch.Tensor | None = None
 
     def __post_init__(self) -> None:
         self.rule = check_rule(self.rule)
@@ -144,6 +150,27 @@ class EpochProblem:
                 raise ValueError("jammer_path contains NaN or infinite values")
             if not torch.allclose(self.jammer_path[:, 0], self.jammers().to(self.jammer_path.dtype), atol=1e-4):
                 raise ValueError("jammer_path[:, 0] must be the jammers' start positions (jammer)")
+        power = self.jammer_power
+        if power is not None and not isinstance(power, Power):
+            raise TypeError(
+                f"jammer_power must be a uavswarm.physics.jammers power schedule or None, got {type(power).__name__}"
+            )
+        if power is not None and power.constant_zero and self.power_path is None:
+            self.jammer_power = power = None  # 0 dB all along: the paper's jammer
+        if self.power_path is None and power is not None and not power.reactive:
+            if power.random:
+                raise ValueError(
+                    f"power schedule {power.name!r} is drawn at random: pass power_path=power.offsets(..., generator=g)"
+                )
+            self.power_path = power.offsets(s, self.n_jammers, t, self.geometry.timeslot_s, dtype=self.starts.dtype)
+        if self.power_path is not None:
+            if power is not None and power.reactive:
+                raise ValueError("a reactive power schedule follows the plan: pass power_path=None")
+            want = (s, t, self.n_jammers)
+            if tuple(self.power_path.shape) != want:
+                raise ValueError(f"power_path must have shape [S, T, J] = {want}, got {tuple(self.power_path.shape)}")
+            if not bool(torch.isfinite(self.power_path).all()):
+                raise ValueError("power_path contains NaN or infinite values")
 
     @property
     def n_scenarios(self) -> int:
@@ -164,6 +191,8 @@ class EpochProblem:
             self.jammer.dim() == 2
             and self.jammer_path is None
             and (self.jammer_motion is None or isinstance(self.jammer_motion, Static))
+            and self.jammer_power is None
+            and self.power_path is None
         )
 
     def jammers(self) -> torch.Tensor:
@@ -191,12 +220,21 @@ class EpochProblem:
         lo, hi = self.geometry.bounds(self.target_cell)
         return within_reach(starts, finals, self.geometry.max_displacement_m, lo, hi)
 
+    def powers(self, timeslots: int | None = None, dtype=None, device=None) -> torch.Tensor | None:
+        """The jammers' power offsets [S, 1, T, J] dB (broadcast over candidates) of a schedule that
+        does not react to the plan; None for the paper's jammer (and a reactive schedule, which
+        the scorer follows per plan)."""
+        if self.power_path is None:
+            return None
+        return self.power_path[:, None, :timeslots].to(device or self.starts.device, dtype or self.starts.dtype)
+
     def subset(self, index) -> EpochProblem:
         return dataclasses.replace(
             self,
             starts=self.starts[index],
             jammer=self.jammer[index],
             jammer_path=None if self.jammer_path is None else self.jammer_path[index],
+            power_path=None if self.power_path is None else self.power_path[index],
         )
 
 
@@ -225,30 +263,39 @@ def score_trajectories(
     s, p, t = traj.shape[:3]
     check_coordinates(traj, "trajectories")
     jam = problem.jammers_at(traj)  # [S, P | 1, T | 1, J, 2]
-    if null_offsets is not None:
-        if nulls is not None or skip_first is not None:
-            raise ValueError("null_offsets turn the computed nulls: pass neither nulls nor skip_first with them")
-        nulls = nulls_at_strongest(traj, jam, problem.radio) + null_offsets.to(traj.dtype).unsqueeze(2)
+    if null_offsets is not None and (nulls is not None or skip_first is not None):
+        raise ValueError("null_offsets turn the computed nulls: pass neither nulls nor skip_first with them")
     if skip_first is not None and nulls is not None:
         raise ValueError("skip_first assumes the computed nulls (at the strongest jammer); pass one or the other")
-    body = traj[:, :, 1:] if skip_first is not None else traj
-    if skip_first is not None and jam.shape[2] > 1:
-        jam = jam[:, :, 1:]
-    m = link_metrics(
-        body,
-        "strongest" if nulls is None else nulls,
-        jam,
-        problem.radio,
-        problem.links,
-        multi_jammer=True,
-        validate=False,
-        keep_links=False,
-    )
-    if skip_first is not None:
-        f0, a0, c0 = (x.view(s, 1) for x in skip_first)
-        fit, ca, cm = ((x0 + x.sum(-1)) / t for x0, x in ((f0, m.fitness), (a0, m.c_avg), (c0, m.c_min)))
+    if problem.jammer_power is not None and problem.jammer_power.reactive:
+        fit, ca, cm = _reactive_power_metrics(problem, traj, jam, nulls, null_offsets)[:3]
     else:
-        fit, ca, cm = m.fitness.mean(-1), m.c_avg.mean(-1), m.c_min.mean(-1)
+        pw = problem.powers(t, traj.dtype, traj.device)  # [S, 1, T, J] or None
+        if null_offsets is not None:
+            nulls = nulls_at_strongest(traj, jam, problem.radio, jammer_power_db=pw) + null_offsets.to(
+                traj.dtype
+            ).unsqueeze(2)
+        body = traj[:, :, 1:] if skip_first is not None else traj
+        if skip_first is not None and jam.shape[2] > 1:
+            jam = jam[:, :, 1:]
+        if skip_first is not None and pw is not None:
+            pw = pw[:, :, 1:]
+        m = link_metrics(
+            body,
+            "strongest" if nulls is None else nulls,
+            jam,
+            problem.radio,
+            problem.links,
+            multi_jammer=True,
+            validate=False,
+            keep_links=False,
+            jammer_power_db=pw,
+        )
+        if skip_first is not None:
+            f0, a0, c0 = (x.view(s, 1) for x in skip_first)
+            fit, ca, cm = ((x0 + x.sum(-1)) / t for x0, x in ((f0, m.fitness), (a0, m.c_avg), (c0, m.c_min)))
+        else:
+            fit, ca, cm = m.fitness.mean(-1), m.c_avg.mean(-1), m.c_min.mean(-1)
     span = traj[:, :, [0, -1]] if linear and problem.rule == 3 and problem.continuous_rule3 else traj
     rep = check_collisions(
         span, problem.rule, problem.radio.min_separation_m, continuous=problem.continuous_rule3, validate=False
@@ -262,6 +309,47 @@ def score_trajectories(
         excess = speed_excess(traj, step)
         feasible, violation = feasible & ~fast, violation + torch.where(fast, excess, torch.zeros_like(excess))
     return Score(fit, ca, cm, feasible, violation)
+
+
+def _reactive_power_metrics(problem: EpochProblem, traj, jam, nulls=None, null_offsets=None):
+    """A reactive power schedule over the trajectories [S, P, T, N, D]: timeslot by timeslot, the
+    metrics at the jammers' current power, then the schedule's reaction to that timeslot's C_min.
+    Returns the timeslots' mean (fitness, c_avg, c_min) [S, P] and the offsets [S, P, T, J] dB."""
+    s, p, t = traj.shape[:3]
+    power = problem.jammer_power
+    off = torch.zeros(s, p, problem.n_jammers, dtype=traj.dtype, device=traj.device)
+    fit, ca, cm, offs = [], [], [], []
+    for k in range(t):
+        jk = jam[:, :, k if jam.shape[2] > 1 else 0]
+        if null_offsets is not None:
+            nk = nulls_at_strongest(traj[:, :, k], jk, problem.radio, jammer_power_db=off) + null_offsets.to(traj.dtype)
+        else:
+            nk = "strongest" if nulls is None else nulls[:, :, k]
+        m = link_metrics(
+            traj[:, :, k],
+            nk,
+            jk,
+            problem.radio,
+            problem.links,
+            multi_jammer=True,
+            validate=False,
+            keep_links=False,
+            jammer_power_db=off,
+        )
+        fit.append(m.fitness), ca.append(m.c_avg), cm.append(m.c_min), offs.append(off)
+        off = power.react(off, m.c_min)
+    return (*(torch.stack(x, -1).mean(-1) for x in (fit, ca, cm)), torch.stack(offs, 2))
+
+
+def flown_powers(problem: EpochProblem, traj: torch.Tensor, nulls: torch.Tensor | None = None) -> torch.Tensor | None:
+    """The jammers' power offsets [S, T, J] dB while trajectories [S, T, N, D] are flown (a reactive
+    schedule's as it reacts to them); None for the paper's jammer."""
+    if problem.jammer_power is not None and problem.jammer_power.reactive:
+        jam = problem.jammers_at(traj.unsqueeze(1))
+        n = None if nulls is None else nulls.unsqueeze(1)
+        return _reactive_power_metrics(problem, traj.unsqueeze(1), jam, n)[3].squeeze(1)
+    pw = problem.powers(traj.shape[1], traj.dtype, traj.device)
+    return None if pw is None else pw.squeeze(1)
 
 
 def score_flown(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tensor | None = None) -> Score:
@@ -326,14 +414,23 @@ def jammer_velocity(problem: EpochProblem) -> torch.Tensor:
 def computed_nulls(problem: EpochProblem, traj: torch.Tensor) -> torch.Tensor:
     """The nulls the scorer uses for trajectories [S, T, N, 2]: each UAV's strongest jammer, [S, T, N] degrees."""
     jam = problem.jammers_at(traj.unsqueeze(1)).squeeze(1)  # [S, T | 1, J, 2]
-    return nulls_at_strongest(traj, jam, problem.radio)
+    return nulls_at_strongest(traj, jam, problem.radio, jammer_power_db=flown_powers(problem, traj))
 
 
 def start_metrics(problem: EpochProblem, dtype, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     starts = problem.starts.to(device, dtype)
     jam = problem.jammers().to(device, dtype)  # at t = 0 every motion model is at its start
+    pw = problem.powers(1, dtype, device)  # (a reactive schedule starts at 0 dB)
     m = link_metrics(
-        starts, "strongest", jam, problem.radio, problem.links, multi_jammer=True, validate=False, keep_links=False
+        starts,
+        "strongest",
+        jam,
+        problem.radio,
+        problem.links,
+        multi_jammer=True,
+        validate=False,
+        keep_links=False,
+        jammer_power_db=None if pw is None else pw[:, 0, 0],
     )
     return m.fitness, m.c_avg, m.c_min
 

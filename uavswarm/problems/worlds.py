@@ -23,7 +23,7 @@ from typing import Any
 import torch
 
 from uavswarm.physics.geometry import START_SAMPLERS, Cell, GeometryConfig
-from uavswarm.physics.jammers import Motion, motion_from_dict
+from uavswarm.physics.jammers import Motion, Power, motion_from_dict, power_from_dict
 from uavswarm.physics.radio import RadioConfig
 from uavswarm.problems.epoch import EpochProblem, jammer_velocity
 
@@ -98,6 +98,9 @@ class WorldConfig:
     #: the separated formations) or "sequential" (random sequential addition: dense planar swarms, such
     #: as 16 UAVs or more in the plane, that exact rejection cannot place)
     start_sampler: str = "uniform"
+    #: how every jammer's power changes: {"model": constant | ramp | duty | reactive, ...}
+    #: (``uavswarm.physics.jammers.POWERS``); the planners face it as an oracle, as they face a path
+    power: Any = field(default_factory=lambda: {"model": "constant"})
 
     def __post_init__(self) -> None:
         if not isinstance(self.label, str) or not self.label or any(c in self.label for c in "/\\ "):
@@ -137,6 +140,10 @@ class WorldConfig:
             motion_from_dict(self.motion if not isinstance(self.motion, Motion) else self.motion)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"motion: {exc}") from None
+        try:
+            power_from_dict(self.power)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"power: {exc}") from None
 
     @classmethod
     def paper(cls, geometry: GeometryConfig | None = None, **kw) -> WorldConfig:
@@ -162,6 +169,19 @@ class WorldConfig:
 
     def jammer_motion(self) -> Motion:
         return motion_from_dict(self.motion)
+
+    def jammer_power(self) -> Power | None:
+        """The power schedule, or None for the paper's jammer (0 dB all along)."""
+        p = power_from_dict(self.power)
+        return None if p.constant_zero else p
+
+    def draw_powers(self, k: int, geometry: GeometryConfig, generator: torch.Generator, slots: int | None = None):
+        """The jammers' power offsets [k, T, J] dB when the schedule is drawn at random (drawn now,
+        so every planner faces the same), else None (computed from the schedule when scored)."""
+        p = self.jammer_power()
+        if p is None or not p.random:
+            return None
+        return p.offsets(k, self.n_jammers, slots or geometry.timeslots, geometry.timeslot_s, generator=generator)
 
     def geometry(self, base: GeometryConfig | None = None) -> GeometryConfig:
         base = base or GeometryConfig()
@@ -192,6 +212,7 @@ class WorldConfig:
             path = self.draw_paths(jam, geo, g)
         else:
             starts, jam, path = self.draw(self.scenes, geo, sep, generator=g, dtype=torch.float64)
+        power = self.draw_powers(starts.shape[0], geo, g)
         return EpochProblem(
             starts.to(dtype),
             jam.to(dtype),
@@ -203,6 +224,8 @@ class WorldConfig:
             jammer_motion=self.jammer_motion(),
             jammer_path=None if path is None else path.to(dtype),
             optimise_nulls=self.nulls == "optimised",
+            jammer_power=self.jammer_power(),
+            power_path=None if power is None else power.to(dtype),
         )
 
     def draw(
@@ -268,6 +291,7 @@ class WorldConfig:
             + (f" in 3-D at {self.altitude_m[0]:g}-{self.altitude_m[1]:g} m" if self.altitude_m else "")
             + f", {self.n_jammers} jammer(s), motion {m.name}"
             + (f" {extra}" if extra else "")
+            + (f", power {self.jammer_power().to_dict()}" if self.jammer_power() is not None else "")
             + f", {self.scenes} scenes"
             + (f" from {self.inputs}" if self.inputs else "")
         )
@@ -281,6 +305,9 @@ class WorldConfig:
             d.pop("nulls")
         if self.start_sampler == "uniform":  # likewise
             d.pop("start_sampler")
+        d["power"] = power_from_dict(self.power).to_dict()
+        if self.jammer_power() is None:  # likewise
+            d.pop("power")
         return d
 
 

@@ -32,7 +32,7 @@ from __future__ import annotations
 import torch
 
 from uavswarm.physics.geometry import check_collisions
-from uavswarm.physics.geometry.safety import moving_cell, safe_step
+from uavswarm.physics.geometry.safety import safe_step, step_envelope
 from uavswarm.problems.epoch import jammer_velocity, repair_plan, score_finals
 
 __all__ = ["EpochTask", "ClosedLoopTask"]
@@ -175,8 +175,10 @@ class ClosedLoopTask:
         lo, hi = torch.stack(lo, -1).unsqueeze(1), torch.stack(hi, -1).unsqueeze(1)
         old = core.pos
         new = torch.maximum(torch.minimum(old + disp, hi), lo)
-        if core.cfg.safety_layer:  # the corrected step (rules 2-3: no pair breaks the rule)
-            low, high = moving_cell(g, core.t % core.steps_per_epoch + 1, shift)
+        if core.cfg.safety_layer:  # the corrected step: it keeps the rule and the target within reach
+            low, high, ref, left = step_envelope(
+                g, core.cfg.rule, core.t % core.steps_per_epoch + 1, shift, core.starts
+            )
             new = safe_step(
                 old,
                 old + disp,
@@ -185,6 +187,8 @@ class ClosedLoopTask:
                 high,
                 step,
                 core.radio.min_separation_m,
+                reference=ref,
+                remaining=left,
                 continuous=core.cfg.continuous_rule3,
             ).positions
         jam = core.scenes.jammers_next(old)  # the jammers at the new timeslot

@@ -2,28 +2,40 @@
 corrected so that no pair breaks the rule in force, inside the speed limit, and the swarm can
 always reach the epoch's target cell.
 
-The envelope (:func:`moving_cell`): at timeslot k of an epoch every UAV stays in the cell that moves
-linearly from the start cell (k = 0) to the target cell (k = T - 1), shifted by the corridor per
-epoch. It is exactly the set that every linearly blended epoch plan lives in (the planners' and the
-epoch policies' plans), so the layer takes nothing from the closed loop that a plan made in advance
-has; at the epoch's end it is the target cell, so the target is always reached.
+Two envelopes keep the target reachable, one per kind of rule:
+
+- **Rule 3** (no pair closer than 20 m at any time, continuously): the *moving cell*
+  (:func:`moving_cell`). At timeslot k of an epoch every UAV stays in the cell that moves linearly
+  from the start cell (k = 0) to the target cell (k = T - 1), shifted by the corridor per epoch:
+  exactly the set every linearly blended epoch plan lives in, so the layer takes nothing from the
+  closed loop that a plan made in advance has. The fallback is the swarm translated as one into
+  the next moving cell (at most the cell's per-step advance): every pair keeps its distance,
+  continuously too, so it is safe whenever the swarm is now.
+- **Rules 1-2** (rule 2: 20 m at the epoch's end only): the *reach balls*. Each UAV has a reference
+  final, the epoch's start formation moved into the target cell by the corridor shift (separated
+  and inside the cell, as the starts are); after a step with r >= 1 steps left it stays within
+  r x ``max_step`` of it, inside the corridor, and after the last one anywhere in the target
+  cell. The fallback is a step straight toward the reference final, so at the epoch's end the
+  reference formation is always there to fall back on; mid-epoch the UAVs may pass as close as
+  they like, as rule 2 allows.
 
 The correction (:func:`safe_step`), per environment:
 
-1. **Projection.** The wanted positions are pushed apart pair by pair (rule 2: at the new
-   positions, by every timeslot so that the epoch's end can be met; rule 3: at each pair's
-   continuous closest approach over the step), then pulled back into the moving cell and the
-   speed limit, a few rounds (an iterative pairwise projection, as position-based dynamics does).
-2. **A safe fallback.** The swarm translated as one into the next moving cell (the smallest such
-   translation, at most the cell's per-step advance): every pair keeps its distance, continuously
-   too, so it is safe whenever the swarm is now.
-3. **Backtracking.** Each UAV keeps a share lambda of its projected move beyond the fallback;
-   UAVs in a pair that still breaks the rule (with a small margin) halve their lambda, then drop to
-   0, until no pair does. A pair with both UAVs at 0 holds its distance, so this ends within
-   ``halvings + N`` rounds, and every step it returns keeps the rule by the project's own check.
+1. **Into the envelope.** The wanted positions are pulled back exactly into the box, the speed
+   limit and (rules 1-2) the reach ball, along the segment from the fallback. Optionally
+   (``project=True``) they are then pushed apart pair by pair (rule 2: at the epoch's end; rule 3:
+   at each pair's continuous closest approach over the step) and pulled back again, a few rounds:
+   an iterative pairwise projection, as position-based dynamics does. ``benchmarks/safety.py``
+   measures it against the backtracking alone: it keeps at most about 1 m more of the wanted step
+   (of 15-40 m taken away), at 2-4x the time, so it is off by default.
+2. **Backtracking.** Each UAV keeps a share lambda of its move beyond the fallback; UAVs
+   in a pair that still breaks the rule (with a small margin) halve their lambda, then drop to 0,
+   until no pair does. A pair with both UAVs at 0 is safe (rule 3: it holds its distance; rule 2:
+   the reference formation is separated), so this ends within ``halvings + N`` rounds, and every
+   step it returns keeps the rule by the project's own check.
 
 Every candidate lies on the segment between the fallback and the projected positions, both inside
-the moving cell and the speed limit, so every candidate is inside them too.
+the box, the speed limit and the reach ball, so every candidate is inside them too.
 """
 
 from __future__ import annotations
@@ -36,11 +48,19 @@ from uavswarm.physics.geometry.cells import GeometryConfig
 from uavswarm.physics.geometry.collisions import check_collisions, check_rule, pair_index
 from uavswarm.physics.geometry.repair import push_apart
 
-__all__ = ["SAFETY_VERSION", "SafeStep", "moving_cell", "check_moving_cell", "safe_step"]
+__all__ = [
+    "SAFETY_VERSION",
+    "SafeStep",
+    "moving_cell",
+    "check_moving_cell",
+    "reference_finals",
+    "step_envelope",
+    "safe_step",
+]
 
 #: the version of :func:`safe_step`, bumped when its corrections change; a policy trained inside
 #: the closed loop's safety layer is fingerprinted with it
-SAFETY_VERSION = 1
+SAFETY_VERSION = 2
 
 #: the separation the layer keeps, relative to the rule's: float32 positions round by about
 #: 1e-5 m, far below this (2 mm at 20 m)
@@ -48,8 +68,9 @@ SAFETY_MARGIN = 1e-4
 
 
 def check_moving_cell(geometry: GeometryConfig) -> None:
-    """Raise ``ValueError``, with the numbers, when the moving cell of :func:`moving_cell` cannot
-    carry a swarm from one epoch into the next: the target cell must be the start cell moved by
+    """Raise ``ValueError``, with the numbers, when the layer's envelopes cannot carry a swarm from
+    one epoch into the next (the moving cell and the reference finals are the start cell moved):
+    the target cell must be the start cell moved by
     ``corridor_shift_m`` along x (then each epoch starts in the cell where the last one ended, and
     the cell advances ``corridor_shift_m / (T - 1)`` per timeslot, within the speed limit by
     :meth:`GeometryConfig.check_reachable`)."""
@@ -82,6 +103,32 @@ def moving_cell(geometry: GeometryConfig, k: torch.Tensor, shift: torch.Tensor, 
     return torch.stack(lo, -1), torch.stack(hi, -1)
 
 
+def reference_finals(geometry: GeometryConfig, starts: torch.Tensor) -> torch.Tensor:
+    """The epoch's reference finals of rules 1-2 [E, N, D]: its start formation ``starts`` moved by
+    the corridor shift along x, into the target cell."""
+    shift = torch.zeros(starts.shape[-1], dtype=starts.dtype, device=starts.device)
+    shift[0] = geometry.corridor_shift_m
+    return starts + shift
+
+
+def step_envelope(
+    geometry: GeometryConfig, rule: int, reached: torch.Tensor, shift: torch.Tensor, starts: torch.Tensor
+):
+    """What :func:`safe_step` keeps a closed-loop step in, the step reaching timeslot ``reached``
+    [E] (1..T-1) of the epoch whose corridor is shifted by ``shift`` [E] m and whose swarm started
+    at ``starts`` [E, N, D]: (low, high, reference, remaining). Rule 3: the moving cell, no
+    reference. Rules 1-2: the corridor (at the epoch's end, the target cell), the reference finals
+    and the steps left after this one."""
+    if rule == 3:
+        return *moving_cell(geometry, reached, shift), None, None
+    g, last = geometry, torch.full_like(reached, geometry.timeslots - 1)
+    start_low, _ = moving_cell(g, torch.zeros_like(reached), shift, starts.dtype)
+    target_low, target_high = moving_cell(g, last, shift, starts.dtype)
+    remaining = last - reached
+    low = torch.where((remaining == 0).unsqueeze(-1), target_low, start_low)  # the corridor, or the target cell
+    return low, target_high, reference_finals(g, starts), remaining
+
+
 @dataclass
 class SafeStep:
     """The corrected step: ``positions`` [E, N, D]; ``kept`` [E, N], the share of each UAV's projected
@@ -93,22 +140,29 @@ class SafeStep:
     fallback: torch.Tensor
 
 
-def _into(old, base, cand, lo, hi, step):
-    """Pull ``cand`` [E, N, D] back along the segment from ``base`` (inside the box [lo, hi] and within
-    ``step`` of ``old``) until it is inside both: the exact largest share of the way."""
+def _ball_share(base, d, center, radius):
+    """The largest mu in [0, 1] with |base + mu d - center| <= radius (base inside the ball) [E, N]."""
+    w = base - center
+    aa, bb, cc = (d * d).sum(-1), (w * d).sum(-1), (w * w).sum(-1) - radius * radius
+    root = (-bb + torch.sqrt((bb * bb - aa * cc).clamp_min(0.0))) / aa.clamp_min(1e-30)
+    return torch.where(aa > 1e-24, root.clamp(0.0, 1.0), torch.ones_like(aa))
+
+
+def _into(old, base, cand, lo, hi, step, reach=None):
+    """Pull ``cand`` [E, N, D] back along the segment from ``base`` (inside the box [lo, hi], within
+    ``step`` of ``old`` and, with ``reach`` = (centers [E, N, D], radii [E, 1]), inside those balls)
+    until it is inside them all: the exact largest share of the way."""
     d = cand - base
     lo, hi = lo.unsqueeze(1), hi.unsqueeze(1)
     # the box: per coordinate, base + mu d stays in [lo, hi]
     room = torch.where(
         d > 0, (hi - base) / d.clamp_min(1e-30), torch.where(d < 0, (lo - base) / d.clamp_max(-1e-30), 1.0)
     )
-    mu = room.clamp(0.0, 1.0).amin(-1)
-    # the ball: |base - old + mu d| <= step, base inside it (its largest root)
-    w = base - old
-    aa, bb, cc = (d * d).sum(-1), (w * d).sum(-1), (w * w).sum(-1) - step * step
-    root = (-bb + torch.sqrt((bb * bb - aa * cc).clamp_min(0.0))) / aa.clamp_min(1e-30)
-    mu = torch.where(aa > 1e-24, torch.minimum(mu, root.clamp(0.0, 1.0)), mu).unsqueeze(-1)
-    return torch.where(mu == 1.0, cand, base + mu * d)  # (a step inside both: as it is, bit for bit)
+    mu = torch.minimum(room.clamp(0.0, 1.0).amin(-1), _ball_share(base, d, old, step))
+    if reach is not None:
+        mu = torch.minimum(mu, _ball_share(base, d, reach[0], reach[1]))
+    mu = mu.unsqueeze(-1)
+    return torch.where(mu == 1.0, cand, base + mu * d)  # (a step inside them all: as it is, bit for bit)
 
 
 def safe_step(
@@ -120,16 +174,33 @@ def safe_step(
     max_step: float,
     min_separation: float,
     *,
+    reference: torch.Tensor | None = None,
+    remaining: torch.Tensor | None = None,
     continuous: bool = True,
     iterations: int = 6,
     halvings: int = 4,
     margin: float = SAFETY_MARGIN,
-    project: bool = True,
+    project: bool = False,
+    backtrack: bool = True,
 ) -> SafeStep:
-    """Correct a step from ``old`` [E, N, D] (inside the moving cell of now, pairwise safe) toward
-    ``wanted`` [E, N, D] so that the new positions lie in the next moving cell [``low``, ``high``]
-    ([E, D]), within ``max_step`` of ``old``, and keep the rule (see the module docstring).
-    ``project=False`` skips the projection (backtracking alone, to measure what it adds)."""
+    """Correct a step from ``old`` [E, N, D] toward ``wanted`` [E, N, D]: the new positions lie in
+    the box [``low``, ``high``] ([E, D]), within ``max_step`` of ``old``, and keep the rule (see the
+    module docstring).
+
+    - Rule 3: the box is the next moving cell (:func:`moving_cell`); ``old`` is in the current one,
+      pairwise safe; the fallback is the swarm translated as one.
+    - Rules 1-2: the box is the corridor (at the epoch's end, the target cell); ``reference``
+      [E, N, D] is each UAV's reference final (the epoch's start formation moved into the target
+      cell: separated, inside it) and ``remaining`` [E] the steps left after this one: while steps
+      remain every UAV stays within ``remaining * max_step`` of its reference final, so it can
+      always reach it; the fallback is a step straight toward it (at the end: onto it). Rule 2
+      keeps pairs apart at the epoch's end (``remaining == 0``) only, as the rule asks; mid-epoch
+      they may pass close.
+
+    ``project=True`` pushes pairs apart before the backtracking (``iterations`` rounds; off by
+    default: on the benchmark it keeps at most 1 m more of the wanted step, at 2-4x the time);
+    ``backtrack=False`` skips the backtracking (to measure the projection alone: a step may then
+    still break the rule)."""
     rule = check_rule(rule)
     if old.shape != wanted.shape or old.dim() != 3:
         raise ValueError(
@@ -139,15 +210,29 @@ def safe_step(
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise ValueError(f"safe_step: {name} must be an int >= 0, got {v!r}")
     step = max_step * (1.0 - 1e-6)  # inside the speed check's tolerance
-    lo3, hi3 = low.unsqueeze(1), high.unsqueeze(1)
-    # the fallback: the smallest translation of the whole swarm into the next moving cell
-    need_lo, need_hi = lo3 - old.amin(1, keepdim=True), hi3 - old.amax(1, keepdim=True)
-    v = torch.maximum(need_lo, need_hi.clamp_max(0.0))  # the value in [need_lo, need_hi] nearest 0
-    fallback = old + v
-    q = _into(old, fallback, wanted, low, high, step)
     e, n, d = old.shape
+    ones = torch.ones(e, n, dtype=old.dtype, device=old.device)
+    if rule == 3:
+        lo3, hi3 = low.unsqueeze(1), high.unsqueeze(1)
+        # the fallback: the smallest translation of the whole swarm into the next moving cell
+        need_lo, need_hi = lo3 - old.amin(1, keepdim=True), hi3 - old.amax(1, keepdim=True)
+        v = torch.maximum(need_lo, need_hi.clamp_max(0.0))  # the value in [need_lo, need_hi] nearest 0
+        fallback, reach, end = old + v, None, None
+    else:
+        if reference is None or remaining is None or reference.shape != old.shape:
+            raise ValueError(
+                f"safe_step: rule {rule} keeps each UAV within reach of its reference final: pass reference "
+                f"[E, N, D] = {tuple(old.shape)} and remaining [E]"
+            )
+        # within reach of the reference while steps remain; at the epoch's end the target cell is the box
+        radius = torch.where(remaining > 0, remaining.to(old.dtype) * step, 1e12).unsqueeze(-1)  # [E, 1]
+        toward = reference - old
+        length = torch.linalg.vector_norm(toward, dim=-1, keepdim=True)
+        fallback = torch.where(length <= step, reference, old + toward * (step / length.clamp_min(1e-12)))
+        reach, end = (reference, radius), remaining == 0
+    q = _into(old, fallback, wanted, low, high, step, reach)
     if rule == 1:
-        return SafeStep(q, torch.ones(e, n, dtype=old.dtype, device=old.device), fallback)
+        return SafeStep(q, ones, fallback)
     sep = min_separation * (1.0 + margin)
     a, b = pair_index(n, old.device)
     if project and iterations:
@@ -155,15 +240,20 @@ def safe_step(
         split = torch.stack([torch.cos(ang), torch.sin(ang)], -1)
         box = ([low[:, c : c + 1] for c in range(d)], [high[:, c : c + 1] for c in range(d)])
         for _ in range(iterations):
-            q = push_apart(q, a, b, sep, box, 1, split, starts=old if rule == 3 else None)
-            q = _into(old, fallback, q, low, high, step)
+            pushed = push_apart(q, a, b, sep, box, 1, split, starts=old if rule == 3 else None)
+            pushed = _into(old, fallback, pushed, low, high, step, reach)
+            q = pushed if end is None else torch.where(end.view(-1, 1, 1), pushed, q)
     dq = q - fallback
-    kept = torch.ones(e, n, dtype=old.dtype, device=old.device)
+    kept = ones
+    if not backtrack:
+        return SafeStep(q, kept, fallback)
     for r in range(halvings + n + 1):
         cand = torch.where(kept.unsqueeze(-1) == 1.0, q, fallback + kept.unsqueeze(-1) * dq)
         traj = torch.stack([old, cand], 1)
         rows = check_collisions(traj, rule, sep, continuous=continuous, rtol=0.0, validate=False).pair_rows
         bad = (rows < sep) & ((kept[:, a] > 0) | (kept[:, b] > 0))
+        if end is not None:  # rule 2: the epoch's end only
+            bad &= end.unsqueeze(-1)
         if not bool(bad.any()):
             break
         hit = torch.zeros(e, n, dtype=old.dtype, device=old.device)

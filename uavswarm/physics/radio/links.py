@@ -59,6 +59,7 @@ def link_metrics(
     chunk_size: int = 1 << 16,
     validate: bool = True,
     keep_links: bool = True,
+    jammer_power_db=None,
 ) -> LinkMetrics:
     """Score swarms: capacities of every directed link, the counted links, C_avg, C_min, fitness.
 
@@ -74,6 +75,10 @@ def link_metrics(
     :func:`draw_shadowing` over the whole batch) or ``shadowing`` explicitly. ``validate=False``
     skips the NaN/inf scan (it synchronises on CUDA). ``keep_links=False`` keeps only c_avg,
     c_min and fitness (the GA's hot path: no per-link outputs are stored).
+    ``jammer_power_db`` [..., J] (or [...] with one jammer): each jammer's power offset in dB from
+    ``cfg.jammer_power_dbm`` (a power schedule's, ``uavswarm.physics.jammers.POWERS``), broadcast
+    with the batch; it adds to the received jammer power everywhere, the choice of each UAV's
+    strongest jammer included.
     """
     cfg = RadioConfig.preset("standard") if cfg is None else cfg
     if not isinstance(cfg, RadioConfig):
@@ -112,6 +117,14 @@ def link_metrics(
             )
         shadow_uav = batch_last(s_u, batch, (n, n)).reshape(n * n, -1)[pairs(n, device).flat]
         shadow_jam = batch_last(s_j, batch, (n_jam, n))
+    if jammer_power_db is not None:  # a louder jammer is a jammer with less loss: the shadowing's slot
+        pw = torch.as_tensor(jammer_power_db, dtype=dtype, device=device)
+        if not multi_jammer:
+            pw = pw.unsqueeze(-1)
+        if pw.shape[-1:] != (n_jam,):
+            raise ValueError(f"jammer_power_db must be [..., J] with J = {n_jam}, got {tuple(pw.shape)}")
+        extra = batch_last(-pw.unsqueeze(-1).expand(*pw.shape, n), batch, (n_jam, n))
+        shadow_jam = extra if shadow_jam is None else shadow_jam + extra
 
     dims = pos.shape[-1]
     xyz = batch_last(pos.transpose(-1, -2), batch, (dims, n)).unbind(0)  # [N, B] each
@@ -188,7 +201,9 @@ def nulls_toward(positions, target) -> torch.Tensor:
     return torch.atan2(d[..., 1], d[..., 0]) * RAD2DEG
 
 
-def nulls_at_strongest(positions, jammer, cfg: RadioConfig | None = None, *, shadowing_jam=None) -> torch.Tensor:
+def nulls_at_strongest(
+    positions, jammer, cfg: RadioConfig | None = None, *, shadowing_jam=None, jammer_power_db=None
+) -> torch.Tensor:
     """Null direction (degrees, in [-180, 180)) of each UAV pointing at its strongest jammer:
     positions [..., N, 2], jammer [..., J, 2] (leading dims broadcast), ``shadowing_jam`` [..., J, N]
     dB or None. The strongest is the largest received power before the UAV's own antenna (path
@@ -222,6 +237,9 @@ def nulls_at_strongest(positions, jammer, cfg: RadioConfig | None = None, *, sha
         )
     )
     shadow = None if shadowing_jam is None else list(torch.as_tensor(shadowing_jam, dtype=pos.dtype).unbind(-2))
+    if jammer_power_db is not None:  # [..., J] dB: as link_metrics takes it, a loss the other way
+        pw = list((-torch.as_tensor(jammer_power_db, dtype=pos.dtype, device=pos.device)).unsqueeze(-1).unbind(-2))
+        shadow = pw if shadow is None else [a + b for a, b in zip(shadow, pw)]
     psis, els, p0s = jammer_terms(bud, x, y, jxs, jys, lobes, shadow, z, jzs)
     null = strongest_null(psis, p0s, els)
     null = null[0] if isinstance(null, tuple) else null
