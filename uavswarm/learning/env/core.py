@@ -30,7 +30,9 @@ class SwarmEnvCore:
 
     State: ``starts`` [E, N, D] (the current epoch's), ``pos`` [E, N, D], ``nulls`` [E, N]
     (degrees), ``jammer`` ([E, 2] in the paper's scenes, [E, J, D] in a world's), ``t`` [E]
-    (steps into the episode), and where kept ``jammer_path`` [E, T, J, D]."""
+    (steps into the episode), and where kept ``jammer_path`` [E, T, J, D]; in a world with a power
+    schedule, ``power`` [E, J] (the jammers' offsets now, dB) and, for a schedule that does not react,
+    ``power_path`` [E, T, J]."""
 
     def __init__(self, cfg: EnvConfig):
         threads.ensure()
@@ -55,6 +57,7 @@ class SwarmEnvCore:
         #: the world (None: the paper's scenes) and its jammers' motion (None: the jammer stays)
         self.world, self.motion = self.scenes.world, self.scenes.motion
         self.jammer, self.jammer_path = self.scenes.buffers(e, dev)
+        self.power, self.power_path = self.scenes.power_buffers(e, dev)
         self.t = torch.zeros(e, dtype=torch.long, device=dev)  # step within the episode
         self.epoch_reward = torch.zeros(e, device=dev)  # the closed loop: the current epoch's rewards so far
         #: (fitness, c_avg, c_min) of the observed formation, kept by an epoch task for its step
@@ -84,7 +87,8 @@ class SwarmEnvCore:
     _STATE = ("starts", "pos", "nulls", "jammer", "t")
 
     def _state_keys(self) -> tuple[str, ...]:
-        return self._STATE + (("jammer_path",) if self.jammer_path is not None else ())
+        extra = tuple(k for k in ("jammer_path", "power", "power_path") if getattr(self, k) is not None)
+        return self._STATE + extra
 
     def state(self, env_ids: torch.Tensor) -> dict[str, torch.Tensor]:
         """A copy of the given environments' state (see :meth:`set_state`)."""
@@ -98,7 +102,7 @@ class SwarmEnvCore:
             getattr(self, k)[env_ids] = state[k]
         self.epoch_reward[env_ids] = state["epoch_reward"] if "epoch_reward" in state else 0.0
 
-    def set_scenes(self, starts, jammer, jammer_path=None, *, pos=None, t=None) -> None:
+    def set_scenes(self, starts, jammer, jammer_path=None, *, pos=None, t=None, power_path=None) -> None:
         """Put M scenes into a core of exactly M environments: the epoch's starts [M, N, D], the
         UAVs at ``pos`` (default: the starts) ``t`` steps into the episode (default 0), the jammers
         with the episode's path [M, T, J, D] where the core keeps one, each null as the scenes
@@ -108,9 +112,26 @@ class SwarmEnvCore:
             raise ValueError(f"setting {m} scenes of a world needs a core of {m} environments, got {self.num_envs}")
         pos = starts if pos is None else pos
         t = torch.zeros(m, dtype=torch.long, device=starts.device) if t is None else t
-        state = {"starts": starts, "pos": pos, "jammer": jammer, "t": t, "nulls": self.scenes.nulls_at(pos, jammer)}
+        if self.power is not None:  # the power at t: on the path, or a reactive schedule's start (0 dB)
+            if self.power_path is not None:
+                if power_path is None:
+                    power_path = self.scenes.scheduled_powers(m)
+                power = power_path[torch.arange(m, device=starts.device), t.clamp_max(power_path.shape[1] - 1)]
+            else:
+                power = torch.zeros(m, self.scenes.n_jammers, device=starts.device)
+        state = {
+            "starts": starts,
+            "pos": pos,
+            "jammer": jammer,
+            "t": t,
+            "nulls": self.scenes.nulls_at(pos, jammer, None if self.power is None else power),
+        }
         if self.jammer_path is not None:
             state["jammer_path"] = jammer_path
+        if self.power is not None:
+            state["power"] = power
+            if self.power_path is not None:
+                state["power_path"] = power_path
         self.set_state(torch.arange(m, device=self.device), state)
 
     def problem(self, env_ids=None) -> EpochProblem:
@@ -131,6 +152,8 @@ class SwarmEnvCore:
             links=self.cfg.links,
             jammer_motion=self.motion,
             jammer_path=None if self.jammer_path is None else self.jammer_path[sl],
+            jammer_power=self.scenes.power_schedule,
+            power_path=None if self.power_path is None else self.power_path[sl],
         )
 
     def corridor_shift(self) -> torch.Tensor:
@@ -151,11 +174,11 @@ class SwarmEnvCore:
         """The paper's scenes: observations of arbitrary states (see ``PaperScenes.observe``)."""
         return self.scenes.observe(pos, nulls, jammer, t)
 
-    def observe_scenes(self, starts, jammer, jammer_path=None) -> dict[str, torch.Tensor]:
+    def observe_scenes(self, starts, jammer, jammer_path=None, power_path=None) -> dict[str, torch.Tensor]:
         """The observation groups of M scenes at their first timeslot, as the environment observes
         them: starts [M, N, D], the jammers ([M, 2] in the paper's scenes, [M, J, D] and a random
         motion's paths [M, T, J, D] in a world's, whose core must have exactly M environments)."""
-        return self.scenes.observe_scenes(starts, jammer, jammer_path)
+        return self.scenes.observe_scenes(starts, jammer, jammer_path, power_path)
 
     @property
     def obs_dims(self) -> dict[str, int]:

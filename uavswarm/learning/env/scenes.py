@@ -58,6 +58,7 @@ class PaperScenes:
 
     world = None
     motion = None
+    power_schedule = None
     #: a closed loop's epoch problem is well defined: the jammer stays where it is
     jammers_follow_episode = False
 
@@ -88,6 +89,14 @@ class PaperScenes:
         """The jammers' state [E, 2] and the episode's path (none: the jammer stays)."""
         return torch.zeros(e, 2, device=device), None
 
+    @staticmethod
+    def power_buffers(e: int, device) -> tuple[None, None]:
+        """The jammers' power state (none: the paper's jammer keeps its power)."""
+        return None, None
+
+    def power_next(self, pos, nulls, jammer):
+        return None
+
     # -- drawing ---------------------------------------------------------------------------------
     def _sample_starts(self, k: int) -> torch.Tensor:
         core = self.core
@@ -111,14 +120,14 @@ class PaperScenes:
         return starts, jammer, nulls_toward(starts, jammer)
 
     # -- the radio at a state ----------------------------------------------------------------------
-    def nulls_at(self, pos, jammer) -> torch.Tensor:
+    def nulls_at(self, pos, jammer, power=None) -> torch.Tensor:
         return nulls_toward(pos, jammer)
 
     def jammers_next(self, pos) -> torch.Tensor:
         """Where the jammers are one timeslot after now: where they are."""
         return self.core.jammer
 
-    def step_metrics(self, pos, nulls, jammer):
+    def step_metrics(self, pos, nulls, jammer, power=None):
         core = self.core
         return link_metrics(pos, nulls, jammer, core.radio, core.cfg.links, validate=False, keep_links=False)
 
@@ -146,7 +155,7 @@ class PaperScenes:
         jam = self.core.jammer.unsqueeze(1)
         return jam, torch.zeros_like(jam)
 
-    def observe_scenes(self, starts, jammer, jammer_path=None) -> dict[str, torch.Tensor]:
+    def observe_scenes(self, starts, jammer, jammer_path=None, power_path=None) -> dict[str, torch.Tensor]:
         """The observation groups of M scenes at their first timeslot, as the environment observes
         them (a function of the state: the core may have any number of environments)."""
         t = torch.zeros(starts.shape[0], dtype=torch.long, device=starts.device)
@@ -199,6 +208,8 @@ class WorldScenes:
         self.world = core.cfg.world
         self.motion = self.world.jammer_motion()
         self.n_jammers = self.world.n_jammers
+        #: the jammers' power schedule (None: constant, the paper's)
+        self.power_schedule = self.world.jammer_power()
 
     def buffers(self, e: int, device) -> tuple[torch.Tensor, torch.Tensor | None]:
         """The jammers' state [E, J, D] and, where the task keeps one, their paths [E, T, J, D]
@@ -209,6 +220,24 @@ class WorldScenes:
         keep = task.keeps_path(self.motion)
         path = torch.zeros(e, task.path_slots(core), self.n_jammers, core.dims, device=device) if keep else None
         return jammer, path
+
+    def power_buffers(self, e: int, device) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+        """The jammers' power offsets now [E, J] and, for a schedule that does not react, over the
+        episode's (epoch task: the epoch's) timeslots [E, T, J]; (None, None) without a schedule."""
+        if self.power_schedule is None:
+            return None, None
+        power = torch.zeros(e, self.n_jammers, device=device)
+        slots = self.core.task.path_slots(self.core)
+        path = None if self.power_schedule.reactive else torch.zeros(e, slots, self.n_jammers, device=device)
+        return power, path
+
+    def scheduled_powers(self, k: int) -> torch.Tensor:
+        """k scenes' offsets [k, T, J] of a schedule that does not react (drawn with the core's
+        generator when it is random)."""
+        core, p = self.core, self.power_schedule
+        slots = core.power_path.shape[1]
+        gen = core.generator if p.random else None
+        return p.offsets(k, self.n_jammers, slots, core.geometry.timeslot_s, generator=gen, device=core.device)
 
     def draw(self, k: int, ids) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         core = self.core
@@ -224,10 +253,31 @@ class WorldScenes:
             )
         if path is not None:
             core.jammer_path[ids] = path
-        return starts, jammer, nulls_at_strongest(starts, jammer, core.radio)
+        power = None
+        if self.power_schedule is not None:
+            power = torch.zeros(k, self.n_jammers, device=core.device)
+            if core.power_path is not None:
+                powers = self.scheduled_powers(k)
+                core.power_path[ids] = powers
+                power = powers[:, 0]
+            core.power[ids] = power
+        return starts, jammer, nulls_at_strongest(starts, jammer, core.radio, jammer_power_db=power)
 
-    def nulls_at(self, pos, jammer) -> torch.Tensor:
-        return nulls_at_strongest(pos, jammer, self.core.radio)
+    def nulls_at(self, pos, jammer, power=None) -> torch.Tensor:
+        return nulls_at_strongest(pos, jammer, self.core.radio, jammer_power_db=power)
+
+    def power_next(self, pos, nulls, jammer) -> torch.Tensor | None:
+        """The jammers' offsets [E, J] one timeslot after now: on the episode's path, or (reactive)
+        the schedule's reaction to the swarm's C_min now (the state ``pos``, ``nulls``, ``jammer``)."""
+        core = self.core
+        if core.power is None:
+            return None
+        if core.power_path is not None:
+            return core.power_path[
+                torch.arange(core.num_envs, device=core.device), (core.t + 1).clamp_max(core.power_path.shape[1] - 1)
+            ]
+        m = self.step_metrics(pos, nulls, jammer, core.power)
+        return self.power_schedule.react(core.power, m.c_min)
 
     def jammers_next(self, pos: torch.Tensor) -> torch.Tensor:
         """Where the jammers are one timeslot after now [E, J, D]: on their episode's path, or
@@ -241,7 +291,7 @@ class WorldScenes:
         hover = pos.unsqueeze(1).unsqueeze(1).expand(-1, 1, 2, -1, -1)  # [E, 1, 2, N, D]
         return self.motion.path(core.jammer, 2, core.geometry.timeslot_s, swarm=hover)[:, 0, 1]
 
-    def step_metrics(self, pos, nulls, jammer):
+    def step_metrics(self, pos, nulls, jammer, power=None):
         core = self.core
         return link_metrics(
             pos,
@@ -252,6 +302,7 @@ class WorldScenes:
             multi_jammer=True,
             validate=False,
             keep_links=False,
+            jammer_power_db=power,
         )
 
     def observation(self):
@@ -272,9 +323,13 @@ class WorldScenes:
             bearing = bearing + torch.deg2rad(torch.tensor(core.cfg.bearing_noise_deg, device=core.device)) * noise
             parts.append(torch.stack([torch.cos(bearing), torch.sin(bearing)], -1).transpose(1, 2).reshape(b, -1))
         nulls = core.nulls if core.cfg.control_nulls else "strongest"
-        m = link_metrics(pos, nulls, jam, core.radio, core.cfg.links, multi_jammer=True, validate=False)
+        m = link_metrics(
+            pos, nulls, jam, core.radio, core.cfg.links, multi_jammer=True, validate=False, jammer_power_db=core.power
+        )
         self.metrics = m
         parts.append(torch.log10(1.0 + m.capacity_links) / 10.0)
+        if self.power_schedule is not None:  # a power schedule is seen as it is received, never as scheduled
+            parts.append(m.interference_dbm / 100.0)
         parts += core.task.phase(core, core.t, pos.dtype)
         return groups(parts, m), (m.fitness, m.c_avg, m.c_min)
 
@@ -282,10 +337,10 @@ class WorldScenes:
         """The jammers as the agents see them: positions [E, J, D] and velocities over the next timeslot."""
         return self.core.jammer, self.core.task.jammer_velocity(self.core)
 
-    def observe_scenes(self, starts, jammer, jammer_path=None) -> dict[str, torch.Tensor]:
+    def observe_scenes(self, starts, jammer, jammer_path=None, power_path=None) -> dict[str, torch.Tensor]:
         """The observation groups of M scenes at their first timeslot: a world's core of exactly M
         environments takes them as its state (:meth:`SwarmEnvCore.set_scenes`) and observes it."""
-        self.core.set_scenes(starts, jammer, jammer_path)
+        self.core.set_scenes(starts, jammer, jammer_path, power_path=power_path)
         return self.core.observations()
 
     def as_world(self):
@@ -307,7 +362,7 @@ class WorldScenes:
         core = self.core
         n, j, d = core.n, self.n_jammers, core.dims
         per_jammer = 2 * d if core.cfg.jammer_obs == "position" else 2 * n
-        return d * n + 2 * n + j * per_jammer + n * (n - 1)
+        return d * n + 2 * n + j * per_jammer + n * (n - 1) + (n if self.power_schedule is not None else 0)
 
 
 def scenes_class(cfg) -> type[PaperScenes] | type[WorldScenes]:

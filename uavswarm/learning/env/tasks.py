@@ -101,7 +101,7 @@ class EpochTask:
         reward = torch.log10(1.0 + sc.fitness) * sc.feasible
         core.pos[:] = finals
         # (an epoch episode ends here: these nulls are only read through state(), at the start jammers)
-        core.nulls[:] = core.scenes.nulls_at(finals, core.jammer)
+        core.nulls[:] = core.scenes.nulls_at(finals, core.jammer, core.power)
         core.t += 1
         core.first_metrics = None
         done = torch.ones(core.num_envs, dtype=torch.bool, device=core.device)
@@ -192,11 +192,12 @@ class ClosedLoopTask:
                 continuous=core.cfg.continuous_rule3,
             ).positions
         jam = core.scenes.jammers_next(old)  # the jammers at the new timeslot
+        power = core.scenes.power_next(old, core.nulls, core.jammer)  # their power then (None: constant)
         if core.cfg.control_nulls:
             nulls = actions[:, d * n :].clamp(-1.0, 1.0) * 180.0
         else:
-            nulls = core.scenes.nulls_at(new, jam)
-        m = core.scenes.step_metrics(new, nulls, jam)
+            nulls = core.scenes.nulls_at(new, jam, power)
+        m = core.scenes.step_metrics(new, nulls, jam, power)
         phase = core.t % core.steps_per_epoch + 1  # timeslot reached, 1..5
         epoch_end = phase == core.steps_per_epoch
         violation = torch.zeros(core.num_envs, dtype=torch.bool, device=core.device)
@@ -216,6 +217,8 @@ class ClosedLoopTask:
         core.pos[:] = new
         core.nulls[:] = nulls
         core.jammer[:] = jam
+        if power is not None:
+            core.power[:] = power
         core.t += 1
         core.starts[:] = torch.where(epoch_end.view(-1, 1, 1), new, core.starts)
         core.first_metrics = None

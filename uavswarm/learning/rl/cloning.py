@@ -14,7 +14,7 @@ from tensordict import TensorDict
 
 from uavswarm.learning.datasets import GADataset
 from uavswarm.learning.env import SwarmEnvCore
-from uavswarm.problems.epoch import EpochProblem
+from uavswarm.problems.epoch import EpochProblem, flown_powers
 
 # ----------------------------------------------------------------------------------------------
 # behaviour cloning
@@ -52,6 +52,12 @@ def _cloning_scenes(data, core: SwarmEnvCore) -> tuple[torch.Tensor, torch.Tenso
     if core.motion is not None and core.motion.random:
         raise ValueError(
             f"motion {core.motion.name!r} is random and its data set keeps no paths: no behaviour "
+            "cloning for it (set algo.bc=false)"
+        )
+    power = core.scenes.power_schedule
+    if power is not None and power.random:
+        raise ValueError(
+            f"power schedule {power.name!r} is drawn at random and its data set keeps no draws: no behaviour "
             "cloning for it (set algo.bc=false)"
         )
     j = w.n_jammers
@@ -127,13 +133,25 @@ def _timeslot_targets(core: SwarmEnvCore, starts: torch.Tensor, jam: torch.Tenso
         links=core.cfg.links,
         continuous_rule3=core.cfg.continuous_rule3,
         jammer_motion=core.motion,
+        jammer_power=core.scenes.power_schedule,
     )
     path = prob.jammers_at(traj.unsqueeze(1)).squeeze(1).expand(m, g.timeslots, *jam.shape[1:])  # [M, T, J, D]
+    powers = flown_powers(prob, traj)  # [M, T, J] dB as the plan is flown (a reactive schedule's reaction too)
     k = torch.arange(steps).repeat(m)  # the step within the epoch, per row
     rows = torch.arange(m).repeat_interleave(steps)
     observer = SwarmEnvCore(dataclasses.replace(core.cfg, num_envs=m * steps, device="cpu"))
     # (the episode's path, kept for non-reactive motions: where the plan's jammers are)
-    observer.set_scenes(starts[rows], path[rows, k], path[rows], pos=traj[rows, k], t=k)
+    observer.set_scenes(
+        starts[rows],
+        path[rows, k],
+        path[rows],
+        pos=traj[rows, k],
+        t=k,
+        power_path=None if powers is None else powers[rows],
+    )
+    if observer.power is not None:  # (a reactive schedule keeps no path: its offsets at each row's timeslot)
+        observer.power[:] = powers[rows, k]
+        observer.nulls[:] = observer.scenes.nulls_at(observer.pos, observer.jammer, observer.power)
     actions = ((finals - starts) / steps / g.max_step_m)[rows].reshape(m * steps, n * d)
     return observer.observations(), actions.clamp(-1.0, 1.0)
 

@@ -49,7 +49,8 @@ def _world_policy_finals(policy, problem: EpochProblem, env_cfg: EnvConfig) -> t
     core = _problem_core(env_cfg, problem)
     t0 = time.perf_counter()
     path = None if problem.jammer_path is None else problem.jammer_path.float()
-    obs = core.observe_scenes(problem.starts.float(), problem.jammers().float(), path)
+    power = None if problem.power_path is None else problem.power_path.float()
+    obs = core.observe_scenes(problem.starts.float(), problem.jammers().float(), path, power)
     finals = problem.within_reach(core.finals_from_action(_act(policy, obs, s)))
     return finals, (time.perf_counter() - t0) / max(1, s)
 
@@ -74,7 +75,11 @@ def closed_loop(policy, problem: EpochProblem, env_cfg: EnvConfig) -> tuple[torc
             else core.motion.path(problem.jammers(), slots, core.geometry.timeslot_s)
         )
         path = path.float()[:, :slots]
-    core.set_scenes(starts, jam, path)
+    power = None
+    if core.power_path is not None:  # a schedule that does not react: the problem's over the epoch
+        pp = problem.power_path if problem.power_path is not None else problem.powers()[:, 0]
+        power = pp.float()[:, : core.power_path.shape[1]]
+    core.set_scenes(starts, jam, path, power_path=power)
     traj, nulls = [starts], [core.nulls.clone()]
     t0 = time.perf_counter()
     for _ in range(core.max_episode_length):
