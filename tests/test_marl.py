@@ -112,6 +112,28 @@ def test_one_policy_flies_another_swarm_size(tmp_path):
     assert traj.shape == (3, 6, 7, 2)
     sc = score_flown(prob, traj.to(prob.starts.dtype))
     assert bool(sc.feasible.all())
+    # the same through the world's table: algo.transfer_from names the world whose agents fly this one
+    import uavswarm.workflows.envs as envs
+
+    envs_compose = envs.compose
+    try:
+        envs.compose = lambda *overrides: _run(tmp_path, "ippo", rule=3)  # "tiny5" as a preset
+        moved = build_run_config(
+            {
+                "algo": {"name": "ippo", **SMALL, "transfer_from": "tiny5"},
+                "teacher": "ga",
+                "rule": 3,
+                "artifacts_dir": str(tmp_path / "art"),
+                "out_dir": str(tmp_path / "out"),
+                "scenario": {**SCEN, "n_uavs": 7, "label": "tiny7"},
+            }
+        )
+        plans = marl.plan_problem("ippo", moved, prob)
+        assert set(plans) == {"ippo_from_tiny5"} and torch.equal(plans["ippo_from_tiny5"].trajectory, traj.double())
+        with pytest.raises(ValueError, match="flies another world's agents in evaluate.py"):
+            train(moved, str(tmp_path / "run2"), log=lambda *_: None)
+    finally:
+        envs.compose = envs_compose
 
 
 def test_cloning_rows_per_agent_fly_the_teachers_plan():

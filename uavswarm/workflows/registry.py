@@ -40,6 +40,9 @@ class Entry:
     teacher: bool = False
     #: a row of ``python evaluate.py``'s default table (``eval.algorithms``)
     default_row: bool = False
+    #: a row of every world's default table too (beside ``default_row``'s that plan worlds), where
+    #: trained: the agents, which fly worlds only
+    world_row: bool = False
 
     def load(self):
         return importlib.import_module(self.module)
@@ -76,14 +79,16 @@ ALGORITHMS: dict[str, Entry] = {
         "ppo", _A + "ppo", "PPO", scenarios=("progressing", "world"), float64=False, worlds=True, default_row=True
     ),
     # every UAV an agent: one shared actor, trained with the agents as rsl-rl's rows (worlds only)
-    "mappo": Entry("mappo", _A + "mappo", "MAPPO", scenarios=("world",), float64=False, worlds=True),
-    "ippo": Entry("ippo", _A + "ippo", "IPPO", scenarios=("world",), float64=False, worlds=True),
+    "mappo": Entry("mappo", _A + "mappo", "MAPPO", scenarios=("world",), float64=False, worlds=True, world_row=True),
+    "ippo": Entry("ippo", _A + "ippo", "IPPO", scenarios=("world",), float64=False, worlds=True, world_row=True),
     "random": Entry("random", _A + "random_baseline", "random", worlds=True, default_row=True),
     "null_to_jammer": Entry("null_to_jammer", _A + "null_to_jammer", "null_to_jammer", worlds=True),
 }
 #: the planners that can teach the discrete training sets, and the rows of the default table (in order)
 TEACHERS: tuple[str, ...] = tuple(name for name, e in ALGORITHMS.items() if e.teacher)
 DEFAULT_ROWS: tuple[str, ...] = tuple(name for name, e in ALGORITHMS.items() if e.default_row)
+#: the rows a world's default table adds to those (``python evaluate.py scenario=<world>``)
+WORLD_ROWS: tuple[str, ...] = tuple(name for name, e in ALGORITHMS.items() if e.world_row)
 
 SCENARIOS: dict[str, Entry] = {name: Entry(name, _S + name) for name in _ALL_SCENARIOS}
 

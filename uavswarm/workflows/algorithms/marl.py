@@ -58,6 +58,10 @@ class MarlParams(PPOConfig):
     neighbours: int = 4
     #: the learning curve on the test scenes every this many iterations (no effect on the policy)
     eval_interval: int = 25
+    #: evaluation only: fly the agents trained in this world preset (its name, as ``scenario=``)
+    #: instead of this world's own: one policy on another swarm size (the row ``<algo>_from_<preset>``);
+    #: None: this world's policy
+    transfer_from: str | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -65,6 +69,8 @@ class MarlParams(PPOConfig):
         require_ints(self, ("neighbours",), 0)
         if not isinstance(self.bc, bool):
             raise ValueError(f"bc must be true or false, got {self.bc!r}")
+        if self.transfer_from is not None and not (isinstance(self.transfer_from, str) and self.transfer_from):
+            raise ValueError(f"transfer_from: expected a world preset's name or null, got {self.transfer_from!r}")
         rules = self.safety_rules
         if not (isinstance(rules, (list, tuple)) and all(isinstance(r, int) and r in (1, 2, 3) for r in rules)):
             raise ValueError(f"safety_rules: expected a list of collision rules (1, 2, 3), got {rules!r}")
@@ -100,7 +106,7 @@ def policy_key(variant: str, run, rule: int, p: MarlParams) -> str:
     excepted), the seed, the environment (its world but the test scenes' count and source) and the
     behaviour-cloning data set; the closed loop's safety layer by its version."""
     ppo = dataclasses.asdict(p)
-    for k in ("logger", "wandb_project", "save_interval", "eval_interval"):
+    for k in ("logger", "wandb_project", "save_interval", "eval_interval", "transfer_from"):
         ppo.pop(k)
     env = env_config(run, rule, p, device="cpu").to_dict()
     env.pop("device")
@@ -121,6 +127,11 @@ def train(variant: str, run, run_dir: str, log) -> dict:
     from uavswarm.workflows.scenarios.world import problems
 
     rule, p, w = run.rule, run.params, run.scenario_params
+    if p.transfer_from is not None:
+        raise ValueError(
+            f"algo.transfer_from={p.transfer_from!r} flies another world's agents in evaluate.py; train.py trains "
+            "this world's own (leave it null)"
+        )
     log(
         f"[{variant}] world {w.label}: {w.n_uavs} agents, one shared actor, "
         + ("behaviour cloning per agent on the world's data set, then " if _bc(run, p) else "from scratch, ")
@@ -194,13 +205,26 @@ def plan_problem(variant: str, run, prob):
     from uavswarm.learning.rl import closed_loop
 
     p = run.params_for(variant)
-    folder = artifacts.find_ppo(run, prob.rule, policy_key(variant, run, prob.rule, p), _prefix(variant, run))
+    source, row = run, variant
+    if p.transfer_from is not None:  # another world's agents (the same settings otherwise), on this world
+        from uavswarm.workflows.envs import compose
+
+        source = compose(f"scenario={p.transfer_from}", f"rule={prob.rule}", f"seed={run.seed}")
+        source = dataclasses.replace(source, artifacts_dir=run.artifacts_dir)
+        row = f"{variant}_from_{p.transfer_from}"
+    sp = dataclasses.replace(p, transfer_from=None)
+    folder = artifacts.find_ppo(source, prob.rule, policy_key(variant, source, prob.rule, sp), _prefix(variant, source))
     if folder is None:
+        if p.transfer_from is not None:
+            raise ArtifactError(
+                f"algo.transfer_from={p.transfer_from}: no {variant} agents of that world for rule {prob.rule}; train "
+                f"them first: python train.py algo={variant} scenario={p.transfer_from} rule={prob.rule}"
+            )
         return None
     policy, _ = load(folder, run)
     traj, nulls, per = closed_loop(policy, prob, env_config(run, prob.rule, p, device="cpu"))
     traj = traj.to(prob.starts.dtype)
-    return {variant: Plan(traj[:, -1], per, nulls=nulls, trajectory=traj)}
+    return {row: Plan(traj[:, -1], per, nulls=nulls, trajectory=traj)}
 
 
 def plan(variant: str, ctx) -> dict:

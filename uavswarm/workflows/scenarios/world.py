@@ -8,8 +8,9 @@ motion model). The presets in ``conf/scenario/`` (``swarm8_two_jammers``, ``swar
   worlds (registry ``Entry.worlds``: the planners and the baselines) under every rule of
   ``eval.rules``, and the formation-keeping baseline ``null_to_jammer`` always (PPO and the
   learners where trained for this world: ``python train.py algo=ppo|knn|rf|xgb scenario=<preset>
-  rule=R``; a learner also through the safety layer, ``+repair``); ``comparison.csv`` / ``.md``,
-  ``samples.npz`` and one trajectory figure per rule (with the jammers' paths) into
+  rule=R``; a learner also through the safety layer, ``+repair``; with the default
+  ``eval.algorithms``, the agents too, ``registry.WORLD_ROWS``: MAPPO and IPPO where trained);
+  ``comparison.csv`` / ``.md``, ``samples.npz`` and one trajectory figure per rule (with the jammers' paths) into
   ``<out_dir>/worlds/<label>``. The others are named and skipped (the exhaustive search and the
   gradient planner plan the paper's world only).
 """
@@ -100,6 +101,8 @@ def evaluate(run, log) -> dict:
 
     sp, ev = run.scenario_params, run.eval
     algos = [a for a in ev.algorithms if registry.algorithm(a).worlds]  # PPO's row where a policy is trained
+    if tuple(ev.algorithms) == registry.DEFAULT_ROWS:  # the default table: the agents' rows too, where trained
+        algos += [a for a in registry.WORLD_ROWS if a not in algos]
     skipped = [a for a in ev.algorithms if a not in algos]
     if algos and "null_to_jammer" not in algos:  # every world's table has its no-planning baseline
         algos.append("null_to_jammer")
