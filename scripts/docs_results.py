@@ -67,7 +67,7 @@ def _cmd(name: str) -> str:
     return " ".join(["python evaluate.py", *(f'"{o}"' if "[" in o else o for o in overrides)])
 
 
-def _run(args: list[str]) -> str:
+def run_command(args: list[str]) -> str:
     env = dict(os.environ, WANDB_MODE="disabled")
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, *args], cwd=ROOT, env=env, capture_output=True, text=True)
@@ -84,7 +84,7 @@ def run_evaluation(name: str) -> None:
     art = os.path.join(OUT, name, "artifacts")
     shutil.rmtree(art, ignore_errors=True)
     args = ["evaluate.py", *overrides, f"out_dir={os.path.join(OUT, name)}", f"artifacts_dir={art}"]
-    _run(args)
+    run_command(args)
     with open(os.path.join(OUT, name, "wall_s.txt"), "w") as f:
         f.write(f"{_WALL[' '.join(args)]:.0f}\n")
 
@@ -101,7 +101,7 @@ def _wall(name: str) -> str:
 
 def run_benchmark(name: str) -> None:
     print(f"[results] python {' '.join(BENCHMARKS[name])}", flush=True)
-    lines = [ln for ln in _run(BENCHMARKS[name]).splitlines() if ln.startswith("{")]
+    lines = [ln for ln in run_command(BENCHMARKS[name]).splitlines() if ln.startswith("{")]
     if not lines:
         raise SystemExit(f"{BENCHMARKS[name][0]} printed no JSON line")
     os.makedirs(OUT, exist_ok=True)
@@ -117,7 +117,7 @@ def _rows(name: str) -> list[dict] | None:
         return list(csv.DictReader(f))
 
 
-def _g(v, digits: int = 3) -> str:
+def fmt(v, digits: int = 3) -> str:
     """3 significant digits; 1.23e14 rather than 1.23e+14."""
     x = float(v)
     if x != x:
@@ -170,7 +170,7 @@ def table_generalisation(test: list[dict], held: dict[str, list[dict]]) -> list[
                     cells.append("-")
                     continue
                 ratio = float(r["fitness_mean"]) / float(ref["fitness_mean"]) if ref else float("nan")
-                cells.append(f"{_g(r['fitness_mean'])} ({ratio:.2f})")
+                cells.append(f"{fmt(r['fitness_mean'])} ({ratio:.2f})")
                 worst = max(worst, float(r["collision_pct"]))
             out.append(f"| {rule} | {_label(row['algorithm'])} | {' | '.join(cells)} | {worst:.1f} |")
     return out
@@ -264,8 +264,8 @@ def table_full(rows: list[dict]) -> list[str]:
     for r in rows:
         ratio, near = r.get("best_known_ratio", "nan"), r.get("within_5pct_best", "nan")
         out.append(
-            f"| {r['rule']} | {_label(r['algorithm'])} | {_g(r['fitness_mean'])} | {_g(r['c_avg_mean'])} | "
-            f"{_g(r['c_min_mean'])} | {float(r['collision_pct']):.1f} | {_g(r['time_per_decision_s'], 2)} | "
+            f"| {r['rule']} | {_label(r['algorithm'])} | {fmt(r['fitness_mean'])} | {fmt(r['c_avg_mean'])} | "
+            f"{fmt(r['c_min_mean'])} | {float(r['collision_pct']):.1f} | {fmt(r['time_per_decision_s'], 2)} | "
             f"{float(r['med_m']):.1f} | {'-' if float(ratio) != float(ratio) else f'{float(ratio):.3f}'} | "
             f"{'-' if float(near) != float(near) else f'{float(near):.0f} %'} |"
         )
@@ -306,10 +306,10 @@ def table_beside_paper(ours_standard: list[dict] | None, ours_released: list[dic
             pc = p["collision_pct"] if p and p["collision_pct"] else "-"
             label = _label(s["algorithm"]) if s else _label(algo)
             out.append(
-                f"| {rule} | {label} | {_g(p['fitness']) if p else '-'} | {_g(r['fitness_mean']) if r else '-'} | "
-                f"{_g(s['fitness_mean']) if s else '-'} | {pc} / {float(s['collision_pct']):.1f} |"
+                f"| {rule} | {label} | {fmt(p['fitness']) if p else '-'} | {fmt(r['fitness_mean']) if r else '-'} | "
+                f"{fmt(s['fitness_mean']) if s else '-'} | {pc} / {float(s['collision_pct']):.1f} |"
                 if s
-                else f"| {rule} | {label} | {_g(p['fitness'])} | - | - | {pc} / - |"
+                else f"| {rule} | {label} | {fmt(p['fitness'])} | - | - | {pc} / - |"
             )
         # our best collision-free row, where the rows above do not show it already
         feasible = [row for (ru, _), row in std.items() if ru == rule and float(row["collision_pct"]) == 0.0]
@@ -317,13 +317,13 @@ def table_beside_paper(ours_standard: list[dict] | None, ours_released: list[dic
         if best is not None and float(best["fitness_mean"]) > max(float(row["fitness_mean"]) for row in shown):
             r = rel.get((rule, best["algorithm"]))
             out.append(
-                f"| {rule} | {_label(best['algorithm'])} (our best) | - | {_g(r['fitness_mean']) if r else '-'} | "
-                f"{_g(best['fitness_mean'])} | - / {float(best['collision_pct']):.1f} |"
+                f"| {rule} | {_label(best['algorithm'])} (our best) | - | {fmt(r['fitness_mean']) if r else '-'} | "
+                f"{fmt(best['fitness_mean'])} | - / {float(best['collision_pct']):.1f} |"
             )
     return out
 
 
-def _machine() -> str:
+def machine() -> str:
     import torch
 
     cpu = platform.processor() or platform.machine()
@@ -336,7 +336,7 @@ def _machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, {gpu}, Python {platform.python_version()}, torch {torch.__version__}"
 
 
-def _commit() -> str:
+def commit() -> str:
     try:
         return subprocess.run(
             ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True
@@ -363,7 +363,7 @@ def _bench_lines() -> list[str]:
         out += [
             f"**Radio kernel** (`python {' '.join(BENCHMARKS['kernel'])}`; {k['machine']}): swarm-timeslot "
             f"evaluations per second (N = 4, {k['links']} links, {k['dtype']}, {k['preset']} preset), against the "
-            f"plain per-sample Python reference timed in the same run ({_g(ref)} evaluations/s). " + _made("kernel"),
+            f"plain per-sample Python reference timed in the same run ({fmt(ref)} evaluations/s). " + _made("kernel"),
             "",
             "| batch | evaluations/s | x reference | differentiable (forward + backward)/s |",
             "|---:|---:|---:|---:|",
@@ -372,7 +372,9 @@ def _bench_lines() -> list[str]:
             dev, _, batch = key.partition("_")
             if batch.isdigit():
                 grad = k["rates"].get(f"{dev}_grad_{batch}")
-                out.append(f"| {int(batch):,} ({dev}) | {_g(rate)} | {rate / ref:.0f} | {_g(grad) if grad else '-'} |")
+                out.append(
+                    f"| {int(batch):,} ({dev}) | {fmt(rate)} | {rate / ref:.0f} | {fmt(grad) if grad else '-'} |"
+                )
         out.append("")
     e = _bench("env")
     if e:
@@ -380,17 +382,17 @@ def _bench_lines() -> list[str]:
         out += [
             f"**Environment** (`python {' '.join(BENCHMARKS['env'])}`; {e['machine']}, {e['threads']} threads): "
             "epoch-mode steps per second through rsl-rl's `VecEnv.step` (reset and next observation included), "
-            f"against the same step per environment in plain Python ({_g(ref)} steps/s). " + _made("env"),
+            f"against the same step per environment in plain Python ({fmt(ref)} steps/s). " + _made("env"),
             "",
             "| environments | steps/s | x reference |",
             "|---:|---:|---:|",
         ]
         for key, rate in e["env_steps_per_s"].items():
             dev, _, n = key.partition("_")
-            out.append(f"| {int(n):,} ({dev}) | {_g(rate)} | {rate / ref:.1f} |")
+            out.append(f"| {int(n):,} ({dev}) | {fmt(rate)} | {rate / ref:.1f} |")
         for key, rate in e.get("ppo_steps_per_s", {}).items():
             dev, _, n = key.partition("_")
-            out.append(f"| PPO with learning, {int(n):,} ({dev}) | {_g(rate)} | - |")
+            out.append(f"| PPO with learning, {int(n):,} ({dev}) | {fmt(rate)} | - |")
         out.append("")
     return out
 
@@ -531,7 +533,7 @@ def main(argv=None) -> int:
             (run_evaluation if name in EVALUATIONS else run_benchmark)(name)
             os.makedirs(os.path.join(OUT, "made"), exist_ok=True)
             with open(os.path.join(OUT, "made", f"{name}.json"), "w") as f:  # what made the output, for its stamp
-                json.dump({"date": datetime.date.today().isoformat(), "commit": _commit(), "machine": _machine()}, f)
+                json.dump({"date": datetime.date.today().isoformat(), "commit": commit(), "machine": machine()}, f)
     write_pages()
     return 0
 

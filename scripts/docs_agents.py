@@ -1,0 +1,255 @@
+"""Write the generated part of docs/agents.md from the outputs of the commands it names.
+
+    python scripts/docs_agents.py              # run every command below, then write the page
+    python scripts/docs_agents.py --no-run     # write the page from the outputs already there
+    python scripts/docs_agents.py --only surge agents
+
+Each evaluation runs ``evaluate.py`` with a fresh artifacts folder (the shipped policies of
+``assets/ppo/`` are found there, as on a new clone) into ``results/agents/<name>/``; each benchmark
+prints one JSON line, kept as ``results/agents/bench_<name>.json``. The page's tables are written
+between the markers of docs/agents.md, with the command, the commit and the machine stamped in.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime
+import json
+import os
+import shutil
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import docs_results as dr  # noqa: E402  (the results page's helpers: running, stamps, number format)
+
+ROOT = dr.ROOT
+OUT = os.path.join(ROOT, "results", "agents")
+PAGE = os.path.join(ROOT, "docs", "agents.md")
+MARK = ("<!-- agents:start (scripts/docs_agents.py writes this part) -->", "<!-- agents:end -->")
+
+PRESETS = {
+    "patrol": "swarm8_patrol",
+    "reactive": "swarm8_reactive",
+    "two_jammers": "swarm8_two_jammers",
+    "surge": "swarm8_surge",
+}
+SIZE = "scenario=swarm8_patrol scenario.n_uavs={n} scenario.label=swarm{n}_patrol scenario.start_sampler=sequential"
+#: name -> (evaluate.py overrides, the world's label: its table lands in <out>/worlds/<label>/)
+EVALUATIONS = {
+    **{k: ([f"scenario={v}"], v) for k, v in PRESETS.items()},
+    "n16": ([*SIZE.format(n=16).split(), "eval.algorithms=[cmaes,mappo]"], "swarm16_patrol"),
+    "n16_from8": (
+        [*SIZE.format(n=16).split(), "eval.algorithms=[cmaes,mappo]", "algo=mappo", "algo.transfer_from=swarm8_patrol"],
+        "swarm16_patrol",
+    ),
+    "n32_from8": (
+        [*SIZE.format(n=32).split(), "eval.algorithms=[cmaes,mappo]", "algo=mappo", "algo.transfer_from=swarm8_patrol"],
+        "swarm32_patrol",
+    ),
+}
+BENCHMARKS = {"agents": ["benchmarks/agents.py"], "safety": ["benchmarks/safety.py", "--quick"]}
+
+
+def _cmd(name: str) -> str:
+    return " ".join(["python evaluate.py", *(f'"{o}"' if "[" in o else o for o in EVALUATIONS[name][0])])
+
+
+def run_evaluation(name: str) -> None:
+    overrides, _ = EVALUATIONS[name]
+    print(f"[agents] {_cmd(name)}", flush=True)
+    out = os.path.join(OUT, name)
+    art = os.path.join(out, "artifacts")
+    shutil.rmtree(art, ignore_errors=True)
+    dr.run_command(["evaluate.py", *overrides, f"out_dir={out}", f"artifacts_dir={art}"])
+
+
+def run_benchmark(name: str) -> None:
+    print(f"[agents] python {' '.join(BENCHMARKS[name])}", flush=True)
+    lines = [ln for ln in dr.run_command(BENCHMARKS[name]).splitlines() if ln.startswith("{")]
+    if not lines:
+        raise SystemExit(f"{BENCHMARKS[name][0]} printed no JSON line")
+    os.makedirs(OUT, exist_ok=True)
+    with open(os.path.join(OUT, f"bench_{name}.json"), "w") as f:
+        f.write(lines[-1] + "\n")
+
+
+def _rows(name: str) -> dict[tuple[int, str], dict]:
+    path = os.path.join(OUT, name, "worlds", EVALUATIONS[name][1], "comparison.csv")
+    if not os.path.exists(path):
+        return {}
+    with open(path, newline="") as f:
+        return {(int(r["rule"]), r["algorithm"]): r for r in csv.DictReader(f)}
+
+
+def _made(name: str) -> str:
+    path = os.path.join(OUT, "made", f"{name}.json")
+    if not os.path.exists(path):
+        return "Made at an unrecorded commit."
+    with open(path) as f:
+        m = json.load(f)
+    return f"Made on {m['date']} at commit `{m['commit']}` on {m['machine']}."
+
+
+def _f(rows, rule, algo) -> float | None:
+    r = rows.get((rule, algo))
+    return None if r is None else float(r["fitness_mean"])
+
+
+def _cell(rows, rule, algo, ref=None) -> str:
+    v = _f(rows, rule, algo)
+    if v is None:
+        return "-"
+    col = float(rows[(rule, algo)]["collision_pct"])
+    out = dr.fmt(v) + (f" ({v / ref:.2f}x)" if ref else "")
+    return out + (f", {col:.0f} % coll." if col > 0 else "")
+
+
+def table_presets() -> list[str]:
+    out = [
+        "| world | rule | MAPPO | IPPO | PPO, closed loop | PPO, epoch | CMA-ES (oracle) | GA |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, label in PRESETS.items():
+        rows = _rows(name)
+        if not rows:
+            continue
+        for rule in (1, 2, 3):
+            ref = _f(rows, rule, "cmaes")
+            if ref is None:
+                continue
+            cells = [_cell(rows, rule, a, ref) for a in ("mappo", "ippo", "ppo_timeslot", "ppo")]
+            out.append(
+                f"| {label} | {rule} | " + " | ".join(cells) + f" | {dr.fmt(ref)} | {_cell(rows, rule, 'ga', ref)} |"
+            )
+    return out
+
+
+def table_sizes() -> list[str]:
+    native, moved16, moved32 = _rows("n16"), _rows("n16_from8"), _rows("n32_from8")
+    out = [
+        "| rule | 16 UAVs: trained at 16 | 16 UAVs: the 8-UAV policy | its ratio | CMA-ES at 16 "
+        "| 32 UAVs: the 8-UAV policy | CMA-ES at 32 |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for rule in (1, 2, 3):
+        row = "mappo_from_swarm8_patrol"
+        own, moved = _f(native, rule, "mappo"), _f(moved16, rule, row)
+        ratio = f"{moved / own:.2f}x" if own and moved is not None else "-"
+        c16, c32 = _f(moved16, rule, "cmaes"), _f(moved32, rule, "cmaes")
+        out.append(
+            f"| {rule} | {_cell(native, rule, 'mappo', c16)} | {_cell(moved16, rule, row, c16)} | "
+            f"{ratio} | {dr.fmt(c16) if c16 else '-'} | {_cell(moved32, rule, row, c32)} | "
+            f"{dr.fmt(c32) if c32 else '-'} |"
+        )
+    return out
+
+
+def _bench(name: str):
+    path = os.path.join(OUT, f"bench_{name}.json")
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        return json.load(f)
+
+
+def bench_lines() -> list[str]:
+    out = []
+    a = _bench("agents")
+    if a:
+        out += [
+            f"**Throughput** (`python {' '.join(BENCHMARKS['agents'])}`; {a['machine']}): agent-steps per second of "
+            "the per-agent task (rule 3, the safety layer on), against PettingZoo's `ParallelEnv` stepping one "
+            "scene at a time in the same run. " + _made("agents"),
+            "",
+            "| UAVs | swarms | agent-steps/s | ParallelEnv | x |",
+            "|---:|---:|---:|---:|---:|",
+        ]
+        for r in a["agents"]:
+            ref = r["reference_agent_steps_per_s"]
+            out.append(
+                f"| {r['n_uavs']} | {r['num_envs']:,} | {dr.fmt(r['agent_steps_per_s'])} | {dr.fmt(ref)} | "
+                f"{r['agent_steps_per_s'] / ref:.0f} |"
+            )
+        s = a.get("sb3")
+        if s:
+            out += [
+                "",
+                f"stable-baselines3 on the paper's epoch task (rule 2): `uavswarm.sb3_vec_env` steps "
+                f"{dr.fmt(s['vec_env_steps_per_s'])} environment steps/s against {dr.fmt(s['single_env_steps_per_s'])} "
+                f'for `DummyVecEnv` over `gym.make("UAVSwarm-v0")` '
+                f"({s['vec_env_steps_per_s'] / s['single_env_steps_per_s']:.0f}x); SB3's PPO, learning included, "
+                f"{dr.fmt(s['ppo_vec_env_steps_per_s'])} against {dr.fmt(s['ppo_single_env_steps_per_s'])} steps/s.",
+            ]
+        out.append("")
+    sf = _bench("safety")
+    if sf:
+        out += [
+            f"**The safety layer's parts** (`python {' '.join(BENCHMARKS['safety'])}`; {sf['episodes']} episodes "
+            f"per case; {sf['machine']}): the share of steps that break the rule (rule 2: of the epochs' ends), "
+            "the mean distance from the wanted position per UAV-step, and milliseconds per step. " + _made("safety"),
+            "",
+            "| world | rule | actions | variant | broken % | deviation (m) | ms/step |",
+            "|---|---:|---|---|---:|---:|---:|",
+        ]
+        for r in sf["rows"]:
+            out.append(
+                f"| {r['world']} | {r['rule']} | {r['actions']} | {r['variant']} | {r['broken_pct']:.1f} | "
+                f"{r['mean_deviation_m']:.1f} | {r['ms_per_step']:.1f} |"
+            )
+        out.append("")
+    return out
+
+
+def write_page() -> None:
+    stamps = "; ".join(f"`{_cmd(k)}`" for k in PRESETS)
+    made = _made("patrol")
+    part = [
+        "### The agents against the centralised rows",
+        "",
+        f"From {stamps}, {made} Each cell is the mean F on the world's 50 test scenes and its ratio to "
+        "CMA-ES's, which plans every scene with the jammers' future (paths and power) known; the agents and the "
+        "closed-loop PPO see only the present. Rules 2-3: every closed-loop row flies inside the safety layer "
+        "(collisions are counted by the project's independent check, and shown where not 0); the epoch PPO's "
+        "plans pass through the collision repair. A dash: no policy of that kind is shipped for it.",
+        "",
+        *table_presets(),
+        "",
+        "### One policy, another swarm size",
+        "",
+        f"From `{_cmd('n16')}`, `{_cmd('n16_from8')}` and `{_cmd('n32_from8')}`, {_made('n16_from8')} The 8-UAV "
+        "world's MAPPO policy flies 16 and 32 UAVs without retraining (its observation does not depend on N), "
+        "against a policy trained at 16 and against CMA-ES (in brackets: the ratio to CMA-ES).",
+        "",
+        *table_sizes(),
+        "",
+        "### Throughput and the safety layer",
+        "",
+        *bench_lines(),
+    ]
+    with open(PAGE) as f:
+        page = f.read()
+    a, b = page.index(MARK[0]) + len(MARK[0]), page.index(MARK[1])
+    with open(PAGE, "w") as f:
+        f.write(page[:a] + "\n" + "\n".join(part).rstrip() + "\n" + page[b:])
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--no-run", action="store_true", help="write the page from the outputs already there")
+    p.add_argument("--only", nargs="+", choices=[*EVALUATIONS, *BENCHMARKS], help="run only these commands")
+    args = p.parse_args(argv)
+    if not args.no_run:
+        for name in args.only or [*EVALUATIONS, *BENCHMARKS]:
+            (run_evaluation if name in EVALUATIONS else run_benchmark)(name)
+            os.makedirs(os.path.join(OUT, "made"), exist_ok=True)
+            with open(os.path.join(OUT, "made", f"{name}.json"), "w") as f:
+                json.dump(
+                    {"date": datetime.date.today().isoformat(), "commit": dr.commit(), "machine": dr.machine()}, f
+                )
+    write_page()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
