@@ -80,9 +80,9 @@ def reference_rate(n: int, min_s: float = 1.0) -> float:
     return steps * n / (time.perf_counter() - t0)
 
 
-def sb3_rates(learn_steps: int, vec_envs: int, min_s: float = 1.0) -> dict:
+def sb3_rates(learn_steps: int, single_steps: int, vec_envs: int, min_s: float = 1.0) -> dict:
     """Steps/s of the batched SB3 VecEnv and of DummyVecEnv over gym.make's single env: random
-    actions, then SB3's PPO learning ``learn_steps`` steps on each."""
+    actions, then SB3's PPO learning ``learn_steps`` steps on the first, ``single_steps`` on the second."""
     import gymnasium as gym
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -96,10 +96,10 @@ def sb3_rates(learn_steps: int, vec_envs: int, min_s: float = 1.0) -> dict:
             steps += env.num_envs
         return steps / (time.perf_counter() - t0)
 
-    def learning(env, n_steps: int) -> float:
+    def learning(env, n_steps: int, total: int) -> float:
         model = PPO("MlpPolicy", env, n_steps=n_steps, batch_size=min(4096, n_steps * env.num_envs), n_epochs=4, seed=0)
         t0 = time.perf_counter()
-        model.learn(learn_steps)
+        model.learn(total)
         return model.num_timesteps / (time.perf_counter() - t0)
 
     batched = uavswarm.sb3_vec_env(num_envs=vec_envs, scenario="paper", rule=2)
@@ -107,8 +107,8 @@ def sb3_rates(learn_steps: int, vec_envs: int, min_s: float = 1.0) -> dict:
     return {
         "vec_env_steps_per_s": stepping(batched),
         "single_env_steps_per_s": stepping(single),
-        "ppo_vec_env_steps_per_s": learning(batched, max(1, 4096 // vec_envs)),
-        "ppo_single_env_steps_per_s": learning(single, 256),
+        "ppo_vec_env_steps_per_s": learning(batched, max(1, 4096 // vec_envs), learn_steps),
+        "ppo_single_env_steps_per_s": learning(single, max(1, single_steps // 8), single_steps),
     }
 
 
@@ -132,7 +132,7 @@ def main(argv=None) -> dict:
             print(f"{n:>4} {e:>7} {r:>15,.0f} {ref:>16,.0f} {r / ref:>7.0f}x")
     out = {"machine": machine, "agents": rows}
     try:
-        sb3 = sb3_rates(2048 if args.quick else 16384, 256 if args.quick else 1024)
+        sb3 = sb3_rates(4096 if args.quick else 65536, 256 if args.quick else 2048, 256 if args.quick else 1024)
     except ImportError:
         print("stable-baselines3 is not installed (pip install uavswarm[sb3]): its part is skipped")
     else:

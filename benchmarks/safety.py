@@ -101,11 +101,12 @@ def measure(world, rule: int, kind: str, episodes: int) -> dict:
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="200 episodes per case (a smoke run)")
+    ap.add_argument("--episodes", type=int, default=None, help="episodes per case (default 2,000; --quick 200)")
     ap.add_argument("--threads", type=int, default=None)
     args = ap.parse_args(argv)
     set_threads(args.threads or os.cpu_count())
-    episodes = 200 if args.quick else 2000
+    episodes = args.episodes or (200 if args.quick else 2000)
     machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}"
     print(f"the closed loop's safety layer, {episodes} episodes per case; machine: {machine}")
     print(f"{'world':>7} {'rule':>4} {'actions':>9} {'variant':>27} {'broken %':>9} {'deviation m':>12} {'ms/step':>8}")

@@ -152,3 +152,22 @@ def test_antenna_benchmark_quick_compares_every_antenna_in_both_scenes():
     # against two jammers a single null leaves one jamming at full gain; the array nulls both
     assert rows[("two_jammers", "ULA-4")]["ga_over_paper"] > 100.0
     assert rows[("paper", "omni")]["ga_over_paper"] < 1.0  # without a null the jammer wins
+
+
+def test_agents_benchmark_quick_prints_a_json_line():
+    pytest.importorskip("stable_baselines3")
+    out, figures = run_json(os.path.join(ROOT, "benchmarks", "agents.py"), "--quick", "--threads", "1")
+    assert "agent-steps/s" in out
+    assert {(r["n_uavs"], r["num_envs"]) for r in figures["agents"]} == {(8, 256), (8, 1024), (32, 256), (32, 1024)}
+    assert all(r["agent_steps_per_s"] > 0 and r["reference_agent_steps_per_s"] > 0 for r in figures["agents"])
+    assert all(v > 0 for v in figures["sb3"].values())
+
+
+def test_safety_benchmark_prints_a_json_line_and_the_layer_never_breaks_the_rule():
+    _, figures = run_json(os.path.join(ROOT, "benchmarks", "safety.py"), "--episodes", "40", "--threads", "1")
+    rows = figures["rows"]
+    assert len(rows) == 2 * 2 * 2 * 4
+    layer = [r for r in rows if r["variant"] in ("backtracking (the layer)", "projection + backtracking")]
+    assert all(r["broken_pct"] == 0.0 for r in layer)
+    alone = [r for r in rows if r["variant"] == "projection alone"]
+    assert max(r["broken_pct"] for r in alone) > 10.0  # the projection gives no guarantee
