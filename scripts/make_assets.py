@@ -5,7 +5,10 @@
   sets, small and full (when that teacher is not the GA: the exhaustive search takes about 7
   minutes per rule here, the GA's full sets are made at run time in 40 s), rules 1-3;
 - assets/ppo/ (with --ppo): the PPO policies `python train.py algo=ppo rule=R` trains, with their
-  provenance (configuration fingerprint, command, seed) and reward history.
+  provenance (configuration fingerprint, command, seed) and reward history;
+- `--ship FOLDER ...`: policies trained already (a world's PPO, MAPPO, IPPO: the folders
+  `python train.py algo=... scenario=<world>` wrote under artifacts/ppo/), shipped the same way
+  (policy, provenance, history), under the folder's own name, which is their configuration's key.
 
 Everything is named after the fingerprint of the configuration that made it, so the files are
 exactly those `python evaluate.py` looks for. Data sets are deterministic: a rebuild on the same
@@ -33,7 +36,12 @@ def main(argv=None) -> None:
     ap.add_argument("--ppo", action="store_true", help="also train and ship the PPO policies")
     ap.add_argument("--no-datasets", action="store_true", help="keep the shipped data sets")
     ap.add_argument("--work", default=os.path.join(ROOT, "artifacts"), help="artifacts_dir for the full data sets")
+    ap.add_argument("--ship", nargs="+", default=[], metavar="FOLDER", help="ship these trained policies and stop")
     a = ap.parse_args(argv)
+    if a.ship:
+        for src in a.ship:
+            ship_policy(src)
+        return
     out = os.path.join(artifacts.ASSETS, "datasets")
     os.makedirs(out, exist_ok=True)
     for rule in a.rules:
@@ -61,13 +69,22 @@ def main(argv=None) -> None:
 
             run = RunConfig(algo="ppo", rule=rule, artifacts_dir=a.work)
             res = ppo.train(run, os.path.join(a.work, "ppo_runs"), print)
-            src = os.path.dirname(res["policy"])
-            dest = os.path.join(artifacts.ASSETS, "ppo", os.path.basename(src))
-            shutil.rmtree(dest, ignore_errors=True)
-            os.makedirs(dest)
-            for name in ("policy.pt", "provenance.json", "history.json"):
-                shutil.copy2(os.path.join(src, name), os.path.join(dest, name))
-            print(f"shipped {dest}")
+            ship_policy(os.path.dirname(res["policy"]))
+
+
+def ship_policy(src: str) -> str:
+    """Copy a trained policy's folder (its policy, provenance and history) into assets/ppo/."""
+    src = os.path.normpath(src)
+    missing = [n for n in ("policy.pt", "provenance.json", "history.json") if not os.path.exists(os.path.join(src, n))]
+    if missing:
+        raise SystemExit(f"--ship {src}: not a trained policy's folder (missing {missing})")
+    dest = os.path.join(artifacts.ASSETS, "ppo", os.path.basename(src))
+    shutil.rmtree(dest, ignore_errors=True)
+    os.makedirs(dest)
+    for name in ("policy.pt", "provenance.json", "history.json"):
+        shutil.copy2(os.path.join(src, name), os.path.join(dest, name))
+    print(f"shipped {dest}")
+    return dest
 
 
 if __name__ == "__main__":
