@@ -34,7 +34,12 @@ PRESETS = {
     "two_jammers": "swarm8_two_jammers",
     "surge": "swarm8_surge",
 }
-SIZE = "scenario=swarm8_patrol scenario.n_uavs={n} scenario.label=swarm{n}_patrol scenario.start_sampler=sequential"
+#: the size transfer's worlds: swarm8_patrol's with N UAVs (dense: sequential starts), 20 test scenes;
+#: the 16-UAV policy is cloned from 500 drawn scenes (2,000 at N = 16 take 12 minutes per rule here)
+SIZE = (
+    "scenario=swarm8_patrol scenario.n_uavs={n} scenario.label=swarm{n}_patrol scenario.start_sampler=sequential "
+    "scenario.scenes=20 scenario.train_scenes=500"
+)
 #: name -> (evaluate.py overrides, the world's label: its table lands in <out>/worlds/<label>/)
 EVALUATIONS = {
     **{k: ([f"scenario={v}"], v) for k, v in PRESETS.items()},
@@ -207,7 +212,7 @@ def write_page() -> None:
     part = [
         "### The agents against the centralised rows",
         "",
-        f"From {stamps}, {made} Each cell is the mean F on the world's 50 test scenes and its ratio to "
+        f"From {stamps}. {made} Each cell is the mean F on the world's 50 test scenes and its ratio to "
         "CMA-ES's, which plans every scene with the jammers' future (paths and power) known; the agents and the "
         "closed-loop PPO see only the present. Rules 2-3: every closed-loop row flies inside the safety layer "
         "(collisions are counted by the project's independent check, and shown where not 0); the epoch PPO's "
@@ -217,9 +222,11 @@ def write_page() -> None:
         "",
         "### One policy, another swarm size",
         "",
-        f"From `{_cmd('n16')}`, `{_cmd('n16_from8')}` and `{_cmd('n32_from8')}`, {_made('n16_from8')} The 8-UAV "
+        f"From `{_cmd('n16')}`, `{_cmd('n16_from8')}` and `{_cmd('n32_from8')}`. {_made('n16_from8')} The 8-UAV "
         "world's MAPPO policy flies 16 and 32 UAVs without retraining (its observation does not depend on N), "
-        "against a policy trained at 16 and against CMA-ES (in brackets: the ratio to CMA-ES).",
+        "on 20 test scenes of swarm8_patrol's world grown to that size, against a policy trained at 16 (behaviour "
+        "cloning on 500 drawn scenes, then the same 200 PPO iterations) and against CMA-ES (in brackets: the ratio "
+        "to CMA-ES).",
         "",
         *table_sizes(),
         "",

@@ -97,3 +97,16 @@ def test_scenario_names_and_settings_are_checked_by_name():
     assert cfg.neighbours == 6 and not cfg.safety_layer and cfg.world.jammer_motion().reactive
     with pytest.raises(ValueError, match="SwarmSB3VecEnv is the centralised task"):
         uavswarm.sb3_vec_env(num_envs=2, mode="agents")
+
+
+def test_a_scenario_is_composed_inside_a_running_hydra_app_too():
+    """evaluate.py with algo.transfer_from composes the source world while Hydra holds its own
+    configuration: the same RunConfig as outside."""
+    from hydra import initialize_config_dir
+
+    from uavswarm.workflows.envs import CONF_DIR, compose
+
+    outside = compose("scenario=swarm8_patrol", "rule=3")
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        inside = compose("scenario=swarm8_patrol", "rule=3")
+    assert inside == outside and inside.scenario_params.label == "swarm8_patrol"

@@ -32,10 +32,12 @@ CONF_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.
 
 def compose(*overrides: str):
     """The run configuration of command-line ``overrides`` (``"scenario=swarm8_patrol"``, ``"rule=3"``),
-    composed by Hydra from ``conf/`` as ``train.py`` and ``evaluate.py`` compose theirs; a bad key or
-    value raises :class:`~uavswarm.workflows.config.ConfigError`, naming it."""
+    composed by Hydra from ``conf/`` as ``train.py`` and ``evaluate.py`` compose theirs (inside one of
+    them, from the configuration Hydra already holds); a bad key or value raises
+    :class:`~uavswarm.workflows.config.ConfigError`, naming it."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
 
     from uavswarm.workflows.config import build_run_config, register_configs
@@ -43,8 +45,11 @@ def compose(*overrides: str):
     if not os.path.isdir(CONF_DIR):
         raise FileNotFoundError(f"the Hydra configuration {CONF_DIR!r} is missing: install uavswarm from its checkout")
     register_configs()
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+    if GlobalHydra.instance().is_initialized():  # inside train.py or evaluate.py: their conf/, composed again
         cfg = hydra_compose(config_name="config", overrides=list(overrides))
+    else:
+        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+            cfg = hydra_compose(config_name="config", overrides=list(overrides))
     return build_run_config(OmegaConf.to_container(cfg, resolve=True))
 
 
