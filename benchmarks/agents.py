@@ -116,10 +116,13 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes (a smoke run)")
     ap.add_argument("--threads", type=int, default=None, help="torch threads (default: the cores)")
+    ap.add_argument("--sizes", type=int, nargs="+", default=None, help="swarm sizes N (default 8 32 64)")
+    ap.add_argument("--batches", type=int, nargs="+", default=None, help="swarms E (default 1024 16384)")
+    ap.add_argument("--max-agents", type=int, default=None, help="skip the cases with more than E N agents")
     args = ap.parse_args(argv)
     set_threads(args.threads or os.cpu_count())
-    sizes = [8, 32] if args.quick else [8, 32, 64]
-    batches = [256, 1024] if args.quick else [1024, 16384]
+    sizes = args.sizes or ([8, 32] if args.quick else [8, 32, 64])
+    batches = args.batches or ([256, 1024] if args.quick else [1024, 16384])
     machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}"
     print(f"uavswarm per-agent task (rule 3, safety layer on); machine: {machine}")
     rows = []
@@ -127,6 +130,9 @@ def main(argv=None) -> dict:
     for n in sizes:
         ref = reference_rate(n)
         for e in batches:
+            if args.max_agents is not None and e * n > args.max_agents:
+                print(f"{n:>4} {e:>7} {'skipped (--max-agents)':>15}")
+                continue
             r = agent_rate(n, e)
             rows.append({"n_uavs": n, "num_envs": e, "agent_steps_per_s": r, "reference_agent_steps_per_s": ref})
             print(f"{n:>4} {e:>7} {r:>15,.0f} {ref:>16,.0f} {r / ref:>7.0f}x")

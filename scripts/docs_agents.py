@@ -53,7 +53,12 @@ EVALUATIONS = {
         "swarm32_patrol",
     ),
 }
-BENCHMARKS = {"agents": ["benchmarks/agents.py"], "safety": ["benchmarks/safety.py", "--quick"]}
+#: the agents' benchmark up to 131,072 agents a step (16,384 swarms of 8; 1,024 of 32 and 64): the
+#: rule-3 safety layer's pair checks at 16,384 swarms of 64 take minutes a step on 2 cores
+BENCHMARKS = {
+    "agents": ["benchmarks/agents.py", "--max-agents", "131072"],
+    "safety": ["benchmarks/safety.py", "--quick"],
+}
 
 
 def _cmd(name: str) -> str:
