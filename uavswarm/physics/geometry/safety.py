@@ -26,8 +26,8 @@ The correction (:func:`safe_step`), per environment:
    (``project=True``) they are then pushed apart pair by pair (rule 2: at the epoch's end; rule 3:
    at each pair's continuous closest approach over the step) and pulled back again, a few rounds:
    an iterative pairwise projection, as position-based dynamics does. ``benchmarks/safety.py``
-   measures it against the backtracking alone: it keeps at most about 1 m more of the wanted step
-   (of 15-40 m taken away), at 2-4x the time, so it is off by default.
+   measures it against the backtracking alone: it keeps at most about 1.3 m more of the wanted
+   step (of 15-40 m taken away), at 1.2-10x the time, so it is off by default.
 2. **Backtracking.** Each UAV keeps a share lambda of its move beyond the fallback; UAVs
    in a pair that still breaks the rule (with a small margin) halve their lambda, then drop to 0,
    until no pair does. A pair with both UAVs at 0 is safe (rule 3: it holds its distance; rule 2:
@@ -198,7 +198,7 @@ def safe_step(
       they may pass close.
 
     ``project=True`` pushes pairs apart before the backtracking (``iterations`` rounds; off by
-    default: on the benchmark it keeps at most 1 m more of the wanted step, at 2-4x the time);
+    default: on the benchmark it keeps at most 1.3 m more of the wanted step, at 1.2-10x the time);
     ``backtrack=False`` skips the backtracking (to measure the projection alone: a step may then
     still break the rule)."""
     rule = check_rule(rule)
