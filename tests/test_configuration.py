@@ -324,17 +324,17 @@ def test_the_cmaes_settings_follow_the_rule_and_every_field_reaches_the_planner(
 
 @pytest.mark.parametrize("rule", [1, 2, 3])
 def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
-    """``python evaluate.py scenario=swarm8_patrol`` has a ppo row under rules 1-3 on a fresh
-    clone (and a ppo_timeslot row under rule 1):
-    the shipped policy's key is the preset's, and it plans the world's scenes."""
+    """``python evaluate.py scenario=swarm8_patrol`` has a ppo and a ppo_timeslot row under rules 1-3
+    on a fresh clone: the shipped policies' keys are the preset's, and they plan the world's scenes
+    (the closed loop's under rules 2-3 inside the step's safety layer, with no collision)."""
     import json
 
     from tests.test_entry_points import composed
 
     run = build_run_config(composed("scenario=swarm8_patrol", f"rule={rule}", "artifacts_dir=/nonexistent"))
     prob = run.scenario_params.problems(rule, run.radio, run.geometry)
-    plans = ppo.plan_problem(run, prob)  # the epoch policy, and under rule 1 the closed loop's (algo.mode=timeslot)
-    assert set(plans) == ({"ppo", "ppo_timeslot"} if rule == 1 else {"ppo"}) and plans["ppo"].finals.shape == (50, 8, 2)
+    plans = ppo.plan_problem(run, prob)  # the epoch policy and the closed loop's (algo.mode=timeslot)
+    assert set(plans) == {"ppo", "ppo_timeslot"} and plans["ppo"].finals.shape == (50, 8, 2)
     key = ppo.policy_key(run, rule, ppo.Params(), ppo._bc_fingerprint(run, rule, ppo.Params(), False))
     folder = os.path.join(artifacts.ASSETS, "ppo", f"swarm8_patrol_{artifacts.ppo_dir_name(rule, 'standard', key)}")
     with open(os.path.join(folder, "provenance.json")) as f:
@@ -345,15 +345,19 @@ def test_the_shipped_world_policies_are_found_by_the_worlds_preset(rule):
     assert prov["scenario"]["label"] == "swarm8_patrol" and prov["params"]["bc"] is True
     assert prov["bc_dataset"] == f"swarm8_patrol_rule{rule}_cmaes-" + prov["bc_dataset"].split("-")[1]
     assert prov["params"]["safety_rules"] == [2, 3]
-    if rule != 1:
-        return
     assert plans["ppo_timeslot"].trajectory.shape == (50, 6, 8, 2)
     flown = dataclasses.replace(ppo.Params(), mode="timeslot")
     key = ppo.policy_key(run, rule, flown, ppo._bc_fingerprint(run, rule, flown, False))
     folder = os.path.join(artifacts.ASSETS, "ppo", f"swarm8_patrol_{artifacts.ppo_dir_name(rule, 'standard', key)}")
     with open(os.path.join(folder, "provenance.json")) as f:
         prov = json.load(f)
-    assert prov["key"] == key and prov["params"]["mode"] == "timeslot" and prov["params"]["safety_rules"] == []
+    # rule 1's was trained before the closed loop had a safety layer (its key kept); rules 2-3's inside it
+    assert prov["key"] == key and prov["params"]["mode"] == "timeslot"
+    assert prov["params"]["safety_rules"] == ([] if rule == 1 else [2, 3])
+    if rule > 1:
+        from uavswarm.problems.epoch import score_flown
+
+        assert bool(score_flown(prob, plans["ppo_timeslot"].trajectory.to(prob.starts.dtype)).feasible.all())
     assert prov["command"] == f"python train.py algo=ppo scenario=swarm8_patrol algo.mode=timeslot rule={rule} seed=0"
 
 
