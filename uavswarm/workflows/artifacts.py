@@ -16,10 +16,11 @@ configuration, rebuilt by ``scripts/make_assets.py``), and makes what it finds i
 from __future__ import annotations
 
 import os
+import shutil
 from collections.abc import Callable
 
 from uavswarm._fingerprint import fingerprint
-from uavswarm._io import ArtifactError, atomic_json, found_or_built
+from uavswarm._io import ArtifactError, atomic_json, atomic_write, found_or_built
 from uavswarm.learning import datasets as ds
 from uavswarm.planners.ga import GAConfig
 from uavswarm.workflows.config import RunConfig
@@ -188,6 +189,22 @@ def find_ppo(run: RunConfig, rule: int, key: str, prefix: str = "") -> str | Non
         if os.path.exists(os.path.join(base, name, "policy.pt")):
             return os.path.join(base, name)
     return None
+
+
+#: what a training's log folder keeps of a trained policy in its artefact folder
+POLICY_FILES = ("policy.pt", "history.json", "reward_curve.png", "model_final.pt")
+
+
+def keep_policy(run: RunConfig, rule: int, key: str, prefix: str, log_dir: str) -> str:
+    """Copy a trained policy's files (:data:`POLICY_FILES`) from its log folder into its artefact
+    folder, ``<artifacts_dir>/ppo/<prefix><ppo_dir_name>`` (where :func:`find_ppo` looks), each
+    written atomically; returns that folder."""
+    dest = os.path.join(run.artifacts_dir, "ppo", prefix + ppo_dir_name(rule, run.radio.name, key))
+    os.makedirs(dest, exist_ok=True)
+    for name in POLICY_FILES:
+        with open(os.path.join(log_dir, name), "rb") as src:
+            atomic_write(os.path.join(dest, name), lambda f: shutil.copyfileobj(src, f))
+    return dest
 
 
 def write_provenance(folder: str, **info) -> str:

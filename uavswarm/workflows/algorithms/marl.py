@@ -22,21 +22,19 @@ layer under rules 2-3. Their rows of the world's table are what the agents fly o
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
-import shutil
 from dataclasses import dataclass
 
 import torch
 
 from uavswarm._checks import require_ints
 from uavswarm._fingerprint import fingerprint
-from uavswarm._io import ArtifactError, atomic_write
-from uavswarm.learning.datasets import check_same_world
+from uavswarm._io import ArtifactError
 from uavswarm.learning.env import EnvConfig
 from uavswarm.learning.rl import PPOConfig
 from uavswarm.physics.geometry.safety import SAFETY_VERSION
 from uavswarm.workflows import artifacts
+from uavswarm.workflows.algorithms import ppo
 from uavswarm.workflows.envs import run_env_config
 from uavswarm.workflows.evaluation import Plan
 
@@ -158,13 +156,7 @@ def train(variant: str, run, run_dir: str, log) -> dict:
     row = executed_score(load_policy(os.path.join(log_dir, "policy.pt")), test, env_config(run, rule, p, device="cpu"))
     test_row = {"fitness_mean": row["fitness_mean"], "rows": test.n_scenarios, "collision_pct": row["collision_pct"]}
     key = policy_key(variant, run, rule, p)
-    dest = os.path.join(
-        run.artifacts_dir, "ppo", _prefix(variant, run) + artifacts.ppo_dir_name(rule, run.radio.name, key)
-    )
-    os.makedirs(dest, exist_ok=True)
-    for name in ("policy.pt", "history.json", "reward_curve.png", "model_final.pt"):
-        with open(os.path.join(log_dir, name), "rb") as src:
-            atomic_write(os.path.join(dest, name), lambda f: shutil.copyfileobj(src, f))
+    dest = artifacts.keep_policy(run, rule, key, _prefix(variant, run), log_dir)
     artifacts.write_provenance(
         dest,
         key=key,
@@ -183,20 +175,6 @@ def train(variant: str, run, run_dir: str, log) -> dict:
     )
     log(f"[{variant}] agents for rule {rule} -> {dest}")
     return {"policy": os.path.join(dest, "policy.pt"), "train_s": res.seconds, "key": key, "test_row": test_row}
-
-
-def load(folder: str, run):
-    """The agents' policy in ``folder``, after checking that it was made under the run's models."""
-    from uavswarm.learning.rl import load_policy
-
-    prov_path = os.path.join(folder, "provenance.json")
-    try:
-        with open(prov_path) as f:
-            prov = json.load(f)
-    except (OSError, ValueError) as exc:
-        raise ArtifactError(f"agents' provenance {prov_path!r} is missing or unreadable ({exc})") from None
-    check_same_world(prov["world"], run.world(), f"agents' policy {folder!r}", "this evaluation")
-    return load_policy(os.path.join(folder, "policy.pt")), prov
 
 
 def plan_problem(variant: str, run, prob):
@@ -221,7 +199,7 @@ def plan_problem(variant: str, run, prob):
                 f"them first: python train.py algo={variant} scenario={p.transfer_from} rule={prob.rule}"
             )
         return None
-    policy, _ = load(folder, run)
+    policy, _ = ppo.load(folder, run, "agents'")
     traj, nulls, per = closed_loop(policy, prob, env_config(run, prob.rule, p, device="cpu"))
     traj = traj.to(prob.starts.dtype)
     return {row: Plan(traj[:, -1], per, nulls=nulls, trajectory=traj)}

@@ -11,14 +11,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import shutil
 from dataclasses import dataclass
 
 import torch
 
 from uavswarm._checks import require_ints
 from uavswarm._fingerprint import fingerprint
-from uavswarm._io import ArtifactError, atomic_write
+from uavswarm._io import ArtifactError
 from uavswarm.learning.datasets import check_same_world
 from uavswarm.learning.env import EnvConfig
 from uavswarm.learning.rl import PPOConfig
@@ -239,11 +238,7 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
     }
     bc_fp = _bc_fingerprint(run, rule, p, small)
     key = policy_key(run, rule, p, bc_fp)
-    dest = os.path.join(run.artifacts_dir, "ppo", _prefix(run) + artifacts.ppo_dir_name(rule, run.radio.name, key))
-    os.makedirs(dest, exist_ok=True)
-    for name in ("policy.pt", "history.json", "reward_curve.png", "model_final.pt"):
-        with open(os.path.join(log_dir, name), "rb") as src:
-            atomic_write(os.path.join(dest, name), lambda f: shutil.copyfileobj(src, f))
+    dest = artifacts.keep_policy(run, rule, key, _prefix(run), log_dir)
     scene = (f" scenario={run.scenario_params.label}" if in_world(run) else "") + (
         " algo.mode=timeslot" if p.mode == "timeslot" else ""
     )
@@ -320,8 +315,9 @@ def find_policy(run, rule: int, log):
         return os.path.dirname(out["policy"])
 
 
-def load(folder: str, run):
-    """The policy in ``folder``, after checking that it was made under the run's models."""
+def load(folder: str, run, what: str = "PPO"):
+    """The policy in ``folder``, after checking that it was made under the run's models (``what``
+    names it in the errors)."""
     from uavswarm.learning.rl import load_policy
 
     prov_path = os.path.join(folder, "provenance.json")
@@ -329,8 +325,8 @@ def load(folder: str, run):
         with open(prov_path) as f:
             prov = json.load(f)
     except (OSError, ValueError) as exc:
-        raise ArtifactError(f"PPO provenance {prov_path!r} is missing or unreadable ({exc})") from None
-    check_same_world(prov["world"], run.world(), f"PPO policy {folder!r}", "this evaluation")
+        raise ArtifactError(f"{what} provenance {prov_path!r} is missing or unreadable ({exc})") from None
+    check_same_world(prov["world"], run.world(), f"{what} policy {folder!r}", "this evaluation")
     return load_policy(os.path.join(folder, "policy.pt")), prov
 
 
