@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import datetime
-import json
 import os
 import shutil
 import sys
@@ -74,31 +72,12 @@ def run_evaluation(name: str) -> None:
     dr.run_command(["evaluate.py", *overrides, f"out_dir={out}", f"artifacts_dir={art}"])
 
 
-def run_benchmark(name: str) -> None:
-    print(f"[agents] python {' '.join(BENCHMARKS[name])}", flush=True)
-    lines = [ln for ln in dr.run_command(BENCHMARKS[name]).splitlines() if ln.startswith("{")]
-    if not lines:
-        raise SystemExit(f"{BENCHMARKS[name][0]} printed no JSON line")
-    os.makedirs(OUT, exist_ok=True)
-    with open(os.path.join(OUT, f"bench_{name}.json"), "w") as f:
-        f.write(lines[-1] + "\n")
-
-
 def _rows(name: str) -> dict[tuple[int, str], dict]:
     path = os.path.join(OUT, name, "worlds", EVALUATIONS[name][1], "comparison.csv")
     if not os.path.exists(path):
         return {}
     with open(path, newline="") as f:
         return {(int(r["rule"]), r["algorithm"]): r for r in csv.DictReader(f)}
-
-
-def _made(name: str) -> str:
-    path = os.path.join(OUT, "made", f"{name}.json")
-    if not os.path.exists(path):
-        return "Made at an unrecorded commit."
-    with open(path) as f:
-        m = json.load(f)
-    return f"Made on {m['date']} at commit `{m['commit']}` on {m['machine']}."
 
 
 def _f(rows, rule, algo) -> float | None:
@@ -155,22 +134,14 @@ def table_sizes() -> list[str]:
     return out
 
 
-def _bench(name: str):
-    path = os.path.join(OUT, f"bench_{name}.json")
-    if not os.path.exists(path):
-        return None
-    with open(path) as f:
-        return json.load(f)
-
-
 def bench_lines() -> list[str]:
     out = []
-    a = _bench("agents")
+    a = dr.bench("agents", OUT)
     if a:
         out += [
             f"**Throughput** (`python {' '.join(BENCHMARKS['agents'])}`; {a['machine']}): agent-steps per second of "
             "the per-agent task (rule 3, the safety layer on), against PettingZoo's `ParallelEnv` stepping one "
-            "scene at a time in the same run. " + _made("agents"),
+            "scene at a time in the same run. " + dr.made("agents", OUT),
             "",
             "| UAVs | swarms | agent-steps/s | ParallelEnv | x |",
             "|---:|---:|---:|---:|---:|",
@@ -192,12 +163,13 @@ def bench_lines() -> list[str]:
                 f"{dr.fmt(s['ppo_vec_env_steps_per_s'])} against {dr.fmt(s['ppo_single_env_steps_per_s'])} steps/s.",
             ]
         out.append("")
-    sf = _bench("safety")
+    sf = dr.bench("safety", OUT)
     if sf:
         out += [
             f"**The safety layer's parts** (`python {' '.join(BENCHMARKS['safety'])}`; {sf['episodes']} episodes "
             f"per case; {sf['machine']}): the share of steps that break the rule (rule 2: of the epochs' ends), "
-            "the mean distance from the wanted position per UAV-step, and milliseconds per step. " + _made("safety"),
+            "the mean distance from the wanted position per UAV-step, and milliseconds per step. "
+            + dr.made("safety", OUT),
             "",
             "| world | rule | actions | variant | broken % | deviation (m) | ms/step |",
             "|---|---:|---|---|---:|---:|---:|",
@@ -213,7 +185,7 @@ def bench_lines() -> list[str]:
 
 def write_page() -> None:
     stamps = "; ".join(f"`{_cmd(k)}`" for k in PRESETS)
-    made = _made("patrol")
+    made = dr.made("patrol", OUT)
     part = [
         "### The agents against the centralised rows",
         "",
@@ -227,7 +199,7 @@ def write_page() -> None:
         "",
         "### One policy, another swarm size",
         "",
-        f"From `{_cmd('n16')}`, `{_cmd('n16_from8')}` and `{_cmd('n32_from8')}`. {_made('n16_from8')} The 8-UAV "
+        f"From `{_cmd('n16')}`, `{_cmd('n16_from8')}` and `{_cmd('n32_from8')}`. {dr.made('n16_from8', OUT)} The 8-UAV "
         "world's MAPPO policy flies 16 and 32 UAVs without retraining (its observation does not depend on N), "
         "on 20 test scenes of swarm8_patrol's world grown to that size, against a policy trained at 16 (behaviour "
         "cloning on 500 drawn scenes, then the same 200 PPO iterations) and against CMA-ES (in brackets: the ratio "
@@ -253,12 +225,11 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if not args.no_run:
         for name in args.only or [*EVALUATIONS, *BENCHMARKS]:
-            (run_evaluation if name in EVALUATIONS else run_benchmark)(name)
-            os.makedirs(os.path.join(OUT, "made"), exist_ok=True)
-            with open(os.path.join(OUT, "made", f"{name}.json"), "w") as f:
-                json.dump(
-                    {"date": datetime.date.today().isoformat(), "commit": dr.commit(), "machine": dr.machine()}, f
-                )
+            if name in EVALUATIONS:
+                run_evaluation(name)
+            else:
+                dr.run_benchmark(name, BENCHMARKS[name], OUT)
+            dr.stamp(name, OUT)
     write_page()
     return 0
 

@@ -99,13 +99,16 @@ def _wall(name: str) -> str:
         return f" ({int(f.read().strip())} s here)"
 
 
-def run_benchmark(name: str) -> None:
-    print(f"[results] python {' '.join(BENCHMARKS[name])}", flush=True)
-    lines = [ln for ln in run_command(BENCHMARKS[name]).splitlines() if ln.startswith("{")]
+def run_benchmark(name: str, command: list[str] | None = None, out: str = OUT) -> None:
+    """Run a benchmark (``command``, default ``BENCHMARKS[name]``) and keep the JSON line it prints
+    last as ``<out>/bench_<name>.json``."""
+    command = command or BENCHMARKS[name]
+    print(f"[results] python {' '.join(command)}", flush=True)
+    lines = [ln for ln in run_command(command).splitlines() if ln.startswith("{")]
     if not lines:
-        raise SystemExit(f"{BENCHMARKS[name][0]} printed no JSON line")
-    os.makedirs(OUT, exist_ok=True)
-    with open(os.path.join(OUT, f"bench_{name}.json"), "w") as f:
+        raise SystemExit(f"{command[0]} printed no JSON line")
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, f"bench_{name}.json"), "w") as f:
         f.write(lines[-1] + "\n")
 
 
@@ -345,8 +348,9 @@ def commit() -> str:
         return "unknown"
 
 
-def _bench(name: str):
-    path = os.path.join(OUT, f"bench_{name}.json")
+def bench(name: str, out: str = OUT):
+    """The JSON line a benchmark printed (:func:`run_benchmark`), or None when it has not run."""
+    path = os.path.join(out, f"bench_{name}.json")
     if not os.path.exists(path):
         return None
     with open(path) as f:
@@ -357,13 +361,13 @@ def _bench_lines() -> list[str]:
     """The benchmarks' JSON lines as tables: throughput and the ratio against the reference
     implementation timed in the same run."""
     out = []
-    k = _bench("kernel")
+    k = bench("kernel")
     if k:
         ref = k["reference_evals_per_s"]
         out += [
             f"**Radio kernel** (`python {' '.join(BENCHMARKS['kernel'])}`; {k['machine']}): swarm-timeslot "
             f"evaluations per second (N = 4, {k['links']} links, {k['dtype']}, {k['preset']} preset), against the "
-            f"plain per-sample Python reference timed in the same run ({fmt(ref)} evaluations/s). " + _made("kernel"),
+            f"plain per-sample Python reference timed in the same run ({fmt(ref)} evaluations/s). " + made("kernel"),
             "",
             "| batch | evaluations/s | x reference | differentiable (forward + backward)/s |",
             "|---:|---:|---:|---:|",
@@ -376,13 +380,13 @@ def _bench_lines() -> list[str]:
                     f"| {int(batch):,} ({dev}) | {fmt(rate)} | {rate / ref:.0f} | {fmt(grad) if grad else '-'} |"
                 )
         out.append("")
-    e = _bench("env")
+    e = bench("env")
     if e:
         ref = e["reference_steps_per_s"]
         out += [
             f"**Environment** (`python {' '.join(BENCHMARKS['env'])}`; {e['machine']}, {e['threads']} threads): "
             "epoch-mode steps per second through rsl-rl's `VecEnv.step` (reset and next observation included), "
-            f"against the same step per environment in plain Python ({fmt(ref)} steps/s). " + _made("env"),
+            f"against the same step per environment in plain Python ({fmt(ref)} steps/s). " + made("env"),
             "",
             "| environments | steps/s | x reference |",
             "|---:|---:|---:|",
@@ -397,9 +401,16 @@ def _bench_lines() -> list[str]:
     return out
 
 
-def _made(name: str) -> str:
+def stamp(name: str, out: str = OUT) -> None:
+    """Record when, at which commit and where the output of ``name`` was made (for :func:`made`)."""
+    os.makedirs(os.path.join(out, "made"), exist_ok=True)
+    with open(os.path.join(out, "made", f"{name}.json"), "w") as f:
+        json.dump({"date": datetime.date.today().isoformat(), "commit": commit(), "machine": machine()}, f)
+
+
+def made(name: str, out: str = OUT) -> str:
     """When, at which commit and where the output of ``name`` was made."""
-    path = os.path.join(OUT, "made", f"{name}.json")
+    path = os.path.join(out, "made", f"{name}.json")
     if not os.path.exists(path):
         return "Made at an unrecorded commit."
     with open(path) as f:
@@ -432,7 +443,7 @@ def write_pages() -> None:
             "mean distance of the finals to the GA's; `+repair` rows go through the collision repair; `x best "
             "known` the mean of F / F_best, F_best the best plan any planner found for the scene "
             "(`assets/best_known.csv`, filled by `python scripts/best_known.py`), and `within 5 % of it` the "
-            "share of rows with a feasible plan at least 0.95 F_best. " + _made("paper"),
+            "share of rows with a feasible plan at least 0.95 F_best. " + made("paper"),
             "",
             *table_full(paper_rows),
             "",
@@ -455,7 +466,7 @@ def write_pages() -> None:
             "paper's discrete data sets also on the start grid, the `(drawn scenes)` rows on drawn starts). "
             "Each cell is the mean F and, in brackets, its ratio to CMA-ES's on the same scenes (CMA-ES "
             "plans every scene anew, so it is the yardstick that moves with the scenes); rows are what each "
-            "algorithm executes (the `+repair` rows under rules 2-3). " + _made("paper"),
+            "algorithm executes (the `+repair` rows under rules 2-3). " + made("paper"),
             "",
             *table_generalisation(paper_rows, held),
             "",
@@ -471,7 +482,7 @@ def write_pages() -> None:
             "The paper's numbers (its Tables of the algorithm comparison) come from the authors' released "
             f"code, whose link budget `radio=released` reproduces: `{_cmd('released')}` gives the "
             "`radio=released` column. The standard column is the table above (the learners' and PPO's "
-            "`+repair` rows, which are what they execute). " + _made("released"),
+            "`+repair` rows, which are what they execute). " + made("released"),
             "",
             *table_beside_paper(paper_rows, released),
             "",
@@ -486,7 +497,7 @@ def write_pages() -> None:
             "`within 5 % of it` the share of rows with a feasible plan at least 0.95 F_best. The table keeps "
             "the lower of a plan's float32 and float64 scores (`scripts/best_known.py`); plans that pile the "
             "UAVs on one point can score far apart in the two under this link budget, whose distance has no "
-            "floor (MODEL.md 1(d)), so float32 rows can exceed it (ratios above 1). " + _made("released"),
+            "floor (MODEL.md 1(d)), so float32 rows can exceed it (ratios above 1). " + made("released"),
             "",
             *table_full(released),
             "",
@@ -496,14 +507,14 @@ def write_pages() -> None:
             "## A world beyond the paper",
             "",
             f"`{_cmd('world')}`{_wall('world')}: 8 UAVs, one jammer patrolling 250 m north of the corridor. "
-            + _made("world"),
+            + made("world"),
             "",
             *table_full(world),
             "",
         ]
-    bench = _bench_lines()
-    if bench:
-        lines += ["## Benchmarks", "", *bench]
+    bench_md = _bench_lines()
+    if bench_md:
+        lines += ["## Benchmarks", "", *bench_md]
     with open(PAGE, "w") as f:
         f.write("\n".join(lines).rstrip() + "\n")
     print(f"[results] wrote {os.path.relpath(PAGE, ROOT)}")
@@ -514,7 +525,7 @@ def write_pages() -> None:
             head, rest = text.split(MARK[0], 1)
             _, tail = rest.split(MARK[1], 1)
             body = [
-                f"From `{_cmd('paper')}` and `{_cmd('released')}`. {_made('paper')}",
+                f"From `{_cmd('paper')}` and `{_cmd('released')}`. {made('paper')}",
                 "",
                 *table_beside_paper(paper_rows, released),
             ]
@@ -531,9 +542,7 @@ def main(argv=None) -> int:
     if not args.no_run:
         for name in args.only or [*EVALUATIONS, *BENCHMARKS]:
             (run_evaluation if name in EVALUATIONS else run_benchmark)(name)
-            os.makedirs(os.path.join(OUT, "made"), exist_ok=True)
-            with open(os.path.join(OUT, "made", f"{name}.json"), "w") as f:  # what made the output, for its stamp
-                json.dump({"date": datetime.date.today().isoformat(), "commit": commit(), "machine": machine()}, f)
+            stamp(name)
     write_pages()
     return 0
 
