@@ -238,6 +238,22 @@ class EpochProblem:
         )
 
 
+def _problem_metrics(problem: EpochProblem, pos, nulls, jam, power):
+    """The scorer's one call of the kernel: the problems' radio and links, every jammer, the
+    power offsets ``power`` (dB, or None), fitness and capacities only."""
+    return link_metrics(
+        pos,
+        nulls,
+        jam,
+        problem.radio,
+        problem.links,
+        multi_jammer=True,
+        validate=False,
+        keep_links=False,
+        jammer_power_db=power,
+    )
+
+
 def score_trajectories(
     problem: EpochProblem,
     traj: torch.Tensor,
@@ -280,17 +296,7 @@ def score_trajectories(
             jam = jam[:, :, 1:]
         if skip_first is not None and pw is not None:
             pw = pw[:, :, 1:]
-        m = link_metrics(
-            body,
-            "strongest" if nulls is None else nulls,
-            jam,
-            problem.radio,
-            problem.links,
-            multi_jammer=True,
-            validate=False,
-            keep_links=False,
-            jammer_power_db=pw,
-        )
+        m = _problem_metrics(problem, body, "strongest" if nulls is None else nulls, jam, pw)
         if skip_first is not None:
             f0, a0, c0 = (x.view(s, 1) for x in skip_first)
             fit, ca, cm = ((x0 + x.sum(-1)) / t for x0, x in ((f0, m.fitness), (a0, m.c_avg), (c0, m.c_min)))
@@ -325,17 +331,7 @@ def _reactive_power_metrics(problem: EpochProblem, traj, jam, nulls=None, null_o
             nk = nulls_at_strongest(traj[:, :, k], jk, problem.radio, jammer_power_db=off) + null_offsets.to(traj.dtype)
         else:
             nk = "strongest" if nulls is None else nulls[:, :, k]
-        m = link_metrics(
-            traj[:, :, k],
-            nk,
-            jk,
-            problem.radio,
-            problem.links,
-            multi_jammer=True,
-            validate=False,
-            keep_links=False,
-            jammer_power_db=off,
-        )
+        m = _problem_metrics(problem, traj[:, :, k], nk, jk, off)
         fit.append(m.fitness), ca.append(m.c_avg), cm.append(m.c_min), offs.append(off)
         off = power.react(off, m.c_min)
     return (*(torch.stack(x, -1).mean(-1) for x in (fit, ca, cm)), torch.stack(offs, 2))
@@ -421,17 +417,7 @@ def start_metrics(problem: EpochProblem, dtype, device) -> tuple[torch.Tensor, t
     starts = problem.starts.to(device, dtype)
     jam = problem.jammers().to(device, dtype)  # at t = 0 every motion model is at its start
     pw = problem.powers(1, dtype, device)  # (a reactive schedule starts at 0 dB)
-    m = link_metrics(
-        starts,
-        "strongest",
-        jam,
-        problem.radio,
-        problem.links,
-        multi_jammer=True,
-        validate=False,
-        keep_links=False,
-        jammer_power_db=None if pw is None else pw[:, 0, 0],
-    )
+    m = _problem_metrics(problem, starts, "strongest", jam, None if pw is None else pw[:, 0, 0])
     return m.fitness, m.c_avg, m.c_min
 
 
