@@ -85,6 +85,7 @@ def sb3_rates(learn_steps: int, single_steps: int, vec_envs: int, min_s: float =
     actions, then SB3's PPO learning ``learn_steps`` steps on the first, ``single_steps`` on the second."""
     import gymnasium as gym
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     def stepping(env) -> float:
@@ -98,6 +99,7 @@ def sb3_rates(learn_steps: int, single_steps: int, vec_envs: int, min_s: float =
 
     def learning(env, n_steps: int, total: int) -> float:
         model = PPO("MlpPolicy", env, n_steps=n_steps, batch_size=min(4096, n_steps * env.num_envs), n_epochs=4, seed=0)
+        model.set_logger(Logger(None, []))  # SB3's default logger makes a folder in the temp dir per run
         t0 = time.perf_counter()
         model.learn(total)
         return model.num_timesteps / (time.perf_counter() - t0)

@@ -65,10 +65,12 @@ def test_a_torchrl_env_passes_check_env_specs_and_resets_in_part():
 def test_sb3_s_ppo_learns_on_the_batched_vec_env():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
 
     env = uavswarm.sb3_vec_env(num_envs=64, scenario="paper", rule=2, seed=0)
     assert env.core.cfg.mode == "epoch" and env.core.cfg.safety_layer
     model = PPO("MlpPolicy", env, n_steps=16, batch_size=256, n_epochs=2, seed=0, device="cpu")
+    model.set_logger(Logger(None, []))  # SB3's default logger makes a folder in the temp dir per run
     model.learn(3072)
     assert model.num_timesteps >= 3072
     obs = env.reset()

@@ -436,3 +436,25 @@ def test_sequential_starts_place_dense_swarms_that_rejection_cannot():
     assert "start_sampler" not in WorldConfig().to_dict()  # the default: the keys made before it stay
     with pytest.raises(ValueError, match="start_sampler: expected one of"):
         WorldConfig(start_sampler="grid")
+
+
+@pytest.mark.parametrize("n", [12, 13, 40])
+def test_pair_differences_of_large_swarms_are_each_pairs_own_subtraction(n):
+    """Past 12 UAVs the pair differences are gathered rather than stacked column by column; either
+    way each pair's entry is that pair's one subtraction (b minus a, in triu order), bit for bit,
+    so the checks' distances do not depend on the swarm's size. The continuous rule-3 distances
+    then match a per-pair loop of the closed form exactly."""
+    from uavswarm.physics.geometry.collisions import _pair_diff_xy, pair_index
+
+    g = torch.Generator().manual_seed(n)
+    traj = torch.rand(7, 3, n, 2, generator=g, dtype=torch.float64) * 200.0
+    a, b = pair_index(n, "cpu")
+    dx, dy = _pair_diff_xy(traj)
+    assert torch.equal(dx, traj[..., b, 0] - traj[..., a, 0]) and torch.equal(dy, traj[..., b, 1] - traj[..., a, 1])
+    rows = check_collisions(traj, 3, 20.0).pair_rows
+    for p, (i, j) in enumerate(zip(a.tolist(), b.tolist())):
+        r = traj[:, :, j] - traj[:, :, i]  # [7, T, 2]
+        r0, v = r[:, :-1], r[:, 1:] - r[:, :-1]
+        s = (-(r0 * v).sum(-1) / (v * v).sum(-1).clamp_min(1e-30)).clamp(0.0, 1.0)
+        closest = torch.linalg.vector_norm(r0 + s.unsqueeze(-1) * v, dim=-1).amin(-1)
+        assert torch.allclose(rows[:, p], closest, rtol=1e-12, atol=1e-9)

@@ -247,16 +247,29 @@ def safe_step(
     kept = ones
     if not backtrack:
         return SafeStep(q, kept, fallback)
+    # each round checks only the environments whose last round found a pair breaking the rule: the
+    # others' shares no longer change, nor their candidates (per environment, the same arithmetic)
+    cand, active = None, None
     for r in range(halvings + n + 1):
-        cand = torch.where(kept.unsqueeze(-1) == 1.0, q, fallback + kept.unsqueeze(-1) * dq)
-        traj = torch.stack([old, cand], 1)
-        rows = check_collisions(traj, rule, sep, continuous=continuous, rtol=0.0, validate=False).pair_rows
-        bad = (rows < sep) & ((kept[:, a] > 0) | (kept[:, b] > 0))
+        ka = kept if active is None else kept[active]
+        qa, fa, da, oa = (t if active is None else t[active] for t in (q, fallback, dq, old))
+        ca = torch.where(ka.unsqueeze(-1) == 1.0, qa, fa + ka.unsqueeze(-1) * da)
+        if active is None:
+            cand = ca
+        else:
+            cand[active] = ca
+        rows = check_collisions(torch.stack([oa, ca], 1), rule, sep, continuous=continuous, rtol=0.0, validate=False)
+        bad = (rows.pair_rows < sep) & ((ka[:, a] > 0) | (ka[:, b] > 0))
         if end is not None:  # rule 2: the epoch's end only
-            bad &= end.unsqueeze(-1)
-        if not bool(bad.any()):
+            bad &= (end if active is None else end[active]).unsqueeze(-1)
+        some = bad.any(-1)
+        if not bool(some.any()):
             break
-        hit = torch.zeros(e, n, dtype=old.dtype, device=old.device)
+        where = some.nonzero().squeeze(-1)
+        active = where if active is None else active[where]
+        bad, ka = bad[where], ka[where]
+        hit = torch.zeros(ka.shape, dtype=old.dtype, device=old.device)
         hit.index_add_(1, a, bad.to(old.dtype)).index_add_(1, b, bad.to(old.dtype))
-        kept = torch.where(hit > 0, kept * 0.5 if r < halvings else torch.zeros_like(kept), kept)
+        kept = kept.clone() if r == 0 else kept
+        kept[active] = torch.where(hit > 0, ka * 0.5 if r < halvings else torch.zeros_like(ka), ka)
     return SafeStep(cand, kept, fallback)
