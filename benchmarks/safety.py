@@ -4,25 +4,32 @@
     python benchmarks/safety.py --quick    # 200 (CI smoke run)
 
 The layer (``uavswarm.physics.geometry.safety.safe_step``) pulls the wanted positions into the
-rule's envelope, then backtracks toward a safe fallback (rule 3: the swarm translated as one;
-rule 2: the reference finals). Here every step of episodes flown by the layer is also corrected by
-each alternative, from the same state and the same wanted step:
+rule's envelope, pushes breaking pairs apart, then backtracks toward a safe fallback (rule 3: the
+swarm translated as one; rule 2: the reference finals). Here every step of episodes flown by the
+layer is also corrected by each alternative, from the same state and the same wanted step:
 
 - ``the envelope only``: the rule's envelope (rule 3: the moving cell; rule 2: the corridor and the
   reference finals' reach) and the speed limit, no pair kept apart: the part of the deviation that
   the collision rule does not cause;
-- ``backtracking (the layer)``: each UAV in a breaking pair halves its move beyond the fallback,
-  then gives it up, as a conservative-advancement scheme would;
-- ``projection + backtracking`` (``project=True``): pairs pushed apart first, an iterative pairwise
+- ``backtracking alone`` (``project=False``): each UAV in a breaking pair halves its move beyond
+  the fallback, then gives it up, as a conservative-advancement scheme would;
+- ``projection + backtracking (the layer)``: pairs pushed apart first, an iterative pairwise
   projection as position-based dynamics or a relaxed CBF projection does, then the backtracking;
 - ``projection alone`` (``backtrack=False``): the projection with no guarantee.
 
 Per variant: the share of steps that still break the rule (by the project's check; rule 2: of the
-epochs' last steps, where it binds), the mean
-distance between the corrected and the wanted position per UAV-step (m: how much of the action the
-layer takes away), and milliseconds per step of E swarms. Actions: uniform random, and every UAV
-steered at the swarm's centroid (an adversary). Rules 2 and 3, the paper's 4 UAVs and the 8-UAV
-world. Prints a table, then one JSON line.
+epochs' last steps, where it binds), the mean distance between the corrected and the wanted
+position per UAV-step (m: how much of the action the layer takes away), and milliseconds per step
+of E swarms. Actions:
+
+- ``random``: uniform random;
+- ``centroid``: every UAV steered at the swarm's centroid (an adversary);
+- ``plan+1m``, ``plan+4m``: a plan's next point with Gaussian noise of 1 m or 4 m per coordinate,
+  as a policy that imitates a planner flies. The plan is a linear blend whose nearest pairs end on
+  the 20 m boundary, as the planners' plans do: the start formation contracted about its centroid
+  until its nearest pair is 20 m apart, moved into the target cell.
+
+Rules 2 and 3, the paper's 4 UAVs and the 8-UAV world. Prints a table, then one JSON line.
 """
 
 from __future__ import annotations
@@ -47,10 +54,30 @@ from uavswarm.problems.worlds import WorldConfig  # noqa: E402
 
 VARIANTS = {
     "the envelope only": {"rule": 1},
-    "backtracking (the layer)": {},
-    "projection + backtracking": {"project": True},
-    "projection alone": {"project": True, "backtrack": False},
+    "backtracking alone": {"project": False},
+    "projection + backtracking (the layer)": {},
+    "projection alone": {"backtrack": False},
 }
+
+#: the actions of each kind (see the module docstring): plan kinds -> their noise, m
+PLAN_NOISE = {"plan+1m": 1.0, "plan+4m": 4.0}
+KINDS = ("random", "centroid", *PLAN_NOISE)
+
+
+def boundary_plan(core) -> torch.Tensor:
+    """Each episode's plan finals [E, N, D]: its start formation contracted about its centroid
+    until the nearest pair is the rule's separation apart (a formation already closer stays), moved
+    into the target cell by the corridor shift."""
+    from uavswarm.physics.geometry.collisions import pair_index
+
+    starts, sep = core.starts.clone(), core.radio.min_separation_m
+    a, b = pair_index(core.n, starts.device)
+    nearest = torch.linalg.vector_norm(starts[:, b] - starts[:, a], dim=-1).amin(-1)  # [E]
+    scale = (sep / nearest).clamp_max(1.0).view(-1, 1, 1)
+    centre = starts.mean(1, keepdim=True)
+    finals = centre + scale * (starts - centre)
+    finals[..., 0] += core.geometry.corridor_shift_m
+    return finals
 
 
 def measure(world, rule: int, kind: str, episodes: int) -> dict:
@@ -63,8 +90,13 @@ def measure(world, rule: int, kind: str, episodes: int) -> dict:
         old = core.pos.clone()
         if kind == "random":
             a = torch.rand(episodes, core.num_actions, generator=gen) * 2 - 1
-        else:
+        elif kind == "centroid":
             a = ((old.mean(1, keepdim=True) - old) / g.max_step_m * 3).clamp(-1, 1).reshape(episodes, -1)
+        else:  # the epoch's plan's next point, with noise
+            reached = (core.t % core.steps_per_epoch + 1).view(-1, 1, 1).to(old.dtype)
+            point = core.starts + (boundary_plan(core) - core.starts) * reached / core.steps_per_epoch
+            noise = PLAN_NOISE[kind] * torch.randn(old.shape, generator=gen)
+            a = ((point + noise - old) / g.max_step_m).clamp(-1, 1).reshape(episodes, -1)
         disp = a.view(episodes, core.n, -1) * g.max_step_m
         disp = disp * torch.clamp_max(
             g.max_step_m / torch.linalg.vector_norm(disp, dim=-1, keepdim=True).clamp_min(1e-9), 1.0
@@ -109,15 +141,15 @@ def main(argv=None) -> dict:
     episodes = args.episodes or (200 if args.quick else 2000)
     machine = f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}"
     print(f"the closed loop's safety layer, {episodes} episodes per case; machine: {machine}")
-    print(f"{'world':>7} {'rule':>4} {'actions':>9} {'variant':>27} {'broken %':>9} {'deviation m':>12} {'ms/step':>8}")
+    print(f"{'world':>7} {'rule':>4} {'actions':>9} {'variant':>38} {'broken %':>9} {'deviation m':>12} {'ms/step':>8}")
     rows = []
     for wname, world in (("paper", None), ("swarm8", WorldConfig(n_uavs=8))):
         for rule in (2, 3):
-            for kind in ("random", "centroid"):
+            for kind in KINDS:
                 for name, r in measure(world, rule, kind, episodes).items():
                     rows.append({"world": wname, "rule": rule, "actions": kind, "variant": name, **r})
                     print(
-                        f"{wname:>7} {rule:>4} {kind:>9} {name:>27} {r['broken_pct']:>9.2f} "
+                        f"{wname:>7} {rule:>4} {kind:>9} {name:>38} {r['broken_pct']:>9.2f} "
                         f"{r['mean_deviation_m']:>12.2f} {r['ms_per_step']:>8.2f}"
                     )
     out = {"machine": machine, "episodes": episodes, "rows": rows}

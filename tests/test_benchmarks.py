@@ -166,8 +166,17 @@ def test_agents_benchmark_quick_prints_a_json_line():
 def test_safety_benchmark_prints_a_json_line_and_the_layer_never_breaks_the_rule():
     _, figures = run_json(os.path.join(ROOT, "benchmarks", "safety.py"), "--episodes", "40", "--threads", "1")
     rows = figures["rows"]
-    assert len(rows) == 2 * 2 * 2 * 4
-    layer = [r for r in rows if r["variant"] in ("backtracking (the layer)", "projection + backtracking")]
+    assert len(rows) == 2 * 2 * 4 * 4  # worlds, rules, action kinds, variants
+    layer = [r for r in rows if r["variant"] in ("backtracking alone", "projection + backtracking (the layer)")]
     assert all(r["broken_pct"] == 0.0 for r in layer)
     alone = [r for r in rows if r["variant"] == "projection alone"]
     assert max(r["broken_pct"] for r in alone) > 10.0  # the projection gives no guarantee
+
+    def deviation(kind, variant, rule):
+        return sum(
+            r["mean_deviation_m"] for r in rows if (r["actions"], r["variant"], r["rule"]) == (kind, variant, rule)
+        )
+
+    # a noisy plan on the boundary: the projection takes away less of it than the backtracking alone
+    for kind in ("plan+1m", "plan+4m"):
+        assert deviation(kind, "projection + backtracking (the layer)", 3) < deviation(kind, "backtracking alone", 3)

@@ -22,17 +22,25 @@ Two envelopes keep the target reachable, one per kind of rule:
 The correction (:func:`safe_step`), per environment:
 
 1. **Into the envelope.** The wanted positions are pulled back exactly into the box, the speed
-   limit and (rules 1-2) the reach ball, along the segment from the fallback. Optionally
-   (``project=True``) they are then pushed apart pair by pair (rule 2: at the epoch's end; rule 3:
-   at each pair's continuous closest approach over the step) and pulled back again, a few rounds:
-   an iterative pairwise projection, as position-based dynamics does. ``benchmarks/safety.py``
-   measures it against the backtracking alone: it keeps at most about 1.3 m more of the wanted
-   step (of 15-40 m taken away), at 1.2-10x the time, so it is off by default.
-2. **Backtracking.** Each UAV keeps a share lambda of its move beyond the fallback; UAVs
+   limit and (rules 1-2) the reach ball, along the segment from the fallback.
+2. **Projection.** They are then pushed apart pair by pair (rule 2: at the epoch's end; rule 3:
+   at each pair's continuous closest approach over the step) and pulled back again, up to
+   ``iterations`` rounds: an iterative pairwise projection, as position-based dynamics or a
+   relaxed CBF projection does. It pushes pairs to ``PROJECTION_MARGIN`` (2 cm at 20 m) beyond
+   the separation the backtracking checks: pushed to that separation itself, float32 rounding
+   leaves about half of the pushed pairs a few um short, and each of those would be backtracked.
+3. **Backtracking.** Each UAV keeps a share lambda of its move beyond the fallback; UAVs
    in a pair that still breaks the rule (with a small margin) halve their lambda, then drop to 0,
    until no pair does. A pair with both UAVs at 0 is safe (rule 3: it holds its distance; rule 2:
    the reference formation is separated), so this ends within ``halvings + N`` rounds, and every
    step it returns keeps the rule by the project's own check.
+
+Why the projection comes first (``benchmarks/safety.py``): a policy that imitates a planner aims
+at formations whose nearest pairs sit on the 20 m boundary, and any imprecision puts them a little
+inside it. The backtracking alone then takes back half a move or more of every UAV in such a pair
+and the formation drifts from the plan, step after step; the projection moves them apart by the
+shortfall. On random and adversarial actions, which break the rule by metres, the two keep about
+as much of the wanted step. ``project=False`` is the backtracking alone.
 
 Every candidate lies on the segment between the fallback and the projected positions, both inside
 the box, the speed limit and the reach ball, so every candidate is inside them too.
@@ -60,11 +68,15 @@ __all__ = [
 
 #: the version of :func:`safe_step`, bumped when its corrections change; a policy trained inside
 #: the closed loop's safety layer is fingerprinted with it
-SAFETY_VERSION = 2
+SAFETY_VERSION = 3
 
 #: the separation the layer keeps, relative to the rule's: float32 positions round by about
 #: 1e-5 m, far below this (2 mm at 20 m)
 SAFETY_MARGIN = 1e-4
+
+#: how much farther than the checked separation the projection pushes pairs, relative to the
+#: rule's (see the module docstring)
+PROJECTION_MARGIN = 1e-3
 
 
 def check_moving_cell(geometry: GeometryConfig) -> None:
@@ -177,10 +189,10 @@ def safe_step(
     reference: torch.Tensor | None = None,
     remaining: torch.Tensor | None = None,
     continuous: bool = True,
-    iterations: int = 6,
+    iterations: int = 30,
     halvings: int = 4,
     margin: float = SAFETY_MARGIN,
-    project: bool = False,
+    project: bool = True,
     backtrack: bool = True,
 ) -> SafeStep:
     """Correct a step from ``old`` [E, N, D] toward ``wanted`` [E, N, D]: the new positions lie in
@@ -197,10 +209,10 @@ def safe_step(
       keeps pairs apart at the epoch's end (``remaining == 0``) only, as the rule asks; mid-epoch
       they may pass close.
 
-    ``project=True`` pushes pairs apart before the backtracking (``iterations`` rounds; off by
-    default: on the benchmark it keeps at most 1.3 m more of the wanted step, at 1.2-10x the time);
-    ``backtrack=False`` skips the backtracking (to measure the projection alone: a step may then
-    still break the rule)."""
+    The projection pushes pairs apart before the backtracking (at most ``iterations`` rounds, until
+    no pair falls short); ``project=False`` skips it (the backtracking alone), ``backtrack=False``
+    skips the backtracking (to measure the projection alone: a step may then still break the
+    rule)."""
     rule = check_rule(rule)
     if old.shape != wanted.shape or old.dim() != 3:
         raise ValueError(
@@ -239,10 +251,14 @@ def safe_step(
         ang = torch.arange(a.numel(), dtype=old.dtype, device=old.device) * 2.399963  # golden angle
         split = torch.stack([torch.cos(ang), torch.sin(ang)], -1)
         box = ([low[:, c : c + 1] for c in range(d)], [high[:, c : c + 1] for c in range(d)])
+        push = min_separation * (1.0 + margin + PROJECTION_MARGIN)
         for _ in range(iterations):
-            pushed = push_apart(q, a, b, sep, box, 1, split, starts=old if rule == 3 else None)
+            pushed = push_apart(q, a, b, push, box, 1, split, starts=old if rule == 3 else None)
             pushed = _into(old, fallback, pushed, low, high, step, reach)
-            q = pushed if end is None else torch.where(end.view(-1, 1, 1), pushed, q)
+            pushed = pushed if end is None else torch.where(end.view(-1, 1, 1), pushed, q)
+            if torch.equal(pushed, q):  # no pair falls short (or none can move): converged
+                break
+            q = pushed
     dq = q - fallback
     kept = ones
     if not backtrack:
