@@ -6,7 +6,7 @@ from __future__ import annotations
 import torch
 
 from uavswarm.physics.geometry.cells import DEFAULT_MIN_SEPARATION_M, Cell
-from uavswarm.physics.geometry.collisions import check_collisions, check_rule, pair_index, squared_norm
+from uavswarm.physics.geometry.collisions import _STACK_UP_TO, check_collisions, check_rule, pair_index, squared_norm
 from uavswarm.physics.geometry.motion import interpolate, keep_formation
 
 #: the version of :func:`repair_finals` per collision rule, bumped when the repair of that rule
@@ -37,18 +37,29 @@ def push_apart(f, a, b, sep: float, box, iterations: int, coincident: torch.Tens
     # (+1 at b, -1 at a: exact), the moves summed by index_add in a fixed order (the same plan is
     # repaired bit for bit alike in any batch): 2-4x the speed of gathers over [..., N, 2] (the
     # planners repair every candidate they score)
+    # (past _STACK_UP_TO UAVs, two gathers: the products cost N P per swarm, the gathers P; the
+    # same one subtraction per pair either way)
     n, p, d = f.shape[-2], a.numel(), f.shape[-1]
-    m = torch.zeros(n, p, dtype=f.dtype, device=f.device)
-    m[b, torch.arange(p, device=f.device)] = 1.0
-    m[a, torch.arange(p, device=f.device)] = -1.0
+    if n > _STACK_UP_TO:
+
+        def diff(x):
+            return x.index_select(-1, b) - x.index_select(-1, a)
+    else:
+        m = torch.zeros(n, p, dtype=f.dtype, device=f.device)
+        m[b, torch.arange(p, device=f.device)] = 1.0
+        m[a, torch.arange(p, device=f.device)] = -1.0
+
+        def diff(x):
+            return x @ m
+
     xs = [f[..., c].contiguous() for c in range(d)]
     if starts is not None:
-        r0 = [starts[..., c] @ m for c in range(d)]
+        r0 = [diff(starts[..., c].contiguous()) for c in range(d)]
     split = [coincident[:, 0].to(f.dtype), coincident[:, 1].to(f.dtype)] + [
         torch.zeros_like(coincident[:, 0], dtype=f.dtype)
     ] * (d - 2)
     for _ in range(iterations):
-        r = [x @ m for x in xs]
+        r = [diff(x) for x in xs]
         if starts is not None:  # the pair where its paths come closest
             v = [rc - r0c for rc, r0c in zip(r, r0)]
             vv = squared_norm(v)

@@ -250,15 +250,31 @@ def safe_step(
     if project and iterations:
         ang = torch.arange(a.numel(), dtype=old.dtype, device=old.device) * 2.399963  # golden angle
         split = torch.stack([torch.cos(ang), torch.sin(ang)], -1)
-        box = ([low[:, c : c + 1] for c in range(d)], [high[:, c : c + 1] for c in range(d)])
         push = min_separation * (1.0 + margin + PROJECTION_MARGIN)
+        # each round pushes only the environments the last one moved: the others' are converged
+        idx = None
         for _ in range(iterations):
-            pushed = push_apart(q, a, b, push, box, 1, split, starts=old if rule == 3 else None)
-            pushed = _into(old, fallback, pushed, low, high, step, reach)
-            pushed = pushed if end is None else torch.where(end.view(-1, 1, 1), pushed, q)
-            if torch.equal(pushed, q):  # no pair falls short (or none can move): converged
+
+            def sub(t):
+                return t if idx is None or t is None else t[idx]
+
+            qa, oa = sub(q), sub(old)
+            lo_a, hi_a = sub(low), sub(high)
+            box = ([lo_a[:, c : c + 1] for c in range(d)], [hi_a[:, c : c + 1] for c in range(d)])
+            reach_a = None if reach is None else (sub(reach[0]), sub(reach[1]))
+            pushed = push_apart(qa, a, b, push, box, 1, split, starts=oa if rule == 3 else None)
+            pushed = _into(oa, sub(fallback), pushed, lo_a, hi_a, step, reach_a)
+            if end is not None:
+                pushed = torch.where(sub(end).view(-1, 1, 1), pushed, qa)
+            moved = (pushed != qa).flatten(1).any(-1)
+            if not bool(moved.any()):  # no pair falls short (or none can move): converged
                 break
-            q = pushed
+            if idx is None:
+                q = pushed
+            else:
+                q[idx] = pushed
+            where = moved.nonzero().squeeze(-1)
+            idx = where if idx is None else idx[where]
     dq = q - fallback
     kept = ones
     if not backtrack:
