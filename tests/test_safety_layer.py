@@ -146,6 +146,39 @@ def test_rule_2_lets_pairs_pass_mid_epoch_and_parts_them_at_its_end():
     assert torch.linalg.vector_norm(p - start[0].double(), dim=-1).max() <= g.max_step_m
 
 
+@pytest.mark.parametrize("rule", [2, 3])
+def test_a_pair_a_little_inside_the_boundary_loses_only_its_shortfall(rule):
+    """A plan's pair that ends 19.9 m apart (as an imitating policy's, a little inside 20 m) is
+    pushed apart along its axis by the shortfall to the projection's separation, 20 (1 + 1e-4 +
+    1e-3) = 20.022 m: 0.061 m each, and nothing is backtracked (kept stays 1). Pushed to the
+    checked 20.002 m itself, float32 rounding leaves such pairs micrometres short, and the
+    backtracking alone halves both UAVs' moves: metres."""
+    from uavswarm.physics.geometry.safety import PROJECTION_MARGIN, SAFETY_MARGIN
+
+    g = GeometryConfig()
+    if rule == 3:  # the epoch's first step
+        old = torch.tensor([[[10.0, 10.0], [10.0, 50.0], [50.0, 10.0], [50.0, 50.0]]])
+        low, high = moving_cell(g, torch.tensor([1]), torch.tensor([0.0]))
+        kw = {}
+    else:  # the epoch's last step, into the target cell, a separated reference formation 20 m on
+        old = torch.tensor([[[50.0, 10.0], [50.0, 50.0], [90.0, 10.0], [90.0, 50.0]]])
+        low, high = torch.tensor([[60.0, 0.0]]), torch.tensor([[120.0, 60.0]])
+        kw = {"reference": old + torch.tensor([20.0, 0.0]), "remaining": torch.tensor([0])}
+    wanted = old + torch.tensor([12.0, 0.0])  # the whole swarm one step along the corridor ...
+    wanted[0, 2, 0] = wanted[0, 0, 0] + 19.9  # ... UAV 2 closing on UAV 0 from 40 m to 19.9 m
+    out = safe_step(old, wanted, rule, low, high, g.max_step_m, 20.0, **kw)
+    push = 20.0 * (1 + SAFETY_MARGIN + PROJECTION_MARGIN)
+    assert abs(push - 20.022) < 1e-9 and out.kept.eq(1).all()
+    moved = (out.positions - wanted)[0].double()
+    assert torch.allclose(moved[0], torch.tensor([-(push - 19.9) / 2, 0.0], dtype=torch.float64), atol=1e-4)
+    assert torch.allclose(moved[2], torch.tensor([(push - 19.9) / 2, 0.0], dtype=torch.float64), atol=1e-4)
+    assert torch.equal(out.positions[0, [1, 3]], wanted[0, [1, 3]])  # the others as wanted, bit for bit
+    alone = safe_step(old, wanted, rule, low, high, g.max_step_m, 20.0, project=False, **kw)
+    assert alone.kept[0, [0, 2]].lt(1).all()  # the backtracking alone takes back part of both moves
+    lost = torch.linalg.vector_norm(alone.positions - wanted, dim=-1)[0, [0, 2]]
+    assert (lost > 2.0).all()  # (4-14 m here: halving a move toward the fallback, against 0.061 m)
+
+
 def test_rule_1_keeps_only_the_speed_limit_and_the_reach():
     g = GeometryConfig()
     old = torch.tensor([[[10.0, 10.0], [10.0, 30.0]]])
