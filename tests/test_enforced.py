@@ -441,3 +441,20 @@ def test_math_of_the_reach():
     from uavswarm.physics.geometry import speed_violations
 
     assert not bool(speed_violations(traj, SLOW.max_step_m))  # exactly at the limit is allowed
+
+
+def test_a_world_s_ppo_keeps_the_given_safety_rules_and_refuses_a_fixed_phase():
+    """In a world PPO's settings hold as given: algo.safety_rules=[1, 2, 3] puts rule 1 inside the
+    layer too (it was replaced by rules 2-3, silently), and algo.iterations_fixed, a phase on one
+    fixed scene that a world does not have, is refused by name before any work (it was set to 0)."""
+    from uavswarm.workflows.algorithms import ppo
+    from uavswarm.workflows.envs import compose
+
+    run = compose("scenario=swarm8_patrol", "algo=ppo", "algo.mode=timeslot", "algo.safety_rules=[1,2,3]", "rule=1")
+    assert ppo.effective_params(run, run.params).safety_rules == (1, 2, 3)
+    assert ppo.env_config(run, 1, ppo.effective_params(run, run.params)).safety_layer
+    default = compose("scenario=swarm8_patrol", "algo=ppo", "algo.mode=timeslot", "rule=1")
+    assert not ppo.env_config(default, 1, ppo.effective_params(default, default.params)).safety_layer
+    for algo in ("ppo", "mappo"):
+        with pytest.raises(ConfigError, match=r"iterations_fixed=50.*pass"):
+            compose("scenario=swarm8_patrol", f"algo={algo}", "algo.iterations_fixed=50")

@@ -78,7 +78,13 @@ class Params(PPOConfig):
             setattr(self, key, tuple(rules))
 
     def check_scenario(self, scenario: str) -> None:
-        """The closed loop (``mode=timeslot``) is a world's: the paper's rows are epoch decisions."""
+        """The closed loop (``mode=timeslot``) is a world's: the paper's rows are epoch decisions.
+        A world draws a new scene every episode: it has no fixed phase (``iterations_fixed``)."""
+        if scenario == "world" and self.iterations_fixed > 0:
+            raise ValueError(
+                f"iterations_fixed={self.iterations_fixed}: a world draws a new scene every episode, so PPO has no "
+                "phase on one fixed scene there; pass algo.iterations_fixed=0"
+            )
         if self.mode == "timeslot" and scenario != "world":
             raise ValueError(
                 f"mode=timeslot trains PPO in a world's closed loop (scenario=<a world preset>, e.g. "
@@ -104,16 +110,15 @@ def in_world(run) -> bool:
 
 
 def effective_params(run, p: Params) -> Params:
-    """In a world there is no fixed scene: PPO trains on drawn scenes (``iterations_fixed`` 0),
-    warm-started (``bc``) on the world's data set (drawn scenes taught by CMA-ES under
-    teacher=auto; not for a random motion, whose paths the set does not keep), and inside the
-    safety layer under rules 2 and 3 (in 3-D too; in the closed loop, the step's: every step
-    corrected to keep the rule)."""
+    """In a world PPO is warm-started (``bc``) on the world's data set (drawn scenes taught by
+    CMA-ES under teacher=auto), except for a random motion, whose paths the set does not keep. The
+    other settings hold as given: a world has no fixed scene, so ``iterations_fixed`` > 0 is
+    refused by name (``train_ppo``), and ``safety_rules`` (default rules 2 and 3) names the rules
+    trained inside the safety layer (in the closed loop, the step's: every step corrected to keep
+    the rule)."""
     if not in_world(run):
         return p
-    w = run.scenario_params
-    bc = p.bc and not w.jammer_motion().random
-    return dataclasses.replace(p, bc=bc, iterations_fixed=0, safety_rules=(2, 3))
+    return dataclasses.replace(p, bc=p.bc and not run.scenario_params.jammer_motion().random)
 
 
 def env_config(run, rule: int, p: Params, device: str | None = None, rank: int = 0) -> EnvConfig:
