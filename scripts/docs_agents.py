@@ -51,10 +51,11 @@ EVALUATIONS = {
         "swarm32_patrol",
     ),
 }
-#: the agents' benchmark up to 131,072 agents a step (16,384 swarms of 8; 1,024 of 32 and 64): the
-#: rule-3 safety layer's pair checks at 16,384 swarms of 64 take minutes a step on 2 cores
+#: the agents' benchmark up to 524,288 agents a step (16,384 swarms of 8 and 32; 1,024 of 64): on
+#: random actions the rule-3 layer's projection runs all its rounds, and 16,384 swarms of 64 take
+#: about three minutes a step on 2 cores
 BENCHMARKS = {
-    "agents": ["benchmarks/agents.py", "--max-agents", "131072"],
+    "agents": ["benchmarks/agents.py", "--max-agents", "524288"],
     "safety": ["benchmarks/safety.py", "--quick"],
 }
 
