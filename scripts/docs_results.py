@@ -80,9 +80,10 @@ def run_command(args: list[str]) -> str:
 def run_evaluation(name: str) -> None:
     overrides, _ = EVALUATIONS[name]
     print(f"[results] {_cmd(name)}", flush=True)
-    # a fresh artifacts folder: the stamped wall time is what a new clone pays (data sets, models)
+    # fresh output and artifacts folders: the stamped wall time is what a new clone pays (data sets,
+    # models, every row; evaluate.py would otherwise resume the rows a previous run kept)
+    shutil.rmtree(os.path.join(OUT, name), ignore_errors=True)
     art = os.path.join(OUT, name, "artifacts")
-    shutil.rmtree(art, ignore_errors=True)
     args = ["evaluate.py", *overrides, f"out_dir={os.path.join(OUT, name)}", f"artifacts_dir={art}"]
     run_command(args)
     with open(os.path.join(OUT, name, "wall_s.txt"), "w") as f:
