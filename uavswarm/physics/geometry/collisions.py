@@ -34,14 +34,14 @@ def _pair_diff_xy(points: torch.Tensor) -> tuple[torch.Tensor, ...]:
     """Pair differences of points [..., N, D] as (dx, dy[, dz]) [..., P] (pair p = (a, b), a < b,
     in the order of :func:`pair_index`: point b minus point a).
 
-    Up to ``_STACK_UP_TO`` UAVs: one subtraction per pair and coordinate on the strided column
+    Up to ``GATHER_PAIRS_ABOVE`` UAVs: one subtraction per pair and coordinate on the strided column
     views, then one stack, much faster than a batched matmul with the [N, P] incidence matrix (tiny
     GEMMs) or a gather. Beyond, the P column pairs make that loop slower than two gathers from
     each coordinate made contiguous (about 2x at N = 32 and 64). Either way each entry is the same
     one subtraction, bit for bit.
     """
     n = points.shape[-2]
-    if n > _STACK_UP_TO:
+    if n > GATHER_PAIRS_ABOVE:
         a, b = pair_index(n, points.device)
         out = []
         for c in range(points.shape[-1]):
@@ -56,9 +56,10 @@ def _pair_diff_xy(points: torch.Tensor) -> tuple[torch.Tensor, ...]:
     return tuple(out)
 
 
-#: :func:`_pair_diff_xy` stacks column views up to this many UAVs and gathers beyond
-#: (measured on 2 cores: the two cross between N = 12 and 16)
-_STACK_UP_TO = 12
+#: the pair differences (:func:`_pair_diff_xy`, and the repair's ``push_apart``) are stacked from
+#: column views (or incidence products) up to this many UAVs and gathered beyond (measured on 2
+#: cores: the two cross between N = 12 and 16)
+GATHER_PAIRS_ABOVE = 12
 
 
 def squared_norm(d: tuple) -> torch.Tensor:

@@ -6,7 +6,13 @@ from __future__ import annotations
 import torch
 
 from uavswarm.physics.geometry.cells import DEFAULT_MIN_SEPARATION_M, Cell
-from uavswarm.physics.geometry.collisions import _STACK_UP_TO, check_collisions, check_rule, pair_index, squared_norm
+from uavswarm.physics.geometry.collisions import (
+    GATHER_PAIRS_ABOVE,
+    check_collisions,
+    check_rule,
+    pair_index,
+    squared_norm,
+)
 from uavswarm.physics.geometry.motion import interpolate, keep_formation
 
 #: the version of :func:`repair_finals` per collision rule, bumped when the repair of that rule
@@ -37,10 +43,10 @@ def push_apart(f, a, b, sep: float, box, iterations: int, coincident: torch.Tens
     # (+1 at b, -1 at a: exact), the moves summed by index_add in a fixed order (the same plan is
     # repaired bit for bit alike in any batch): 2-4x the speed of gathers over [..., N, 2] (the
     # planners repair every candidate they score)
-    # (past _STACK_UP_TO UAVs, two gathers: the products cost N P per swarm, the gathers P; the
+    # (past GATHER_PAIRS_ABOVE UAVs, two gathers: the products cost N P per swarm, the gathers P; the
     # same one subtraction per pair either way)
     n, p, d = f.shape[-2], a.numel(), f.shape[-1]
-    if n > _STACK_UP_TO:
+    if n > GATHER_PAIRS_ABOVE:
 
         def diff(x):
             return x.index_select(-1, b) - x.index_select(-1, a)
