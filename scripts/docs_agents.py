@@ -51,11 +51,10 @@ EVALUATIONS = {
         "swarm32_patrol",
     ),
 }
-#: the agents' benchmark up to 524,288 agents a step (16,384 swarms of 8 and 32; 1,024 of 64): on
-#: random actions the rule-3 layer's projection runs all its rounds, and 16,384 swarms of 64 take
-#: about three minutes a step on 2 cores
+#: the agents' benchmark at every size (16,384 swarms of 64: on random actions the rule-3 layer's
+#: projection runs all its rounds, minutes a step on 2 cores; the whole benchmark takes about 20)
 BENCHMARKS = {
-    "agents": ["benchmarks/agents.py", "--max-agents", "524288"],
+    "agents": ["benchmarks/agents.py"],
     "safety": ["benchmarks/safety.py", "--quick"],
 }
 
