@@ -52,7 +52,7 @@ EVALUATIONS = {
     ),
 }
 #: the agents' benchmark at every size (16,384 swarms of 64: on random actions the rule-3 layer's
-#: projection runs all its rounds, minutes a step on 2 cores; the whole benchmark takes about 20)
+#: projection runs all its rounds, about 2.5 minutes a step on 2 cores; the whole benchmark about 10)
 BENCHMARKS = {
     "agents": ["benchmarks/agents.py"],
     "safety": ["benchmarks/safety.py", "--quick"],
