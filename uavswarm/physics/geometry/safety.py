@@ -160,6 +160,12 @@ def _ball_share(base, d, center, radius):
     return torch.where(aa > 1e-24, root.clamp(0.0, 1.0), torch.ones_like(aa))
 
 
+def _pick(t, idx):
+    """The rows ``idx`` of ``t`` (all of them for None; None stays None): the environments a round
+    of :func:`safe_step` still works on."""
+    return t if idx is None or t is None else t[idx]
+
+
 def _into(old, base, cand, lo, hi, step, reach=None):
     """Pull ``cand`` [E, N, D] back along the segment from ``base`` (inside the box [lo, hi], within
     ``step`` of ``old`` and, with ``reach`` = (centers [E, N, D], radii [E, 1]), inside those balls)
@@ -254,18 +260,13 @@ def safe_step(
         # each round pushes only the environments the last one moved: the others' are converged
         idx = None
         for _ in range(iterations):
-
-            def sub(t):
-                return t if idx is None or t is None else t[idx]
-
-            qa, oa = sub(q), sub(old)
-            lo_a, hi_a = sub(low), sub(high)
+            qa, oa, lo_a, hi_a = (_pick(t, idx) for t in (q, old, low, high))
             box = ([lo_a[:, c : c + 1] for c in range(d)], [hi_a[:, c : c + 1] for c in range(d)])
-            reach_a = None if reach is None else (sub(reach[0]), sub(reach[1]))
+            reach_a = None if reach is None else (_pick(reach[0], idx), _pick(reach[1], idx))
             pushed = push_apart(qa, a, b, push, box, 1, split, starts=oa if rule == 3 else None)
-            pushed = _into(oa, sub(fallback), pushed, lo_a, hi_a, step, reach_a)
+            pushed = _into(oa, _pick(fallback, idx), pushed, lo_a, hi_a, step, reach_a)
             if end is not None:
-                pushed = torch.where(sub(end).view(-1, 1, 1), pushed, qa)
+                pushed = torch.where(_pick(end, idx).view(-1, 1, 1), pushed, qa)
             moved = (pushed != qa).flatten(1).any(-1)
             if not bool(moved.any()):  # no pair falls short (or none can move): converged
                 break
@@ -283,8 +284,7 @@ def safe_step(
     # others' shares no longer change, nor their candidates (per environment, the same arithmetic)
     cand, active = None, None
     for r in range(halvings + n + 1):
-        ka = kept if active is None else kept[active]
-        qa, fa, da, oa = (t if active is None else t[active] for t in (q, fallback, dq, old))
+        ka, qa, fa, da, oa = (_pick(t, active) for t in (kept, q, fallback, dq, old))
         ca = torch.where(ka.unsqueeze(-1) == 1.0, qa, fa + ka.unsqueeze(-1) * da)
         if active is None:
             cand = ca
@@ -293,7 +293,7 @@ def safe_step(
         rows = check_collisions(torch.stack([oa, ca], 1), rule, sep, continuous=continuous, rtol=0.0, validate=False)
         bad = (rows.pair_rows < sep) & ((ka[:, a] > 0) | (ka[:, b] > 0))
         if end is not None:  # rule 2: the epoch's end only
-            bad &= (end if active is None else end[active]).unsqueeze(-1)
+            bad &= _pick(end, active).unsqueeze(-1)
         some = bad.any(-1)
         if not bool(some.any()):
             break
@@ -302,6 +302,5 @@ def safe_step(
         bad, ka = bad[where], ka[where]
         hit = torch.zeros(ka.shape, dtype=old.dtype, device=old.device)
         hit.index_add_(1, a, bad.to(old.dtype)).index_add_(1, b, bad.to(old.dtype))
-        kept = kept.clone() if r == 0 else kept
         kept[active] = torch.where(hit > 0, ka * 0.5 if r < halvings else torch.zeros_like(ka), ka)
     return SafeStep(cand, kept, fallback)
