@@ -67,11 +67,7 @@ class MarlParams(PPOConfig):
         require_ints(self, ("neighbours",), 0)
         if not isinstance(self.bc, bool):
             raise ValueError(f"bc must be true or false, got {self.bc!r}")
-        if self.iterations_fixed > 0:
-            raise ValueError(
-                f"iterations_fixed={self.iterations_fixed}: the agents train in a world, which draws a new scene every "
-                "episode, so there is no phase on one fixed scene; pass 0"
-            )
+        ppo.refuse_fixed_phase(self.iterations_fixed)  # the agents train in a world
         if self.transfer_from is not None and not (isinstance(self.transfer_from, str) and self.transfer_from):
             raise ValueError(f"transfer_from: expected a world preset's name or null, got {self.transfer_from!r}")
         rules = self.safety_rules

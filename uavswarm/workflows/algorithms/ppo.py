@@ -36,6 +36,16 @@ DEFAULT_SAFETY_RULES = (2, 3)
 DEFAULT_BC_DRAWN_RULES = (2,)
 
 
+def refuse_fixed_phase(iterations_fixed: int) -> None:
+    """A world draws a new scene every episode, so PPO (and the agents) have no phase on one fixed
+    scene there: ``iterations_fixed`` > 0 raises ``ValueError``, naming it."""
+    if iterations_fixed > 0:
+        raise ValueError(
+            f"iterations_fixed={iterations_fixed}: a world draws a new scene every episode, so PPO has no phase on "
+            "one fixed scene there; pass algo.iterations_fixed=0"
+        )
+
+
 @dataclass
 class Params(PPOConfig):
     """PPO's settings (``PPOConfig``) and the environment's: how many, behaviour cloning or
@@ -80,11 +90,8 @@ class Params(PPOConfig):
     def check_scenario(self, scenario: str) -> None:
         """The closed loop (``mode=timeslot``) is a world's: the paper's rows are epoch decisions.
         A world draws a new scene every episode: it has no fixed phase (``iterations_fixed``)."""
-        if scenario == "world" and self.iterations_fixed > 0:
-            raise ValueError(
-                f"iterations_fixed={self.iterations_fixed}: a world draws a new scene every episode, so PPO has no "
-                "phase on one fixed scene there; pass algo.iterations_fixed=0"
-            )
+        if scenario == "world":
+            refuse_fixed_phase(self.iterations_fixed)
         if self.mode == "timeslot" and scenario != "world":
             raise ValueError(
                 f"mode=timeslot trains PPO in a world's closed loop (scenario=<a world preset>, e.g. "
@@ -113,7 +120,7 @@ def effective_params(run, p: Params) -> Params:
     """In a world PPO is warm-started (``bc``) on the world's data set (drawn scenes taught by
     CMA-ES under teacher=auto), except for a random motion, whose paths the set does not keep. The
     other settings hold as given: a world has no fixed scene, so ``iterations_fixed`` > 0 is
-    refused by name (``train_ppo``), and ``safety_rules`` (default rules 2 and 3) names the rules
+    refused by name (:meth:`Params.check_scenario`), and ``safety_rules`` (default rules 2 and 3) names the rules
     trained inside the safety layer (in the closed loop, the step's: every step corrected to keep
     the rule)."""
     if not in_world(run):
