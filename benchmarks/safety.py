@@ -68,11 +68,8 @@ def boundary_plan(core) -> torch.Tensor:
     """Each episode's plan finals [E, N, D]: its start formation contracted about its centroid
     until the nearest pair is the rule's separation apart (a formation already closer stays), moved
     into the target cell by the corridor shift."""
-    from uavswarm.physics.geometry.collisions import pair_index
-
     starts, sep = core.starts.clone(), core.radio.min_separation_m
-    a, b = pair_index(core.n, starts.device)
-    nearest = torch.linalg.vector_norm(starts[:, b] - starts[:, a], dim=-1).amin(-1)  # [E]
+    nearest = check_collisions(starts.unsqueeze(1), 2, sep).min_distance  # [E]
     scale = (sep / nearest).clamp_max(1.0).view(-1, 1, 1)
     centre = starts.mean(1, keepdim=True)
     finals = centre + scale * (starts - centre)
