@@ -180,3 +180,14 @@ def test_safety_benchmark_prints_a_json_line_and_the_layer_never_breaks_the_rule
     # a noisy plan on the boundary: the projection takes away less of it than the backtracking alone
     for kind in ("plan+1m", "plan+4m"):
         assert deviation(kind, "projection + backtracking (the layer)", 3) < deviation(kind, "backtracking alone", 3)
+
+
+def test_exhaustive_benchmark_quick_finds_the_same_plans_as_scoring_every_plan():
+    out, figures = run_json(os.path.join(ROOT, "benchmarks", "exhaustive.py"), "--quick")
+    assert "every plan /s" in out and figures["scenes"] == 20
+    assert {(r["preset"], r["rule"]) for r in figures["rows"]} == {
+        (p, r) for p in ("standard", "released") for r in (1, 2, 3)
+    }
+    for r in figures["rows"]:
+        assert r["same_plans"]  # the bounds prune nothing that wins
+        assert 0 < r["scored_pct"] < 100 and r["search_scenes_per_s"] > 0 and r["reference_scenes_per_s"] > 0

@@ -1,6 +1,7 @@
 """The table-based exhaustive search against scoring every grid plan with the kernel."""
 
 import itertools
+import math
 
 import pytest
 import torch
@@ -166,3 +167,98 @@ def test_rule_3_optimum_keeps_the_continuous_closest_approach():
     assert torch.allclose(got, best[True], rtol=1e-5)  # the exhaustive tables round in float32
     traj = interpolate(prob.starts, sol.finals, prob.geometry.timeslots)
     assert not bool(check_collisions(traj, 3, continuous=True).violated.any())
+
+
+def _every_plan(prob: EpochProblem, ex):
+    """The digits [K^N, N] of every plan, the search's tables and start F, and every plan's exact
+    key [S, K^N] (what scoring every plan gives, before any pruning)."""
+    from uavswarm.problems.epoch import start_metrics
+
+    digits, keys = ex.every_plan_keys(prob)
+    tables = ex._tables(prob, torch.float32, "cpu")
+    return digits, tables, start_metrics(prob, torch.float32, "cpu")[0].view(-1), keys
+
+
+BOUND_CASES = [
+    ("standard", "routed", 1, {}),
+    ("standard", "all", 2, {}),
+    ("released", "routed", 3, {}),
+    ("released", "all", 1, {}),
+    ("standard", "routed", 3, {"alpha": 0.5, "beta": 2.0}),
+    ("standard", "routed", 2, {"interference_at": "transmitter"}),
+]
+
+
+@pytest.mark.parametrize("preset,links,rule,radio", BOUND_CASES)
+def test_the_bounds_hold_for_every_plan_and_every_prefix(preset, links, rule, radio):
+    """The branch and bound prunes by upper bounds: each plan's bound is at least its exact key,
+    and each prefix's (UAVs 0 .. N-2 placed) at least the best key of the plans that complete it,
+    on scenes with out-of-reach cells (8 m/s) and jammers near and far."""
+    from uavswarm.planners import exhaustive as ex
+
+    geo = GeometryConfig.from_dict({"max_speed_mps": 8.0})
+    prob = EpochProblem(*scenes(3, 6, seed=rule), rule, RadioConfig.preset(preset, **radio), geo, links=links)
+    digits, tables, f0, keys = _every_plan(prob, ex)
+    links_b = ex._link_bounds(prob, tables)
+    every = torch.arange(prob.n_scenarios)
+    plan_b = ex._bounds(prob, tables, links_b, f0, every, digits.expand(prob.n_scenarios, -1, -1), torch.float32)
+    assert bool((plan_b + plan_b.abs() * 1e-6 >= keys).all())
+    k = prob.geometry.grid_n**2
+    prefix_b = ex._bounds(
+        prob, tables, links_b, f0, every, digits[::k, :-1].expand(prob.n_scenarios, -1, -1), torch.float32
+    )
+    best_of_prefix = keys.view(prob.n_scenarios, -1, k).amax(-1)
+    assert bool((prefix_b + prefix_b.abs() * 1e-6 >= best_of_prefix).all())
+    if rule == 1:  # a bound that prunes: most prefixes fall below the optimum
+        assert float((prefix_b >= keys.amax(1, keepdim=True)).float().mean()) < 0.5
+
+
+@pytest.mark.parametrize("preset,links,rule,radio", BOUND_CASES + [("standard", "routed", 1, {"alpha": -1.0})])
+def test_the_search_returns_the_first_best_plan_of_scoring_every_plan(preset, links, rule, radio):
+    """Bit for bit the plan that scoring every plan in index order keeps (the first of the best
+    keys), whatever the pruning and the order of the search; with alpha < 0 nothing is pruned."""
+    from uavswarm.planners import exhaustive as ex
+
+    geo = GeometryConfig.from_dict({"max_speed_mps": 8.0})
+    prob = EpochProblem(*scenes(3, 6, seed=10 + rule), rule, RadioConfig.preset(preset, **radio), geo, links=links)
+    digits, _, _, keys = _every_plan(prob, ex)
+    want = prob.target_cell.grid(4)[digits[keys.max(dim=1).indices]]
+    got = exhaustive_discrete(prob, elements=4096)
+    assert torch.equal(got.finals, want)
+
+
+def test_equal_keys_go_to_the_plan_of_the_smallest_index():
+    # the search meets plans in the order of their bounds, not of their index: of equal keys it
+    # keeps the smallest index, as scoring every plan in index order would (within a round and
+    # across rounds, scene by scene)
+    from uavswarm.planners import exhaustive as ex
+
+    best_key, best = torch.full((3,), -math.inf), torch.full((3,), 99)
+    scene = torch.tensor([0, 0, 0, 1, 1, 2])
+    plan = torch.tensor([40, 7, 12, 5, 3, 8])
+    key = torch.tensor([2.0, 2.0, 1.0, -1.5, -1.5, 4.0])
+    best_key, best = ex._keep_best(best_key, best, scene, plan, key, 99)
+    assert best.tolist() == [7, 3, 8] and best_key.tolist() == [2.0, -1.5, 4.0]
+    # a later round: an equal key of a smaller index wins, of a larger one does not, a better key wins
+    best_key, best = ex._keep_best(
+        best_key, best, torch.tensor([0, 1, 2]), torch.tensor([2, 9, 9]), torch.tensor([2.0, -1.5, 5.0]), 99
+    )
+    assert best.tolist() == [2, 3, 9] and best_key.tolist() == [2.0, -1.5, 5.0]
+
+
+def test_the_search_scores_few_plans_of_the_paper_scenes(monkeypatch):
+    """The point of the bounds: on the paper's data-set scenes the search scores a few percent of
+    the 65,536 plans exactly (counted, not timed), and finds the optimum of scoring every plan."""
+    from uavswarm.planners import exhaustive as ex
+
+    starts, jam = discrete_runs()
+    pick = torch.tensor([3, 4000, 9000])
+    scored = []
+    keys = ex._plan_keys
+    monkeypatch.setattr(ex, "_plan_keys", lambda *a: scored.append(a[4].shape[0] * a[4].shape[1]) or keys(*a))
+    for rule in (1, 3):
+        prob = EpochProblem(starts[pick], jam[pick], rule)
+        scored.clear()
+        sol = exhaustive_discrete(prob)
+        assert sum(scored) < 0.05 * 65536 * len(pick)
+        torch.testing.assert_close(sol.score.rank_key(), brute_force(prob), rtol=2e-6, atol=0.0)

@@ -1,8 +1,8 @@
 """uavswarm.planners.exhaustive: the exact optimum of the one-epoch problem on the discrete target grid.
 
-Every one of the K^N plans (finals on the n x n target grid: 16^4 = 65,536 for the paper's 4 UAVs)
-is scored, feasibility first as the GA ranks (``Score.rank_key``), and the best is returned. It is
-the yardstick of the discrete planners and a teacher of the discrete data sets
+The optimum over the K^N plans (finals on the n x n target grid: 16^4 = 65,536 for the paper's 4
+UAVs), feasibility first as the GA ranks (``Score.rank_key``), is returned. It is the yardstick of
+the discrete planners and a teacher of the discrete data sets
 (``DatasetSpec(planner={"kind": "exhaustive"})``).
 
 It does not call the radio kernel once per plan. With linear trajectories and the nulls at the
@@ -18,9 +18,17 @@ jammer, everything a link needs at a timeslot depends on few things:
 - the collision rules are pairwise: a table ``[P, K, K]`` of each pair's shortfall.
 
 Those tables are computed with the kernel's own link-budget functions (``radio.jammer_at``,
-``radio.pair_signal``, ``radio.capacity``, ``radio.count_links``: one set of formulas), and each
-plan then costs only gathers, 2P capacities and the routed-link count. The winner is re-scored by
-the kernel (:func:`uavswarm.problems.epoch.score_trajectories`), so the returned score is the kernel's.
+``radio.pair_signal``, ``radio.capacity``, ``radio.count_links``: one set of formulas), and a plan
+then costs only gathers, 2P capacities and the routed-link count.
+
+Most plans are not even scored: a branch and bound over the last UAV's cell
+(:func:`exhaustive_discrete`) bounds every prefix (the other UAVs' cells) and every plan from
+the same tables (:func:`_bounds`: C_avg by the largest capacity, C_min by each UAV's best link,
+the interference by its least over the centroids) and scores exactly only the plans that may
+still win, best bounds first: 0.1-2 % of them on the paper's scenes. It returns the plan that
+scoring every plan in index order keeps, bit for bit (:func:`every_plan_keys` is that reference;
+``benchmarks/exhaustive.py`` times the two). The winner is re-scored by the kernel
+(:func:`uavswarm.problems.epoch.score_trajectories`), so the returned score is the kernel's.
 Tested against scoring every plan with the kernel (``tests/test_exhaustive.py``).
 
 Scenes that are one another with the UAVs numbered otherwise (a test set's orderings) are searched
@@ -44,9 +52,9 @@ from uavswarm.planners.solution import make_solution
 from uavswarm.problems.epoch import EpochProblem, start_metrics
 from uavswarm.problems.worlds import canonical_order
 
-__all__ = ["ExhaustiveConfig", "exhaustive_discrete", "MAX_PLANS", "plan_count", "relabellings"]
+__all__ = ["ExhaustiveConfig", "every_plan_keys", "exhaustive_discrete", "MAX_PLANS", "plan_count", "relabellings"]
 
-#: the largest search this module accepts (16^5 plans: about half a second per scene here)
+#: the largest search this module accepts (16^5 plans)
 MAX_PLANS = 16**5
 
 
@@ -182,15 +190,178 @@ def _centroid_index(digits: torch.Tensor, n_grid: int, n: int) -> torch.Tensor:
     return (digits % n_grid).sum(-1) * span + (digits // n_grid).sum(-1)
 
 
+#: the relative margin by which a bound must fall short of the incumbent before it prunes: it
+#: covers the float rounding in which the bound and the exact key are computed differently
+BOUND_MARGIN = 1e-4
+#: plans of each scene scored first in a round, those of the best bounds
+FIRST_SCORED = 32
+
+
+def _plan_keys(problem, tables, f0, sidx, d, dtype):
+    """The exact rank key [A, B] of the plans ``d`` [A, B, N] (cell digits) of the scenes ``sidx``
+    [A] of a group: the kernel's link budget from the tables, feasibility first, as the GA ranks
+    (``Score.rank_key``: a feasible plan's mean F, an infeasible one's -1 - its summed shortfall)."""
+    bud, _, sig, in_db, viol, short, reach_tables = tables
+    n, t_all = problem.n_uavs, problem.geometry.timeslots
+    n_grid = problem.geometry.grid_n
+    s = sidx.view(-1, 1)
+    c = _centroid_index(d, n_grid, n) if in_db.shape[3] > 1 else torch.zeros_like(d[..., 0])
+    noise = [in_db[:, j][s, d[..., j], c] for j in range(n)]  # [A, B, T'] each
+    cap = {}
+    pairs = pair_list(n)
+    for r, (a, b) in enumerate(pairs):
+        s_ab = sig[:, r][s, d[..., a], d[..., b]]
+        cap[(a, b)] = capacity(bud, s_ab, noise[b] if bud.at_rx else noise[a])
+        cap[(b, a)] = capacity(bud, s_ab, noise[a] if bud.at_rx else noise[b])
+    _, c_avg, c_min = count_links(cap, n, problem.links == "routed", dtype)
+    key = (f0[sidx].view(-1, 1) + fitness_of(c_avg, c_min, problem.radio).sum(-1)) / t_all  # [A, B]
+    if viol is not None or reach_tables is not None:
+        bad = torch.zeros_like(key, dtype=torch.bool)
+        miss = torch.zeros_like(key)
+        if viol is not None:
+            for r, (a, b) in enumerate(pairs):
+                bad |= viol[:, r][s, d[..., a], d[..., b]]
+                miss += short[:, r][s, d[..., a], d[..., b]]
+        if reach_tables is not None:
+            far, excess = reach_tables
+            for j in range(n):
+                bad |= far[:, j][s, d[..., j]]
+                miss += excess[:, j][s, d[..., j]]
+        key = torch.where(bad, -1.0 - miss, key)
+    return key
+
+
+def every_plan_keys(problem: EpochProblem, *, dtype=torch.float32, elements: int = 1 << 17):
+    """Scoring every plan, no bound: (digits [K^N, N], the cells of each plan, UAV 0's the most
+    significant; keys [S, K^N], each plan's exact rank key from the search's tables). The
+    reference that the tests and ``benchmarks/exhaustive.py`` check the search against: its
+    optimum is ``keys.max(dim=1)``, first index among equal keys. Holds S x K^N keys."""
+    threads.ensure()
+    device = problem.starts.device
+    n, k = problem.n_uavs, problem.geometry.grid_n**2
+    digits = (torch.arange(k**n, device=device).unsqueeze(-1) // k ** torch.arange(n - 1, -1, -1, device=device)) % k
+    tables = _tables(problem, dtype, device)
+    f0 = start_metrics(problem, dtype, device)[0].view(-1)
+    every = torch.arange(problem.n_scenarios, device=device)
+    batch = max(1, elements // max(1, problem.n_scenarios * (problem.geometry.timeslots - 1)))
+    keys = [
+        _plan_keys(problem, tables, f0, every, part.expand(problem.n_scenarios, -1, -1), dtype)
+        for part in digits.split(batch)
+    ]
+    return digits, torch.cat(keys, 1)
+
+
+def _link_bounds(problem, tables):
+    """Per UAV pair, the larger and the smaller of its two directed capacities at every pair of
+    cells and scored timeslot, under the least interference over every centroid (``mx``, ``pc``:
+    [S, P, K, K, T']); and their best over the cells of the pair's second UAV that a feasible
+    plan may give it (``mx_free``, ``pc_free``: [S, P, K, T'], for the prefixes of
+    :func:`_bounds`)."""
+    bud, _, sig, in_db, viol, _, reach_tables = tables
+    k = problem.geometry.grid_n**2
+    noise_lb = in_db.amin(3)  # [S, N, K, T']: a capacity grows as the interference falls
+    rows_mx, rows_pc = [], []
+    for r, (a, b) in enumerate(pair_list(problem.n_uavs)):
+        na, nb = (noise_lb[:, b], noise_lb[:, a]) if bud.at_rx else (noise_lb[:, a], noise_lb[:, b])
+        c_ab = capacity(bud, sig[:, r], na.unsqueeze(1))  # [S, K(a), K(b), T']: a -> b
+        c_ba = capacity(bud, sig[:, r], nb.unsqueeze(2))  # b -> a
+        rows_mx.append(torch.maximum(c_ab, c_ba))
+        rows_pc.append(torch.minimum(c_ab, c_ba))
+    mx, pc = torch.stack(rows_mx, 1), torch.stack(rows_pc, 1)
+    # the second UAV's cells that no feasible plan gives it beside the first one's cell (the pair
+    # collides, or the cell is beyond its reach): out of the best over its cells (capacities are
+    # >= 0, so 0 leaves them out)
+    unfit = viol
+    if reach_tables is not None:
+        far_b = torch.stack([reach_tables[0][:, b] for _, b in pair_list(problem.n_uavs)], 1).view(
+            -1, len(rows_mx), 1, k
+        )
+        unfit = far_b.expand(-1, -1, k, -1) if unfit is None else unfit | far_b
+    if unfit is not None:
+        out = unfit.unsqueeze(-1)
+        return mx, pc, mx.masked_fill(out, 0.0).amax(3), pc.masked_fill(out, 0.0).amax(3)
+    return mx, pc, mx.amax(3), pc.amax(3)
+
+
+def _bounds(problem, tables, links, f0, sidx, d, dtype):
+    """An upper bound [A, B] of the rank key of every plan that completes the cells ``d``
+    [A, B, m] of UAVs 0 .. m-1 in the scenes ``sidx`` [A] of a group (m = N: the plans
+    themselves; m = N - 1: a prefix, the last UAV's cell free). ``links``: :func:`_link_bounds`.
+
+    - C_avg is a mean of directed capacities, so it is at most the largest of them;
+    - C_min is at most min over the UAVs j of max over j's partners x of min(c_jx, c_xj): the used
+      links reach every UAV (j's cheapest outgoing link is a shortest path), and C_min is the
+      smallest of the used links' two directions;
+    - the directional jammer's interference is at least its least over every centroid;
+    - a free UAV's links are bounded by their best over the cells a feasible plan may give it;
+    - F = C_avg^alpha C_min^beta grows with both for alpha, beta >= 0 (otherwise no bound: +inf);
+    - cells that already break a collision rule or the speed limit bound the key by -1 minus the
+      shortfall they have (every plan that completes them is infeasible, and shortfalls only add
+      up); otherwise the bound of the feasible plans is >= 0 > -1, the infeasible plans' bound."""
+    cfg = problem.radio
+    _, _, _, _, viol, short, reach_tables = tables
+    t_all, m = problem.geometry.timeslots, d.shape[-1]
+    if cfg.alpha < 0 or cfg.beta < 0:
+        return torch.full(d.shape[:-1], math.inf, dtype=dtype, device=d.device)
+    mx, pc, mx_free, pc_free = links
+    s = sidx.view(-1, 1)
+    maxcap = None
+    best_inc = [None] * problem.n_uavs  # per UAV: the largest min(c_jx, c_xj) over its partners x
+    for r, (a, b) in enumerate(pair_list(problem.n_uavs)):
+        if b < m:
+            top, low = mx[:, r][s, d[..., a], d[..., b]], pc[:, r][s, d[..., a], d[..., b]]  # [A, B, T']
+        else:
+            top, low = mx_free[:, r][s, d[..., a]], pc_free[:, r][s, d[..., a]]
+        maxcap = top if maxcap is None else torch.maximum(maxcap, top)
+        for j in (a, b):
+            best_inc[j] = low if best_inc[j] is None else torch.maximum(best_inc[j], low)
+    c_min = best_inc[0]
+    for low in best_inc[1:]:
+        c_min = torch.minimum(c_min, low)
+    bound = (f0[sidx].view(-1, 1) + fitness_of(maxcap, c_min, cfg).sum(-1)) / t_all  # [A, B]
+    if viol is not None or reach_tables is not None:
+        bad = torch.zeros_like(bound, dtype=torch.bool)
+        miss = torch.zeros_like(bound)
+        if viol is not None:
+            for r, (a, b) in enumerate(pair_list(problem.n_uavs)):
+                if b < m:
+                    bad |= viol[:, r][s, d[..., a], d[..., b]]
+                    miss += short[:, r][s, d[..., a], d[..., b]]
+        if reach_tables is not None:
+            far, excess = reach_tables
+            for j in range(m):
+                bad |= far[:, j][s, d[..., j]]
+                miss += excess[:, j][s, d[..., j]]
+        bound = torch.where(bad, -1.0 - miss, bound)
+    return bound
+
+
+def _keep_best(best_key, best, scene, plan, key, total):
+    """Each scene's best (key, plan) after these exactly scored plans: the larger key, and among
+    equal keys the smaller plan index (the order in which scoring every plan would find them)."""
+    kmax = torch.full_like(best_key, -math.inf).scatter_reduce(0, scene, key, "amax")
+    first_max = torch.full_like(best, total).scatter_reduce(
+        0, scene, torch.where(key == kmax[scene], plan, total), "amin"
+    )
+    better = (kmax > best_key) | ((kmax == best_key) & (first_max < best))
+    return torch.where(better, kmax, best_key), torch.where(better, first_max, best)
+
+
 def exhaustive_discrete(
     problem: EpochProblem, cfg: ExhaustiveConfig = ExhaustiveConfig(), *, dtype=torch.float32, elements: int = 1 << 17
 ):
     """The exact optimum over the target grid for each of the S problems (an ``EpochSolution``:
-    finals, trajectory, nulls at the jammer, the kernel's score of the winner). Batched over
-    scenes and plans; feasibility first (under rules 2-3 a feasible plan always beats an
-    infeasible one, and infeasible ones rank by the smaller summed shortfall). ``elements``: the
-    working size of a batch (scenes x plans x timeslots per tensor; about 40 such tensors live at
-    once); 2^17 was the fastest here."""
+    finals, trajectory, nulls at the jammer, the kernel's score of the winner). Feasibility first
+    (under rules 2-3 a feasible plan always beats an infeasible one, and infeasible ones rank by
+    the smaller summed shortfall); among equal keys, the plan of the smallest index (UAV 0's cell
+    the most significant digit).
+
+    A branch and bound over the last UAV's cell: every prefix (the cells of UAVs 0 .. N-2) gets an
+    upper bound of its plans' keys (:func:`_prefix_bounds`); the prefixes are searched in the order
+    of their bounds, all their plans scored exactly, until the next bound is below the best key
+    found (by ``BOUND_MARGIN``). That is the same optimum as scoring every plan, and it scores a
+    few percent of them. Batched over scenes and plans; ``elements``: the working size of a batch
+    (scenes x plans x timeslots per tensor)."""
 
     if not isinstance(cfg, ExhaustiveConfig):
         raise TypeError(f"cfg must be an ExhaustiveConfig, got {type(cfg).__name__}")
@@ -224,56 +395,55 @@ def exhaustive_discrete(
     device = problem.starts.device
     n, n_grid, t_all = problem.n_uavs, problem.geometry.grid_n, problem.geometry.timeslots
     k = n_grid * n_grid
+    q_all = k ** (n - 1)
     base = k ** torch.arange(n - 1, -1, -1, device=device)
+    cells = torch.arange(k, device=device)
     # a scene that is another one with its UAVs numbered otherwise (the test sets' orderings) has
     # that one's optimum, renumbered: only the first of each is searched
     first, order, rep_of = relabellings(problem)
     searched = problem.subset(first)
     s_all = searched.n_scenarios
-    pairs = pair_list(n)
-    routed = problem.links == "routed"
-    # scenes per group: the tables of a group are small; the per-plan batch gets what is left
-    group = max(1, min(s_all, elements // (1 << 12) // (t_all - 1)))
+    # scenes per group: the prefix bounds [S, Q, T'] of a group fit a few working batches
+    group = max(1, min(s_all, 4 * elements // (q_all * (t_all - 1))))
     best_idx = torch.zeros(s_all, dtype=torch.long, device=device)
     for g0 in range(0, s_all, group):
         sub = searched.subset(slice(g0, min(s_all, g0 + group)))
         s_n = sub.n_scenarios
-        bud, grid, sig, in_db, viol, short, reach_tables = _tables(sub, dtype, device)
+        tables = _tables(sub, dtype, device)
         f0, _, _ = start_metrics(sub, dtype, device)
-        f0 = f0.view(s_n, 1)
-        batch = max(1, elements // (s_n * (t_all - 1)))
+        f0 = f0.view(s_n)
+        links = _link_bounds(sub, tables)
+        every = torch.arange(s_n, device=device)
+        prefixes = ((torch.arange(q_all, device=device).unsqueeze(-1) // base[1:]) % k).expand(s_n, -1, -1)
+        bound = _bounds(sub, tables, links, f0, every, prefixes, dtype)  # [S, Q]
+        bound, rank = bound.sort(dim=1, descending=True, stable=True)
+        reach = bound + bound.abs() * BOUND_MARGIN
         best_key = torch.full((s_n,), -math.inf, dtype=dtype, device=device)
-        best = torch.zeros(s_n, dtype=torch.long, device=device)
-        for lo in range(0, total, batch):
+        best = torch.full((s_n,), total, dtype=torch.long, device=device)
+        per_round = max(1, elements // (s_n * k * (t_all - 1)))  # prefixes per scene and round
+        for pos in range(0, q_all, per_round):
             threads.rebalance()
-            idx = torch.arange(lo, min(total, lo + batch), device=device)
-            d = (idx.unsqueeze(-1) // base) % k  # [B, N]
-            c = _centroid_index(d, n_grid, n) if in_db.shape[3] > 1 else torch.zeros_like(idx)
-            noise = [in_db[:, j][:, d[:, j], c] for j in range(n)]  # [S, B, T'] each
-            cap = {}
-            for r, (a, b) in enumerate(pairs):
-                s_ab = sig[:, r][:, d[:, a], d[:, b]]
-                cap[(a, b)] = capacity(bud, s_ab, noise[b] if bud.at_rx else noise[a])
-                cap[(b, a)] = capacity(bud, s_ab, noise[a] if bud.at_rx else noise[b])
-            _, c_avg, c_min = count_links(cap, n, routed, dtype)
-            key = (f0 + fitness_of(c_avg, c_min, problem.radio).sum(-1)) / t_all  # [S, B]
-            if viol is not None or reach_tables is not None:
-                bad = torch.zeros_like(key, dtype=torch.bool)
-                miss = torch.zeros_like(key)
-                if viol is not None:
-                    for r, (a, b) in enumerate(pairs):
-                        bad |= viol[:, r][:, d[:, a], d[:, b]]
-                        miss += short[:, r][:, d[:, a], d[:, b]]
-                if reach_tables is not None:
-                    far, excess = reach_tables
-                    for j in range(n):
-                        bad |= far[:, j][:, d[:, j]]
-                        miss += excess[:, j][:, d[:, j]]
-                key = torch.where(bad, -1.0 - miss, key)
-            kmax, kidx = key.max(dim=1)
-            better = kmax > best_key
-            best_key = torch.where(better, kmax, best_key)
-            best = torch.where(better, idx[kidx], best)
+            live = torch.nonzero(reach[:, pos] >= best_key).squeeze(-1)  # scenes whose next bound may still win
+            if live.numel() == 0:
+                break
+            q = rank[live, pos : pos + per_round]  # [A, m]
+            idx = (q.unsqueeze(-1) * k + cells).reshape(live.numel(), -1)  # [A, m K] plans
+            d = (idx.unsqueeze(-1) // base) % k  # [A, B, N]
+            ub = _bounds(sub, tables, links, f0, live, d, dtype)
+            ub = ub + ub.abs() * BOUND_MARGIN
+            # each scene's plans of the best bounds first: the keys they score prune the others
+            top = ub.topk(min(FIRST_SCORED, ub.shape[1]), dim=1).indices
+            for first_pass in (True, False):
+                if first_pass:
+                    row, col = torch.nonzero(ub.gather(1, top) >= best_key[live].unsqueeze(1), as_tuple=True)
+                    col = top[row, col]
+                else:  # pruned by the keys just scored
+                    row, col = torch.nonzero(ub >= best_key[live].unsqueeze(1), as_tuple=True)
+                if row.numel() == 0:
+                    continue
+                scene, plan = live[row], idx[row, col]  # the plans that may still win, scored exactly
+                key = _plan_keys(sub, tables, f0, scene, d[row, col].unsqueeze(1), dtype).squeeze(1)
+                best_key, best = _keep_best(best_key, best, scene, plan, key, total)
         best_idx[g0 : g0 + s_n] = best
     found = (best_idx.unsqueeze(-1) // base) % k  # [U, N], the searched scenes' UAVs
     # scene s's UAV order[s, i] takes the cell of its first relabelling's UAV order[first, i]
