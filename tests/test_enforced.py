@@ -280,6 +280,17 @@ def test_rows_are_kept_as_they_finish_and_a_rerun_continues(tmp_path, monkeypatc
     assert [float(r["fitness_mean"]) for r in read_rows(tmp_path / "r" / "comparison.csv")] == [
         r["fitness_mean"] for r in whole
     ]
+    # where the time went: every unit's wall time, the kept ones' from the run that made them
+    timing = read_rows(tmp_path / "r" / "timing.csv")
+    units = [(r["rule"], r["algorithm"]) for r in timing[:-1]]
+    assert units == [(str(r["rule"]), r["algorithm"]) for r in whole]
+    assert [r["kept"] for r in timing[:-1]] == ["True"] * 5 + ["False"] * (len(units) - 5)
+    assert all(float(r["wall_s"]) > 0 for r in timing[:-1])
+    assert timing[-1]["algorithm"] == "total"
+    assert float(timing[-1]["wall_s"]) == pytest.approx(
+        sum(float(r["wall_s"]) for r in timing[:-1]), abs=0.01 * len(units)
+    )
+    assert sum(m.startswith("[time] ") for m in seen) == len(units) - 5
     # a finished run is made anew, and so is an interrupted one when told to start over
     seen.clear()
     evaluate(tiny(tmp_path), log=seen.append)
@@ -310,6 +321,7 @@ def test_a_folder_holds_one_run_and_its_log(tmp_path):
         "notes.txt",
         "planners.png",
         "samples.npz",
+        "timing.csv",
     ]
     assert (res / "samples.npz").read_bytes() != b"from an earlier run"
     log = (res / "evaluate.log").read_text()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -156,6 +157,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
         bar.close()
     rows = out.rows
     write_tables(rows, out_dir)
+    out.write_timing()
     atomic_write(os.path.join(out_dir, "samples.npz"), lambda f: np.savez_compressed(f, **samples), suffix=".npz")
     figures = []
     if ev.figures:
@@ -203,13 +205,16 @@ def _units(run: RunConfig, out, make_context: Callable, samples: dict, examples:
                     )
                 bar.update(1)
                 continue
+            t0 = time.perf_counter()  # the unit's wall time: the rule's test set and what it builds included
             if ctx is None:
                 ctx = make_context(rule)
             plans = registry.algorithm(algo).function("plan")(ctx)
             rows, unit_samples, unit_examples = [], {}, {}
             for name, plan in plans.items():
                 rows.append(_score(ctx, name, plan, unit_samples, unit_examples))
-            out.save_unit(rule, algo, rows, unit_samples, unit_examples)
+            wall = time.perf_counter() - t0
+            out.save_unit(rule, algo, rows, unit_samples, unit_examples, wall_s=wall)
+            out.log(f"[time] {what}rule {rule} {algo}: {wall:.1f} s")
             samples.update(unit_samples)
             examples.setdefault(rule, {}).update(unit_examples)
             bar.update(1)
@@ -260,6 +265,7 @@ def _heldout(run: RunConfig, name: str, main, bar, test_of: Callable[[int], GADa
     _units(run, out, context, samples, {}, bar, what=f"{name}: ")
     write_tables(out.rows, folder)
     files = [os.path.join(folder, f) for f in ("comparison.csv", "comparison.md", "samples.npz")]
+    files.append(out.write_timing())
     atomic_write(files[2], lambda f: np.savez_compressed(f, **samples), suffix=".npz")
     out.wrote(*files)
     out.finish()

@@ -11,7 +11,9 @@ finishes, a log beside the tables, and a rerun that continues where an interrupt
   reference plans) or None; ``save_unit`` writes one atomically into ``.rows/`` and rewrites
   ``comparison.csv`` / ``.md`` with every row so far, so an interrupted run loses at most the
   unit it was computing;
-- ``log`` tees every line into ``evaluate.log`` in the folder.
+- ``log`` tees every line into ``evaluate.log`` in the folder;
+- each unit keeps its wall time (the data sets, models and policies it had to build included),
+  and ``write_timing`` lists them in ``timing.csv``: where an evaluation's time goes.
 
 The configuration is named by a fingerprint of everything the rows depend on (not the thread
 count, the figures or where files go).
@@ -57,6 +59,7 @@ OUTPUT_NAMES = (
     "comparison.csv",
     "comparison.md",
     "samples.npz",
+    "timing.csv",
     "evaluate.log",
     "radiation_pattern.png",
     "trajectories_rule*.png",
@@ -78,6 +81,9 @@ class RunOutputs:
         self._log = log
         self.rows: list[dict] = []
         self.files: set[str] = set()
+        #: per unit visited, in order: rule, algorithm, wall_s (None: kept from a run that did not
+        #: time it), kept (from an earlier run)
+        self.timing: list[dict] = []
 
     @classmethod
     def open(
@@ -141,12 +147,21 @@ class RunOutputs:
         if not isinstance(blob, dict) or blob.get("fingerprint") != self.fingerprint:
             return None
         self.rows.extend(blob["rows"])
+        self.timing.append({"rule": rule, "algorithm": algo, "wall_s": blob.get("wall_s"), "kept": True})
         return blob
 
     def save_unit(
-        self, rule: int, algo: str, rows: list[dict], samples: dict, examples: dict | None = None, extra=None
+        self,
+        rule: int,
+        algo: str,
+        rows: list[dict],
+        samples: dict,
+        examples: dict | None = None,
+        extra=None,
+        wall_s: float | None = None,
     ) -> None:
-        """Keep a finished unit (atomically), then rewrite the tables with every row so far."""
+        """Keep a finished unit (atomically), then rewrite the tables with every row so far.
+        ``wall_s``: the unit's wall time, what it built included (``timing.csv``)."""
         blob = {
             "fingerprint": self.fingerprint,
             "rule": rule,
@@ -155,12 +170,31 @@ class RunOutputs:
             "samples": samples,
             "examples": examples or {},
             "extra": extra,
+            "wall_s": wall_s,
         }
         atomic_write(self._unit_path(rule, algo), lambda f: pickle.dump(blob, f), suffix=".pkl")
         self.rows.extend(rows)
+        self.timing.append({"rule": rule, "algorithm": algo, "wall_s": wall_s, "kept": False})
         if self.rows:
             write_tables(self.rows, self.out_dir)
             self.files.update(("comparison.csv", "comparison.md"))
+
+    def write_timing(self) -> str:
+        """``timing.csv``: each unit's wall time in the order visited (rule, algorithm, wall_s,
+        kept), then the total of those timed. Returns its path."""
+        path = os.path.join(self.out_dir, "timing.csv")
+        timed = [t["wall_s"] for t in self.timing if t["wall_s"] is not None]
+
+        def write(f):
+            w = csv.writer(f, lineterminator="\n")
+            w.writerow(["rule", "algorithm", "wall_s", "kept"])
+            for t in self.timing:
+                w.writerow([t["rule"], t["algorithm"], "" if t["wall_s"] is None else f"{t['wall_s']:.2f}", t["kept"]])
+            w.writerow(["", "total", f"{sum(timed):.2f}", ""])
+
+        atomic_write(path, write, binary=False, suffix=".csv")
+        self.files.add("timing.csv")
+        return path
 
     # -- the end ----------------------------------------------------------------------------------
     def wrote(self, *paths: str) -> None:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 
 import numpy as np
 import torch
@@ -146,6 +147,7 @@ def evaluate(run, log) -> dict:
                     log(f"[eval] {sp.label} rule {rule} {algo}: kept from the earlier run")
                     bar.update(1)
                     continue
+                t0 = time.perf_counter()  # the unit's wall time, what it builds included
                 prob = problems(run, rule) if prob is None else prob
                 plans = registry.algorithm(algo).function("plan_problem")(run, prob)
                 if plans is None:  # nothing trained for this world (PPO, the learners): named, the row left out
@@ -171,7 +173,11 @@ def evaluate(run, log) -> dict:
                         f"{s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  "
                         f"{s['time_per_decision_s']:.2e} s/decision"
                     )
-                out.save_unit(rule, algo, rows, unit_samples, unit_examples, extra=reference if first else None)
+                wall = time.perf_counter() - t0
+                out.save_unit(
+                    rule, algo, rows, unit_samples, unit_examples, extra=reference if first else None, wall_s=wall
+                )
+                log(f"[time] {sp.label} rule {rule} {algo}: {wall:.1f} s")
                 samples.update(unit_samples)
                 examples.update(unit_examples)
                 bar.update(1)
@@ -189,6 +195,7 @@ def evaluate(run, log) -> dict:
         bar.close()
     rows = out.rows
     write_tables(rows, out_dir)
+    out.write_timing()
     atomic_write(os.path.join(out_dir, "samples.npz"), lambda f: np.savez_compressed(f, **samples), suffix=".npz")
     out.wrote(*(os.path.join(out_dir, f) for f in ("comparison.csv", "comparison.md", "samples.npz")), *figures)
     log(
