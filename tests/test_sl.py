@@ -87,6 +87,31 @@ def test_save_load_round_trip_and_feature_layout(tmp_path):
         evaluate_learner(back, dataclasses.replace(continuous(1), feature_names=swapped))
 
 
+def test_a_saved_forest_keeps_what_prediction_reads_only(tmp_path):
+    """The saved trees hold the splits and the leaves' values: the loaded forest predicts the same
+    bit for bit (one thread: several sum the trees in any order) from a file far smaller than the
+    whole forest's pickle at the same compression, and the model in memory keeps its statistics."""
+    import lzma
+    import pickle
+
+    from uavswarm.learning.sl import MODEL_XZ_PRESET
+
+    d = small(2)
+    m = SwarmRegressor(SLConfig(learner="rf", rf_trees=8, n_jobs=1)).fit(d)
+    path = m.save(str(tmp_path / "rf.pkl"))
+    whole = lzma.compress(pickle.dumps({"meta": m.meta, "model": m.model}), preset=MODEL_XZ_PRESET)
+    assert os.path.getsize(path) < 0.6 * len(whole)
+    back = SwarmRegressor.load(path, expect_features=d.feature_names, expect_rule=2)
+    back.model.n_jobs = m.model.n_jobs = 1
+    x = np.concatenate([d.features[:500], d.features[:500] + np.float32(7.3)])  # rows between the training ones too
+    assert np.array_equal(back.predict(x), m.predict(x))
+    for kept, saved in zip(m.model.estimators_, back.model.estimators_):
+        assert float(kept.tree_.impurity.sum()) > 0 and float(saved.tree_.impurity.sum()) == 0
+        assert np.array_equal(kept.tree_.threshold, saved.tree_.threshold)
+        leaves = kept.tree_.children_left == -1
+        assert np.array_equal(kept.tree_.value[leaves], saved.tree_.value[leaves])
+
+
 def test_learner_errors():
     with pytest.raises(ValueError, match="unknown learner 'svm'"):
         SLConfig(learner="svm")

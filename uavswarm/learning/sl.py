@@ -40,6 +40,27 @@ MODEL_FORMAT_VERSION = 1
 MODEL_XZ_PRESET = 1
 
 
+class _PredictionPickler(pickle.Pickler):
+    """Pickles a scikit-learn tree with what ``predict`` reads only: the split of each internal
+    node (children, feature, threshold) and the value of each leaf. The nodes' impurities and
+    sample counts and the internal nodes' values (what training and ``feature_importances_`` use)
+    are written as zeros, which compress to nothing: a forest's file is about a sixth of the
+    full pickle's and takes half its time to write. Each tree is copied as it is written, so the
+    model in memory keeps everything."""
+
+    def reducer_override(self, obj):
+        from sklearn.tree._tree import Tree
+
+        if not isinstance(obj, Tree):
+            return NotImplemented
+        cls, args, state = obj.__reduce__()
+        nodes, values = state["nodes"].copy(), state["values"].copy()
+        for name in ("impurity", "n_node_samples", "weighted_n_node_samples"):
+            nodes[name] = 0
+        values[nodes["left_child"] != -1] = 0.0  # -1: sklearn's TREE_LEAF
+        return cls, args, {**state, "nodes": nodes, "values": values}
+
+
 @dataclass(frozen=True)
 class SLConfig:
     """Learner settings. RF trees are depth-limited by default: fully grown trees on 305,760
@@ -300,15 +321,17 @@ class SwarmRegressor:
     # -- persistence -------------------------------------------------------------------------
     def save(self, path: str) -> str:
         """Write the model and its metadata atomically: an xz-compressed pickle (load only files
-        you trust). The forests' node arrays compress about 7x (a Random Forest of the full
-        discrete set: about 1 GB raw, 135-185 MB on disk, under a minute to write, 15 s to read)."""
+        you trust). A forest's trees are written with what prediction reads only
+        (:class:`_PredictionPickler`): the same predictions bit for bit, in about a sixth of the
+        space (a Random Forest of the full discrete set: 1.24 GB in memory, about 75 MB on disk, 25 s
+        to write, 12 s to read). The model in memory is not changed."""
         if self.model is None:
             raise RuntimeError("nothing to save: the model is not fitted")
         blob = {"meta": self.meta, "cfg": dataclasses.asdict(self.cfg), "model": self.model}
 
         def write(f):
             with lzma.LZMAFile(f, mode="wb", preset=MODEL_XZ_PRESET) as z:
-                pickle.dump(blob, z, protocol=pickle.HIGHEST_PROTOCOL)
+                _PredictionPickler(z, protocol=pickle.HIGHEST_PROTOCOL).dump(blob)
 
         return atomic_write(path, write)
 
