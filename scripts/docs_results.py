@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import csv
 import datetime
+import glob
 import json
 import os
 import platform
@@ -39,7 +40,7 @@ MARK = ("<!-- results:start (scripts/docs_results.py writes this table) -->", "<
 EVALUATIONS = {
     "paper": (["eval.heldout=[near,beyond,drawn]"], "comparison.csv"),
     "released": (
-        ["radio=released", "eval.algorithms=[ga,cmaes,best,exhaustive,random]", "eval.figures=false"],
+        ["radio=released"],
         "comparison.csv",
     ),
     "world": (["scenario=swarm8_patrol"], "worlds/swarm8_patrol/comparison.csv"),
@@ -47,6 +48,7 @@ EVALUATIONS = {
 BENCHMARKS = {
     "kernel": ["benchmarks/kernel.py", "--quick", "--no-compile"],
     "env": ["benchmarks/env.py", "--quick"],
+    "exhaustive": ["benchmarks/exhaustive.py", "--scenes", "200"],
 }
 #: how the docs name a row: the registry's labels, and those the registry has no entry for
 LABELS = {
@@ -88,6 +90,39 @@ def run_evaluation(name: str) -> None:
     run_command(args)
     with open(os.path.join(OUT, name, "wall_s.txt"), "w") as f:
         f.write(f"{_WALL[' '.join(args)]:.0f}\n")
+    measure_models(name)
+
+
+def measure_models(name: str) -> None:
+    """Each model file the evaluation ``name`` built (``<OUT>/<name>/artifacts/models/``): its size on
+    disk and the seconds to load it (``SwarmRegressor.load``), into ``models.json`` beside its table."""
+    from uavswarm.learning.sl import SwarmRegressor
+
+    folder = os.path.join(OUT, name, "artifacts", "models")
+    rows = []
+    for path in sorted(glob.glob(os.path.join(folder, "*.pkl"))):
+        t0 = time.perf_counter()
+        SwarmRegressor.load(path)
+        rows.append(
+            {"file": os.path.basename(path), "bytes": os.path.getsize(path), "load_s": time.perf_counter() - t0}
+        )
+    with open(os.path.join(OUT, name, "models.json"), "w") as f:
+        json.dump(rows, f)
+
+
+def table_models(name: str) -> list[str]:
+    """The models of the evaluation ``name``: size and load time per file, and their total."""
+    path = os.path.join(OUT, name, "models.json")
+    if not os.path.exists(path):
+        return []
+    with open(path) as f:
+        rows = json.load(f)
+    out = ["| model file | MB on disk | load s |", "|---|---:|---:|"]
+    for r in rows:
+        out.append(f"| `{r['file']}` | {r['bytes'] / 1e6:.1f} | {r['load_s']:.1f} |")
+    size, load = sum(r["bytes"] for r in rows) / 1e6, sum(r["load_s"] for r in rows)
+    out.append(f"| **all {len(rows)}** | **{size:.0f}** | **{load:.0f}** |")
+    return out
 
 
 def _wall(name: str) -> str:
@@ -276,6 +311,30 @@ def table_full(rows: list[dict]) -> list[str]:
     return out
 
 
+def table_timing(name: str) -> list[str]:
+    """Where an evaluation's time went: each (rule, algorithm) unit's wall seconds from its
+    ``timing.csv`` (what the unit built included: test sets, data sets, models, policies), an
+    algorithm a row and a rule a column, the largest first."""
+    path = os.path.join(OUT, name, "timing.csv")
+    if not os.path.exists(path):
+        return []
+    with open(path) as f:
+        units = [r for r in csv.DictReader(f) if r["algorithm"] != "total" and r["wall_s"]]
+    rules = sorted({int(r["rule"]) for r in units})
+    wall = {(r["algorithm"], int(r["rule"])): float(r["wall_s"]) for r in units}
+    algos = sorted({a for a, _ in wall}, key=lambda a: -sum(wall.get((a, ru), 0.0) for ru in rules))
+    out = [
+        "| unit (what it built included) | " + " | ".join(f"rule {ru} s" for ru in rules) + " | all rules s |",
+        "|---|" + "---:|" * (len(rules) + 1),
+    ]
+    for a in algos:
+        cells = [f"{wall[(a, ru)]:.0f}" if (a, ru) in wall else "-" for ru in rules]
+        out.append(f"| {_label(a)} | " + " | ".join(cells) + f" | {sum(wall.get((a, ru), 0.0) for ru in rules):.0f} |")
+    per_rule = [sum(v for (_, ru), v in wall.items() if ru == rule) for rule in rules]
+    out.append("| **total** | " + " | ".join(f"**{v:.0f}**" for v in per_rule) + f" | **{sum(per_rule):.0f}** |")
+    return out
+
+
 def _paper() -> dict[tuple[int, str], dict]:
     with open(PAPER, newline="") as f:
         return {(int(r["rule"]), r["algorithm"]): r for r in csv.DictReader(f) if not r["rule"].startswith("#")}
@@ -301,7 +360,7 @@ def table_beside_paper(ours_standard: list[dict] | None, ours_released: list[dic
             ("random", "Random", "random"),
         ):
             p = paper.get((rule, paper_name))
-            r = rel.get((rule, algo))
+            r = rel.get((rule, ours_name)) or rel.get((rule, algo))
             s = std.get((rule, ours_name)) or std.get((rule, algo))
             if p is None and s is None:
                 continue
@@ -399,6 +458,25 @@ def _bench_lines() -> list[str]:
             dev, _, n = key.partition("_")
             out.append(f"| PPO with learning, {int(n):,} ({dev}) | {fmt(rate)} | - |")
         out.append("")
+    x = bench("exhaustive")
+    if x:
+        out += [
+            f"**Exhaustive search** (`python {' '.join(BENCHMARKS['exhaustive'])}`; {x['machine']}): the branch "
+            f"and bound against scoring every one of the 65,536 plans through the same tables, on {x['scenes']} "
+            "distinct scenes of the discrete data set per row; `scored` is the share of plans the search scores "
+            "exactly, `data set` the time of the 12,740 distinct scenes of one discrete data set at its rate, "
+            "`same plans` whether both found the same plan for every scene. " + made("exhaustive"),
+            "",
+            "| preset | rule | search scenes/s | every plan scenes/s | x | scored % | data set | same plans |",
+            "|---|---:|---:|---:|---:|---:|---:|---|",
+        ]
+        for r in x["rows"]:
+            out.append(
+                f"| {r['preset']} | {r['rule']} | {r['search_scenes_per_s']:.0f} | {r['reference_scenes_per_s']:.1f} | "
+                f"{r['speedup']:.0f} | {r['scored_pct']:.2f} | {r['data_set_s']:.0f} s | "
+                f"{'yes' if r['same_plans'] else 'NO'} |"
+            )
+        out.append("")
     return out
 
 
@@ -490,10 +568,11 @@ def write_pages() -> None:
         ]
     if released:
         lines += [
-            "## The planners under the released link budget",
+            "## Every row under the released link budget",
             "",
             f"`{_cmd('released')}`{_wall('released')}: the same 2,400 rows per rule under the released "
-            "code's link budget. `x best known` is the mean of F / F_best over the rows, F_best the best "
+            "code's link budget, every algorithm trained anew for it. `x best known` is the mean of F / F_best "
+            "over the rows, F_best the best "
             "plan any planner found for the scene (`assets/best_known.csv`, `python scripts/best_known.py`); "
             "`within 5 % of it` the share of rows with a feasible plan at least 0.95 F_best. The table keeps "
             "the lower of a plan's float32 and float64 scores (`scripts/best_known.py`); plans that pile the "
@@ -503,6 +582,32 @@ def write_pages() -> None:
             *table_full(released),
             "",
         ]
+        timing = table_timing("released")
+        if timing:
+            lines += [
+                "### What a changed model costs",
+                "",
+                "Any radio, antenna or geometry other than the default's changes every artefact's fingerprint, so "
+                f"`{_cmd('released')}` above builds everything before its table, from an empty `artifacts_dir` "
+                "as on a fresh clone: the test sets, the discrete data sets (the exhaustive teacher's of rules 1 "
+                "and 3, the GA's of rule 2), the drawn scenes of the `(drawn scenes)` learners, every model and "
+                f"a stand-in PPO{_wall('released')}. Each unit's wall time, from the run's `timing.csv`; what several "
+                "rows share is paid by the first that needs it (the rule's discrete data set by KNN, the drawn "
+                "scenes by KNN (drawn scenes), the test sets by the GA):",
+                "",
+                *timing,
+                "",
+            ]
+        models = table_models("released")
+        if models:
+            lines += [
+                "The models that run built, each with its size on disk and the time to load it here "
+                "(`SwarmRegressor.load`; saved forests keep what prediction reads only, see "
+                "[Data sets and learners](learning.md)):",
+                "",
+                *models,
+                "",
+            ]
     if world:
         lines += [
             "## A world beyond the paper",
