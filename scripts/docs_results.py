@@ -249,21 +249,39 @@ DRAWN = ("knn_cont", "rf_cont", "xgb_cont")
 
 
 def drawn_vs_teacher(rows: list[dict]) -> str:
-    """The ``(drawn scenes)`` learners' executed mean F as a share of their teacher's (CMA-ES), per rule."""
-    parts = []
-    for rule in ("2", "3"):
-        mine = {r["algorithm"]: float(r["fitness_mean"]) for r in rows if r["rule"] == rule}
+    """The ``(drawn scenes)`` learners' executed mean F as a share of their teacher's (CMA-ES), per
+    rule: with the repair, and as the start of the short polish (their ``+polish`` rows, with
+    the time per decision beside the teacher's)."""
+    parts, polish = [], []
+    for rule in ("1", "2", "3"):
+        here = [r for r in rows if r["rule"] == rule]
+        mine = {r["algorithm"]: float(r["fitness_mean"]) for r in here}
+        secs = {r["algorithm"]: float(r["time_per_decision_s"]) for r in here}
         if REFERENCE_ROW not in mine:
             continue
         ratios = [mine[a + "+repair"] / mine[REFERENCE_ROW] for a in DRAWN if a + "+repair" in mine]
         if ratios:
             parts.append(f"rule {rule}: {min(ratios):.2f} to {max(ratios):.2f}")
-    if not parts:
-        return ""
-    return (
-        "With the repair, the learners fitted on drawn scenes reach, as a share of their teacher's mean F on the "
-        "test set, " + "; ".join(parts) + " (target: 0.5)."
-    )
+        pol = [a + "+polish" for a in DRAWN if a + "+polish" in mine]
+        if pol:
+            r = [mine[a] / mine[REFERENCE_ROW] for a in pol]
+            t = [secs[a] for a in pol]
+            polish.append(
+                f"rule {rule}: {min(r):.2f} to {max(r):.2f} in {fmt(min(t), 2)}-{fmt(max(t), 2)} s per decision "
+                f"(CMA-ES: {fmt(secs[REFERENCE_ROW], 2)} s)"
+            )
+    out = []
+    if parts:
+        out.append(
+            "With the repair, the learners fitted on drawn scenes reach, as a share of their teacher's mean F on "
+            "the test set, " + "; ".join(parts) + " (target: 0.5)."
+        )
+    if polish:
+        out.append(
+            "As the start of a short CMA-ES (`+polish`: 100 evaluations from the learner's plan, through CMA-ES's "
+            "repair), they reach " + "; ".join(polish) + "."
+        )
+    return " ".join(out)
 
 
 #: the rows that plan every scene anew (the learned rows are the others)

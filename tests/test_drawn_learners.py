@@ -111,6 +111,49 @@ def test_a_drawn_learners_settings_reach_it_and_bad_ones_are_named(tmp_path):
         build_run_config({"algo": {"name": "xgb_cont"}, "scenario": {"name": "mission"}})
 
 
+def test_the_polish_row_starts_from_the_learners_plan_and_never_falls_below_it(tmp_path):
+    """``<algo>+polish``: a short CMA-ES from the learner's (+repair) plan. Scene by scene it is at
+    least that plan (feasibility first), feasible under rules 2-3 by the continuous check, its time
+    the learner's plus the polish's; far above the same search from the formation plan (the
+    learned start is the point); the model is the same with or without it; 0 turns it off."""
+    from uavswarm.planners.cmaes import CMAESConfig
+    from uavswarm.planners.optimize import HybridConfig
+    from uavswarm.planners.scenarios import progressing
+    from uavswarm.problems.epoch import score_finals
+    from uavswarm.workflows.learners import drawn_rows, drawn_world, world_model_path
+
+    def plans(run, rule, prob):
+        return drawn_rows(run, "knn", "knn_cont", rule, prob, lambda m: None, True)
+
+    for rule in (2, 3):
+        run = build_run_config(
+            {"algo": {"name": "knn_cont", "scenes": 40, "k": 1}, "rule": rule, "artifacts_dir": str(tmp_path / "art")}
+        )
+        prob = heldout_problem("drawn", rule, run.radio, run.geometry, scenes=8)
+        rows = plans(run, rule, prob)
+        assert list(rows) == ["knn_cont", "knn_cont+repair", "knn_cont+polish"]
+        start, pol = rows["knn_cont+repair"], rows["knn_cont+polish"]
+        a, b = score_finals(prob, start.finals), score_finals(prob, pol.finals)
+        assert bool((b.rank_key() >= a.rank_key() * (1 - 1e-5)).all()) and bool(b.feasible.all())
+        assert pol.seconds_per_decision > start.seconds_per_decision
+        blind = progressing(
+            prob,
+            HybridConfig(stages=(CMAESConfig(budget=100, population=10, sigma0=0.02, restarts="none"),), repair=15),
+            generator=torch.Generator().manual_seed(0),
+        )
+        assert float(b.fitness.mean()) > float(blind.score.fitness.mean())
+    off = drawn_run(tmp_path, polish_budget=0)
+    on = drawn_run(tmp_path)
+    assert world_model_path(off, "knn", 3, drawn_world(off, "knn_cont"), "knn_cont") == world_model_path(
+        on, "knn", 3, drawn_world(on, "knn_cont"), "knn_cont"
+    )
+    assert "knn_cont+polish" not in plans(off, 3, prob)
+    with pytest.raises(ValueError, match=r"polish_budget: expected 0 \(no \+polish row\) or an int >= 10"):
+        drawn_run(tmp_path, polish_budget=5)
+    with pytest.raises(ValueError, match=r"polish_sigma0: expected a number in \(0, 1\]"):
+        drawn_run(tmp_path, polish_sigma0=0.0)
+
+
 def test_models_are_saved_compressed_and_older_plain_files_still_load(tmp_path):
     import pickle
 

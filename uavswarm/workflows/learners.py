@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import time
+
+import torch
 
 from uavswarm._io import found_or_built
 from uavswarm.learning.sl import SLConfig, SwarmRegressor
@@ -22,16 +25,35 @@ from uavswarm.workflows.evaluation import Plan
 @dataclasses.dataclass(frozen=True)
 class DrawnFields:
     """What a learner fitted on drawn scenes adds to its settings: how many scenes its data set
-    draws (PPO's ``bc_scenes`` by default, so that the two share one data set)."""
+    draws (PPO's ``bc_scenes`` by default, so that the two share one data set), and the polish
+    of its ``+polish`` row: a short CMA-ES that starts from the learner's plan (the learned plan
+    as a warm start; under rules 2-3 through the ``cmaes`` row's repair, so it is feasible)."""
 
     scenes: int = 4000
+    #: evaluations of the polish per scene (0: no ``+polish`` row)
+    polish_budget: int = 100
+    #: its initial step, as a share of the gene box (the search stays near the learner's plan)
+    polish_sigma0: float = 0.02
 
     def check_drawn(self) -> None:
         if isinstance(self.scenes, bool) or not isinstance(self.scenes, int) or self.scenes < 1:
             raise ValueError(f"scenes: expected an int >= 1 (drawn training scenes), got {self.scenes!r}")
+        b = self.polish_budget
+        if isinstance(b, bool) or not isinstance(b, int) or b < 0 or 0 < b < POLISH_POPULATION:
+            raise ValueError(
+                f"polish_budget: expected 0 (no +polish row) or an int >= {POLISH_POPULATION} (evaluations per "
+                f"scene, one CMA-ES population of {POLISH_POPULATION} at least), got {b!r}"
+            )
+        sig = self.polish_sigma0
+        if isinstance(sig, bool) or not isinstance(sig, (int, float)) or not (0 < sig <= 1):
+            raise ValueError(f"polish_sigma0: expected a number in (0, 1] (a share of the gene box), got {sig!r}")
 
 
 _DRAWN_KEYS = tuple(f.name for f in dataclasses.fields(DrawnFields))
+#: what only the +polish row reads (not the model's key: the model is the same)
+_POLISH_KEYS = ("polish_budget", "polish_sigma0")
+#: the polish's CMA-ES population
+POLISH_POPULATION = 10
 
 
 def sl_config(run, learner: str, algo: str | None = None) -> SLConfig:
@@ -136,7 +158,7 @@ def world_model_path(run, learner: str, rule: int, world=None, algo: str | None 
     key = fingerprint(
         {
             "learner": learner,
-            "params": dataclasses.asdict(run.params_for(algo)),
+            "params": {k: v for k, v in dataclasses.asdict(run.params_for(algo)).items() if k not in _POLISH_KEYS},
             "seed": run.seed,
             "dataset": os.path.basename(data_path),
         },
@@ -301,17 +323,48 @@ def load_or_fit_drawn(run, learner: str, algo: str, rule: int, log) -> SwarmRegr
     )
 
 
+def drawn_rows(run, learner: str, algo: str, rule: int, problem, log, repair: bool) -> dict:
+    """The rows of ``algo`` (``learner`` fitted on drawn scenes) on any of the paper world's
+    problems: ``<algo>``, under rules 2-3 ``<algo>+repair`` (with ``repair``), and
+    ``<algo>+polish`` unless its ``polish_budget`` is 0 (:func:`polished`)."""
+    model = load_or_fit_drawn(run, learner, algo, rule, log)
+    out = {algo: Plan(*model.plan_world(problem))}
+    if repair and rule > 1:
+        out[algo + "+repair"] = Plan(*model.plan_world(problem, repair=True))
+    if run.params_for(algo).polish_budget:
+        out[algo + "+polish"] = polished(run, algo, rule, problem, out.get(algo + "+repair", out[algo]))
+    return out
+
+
+def polished(run, algo: str, rule: int, problem, start: Plan) -> Plan:
+    """The ``+polish`` row of ``algo``: a CMA-ES of ``polish_budget`` evaluations per scene from the
+    learner's plan ``start`` (its ``+repair`` plan under rules 2-3), through the ``cmaes`` row's
+    repair under rules 2-3; never below ``start``. Its time per decision is the learner's plus the
+    polish's."""
+    from uavswarm.planners.cmaes import CMAESConfig
+    from uavswarm.planners.optimize import HybridConfig
+    from uavswarm.planners.scenarios import progressing
+
+    p = run.params_for(algo)
+    cfg = HybridConfig(
+        stages=(
+            CMAESConfig(budget=p.polish_budget, population=POLISH_POPULATION, sigma0=p.polish_sigma0, restarts="none"),
+        ),
+        repair=run.params_for("cmaes").for_rule(rule).repair if rule > 1 else 0,
+    )
+    t0 = time.perf_counter()
+    gen = torch.Generator(device=problem.starts.device).manual_seed(run.seed)
+    sol = progressing(problem, cfg, generator=gen, seed_finals=start.finals, dtype=problem.starts.dtype)
+    return Plan(sol.finals, start.seconds_per_decision + (time.perf_counter() - t0) / max(1, problem.n_scenarios))
+
+
 def make_drawn(learner: str, algo: str):
     """(train, plan) of ``algo``: ``learner`` fitted on drawn scenes of the paper's world.
     ``plan(ctx)`` gives its rows (``<algo>`` and, under rules 2-3, ``<algo>+repair``) on any of
     the paper world's problems: the test set's, or a held-out set's."""
 
     def plans(run, rule: int, problem, log, repair: bool) -> dict:
-        model = load_or_fit_drawn(run, learner, algo, rule, log)
-        out = {algo: Plan(*model.plan_world(problem))}
-        if repair and rule > 1:
-            out[algo + "+repair"] = Plan(*model.plan_world(problem, repair=True))
-        return out
+        return drawn_rows(run, learner, algo, rule, problem, log, repair)
 
     def train(run, run_dir: str, log) -> dict:  # scenario=progressing only (the registry's entry)
         from uavswarm.problems.metrics import plan_metrics
