@@ -25,6 +25,7 @@ import sys
 import time
 
 from uavswarm.problems.worlds import HELDOUT_SETS
+from uavswarm.workflows.learners import DrawnFields
 from uavswarm.workflows.registry import ALGORITHMS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -278,8 +279,8 @@ def drawn_vs_teacher(rows: list[dict]) -> str:
         )
     if polish:
         out.append(
-            "As the start of a short CMA-ES (`+polish`: 100 evaluations from the learner's plan, through CMA-ES's "
-            "repair), they reach " + "; ".join(polish) + "."
+            f"As the start of a short CMA-ES (`+polish`: {DrawnFields.polish_budget} evaluations from the learner's "
+            "plan, through CMA-ES's repair), they reach " + "; ".join(polish) + "."
         )
     return " ".join(out)
 

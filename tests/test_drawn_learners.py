@@ -133,12 +133,18 @@ def test_the_polish_row_starts_from_the_learners_plan_and_never_falls_below_it(t
         rows = plans(run, rule, prob)
         assert list(rows) == ["knn_cont", "knn_cont+repair", "knn_cont+polish"]
         start, pol = rows["knn_cont+repair"], rows["knn_cont+polish"]
+        knn = run.params_for("knn_cont")
         a, b = score_finals(prob, start.finals), score_finals(prob, pol.finals)
         assert bool((b.rank_key() >= a.rank_key() * (1 - 1e-5)).all()) and bool(b.feasible.all())
         assert pol.seconds_per_decision > start.seconds_per_decision
         blind = progressing(
             prob,
-            HybridConfig(stages=(CMAESConfig(budget=100, population=10, sigma0=0.02, restarts="none"),), repair=15),
+            HybridConfig(
+                stages=(
+                    CMAESConfig(budget=knn.polish_budget, population=10, sigma0=knn.polish_sigma0, restarts="none"),
+                ),
+                repair=run.params_for("cmaes").for_rule(rule).repair,
+            ),  # the same search from the formation plan
             generator=torch.Generator().manual_seed(0),
         )
         assert float(b.fitness.mean()) > float(blind.score.fitness.mean())

@@ -31,7 +31,7 @@ class DrawnFields:
 
     scenes: int = 4000
     #: evaluations of the polish per scene (0: no ``+polish`` row)
-    polish_budget: int = 100
+    polish_budget: int = 200
     #: its initial step, as a share of the gene box (the search stays near the learner's plan)
     polish_sigma0: float = 0.02
 
