@@ -201,7 +201,7 @@ def _plan_keys(problem, tables, f0, sidx, d, dtype):
     """The exact rank key [A, B] of the plans ``d`` [A, B, N] (cell digits) of the scenes ``sidx``
     [A] of a group: the kernel's link budget from the tables, feasibility first, as the GA ranks
     (``Score.rank_key``: a feasible plan's mean F, an infeasible one's -1 - its summed shortfall)."""
-    bud, _, sig, in_db, viol, short, reach_tables = tables
+    bud, _, sig, in_db, _, _, _ = tables
     n, t_all = problem.n_uavs, problem.geometry.timeslots
     n_grid = problem.geometry.grid_n
     s = sidx.view(-1, 1)
@@ -215,20 +215,31 @@ def _plan_keys(problem, tables, f0, sidx, d, dtype):
         cap[(b, a)] = capacity(bud, s_ab, noise[a] if bud.at_rx else noise[b])
     _, c_avg, c_min = count_links(cap, n, problem.links == "routed", dtype)
     key = (f0[sidx].view(-1, 1) + fitness_of(c_avg, c_min, problem.radio).sum(-1)) / t_all  # [A, B]
-    if viol is not None or reach_tables is not None:
-        bad = torch.zeros_like(key, dtype=torch.bool)
-        miss = torch.zeros_like(key)
-        if viol is not None:
-            for r, (a, b) in enumerate(pairs):
+    return _rule_breaks(problem, tables, s, d, key)
+
+
+def _rule_breaks(problem, tables, s, d, key):
+    """``key`` [A, B] where the cells ``d`` [A, B, m] of UAVs 0 .. m-1 (of the scenes ``s`` [A, 1])
+    keep the collision rule and the speed limit among themselves; -1 minus their summed shortfall
+    where they break either (``Score.rank_key``'s infeasible key; m < N: what the placed UAVs
+    already break, which every plan completing them breaks too)."""
+    _, _, _, _, viol, short, reach_tables = tables
+    if viol is None and reach_tables is None:
+        return key
+    m = d.shape[-1]
+    bad = torch.zeros_like(key, dtype=torch.bool)
+    miss = torch.zeros_like(key)
+    if viol is not None:
+        for r, (a, b) in enumerate(pair_list(problem.n_uavs)):
+            if b < m:
                 bad |= viol[:, r][s, d[..., a], d[..., b]]
                 miss += short[:, r][s, d[..., a], d[..., b]]
-        if reach_tables is not None:
-            far, excess = reach_tables
-            for j in range(n):
-                bad |= far[:, j][s, d[..., j]]
-                miss += excess[:, j][s, d[..., j]]
-        key = torch.where(bad, -1.0 - miss, key)
-    return key
+    if reach_tables is not None:
+        far, excess = reach_tables
+        for j in range(m):
+            bad |= far[:, j][s, d[..., j]]
+            miss += excess[:, j][s, d[..., j]]
+    return torch.where(bad, -1.0 - miss, key)
 
 
 def every_plan_keys(problem: EpochProblem, *, dtype=torch.float32, elements: int = 1 << 17):
@@ -299,7 +310,6 @@ def _bounds(problem, tables, links, f0, sidx, d, dtype):
       shortfall they have (every plan that completes them is infeasible, and shortfalls only add
       up); otherwise the bound of the feasible plans is >= 0 > -1, the infeasible plans' bound."""
     cfg = problem.radio
-    _, _, _, _, viol, short, reach_tables = tables
     t_all, m = problem.geometry.timeslots, d.shape[-1]
     if cfg.alpha < 0 or cfg.beta < 0:
         return torch.full(d.shape[:-1], math.inf, dtype=dtype, device=d.device)
@@ -319,21 +329,7 @@ def _bounds(problem, tables, links, f0, sidx, d, dtype):
     for low in best_inc[1:]:
         c_min = torch.minimum(c_min, low)
     bound = (f0[sidx].view(-1, 1) + fitness_of(maxcap, c_min, cfg).sum(-1)) / t_all  # [A, B]
-    if viol is not None or reach_tables is not None:
-        bad = torch.zeros_like(bound, dtype=torch.bool)
-        miss = torch.zeros_like(bound)
-        if viol is not None:
-            for r, (a, b) in enumerate(pair_list(problem.n_uavs)):
-                if b < m:
-                    bad |= viol[:, r][s, d[..., a], d[..., b]]
-                    miss += short[:, r][s, d[..., a], d[..., b]]
-        if reach_tables is not None:
-            far, excess = reach_tables
-            for j in range(m):
-                bad |= far[:, j][s, d[..., j]]
-                miss += excess[:, j][s, d[..., j]]
-        bound = torch.where(bad, -1.0 - miss, bound)
-    return bound
+    return _rule_breaks(problem, tables, s, d, bound)
 
 
 def _keep_best(best_key, best, scene, plan, key, total):
@@ -357,10 +353,11 @@ def exhaustive_discrete(
     the most significant digit).
 
     A branch and bound over the last UAV's cell: every prefix (the cells of UAVs 0 .. N-2) gets an
-    upper bound of its plans' keys (:func:`_prefix_bounds`); the prefixes are searched in the order
-    of their bounds, all their plans scored exactly, until the next bound is below the best key
-    found (by ``BOUND_MARGIN``). That is the same optimum as scoring every plan, and it scores a
-    few percent of them. Batched over scenes and plans; ``elements``: the working size of a batch
+    upper bound of its plans' keys (:func:`_bounds`); the prefixes are searched in the order of
+    their bounds, and of their plans only those whose own bound may still beat the best key found
+    (by ``BOUND_MARGIN``) are scored exactly, until the next prefix's bound is below it. That is
+    the same optimum as scoring every plan, and it scores a few percent of them. Batched over
+    scenes and plans; ``elements``: the working size of a batch
     (scenes x plans x timeslots per tensor)."""
 
     if not isinstance(cfg, ExhaustiveConfig):
@@ -437,8 +434,9 @@ def exhaustive_discrete(
                 if first_pass:
                     row, col = torch.nonzero(ub.gather(1, top) >= best_key[live].unsqueeze(1), as_tuple=True)
                     col = top[row, col]
-                else:  # pruned by the keys just scored
-                    row, col = torch.nonzero(ub >= best_key[live].unsqueeze(1), as_tuple=True)
+                else:  # the others, pruned by the keys just scored
+                    rest = ub.scatter(1, top, -math.inf)
+                    row, col = torch.nonzero(rest >= best_key[live].unsqueeze(1), as_tuple=True)
                 if row.numel() == 0:
                     continue
                 scene, plan = live[row], idx[row, col]  # the plans that may still win, scored exactly
