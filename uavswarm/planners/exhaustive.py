@@ -25,7 +25,7 @@ Most plans are not even scored: a branch and bound over the last UAV's cell
 (:func:`exhaustive_discrete`) bounds every prefix (the other UAVs' cells) and every plan from
 the same tables (:func:`_bounds`: C_avg by the largest capacity, C_min by each UAV's best link,
 the interference by its least over the centroids) and scores exactly only the plans that may
-still win, best bounds first: 0.1-2 % of them on the paper's scenes. It returns the plan that
+still win, best bounds first: under 2 % of them on the paper's scenes. It returns the plan that
 scoring every plan in index order keeps, bit for bit (:func:`every_plan_keys` is that reference;
 ``benchmarks/exhaustive.py`` times the two). The winner is re-scored by the kernel
 (:func:`uavswarm.problems.epoch.score_trajectories`), so the returned score is the kernel's.
