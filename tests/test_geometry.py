@@ -273,6 +273,35 @@ def test_rule3_repair_pushes_crossing_paths_apart_at_their_closest_approach():
     assert float(torch.linalg.vector_norm(fixed - finals, dim=-1).max()) < 20.0
 
 
+@pytest.mark.parametrize("rule, n", [(2, 8), (3, 4), (3, 8), (2, 16)])
+def test_the_repair_of_a_swarm_is_the_same_alone_and_in_any_batch(rule, n):
+    """The repair works on the swarms still short only, and falls back for the plans that still
+    break the rule only: each swarm's repaired plan, bit for bit, is the one it gets alone, in a
+    batch mixing plans that are feasible at once, ones the push-apart settles in a few rounds,
+    ones it never settles and ones outside the cell, and with candidates [S, P, N, 2]."""
+    from uavswarm.physics.geometry import repair_finals
+
+    geo = GeometryConfig()
+    cell = geo.target_cell
+    g = torch.Generator().manual_seed(11 + n)
+    c, k, gap = geo.start_cell, (3, 4)[n > 9], (25.0, 18.0)[n > 9]  # a jittered grid: up to 9 UAVs separated
+    grid = torch.stack(torch.meshgrid(torch.arange(k + 0.0), torch.arange(k + 0.0), indexing="ij"), -1).view(-1, 2)
+    starts = torch.tensor([c.x_min + 4.0, c.y_min + 4.0]) + gap * grid[:n] + torch.rand(24, n, 2, generator=g)
+    kept = starts + torch.tensor([geo.corridor_shift_m, 0.0])
+    noise = torch.randn(24, n, 2, generator=g) * torch.tensor([0.0, 2.0, 8.0, 40.0]).repeat(6).view(24, 1, 1)
+    finals = kept + noise
+    finals[5] = finals[5] + 300.0  # outside the cell
+    finals[7] = kept[7, :1].expand(n, 2)  # every UAV on one point
+    whole = repair_finals(starts, finals, rule, cell)
+    for s in range(24):
+        alone = repair_finals(starts[s : s + 1], finals[s : s + 1], rule, cell)
+        assert torch.equal(alone[0], whole[s]), s
+    cands = repair_finals(starts.view(4, 6, n, 2), finals.view(4, 6, n, 2), rule, cell)
+    assert torch.equal(cands.view(24, n, 2), whole)
+    moved = (whole != finals).flatten(1).any(-1)
+    assert bool(moved.any()) and (n > 9 or not bool(moved.all()))  # some plans kept, some repaired
+
+
 @pytest.mark.parametrize("rule", [2, 3])
 def test_the_repair_in_3d_equals_the_planes_at_one_altitude_and_separates_in_the_band(rule):
     """In 3-D the repair pushes along the 3-D pair axis and clips to the cell and the altitude

@@ -58,22 +58,29 @@ def push_apart(f, a, b, sep: float, box, iterations: int, coincident: torch.Tens
         def diff(x):
             return x @ m
 
-    xs = [f[..., c].contiguous() for c in range(d)]
+    lead = f.shape[:-2]
+    xs = [f[..., c].reshape(-1, n) for c in range(d)]  # [B, N]: the swarms flattened
     if starts is not None:
-        r0 = [diff(starts[..., c].contiguous()) for c in range(d)]
+        r0_all = [diff(starts[..., c].contiguous()).expand(*lead, p).reshape(-1, p) for c in range(d)]
     split = [coincident[:, 0].to(f.dtype), coincident[:, 1].to(f.dtype)] + [
         torch.zeros_like(coincident[:, 0], dtype=f.dtype)
     ] * (d - 2)
+    # after the first round every swarm is in the box, and a round moves a swarm with no short pair
+    # by zero: from then on the rounds may work on the swarms still short only (bit for bit the same)
+    live = None  # the rows still worked on; None: all
     for _ in range(iterations):
-        r = [diff(x) for x in xs]
+        cur = xs if live is None else [x.index_select(0, live) for x in xs]
+        r = [diff(x) for x in cur]
         if starts is not None:  # the pair where its paths come closest
+            r0 = r0_all if live is None else [rc.index_select(0, live) for rc in r0_all]
             v = [rc - r0c for rc, r0c in zip(r, r0)]
             vv = squared_norm(v)
             tau = (-sum(r0c * vc for r0c, vc in zip(r0, v)) / vv.clamp_min(1e-12)).clamp(0.0, 1.0)
             r = [r0c + tau * vc for r0c, vc in zip(r0, v)]
         dist = torch.linalg.vector_norm(torch.stack(r, -1), dim=-1)  # (bit for bit the earlier repair's)
         short = torch.clamp_min(sep - dist, 0.0)
-        if not bool((short > 0).any()):
+        still = (short > 0).any(-1)
+        if not bool(still.any()):
             break
         far = dist > 1e-9
         dc = dist.clamp_min(1e-9)
@@ -88,10 +95,19 @@ def push_apart(f, a, b, sep: float, box, iterations: int, coincident: torch.Tens
             if d == 3:  # a vertical relative motion: across it along the split direction
                 flat = vh <= 1e-18
                 across = [torch.where(flat, sc, ac) for sc, ac in zip(split, across)]
-        xs = [
+        moved = [
             (x + _pair_sum(torch.where(far, rc / dc, ac) * k, a, b, n)).clamp(lo, hi)
-            for x, rc, ac, lo, hi in zip(xs, r, across, box[0], box[1])
+            for x, rc, ac, lo, hi in zip(cur, r, across, box[0], box[1])
         ]
+        if live is None:
+            xs = moved
+        else:
+            for x, m_ in zip(xs, moved):
+                x.index_copy_(0, live, m_)
+        if 4 * int(still.sum()) <= 3 * still.numel():  # narrowed once a quarter has settled
+            keep = still.nonzero().squeeze(-1)
+            live = keep if live is None else live.index_select(0, keep)
+    xs = [x.view(*lead, n) for x in xs]
     return torch.stack(xs, -1)
 
 
@@ -165,15 +181,24 @@ def repair_finals(
         traj = interpolate(starts.unsqueeze(-3).to(cand.dtype), cand, timeslots)
         return ~check_collisions(traj, rule, min_separation, continuous=continuous).violated
 
-    if bool(ok(f.unsqueeze(-3)).all()):
+    bad = ~ok(f.unsqueeze(-3))[..., 0]
+    if not bool(bad.any()):
         return f
+    # the fallback's grid for the plans that still break the rule only (the others keep their
+    # finals, the grid's first candidate): each plan is judged on its own, so bit for bit alike
+    lead = f.shape[:-2]
+    flat_f, flat_s = f.reshape(-1, n, dims), starts.to(f.dtype).expand(*lead, n, dims).reshape(-1, n, dims)
+    rows = bad.reshape(-1).nonzero().squeeze(-1)
     kept = keep_formation(
-        starts.to(f.dtype), cell, cell.x_max - cell.x_min if corridor_shift is None else corridor_shift, altitude_m
+        flat_s[rows], cell, cell.x_max - cell.x_min if corridor_shift is None else corridor_shift, altitude_m
     )
     lam = torch.linspace(1.0, 0.0, blend_steps + 1, dtype=f.dtype, device=f.device).view(-1, 1, 1)
-    cands = lam * f.unsqueeze(-3) + (1.0 - lam) * kept.unsqueeze(-3)  # [..., K, N, D]
-    good = ok(cands)
+    cands = lam * flat_f[rows].unsqueeze(-3) + (1.0 - lam) * kept.unsqueeze(-3)  # [B, K, N, D]
+    traj = interpolate(flat_s[rows].unsqueeze(-3), cands, timeslots)
+    good = ~check_collisions(traj, rule, min_separation, continuous=continuous).violated
     first = torch.where(
         good.any(-1), good.to(torch.int64).argmax(-1), torch.full_like(good[..., 0], blend_steps, dtype=torch.int64)
     )
-    return cands.gather(-3, first[..., None, None, None].expand(*first.shape, 1, n, dims)).squeeze(-3)
+    out = flat_f.clone()
+    out[rows] = cands.gather(-3, first[:, None, None, None].expand(-1, 1, n, dims)).squeeze(-3)
+    return out.view(f.shape)
