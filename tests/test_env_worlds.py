@@ -616,3 +616,66 @@ def test_ppo_trains_in_a_worlds_closed_loop_and_its_row_is_what_it_flies(tmp_pat
         build_run_config({"algo": {"name": "ppo", "mode": "timeslot"}})
     with pytest.raises(ConfigError, match="mode"):
         build_run_config({"algo": {"name": "ppo", "mode": "closed"}, "scenario": scen})
+
+
+@pytest.mark.parametrize("mode", ["timeslot", "agents"])
+def test_the_epoch_reward_sums_to_the_log_of_each_epochs_fitness(mode):
+    """``reward="epoch"``: over two epochs against patrolling jammers that surge when the links
+    recover, each epoch's steps sum to log10(1 + F) of that epoch as the evaluation scores it, the
+    mean F of its 6 timeslots with its start's (``score_flown``'s, as the test above checks): the
+    first epoch's start F from the radio kernel at the drawn starts, the second's the first's end.
+    The same actions fly the same steps under either reward, and a failed epoch returns 0."""
+    from uavswarm.physics.radio import link_metrics
+
+    power = {"model": "reactive", "threshold_bps": 1e4, "step_db": 3.0, "decay_db": 1.0, "min_db": 0.0, "max_db": 12.0}
+    w = dataclasses.replace(TWO, power=power)
+    g = torch.Generator().manual_seed(9)
+    drive = torch.rand(10, 16, 6, 2, generator=g) * 1.4 - 0.7
+    drive[..., 0] += 0.5  # toward the target cell, with noise
+    runs = {}
+    for reward in ("timeslot", "epoch"):
+        cfg = EnvConfig(num_envs=16, world=w, mode=mode, rule=1, epochs_per_episode=2, reward=reward, seed=3)
+        core = SwarmEnvCore(cfg)
+        core.observations()
+        f0 = link_metrics(core.pos, "strongest", core.jammer, core.radio, multi_jammer=True).fitness.double()
+        out = {"r": [], "f": [], "pos": [], "fail": [], "f0": f0}
+        for k in range(10):
+            r, term, _, info = core.step(drive[k] if mode == "agents" else drive[k].flatten(1))
+            out["r"].append(r.double()), out["f"].append(info["fitness"].double())
+            out["pos"].append(core.pos.clone()), out["fail"].append(term)
+            core.observations()
+        runs[reward] = out
+    a, b = runs["timeslot"], runs["epoch"]
+    for k in range(10):
+        assert torch.equal(a["pos"][k], b["pos"][k]) and torch.equal(a["f"][k], b["f"][k])
+    assert torch.allclose(a["r"][0], torch.log10(1.0 + a["f"][0]))  # the per-timeslot reward
+    fail1, fail2 = torch.stack(b["fail"][:5]).any(0), torch.stack(b["fail"][5:]).any(0)
+    both = ~fail1 & ~fail2
+    assert int(both.sum()) >= 4 and bool(fail1.any() | fail2.any())  # most fly both epochs; some fail
+    first = (b["f0"] + sum(b["f"][:5])) / 6
+    second = (b["f"][4] + sum(b["f"][5:])) / 6  # its start: the first epoch's end
+    sum1, sum2 = sum(b["r"][:5]), sum(b["r"][5:])
+    assert torch.allclose(sum1[~fail1], torch.log10(1.0 + first[~fail1]), atol=1e-4)
+    assert torch.allclose(sum2[both], torch.log10(1.0 + second[both]), atol=1e-4)
+    assert torch.allclose(sum1[fail1], torch.zeros_like(sum1[fail1]), atol=1e-4)  # a failed epoch returns 0
+    assert not torch.allclose(sum1[~fail1], sum(a["r"][:5])[~fail1])  # not the per-timeslot sum
+
+
+def test_the_epoch_reward_is_refused_where_it_does_not_apply():
+    """The epoch mode has its reward (the epoch's log10(1 + F)): ``reward="epoch"`` there, or an
+    unknown reward, raises naming the value; PPO's and the agents' settings refuse them too."""
+    from uavswarm.workflows.algorithms.marl import MarlParams
+    from uavswarm.workflows.algorithms.ppo import Params
+
+    with pytest.raises(ValueError, match="closed loop"):
+        EnvConfig(num_envs=2, world=TWO, mode="epoch", reward="epoch")
+    with pytest.raises(ValueError, match="'mean'"):
+        EnvConfig(num_envs=2, world=TWO, mode="timeslot", reward="mean")
+    with pytest.raises(ValueError, match="algo.mode=timeslot"):
+        Params(reward="epoch")
+    assert Params(reward="epoch", mode="timeslot").reward == "epoch"
+    with pytest.raises(ValueError, match="'sum'"):
+        MarlParams(reward="sum")
+    # the default reward leaves the environment's settings as before (the policies' keys)
+    d = EnvConfig(num_envs=2, world=TWO, mode="agents").to_dict()
+    assert "reward" not in d and EnvConfig(num_envs=2, world=TWO, mode="agents", reward="epoch").to_dict()["reward"]

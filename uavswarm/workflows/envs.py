@@ -60,7 +60,15 @@ def world_presets() -> list[str]:
 
 
 def run_env_config(
-    run, rule: int, *, mode: str, num_envs: int, safety_layer: bool, seed: int | None = None, device: str | None = None
+    run,
+    rule: int,
+    *,
+    mode: str,
+    num_envs: int,
+    safety_layer: bool,
+    seed: int | None = None,
+    device: str | None = None,
+    reward: str = "timeslot",
 ) -> EnvConfig:
     """The environment of a run's models and world under ``rule`` (see the module docstring)."""
     kw = {}
@@ -78,6 +86,7 @@ def run_env_config(
         device=device or run.device,
         seed=run.seed if seed is None else seed,
         safety_layer=safety_layer,
+        reward=reward,
         **kw,
     )
 

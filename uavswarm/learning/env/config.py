@@ -16,9 +16,11 @@ from uavswarm.learning.env.scenes import scenes_class
 from uavswarm.physics.geometry import GeometryConfig, check_rule
 from uavswarm.physics.radio import LINK_MODES, RadioConfig
 
-__all__ = ["EnvConfig", "MODES", "JAMMER_OBS", "DEFAULT_FIXED_STARTS"]
+__all__ = ["EnvConfig", "MODES", "REWARDS", "JAMMER_OBS", "DEFAULT_FIXED_STARTS"]
 
 MODES = ("epoch", "timeslot", "agents")
+#: the closed loop's rewards (``EnvConfig.reward``)
+REWARDS = ("timeslot", "epoch")
 JAMMER_OBS = ("position", "bearing")
 DEFAULT_FIXED_STARTS = ((10.0, 10.0), (10.0, 50.0), (50.0, 10.0), (50.0, 50.0))
 
@@ -56,6 +58,12 @@ class EnvConfig:
     bearing_noise_deg: float = 5.0
     #: the per-agent task (mode="agents"): how many nearest UAVs each agent observes
     neighbours: int = 4
+    #: the closed loop's reward (modes timeslot and agents): "timeslot", log10(1 + F_t) of every
+    #: timeslot reached; "epoch", log10(1 + F) of each epoch (F: the mean of its timeslots' F_t,
+    #: its start's included, as the evaluation scores a flown epoch), paid out as it accrues (each
+    #: step the growth of log10(1 + the epoch's F_t so far / its timeslots), so an epoch's steps
+    #: sum to log10(1 + its F)). The epoch mode's reward is the epoch's log10(1 + F) already.
+    reward: str = "timeslot"
     seed: int = 0
     device: str = "cpu"
 
@@ -80,6 +88,13 @@ class EnvConfig:
             raise ValueError(f"EnvConfig.neighbours must be an int >= 0, got {self.neighbours!r}")
         if self.mode != "agents" and self.neighbours != 4:
             raise ValueError(f"EnvConfig.neighbours={self.neighbours} is the per-agent task's: set mode='agents'")
+        if self.reward not in REWARDS:
+            raise ValueError(f"EnvConfig.reward must be one of {list(REWARDS)}, got {self.reward!r}")
+        if self.mode == "epoch" and self.reward != "timeslot":
+            raise ValueError(
+                f"EnvConfig.reward={self.reward!r} is the closed loop's (mode='timeslot' or 'agents'): the epoch "
+                "mode's reward is the epoch's log10(1 + F) already"
+            )
         if self.jammer_obs not in JAMMER_OBS:
             raise ValueError(f"EnvConfig.jammer_obs must be one of {list(JAMMER_OBS)}, got {self.jammer_obs!r}")
         if not (isinstance(self.bearing_noise_deg, (int, float)) and 0.0 <= self.bearing_noise_deg <= 180.0):
@@ -122,4 +137,6 @@ class EnvConfig:
         d["fixed_starts"], d["fixed_jammer"] = [list(p) for p in self.fixed_starts], list(self.fixed_jammer)
         if self.mode != "agents":  # the per-agent task's (left out elsewhere: the keys made before it)
             del d["neighbours"]
+        if self.reward == "timeslot":  # the reward there was before the choice (the keys made before it)
+            del d["reward"]
         return scenes_class(self).config_dict(self, d)

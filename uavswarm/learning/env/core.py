@@ -60,6 +60,9 @@ class SwarmEnvCore:
         self.power, self.power_path = self.scenes.power_buffers(e, dev)
         self.t = torch.zeros(e, dtype=torch.long, device=dev)  # step within the episode
         self.epoch_reward = torch.zeros(e, device=dev)  # the closed loop: the current epoch's rewards so far
+        #: reward="epoch": the current epoch's F_t summed over its timeslots so far, its start's
+        #: included (NaN: not yet known, at an episode's start)
+        self.epoch_fsum = torch.full((e,), float("nan"), device=dev)
         #: (fitness, c_avg, c_min) of the observed formation, kept by an epoch task for its step
         self.first_metrics = None
         self.reset(torch.arange(e, device=dev))
@@ -81,6 +84,7 @@ class SwarmEnvCore:
         self.jammer[ids] = jammer
         self.t[ids] = 0
         self.epoch_reward[ids] = 0.0
+        self.epoch_fsum[ids] = float("nan")
         self.nulls[ids] = nulls
         self.first_metrics = None  # metrics of the current formation, cached by observations()
 
@@ -92,15 +96,16 @@ class SwarmEnvCore:
 
     def state(self, env_ids: torch.Tensor) -> dict[str, torch.Tensor]:
         """A copy of the given environments' state (see :meth:`set_state`)."""
-        return {k: getattr(self, k)[env_ids].clone() for k in self._state_keys() + ("epoch_reward",)}
+        return {k: getattr(self, k)[env_ids].clone() for k in self._state_keys() + ("epoch_reward", "epoch_fsum")}
 
     def set_state(self, env_ids: torch.Tensor, state: dict[str, torch.Tensor]) -> None:
         """Set the given environments' state (the keys of :meth:`state`; ``epoch_reward``, the
         closed loop's rewards so far in the current epoch, is 0 when left out: a state at an
-        epoch's start)."""
+        epoch's start, and ``epoch_fsum`` is then recomputed at the next step)."""
         for k in self._state_keys():
             getattr(self, k)[env_ids] = state[k]
         self.epoch_reward[env_ids] = state["epoch_reward"] if "epoch_reward" in state else 0.0
+        self.epoch_fsum[env_ids] = state["epoch_fsum"] if "epoch_fsum" in state else float("nan")
 
     def set_scenes(self, starts, jammer, jammer_path=None, *, pos=None, t=None, power_path=None) -> None:
         """Put M scenes into a core of exactly M environments: the epoch's starts [M, N, D], the

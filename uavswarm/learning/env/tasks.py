@@ -14,14 +14,16 @@ the per-agent task (:mod:`~uavswarm.learning.env.agents`) is one more class ther
 - :class:`ClosedLoopTask` (``mode="timeslot"``): one step per timeslot. Action: a displacement per
   UAV in [-1, 1]^D times the speed limit's step (the vector clipped to that length, positions to the
   corridor and the altitude band), optionally the nulls too (``control_nulls``: azimuths, the
-  actions times 180 degrees); reward log10(1 + F_t) at the new positions; on a violation minus the
-  epoch's rewards so far, so a failed epoch returns 0. Episodes last ``epochs_per_episode`` epochs;
-  the corridor shifts by one cell per epoch, and at each epoch's end every UAV must be in the
-  target cell (otherwise the epoch returns 0 and the episode ends), as must the rule-2 separation;
-  a rule-3 violation (continuous over the step) ends it too. The horizon is a time-out. The
-  observation ends with the epoch's phase in [-1, 1]. With ``safety_layer=True`` every step is
-  corrected first (:func:`uavswarm.physics.geometry.safety.safe_step`): the UAVs stay in the cell
-  moving from the start cell to the target cell, and no pair breaks the rule, so no epoch fails.
+  actions times 180 degrees); reward log10(1 + F_t) at the new positions (``reward="epoch"``: the
+  growth of log10(1 + the epoch's F), so an epoch returns the log of its fitness, as the epoch
+  mode's); on a violation minus the epoch's rewards so far, so a failed epoch returns 0.
+  Episodes last ``epochs_per_episode`` epochs; the corridor shifts by one cell per epoch, and at
+  each epoch's end every UAV must be in the target cell (otherwise the epoch returns 0 and the
+  episode ends), as must the rule-2 separation; a rule-3 violation (continuous over the step) ends
+  it too. The horizon is a time-out. The observation ends with the epoch's phase in [-1, 1]. With
+  ``safety_layer=True`` every step is corrected first
+  (:func:`uavswarm.physics.geometry.safety.safe_step`): the UAVs stay in the cell moving from the
+  start cell to the target cell, and no pair breaks the rule, so no epoch fails.
 
 ``step(core, actions)`` returns (reward [E], terminated [E], truncated [E], info) with info's
 per-env ``fitness``, ``c_avg``, ``c_min`` and ``violation``.
@@ -212,7 +214,20 @@ class ClosedLoopTask:
         failed = violation | outside
         # a failed epoch returns 0, as the epoch mode's reward of a failed plan: its failing step
         # takes back the epoch's earlier rewards (otherwise failing at an epoch's end costs one step)
-        reward = torch.where(failed, -core.epoch_reward, torch.log10(1.0 + m.fitness))
+        if core.cfg.reward == "epoch":  # the growth of log10(1 + the epoch's F so far)
+            per = core.steps_per_epoch + 1  # the epoch's timeslots, its start's included
+            before = core.epoch_fsum
+            if bool(torch.isnan(before).any()):  # an episode's start: its formation's F_0
+                start = core.scenes.step_metrics(old, core.nulls, core.jammer, core.power).fitness
+                before = torch.where(torch.isnan(before), start, before)
+            after = before + m.fitness
+            # the epoch's first step pays its start's share too: an epoch returns log10(1 + its F)
+            first = core.t % core.steps_per_epoch == 0
+            gain = torch.log10(1.0 + after / per) - torch.where(first, 0.0, torch.log10(1.0 + before / per))
+            core.epoch_fsum[:] = torch.where(epoch_end, m.fitness, after)  # an epoch's end starts the next
+        else:
+            gain = torch.log10(1.0 + m.fitness)
+        reward = torch.where(failed, -core.epoch_reward, gain)
         core.epoch_reward[:] = torch.where(failed | epoch_end, 0.0, core.epoch_reward + reward)
         core.pos[:] = new
         core.nulls[:] = nulls

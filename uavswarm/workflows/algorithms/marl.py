@@ -60,6 +60,9 @@ class MarlParams(PPOConfig):
     #: instead of this world's own: one policy on another swarm size (the row ``<algo>_from_<preset>``);
     #: None: this world's policy
     transfer_from: str | None = None
+    #: the team's reward (``EnvConfig.reward``): "timeslot", log10(1 + F_t) per timeslot, or
+    #: "epoch", log10(1 + F) of each epoch as the evaluation scores it
+    reward: str = "timeslot"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -68,6 +71,7 @@ class MarlParams(PPOConfig):
         if not isinstance(self.bc, bool):
             raise ValueError(f"bc must be true or false, got {self.bc!r}")
         ppo.refuse_fixed_phase(self.iterations_fixed)  # the agents train in a world
+        ppo.check_reward(self.reward, "agents")
         if self.transfer_from is not None and not (isinstance(self.transfer_from, str) and self.transfer_from):
             raise ValueError(f"transfer_from: expected a world preset's name or null, got {self.transfer_from!r}")
         rules = self.safety_rules
@@ -83,7 +87,13 @@ class MarlParams(PPOConfig):
 
 def env_config(run, rule: int, p: MarlParams, device: str | None = None) -> EnvConfig:
     cfg = run_env_config(
-        run, rule, mode="agents", num_envs=p.num_envs, safety_layer=rule in p.safety_rules, device=device
+        run,
+        rule,
+        mode="agents",
+        num_envs=p.num_envs,
+        safety_layer=rule in p.safety_rules,
+        device=device,
+        reward=p.reward,
     )
     return dataclasses.replace(cfg, neighbours=p.neighbours)
 
@@ -105,7 +115,8 @@ def policy_key(variant: str, run, rule: int, p: MarlParams) -> str:
     excepted), the seed, the environment (its world but the test scenes' count and source) and the
     behaviour-cloning data set; the closed loop's safety layer by its version."""
     ppo = dataclasses.asdict(p)
-    for k in ("logger", "wandb_project", "save_interval", "eval_interval", "transfer_from"):
+    # (the reward is the environment's: env holds it)
+    for k in ("logger", "wandb_project", "save_interval", "eval_interval", "transfer_from", "reward"):
         ppo.pop(k)
     env = env_config(run, rule, p, device="cpu").to_dict()
     env.pop("device")

@@ -46,6 +46,20 @@ def refuse_fixed_phase(iterations_fixed: int) -> None:
         )
 
 
+def check_reward(reward: str, mode: str) -> None:
+    """``reward`` is one of the closed loop's (``EnvConfig.reward``); the epoch mode has one (the
+    epoch's log10(1 + F)) and takes the default only. Otherwise ``ValueError``, naming them."""
+    from uavswarm.learning.env.config import REWARDS
+
+    if reward not in REWARDS:
+        raise ValueError(f"reward: expected one of {list(REWARDS)}, got {reward!r}")
+    if mode == "epoch" and reward != "timeslot":
+        raise ValueError(
+            f"reward={reward!r} is the closed loop's (algo.mode=timeslot, or algo=mappo/ippo): the epoch mode's "
+            "reward is the epoch's log10(1 + F) already"
+        )
+
+
 @dataclass
 class Params(PPOConfig):
     """PPO's settings (``PPOConfig``) and the environment's: how many, behaviour cloning or
@@ -69,6 +83,9 @@ class Params(PPOConfig):
     #: where they are; under rules 2-3 inside the step's safety layer, which keeps the rule and
     #: the target cell; under rule 1 a missed target cell ends the episode)
     mode: str = "epoch"
+    #: the closed loop's reward (mode=timeslot; ``EnvConfig.reward``): "timeslot", log10(1 + F_t)
+    #: per timeslot, or "epoch", log10(1 + F) of each epoch as the evaluation scores it
+    reward: str = "timeslot"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -81,6 +98,7 @@ class Params(PPOConfig):
                 f"mode: expected one of {list(MODES)}, got {self.mode!r}"
                 + (" (every UAV an agent: algo=mappo or algo=ippo)" if self.mode == "agents" else "")
             )
+        check_reward(self.reward, self.mode)
         for key in ("safety_rules", "bc_drawn_rules"):
             rules = getattr(self, key)
             if not (isinstance(rules, (list, tuple)) and all(isinstance(r, int) and r in (1, 2, 3) for r in rules)):
@@ -137,6 +155,7 @@ def env_config(run, rule: int, p: Params, device: str | None = None, rank: int =
         safety_layer=rule in p.safety_rules,
         seed=run.seed + rank,
         device=device,
+        reward=p.reward,
     )
 
 
@@ -162,7 +181,7 @@ def policy_key(run, rule: int, p: Params, bc_fingerprint: str | None) -> str:
     p = effective_params(run, p)
     ppo = dataclasses.asdict(p)
     ppo.pop("logger"), ppo.pop("wandb_project"), ppo.pop("save_interval"), ppo.pop("eval_interval")
-    ppo.pop("mode")  # the environment's settings hold it
+    ppo.pop("mode"), ppo.pop("reward")  # the environment's settings hold them
     if p.mode == "timeslot":  # its layer is keyed by env.safety_layer and SAFETY_VERSION; the tuple as before the
         ppo["safety_rules"] = ()  # closed loop had one, so the shipped rule-1 policies keep their keys
     env = env_config(run, rule, p, device="cpu").to_dict()
