@@ -679,3 +679,50 @@ def test_the_epoch_reward_is_refused_where_it_does_not_apply():
     # the default reward leaves the environment's settings as before (the policies' keys)
     d = EnvConfig(num_envs=2, world=TWO, mode="agents").to_dict()
     assert "reward" not in d and EnvConfig(num_envs=2, world=TWO, mode="agents", reward="epoch").to_dict()["reward"]
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+@pytest.mark.parametrize("mode", ["timeslot", "agents"])
+def test_the_arrival_clip_reaches_the_target_cell_whatever_the_actions(mode, dims):
+    """``arrival=True`` (rule 1, no safety layer): over 200 episodes of two epochs with random
+    actions, every UAV held back (steered to -x) or sent sideways at full speed, every epoch ends
+    with every UAV in its target cell, no step exceeds the speed limit (a float64 check of the
+    flown positions), and no episode fails; without it the held-back swarms miss the target cell.
+    A step that leaves the target within reach is flown unchanged."""
+    w = dataclasses.replace(TWO, altitude_m=(30.0, 90.0) if dims == 3 else None)
+    n, g = w.n_uavs, torch.Generator().manual_seed(5)
+    for arrival in (True, False):
+        core = SwarmEnvCore(
+            EnvConfig(num_envs=200, world=w, mode=mode, rule=1, epochs_per_episode=2, arrival=arrival, seed=1)
+        )
+        geo, step = core.geometry, core.geometry.max_step_m
+        kind = torch.arange(200) % 4  # random / held back / sideways / toward the target at full speed
+        missed = torch.zeros(200, dtype=torch.bool)
+        for k in range(10):
+            act = torch.rand(200, n, dims, generator=g) * 2 - 1
+            act[kind == 1] = torch.zeros(dims).index_fill_(0, torch.tensor([0]), -1.0)
+            act[kind == 2] = torch.zeros(dims).index_fill_(0, torch.tensor([1]), 1.0)
+            act[kind == 3] = torch.zeros(dims).index_fill_(0, torch.tensor([0]), 1.0)
+            before, shift = core.pos.double().clone(), core.corridor_shift().double()
+            wanted = (before + act.double() * step).clone()
+            r, term, trunc, info = core.step(act if mode == "agents" else act.flatten(1))
+            pos = core.pos.double()
+            moved = torch.linalg.vector_norm(pos - before, dim=-1).amax(-1)  # (a failed episode flies on here)
+            assert float(moved[~missed].max()) <= step * (1 + 1e-5)
+            if k % 5 == 4:  # an epoch's end: in the target cell (x at least its x_min)
+                missed |= (pos[..., 0] < geo.target_cell.x_min + shift.unsqueeze(-1) - 1e-3).any(-1)
+            if arrival:
+                assert not bool(term.any()) and not bool(info["violation"].any())
+                # the fastest swarm (every UAV at full speed toward the target) is not held back
+                fast = (kind == 3) & (wanted[..., 0] <= geo.target_cell.x_max + shift.unsqueeze(-1)).all(-1)
+                assert torch.allclose(pos[fast], wanted[fast], atol=1e-3)
+            else:
+                missed |= term
+        if arrival:
+            assert not bool(missed.any())
+        else:
+            assert bool(missed[kind == 1].all())  # held back, they never arrive
+    with pytest.raises(ValueError, match="safety layer"):
+        EnvConfig(num_envs=2, world=TWO, mode="timeslot", rule=2, safety_layer=True, arrival=True)
+    with pytest.raises(ValueError, match="epoch mode"):
+        EnvConfig(num_envs=2, world=TWO, mode="epoch", arrival=True)

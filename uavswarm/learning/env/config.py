@@ -49,6 +49,11 @@ class EnvConfig:
     #: loop: correct every step (``geometry.safety.safe_step``) so it keeps the rule, the speed
     #: limit and the moving cell that reaches the target cell
     safety_layer: bool = False
+    #: the closed loop without the safety layer (rule 1 by default): each step's wanted x is raised
+    #: where needed so the UAV can still reach the target cell in the epoch's remaining steps (its
+    #: other coordinates shortened to keep the speed limit), so no epoch misses the target cell;
+    #: False: a UAV short of it at the epoch's end fails the epoch
+    arrival: bool = False
     #: a world beyond the paper (uavswarm.problems.worlds.WorldConfig: N UAVs, J moving jammers, 3-D);
     #: None: the paper's (4 UAVs, one static jammer, the plane). Epoch mode.
     world: object = None
@@ -88,6 +93,17 @@ class EnvConfig:
             raise ValueError(f"EnvConfig.neighbours must be an int >= 0, got {self.neighbours!r}")
         if self.mode != "agents" and self.neighbours != 4:
             raise ValueError(f"EnvConfig.neighbours={self.neighbours} is the per-agent task's: set mode='agents'")
+        if not isinstance(self.arrival, bool):
+            raise ValueError(f"EnvConfig.arrival must be true or false, got {self.arrival!r}")
+        if self.arrival and (self.mode == "epoch" or self.safety_layer):
+            raise ValueError(
+                "EnvConfig.arrival=True is the closed loop's without the safety layer ("
+                + (
+                    "the epoch mode's finals are in the target cell already)"
+                    if self.mode == "epoch"
+                    else "safety_layer=True keeps the target cell within reach itself)"
+                )
+            )
         if self.reward not in REWARDS:
             raise ValueError(f"EnvConfig.reward must be one of {list(REWARDS)}, got {self.reward!r}")
         if self.mode == "epoch" and self.reward != "timeslot":
@@ -118,7 +134,7 @@ class EnvConfig:
                 raise ValueError("a world draws its own scenes: random_starts=random_jammer=True")
         elif self.jammer_obs != "position":
             raise ValueError("jammer_obs='bearing' observes a world's jammers: set EnvConfig.world")
-        if self.safety_layer and self.mode != "epoch":
+        if (self.safety_layer or self.arrival) and self.mode != "epoch":  # the target: the start cell moved along x
             from uavswarm.physics.geometry.safety import check_moving_cell
 
             check_moving_cell(self.world_geometry())
@@ -139,4 +155,6 @@ class EnvConfig:
             del d["neighbours"]
         if self.reward == "timeslot":  # the reward there was before the choice (the keys made before it)
             del d["reward"]
+        if not self.arrival:  # (likewise)
+            del d["arrival"]
         return scenes_class(self).config_dict(self, d)

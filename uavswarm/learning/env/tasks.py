@@ -163,6 +163,26 @@ class ClosedLoopTask:
         return (core.scenes.jammers_next(core.pos) - core.jammer) / core.geometry.timeslot_s
 
     @staticmethod
+    def arrive(core, old: torch.Tensor, new: torch.Tensor, shift: torch.Tensor) -> torch.Tensor:
+        """``EnvConfig.arrival``: each UAV's x raised to at least the target cell's x_min less the
+        epoch's remaining steps times the speed limit's step (after the epoch's last step: x_min
+        itself), its other coordinates then shortened toward the old position so the step keeps
+        the limit. Every epoch's start (in the start cell, within the epoch's reach of the target
+        cell, as the geometry requires) meets the bound, and each step then can, so the raise is
+        at most one step and no UAV misses the target cell."""
+        g = core.geometry
+        step = g.max_step_m
+        left = core.steps_per_epoch - (core.t % core.steps_per_epoch + 1)  # steps left after this one
+        bound = (g.target_cell.x_min + shift - left.to(new.dtype) * step).unsqueeze(-1)  # [E, 1]
+        x = torch.maximum(new[..., 0], bound)
+        dx = x - old[..., 0]
+        rest = torch.sqrt(torch.clamp_min(step * step - dx * dx, 0.0))  # what the step leaves the others
+        other = new[..., 1:] - old[..., 1:]
+        length = torch.linalg.vector_norm(other, dim=-1)
+        scale = torch.clamp_max(rest / length.clamp_min(1e-9), 1.0)
+        return torch.cat([x.unsqueeze(-1), old[..., 1:] + other * scale.unsqueeze(-1)], -1)
+
+    @staticmethod
     def step(core, actions):
         g, n, d = core.geometry, core.n, core.dims
         step = g.max_step_m
@@ -177,6 +197,8 @@ class ClosedLoopTask:
         lo, hi = torch.stack(lo, -1).unsqueeze(1), torch.stack(hi, -1).unsqueeze(1)
         old = core.pos
         new = torch.maximum(torch.minimum(old + disp, hi), lo)
+        if core.cfg.arrival:  # the target cell stays within reach of the epoch's remaining steps
+            new = ClosedLoopTask.arrive(core, old, new, shift)
         if core.cfg.safety_layer:  # the corrected step: it keeps the rule and the target within reach
             low, high, ref, left = step_envelope(
                 g, core.cfg.rule, core.t % core.steps_per_epoch + 1, shift, core.starts
