@@ -114,6 +114,33 @@ def table_presets() -> list[str]:
     return out
 
 
+def table_scenes() -> list[str]:
+    """MAPPO against CMA-ES scene by scene: the share of the test scenes where MAPPO's F is at
+    least CMA-ES's, the median of the per-scene ratios, and the mean log10(1 + F) of each."""
+    import numpy as np
+
+    out = [
+        "| world | rule | scenes MAPPO >= CMA-ES | median ratio | mean log10(1 + F): MAPPO | CMA-ES |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for name, label in PRESETS.items():
+        path = os.path.join(OUT, name, "worlds", label, "samples.npz")
+        if not os.path.exists(path):
+            continue
+        d = np.load(path)
+        for rule in (1, 2, 3):
+            a, c = f"mappo_rule{rule}_fitness", f"cmaes_rule{rule}_fitness"
+            if a not in d.files or c not in d.files:
+                continue
+            m, o = d[a].astype(np.float64), d[c].astype(np.float64)
+            ratio = m / np.maximum(o, 1e-300)
+            out.append(
+                f"| {label} | {rule} | {100 * np.mean(m >= o):.0f} % | {np.median(ratio):.2f}x | "
+                f"{np.mean(np.log10(1 + m)):.2f} | {np.mean(np.log10(1 + o)):.2f} |"
+            )
+    return out
+
+
 def table_sizes() -> list[str]:
     native, moved16, moved32 = _rows("n16"), _rows("n16_from8"), _rows("n32_from8")
     out = [
@@ -196,6 +223,11 @@ def write_page() -> None:
         "plans pass through the collision repair. A dash: no policy of that kind is shipped for it.",
         "",
         *table_presets(),
+        "",
+        "Scene by scene (the same runs): the mean F of a table is carried by its best scenes, so the share of "
+        "scenes each row wins, the median ratio and the mean of the logs tell how often MAPPO beats the oracle.",
+        "",
+        *table_scenes(),
         "",
         "### One policy, another swarm size",
         "",

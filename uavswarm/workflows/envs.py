@@ -87,7 +87,6 @@ def run_env_config(
         seed=run.seed if seed is None else seed,
         safety_layer=safety_layer,
         reward=reward,
-        arrival=mode != "epoch" and not safety_layer,  # the closed loop reaches the target cell either way
         **kw,
     )
 
