@@ -26,12 +26,13 @@ def test_a_fixed_count_applies_to_torch_and_child_processes():
     assert threads.rebalance() == 1  # a fixed count is not re-divided
 
 
-def test_auto_divides_the_cores_among_live_uavswarm_processes(monkeypatch):
-    import tempfile
-
-    folder = tempfile.mkdtemp()
+def test_auto_divides_the_cores_among_live_uavswarm_processes(monkeypatch, tmp_path):
+    folder = str(tmp_path)
     monkeypatch.setattr(threads, "usable_cores", lambda: 8)
     monkeypatch.setattr(threads, "_folder", lambda: folder)
+    # this process registers afresh in the test's folder (an earlier test in the same worker may
+    # have registered it in the real one, which _register would otherwise keep)
+    monkeypatch.setitem(threads._STATE, "pidfile", None)
     assert threads.set_threads("auto") == 8  # alone
     assert threads.set_threads("auto", jobs=2) == 4  # a launcher running 2 jobs here
     assert threads.set_threads("auto", cap=3) == 3  # a submitit job's cpus_per_task
