@@ -166,10 +166,13 @@ def main(argv=None) -> int:
                 for i, (k, f, ok) in enumerate(zip(keys, sc.fitness.tolist(), sc.feasible.tolist())):
                     if ok and (k not in pick or f > pick[k][0]):
                         pick[k] = (f, i)
+                name = key[: -len(f"_rule{rule}_trajectories")]
+                if not pick:  # (random plans under rule 3, say)
+                    print(f"[best_known] rule {rule}: {name} from {d}: no feasible plan; skipped", flush=True)
+                    continue
                 rows = torch.tensor(sorted(i for _, i in pick.values()), dtype=torch.long)
                 sub = prob.subset(rows)
                 fit, feas = score_alone(sub, traj[rows, -1])
-                name = key[: -len(f"_rule{rule}_trajectories")]
                 n = table.merge(models, rule, sub.starts, sub.jammer, traj[rows, -1], fit, feas, name)
                 print(f"[best_known] rule {rule}: {name} from {d}: {n} scene(s) improved", flush=True)
         table.save(path)

@@ -95,3 +95,35 @@ def test_the_shipped_best_known_plans_are_feasible_and_score_what_the_table_says
     if found == 0:
         pytest.skip(f"no best-known plans for {preset} in {default_best_known_path()}")
     assert found >= 100
+
+
+def test_the_script_merges_an_evaluations_plans_and_skips_rows_with_none_feasible(tmp_path):
+    """``scripts/best_known.py --from <out_dir>``: a row whose every plan breaks the rule (all UAVs
+    on one point under rule 3) is skipped by name, and the feasible row's plans still fill the
+    table, one per scene (the formation moved into the target cell, rule 3's fallback)."""
+    import importlib.util
+    import os
+
+    from uavswarm.physics.geometry.motion import keep_formation
+    from uavswarm.workflows import artifacts
+    from uavswarm.workflows.envs import compose
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    spec = importlib.util.spec_from_file_location("best_known_script", os.path.join(root, "scripts", "best_known.py"))
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    run = compose("eval.rules=[3]")
+    prob, _ = artifacts.test_set(run, 3, lambda *a: None).to_problem(run.dtype)
+    kept = keep_formation(prob.starts, prob.target_cell, run.geometry.corridor_shift_m)
+    good = interpolate(prob.starts, kept, 6)
+    pile = interpolate(prob.starts, kept.mean(-2, keepdim=True).expand_as(kept), 6)
+    out = tmp_path / "eval"
+    out.mkdir()
+    np.savez(out / "samples.npz", kept_rule3_trajectories=good.numpy(), pile_rule3_trajectories=pile.numpy())
+    table = tmp_path / "table.csv"
+    assert script.main(["--from", str(out), "--table", str(table), "eval.rules=[3]"]) == 0
+    t = BestKnown.load(str(table))
+    assert len(t.entries) == 100  # the authors' 100 scenes, once each
+    assert {e["planner"] for e in t.entries.values()} == {"kept"}
+    fit = score_finals(prob, kept).fitness
+    assert math.isclose(max(e["fitness"] for e in t.entries.values()), float(fit.max()), rel_tol=1e-4)
