@@ -224,8 +224,9 @@ def write_page() -> None:
         "",
         *table_presets(),
         "",
-        "Scene by scene (the same runs): the mean F of a table is carried by its best scenes, so the share of "
-        "scenes each row wins, the median ratio and the mean of the logs tell how often MAPPO beats the oracle.",
+        "Scene by scene (the same runs): a mean F is carried by a row's best scenes, so the share of scenes "
+        "where MAPPO is at least CMA-ES, the median of the per-scene ratios and the mean of the logs tell how "
+        "often the agents beat the oracle.",
         "",
         *table_scenes(),
         "",
