@@ -177,11 +177,11 @@ def repair_finals(
     if blend_steps == 0:
         return f
 
-    def ok(cand):  # [..., K, N, D] -> [..., K]
-        traj = interpolate(starts.unsqueeze(-3).to(cand.dtype), cand, timeslots)
+    def ok(cand, start):  # candidates [..., K, N, D] from starts [..., N, D] -> [..., K]
+        traj = interpolate(start.unsqueeze(-3).to(cand.dtype), cand, timeslots)
         return ~check_collisions(traj, rule, min_separation, continuous=continuous).violated
 
-    bad = ~ok(f.unsqueeze(-3))[..., 0]
+    bad = ~ok(f.unsqueeze(-3), starts)[..., 0]
     if not bool(bad.any()):
         return f
     # the fallback's grid for the plans that still break the rule only (the others keep their
@@ -194,8 +194,7 @@ def repair_finals(
     )
     lam = torch.linspace(1.0, 0.0, blend_steps + 1, dtype=f.dtype, device=f.device).view(-1, 1, 1)
     cands = lam * flat_f[rows].unsqueeze(-3) + (1.0 - lam) * kept.unsqueeze(-3)  # [B, K, N, D]
-    traj = interpolate(flat_s[rows].unsqueeze(-3), cands, timeslots)
-    good = ~check_collisions(traj, rule, min_separation, continuous=continuous).violated
+    good = ok(cands, flat_s[rows])
     first = torch.where(
         good.any(-1), good.to(torch.int64).argmax(-1), torch.full_like(good[..., 0], blend_steps, dtype=torch.int64)
     )
