@@ -243,9 +243,9 @@ class ClosedLoopTask:
                 start = core.scenes.step_metrics(old, core.nulls, core.jammer, core.power).fitness
                 before = torch.where(torch.isnan(before), start, before)
             after = before + m.fitness
-            # the epoch's first step pays its start's share too: an epoch returns log10(1 + its F)
-            first = core.t % core.steps_per_epoch == 0
-            gain = torch.log10(1.0 + after / per) - torch.where(first, 0.0, torch.log10(1.0 + before / per))
+            # what the epoch has paid so far is taken off (0 at its first step, which so pays its
+            # start's share too): an epoch returns log10(1 + its F)
+            gain = torch.log10(1.0 + after / per) - core.epoch_reward
             core.epoch_fsum[:] = torch.where(epoch_end, m.fitness, after)  # an epoch's end starts the next
         else:
             gain = torch.log10(1.0 + m.fitness)
