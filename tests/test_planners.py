@@ -347,6 +347,94 @@ def test_a_seeded_planner_is_never_below_the_grid_optimum_nor_a_pileup(rule):
     assert best.ga.extras["stages"] == ["cmaes"]  # the stages a hybrid ran, by name
 
 
+def test_rendezvous_groups_are_the_pairs_the_swarm_less_one_and_the_swarm():
+    from uavswarm.planners.seeds import rendezvous_groups
+
+    assert rendezvous_groups(2) == [(0, 1)]
+    assert len(rendezvous_groups(3)) == 3 + 1 and len(rendezvous_groups(4)) == 6 + 4 + 1  # N = 4: every group
+    groups = rendezvous_groups(8)
+    assert len(groups) == 28 + 8 + 1 and len(set(groups)) == len(groups)
+    assert {len(g) for g in groups} == {2, 7, 8}
+
+
+def test_the_best_planner_takes_the_rendezvous_seed_under_rule_2_only():
+    from uavswarm.workflows.algorithms.best import Params as Best
+
+    best = Best()
+    assert [best.planner_config(r).seeds for r in (1, 2, 3)] == [
+        ("grid", "pileup"),
+        ("grid", "pileup", "rendezvous"),
+        ("grid", "pileup"),
+    ]
+    mine = Best(by_rule={"rule2": {"seeds": ["grid"]}, "rule3": {"seeds": ["rendezvous"]}})
+    assert mine.planner_config(2).seeds == ("grid",) and mine.planner_config(3).seeds == ("rendezvous",)
+    assert mine.by_rule["rule2"]["seeds"] == ("grid",)  # a YAML list becomes the tuple
+    with pytest.raises(ValueError, match=r"by_rule.rule2.seeds: unknown seed\(s\) \['meet'\]"):
+        Best(by_rule={"rule2": {"seeds": ["meet"]}})
+
+
+def test_the_rendezvous_seed_flies_its_members_through_one_point_and_keeps_the_cell():
+    """With a score that pays only for two UAVs' closeness at a timeslot on the way (and -1
+    for a final outside the target cell), the seed's plan brings a pair together at a mid-epoch
+    timeslot to float64 rounding, its finals in the cell and 20 m apart; the other UAVs keep
+    their formation."""
+    from uavswarm.planners.seeds import rendezvous
+
+    starts = torch.tensor([[[0.0, 10.0], [0.0, 50.0], [50.0, 30.0]]], dtype=D64)
+    prob = EpochProblem(starts, torch.tensor([[60.0, 500.0]], dtype=D64), 2)
+    cell = prob.target_cell
+
+    def score(sub, cand):  # [R, P, N, 2] -> closeness of UAVs 0 and 1 at t = 2, the finals' legality
+        traj = interpolate(sub.starts.unsqueeze(1).expand_as(cand), cand, 6)  # [R, P, T, N, 2]
+        gap = (traj[..., 2, 0, :] - traj[..., 2, 1, :]).norm(dim=-1)
+        inside = cell.contains(cand, atol=1e-9).all(-1)
+        d = torch.cdist(cand, cand) + torch.eye(3, dtype=D64) * 1e9
+        apart = d.flatten(-2).amin(-1) >= 20.0 - 1e-9
+        return torch.where(inside & apart, -gap, torch.full_like(gap, -1e3))
+
+    plan = rendezvous(prob, D64, torch.device("cpu"), score)  # [1, 1, 3, 2]
+    assert plan.shape == (1, 1, 3, 2)
+    fin = plan[0, 0]
+    traj = interpolate(starts[0], fin, 6)
+    assert float((traj[2, 0] - traj[2, 1]).norm()) < 1e-9  # the meeting, exact
+    # f_i = a m - (a - 1) p_i with a = 5/2: the finals 1.5 x 40 m apart, in the cell
+    assert abs(float((fin[0] - fin[1]).norm()) - 60.0) < 1e-9
+    assert bool(cell.contains(fin, atol=1e-9).all())
+    kept = keep_formation(starts, cell, 60.0)[0]
+    assert torch.equal(fin[2], kept[2])  # not a member: its formation final
+
+
+def test_the_rendezvous_seed_lifts_the_released_rule_2_plans_and_is_blind_to_the_uavs_order():
+    """Under radio=released (no distance floor) and rule 2, paths that cross at a timeslot on the
+    way carry the epoch's mean: the best planner with the rendezvous seed is never below the one
+    without it, scene by scene, and is far above it on average (the seed alone: 1.9e11 against
+    1.3e9 on the authors' 100 scenes, docs/planners.md). The seed's groups are closed under
+    permutations, so permuting the UAVs leaves its plan's fitness as it is."""
+    from uavswarm.planners.scenarios import candidate_score
+    from uavswarm.planners.seeds import rendezvous
+
+    starts, jam = scenes(8)
+    prob = EpochProblem(starts, jam, 2, radio=RadioConfig.preset("released"))
+    stages = (CMAESConfig(budget=150, population=10, sigma0=0.15),)
+    plain = HybridConfig(stages=stages, repair=15, seeds=("grid", "pileup"), seed_polish=60)
+    met = dataclasses.replace(plain, seeds=("grid", "pileup", "rendezvous"))
+    a = progressing(prob, plain, generator=torch.Generator().manual_seed(0))
+    b = progressing(prob, met, generator=torch.Generator().manual_seed(0))
+    assert bool(b.score.feasible.all())
+    ka, kb = a.score.rank_key().double(), b.score.rank_key().double()
+    assert bool((kb >= ka - 1e-5 * ka.abs()).all())
+    assert float(b.score.fitness.double().mean()) > 10 * float(a.score.fitness.double().mean())
+
+    score = candidate_score(15)
+
+    cpu = torch.device("cpu")
+    f = score(prob, rendezvous(prob, torch.float32, cpu, score))[:, 0].double()
+    perm = torch.tensor([2, 0, 3, 1])
+    swapped = dataclasses.replace(prob, starts=prob.starts[:, perm])
+    g = score(swapped, rendezvous(swapped, torch.float32, cpu, score))[:, 0].double()
+    assert torch.allclose(f, g, rtol=1e-3)
+
+
 def test_the_hybrids_polish_and_the_null_stage_run_where_asked():
     """HybridConfig(polish=...) moves the search's plan by gradient steps and never below it;
     a problem with optimise_nulls gets its nulls from the null stage, not the computed ones."""

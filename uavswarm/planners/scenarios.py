@@ -46,6 +46,7 @@ __all__ = [
     "StaticSolution",
     "MissionSolution",
     "progressing",
+    "candidate_score",
     "null_to_jammer",
     "random_finals",
     "SOLVERS",
@@ -222,13 +223,26 @@ def _finals_plan(problem: EpochProblem, discrete: bool, repair: int):
     return plan
 
 
+def candidate_score(repair: int):
+    """``score(problems, finals [R, P, N, D]) -> rank keys [R, P]``: continuous finals scored as
+    the planner scores its candidates (within the speed limit's reach, then ``repair`` push-apart
+    rounds under rules 2-3; 0: none), as a seed that searches takes it
+    (:mod:`uavswarm.planners.seeds`)."""
+
+    def score(sub: EpochProblem, cand: torch.Tensor) -> torch.Tensor:
+        return score_finals(sub, _finals_plan(sub, False, repair)(cand.reshape(*cand.shape[:2], -1))).rank_key()
+
+    return score
+
+
 def _from_seeds(problem: EpochProblem, cfg, space: GeneSpace, res: GAResult, repair: int, generator, dtype):
     """The search's best genes [S, G], or, on the scenes where the best of the seed plans
     (``cfg.seeds``, scored as the search scores its candidates) ranks above them, that seed
     polished by ``cfg.seed_polish`` CMA-ES evaluations from it (which keep it if nothing beats it)."""
-    s, device = problem.n_scenarios, res.best_genes.device
-    cand = seed_plans(problem, cfg.seeds, dtype, device)  # [S, M, N, D]
-    keys = score_finals(problem, _finals_plan(problem, False, repair)(cand.reshape(s, cand.shape[1], -1))).rank_key()
+    device = res.best_genes.device
+    score = candidate_score(repair)
+    cand = seed_plans(problem, cfg.seeds, dtype, device, score)  # [S, M, N, D]
+    keys = score(problem, cand)
     seed_key, pick = keys.max(1)
     won = torch.nonzero(seed_key > res.score.rank_key().to(seed_key.dtype)).squeeze(1)
     if won.numel() == 0:

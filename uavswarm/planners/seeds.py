@@ -13,29 +13,38 @@ then fitness):
   jammer, pattern antennas, the plane, at most ``MAX_PLANS`` plans; elsewhere it refuses by name);
 - ``pileup``: every UAV at one grid point of the target cell, each of the K points a candidate
   (under rule 1 the grid optimum is such a pile-up; under rules 2-3 the repair spreads it into the
-  tightest legal cluster around the point).
+  tightest legal cluster around the point);
+- ``rendezvous``: a group of UAVs that meet at one point at one timeslot on the way, with finals
+  that keep the rule (:func:`rendezvous`). Rule 2 constrains only the finals, so paths may cross
+  mid-epoch, and a timeslot whose links are all a few metres (or, under ``radio=released``, whose
+  distances have no floor, nothing) long can carry an epoch's mean. A continuous search does not
+  find an exact crossing: it is a point of measure zero in the finals' space.
 
-A seed is a function ``(problem, dtype, device) -> finals [S, M, N, D]`` (M candidates per scene).
+A seed is a function ``(problem, dtype, device, score) -> finals [S, M, N, D]`` (M candidates per
+scene); ``score(sub_problem, finals [R, P, N, D]) -> rank keys [R, P]`` scores candidates as the
+search scores its own, for a seed that searches.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 
 import torch
 
+from uavswarm.physics.geometry import keep_formation
 from uavswarm.problems.epoch import EpochProblem
 
-__all__ = ["SEEDS", "seed_plans", "check_seeds"]
+__all__ = ["SEEDS", "seed_plans", "check_seeds", "rendezvous"]
 
 
-def _grid(problem: EpochProblem, dtype, device) -> torch.Tensor:
+def _grid(problem: EpochProblem, dtype, device, score=None) -> torch.Tensor:
     from uavswarm.planners.exhaustive import exhaustive_discrete
 
     return exhaustive_discrete(problem, dtype=dtype).finals.to(device, dtype).unsqueeze(1)
 
 
-def _pileup(problem: EpochProblem, dtype, device) -> torch.Tensor:
+def _pileup(problem: EpochProblem, dtype, device, score=None) -> torch.Tensor:
     if problem.geometry.dims != 2:
         raise ValueError("the pileup seed puts the UAVs on the target cell's grid, a plane: 3-D plans have no pileup")
     grid = problem.target_cell.grid(problem.geometry.grid_n, dtype=dtype, device=device)  # [K, 2]
@@ -43,8 +52,94 @@ def _pileup(problem: EpochProblem, dtype, device) -> torch.Tensor:
     return grid.view(1, -1, 1, 2).expand(s, -1, n, 2).contiguous()
 
 
+#: the meeting point's search: a grid of RENDEZVOUS_GRID points per axis over the box the swarm
+#: flies over, for every (scene, group, timeslot); then, on the RENDEZVOUS_KEEP best of them per
+#: scene, RENDEZVOUS_ROUNDS rounds of the 3 x 3 (3 x 3 x 3 in 3-D) pattern about the best point
+#: at half the last spacing
+RENDEZVOUS_GRID = 5
+RENDEZVOUS_KEEP = 4
+RENDEZVOUS_ROUNDS = 6
+
+
+def rendezvous_groups(n: int) -> list[tuple[int, ...]]:
+    """The groups a rendezvous may gather: every pair, every swarm less one UAV, and the whole
+    swarm (for N = 4, every group of two or more; their number grows as N^2, not 2^N)."""
+    sizes = sorted({size for size in (2, n - 1, n) if size >= 2})
+    return [g for size in sizes for g in itertools.combinations(range(n), size)]
+
+
+def rendezvous(problem: EpochProblem, dtype, device, score) -> torch.Tensor:
+    """The best rendezvous plan per scene, [S, 1, N, D]: the members of a group (each of
+    :func:`rendezvous_groups`) fly straight through one point m at timeslot k (1 <= k <= T-2),
+    their finals f_i = a m - (a - 1) p_i (a = (T-1)/k, p_i the starts), and the other UAVs keep
+    their formation (the formation-keeping plan). ``score`` sees every candidate as the search
+    sees its own: finals out of the target cell or the speed limit's reach moved into it (the
+    member then passes near m, not through it) and, under rules 2-3, repaired (two members'
+    finals are (a - 1) |p_i - p_j| apart, whatever m). m is searched over the box the swarm flies
+    over (its starts and the target cell): ``RENDEZVOUS_GRID`` points per axis for every group and
+    timeslot, then ``RENDEZVOUS_ROUNDS`` rounds of refinement on the ``RENDEZVOUS_KEEP`` best per
+    scene. A scene keeps the formation-keeping plan where no rendezvous beats it."""
+    geo = problem.geometry
+    s, n, dims, tt = problem.n_scenarios, problem.n_uavs, geo.dims, geo.timeslots
+    starts = problem.starts.to(device, dtype)
+    kept = keep_formation(starts, problem.target_cell, geo.corridor_shift_m, geo.altitude_m).unsqueeze(1)
+    groups = rendezvous_groups(n)
+    if tt < 3 or not groups:  # no timeslot on the way, or no pair
+        return kept
+    lo, hi = (torch.as_tensor(b, dtype=dtype, device=device) for b in geo.bounds(problem.target_cell))
+    box_lo, box_hi = torch.minimum(starts.amin(1), lo), torch.maximum(starts.amax(1), hi)  # [S, D]
+    # the rows: every (scene, timeslot, group), scene-major
+    combos = [(k, g) for k in range(1, tt - 1) for g in groups]
+    c = len(combos)
+    a_c = torch.tensor([(tt - 1) / k for k, _ in combos], dtype=dtype, device=device)
+    member_c = torch.zeros(c, n, dtype=torch.bool, device=device)
+    for j, (_, g) in enumerate(combos):
+        member_c[j, list(g)] = True
+    scene_all = torch.arange(s, device=device).repeat_interleave(c)
+    combo_all = torch.arange(c, device=device).repeat(s)
+
+    def plans(scene, combo, m):  # rows' scenes and combos [R], meeting points [R, P, D] -> finals [R, P, N, D]
+        a = a_c[combo].view(-1, 1, 1, 1)
+        met = torch.minimum(torch.maximum(a * m.unsqueeze(2) - (a - 1) * starts[scene].unsqueeze(1), lo), hi)
+        home = kept[scene].expand_as(met)
+        return torch.where(member_c[combo].view(-1, 1, n, 1), met, home)
+
+    def best_of(scene, combo, m):  # -> each row's best key [R] and point [R, D]
+        keys = score(problem.subset(scene.to(problem.starts.device)), plans(scene, combo, m)).to(dtype)
+        key, pick = keys.max(1)
+        return key, m[torch.arange(m.shape[0], device=device), pick]
+
+    axis = torch.linspace(0.0, 1.0, RENDEZVOUS_GRID, dtype=dtype, device=device)
+    frac = torch.cartesian_prod(*[axis] * dims).view(1, -1, dims)
+    span = (box_hi - box_lo)[scene_all]
+    key, point = best_of(scene_all, combo_all, box_lo[scene_all].unsqueeze(1) + frac * span.unsqueeze(1))
+    # the RENDEZVOUS_KEEP best rows of each scene, refined
+    keep = min(RENDEZVOUS_KEEP, c)
+    top = key.view(s, c).topk(keep, dim=1).indices  # [S, keep]
+    rows = (torch.arange(s, device=device).unsqueeze(1) * c + top).flatten()
+    scene, combo, key, point = scene_all[rows], combo_all[rows], key[rows], point[rows]
+    step = span[rows] / (RENDEZVOUS_GRID - 1)
+    lo_r, hi_r = box_lo[scene].unsqueeze(1), box_hi[scene].unsqueeze(1)
+    unit = torch.tensor([-1.0, 0.0, 1.0], dtype=dtype, device=device)
+    pattern = torch.cartesian_prod(*[unit] * dims).view(1, -1, dims)
+    for _ in range(RENDEZVOUS_ROUNDS):
+        step = step / 2
+        m = torch.minimum(torch.maximum(point.unsqueeze(1) + pattern * step.unsqueeze(1), lo_r), hi_r)
+        k2, p2 = best_of(scene, combo, m)
+        better = k2 > key
+        key, point = torch.where(better, k2, key), torch.where(better.unsqueeze(1), p2, point)
+    # per scene, its best row, where that beats the formation-keeping plan
+    key, pick = key.view(s, keep).max(1)
+    rows = torch.arange(s, device=device) * keep + pick
+    # as the search sees it (a final out of the cell or reach moved into it), so that a search
+    # started from it starts from the plan scored
+    plan = problem.within_reach(plans(scene[rows], combo[rows], point[rows].unsqueeze(1)))  # [S, 1, N, D]
+    base = score(problem, kept).to(dtype)[:, 0]
+    return torch.where((key > base).view(s, 1, 1, 1), plan, kept)
+
+
 #: seed name -> its plans
-SEEDS: dict[str, Callable] = {"grid": _grid, "pileup": _pileup}
+SEEDS: dict[str, Callable] = {"grid": _grid, "pileup": _pileup, "rendezvous": rendezvous}
 
 
 def check_seeds(names) -> tuple[str, ...]:
@@ -59,6 +154,7 @@ def check_seeds(names) -> tuple[str, ...]:
     return tuple(names)
 
 
-def seed_plans(problem: EpochProblem, names, dtype, device) -> torch.Tensor:
-    """Every named seed's candidate finals, [S, M, N, D] (M: all of their candidates)."""
-    return torch.cat([SEEDS[name](problem, dtype, device) for name in check_seeds(names)], dim=1)
+def seed_plans(problem: EpochProblem, names, dtype, device, score) -> torch.Tensor:
+    """Every named seed's candidate finals, [S, M, N, D] (M: all of their candidates);
+    ``score`` as a seed takes it (the module's docstring)."""
+    return torch.cat([SEEDS[name](problem, dtype, device, score) for name in check_seeds(names)], dim=1)

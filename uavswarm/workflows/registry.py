@@ -65,7 +65,7 @@ ALGORITHMS: dict[str, Entry] = {
     "cmaes": Entry(
         "cmaes", _A + "cmaes", "CMA-ES", scenarios=_ALL_SCENARIOS, worlds=True, teacher=True, default_row=True
     ),
-    "best": Entry("best", _A + "best", "best (CMA-ES + grid seeds)", default_row=True),
+    "best": Entry("best", _A + "best", "best (CMA-ES + seeds)", default_row=True),
     "gradient": Entry("gradient", _A + "gradient", "gradient"),
     "exhaustive": Entry("exhaustive", _A + "exhaustive", "exhaustive (grid)", teacher=True, default_row=True),
     "knn": Entry("knn", _A + "knn", "KNN", scenarios=("progressing", "world"), worlds=True, default_row=True),

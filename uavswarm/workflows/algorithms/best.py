@@ -1,17 +1,26 @@
 """algo=best: the best planner, CMA-ES (``algo=cmaes``'s settings, rule by rule) started from the
-best of the formation-keeping plan, the exact grid optimum and the pile-ups
-(``uavswarm.planners.seeds``), so that scene by scene its plan is never below any of them: the
-``best`` row of evaluate.py."""
+best of the formation-keeping plan, the exact grid optimum and the pile-ups, and under rule 2
+the rendezvous plans (``uavswarm.planners.seeds``), so that scene by scene its plan is never
+below any of them: the ``best`` row of evaluate.py.
+
+The rendezvous seed is rule 2's alone: rule 1's grid optimum is already a pile-up, and rule 3
+forbids any meeting (measured with it: +1 % F at twice the time, docs/planners.md)."""
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from uavswarm.planners.optimize import HybridConfig
 from uavswarm.planners.seeds import check_seeds
 from uavswarm.workflows import planners
 from uavswarm.workflows.algorithms import cmaes
+
+
+def _by_rule_defaults() -> dict:
+    table = cmaes.by_rule_defaults()
+    table["rule2"] = {**table["rule2"], "seeds": ("grid", "pileup", "rendezvous")}
+    return table
 
 
 @dataclass(frozen=True)
@@ -22,9 +31,19 @@ class Params(cmaes.Params):
     task: str = "dataset"  # it plans one-epoch continuous finals: no scenario runs
     kind: str = "continuous"
     seeds: tuple = ("grid", "pileup")
+    by_rule: dict = field(default_factory=_by_rule_defaults)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "seeds", check_seeds(self.seeds))
+        if isinstance(self.by_rule, dict):  # a rule's seeds as a tuple too (YAML gives a list)
+            table = {k: dict(v) if isinstance(v, dict) else v for k, v in self.by_rule.items()}
+            for key, changes in table.items():
+                if isinstance(changes, dict) and "seeds" in changes:
+                    try:
+                        changes["seeds"] = check_seeds(changes["seeds"])
+                    except ValueError as e:
+                        raise ValueError(f"by_rule.{key}.seeds: {e}") from None
+            object.__setattr__(self, "by_rule", table)
         cmaes.Params.__post_init__(self)
         if self.kind != "continuous" or self.task != "dataset":
             raise ValueError(
@@ -37,7 +56,7 @@ class Params(cmaes.Params):
         cfg = cmaes.Params.planner_config(self, rule)
         if not isinstance(cfg, HybridConfig):
             cfg = HybridConfig(stages=(cfg,))
-        return dataclasses.replace(cfg, seeds=self.seeds)
+        return dataclasses.replace(cfg, seeds=self.for_rule(rule).seeds)
 
 
 train = planners.train

@@ -29,7 +29,7 @@ from uavswarm.workflows.planners import TaskFields
 RULE_KEYS = ("rule1", "rule2", "rule3")
 
 
-def _by_rule_defaults() -> dict:
+def by_rule_defaults() -> dict:
     return {
         "rule2": {"ga_generations": 5, "budget": 1200, "repair": 15},
         "rule3": {"ga_generations": 0, "budget": 500, "repair": 40, "budget_genes": 8},
@@ -59,7 +59,7 @@ class Params(CMAESConfig, TaskFields):
     #: budget_genes (HybridConfig.budget_genes); 0: the budget as given for any swarm
     budget_genes: int = 0
     #: per collision rule ("rule1" .. "rule3"), the fields that differ from the values above
-    by_rule: dict = field(default_factory=_by_rule_defaults)
+    by_rule: dict = field(default_factory=by_rule_defaults)
 
     def __post_init__(self) -> None:
         CMAESConfig.__post_init__(self)
