@@ -1,6 +1,7 @@
 """Fill assets/best_known.csv: the best plan any planner found, per test scene, model configuration and rule.
 
-    python scripts/best_known.py --scale 10                     # algo=best at 10x its CMA-ES budget
+    python scripts/best_known.py --scale 10                     # algo=best at 10x its CMA-ES budget, and
+                                                                # (rules 1-2) a longer rendezvous search
     python scripts/best_known.py --from results                 # every row of an evaluation's samples
     python scripts/best_known.py --scale 10 radio=released      # Hydra overrides, as evaluate.py takes them
 
@@ -28,14 +29,17 @@ if ROOT not in sys.path:
 
 
 def score_alone(problem, finals):
-    """Each scene's plan scored on its own, its UAVs in the table's order (by start), in float32
-    and float64: (the lower fitness, feasible under both) per scene.
+    """Each scene's plan scored on its own, in the table's UAV order (by start) and in the
+    reverse of it, in float32 and float64: (the lowest of the four fitnesses, feasible under
+    all) per scene.
 
     A plan on a tie of the routed-link rule (a direct link exactly as short as a relayed path)
     is judged by the last bit of its capacities, and torch's vectorised transcendentals round
     an element by its place in the batch, the UAVs' order and the CPU's vector width; long
-    searches converge onto such ties. The lower of the two scores is one the plan reaches
-    however it is rounded, so the table stores that."""
+    searches converge onto such ties. Two UAVs on one point (paths that cross exactly at a
+    timeslot, allowed under rules 1-2) have the rounding's bearing, and so the rounding's
+    antenna gains: reversing the order turns that bearing by 180 degrees. The lowest of the
+    scores is one the plan reaches however it is rounded, so the table stores that."""
     import dataclasses
 
     import torch
@@ -44,20 +48,26 @@ def score_alone(problem, finals):
     from uavswarm.problems.worlds import canonical_order
 
     order = canonical_order(problem.starts)
-    idx = order.unsqueeze(-1).expand_as(problem.starts)
-    starts, fin = problem.starts.gather(1, idx), finals.to(problem.starts.dtype).gather(1, idx)
     fit, feas = [], []
-    for i in range(problem.n_scenarios):
-        one = dataclasses.replace(problem.subset(slice(i, i + 1)), starts=starts[i : i + 1])
-        scores = [
-            score_finals(
-                dataclasses.replace(one, starts=one.starts.to(dt), jammer=one.jammer.to(dt)), fin[i : i + 1].to(dt)
-            )
-            for dt in (torch.float32, torch.float64)
-        ]
-        fit.append(min(float(sc.fitness[0]) for sc in scores))
-        feas.append(all(bool(sc.feasible[0]) for sc in scores))
-    return np.array(fit), np.array(feas)
+    for flip in (False, True):
+        o = order.flip(-1) if flip else order
+        idx = o.unsqueeze(-1).expand_as(problem.starts)
+        starts, fin = problem.starts.gather(1, idx), finals.to(problem.starts.dtype).gather(1, idx)
+        f_o, ok_o = [], []
+        for i in range(problem.n_scenarios):
+            one = dataclasses.replace(problem.subset(slice(i, i + 1)), starts=starts[i : i + 1])
+            scores = [
+                score_finals(
+                    dataclasses.replace(one, starts=one.starts.to(dt), jammer=one.jammer.to(dt)),
+                    fin[i : i + 1].to(dt),
+                )
+                for dt in (torch.float32, torch.float64)
+            ]
+            f_o.append(min(float(sc.fitness[0]) for sc in scores))
+            ok_o.append(all(bool(sc.feasible[0]) for sc in scores))
+        fit.append(f_o)
+        feas.append(ok_o)
+    return np.minimum(*map(np.array, fit)), np.logical_and(*map(np.array, feas))
 
 
 def rescore(table, run, rules) -> int:
@@ -108,7 +118,8 @@ def main(argv=None) -> int:
 
     from uavswarm.planners.cmaes import CMAESConfig
     from uavswarm.planners.exhaustive import relabellings
-    from uavswarm.planners.scenarios import progressing
+    from uavswarm.planners.scenarios import candidate_score, progressing
+    from uavswarm.planners.seeds import RENDEZVOUS_KEEP, RENDEZVOUS_ROUNDS, rendezvous
     from uavswarm.problems.best_known import BestKnown, default_best_known_path, models_key, scene_keys
     from uavswarm.problems.epoch import score_finals
     from uavswarm.workflows import artifacts
@@ -153,6 +164,26 @@ def main(argv=None) -> int:
                 f"{n} scene(s) improved",
                 flush=True,
             )
+            if rule < 3:  # the rendezvous plans, searched longer (rule 3 forbids a meeting)
+                t0 = time.perf_counter()
+                grid = 1 + round(4 * args.scale**0.5)  # 5 points per axis at the default, 14 at x10
+                plans = rendezvous(
+                    scenes,
+                    run.dtype,
+                    scenes.starts.device,
+                    candidate_score(planner.repair),
+                    grid=grid,
+                    keep=2 * RENDEZVOUS_KEEP,
+                    rounds=RENDEZVOUS_ROUNDS + 4,
+                )[:, 0]
+                fit, feas = score_alone(scenes, plans)
+                name = f"rendezvous x{args.scale:g}"
+                n = table.merge(models, rule, scenes.starts, scenes.jammer, plans, fit, feas, name)
+                print(
+                    f"[best_known] rule {rule}: {name} ({grid} points per axis) in "
+                    f"{time.perf_counter() - t0:.0f} s, mean F {fit.mean():.3e}: {n} scene(s) improved",
+                    flush=True,
+                )
         for d, z in samples:
             for key in sorted(k for k in z.files if k.endswith(f"_rule{rule}_trajectories")):
                 traj = torch.as_tensor(z[key]).to(prob.starts.dtype)

@@ -374,20 +374,22 @@ def test_the_best_planner_takes_the_rendezvous_seed_under_rule_2_only():
 
 
 def test_the_rendezvous_seed_flies_its_members_through_one_point_and_keeps_the_cell():
-    """With a score that pays only for two UAVs' closeness at a timeslot on the way (and -1
-    for a final outside the target cell), the seed's plan brings a pair together at a mid-epoch
-    timeslot to float64 rounding, its finals in the cell and 20 m apart; the other UAVs keep
-    their formation."""
-    from uavswarm.planners.seeds import rendezvous
+    """With a score that pays only for two UAVs' closeness at a timeslot on the way (and -1e3
+    for a final of theirs not 1 m inside the target cell or two under 20 m apart), the seed's plan brings a pair
+    together at a mid-epoch timeslot, RENDEZVOUS_GAP_M apart across the jammer's bearing, its
+    finals in the cell and 20 m apart; the other UAVs keep their formation."""
+    from uavswarm.planners.seeds import RENDEZVOUS_GAP_M, rendezvous
 
-    starts = torch.tensor([[[0.0, 10.0], [0.0, 50.0], [50.0, 30.0]]], dtype=D64)
+    # UAVs 0 and 1 can meet at t = 2 with finals inside the cell (m in [24, 48] x [24, 36]);
+    # UAV 2 cannot join them there (its box, x in [60, 84], misses theirs)
+    starts = torch.tensor([[[0.0, 20.0], [0.0, 40.0], [60.0, 60.0]]], dtype=D64)
     prob = EpochProblem(starts, torch.tensor([[60.0, 500.0]], dtype=D64), 2)
     cell = prob.target_cell
 
     def score(sub, cand):  # [R, P, N, 2] -> closeness of UAVs 0 and 1 at t = 2, the finals' legality
         traj = interpolate(sub.starts.unsqueeze(1).expand_as(cand), cand, 6)  # [R, P, T, N, 2]
         gap = (traj[..., 2, 0, :] - traj[..., 2, 1, :]).norm(dim=-1)
-        inside = cell.contains(cand, atol=1e-9).all(-1)
+        inside = cell.contains(cand[..., :2, :], atol=-1.0).all(-1)  # 1 m inside: no meeting made by the clip
         d = torch.cdist(cand, cand) + torch.eye(3, dtype=D64) * 1e9
         apart = d.flatten(-2).amin(-1) >= 20.0 - 1e-9
         return torch.where(inside & apart, -gap, torch.full_like(gap, -1e3))
@@ -396,9 +398,14 @@ def test_the_rendezvous_seed_flies_its_members_through_one_point_and_keeps_the_c
     assert plan.shape == (1, 1, 3, 2)
     fin = plan[0, 0]
     traj = interpolate(starts[0], fin, 6)
-    assert float((traj[2, 0] - traj[2, 1]).norm()) < 1e-9  # the meeting, exact
-    # f_i = a m - (a - 1) p_i with a = 5/2: the finals 1.5 x 40 m apart, in the cell
-    assert abs(float((fin[0] - fin[1]).norm()) - 60.0) < 1e-9
+    # the meeting: RENDEZVOUS_GAP_M apart, across the bearing to the jammer
+    gap = traj[2, 1] - traj[2, 0]
+    assert abs(float(gap.norm()) - RENDEZVOUS_GAP_M) < 1e-9
+    to_jammer = prob.jammer[0] - (traj[2, 0] + traj[2, 1]) / 2
+    assert abs(float(gap @ to_jammer) / float(gap.norm() * to_jammer.norm())) < 1e-6
+    # f_i = a (m + offset_i) - (a - 1) p_i with a = 5/2: the finals 1.5 x 20 m apart (plus the
+    # offsets' 2.5 mm at most), in the cell
+    assert abs(float((fin[0] - fin[1]).norm()) - 30.0) <= 2.5 * RENDEZVOUS_GAP_M + 1e-9
     assert bool(cell.contains(fin, atol=1e-9).all())
     kept = keep_formation(starts, cell, 60.0)[0]
     assert torch.equal(fin[2], kept[2])  # not a member: its formation final

@@ -59,6 +59,14 @@ def _pileup(problem: EpochProblem, dtype, device, score=None) -> torch.Tensor:
 RENDEZVOUS_GRID = 5
 RENDEZVOUS_KEEP = 4
 RENDEZVOUS_ROUNDS = 6
+#: the spacing of a group's members where they meet (m). Two UAVs on one point have the
+#: rounding's bearing, and so the rounding's antenna gains (the null pattern spans 40 dB): a plan
+#: of exact meetings scores as the batch rounds it (2x apart, median, between a batch and the
+#: plan alone under radio=released, rule 2). At 1 mm, 130 times float32's rounding of a position near
+#: 100 m, the bearing is within 0.5 deg and the gains within 0.1 dB. Under the standard preset any
+#: distance under d0 = 1 m counts as d0; under released a meeting's F grows as the gap shrinks
+#: (no floor above 1e-6 m), and 1 mm is where this seed stops.
+RENDEZVOUS_GAP_M = 1e-3
 
 
 def rendezvous_groups(n: int) -> list[tuple[int, ...]]:
@@ -68,7 +76,16 @@ def rendezvous_groups(n: int) -> list[tuple[int, ...]]:
     return [g for size in sizes for g in itertools.combinations(range(n), size)]
 
 
-def rendezvous(problem: EpochProblem, dtype, device, score) -> torch.Tensor:
+def rendezvous(
+    problem: EpochProblem,
+    dtype,
+    device,
+    score,
+    *,
+    grid: int = RENDEZVOUS_GRID,
+    keep: int = RENDEZVOUS_KEEP,
+    rounds: int = RENDEZVOUS_ROUNDS,
+) -> torch.Tensor:
     """The best rendezvous plan per scene, [S, 1, N, D]: the members of a group (each of
     :func:`rendezvous_groups`) fly straight through one point m at timeslot k (1 <= k <= T-2),
     their finals f_i = a m - (a - 1) p_i (a = (T-1)/k, p_i the starts), and the other UAVs keep
@@ -78,7 +95,13 @@ def rendezvous(problem: EpochProblem, dtype, device, score) -> torch.Tensor:
     finals are (a - 1) |p_i - p_j| apart, whatever m). m is searched over the box the swarm flies
     over (its starts and the target cell): ``RENDEZVOUS_GRID`` points per axis for every group and
     timeslot, then ``RENDEZVOUS_ROUNDS`` rounds of refinement on the ``RENDEZVOUS_KEEP`` best per
-    scene. A scene keeps the formation-keeping plan where no rendezvous beats it."""
+    scene (``grid``, ``rounds``, ``keep``: a longer search, as ``scripts/best_known.py`` runs).
+    A scene keeps the formation-keeping plan where no rendezvous beats it."""
+    if isinstance(grid, bool) or not isinstance(grid, int) or grid < 2:
+        raise ValueError(f"rendezvous: grid must be an int >= 2 (points per axis), got {grid!r}")
+    for name, v in (("keep", keep), ("rounds", rounds)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name == "keep" else 0):
+            raise ValueError(f"rendezvous: {name} must be an int >= {1 if name == 'keep' else 0}, got {v!r}")
     geo = problem.geometry
     s, n, dims, tt = problem.n_scenarios, problem.n_uavs, geo.dims, geo.timeslots
     starts = problem.starts.to(device, dtype)
@@ -98,34 +121,68 @@ def rendezvous(problem: EpochProblem, dtype, device, score) -> torch.Tensor:
     scene_all = torch.arange(s, device=device).repeat_interleave(c)
     combo_all = torch.arange(c, device=device).repeat(s)
 
+    # the members of a group meet on a short line across the first jammer's bearing, RENDEZVOUS_GAP_M
+    # apart, in the order of their starts along it (so the plan does not depend on the UAVs'
+    # indices), not on one point: coincident UAVs' bearings would be the rounding's, and so their
+    # antenna gains; across the bearing each pair's gains are G(90 deg)
+    centre = (member_c.sum(1).to(dtype) - 1) / 2  # [C]
+    jam0 = problem.jammers()[:, 0].to(device, dtype)[..., :2]  # [S, 2]
+
     def plans(scene, combo, m):  # rows' scenes and combos [R], meeting points [R, P, D] -> finals [R, P, N, D]
         a = a_c[combo].view(-1, 1, 1, 1)
-        met = torch.minimum(torch.maximum(a * m.unsqueeze(2) - (a - 1) * starts[scene].unsqueeze(1), lo), hi)
+        bearing = jam0[scene].unsqueeze(1) - m[..., :2]  # [R, P, 2]
+        across = torch.stack([-bearing[..., 1], bearing[..., 0]], -1)
+        across = across / torch.linalg.vector_norm(across, dim=-1, keepdim=True).clamp_min(1e-12)
+        if dims == 3:
+            across = torch.cat([across, torch.zeros_like(across[..., :1])], -1)
+        along = (starts[scene].unsqueeze(1) * across.unsqueeze(2)).sum(-1)  # [R, P, N]
+        mem = member_c[combo].view(-1, 1, 1, n)
+        before = (along.unsqueeze(-1) > along.unsqueeze(-2)) | (
+            (along.unsqueeze(-1) == along.unsqueeze(-2)) & torch.ones(n, n, dtype=torch.bool, device=device).tril(-1)
+        )  # [R, P, N, N]: UAV j ahead of UAV i on the line
+        rank = (before & mem).sum(-1).to(dtype)  # a member's place among the members
+        place = (rank - centre[combo].view(-1, 1, 1)) * RENDEZVOUS_GAP_M
+        at = m.unsqueeze(2) + place.unsqueeze(-1) * across.unsqueeze(2)  # [R, P, N, D]
+        met = torch.minimum(torch.maximum(a * at - (a - 1) * starts[scene].unsqueeze(1), lo), hi)
         home = kept[scene].expand_as(met)
         return torch.where(member_c[combo].view(-1, 1, n, 1), met, home)
 
-    def best_of(scene, combo, m):  # -> each row's best key [R] and point [R, D]
+    def best_of(scene, combo, m):  # -> each row's best key [R], point [R, D] and its index [R]
         keys = score(problem.subset(scene.to(problem.starts.device)), plans(scene, combo, m)).to(dtype)
         key, pick = keys.max(1)
-        return key, m[torch.arange(m.shape[0], device=device), pick]
+        return key, m[torch.arange(m.shape[0], device=device), pick], pick
 
-    axis = torch.linspace(0.0, 1.0, RENDEZVOUS_GRID, dtype=dtype, device=device)
+    axis = torch.linspace(0.0, 1.0, grid, dtype=dtype, device=device)
     frac = torch.cartesian_prod(*[axis] * dims).view(1, -1, dims)
+    # two boxes per row: the one the swarm flies over, and the one where every member's final is
+    # in the cell (exact meetings; the first box again where there is none)
     span = (box_hi - box_lo)[scene_all]
-    key, point = best_of(scene_all, combo_all, box_lo[scene_all].unsqueeze(1) + frac * span.unsqueeze(1))
+    a_r = a_c[combo_all].view(-1, 1, 1)
+    own = (lo + (a_r - 1) * starts[scene_all]) / a_r, (hi + (a_r - 1) * starts[scene_all]) / a_r  # [R, N, D]
+    inf = torch.tensor(float("inf"), dtype=dtype, device=device)
+    mem = member_c[combo_all].unsqueeze(-1)
+    ex_lo = torch.where(mem, own[0], -inf).amax(1)
+    ex_hi = torch.where(mem, own[1], inf).amin(1)
+    empty = (ex_lo > ex_hi).any(1, keepdim=True)
+    ex_lo, ex_hi = torch.where(empty, box_lo[scene_all], ex_lo), torch.where(empty, box_hi[scene_all], ex_hi)
+    ex_span = ex_hi - ex_lo
+    first = box_lo[scene_all].unsqueeze(1) + frac * span.unsqueeze(1)
+    exact = ex_lo.unsqueeze(1) + frac * ex_span.unsqueeze(1)
+    key, point, pick = best_of(scene_all, combo_all, torch.cat([first, exact], 1))
+    span = torch.where((pick < frac.shape[1]).unsqueeze(1), span, ex_span)
     # the RENDEZVOUS_KEEP best rows of each scene, refined
-    keep = min(RENDEZVOUS_KEEP, c)
+    keep = min(keep, c)
     top = key.view(s, c).topk(keep, dim=1).indices  # [S, keep]
     rows = (torch.arange(s, device=device).unsqueeze(1) * c + top).flatten()
     scene, combo, key, point = scene_all[rows], combo_all[rows], key[rows], point[rows]
-    step = span[rows] / (RENDEZVOUS_GRID - 1)
+    step = span[rows] / (grid - 1)
     lo_r, hi_r = box_lo[scene].unsqueeze(1), box_hi[scene].unsqueeze(1)
     unit = torch.tensor([-1.0, 0.0, 1.0], dtype=dtype, device=device)
     pattern = torch.cartesian_prod(*[unit] * dims).view(1, -1, dims)
-    for _ in range(RENDEZVOUS_ROUNDS):
+    for _ in range(rounds):
         step = step / 2
         m = torch.minimum(torch.maximum(point.unsqueeze(1) + pattern * step.unsqueeze(1), lo_r), hi_r)
-        k2, p2 = best_of(scene, combo, m)
+        k2, p2, _ = best_of(scene, combo, m)
         better = k2 > key
         key, point = torch.where(better, k2, key), torch.where(better.unsqueeze(1), p2, point)
     # per scene, its best row, where that beats the formation-keeping plan
