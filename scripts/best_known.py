@@ -118,7 +118,7 @@ def main(argv=None) -> int:
 
     from uavswarm.planners.cmaes import CMAESConfig
     from uavswarm.planners.exhaustive import relabellings
-    from uavswarm.planners.scenarios import candidate_score, progressing
+    from uavswarm.planners.scenarios import candidate_finals, candidate_score, progressing
     from uavswarm.planners.seeds import RENDEZVOUS_KEEP, RENDEZVOUS_ROUNDS, rendezvous
     from uavswarm.problems.best_known import BestKnown, default_best_known_path, models_key, scene_keys
     from uavswarm.problems.epoch import score_finals
@@ -176,6 +176,7 @@ def main(argv=None) -> int:
                     keep=2 * RENDEZVOUS_KEEP,
                     rounds=RENDEZVOUS_ROUNDS + 4,
                 )[:, 0]
+                plans = candidate_finals(scenes, plans, planner.repair)  # the plan its score saw
                 fit, feas = score_alone(scenes, plans)
                 name = f"rendezvous x{args.scale:g}"
                 n = table.merge(models, rule, scenes.starts, scenes.jammer, plans, fit, feas, name)

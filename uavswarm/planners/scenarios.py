@@ -46,6 +46,7 @@ __all__ = [
     "StaticSolution",
     "MissionSolution",
     "progressing",
+    "candidate_finals",
     "candidate_score",
     "null_to_jammer",
     "random_finals",
@@ -221,6 +222,13 @@ def _finals_plan(problem: EpochProblem, discrete: bool, repair: int):
         return repair_plan(problem, f, iterations=repair, blend_steps=0) if repair else f
 
     return plan
+
+
+def candidate_finals(problem: EpochProblem, finals: torch.Tensor, repair: int) -> torch.Tensor:
+    """Continuous finals [S, N, D] as the planner makes a plan of its genes: within the speed
+    limit's reach, then ``repair`` push-apart rounds under rules 2-3 (0: none)."""
+    s = problem.n_scenarios
+    return _finals_plan(problem, False, repair if problem.rule > 1 else 0)(finals.reshape(s, 1, -1)).squeeze(1)
 
 
 def candidate_score(repair: int):
