@@ -540,8 +540,9 @@ def write_pages() -> None:
             "C_avg * C_min; collisions % the share of plans that break the rule or the speed limit; MED the "
             "mean distance of the finals to the GA's; `+repair` rows go through the collision repair; `x best "
             "known` the mean of F / F_best, F_best the best plan any planner found for the scene "
-            "(`assets/best_known.csv`, filled by `python scripts/best_known.py`), and `within 5 % of it` the "
-            "share of rows with a feasible plan at least 0.95 F_best. " + made("paper"),
+            "(`assets/best_known.csv`, filled by `python scripts/best_known.py`: plans that fly straight to "
+            "their finals, so `best + waypoints`, whose paths bend at every timeslot, can pass 1), and "
+            "`within 5 % of it` the share of rows with a feasible plan at least 0.95 F_best. " + made("paper"),
             "",
             *table_full(paper_rows),
             "",

@@ -95,7 +95,9 @@ def progressing(
     ``discrete``: finals on the target grid ({60, 80, 100, 120} x {0, 20, 40, 60} for the
     released cells), as the discrete training set. ``per_timeslot``: every timeslot's positions
     are genes (t = 1..T-1, in the corridor box, the last one in the target cell), each step
-    clipped to the speed limit before scoring (the returned plan is the clipped one).
+    clipped to the speed limit before scoring (the returned plan is the clipped one); a plan
+    whose clipped final ends outside the target cell is infeasible, its violation the distance
+    (``CELL_ATOL_M``).
 
     ``seed_formation``: one individual of the initial population is the formation-keeping plan
     (the formation translated by one corridor cell, i.e. the ``null_to_jammer`` baseline). It
@@ -195,8 +197,18 @@ def progressing(
         return limit_steps(full, max_step)
 
     space = GeneSpace(low, high)
+    t_lo, t_hi = target.bounds(dtype, device)
+
+    def score(genes):  # a final that the speed clip left outside the target cell breaks the plan
+        traj = plan(genes)
+        sc = score_trajectories(problem, traj)
+        last = traj[..., -1, :, :]
+        miss = ((t_lo - last).clamp_min(0) + (last - t_hi).clamp_min(0)).sum((-1, -2))
+        out = miss > CELL_ATOL_M
+        return Score(sc.fitness, sc.c_avg, sc.c_min, sc.feasible & ~out, sc.violation + torch.where(out, miss, 0.0))
+
     res = optimize(
-        lambda g: score_trajectories(problem, plan(g)),
+        score,
         space,
         cfg,
         s,
@@ -208,6 +220,10 @@ def progressing(
     )
     traj = plan(res.best_genes.unsqueeze(1)).squeeze(1)
     return make_solution(problem, traj, optimizer_name(cfg), t0, ga=res)
+
+
+#: how far (m, summed over the UAVs) a per-timeslot plan's finals may end outside the target cell
+CELL_ATOL_M = 1e-4
 
 
 def _finals_plan(problem: EpochProblem, discrete: bool, repair: int):

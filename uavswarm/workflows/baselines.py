@@ -20,6 +20,7 @@ def make_train(name: str, plan_fn):
             plan.finals,
             reference_finals=ga_finals,
             nulls=plan.nulls,
+            trajectory=plan.trajectory,
             seconds=plan.seconds_per_decision * prob.n_scenarios,
         )["summary"]
         log(f"[{name}] rule {run.rule}: {json.dumps(out)}")

@@ -66,6 +66,7 @@ ALGORITHMS: dict[str, Entry] = {
         "cmaes", _A + "cmaes", "CMA-ES", scenarios=_ALL_SCENARIOS, worlds=True, teacher=True, default_row=True
     ),
     "best": Entry("best", _A + "best", "best (CMA-ES + seeds)", default_row=True),
+    "waypoints": Entry("waypoints", _A + "waypoints", "best + waypoints", default_row=True),
     "gradient": Entry("gradient", _A + "gradient", "gradient"),
     "exhaustive": Entry("exhaustive", _A + "exhaustive", "exhaustive (grid)", teacher=True, default_row=True),
     "knn": Entry("knn", _A + "knn", "KNN", scenarios=("progressing", "world"), worlds=True, default_row=True),
