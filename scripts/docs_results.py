@@ -396,7 +396,8 @@ def table_beside_paper(ours_standard: list[dict] | None, ours_released: list[dic
         # our best collision-free row, where the rows above do not show it already
         feasible = [row for (ru, _), row in std.items() if ru == rule and float(row["collision_pct"]) == 0.0]
         best = max(feasible, key=lambda row: float(row["fitness_mean"]), default=None)
-        if best is not None and float(best["fitness_mean"]) > max(float(row["fitness_mean"]) for row in shown):
+        shown_free = [float(row["fitness_mean"]) for row in shown if float(row["collision_pct"]) == 0.0]
+        if best is not None and float(best["fitness_mean"]) > max(shown_free, default=0.0):
             r = rel.get((rule, best["algorithm"]))
             out.append(
                 f"| {rule} | {_label(best['algorithm'])} (our best) | - | {fmt(r['fitness_mean']) if r else '-'} | "
