@@ -414,9 +414,10 @@ def test_the_rendezvous_seed_flies_its_members_through_one_point_and_keeps_the_c
 def test_the_rendezvous_seed_lifts_the_released_rule_2_plans_and_is_blind_to_the_uavs_order():
     """Under radio=released (no distance floor) and rule 2, paths that cross at a timeslot on the
     way carry the epoch's mean: the best planner with the rendezvous seed is never below the one
-    without it, scene by scene, and is far above it on average (the seed alone: 1.9e11 against
-    1.3e9 on the authors' 100 scenes, docs/planners.md). The seed's groups are closed under
-    permutations, so permuting the UAVs leaves its plan's fitness as it is."""
+    without it, scene by scene, and is far above it on average (the best row: 2.69e10 against
+    1.20e9 on the authors' 100 scenes, docs/results.md). The seed's groups are closed under
+    permutations and its meeting line follows the starts, so permuting the UAVs leaves its
+    plan's fitness as it is."""
     from uavswarm.planners.scenarios import candidate_score
     from uavswarm.planners.seeds import rendezvous
 

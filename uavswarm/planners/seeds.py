@@ -52,10 +52,10 @@ def _pileup(problem: EpochProblem, dtype, device, score=None) -> torch.Tensor:
     return grid.view(1, -1, 1, 2).expand(s, -1, n, 2).contiguous()
 
 
-#: the meeting point's search: a grid of RENDEZVOUS_GRID points per axis over the box the swarm
-#: flies over, for every (scene, group, timeslot); then, on the RENDEZVOUS_KEEP best of them per
-#: scene, RENDEZVOUS_ROUNDS rounds of the 3 x 3 (3 x 3 x 3 in 3-D) pattern about the best point
-#: at half the last spacing
+#: the meeting point's search: a grid of RENDEZVOUS_GRID points per axis over each of two boxes,
+#: for every (scene, group, timeslot); then, on the RENDEZVOUS_KEEP best of them per scene,
+#: RENDEZVOUS_ROUNDS rounds of the 3 x 3 (3 x 3 x 3 in 3-D) pattern about the best point at half
+#: the last spacing
 RENDEZVOUS_GRID = 5
 RENDEZVOUS_KEEP = 4
 RENDEZVOUS_ROUNDS = 6
@@ -87,16 +87,21 @@ def rendezvous(
     rounds: int = RENDEZVOUS_ROUNDS,
 ) -> torch.Tensor:
     """The best rendezvous plan per scene, [S, 1, N, D]: the members of a group (each of
-    :func:`rendezvous_groups`) fly straight through one point m at timeslot k (1 <= k <= T-2),
-    their finals f_i = a m - (a - 1) p_i (a = (T-1)/k, p_i the starts), and the other UAVs keep
-    their formation (the formation-keeping plan). ``score`` sees every candidate as the search
-    sees its own: finals out of the target cell or the speed limit's reach moved into it (the
-    member then passes near m, not through it) and, under rules 2-3, repaired (two members'
-    finals are (a - 1) |p_i - p_j| apart, whatever m). m is searched over the box the swarm flies
-    over (its starts and the target cell): ``RENDEZVOUS_GRID`` points per axis for every group and
-    timeslot, then ``RENDEZVOUS_ROUNDS`` rounds of refinement on the ``RENDEZVOUS_KEEP`` best per
-    scene (``grid``, ``rounds``, ``keep``: a longer search, as ``scripts/best_known.py`` runs).
-    A scene keeps the formation-keeping plan where no rendezvous beats it."""
+    :func:`rendezvous_groups`) fly straight to a meeting point m at timeslot k (1 <= k <= T-2)
+    and on, so their finals are f_i = a (m + o_i) - (a - 1) p_i (a = (T-1)/k, p_i the starts,
+    o_i a member's place on a line ``RENDEZVOUS_GAP_M`` apart across the first jammer's bearing,
+    in the order of the starts along it), clipped into the target cell (a clipped member passes
+    near m, not at it); the other UAVs keep their formation (the formation-keeping plan). Two
+    members' finals are about (a - 1) |p_i - p_j| apart, whatever m, so rules 2-3 keep a group
+    and a timeslot where its starts are spread enough; ``score`` repairs the rest, as the search
+    does. m is searched over two boxes: the one the swarm flies over (its starts and the target
+    cell), and the one where every member's final is in the cell unclipped (the intersection
+    over the members of (low + (a - 1) p_i) / a .. (high + (a - 1) p_i) / a; the first box
+    again where it is empty): ``grid`` points per axis in each, then ``rounds`` rounds of
+    refinement on the ``keep`` best rows per scene (the module's defaults; more: a longer
+    search, as ``scripts/best_known.py`` runs). The plan returned is within the speed limit's
+    reach, not repaired (the search's genes are Baldwinian: it repairs what it scores). A scene
+    keeps the formation-keeping plan where no rendezvous beats it."""
     if isinstance(grid, bool) or not isinstance(grid, int) or grid < 2:
         raise ValueError(f"rendezvous: grid must be an int >= 2 (points per axis), got {grid!r}")
     for name, v in (("keep", keep), ("rounds", rounds)):
