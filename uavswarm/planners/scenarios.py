@@ -254,7 +254,8 @@ def candidate_score(repair: int):
     (:mod:`uavswarm.planners.seeds`)."""
 
     def score(sub: EpochProblem, cand: torch.Tensor) -> torch.Tensor:
-        return score_finals(sub, _finals_plan(sub, False, repair)(cand.reshape(*cand.shape[:2], -1))).rank_key()
+        plan = _finals_plan(sub, False, repair if sub.rule > 1 else 0)
+        return score_finals(sub, plan(cand.reshape(*cand.shape[:2], -1))).rank_key()
 
     return score
 
