@@ -29,6 +29,22 @@ from uavswarm.workflows.planners import TaskFields
 RULE_KEYS = ("rule1", "rule2", "rule3")
 
 
+def check_by_rule(by_rule, names) -> dict:
+    """A per-rule table of differences (``by_rule``: "rule1" .. "rule3" -> {setting: value}) as a
+    plain dict of dicts, each setting one of ``names``; else ``ValueError``, naming the key."""
+    if not isinstance(by_rule, dict):
+        raise ValueError(f"by_rule must map collision rules to settings, got {by_rule!r}")
+    fixed = {}
+    for key, changes in by_rule.items():
+        if key not in RULE_KEYS:
+            raise ValueError(f"by_rule: keys are {list(RULE_KEYS)}, got {key!r}")
+        if not isinstance(changes, dict) or set(changes) - set(names):
+            bad = sorted(set(changes) - set(names)) if isinstance(changes, dict) else changes
+            raise ValueError(f"by_rule.{key}: unknown setting(s) {bad}; expected some of {sorted(names)}")
+        fixed[key] = dict(changes)
+    return fixed
+
+
 def by_rule_defaults() -> dict:
     return {
         "rule2": {"ga_generations": 5, "budget": 1200, "repair": 15},
@@ -66,19 +82,10 @@ class Params(CMAESConfig, TaskFields):
         self.check_task()
         require_ints(self, ("ga_generations", "repair", "budget_genes"), 0)
         GradientConfig(starts=0, steps=self.polish_steps)  # validates
-        if not isinstance(self.by_rule, dict):
-            raise ValueError(f"by_rule must map collision rules to settings, got {self.by_rule!r}")
-        fixed = {}
         names = (
             {f.name for f in dataclasses.fields(self)} - {f.name for f in dataclasses.fields(TaskFields)} - {"by_rule"}
         )
-        for key, changes in self.by_rule.items():
-            if key not in RULE_KEYS:
-                raise ValueError(f"by_rule: keys are {list(RULE_KEYS)}, got {key!r}")
-            if not isinstance(changes, dict) or set(changes) - names:
-                bad = sorted(set(changes) - names) if isinstance(changes, dict) else changes
-                raise ValueError(f"by_rule.{key}: unknown setting(s) {bad}; expected some of {sorted(names)}")
-            fixed[key] = dict(changes)
+        fixed = check_by_rule(self.by_rule, names)
         object.__setattr__(self, "by_rule", fixed)
         if fixed:
             for r in (1, 2, 3):  # every rule's settings are valid

@@ -23,10 +23,9 @@ from uavswarm.planners.cmaes import CMAESConfig
 from uavswarm.planners.exhaustive import relabellings
 from uavswarm.planners.scenarios import progressing
 from uavswarm.workflows import planners
+from uavswarm.workflows.algorithms.cmaes import check_by_rule
 from uavswarm.workflows.baselines import make_train
 from uavswarm.workflows.evaluation import Plan
-
-RULE_KEYS = ("rule1", "rule2", "rule3")
 
 
 def by_rule_defaults() -> dict:
@@ -47,15 +46,7 @@ class Params:
     by_rule: dict = field(default_factory=by_rule_defaults)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.by_rule, dict):
-            raise ValueError(f"by_rule must map collision rules to settings, got {self.by_rule!r}")
-        for key, changes in self.by_rule.items():
-            if key not in RULE_KEYS:
-                raise ValueError(f"by_rule: keys are {list(RULE_KEYS)}, got {key!r}")
-            if not isinstance(changes, dict) or set(changes) - {"budget", "sigma0"}:
-                bad = sorted(set(changes) - {"budget", "sigma0"}) if isinstance(changes, dict) else changes
-                raise ValueError(f"by_rule.{key}: unknown setting(s) {bad}; expected some of ['budget', 'sigma0']")
-        object.__setattr__(self, "by_rule", {k: dict(v) for k, v in self.by_rule.items()})
+        object.__setattr__(self, "by_rule", check_by_rule(self.by_rule, ("budget", "sigma0")))
         for rule in (1, 2, 3):
             self.cmaes_config(rule)  # validates every rule's values, by name
 
