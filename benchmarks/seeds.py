@@ -37,7 +37,7 @@ def _problem(preset: str, rule: int):
     from hydra import compose, initialize_config_dir
 
     from uavswarm.planners.exhaustive import relabellings
-    from uavswarm.problems.best_known import BestKnown, default_best_known_path, models_key, scene_keys
+    from uavswarm.problems.best_known import BestKnown, default_best_known_path, models_key
     from uavswarm.workflows import artifacts
     from uavswarm.workflows.config import from_hydra, register_configs
 
@@ -49,10 +49,9 @@ def _problem(preset: str, rule: int):
     prob, _ = test.to_problem(run.dtype)
     first, _, _ = relabellings(prob)
     scenes = prob.subset(first)
-    table = BestKnown.load(default_best_known_path())
-    models = models_key(test.spec.world(), rule)
-    keys, _ = scene_keys(scenes.starts, scenes.jammer)
-    best = np.array([table.entries[(models, k)]["fitness"] if (models, k) in table.entries else np.nan for k in keys])
+    best = BestKnown.load(default_best_known_path()).fitness(
+        models_key(test.spec.world(), rule), scenes.starts, scenes.jammer
+    )
     return run, scenes, best
 
 

@@ -14,11 +14,12 @@ then fitness):
 - ``pileup``: every UAV at one grid point of the target cell, each of the K points a candidate
   (under rule 1 the grid optimum is such a pile-up; under rules 2-3 the repair spreads it into the
   tightest legal cluster around the point);
-- ``rendezvous``: a group of UAVs that meet at one point at one timeslot on the way, with finals
-  that keep the rule (:func:`rendezvous`). Rule 2 constrains only the finals, so paths may cross
-  mid-epoch, and a timeslot whose links are all a few metres (or, under ``radio=released``, whose
-  distances have no floor, nothing) long can carry an epoch's mean. A continuous search does not
-  find an exact crossing: it is a point of measure zero in the finals' space.
+- ``rendezvous``: a group of UAVs that meet at a timeslot on the way, 1 mm apart on a line
+  across the jammer's bearing, with finals that keep the rule (:func:`rendezvous`). Rule 2
+  constrains only the finals, so paths may cross mid-epoch, and a timeslot whose links are all
+  under a metre long (d0 under the standard preset; under ``radio=released`` distances have no
+  floor) can carry an epoch's mean. A continuous search rarely hits such a plan: it is a thin
+  set in the finals' space.
 
 A seed is a function ``(problem, dtype, device, score) -> finals [S, M, N, D]`` (M candidates per
 scene); ``score(sub_problem, finals [R, P, N, D]) -> rank keys [R, P]`` scores candidates as the
@@ -132,6 +133,7 @@ def rendezvous(
     # antenna gains; across the bearing each pair's gains are G(90 deg)
     centre = (member_c.sum(1).to(dtype) - 1) / 2  # [C]
     jam0 = problem.jammers()[:, 0].to(device, dtype)[..., :2]  # [S, 2]
+    ahead = torch.ones(n, n, dtype=torch.bool, device=device).tril(-1)  # ties on the line: by index
 
     def plans(scene, combo, m):  # rows' scenes and combos [R], meeting points [R, P, D] -> finals [R, P, N, D]
         a = a_c[combo].view(-1, 1, 1, 1)
@@ -142,9 +144,8 @@ def rendezvous(
             across = torch.cat([across, torch.zeros_like(across[..., :1])], -1)
         along = (starts[scene].unsqueeze(1) * across.unsqueeze(2)).sum(-1)  # [R, P, N]
         mem = member_c[combo].view(-1, 1, 1, n)
-        before = (along.unsqueeze(-1) > along.unsqueeze(-2)) | (
-            (along.unsqueeze(-1) == along.unsqueeze(-2)) & torch.ones(n, n, dtype=torch.bool, device=device).tril(-1)
-        )  # [R, P, N, N]: UAV j ahead of UAV i on the line
+        # [R, P, N, N]: UAV j ahead of UAV i on the line
+        before = (along.unsqueeze(-1) > along.unsqueeze(-2)) | ((along.unsqueeze(-1) == along.unsqueeze(-2)) & ahead)
         rank = (before & mem).sum(-1).to(dtype)  # a member's place among the members
         place = (rank - centre[combo].view(-1, 1, 1)) * RENDEZVOUS_GAP_M
         at = m.unsqueeze(2) + place.unsqueeze(-1) * across.unsqueeze(2)  # [R, P, N, D]
