@@ -251,36 +251,48 @@ DRAWN = ("knn_cont", "rf_cont", "xgb_cont")
 
 def drawn_vs_teacher(rows: list[dict]) -> str:
     """The ``(drawn scenes)`` learners' executed mean F as a share of their teacher's (CMA-ES), per
-    rule: with the repair, and as the start of the short polish (their ``+polish`` rows, with
-    the time per decision beside the teacher's)."""
-    parts, polish = [], []
+    rule: with the repair, with their closest passes made exact (their ``+meet`` rows), and as
+    the start of the short polish (their ``+polish`` rows); for the last two the time per
+    decision beside the teacher's."""
+    lines = {"+repair": [], "+meet": [], "+polish": []}
     for rule in ("1", "2", "3"):
         here = [r for r in rows if r["rule"] == rule]
         mine = {r["algorithm"]: float(r["fitness_mean"]) for r in here}
         secs = {r["algorithm"]: float(r["time_per_decision_s"]) for r in here}
         if REFERENCE_ROW not in mine:
             continue
-        ratios = [mine[a + "+repair"] / mine[REFERENCE_ROW] for a in DRAWN if a + "+repair" in mine]
-        if ratios:
-            parts.append(f"rule {rule}: {min(ratios):.2f} to {max(ratios):.2f}")
-        pol = [a + "+polish" for a in DRAWN if a + "+polish" in mine]
-        if pol:
-            r = [mine[a] / mine[REFERENCE_ROW] for a in pol]
-            t = [secs[a] for a in pol]
-            polish.append(
-                f"rule {rule}: {min(r):.2f} to {max(r):.2f} in {fmt(min(t), 2)}-{fmt(max(t), 2)} s per decision "
-                f"(CMA-ES: {fmt(secs[REFERENCE_ROW], 2)} s)"
-            )
+        for tail, out in lines.items():
+            got = [a + tail for a in DRAWN if a + tail in mine]
+            if not got:
+                continue
+            r = [mine[a] / mine[REFERENCE_ROW] for a in got]
+            part = f"rule {rule}: {min(r):.2f} to {max(r):.2f}"
+            if tail != "+repair":
+                t = [secs[a] for a in got]
+                part += (
+                    f" in {fmt(min(t), 2)}-{fmt(max(t), 2)} s per decision (CMA-ES: {fmt(secs[REFERENCE_ROW], 2)} s)"
+                )
+            out.append(part)
     out = []
-    if parts:
+    if lines["+repair"]:
         out.append(
             "With the repair, the learners fitted on drawn scenes reach, as a share of their teacher's mean F on "
-            "the test set, " + "; ".join(parts) + " (target: 0.5)."
+            "the test set, " + "; ".join(lines["+repair"]) + " (target: 0.5)."
         )
-    if polish:
+    if lines["+meet"]:
+        out.append(
+            "With their closest passes made exact (`+meet`: per group of UAVs, the timeslot where the learner's "
+            "paths are closest becomes a meeting, the best of the plan and these by CMA-ES's score; it searches "
+            "nothing, `python benchmarks/meet.py` decodes every row, the formation plan included), they reach "
+            + "; ".join(lines["+meet"])
+            + "."
+        )
+    if lines["+polish"]:
         out.append(
             f"As the start of a short CMA-ES (`+polish`: {DrawnFields.polish_budget} evaluations from the learner's "
-            "plan, through CMA-ES's repair), they reach " + "; ".join(polish) + "."
+            "`+meet` plan under rules 1-2, its `+repair` plan under rule 3, through CMA-ES's repair), they reach "
+            + "; ".join(lines["+polish"])
+            + "."
         )
     return " ".join(out)
 

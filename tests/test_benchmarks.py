@@ -191,3 +191,17 @@ def test_exhaustive_benchmark_quick_finds_the_same_plans_as_scoring_every_plan()
     for r in figures["rows"]:
         assert r["same_plans"]  # the bounds prune nothing that wins
         assert 0 < r["scored_pct"] < 100 and r["search_scenes_per_s"] > 0 and r["reference_scenes_per_s"] > 0
+
+
+def test_meet_benchmark_decodes_the_reference_and_the_grid_and_never_lowers_a_plan():
+    out, figures = run_json(os.path.join(ROOT, "benchmarks", "meet.py"), "--scenes", "6", "--rules", "1", "2")
+    assert "| formation (reference) |" in out and figures["radio"] == "standard"
+    rows = figures["rows"]
+    assert [(r["rule"], r["plan"]) for r in rows] == [
+        (rule, plan) for rule in (1, 2) for plan in ("formation (reference)", "exhaustive grid")
+    ]
+    for r in rows:
+        assert r["F_meet"] >= r["F"] * (1 - 1e-6) and 0 <= r["changed_pct"] <= 100 and r["us_per_scene"] > 0
+        assert r["share_of"] == "exhaustive grid"  # no samples: the grid is the yardstick
+    # under rule 1 the epoch's end is a meeting too: the formation plan's swarm piles up
+    assert rows[0]["F_meet"] > 100 * rows[0]["F"]

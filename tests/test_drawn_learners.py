@@ -2,6 +2,7 @@
 the held-out sets outside the training distribution (eval.heldout) and the compressed model files."""
 
 import csv
+import dataclasses
 import gzip
 import lzma
 import os
@@ -112,10 +113,11 @@ def test_a_drawn_learners_settings_reach_it_and_bad_ones_are_named(tmp_path):
 
 
 def test_the_polish_row_starts_from_the_learners_plan_and_never_falls_below_it(tmp_path):
-    """``<algo>+polish``: a short CMA-ES from the learner's (+repair) plan. Scene by scene it is at
-    least that plan (feasibility first), feasible under rules 2-3 by the continuous check, its time
-    the learner's plus the polish's; far above the same search from the formation plan (the
-    learned start is the point); the model is the same with or without it; 0 turns it off."""
+    """``<algo>+polish``: a short CMA-ES from the learner's plan (+meet under rule 2, else
+    +repair). Scene by scene it is at least that plan (feasibility first), feasible under rules
+    2-3 by the continuous check, its time the learner's plus the polish's; far above the same
+    search from the formation plan (the learned start is the point); the model is the same with
+    or without it (and with or without +meet); 0 turns it off."""
     from uavswarm.planners.cmaes import CMAESConfig
     from uavswarm.planners.optimize import HybridConfig
     from uavswarm.planners.scenarios import progressing
@@ -131,8 +133,13 @@ def test_the_polish_row_starts_from_the_learners_plan_and_never_falls_below_it(t
         )
         prob = heldout_problem("drawn", rule, run.radio, run.geometry, scenes=8)
         rows = plans(run, rule, prob)
-        assert list(rows) == ["knn_cont", "knn_cont+repair", "knn_cont+polish"]
-        start, pol = rows["knn_cont+repair"], rows["knn_cont+polish"]
+        met = ["knn_cont+meet"] if rule == 2 else []  # rule 3 forbids a meeting
+        assert list(rows) == ["knn_cont", "knn_cont+repair", *met, "knn_cont+polish"]
+        start, pol = rows[(met or ["knn_cont+repair"])[0]], rows["knn_cont+polish"]
+        if met:  # the +meet row: never below the +repair plan it decodes, feasible, its time added
+            a, b = score_finals(prob, rows["knn_cont+repair"].finals), score_finals(prob, start.finals)
+            assert bool(b.feasible.all()) and bool((b.rank_key() >= a.rank_key()).all())
+            assert start.seconds_per_decision > rows["knn_cont+repair"].seconds_per_decision
         knn = run.params_for("knn_cont")
         a, b = score_finals(prob, start.finals), score_finals(prob, pol.finals)
         assert bool((b.rank_key() >= a.rank_key() * (1 - 1e-5)).all()) and bool(b.feasible.all())
@@ -154,6 +161,14 @@ def test_the_polish_row_starts_from_the_learners_plan_and_never_falls_below_it(t
         on, "knn", 3, drawn_world(on, "knn_cont"), "knn_cont"
     )
     assert "knn_cont+polish" not in plans(off, 3, prob)
+    plain = drawn_run(tmp_path, meet=False)
+    assert world_model_path(plain, "knn", 3, drawn_world(plain, "knn_cont"), "knn_cont") == world_model_path(
+        on, "knn", 3, drawn_world(on, "knn_cont"), "knn_cont"
+    )
+    two = heldout_problem("drawn", 2, on.radio, on.geometry, scenes=3)
+    assert "knn_cont+meet" not in plans(dataclasses.replace(plain, rule=2), 2, two)
+    with pytest.raises(ValueError, match=r"meet: expected true or false \(the \+meet row under rules 1-2\), got 1"):
+        drawn_run(tmp_path, meet=1)
     with pytest.raises(ValueError, match=r"polish_budget: expected 0 \(no \+polish row\) or an int >= 10"):
         drawn_run(tmp_path, polish_budget=5)
     with pytest.raises(ValueError, match=r"polish_sigma0: expected a number in \(0, 1\]"):

@@ -443,6 +443,68 @@ def test_the_rendezvous_seed_lifts_the_released_rule_2_plans_and_is_blind_to_the
     assert torch.allclose(f, g, rtol=1e-3)
 
 
+def test_meet_makes_a_near_pass_exact_and_refuses_rule_3():
+    """Two UAVs whose straight paths pass 3 m apart at timeslot 2 (UAV 0: (0, 20) -> (90, 52.5),
+    UAV 1: (0, 40) -> (90, 15); at t = 2 they are at (36, 33) and (36, 30)): ``meet`` moves both
+    finals so that they meet there, at their mean (36, 31.5), RENDEZVOUS_GAP_M apart across the
+    jammer's bearing, with f_i = 5/2 (m + o_i) - 3/2 p_i (30 m apart, in the cell). A pair 1 mm
+    apart has the d0 link at t = 2, so F rises. Under rule 1 a pair whose finals are 3 m apart
+    meets at the epoch's end instead; rule 3 forbids a meeting, and ``meet`` says so."""
+    from uavswarm.planners.scenarios import candidate_finals, candidate_score
+    from uavswarm.planners.seeds import RENDEZVOUS_GAP_M, meet
+
+    starts = torch.tensor([[[0.0, 20.0], [0.0, 40.0]]], dtype=D64)
+    jam = torch.tensor([[60.0, 500.0]], dtype=D64)
+    prob = EpochProblem(starts, jam, 2)
+    near = torch.tensor([[[90.0, 52.5], [90.0, 15.0]]], dtype=D64)
+    traj = interpolate(starts[0], near[0], 6)
+    assert abs(float((traj[2, 0] - traj[2, 1]).norm()) - 3.0) < 1e-9
+    out = candidate_finals(prob, meet(prob, near, candidate_score(15)), 15)
+    traj = interpolate(starts[0], out[0], 6)
+    gap = traj[2, 1] - traj[2, 0]
+    assert abs(float(gap.norm()) - RENDEZVOUS_GAP_M) < 1e-9
+    mid = (traj[2, 0] + traj[2, 1]) / 2
+    assert torch.allclose(mid, torch.tensor([36.0, 31.5], dtype=D64), atol=1e-9)
+    assert abs(float(gap @ (jam[0] - mid)) / float(gap.norm() * (jam[0] - mid).norm())) < 1e-6
+    assert abs(float((out[0, 0] - out[0, 1]).norm()) - 30.0) <= 2.5 * RENDEZVOUS_GAP_M + 1e-9
+    before, after = score_finals(prob, near), score_finals(prob, out)
+    assert bool(after.feasible.all()) and float(after.fitness[0]) > float(before.fitness[0])
+    assert bool(prob.target_cell.contains(out[0], atol=1e-9).all())
+
+    one = EpochProblem(starts, jam, 1)
+    close = torch.tensor([[[90.0, 28.5], [90.0, 31.5]]], dtype=D64)  # 3 m apart at the end, nearest there
+    end = meet(one, close, candidate_score(0))
+    assert abs(float((end[0, 0] - end[0, 1]).norm()) - RENDEZVOUS_GAP_M) < 1e-9
+    assert torch.allclose((end[0, 0] + end[0, 1]) / 2, torch.tensor([90.0, 30.0], dtype=D64), atol=1e-9)
+    assert float(score_finals(one, end).fitness[0]) > float(score_finals(one, close).fitness[0])
+    with pytest.raises(ValueError, match="meet: a meeting breaks rule 3; expected rule 1 or 2"):
+        meet(EpochProblem(starts, jam, 3), near, candidate_score(15))
+
+
+def test_meet_is_never_below_its_plan_and_blind_to_the_uavs_order():
+    """On the authors' scenes under rule 2, from the exhaustive grid's plans (which pass UAVs
+    near each other on the way): scene by scene ``meet`` ranks at least as its plan does, as
+    the planner's score (repair included) ranks them, and is feasible; it lifts the mean; and
+    permuting the UAVs permutes its plan (the groups are closed under permutations, the meeting
+    line follows the starts)."""
+    from uavswarm.planners.exhaustive import exhaustive_discrete
+    from uavswarm.planners.scenarios import candidate_finals, candidate_score
+    from uavswarm.planners.seeds import meet
+
+    starts, jam = scenes(12)
+    prob = EpochProblem(starts, jam, 2)
+    plan = exhaustive_discrete(prob).finals
+    out = candidate_finals(prob, meet(prob, plan, candidate_score(15)), 15)
+    a, b = score_finals(prob, candidate_finals(prob, plan, 15)), score_finals(prob, out)
+    assert bool(b.feasible.all())
+    assert bool((b.rank_key().double() >= a.rank_key().double()).all())
+    assert float(b.fitness.mean()) > 1.5 * float(a.fitness.mean())
+    perm = torch.tensor([2, 0, 3, 1])
+    swapped = dataclasses.replace(prob, starts=prob.starts[:, perm])
+    again = candidate_finals(swapped, meet(swapped, plan[:, perm], candidate_score(15)), 15)
+    assert torch.allclose(again, out[:, perm], atol=1e-4)
+
+
 def test_the_hybrids_polish_and_the_null_stage_run_where_asked():
     """HybridConfig(polish=...) moves the search's plan by gradient steps and never below it;
     a problem with optimise_nulls gets its nulls from the null stage, not the computed ones."""

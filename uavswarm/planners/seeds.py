@@ -36,7 +36,7 @@ import torch
 from uavswarm.physics.geometry import keep_formation
 from uavswarm.problems.epoch import EpochProblem
 
-__all__ = ["SEEDS", "seed_plans", "check_seeds", "rendezvous"]
+__all__ = ["SEEDS", "seed_plans", "check_seeds", "rendezvous", "meet", "meeting_finals"]
 
 
 def _grid(problem: EpochProblem, dtype, device, score=None) -> torch.Tensor:
@@ -75,6 +75,36 @@ def rendezvous_groups(n: int) -> list[tuple[int, ...]]:
     swarm (for N = 4, every group of two or more; their number grows as N^2, not 2^N)."""
     sizes = sorted({size for size in (2, n - 1, n) if size >= 2})
     return [g for size in sizes for g in itertools.combinations(range(n), size)]
+
+
+def meeting_finals(starts, jammer, members, a, m, home, lo, hi) -> torch.Tensor:
+    """Finals [R, P, N, D] where each row's members meet at timeslot k: starts [R, N, D], the
+    first jammer's position [R, 2] (its bearing sets the line), members [R, N] (bool), a [R]
+    = (T-1)/k, meeting points m [R, P, D], the other UAVs' finals ``home`` [R, 1 or P, N, D],
+    the target cell's bounds lo / hi. The members meet on a short line across the jammer's
+    bearing, ``RENDEZVOUS_GAP_M`` apart, in the order of their starts along it (ties by index,
+    so the plan does not depend on the UAVs' numbering), not on one point: coincident UAVs'
+    bearings would be the rounding's, and so their antenna gains; across the bearing each pair's
+    gains are G(90 deg). A member's final f_i = a (m + o_i) - (a - 1) p_i is clipped into the
+    cell (a clipped member passes near m, not at it)."""
+    n, dims, dtype = starts.shape[1], starts.shape[-1], starts.dtype
+    centre = (members.sum(1).to(dtype) - 1) / 2  # [R]
+    ahead = torch.ones(n, n, dtype=torch.bool, device=starts.device).tril(-1)  # ties on the line: by index
+    a = a.view(-1, 1, 1, 1)
+    bearing = jammer.unsqueeze(1) - m[..., :2]  # [R, P, 2]
+    across = torch.stack([-bearing[..., 1], bearing[..., 0]], -1)
+    across = across / torch.linalg.vector_norm(across, dim=-1, keepdim=True).clamp_min(1e-12)
+    if dims == 3:
+        across = torch.cat([across, torch.zeros_like(across[..., :1])], -1)
+    along = (starts.unsqueeze(1) * across.unsqueeze(2)).sum(-1)  # [R, P, N]
+    mem = members.view(-1, 1, 1, n)
+    # [R, P, N, N]: UAV j ahead of UAV i on the line
+    before = (along.unsqueeze(-1) > along.unsqueeze(-2)) | ((along.unsqueeze(-1) == along.unsqueeze(-2)) & ahead)
+    rank = (before & mem).sum(-1).to(dtype)  # a member's place among the members
+    place = (rank - centre.view(-1, 1, 1)) * RENDEZVOUS_GAP_M
+    at = m.unsqueeze(2) + place.unsqueeze(-1) * across.unsqueeze(2)  # [R, P, N, D]
+    met = torch.minimum(torch.maximum(a * at - (a - 1) * starts.unsqueeze(1), lo), hi)
+    return torch.where(members.view(-1, 1, n, 1), met, home.expand_as(met))
 
 
 def rendezvous(
@@ -127,31 +157,10 @@ def rendezvous(
     scene_all = torch.arange(s, device=device).repeat_interleave(c)
     combo_all = torch.arange(c, device=device).repeat(s)
 
-    # the members of a group meet on a short line across the first jammer's bearing, RENDEZVOUS_GAP_M
-    # apart, in the order of their starts along it (so the plan does not depend on the UAVs'
-    # indices), not on one point: coincident UAVs' bearings would be the rounding's, and so their
-    # antenna gains; across the bearing each pair's gains are G(90 deg)
-    centre = (member_c.sum(1).to(dtype) - 1) / 2  # [C]
     jam0 = problem.jammers()[:, 0].to(device, dtype)[..., :2]  # [S, 2]
-    ahead = torch.ones(n, n, dtype=torch.bool, device=device).tril(-1)  # ties on the line: by index
 
     def plans(scene, combo, m):  # rows' scenes and combos [R], meeting points [R, P, D] -> finals [R, P, N, D]
-        a = a_c[combo].view(-1, 1, 1, 1)
-        bearing = jam0[scene].unsqueeze(1) - m[..., :2]  # [R, P, 2]
-        across = torch.stack([-bearing[..., 1], bearing[..., 0]], -1)
-        across = across / torch.linalg.vector_norm(across, dim=-1, keepdim=True).clamp_min(1e-12)
-        if dims == 3:
-            across = torch.cat([across, torch.zeros_like(across[..., :1])], -1)
-        along = (starts[scene].unsqueeze(1) * across.unsqueeze(2)).sum(-1)  # [R, P, N]
-        mem = member_c[combo].view(-1, 1, 1, n)
-        # [R, P, N, N]: UAV j ahead of UAV i on the line
-        before = (along.unsqueeze(-1) > along.unsqueeze(-2)) | ((along.unsqueeze(-1) == along.unsqueeze(-2)) & ahead)
-        rank = (before & mem).sum(-1).to(dtype)  # a member's place among the members
-        place = (rank - centre[combo].view(-1, 1, 1)) * RENDEZVOUS_GAP_M
-        at = m.unsqueeze(2) + place.unsqueeze(-1) * across.unsqueeze(2)  # [R, P, N, D]
-        met = torch.minimum(torch.maximum(a * at - (a - 1) * starts[scene].unsqueeze(1), lo), hi)
-        home = kept[scene].expand_as(met)
-        return torch.where(member_c[combo].view(-1, 1, n, 1), met, home)
+        return meeting_finals(starts[scene], jam0[scene], member_c[combo], a_c[combo], m, kept[scene], lo, hi)
 
     def best_of(scene, combo, m):  # -> each row's best key [R], point [R, D] and its index [R]
         keys = score(problem.subset(scene.to(problem.starts.device)), plans(scene, combo, m)).to(dtype)
@@ -199,6 +208,73 @@ def rendezvous(
     plan = problem.within_reach(plans(scene[rows], combo[rows], point[rows].unsqueeze(1)))  # [S, 1, N, D]
     base = score(problem, kept).to(dtype)[:, 0]
     return torch.where((key > base).view(s, 1, 1, 1), plan, kept)
+
+
+def meet(problem: EpochProblem, finals: torch.Tensor, score) -> torch.Tensor:
+    """A plan's closest passes made exact (rules 1-2; a learner's decoding): finals [S, N, D] ->
+    finals [S, N, D] within the speed limit's reach, not repaired (``score`` as a seed takes it,
+    the module's docstring: the planner's repair is in it, and
+    :func:`uavswarm.planners.scenarios.candidate_finals` gives the plan it scored).
+
+    A regressor trained on rule 2's plans, whose pairs pass within a metre of each other on the
+    way, predicts a pass metres wide, and loses its links. For each group of
+    :func:`rendezvous_groups`, this takes the timeslot k where the members' straight paths to
+    ``finals`` are closest (1 <= k <= T-2; under rule 1 the epoch's end as well, a pile-up), and
+    moves the members' finals so that they meet there, at their mean position at k
+    (:func:`meeting_finals`; projected, where there is one, into the box where every member's
+    final stays in the target cell unclipped); the other UAVs keep their finals. The plan
+    returned is the best of ``finals`` and these candidates (one per group) by ``score``
+    (``finals`` on ties), so it is never below ``finals``. It searches nothing: each candidate is
+    the plan's own pass, so a plan without near passes gains little (``python benchmarks/meet.py``
+    runs it on every row of an evaluation, the formation-keeping plan included). Rule 3 forbids
+    a meeting: there it refuses by name."""
+    if problem.rule not in (1, 2):
+        raise ValueError(f"meet: a meeting breaks rule {problem.rule}; expected rule 1 or 2")
+    geo = problem.geometry
+    s, n, tt = problem.n_scenarios, problem.n_uavs, geo.timeslots
+    groups = rendezvous_groups(n)
+    last = tt - 1 if problem.rule == 1 else tt - 2
+    dtype, device = finals.dtype, finals.device
+    finals = problem.within_reach(finals)
+    if last < 1 or not groups:  # no timeslot to meet at, or no pair
+        return finals
+    starts = problem.starts.to(device, dtype)
+    lo, hi = (torch.as_tensor(b, dtype=dtype, device=device) for b in geo.bounds(problem.target_cell))
+    ks = torch.arange(1, last + 1, dtype=dtype, device=device)  # [K]
+    path = starts.unsqueeze(1) + (ks / (tt - 1)).view(1, -1, 1, 1) * (finals - starts).unsqueeze(1)  # [S, K, N, D]
+    member = torch.zeros(len(groups), n, dtype=torch.bool, device=device)
+    for j, g in enumerate(groups):
+        member[j, list(g)] = True
+    w = member.to(dtype) / member.sum(1, keepdim=True).to(dtype)  # [G, N]
+    centre = torch.einsum("gn,sknd->sgkd", w, path)  # the members' mean position [S, G, K, D]
+    dist = torch.linalg.vector_norm(path.unsqueeze(1) - centre.unsqueeze(3), dim=-1)  # [S, G, K, N]
+    spread = torch.where(member.view(1, -1, 1, n), dist, torch.zeros_like(dist)).amax(-1)  # [S, G, K]
+    pick = spread.argmin(-1)  # [S, G]: each group's closest timeslot
+    m = centre.gather(2, pick.view(s, -1, 1, 1).expand(-1, -1, 1, centre.shape[-1])).squeeze(2)  # [S, G, D]
+    a = (tt - 1) / ks[pick]  # [S, G]
+    # where every member's final is in the cell unclipped: the intersection of (lo + (a-1) p_i) / a .. (hi + ..) / a
+    own_lo = (lo + (a.view(s, -1, 1, 1) - 1) * starts.unsqueeze(1)) / a.view(s, -1, 1, 1)  # [S, G, N, D]
+    own_hi = (hi + (a.view(s, -1, 1, 1) - 1) * starts.unsqueeze(1)) / a.view(s, -1, 1, 1)
+    inf = torch.tensor(float("inf"), dtype=dtype, device=device)
+    mem = member.view(1, -1, n, 1)
+    ex_lo, ex_hi = torch.where(mem, own_lo, -inf).amax(2), torch.where(mem, own_hi, inf).amin(2)  # [S, G, D]
+    box = (ex_lo <= ex_hi).all(-1, keepdim=True)
+    m = torch.where(box, torch.minimum(torch.maximum(m, ex_lo), ex_hi), m)
+    g = len(groups)
+    scene = torch.arange(s, device=device).repeat_interleave(g)
+    cand = meeting_finals(
+        starts[scene],
+        problem.jammers()[:, 0].to(device, dtype)[..., :2][scene],
+        member.repeat(s, 1),
+        a.reshape(-1),
+        m.reshape(-1, 1, m.shape[-1]),
+        finals[scene].unsqueeze(1),
+        lo,
+        hi,
+    ).view(s, g, n, -1)
+    cand = torch.cat([finals.unsqueeze(1), cand], 1)  # [S, 1 + G, N, D]
+    best = score(problem, cand).argmax(1)  # the first of the best: finals on ties
+    return cand[torch.arange(s, device=device), best]
 
 
 #: seed name -> its plans
