@@ -288,6 +288,14 @@ def test_a_shipped_policy_reloaded_reproduces_its_table_row(rule, tmp_path):
     assert row["rows"] == prob.n_scenarios == 2400
     assert s["fitness_mean"] == pytest.approx(row["fitness_mean"], rel=1e-5)
     assert s["collision_pct"] == row["collision_pct"] == (0.0 if rule > 1 else s["collision_pct"])
+    # ppo+meet (rules 1-2): the executed plans' closest passes made exact, never below them
+    assert ("ppo+meet" in plans) == (rule < 3)
+    if rule < 3:
+        from uavswarm.problems.epoch import score_finals
+
+        a, b = score_finals(prob, executed.finals), score_finals(prob, plans["ppo+meet"].finals)
+        assert bool(b.feasible.all()) and bool((b.rank_key() >= a.rank_key()).all())
+        assert float(b.fitness.mean()) > float(a.fitness.mean())
 
 
 def test_the_cmaes_settings_follow_the_rule_and_every_field_reaches_the_planner():

@@ -2,7 +2,6 @@
 the held-out sets outside the training distribution (eval.heldout) and the compressed model files."""
 
 import csv
-import dataclasses
 import gzip
 import lzma
 import os
@@ -117,7 +116,7 @@ def test_the_polish_row_starts_from_the_learners_plan_and_never_falls_below_it(t
     +repair). Scene by scene it is at least that plan (feasibility first), feasible under rules
     2-3 by the continuous check, its time the learner's plus the polish's; far above the same
     search from the formation plan (the learned start is the point); the model is the same with
-    or without it (and with or without +meet); 0 turns it off."""
+    or without it; 0 turns it off."""
     from uavswarm.planners.cmaes import CMAESConfig
     from uavswarm.planners.optimize import HybridConfig
     from uavswarm.planners.scenarios import progressing
@@ -161,14 +160,6 @@ def test_the_polish_row_starts_from_the_learners_plan_and_never_falls_below_it(t
         on, "knn", 3, drawn_world(on, "knn_cont"), "knn_cont"
     )
     assert "knn_cont+polish" not in plans(off, 3, prob)
-    plain = drawn_run(tmp_path, meet=False)
-    assert world_model_path(plain, "knn", 3, drawn_world(plain, "knn_cont"), "knn_cont") == world_model_path(
-        on, "knn", 3, drawn_world(on, "knn_cont"), "knn_cont"
-    )
-    two = heldout_problem("drawn", 2, on.radio, on.geometry, scenes=3)
-    assert "knn_cont+meet" not in plans(dataclasses.replace(plain, rule=2), 2, two)
-    with pytest.raises(ValueError, match=r"meet: expected true or false \(the \+meet row under rules 1-2\), got 1"):
-        drawn_run(tmp_path, meet=1)
     with pytest.raises(ValueError, match=r"polish_budget: expected 0 \(no \+polish row\) or an int >= 10"):
         drawn_run(tmp_path, polish_budget=5)
     with pytest.raises(ValueError, match=r"polish_sigma0: expected a number in \(0, 1\]"):

@@ -25,15 +25,12 @@ from uavswarm.workflows.evaluation import Plan
 @dataclasses.dataclass(frozen=True)
 class DrawnFields:
     """What a learner fitted on drawn scenes adds to its settings: how many scenes its data set
-    draws (PPO's ``bc_scenes`` by default, so that the two share one data set); whether it has a
-    ``+meet`` row under rules 1-2 (the learner's closest passes made exact,
-    :func:`uavswarm.planners.seeds.meet`); and the polish of its ``+polish`` row: a short CMA-ES
-    that starts from the learner's plan (its ``+meet`` plan where it has one; the learned plan as
-    a warm start; under rules 2-3 through the ``cmaes`` row's repair, so it is feasible)."""
+    draws (PPO's ``bc_scenes`` by default, so that the two share one data set), and the polish
+    of its ``+polish`` row: a short CMA-ES that starts from the learner's plan (its ``+meet`` plan
+    under rules 1-2; the learned plan as a warm start; under rules 2-3 through the ``cmaes``
+    row's repair, so it is feasible)."""
 
     scenes: int = 4000
-    #: the ``+meet`` row under rules 1-2
-    meet: bool = True
     #: evaluations of the polish per scene (0: no ``+polish`` row)
     polish_budget: int = 200
     #: its initial step, as a share of the gene box (the search stays near the learner's plan)
@@ -48,16 +45,14 @@ class DrawnFields:
                 f"polish_budget: expected 0 (no +polish row) or an int >= {POLISH_POPULATION} (evaluations per "
                 f"scene, one CMA-ES population of {POLISH_POPULATION} at least), got {b!r}"
             )
-        if not isinstance(self.meet, bool):
-            raise ValueError(f"meet: expected true or false (the +meet row under rules 1-2), got {self.meet!r}")
         sig = self.polish_sigma0
         if isinstance(sig, bool) or not isinstance(sig, (int, float)) or not (0 < sig <= 1):
             raise ValueError(f"polish_sigma0: expected a number in (0, 1] (a share of the gene box), got {sig!r}")
 
 
 _DRAWN_KEYS = tuple(f.name for f in dataclasses.fields(DrawnFields))
-#: what only the +meet and +polish rows read (not the model's key: the model is the same)
-_ROW_KEYS = ("meet", "polish_budget", "polish_sigma0")
+#: what only the +polish row reads (not the model's key: the model is the same)
+_POLISH_KEYS = ("polish_budget", "polish_sigma0")
 #: the polish's CMA-ES population
 POLISH_POPULATION = 10
 
@@ -164,7 +159,7 @@ def world_model_path(run, learner: str, rule: int, world=None, algo: str | None 
     key = fingerprint(
         {
             "learner": learner,
-            "params": {k: v for k, v in dataclasses.asdict(run.params_for(algo)).items() if k not in _ROW_KEYS},
+            "params": {k: v for k, v in dataclasses.asdict(run.params_for(algo)).items() if k not in _POLISH_KEYS},
             "seed": run.seed,
             "dataset": os.path.basename(data_path),
         },
@@ -332,25 +327,24 @@ def load_or_fit_drawn(run, learner: str, algo: str, rule: int, log) -> SwarmRegr
 def drawn_rows(run, learner: str, algo: str, rule: int, problem, log, repair: bool) -> dict:
     """The rows of ``algo`` (``learner`` fitted on drawn scenes) on any of the paper world's
     problems: ``<algo>``, under rules 2-3 ``<algo>+repair`` (with ``repair``), under rules 1-2
-    ``<algo>+meet`` (unless its ``meet`` is off: :func:`met`), and ``<algo>+polish`` unless its
-    ``polish_budget`` is 0 (:func:`polished`, from the last of the others)."""
+    ``<algo>+meet`` (:func:`met`), and ``<algo>+polish`` unless its ``polish_budget`` is 0
+    (:func:`polished`, from the last of the others)."""
     model = load_or_fit_drawn(run, learner, algo, rule, log)
     out = {algo: Plan(*model.plan_world(problem))}
     if repair and rule > 1:
         out[algo + "+repair"] = Plan(*model.plan_world(problem, repair=True))
-    p = run.params_for(algo)
-    if p.meet and rule < 3:
+    if rule < 3:
         out[algo + "+meet"] = met(run, rule, problem, list(out.values())[-1])
-    if p.polish_budget:
+    if run.params_for(algo).polish_budget:
         out[algo + "+polish"] = polished(run, algo, rule, problem, list(out.values())[-1])
     return out
 
 
 def met(run, rule: int, problem, start: Plan) -> Plan:
-    """The ``+meet`` row: the plan ``start``'s closest passes made exact
-    (:func:`uavswarm.planners.seeds.meet`), scored through the ``cmaes`` row's repair under rule 2
-    (it keeps ``start`` where no pass beats it); its time per decision is the learner's plus
-    the decoding's."""
+    """The ``+meet`` row of a learned plan ``start`` under rules 1-2 (the drawn learners' and
+    PPO's): its closest passes made exact (:func:`uavswarm.planners.seeds.meet`), scored
+    through the ``cmaes`` row's repair under rule 2 (it keeps ``start`` where no pass beats
+    it); its time per decision is the learner's plus the decoding's."""
     from uavswarm.planners.scenarios import candidate_finals, candidate_score
     from uavswarm.planners.seeds import meet
 

@@ -402,6 +402,10 @@ def plan(ctx) -> dict:
     out = {"ppo": Plan(finals, per)}
     if ctx.repair_rows:  # the same safety layer as the learners' (what PPO trained in, with safety)
         out["ppo+repair"] = ctx.repaired(out["ppo"])
+    if rule < 3:  # its closest passes made exact, as the drawn learners' +meet rows
+        from uavswarm.workflows.learners import met
+
+        out["ppo+meet"] = met(run, rule, ctx.problem, list(out.values())[-1])
     hist = os.path.join(folder, "history.json")
     if os.path.exists(hist) and run.eval.figures and not ctx.heldout:
         with open(hist) as f:
