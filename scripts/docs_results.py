@@ -266,7 +266,7 @@ def drawn_vs_teacher(rows: list[dict]) -> str:
             if not got:
                 continue
             r = [mine[a] / mine[REFERENCE_ROW] for a in got]
-            part = f"rule {rule}: {min(r):.2f} to {max(r):.2f}"
+            part = f"rule {rule}: {min(r):.3f} to {max(r):.3f}"
             if tail != "+repair":
                 t = [secs[a] for a in got]
                 part += (
