@@ -289,10 +289,10 @@ def drawn_vs_teacher(rows: list[dict]) -> str:
         )
     if lines["+polish"]:
         out.append(
-            f"As the start of a short CMA-ES (`+polish`: {DrawnFields.polish_budget} evaluations from the learner's "
-            "`+meet` plan under rules 1-2, its `+repair` plan under rule 3, through CMA-ES's repair), they reach "
-            + "; ".join(lines["+polish"])
-            + "."
+            "As the start of a CMA-ES (`+polish`: "
+            + ", ".join(f"rule {r}: {DrawnFields().polish_for(r)[0]:,}" for r in (1, 2, 3))
+            + " evaluations per scene from the learner's `+meet` plan under rules 1-2, its `+repair` plan under "
+            "rule 3, through CMA-ES's repair), they reach " + "; ".join(lines["+polish"]) + "."
         )
     return " ".join(out)
 

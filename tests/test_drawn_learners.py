@@ -116,11 +116,11 @@ def test_the_polish_row_starts_from_the_learners_plan_and_never_falls_below_it(t
     +repair). Scene by scene it is at least that plan (feasibility first), feasible under rules
     2-3 by the continuous check, its time the learner's plus the polish's; far above the same
     search from the formation plan (the learned start is the point); the model is the same with
-    or without it; 0 turns it off."""
+    or without it; 0 turns it off; the rules' budgets differ (``polish_by_rule``)."""
     from uavswarm.planners.cmaes import CMAESConfig
     from uavswarm.planners.optimize import HybridConfig
     from uavswarm.planners.scenarios import progressing
-    from uavswarm.problems.epoch import score_finals
+    from uavswarm.problems.epoch import EpochProblem, score_finals
     from uavswarm.workflows.learners import drawn_rows, drawn_world, world_model_path
 
     def plans(run, rule, prob):
@@ -146,14 +146,18 @@ def test_the_polish_row_starts_from_the_learners_plan_and_never_falls_below_it(t
         blind = progressing(
             prob,
             HybridConfig(
-                stages=(
-                    CMAESConfig(budget=knn.polish_budget, population=10, sigma0=knn.polish_sigma0, restarts="none"),
-                ),
+                stages=(CMAESConfig(budget=knn.polish_for(rule)[0], population=10, sigma0=0.02, restarts="none"),),
                 repair=run.params_for("cmaes").for_rule(rule).repair,
             ),  # the same search from the formation plan
             generator=torch.Generator().manual_seed(0),
         )
         assert float(b.fitness.mean()) > float(blind.score.fitness.mean())
+        # each distinct scene is polished once: a scene numbered otherwise gets its plan, renumbered
+        perm = torch.tensor([2, 0, 3, 1])
+        both = EpochProblem(torch.cat([prob.starts, prob.starts[:, perm]]), torch.cat([prob.jammer, prob.jammer]), rule)
+        twice = plans(run, rule, both)["knn_cont+polish"].finals
+        assert torch.equal(twice[8:], twice[:8, perm])
+    assert knn.polish_for(1) == (200, 0.02) and knn.polish_for(2)[0] == 2000 and knn.polish_for(3)[0] == 800
     off = drawn_run(tmp_path, polish_budget=0)
     on = drawn_run(tmp_path)
     assert world_model_path(off, "knn", 3, drawn_world(off, "knn_cont"), "knn_cont") == world_model_path(
@@ -164,6 +168,14 @@ def test_the_polish_row_starts_from_the_learners_plan_and_never_falls_below_it(t
         drawn_run(tmp_path, polish_budget=5)
     with pytest.raises(ValueError, match=r"polish_sigma0: expected a number in \(0, 1\]"):
         drawn_run(tmp_path, polish_sigma0=0.0)
+    with pytest.raises(ValueError, match=r"polish_by_rule.rule2.budget: expected 0 \(no \+polish row\) or an int"):
+        drawn_run(tmp_path, polish_by_rule={"rule2": {"budget": 3}})
+    with pytest.raises(ValueError, match=r"polish_by_rule.rule3: unknown setting\(s\) \['steps'\]"):
+        drawn_run(tmp_path, polish_by_rule={"rule3": {"steps": 3}})
+    with pytest.raises(ValueError, match=r"polish_by_rule: keys are \['rule1', 'rule2', 'rule3'\], got 'rule4'"):
+        drawn_run(tmp_path, polish_by_rule={"rule4": {"budget": 300}})
+    lean = drawn_run(tmp_path, polish_by_rule={"rule3": {"budget": 0}})
+    assert "knn_cont+polish" not in plans(lean, 3, prob)
 
 
 def test_models_are_saved_compressed_and_older_plain_files_still_load(tmp_path):

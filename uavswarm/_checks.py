@@ -41,3 +41,23 @@ def check_device(device, key: str = "device") -> str:
         if k >= torch.cuda.device_count():
             raise ValueError(f"{key}: {name!r} asked for, but torch sees {torch.cuda.device_count()} CUDA device(s)")
     return name
+
+
+#: the keys of a per-rule table of settings (``by_rule``)
+RULE_KEYS = ("rule1", "rule2", "rule3")
+
+
+def check_by_rule(by_rule, names, key: str = "by_rule") -> dict:
+    """A per-rule table of differences (``by_rule``: "rule1" .. "rule3" -> {setting: value}) as a
+    plain dict of dicts, each setting one of ``names``; else ``ValueError``, naming ``key``."""
+    if not isinstance(by_rule, dict):
+        raise ValueError(f"{key} must map collision rules to settings, got {by_rule!r}")
+    fixed = {}
+    for rule, changes in by_rule.items():
+        if rule not in RULE_KEYS:
+            raise ValueError(f"{key}: keys are {list(RULE_KEYS)}, got {rule!r}")
+        if not isinstance(changes, dict) or set(changes) - set(names):
+            bad = sorted(set(changes) - set(names)) if isinstance(changes, dict) else changes
+            raise ValueError(f"{key}.{rule}: unknown setting(s) {bad}; expected some of {sorted(names)}")
+        fixed[rule] = dict(changes)
+    return fixed

@@ -52,7 +52,15 @@ from uavswarm.planners.solution import make_solution
 from uavswarm.problems.epoch import EpochProblem, start_metrics
 from uavswarm.problems.worlds import canonical_order
 
-__all__ = ["ExhaustiveConfig", "every_plan_keys", "exhaustive_discrete", "MAX_PLANS", "plan_count", "relabellings"]
+__all__ = [
+    "ExhaustiveConfig",
+    "every_plan_keys",
+    "exhaustive_discrete",
+    "MAX_PLANS",
+    "plan_count",
+    "relabellings",
+    "relabelled",
+]
 
 #: the largest search this module accepts (16^5 plans)
 MAX_PLANS = 16**5
@@ -183,6 +191,18 @@ def relabellings(problem: EpochProblem) -> tuple[torch.Tensor, torch.Tensor, tor
     rank = torch.empty_like(first_of)
     rank[torch.argsort(first_of)] = torch.arange(n_u, device=starts.device)
     return first_of.sort().values, order, rank[rep_of]
+
+
+def relabelled(plans: torch.Tensor, first: torch.Tensor, order: torch.Tensor, rep_of: torch.Tensor) -> torch.Tensor:
+    """The plans of the distinct scenes, [U, ..., N, D] (each in the numbering of its ``first``
+    row), given to every scene, [S, ..., N, D], renumbered (``first, order, rep_of`` from
+    :func:`relabellings`): a UAV gets the plan of the UAV of its rank in its representative."""
+    u, n = plans.shape[0], plans.shape[-2]
+    ones = (1,) * (plans.dim() - 3)
+    canon = plans.gather(-2, order[first].view(u, *ones, n, 1).expand_as(plans))  # the UAVs by rank
+    rank = torch.argsort(order, dim=1)  # [S, N]: each UAV's rank in its row
+    out = canon[rep_of]
+    return out.gather(-2, rank.view(order.shape[0], *ones, n, 1).expand_as(out))
 
 
 def _centroid_index(digits: torch.Tensor, n_grid: int, n: int) -> torch.Tensor:

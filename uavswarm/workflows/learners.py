@@ -16,43 +16,73 @@ import time
 
 import torch
 
+from uavswarm._checks import check_by_rule
 from uavswarm._io import found_or_built
 from uavswarm.learning.sl import SLConfig, SwarmRegressor
 from uavswarm.workflows import artifacts
 from uavswarm.workflows.evaluation import Plan
+
+#: the polish's values that differ by rule (measured: docs/learning.md)
+POLISH_BY_RULE = {"rule2": {"budget": 2000}, "rule3": {"budget": 800}}
 
 
 @dataclasses.dataclass(frozen=True)
 class DrawnFields:
     """What a learner fitted on drawn scenes adds to its settings: how many scenes its data set
     draws (PPO's ``bc_scenes`` by default, so that the two share one data set), and the polish
-    of its ``+polish`` row: a short CMA-ES that starts from the learner's plan (its ``+meet`` plan
+    of its ``+polish`` row: a CMA-ES that starts from the learner's plan (its ``+meet`` plan
     under rules 1-2; the learned plan as a warm start; under rules 2-3 through the ``cmaes``
-    row's repair, so it is feasible)."""
+    row's repair, so it is feasible), with per collision rule the values that differ
+    (``polish_by_rule``: "rule1" .. "rule3" -> {"budget" | "sigma0": value})."""
 
     scenes: int = 4000
-    #: evaluations of the polish per scene (0: no ``+polish`` row)
+    #: evaluations of the polish per scene (0: no ``+polish`` row under any rule)
     polish_budget: int = 200
     #: its initial step, as a share of the gene box (the search stays near the learner's plan)
     polish_sigma0: float = 0.02
+    #: the rules' values that differ ("rule1" .. "rule3" -> {"budget" | "sigma0": value}; a budget of 0:
+    #: no row under that rule)
+    polish_by_rule: dict = dataclasses.field(default_factory=lambda: dict(POLISH_BY_RULE))
 
     def check_drawn(self) -> None:
         if isinstance(self.scenes, bool) or not isinstance(self.scenes, int) or self.scenes < 1:
             raise ValueError(f"scenes: expected an int >= 1 (drawn training scenes), got {self.scenes!r}")
-        b = self.polish_budget
-        if isinstance(b, bool) or not isinstance(b, int) or b < 0 or 0 < b < POLISH_POPULATION:
-            raise ValueError(
-                f"polish_budget: expected 0 (no +polish row) or an int >= {POLISH_POPULATION} (evaluations per "
-                f"scene, one CMA-ES population of {POLISH_POPULATION} at least), got {b!r}"
-            )
-        sig = self.polish_sigma0
-        if isinstance(sig, bool) or not isinstance(sig, (int, float)) or not (0 < sig <= 1):
-            raise ValueError(f"polish_sigma0: expected a number in (0, 1] (a share of the gene box), got {sig!r}")
+        object.__setattr__(
+            self, "polish_by_rule", check_by_rule(self.polish_by_rule, ("budget", "sigma0"), "polish_by_rule")
+        )
+        for rule in (1, 2, 3):
+            mine = self.polish_by_rule.get(f"rule{rule}", {})
+
+            def name(k: str) -> str:
+                return f"polish_by_rule.rule{rule}.{k}" if k in mine else f"polish_{k}"
+
+            b, sig = self.polish_for(rule)
+            if isinstance(b, bool) or not isinstance(b, int) or b < 0 or 0 < b < POLISH_POPULATION:
+                raise ValueError(
+                    f"{name('budget')}: expected 0 (no +polish row) or an int >= {POLISH_POPULATION} (evaluations "
+                    f"per scene, one CMA-ES population of {POLISH_POPULATION} at least), got {b!r}"
+                )
+            if isinstance(sig, bool) or not isinstance(sig, (int, float)) or not (0 < sig <= 1):
+                raise ValueError(
+                    f"{name('sigma0')}: expected a number in (0, 1] (a share of the gene box), got {sig!r}"
+                )
+
+    def polish_for(self, rule: int) -> tuple[int, float]:
+        """The polish's (budget, sigma0) under ``rule``: ``polish_budget=0`` turns it off under
+        every rule, whatever ``polish_by_rule`` says."""
+        if self.polish_budget == 0:
+            return 0, self.polish_sigma0
+        values = {
+            "budget": self.polish_budget,
+            "sigma0": self.polish_sigma0,
+            **self.polish_by_rule.get(f"rule{rule}", {}),
+        }
+        return values["budget"], values["sigma0"]
 
 
 _DRAWN_KEYS = tuple(f.name for f in dataclasses.fields(DrawnFields))
 #: what only the +polish row reads (not the model's key: the model is the same)
-_POLISH_KEYS = ("polish_budget", "polish_sigma0")
+_POLISH_KEYS = ("polish_budget", "polish_sigma0", "polish_by_rule")
 #: the polish's CMA-ES population
 POLISH_POPULATION = 10
 
@@ -327,7 +357,7 @@ def load_or_fit_drawn(run, learner: str, algo: str, rule: int, log) -> SwarmRegr
 def drawn_rows(run, learner: str, algo: str, rule: int, problem, log, repair: bool) -> dict:
     """The rows of ``algo`` (``learner`` fitted on drawn scenes) on any of the paper world's
     problems: ``<algo>``, under rules 2-3 ``<algo>+repair`` (with ``repair``), under rules 1-2
-    ``<algo>+meet`` (:func:`met`), and ``<algo>+polish`` unless its ``polish_budget`` is 0
+    ``<algo>+meet`` (:func:`met`), and ``<algo>+polish`` unless the rule's polish budget is 0
     (:func:`polished`, from the last of the others)."""
     model = load_or_fit_drawn(run, learner, algo, rule, log)
     out = {algo: Plan(*model.plan_world(problem))}
@@ -335,7 +365,7 @@ def drawn_rows(run, learner: str, algo: str, rule: int, problem, log, repair: bo
         out[algo + "+repair"] = Plan(*model.plan_world(problem, repair=True))
     if rule < 3:
         out[algo + "+meet"] = met(run, rule, problem, list(out.values())[-1])
-    if run.params_for(algo).polish_budget:
+    if run.params_for(algo).polish_for(rule)[0]:
         out[algo + "+polish"] = polished(run, algo, rule, problem, list(out.values())[-1])
     return out
 
@@ -355,26 +385,29 @@ def met(run, rule: int, problem, start: Plan) -> Plan:
 
 
 def polished(run, algo: str, rule: int, problem, start: Plan) -> Plan:
-    """The ``+polish`` row of ``algo``: a CMA-ES of ``polish_budget`` evaluations per scene from the
+    """The ``+polish`` row of ``algo``: a CMA-ES of the rule's polish budget per scene from the
     learner's plan ``start`` (its ``+meet`` plan under rules 1-2, its ``+repair`` plan under
-    rule 3), through the ``cmaes`` row's
-    repair under rules 2-3; never below ``start``. Its time per decision is the learner's plus the
-    polish's."""
+    rule 3), through the ``cmaes`` row's repair under rules 2-3; never below ``start``. Each
+    distinct scene is polished once (the test set's 24 orderings of a scene: the learner plans
+    them alike, in its canonical numbering) and its plan renumbered for the others. Its time per
+    decision is the learner's plus the polish's per distinct scene."""
     from uavswarm.planners.cmaes import CMAESConfig
+    from uavswarm.planners.exhaustive import relabelled, relabellings
     from uavswarm.planners.optimize import HybridConfig
     from uavswarm.planners.scenarios import progressing
 
-    p = run.params_for(algo)
+    budget, sigma0 = run.params_for(algo).polish_for(rule)
     cfg = HybridConfig(
-        stages=(
-            CMAESConfig(budget=p.polish_budget, population=POLISH_POPULATION, sigma0=p.polish_sigma0, restarts="none"),
-        ),
+        stages=(CMAESConfig(budget=budget, population=POLISH_POPULATION, sigma0=sigma0, restarts="none"),),
         repair=run.params_for("cmaes").for_rule(rule).repair if rule > 1 else 0,
     )
     t0 = time.perf_counter()
+    first, order, rep_of = relabellings(problem)
+    sub = problem.subset(first)
     gen = torch.Generator(device=problem.starts.device).manual_seed(run.seed)
-    sol = progressing(problem, cfg, generator=gen, seed_finals=start.finals, dtype=problem.starts.dtype)
-    return Plan(sol.finals, start.seconds_per_decision + (time.perf_counter() - t0) / max(1, problem.n_scenarios))
+    sol = progressing(sub, cfg, generator=gen, seed_finals=start.finals[first], dtype=problem.starts.dtype)
+    finals = relabelled(sol.finals.to(problem.starts.device), first, order, rep_of)
+    return Plan(finals, start.seconds_per_decision + (time.perf_counter() - t0) / max(1, len(first)))
 
 
 def make_drawn(learner: str, algo: str):

@@ -18,31 +18,13 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from uavswarm._checks import require_ints
+from uavswarm._checks import check_by_rule, require_ints
 from uavswarm.planners.cmaes import CMAESConfig
 from uavswarm.planners.ga import GAConfig
 from uavswarm.planners.gradient import GradientConfig
 from uavswarm.planners.optimize import HybridConfig
 from uavswarm.workflows import planners
 from uavswarm.workflows.planners import TaskFields
-
-RULE_KEYS = ("rule1", "rule2", "rule3")
-
-
-def check_by_rule(by_rule, names) -> dict:
-    """A per-rule table of differences (``by_rule``: "rule1" .. "rule3" -> {setting: value}) as a
-    plain dict of dicts, each setting one of ``names``; else ``ValueError``, naming the key."""
-    if not isinstance(by_rule, dict):
-        raise ValueError(f"by_rule must map collision rules to settings, got {by_rule!r}")
-    fixed = {}
-    for key, changes in by_rule.items():
-        if key not in RULE_KEYS:
-            raise ValueError(f"by_rule: keys are {list(RULE_KEYS)}, got {key!r}")
-        if not isinstance(changes, dict) or set(changes) - set(names):
-            bad = sorted(set(changes) - set(names)) if isinstance(changes, dict) else changes
-            raise ValueError(f"by_rule.{key}: unknown setting(s) {bad}; expected some of {sorted(names)}")
-        fixed[key] = dict(changes)
-    return fixed
 
 
 def by_rule_defaults() -> dict:

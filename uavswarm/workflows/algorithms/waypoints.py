@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 
 import torch
 
+from uavswarm._checks import check_by_rule
 from uavswarm.planners.cmaes import CMAESConfig
-from uavswarm.planners.exhaustive import relabellings
+from uavswarm.planners.exhaustive import relabelled, relabellings
 from uavswarm.planners.scenarios import progressing
 from uavswarm.workflows import planners
-from uavswarm.workflows.algorithms.cmaes import check_by_rule
 from uavswarm.workflows.baselines import make_train
 from uavswarm.workflows.evaluation import Plan
 
@@ -70,13 +70,8 @@ def with_waypoints(run, prob, finals: torch.Tensor, seconds_per_decision: float)
         seed_finals=finals[first].to(prob.starts.dtype),
         dtype=prob.starts.dtype,
     )
-    traj = sol.trajectory.to(prob.starts.device)  # [U, T, N, D]
-    u, t, n, d = traj.shape
-    canon = traj.gather(2, order[first].view(u, 1, n, 1).expand(u, t, n, d))  # the UAVs by rank
-    rank = torch.argsort(order, dim=1)  # [S, N]: each UAV's rank in its row
-    s = prob.n_scenarios
-    flown = canon[rep_of].gather(2, rank.view(s, 1, n, 1).expand(s, t, n, d))
-    return Plan(flown[:, -1], seconds_per_decision + sol.seconds / max(1, u), trajectory=flown)
+    flown = relabelled(sol.trajectory.to(prob.starts.device), first, order, rep_of)  # [S, T, N, D]
+    return Plan(flown[:, -1], seconds_per_decision + sol.seconds / max(1, len(first)), trajectory=flown)
 
 
 def plan_problem(run, prob) -> Plan:
