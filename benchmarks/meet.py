@@ -72,7 +72,10 @@ def measure(run, rule: int, samples, scenes: int | None) -> list[dict]:
             raise SystemExit(f"--from: {key} is not this configuration's test set (give its overrides)")
         if not torch.allclose(traj, interpolate(prob.starts, traj[:, -1], traj.shape[1]), atol=1e-3):
             continue  # a per-timeslot plan (waypoints): its finals alone are another plan
-        plans[key[: -len(suffix)].replace("_repair", "+repair").replace("_polish", "+polish")] = traj[:, -1]
+        name = key[: -len(suffix)]
+        for tail in ("repair", "meet", "polish"):  # the samples' keys spell a row's "+" as "_"
+            name = name.replace(f"_{tail}", f"+{tail}")
+        plans[name] = traj[:, -1]
 
     def mean_f(finals) -> float:
         sc = score_finals(prob, finals)
