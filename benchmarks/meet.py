@@ -54,13 +54,14 @@ def measure(run, rule: int, samples, scenes: int | None) -> list[dict]:
     from uavswarm.planners.seeds import meet
     from uavswarm.problems.epoch import score_finals
     from uavswarm.workflows import artifacts
+    from uavswarm.workflows.learners import cmaes_repair
 
     prob, _ = artifacts.test_set(run, rule, lambda *a, **k: None).to_problem(run.dtype)
     if scenes is not None:
         prob = prob.subset(slice(0, scenes))
     s = prob.n_scenarios
     geo = prob.geometry
-    repair = run.params_for("cmaes").for_rule(rule).repair if rule > 1 else 0
+    repair = cmaes_repair(run, rule)
     plans = {
         "formation (reference)": keep_formation(prob.starts, prob.target_cell, geo.corridor_shift_m, geo.altitude_m),
         "exhaustive grid": exhaustive_discrete(prob, dtype=run.dtype).finals,
@@ -83,11 +84,12 @@ def measure(run, rule: int, samples, scenes: int | None) -> list[dict]:
 
     rows = []
     for name, finals in plans.items():
-        before = mean_f(candidate_finals(prob, finals, repair))
+        scored = candidate_finals(prob, finals, repair)  # the plan as the score sees it
+        before = mean_f(scored)
         t0 = time.perf_counter()
         out = candidate_finals(prob, meet(prob, finals, candidate_score(repair)), repair)
         dt = time.perf_counter() - t0
-        changed = (out - candidate_finals(prob, finals, repair)).abs().flatten(1).amax(1) > 0
+        changed = (out - scored).abs().flatten(1).amax(1) > 0
         rows.append(
             {
                 "plan": name,

@@ -77,6 +77,14 @@ def rendezvous_groups(n: int) -> list[tuple[int, ...]]:
     return [g for size in sizes for g in itertools.combinations(range(n), size)]
 
 
+def _group_mask(groups, n: int, device) -> torch.Tensor:
+    """The groups' members as a mask [G, N] (bool)."""
+    mask = torch.zeros(len(groups), n, dtype=torch.bool, device=device)
+    for j, g in enumerate(groups):
+        mask[j, list(g)] = True
+    return mask
+
+
 def meeting_finals(starts, jammer, members, a, m, home, lo, hi) -> torch.Tensor:
     """Finals [R, P, N, D] where each row's members meet at timeslot k: starts [R, N, D], the
     first jammer's position [R, 2] (its bearing sets the line), members [R, N] (bool), a [R]
@@ -105,6 +113,18 @@ def meeting_finals(starts, jammer, members, a, m, home, lo, hi) -> torch.Tensor:
     at = m.unsqueeze(2) + place.unsqueeze(-1) * across.unsqueeze(2)  # [R, P, N, D]
     met = torch.minimum(torch.maximum(a * at - (a - 1) * starts.unsqueeze(1), lo), hi)
     return torch.where(members.view(-1, 1, n, 1), met, home.expand_as(met))
+
+
+def _exact_box(starts, members, a, lo, hi) -> tuple[torch.Tensor, torch.Tensor]:
+    """Where a group meeting at timeslot k leaves every member's final in the target cell
+    unclipped: starts [..., N, D], members [..., N] (bool), a [...] = (T-1)/k -> the box's
+    corners [..., D], the intersection over the members of (lo + (a - 1) p_i) / a ..
+    (hi + (a - 1) p_i) / a (empty where a corner's low exceeds its high)."""
+    a = a.unsqueeze(-1).unsqueeze(-1)
+    own_lo, own_hi = (lo + (a - 1) * starts) / a, (hi + (a - 1) * starts) / a  # [..., N, D]
+    inf = torch.tensor(float("inf"), dtype=own_lo.dtype, device=own_lo.device)
+    mem = members.unsqueeze(-1)
+    return torch.where(mem, own_lo, -inf).amax(-2), torch.where(mem, own_hi, inf).amin(-2)
 
 
 def rendezvous(
@@ -151,9 +171,7 @@ def rendezvous(
     combos = [(k, g) for k in range(1, tt - 1) for g in groups]
     c = len(combos)
     a_c = torch.tensor([(tt - 1) / k for k, _ in combos], dtype=dtype, device=device)
-    member_c = torch.zeros(c, n, dtype=torch.bool, device=device)
-    for j, (_, g) in enumerate(combos):
-        member_c[j, list(g)] = True
+    member_c = _group_mask(groups, n, device).repeat(tt - 2, 1)  # combos are timeslot-major
     scene_all = torch.arange(s, device=device).repeat_interleave(c)
     combo_all = torch.arange(c, device=device).repeat(s)
 
@@ -172,12 +190,7 @@ def rendezvous(
     # two boxes per row: the one the swarm flies over, and the one where every member's final is
     # in the cell (exact meetings; the first box again where there is none)
     span = (box_hi - box_lo)[scene_all]
-    a_r = a_c[combo_all].view(-1, 1, 1)
-    own = (lo + (a_r - 1) * starts[scene_all]) / a_r, (hi + (a_r - 1) * starts[scene_all]) / a_r  # [R, N, D]
-    inf = torch.tensor(float("inf"), dtype=dtype, device=device)
-    mem = member_c[combo_all].unsqueeze(-1)
-    ex_lo = torch.where(mem, own[0], -inf).amax(1)
-    ex_hi = torch.where(mem, own[1], inf).amin(1)
+    ex_lo, ex_hi = _exact_box(starts[scene_all], member_c[combo_all], a_c[combo_all], lo, hi)  # [R, D]
     empty = (ex_lo > ex_hi).any(1, keepdim=True)
     ex_lo, ex_hi = torch.where(empty, box_lo[scene_all], ex_lo), torch.where(empty, box_hi[scene_all], ex_hi)
     ex_span = ex_hi - ex_lo
@@ -242,9 +255,7 @@ def meet(problem: EpochProblem, finals: torch.Tensor, score) -> torch.Tensor:
     lo, hi = (torch.as_tensor(b, dtype=dtype, device=device) for b in geo.bounds(problem.target_cell))
     ks = torch.arange(1, last + 1, dtype=dtype, device=device)  # [K]
     path = starts.unsqueeze(1) + (ks / (tt - 1)).view(1, -1, 1, 1) * (finals - starts).unsqueeze(1)  # [S, K, N, D]
-    member = torch.zeros(len(groups), n, dtype=torch.bool, device=device)
-    for j, g in enumerate(groups):
-        member[j, list(g)] = True
+    member = _group_mask(groups, n, device)
     w = member.to(dtype) / member.sum(1, keepdim=True).to(dtype)  # [G, N]
     centre = torch.einsum("gn,sknd->sgkd", w, path)  # the members' mean position [S, G, K, D]
     dist = torch.linalg.vector_norm(path.unsqueeze(1) - centre.unsqueeze(3), dim=-1)  # [S, G, K, N]
@@ -252,12 +263,7 @@ def meet(problem: EpochProblem, finals: torch.Tensor, score) -> torch.Tensor:
     pick = spread.argmin(-1)  # [S, G]: each group's closest timeslot
     m = centre.gather(2, pick.view(s, -1, 1, 1).expand(-1, -1, 1, centre.shape[-1])).squeeze(2)  # [S, G, D]
     a = (tt - 1) / ks[pick]  # [S, G]
-    # where every member's final is in the cell unclipped: the intersection of (lo + (a-1) p_i) / a .. (hi + ..) / a
-    own_lo = (lo + (a.view(s, -1, 1, 1) - 1) * starts.unsqueeze(1)) / a.view(s, -1, 1, 1)  # [S, G, N, D]
-    own_hi = (hi + (a.view(s, -1, 1, 1) - 1) * starts.unsqueeze(1)) / a.view(s, -1, 1, 1)
-    inf = torch.tensor(float("inf"), dtype=dtype, device=device)
-    mem = member.view(1, -1, n, 1)
-    ex_lo, ex_hi = torch.where(mem, own_lo, -inf).amax(2), torch.where(mem, own_hi, inf).amin(2)  # [S, G, D]
+    ex_lo, ex_hi = _exact_box(starts.unsqueeze(1), member.unsqueeze(0), a, lo, hi)  # [S, G, D]
     box = (ex_lo <= ex_hi).all(-1, keepdim=True)
     m = torch.where(box, torch.minimum(torch.maximum(m, ex_lo), ex_hi), m)
     g = len(groups)

@@ -370,6 +370,12 @@ def drawn_rows(run, learner: str, algo: str, rule: int, problem, log, repair: bo
     return out
 
 
+def cmaes_repair(run, rule: int) -> int:
+    """The push-apart rounds the ``cmaes`` row scores its candidates through under ``rule``
+    (0 under rule 1), which the +meet and +polish rows score theirs through too."""
+    return run.params_for("cmaes").for_rule(rule).repair if rule > 1 else 0
+
+
 def met(run, rule: int, problem, start: Plan) -> Plan:
     """The ``+meet`` row of a learned plan ``start`` under rules 1-2 (the drawn learners' and
     PPO's): its closest passes made exact (:func:`uavswarm.planners.seeds.meet`), scored
@@ -379,7 +385,7 @@ def met(run, rule: int, problem, start: Plan) -> Plan:
     from uavswarm.planners.seeds import meet
 
     t0 = time.perf_counter()
-    repair = run.params_for("cmaes").for_rule(rule).repair if rule > 1 else 0
+    repair = cmaes_repair(run, rule)
     finals = candidate_finals(problem, meet(problem, start.finals, candidate_score(repair)), repair)
     return Plan(finals, start.seconds_per_decision + (time.perf_counter() - t0) / max(1, problem.n_scenarios))
 
@@ -399,7 +405,7 @@ def polished(run, algo: str, rule: int, problem, start: Plan) -> Plan:
     budget, sigma0 = run.params_for(algo).polish_for(rule)
     cfg = HybridConfig(
         stages=(CMAESConfig(budget=budget, population=POLISH_POPULATION, sigma0=sigma0, restarts="none"),),
-        repair=run.params_for("cmaes").for_rule(rule).repair if rule > 1 else 0,
+        repair=cmaes_repair(run, rule),
     )
     t0 = time.perf_counter()
     first, order, rep_of = relabellings(problem)
