@@ -70,6 +70,44 @@ def test_the_scorer_counts_a_plan_beyond_the_speed_limit_as_a_violation_under_ev
     assert bool(score_finals(EpochProblem(starts, jam, 1), far).feasible.all())
 
 
+def test_the_reach_keeps_finals_in_the_cell_where_it_meets_the_speed_limit_in_a_thin_lens():
+    """A start 0.5 m into the start cell reaches the target cell (x >= 60) by 6.4 m at 6 m/s (66.9 m
+    an epoch): the set of finals both in the cell and within reach is a thin lens, where alternating
+    projections stop short of the cell (0.4 m, before the fix). Every final asked for (the cell's
+    corners and beyond) comes back in the cell within CELL_TOL_M and within reach."""
+    from uavswarm.physics.geometry import CELL_TOL_M, within_reach
+
+    start = torch.tensor([[0.53, 6.37]], dtype=torch.float64)
+    lo, hi = torch.tensor([60.0, 0.0], dtype=torch.float64), torch.tensor([120.0, 60.0], dtype=torch.float64)
+    asked = torch.tensor([[120.0, 60.0], [120.0, 0.0], [60.0, 60.0], [200.0, -50.0], [61.0, 40.0]], dtype=torch.float64)
+    for f in asked:
+        got = within_reach(start, f.view(1, 2), REACH, lo, hi)[0]
+        assert bool(((got >= lo - CELL_TOL_M) & (got <= hi + CELL_TOL_M)).all()), (f.tolist(), got.tolist())
+        assert torch.linalg.vector_norm(got - start[0]).item() <= REACH * (1 + 1e-9)
+    # a final within reach already is returned bit for bit
+    near = torch.tensor([[60.5, 10.0]], dtype=torch.float64)
+    assert torch.equal(within_reach(start, near, REACH, lo, hi), near)
+
+
+def test_finals_outside_the_target_cell_break_the_epoch_as_a_flown_epoch_that_misses_it():
+    """The target cell is [60, 120] x [0, 60]: UAV 1 ending 5 m short of it (x = 55), or 3 m past
+    its top (y = 63), is infeasible under every rule, the metres outside added to the violation,
+    and score_flown says the same of the plan flown straight; on the edge (x = 60) it is arrived."""
+    from uavswarm.problems.epoch import score_flown
+
+    starts = torch.tensor([[[10.0, 10.0], [10.0, 50.0]]], dtype=torch.float64)
+    jam = torch.tensor([[60.0, 500.0]], dtype=torch.float64)
+    for rule in (1, 2, 3):
+        p = EpochProblem(starts, jam, rule)
+        for last, outside in (((60.0, 50.0), 0.0), ((55.0, 50.0), 5.0), ((90.0, 63.0), 3.0)):
+            finals = torch.tensor([[[100.0, 10.0], list(last)]], dtype=torch.float64)
+            sc = score_finals(p, finals)
+            flown = score_flown(p, interpolate(starts, finals, 6))
+            assert bool(sc.feasible.item()) == (outside == 0.0) == bool(flown.feasible.item())
+            assert sc.violation.item() == pytest.approx(outside, abs=1e-9)
+            assert sc.fitness.item() == pytest.approx(flown.fitness.item(), rel=1e-9)
+
+
 @pytest.mark.parametrize("rule", [1, 2, 3])
 def test_every_planner_and_the_repair_keep_the_speed_limit(rule):
     from uavswarm.planners.cmaes import CMAESConfig

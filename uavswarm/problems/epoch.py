@@ -19,6 +19,7 @@ import torch
 
 from uavswarm.physics.antenna import ArrayAntenna
 from uavswarm.physics.geometry import (
+    CELL_TOL_M,
     Cell,
     GeometryConfig,
     check_collisions,
@@ -41,6 +42,7 @@ __all__ = [
     "computed_nulls",
     "repair_plan",
     "jammer_velocity",
+    "outside_target",
 ]
 
 
@@ -360,11 +362,17 @@ def score_flown(problem: EpochProblem, traj: torch.Tensor, *, nulls: torch.Tenso
             f"T = {problem.geometry.timeslots}, got {tuple(traj.shape)}"
         )
     sc = score_trajectories(problem, traj.unsqueeze(1), nulls=None if nulls is None else nulls.unsqueeze(1))
-    lo, hi = problem.geometry.bounds(problem.target_cell)
-    lo, hi = (torch.tensor(b, dtype=traj.dtype, device=traj.device) for b in (lo, hi))
-    last = traj[:, -1]
-    arrived = ((last >= lo - 1e-4) & (last <= hi + 1e-4)).all(-1).all(-1)
+    arrived = outside_target(problem, traj[:, -1]).amax(-1) <= CELL_TOL_M
     return Score(sc.fitness[:, 0], sc.c_avg[:, 0], sc.c_min[:, 0], sc.feasible[:, 0] & arrived, sc.violation[:, 0])
+
+
+def outside_target(problem: EpochProblem, last: torch.Tensor) -> torch.Tensor:
+    """How far each UAV's last position [..., N, D] lies outside the target cell (and the altitude
+    band), metres [..., N]: the largest of its coordinates' distances past the cell's edges, 0 inside."""
+    lo, hi = (
+        torch.tensor(b, dtype=last.dtype, device=last.device) for b in problem.geometry.bounds(problem.target_cell)
+    )
+    return torch.maximum(lo - last, last - hi).clamp_min(0.0).amax(-1)
 
 
 def repair_plan(
@@ -429,7 +437,9 @@ def score_finals(
     nulls: torch.Tensor | None = None,
     null_offsets: torch.Tensor | None = None,
 ) -> Score:
-    """Score candidate finals [S, P, N, 2] (or [S, N, 2]) of the one-epoch problems.
+    """Score candidate finals [S, P, N, 2] (or [S, N, 2]) of the one-epoch problems. Finals outside
+    the target cell (beyond ``CELL_TOL_M``) break the epoch, as they do for :func:`score_flown`:
+    infeasible, their metres outside added to the violation.
 
     ``first``: (fitness, c_avg, c_min) [S] of the start formation with the nulls at the jammer,
     when the caller has them already (the environment's observation computes them). ``nulls``:
@@ -455,6 +465,13 @@ def score_finals(
     else:
         sc = score_trajectories(
             problem, traj, skip_first=first or start_metrics(problem, finals.dtype, finals.device), linear=True
+        )
+    # finals outside the target cell break the epoch, as a flown epoch that misses it (score_flown)
+    off = outside_target(problem, finals)
+    missed = off.amax(-1) > CELL_TOL_M
+    if bool(missed.any()):
+        sc = Score(
+            sc.fitness, sc.c_avg, sc.c_min, sc.feasible & ~missed, sc.violation + torch.where(missed, off.sum(-1), 0.0)
         )
     if squeeze:
         sc = Score(*(x.squeeze(1) for x in (sc.fitness, sc.c_avg, sc.c_min, sc.feasible, sc.violation)))

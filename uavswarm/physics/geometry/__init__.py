@@ -26,6 +26,7 @@ from uavswarm.physics.geometry.collisions import (
 )
 from uavswarm.physics.geometry.frame import AdaptiveFrame, rotate
 from uavswarm.physics.geometry.motion import (
+    CELL_TOL_M,
     SPEED_RTOL,
     interpolate,
     keep_formation,
@@ -38,6 +39,7 @@ from uavswarm.physics.geometry.motion import (
 from uavswarm.physics.geometry.repair import REPAIR_VERSION, repair_finals
 
 __all__ = [
+    "CELL_TOL_M",
     "DEFAULT_MIN_SEPARATION_M",
     "REPAIR_VERSION",
     "Cell",

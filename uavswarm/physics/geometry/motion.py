@@ -39,6 +39,9 @@ def step_lengths(trajectory: torch.Tensor) -> torch.Tensor:
 #: relative tolerance of the speed check: a step longer than max_step_m * (1 + SPEED_RTOL)
 #: breaks the limit (the rounding of a step pulled to exactly the limit does not)
 SPEED_RTOL = 1e-6
+#: how far (m) past the target cell's edge a final may lie and still count as in it (the rounding
+#: of a final pulled onto the cell's edge does not break it)
+CELL_TOL_M = 1e-4
 
 
 def within_reach(
@@ -48,7 +51,11 @@ def within_reach(
     limit: a final farther than ``max_displacement_m`` from its start is moved into the disc of
     that radius about the start and, with ``low``/``high`` (the target cell's bounds, [D]
     tensors or sequences), into the cell too (alternating projections onto the two convex sets,
-    the cell first, ending on the disc); every other final is returned bit for bit."""
+    the cell first, ending on the disc). Where the two sets meet in a thin lens (a start at
+    nearly the reach from the cell) the projections converge slowly; a final they leave more than
+    ``CELL_TOL_M`` outside the cell is moved back along the segment to the cell's point nearest its
+    start (in both sets wherever the cell can be reached, so the segment is) to where it enters
+    the cell. Every other final is returned bit for bit."""
     disp = final - start
     length = torch.linalg.vector_norm(disp, dim=-1, keepdim=True)
     far = length > max_displacement_m
@@ -68,6 +75,14 @@ def within_reach(
         hi = torch.as_tensor(high, dtype=final.dtype, device=final.device)
         for _ in range(rounds):
             p = pull(torch.maximum(torch.minimum(p, hi), lo))
+        out = far & ((p < lo - CELL_TOL_M) | (p > hi + CELL_TOL_M)).any(-1, keepdim=True)
+        if bool(out.any()):
+            q = torch.maximum(torch.minimum(start, hi), lo).expand_as(p)  # the cell's point nearest the start
+            d = p - q
+            inf = torch.full_like(d, float("inf"))
+            # the largest t in [0, 1] with q + t d in the cell, coordinate by coordinate
+            t = torch.where(d > 0, (hi - q) / d, torch.where(d < 0, (lo - q) / d, inf)).amin(-1, keepdim=True)
+            p = torch.where(out, torch.maximum(torch.minimum(q + t.clamp(0.0, 1.0) * d, hi), lo), p)
     return torch.where(far, p, final)
 
 
