@@ -38,18 +38,23 @@ SIZE = (
     "scenario=swarm8_patrol scenario.n_uavs={n} scenario.label=swarm{n}_patrol scenario.start_sampler=sequential "
     "scenario.scenes=20 scenario.train_scenes=500"
 )
+#: the size transfer's two observations of an agent's own position (``algo.position``): over the
+#: corridor (the world tables' policies), or relative to the target cell in metres
+POSITIONS = {"": [], "_target": ["algo.position=target"]}
+_M = ["eval.algorithms=[cmaes,mappo]", "algo=mappo"]
 #: name -> (evaluate.py overrides, the world's label: its table lands in <out>/worlds/<label>/)
 EVALUATIONS = {
     **{k: ([f"scenario={v}"], v) for k, v in PRESETS.items()},
-    "n16": ([*SIZE.format(n=16).split(), "eval.algorithms=[cmaes,mappo]"], "swarm16_patrol"),
-    "n16_from8": (
-        [*SIZE.format(n=16).split(), "eval.algorithms=[cmaes,mappo]", "algo=mappo", "algo.transfer_from=swarm8_patrol"],
-        "swarm16_patrol",
-    ),
-    "n32_from8": (
-        [*SIZE.format(n=32).split(), "eval.algorithms=[cmaes,mappo]", "algo=mappo", "algo.transfer_from=swarm8_patrol"],
-        "swarm32_patrol",
-    ),
+    "patrol_target": (["scenario=swarm8_patrol", *_M, *POSITIONS["_target"]], "swarm8_patrol"),
+    **{
+        name + tail: ([*SIZE.format(n=n).split(), *_M, *extra, *pos], f"swarm{n}_patrol")
+        for tail, pos in POSITIONS.items()
+        for name, n, extra in (
+            ("n16", 16, []),
+            ("n16_from8", 16, ["algo.transfer_from=swarm8_patrol"]),
+            ("n32_from8", 32, ["algo.transfer_from=swarm8_patrol"]),
+        )
+    },
 }
 #: the agents' benchmark at every size (16,384 swarms of 64: on random actions the rule-3 layer's
 #: projection runs all its rounds, about 2.5 minutes a step on 2 cores; the whole benchmark about 10)
@@ -142,22 +147,30 @@ def table_scenes() -> list[str]:
 
 
 def table_sizes() -> list[str]:
-    native, moved16, moved32 = _rows("n16"), _rows("n16_from8"), _rows("n32_from8")
+    """Per observation of the own position and rule: the 8-UAV policy in its own world, the policy
+    trained at 16 and the 8-UAV one at 16 (its ratio to the former, and to the better of the two
+    policies trained at 16), and the 8-UAV one at 32, beside CMA-ES."""
     out = [
-        "| rule | 16 UAVs: trained at 16 | 16 UAVs: the 8-UAV policy | its ratio | CMA-ES at 16 "
-        "| 32 UAVs: the 8-UAV policy | CMA-ES at 32 |",
-        "|---:|---:|---:|---:|---:|---:|---:|",
+        "| own position | rule | 8 UAVs: the 8-UAV policy | 16 UAVs: trained at 16 | 16 UAVs: the 8-UAV policy "
+        "| x trained at 16 | x the better trained at 16 | CMA-ES at 16 | 32 UAVs: the 8-UAV policy | CMA-ES at 32 |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for rule in (1, 2, 3):
-        row = "mappo_from_swarm8_patrol"
-        own, moved = _f(native, rule, "mappo"), _f(moved16, rule, row)
-        ratio = f"{moved / own:.2f}x" if own and moved is not None else "-"
-        c16, c32 = _f(moved16, rule, "cmaes"), _f(moved32, rule, "cmaes")
-        out.append(
-            f"| {rule} | {_cell(native, rule, 'mappo', c16)} | {_cell(moved16, rule, row, c16)} | "
-            f"{ratio} | {dr.fmt(c16) if c16 else '-'} | {_cell(moved32, rule, row, c32)} | "
-            f"{dr.fmt(c32) if c32 else '-'} |"
-        )
+    names = {"": "over the corridor (the world tables')", "_target": "to the target cell (`algo.position=target`)"}
+    row = "mappo_from_swarm8_patrol"
+    for tail in POSITIONS:
+        home, native = _rows("patrol" + tail), _rows("n16" + tail)
+        moved16, moved32 = _rows("n16_from8" + tail), _rows("n32_from8" + tail)
+        for rule in (1, 2, 3):
+            own, moved = _f(native, rule, "mappo"), _f(moved16, rule, row)
+            best = max((v for v in (_f(_rows("n16" + t), rule, "mappo") for t in POSITIONS) if v), default=None)
+            ratio = f"{moved / own:.2f}x" if own and moved is not None else "-"
+            vs_best = f"{moved / best:.2f}x" if best and moved is not None else "-"
+            c8, c16, c32 = _f(home, rule, "cmaes"), _f(moved16, rule, "cmaes"), _f(moved32, rule, "cmaes")
+            out.append(
+                f"| {names[tail] if rule == 1 else ''} | {rule} | {_cell(home, rule, 'mappo', c8)} | "
+                f"{_cell(native, rule, 'mappo', c16)} | {_cell(moved16, rule, row, c16)} | {ratio} | {vs_best} | "
+                f"{dr.fmt(c16) if c16 else '-'} | {_cell(moved32, rule, row, c32)} | {dr.fmt(c32) if c32 else '-'} |"
+            )
     return out
 
 
@@ -232,11 +245,17 @@ def write_page() -> None:
         "",
         "### One policy, another swarm size",
         "",
-        f"From `{_cmd('n16')}`, `{_cmd('n16_from8')}` and `{_cmd('n32_from8')}`. {dr.made('n16_from8', OUT)} The 8-UAV "
-        "world's MAPPO policy flies 16 and 32 UAVs without retraining (its observation does not depend on N), "
-        "on 20 test scenes of swarm8_patrol's world grown to that size, against a policy trained at 16 (behaviour "
-        "cloning on 500 drawn scenes, then the same 200 PPO iterations) and against CMA-ES (in brackets: the ratio "
-        "to CMA-ES).",
+        "From "
+        + ", ".join(f"`{_cmd(n + t)}`" for t in POSITIONS for n in ("n16", "n16_from8", "n32_from8"))
+        + f" and `{_cmd('patrol_target')}`. {dr.made('n16_from8_target', OUT)} An 8-UAV MAPPO policy of swarm8_patrol "
+        "flies 16 and 32 UAVs without retraining (its observation does not depend on N), on 20 test scenes of "
+        "swarm8_patrol's world grown to that size, against a policy trained at 16 with the same observation "
+        "(behaviour cloning on 500 drawn scenes, then the same 200 PPO iterations), against the better of the two "
+        "policies trained at 16, and against CMA-ES (in brackets: the ratio to CMA-ES). The first column is the "
+        "8-UAV policy in its own world (50 test scenes). The grown world's cells and corridor are sqrt(N / 4) "
+        "times the paper's, so an agent that reads its position over the corridor reads other metres at every N "
+        "(the policy's steps are metres); relative to the target cell in metres, as it reads its neighbours, it "
+        "reads the same distances.",
         "",
         *table_sizes(),
         "",

@@ -70,9 +70,10 @@ def test_a_uav_outside_an_agent_s_k_nearest_does_not_change_its_observation(worl
             assert torch.equal(before[keep], after[keep]) and not torch.equal(before, after)
 
 
+@pytest.mark.parametrize("position", ["corridor", "target"])
 @pytest.mark.parametrize("world", [None, W8, W3D], ids=["paper", "plane", "3d"])
-def test_permuting_the_uavs_permutes_the_observations(world):
-    core = _core(world, num_envs=4)
+def test_permuting_the_uavs_permutes_the_observations(world, position):
+    core = _core(world, num_envs=4, agent_position=position)
     obs = core.observations()
     perm = torch.randperm(core.n, generator=torch.Generator().manual_seed(3))
     pos = core.pos.clone()
@@ -81,7 +82,7 @@ def test_permuting_the_uavs_permutes_the_observations(world):
     torch.testing.assert_close(permuted["policy"], obs["policy"][:, perm], rtol=1e-5, atol=1e-6)
     # the team's reward of one step: the same for the permuted swarm doing the permuted actions
     act = torch.rand(4, *core.action_shape, generator=torch.Generator().manual_seed(4)) * 2 - 1
-    twin = _core(world, num_envs=4)
+    twin = _core(world, num_envs=4, agent_position=position)
     _state(twin, pos)
     r_perm, *_ = core.step(act[:, perm])
     r, *_ = twin.step(act)
@@ -145,3 +146,66 @@ def test_the_agents_settings_are_checked_by_name():
         "neighbours" not in EnvConfig(mode="timeslot").to_dict()
         and EnvConfig(mode="agents").to_dict()["neighbours"] == 4
     )
+
+
+def test_the_target_position_is_the_target_cell_s_corners_in_metres():
+    """``agent_position="target"``: agent 0 at (10, 10) of the paper's scene observes the target
+    cell [60, 120] x [0, 60] as its corners' offsets / 100 m, (0.5, -0.1) and (1.1, 0.5); the rest
+    of its observation is the corridor variant's."""
+    kw = dict(num_envs=1, mode="agents", rule=2, random_starts=False, random_jammer=False)
+    corridor = SwarmEnvCore(EnvConfig(**kw)).observations()["policy"][0, 0]
+    target = SwarmEnvCore(EnvConfig(**kw, agent_position="target")).observations()["policy"][0, 0]
+    assert target.shape[-1] == agent_obs_dim(2, 1, 4, "position", "target") == corridor.shape[-1] + 2
+    assert target[:4].tolist() == pytest.approx([0.5, -0.1, 1.1, 0.5], abs=1e-6)
+    assert torch.equal(target[4:], corridor[2:])
+
+
+@pytest.mark.parametrize("world", [None, W3D], ids=["plane", "3d"])
+def test_the_target_position_moves_with_the_corridor_each_epoch(world):
+    """Over a two-epoch episode the target cell moves by the corridor's shift: each step, an
+    agent's offsets are its cell's corners (plus the shift, and in 3-D the altitude band) less its
+    position, / 100 m, by an independent float64 computation."""
+    core = SwarmEnvCore(
+        EnvConfig(num_envs=3, mode="agents", rule=3, world=world, seed=4, epochs_per_episode=2, agent_position="target")
+    )
+    g, d = core.geometry, core.dims
+    lo0, hi0 = (torch.tensor(b, dtype=torch.float64) for b in g.bounds(g.target_cell))
+    gen = torch.Generator().manual_seed(5)
+    for step in range(core.max_episode_length):
+        obs = core.observations()["policy"].double()
+        epoch = step // core.steps_per_epoch
+        lo, hi = lo0.clone(), hi0.clone()
+        lo[0] += epoch * g.corridor_shift_m
+        hi[0] += epoch * g.corridor_shift_m
+        pos = core.pos.double()
+        torch.testing.assert_close(obs[..., :d], (lo - pos) / NEIGHBOUR_SCALE_M, rtol=0, atol=1e-5)
+        torch.testing.assert_close(obs[..., d : 2 * d], (hi - pos) / NEIGHBOUR_SCALE_M, rtol=0, atol=1e-5)
+        core.step(torch.rand(3, *core.action_shape, generator=gen) * 2 - 1)
+
+
+def test_the_target_position_reads_the_same_metres_in_a_larger_world():
+    """A UAV 30 m before the target cell's low x and 20 m above its low y observes the same offsets
+    in the 8-UAV world (85 m cells) and the 16-UAV one (120 m cells) but for the cell's far corner;
+    over the corridor its coordinates differ."""
+    seen = {}
+    for n in (8, 16):
+        for mode in ("corridor", "target"):
+            core = _core(WorldConfig(n_uavs=n, start_sampler="sequential"), num_envs=1, agent_position=mode)
+            g = core.geometry
+            pos = core.pos.clone()
+            pos[0, 0] = torch.tensor([g.target_cell.x_min - 30.0, g.target_cell.y_min + 20.0])
+            _state(core, pos)
+            seen[n, mode] = core.observations()["policy"][0, 0, :4]
+    assert seen[8, "target"][:2].tolist() == pytest.approx([0.3, -0.2], abs=1e-6)
+    assert torch.equal(seen[8, "target"][:2], seen[16, "target"][:2])
+    assert seen[16, "target"][2:4].tolist() == pytest.approx([0.3 + 1.2, -0.2 + 1.2], abs=1e-5)
+    assert not torch.allclose(seen[8, "corridor"][:2], seen[16, "corridor"][:2])
+
+
+def test_the_agent_position_is_checked_by_name_and_left_out_of_the_keys_at_its_default():
+    with pytest.raises(ValueError, match="agent_position must be one of"):
+        EnvConfig(mode="agents", agent_position="gps")
+    with pytest.raises(ValueError, match="agent_position='target' is the per-agent task's"):
+        EnvConfig(mode="timeslot", agent_position="target")
+    assert "agent_position" not in EnvConfig(mode="agents").to_dict()
+    assert EnvConfig(mode="agents", agent_position="target").to_dict()["agent_position"] == "target"

@@ -157,3 +157,17 @@ def test_the_agents_settings_are_refused_by_name_where_they_do_not_apply():
         build_run_config({"algo": {"name": "ippo"}, "scenario": SCEN, "dtype": "float64"})
     with pytest.raises(ConfigError, match="algo.mode=agents|every UAV an agent"):
         build_run_config({"algo": {"name": "ppo", "mode": "agents"}, "scenario": SCEN})
+    with pytest.raises(ConfigError, match=r"position: expected one of \['corridor', 'target'\], got 'gps'"):
+        build_run_config({"algo": {"name": "mappo", "position": "gps"}, "scenario": SCEN})
+
+
+def test_the_shipped_agents_keep_their_keys_and_the_target_position_has_its_own():
+    """``algo.position`` at its default leaves the policy's key as it was before the setting
+    (the shipped policy of swarm8_patrol, rule 2, is found under it); ``target`` is another policy."""
+    from uavswarm.workflows.algorithms import marl
+    from uavswarm.workflows.envs import compose
+
+    run = compose("scenario=swarm8_patrol", "algo=mappo", "rule=2")
+    assert marl.policy_key("mappo", run, 2, run.params) == "817256f9dc"
+    moved = compose("scenario=swarm8_patrol", "algo=mappo", "rule=2", "algo.position=target")
+    assert marl.policy_key("mappo", moved, 2, moved.params) != "817256f9dc"

@@ -13,7 +13,7 @@ at once on CPU or CUDA. Two things vary, each in one table of small classes:
 the rsl-rl ``VecEnv`` and the gymnasium ``VectorEnv`` and ``Env`` (``UAVSwarm-v0``).
 """
 
-from uavswarm.learning.env.config import DEFAULT_FIXED_STARTS, JAMMER_OBS, MODES, EnvConfig
+from uavswarm.learning.env.config import AGENT_POSITIONS, DEFAULT_FIXED_STARTS, JAMMER_OBS, MODES, EnvConfig
 from uavswarm.learning.env.core import TASKS, SwarmEnvCore
 from uavswarm.learning.env.frontends import (
     RslRlAgentsVecEnv,
@@ -33,6 +33,7 @@ __all__ = [
     "make_gym_vector_env",
     "MODES",
     "JAMMER_OBS",
+    "AGENT_POSITIONS",
     "DEFAULT_FIXED_STARTS",
     "TASKS",
 ]

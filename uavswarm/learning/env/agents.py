@@ -13,8 +13,11 @@ degrees), ``[E, N, D (+1)]``.
 **The observation** of agent i (``policy``, ``[E, N, obs]``, its size independent of N): only what
 UAV i could sense, in this order:
 
-- its position over the corridor in [-1, 1] (D values, as the central observation's) and the
-  epoch's phase in [-1, 1] (1);
+- its position and the epoch's phase in [-1, 1] (1). The position (``agent_position``) is read over
+  the corridor in [-1, 1] (D values, as the central observation's: "corridor"), or as the target
+  cell's low and high corners relative to the UAV / 100 m (2D values: "target"), in metres as the
+  neighbours are: a world grown to N UAVs has cells and a corridor sqrt(N / 4) times the paper's,
+  so over the corridor a policy trained at one N reads other metres at another;
 - its null's (cos, sin) (2) and the jammer power it receives / 100 dBm (1);
 - per jammer (J, the world's): its position relative to the UAV / 1000 m and its velocity / 50 m/s
   (2D; ``jammer_obs="position"``), or the UAV's noisy bearing to it as (cos, sin) (2; ``"bearing"``);
@@ -47,10 +50,12 @@ __all__ = ["AgentTask", "NEIGHBOUR_SCALE_M", "agent_obs_dim"]
 NEIGHBOUR_SCALE_M = 100.0
 
 
-def agent_obs_dim(dims: int, n_jammers: int, neighbours: int, jammer_obs: str) -> int:
-    """The size of an agent's observation: D + 1 + 2 + 1 + J (2D or 2) + K (D + 3)."""
+def agent_obs_dim(dims: int, n_jammers: int, neighbours: int, jammer_obs: str, position: str = "corridor") -> int:
+    """The size of an agent's observation: D (2D with ``position="target"``) + 1 + 2 + 1 + J (2D or 2)
+    + K (D + 3)."""
     per_jammer = 2 * dims if jammer_obs == "position" else 2
-    return dims + 4 + n_jammers * per_jammer + neighbours * (dims + 3)
+    own = dims if position == "corridor" else 2 * dims
+    return own + 4 + n_jammers * per_jammer + neighbours * (dims + 3)
 
 
 class AgentTask(ClosedLoopTask):
@@ -65,7 +70,8 @@ class AgentTask(ClosedLoopTask):
     @staticmethod
     def obs_dims(core) -> dict[str, int]:
         scenes = core.scenes
-        pol = agent_obs_dim(core.dims, scenes.n_jammers, core.cfg.neighbours, core.cfg.jammer_obs)
+        cfg = core.cfg
+        pol = agent_obs_dim(core.dims, scenes.n_jammers, cfg.neighbours, cfg.jammer_obs, cfg.agent_position)
         return {"policy": pol, "state": scenes.obs_dim() + ClosedLoopTask.phase_dims + 1 + core.n}
 
     @staticmethod
@@ -85,8 +91,14 @@ class AgentTask(ClosedLoopTask):
         m = core.scenes.metrics  # the link metrics of the state just observed
         pos, e, n, d = core.pos, core.num_envs, core.n, core.dims
         jam, vel = core.scenes.jammer_view()
-        parts = swarm_parts(core.geometry, pos, core.nulls, core.task.corridor_shift(core))
-        own = [torch.stack(parts[:d], -1), core.task.phase(core, core.t, pos.dtype)[0].unsqueeze(1).expand(e, n, 1)]
+        shift = core.task.corridor_shift(core)
+        parts = swarm_parts(core.geometry, pos, core.nulls, shift)
+        if core.cfg.agent_position == "corridor":
+            where = torch.stack(parts[:d], -1)
+        else:  # the target cell's corners relative to the UAV, in metres / 100
+            lo, hi = target_box(core.geometry, shift, pos)
+            where = torch.cat([lo - pos, hi - pos], -1) / NEIGHBOUR_SCALE_M
+        own = [where, core.task.phase(core, core.t, pos.dtype)[0].unsqueeze(1).expand(e, n, 1)]
         own += [torch.stack(parts[d:], -1), (m.interference_dbm / 100.0).unsqueeze(-1)]
         delta = jam.unsqueeze(1) - pos.unsqueeze(2)  # [E, N, J, D]: UAV -> jammer
         if core.cfg.jammer_obs == "position":
@@ -101,6 +113,18 @@ class AgentTask(ClosedLoopTask):
         policy = torch.cat(own, -1)
         state = central["critic"].unsqueeze(1).expand(e, n, -1)
         return {"policy": policy, "state": state}, first
+
+
+def target_box(geometry, shift, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The target cell of each environment's epoch (shifted along x by ``shift`` [E] m, or not where
+    it is None; in 3-D with the altitude band) as (low, high) [E, 1, D], in ``like``'s dtype."""
+    lo, hi = (torch.as_tensor(b, dtype=like.dtype, device=like.device) for b in geometry.bounds(geometry.target_cell))
+    lo, hi = lo.expand(like.shape[0], 1, -1), hi.expand(like.shape[0], 1, -1)
+    if shift is None:
+        return lo, hi
+    dx = torch.zeros_like(lo)
+    dx[..., 0] = shift.to(like.dtype).unsqueeze(-1)
+    return lo + dx, hi + dx
 
 
 def _neighbours(pos: torch.Tensor, capacity: torch.Tensor, k: int) -> torch.Tensor:

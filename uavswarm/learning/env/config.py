@@ -16,12 +16,14 @@ from uavswarm.learning.env.scenes import scenes_class
 from uavswarm.physics.geometry import GeometryConfig, check_rule
 from uavswarm.physics.radio import LINK_MODES, RadioConfig
 
-__all__ = ["EnvConfig", "MODES", "REWARDS", "JAMMER_OBS", "DEFAULT_FIXED_STARTS"]
+__all__ = ["EnvConfig", "MODES", "REWARDS", "JAMMER_OBS", "AGENT_POSITIONS", "DEFAULT_FIXED_STARTS"]
 
 MODES = ("epoch", "timeslot", "agents")
 #: the closed loop's rewards (``EnvConfig.reward``)
 REWARDS = ("timeslot", "epoch")
 JAMMER_OBS = ("position", "bearing")
+#: how an agent observes its own position (``EnvConfig.agent_position``)
+AGENT_POSITIONS = ("corridor", "target")
 DEFAULT_FIXED_STARTS = ((10.0, 10.0), (10.0, 50.0), (50.0, 10.0), (50.0, 50.0))
 
 
@@ -63,6 +65,11 @@ class EnvConfig:
     bearing_noise_deg: float = 5.0
     #: the per-agent task (mode="agents"): how many nearest UAVs each agent observes
     neighbours: int = 4
+    #: the per-agent task: how an agent observes its own position (``AGENT_POSITIONS``): "corridor",
+    #: its coordinates mapped to [-1, 1] over the corridor (D values, as the central observation's);
+    #: "target", its offsets to the target cell's low and high corners / 100 m (2D values: in metres,
+    #: as its neighbours are, so a policy reads the same distances in a world of another size)
+    agent_position: str = "corridor"
     #: the closed loop's reward (modes timeslot and agents): "timeslot", log10(1 + F_t) of every
     #: timeslot reached; "epoch", log10(1 + F) of each epoch (F: the mean of its timeslots' F_t,
     #: its start's included, as the evaluation scores a flown epoch), paid out as it accrues (each
@@ -93,6 +100,14 @@ class EnvConfig:
             raise ValueError(f"EnvConfig.neighbours must be an int >= 0, got {self.neighbours!r}")
         if self.mode != "agents" and self.neighbours != 4:
             raise ValueError(f"EnvConfig.neighbours={self.neighbours} is the per-agent task's: set mode='agents'")
+        if self.agent_position not in AGENT_POSITIONS:
+            raise ValueError(
+                f"EnvConfig.agent_position must be one of {list(AGENT_POSITIONS)}, got {self.agent_position!r}"
+            )
+        if self.mode != "agents" and self.agent_position != "corridor":
+            raise ValueError(
+                f"EnvConfig.agent_position={self.agent_position!r} is the per-agent task's: set mode='agents'"
+            )
         if not isinstance(self.arrival, bool):
             raise ValueError(f"EnvConfig.arrival must be true or false, got {self.arrival!r}")
         if self.arrival and (self.mode == "epoch" or self.safety_layer):
@@ -157,4 +172,6 @@ class EnvConfig:
             del d["reward"]
         if not self.arrival:  # (likewise)
             del d["arrival"]
+        if self.agent_position == "corridor":  # (likewise)
+            del d["agent_position"]
         return scenes_class(self).config_dict(self, d)

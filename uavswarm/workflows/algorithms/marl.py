@@ -30,7 +30,7 @@ import torch
 from uavswarm._checks import require_ints
 from uavswarm._fingerprint import fingerprint
 from uavswarm._io import ArtifactError
-from uavswarm.learning.env import EnvConfig
+from uavswarm.learning.env import AGENT_POSITIONS, EnvConfig
 from uavswarm.learning.rl import PPOConfig
 from uavswarm.physics.geometry.safety import SAFETY_VERSION
 from uavswarm.workflows import artifacts
@@ -63,6 +63,10 @@ class MarlParams(PPOConfig):
     #: the team's reward (``EnvConfig.reward``): "timeslot", log10(1 + F_t) per timeslot, or
     #: "epoch", log10(1 + F) of each epoch as the evaluation scores it
     reward: str = "timeslot"
+    #: how an agent observes its own position (``EnvConfig.agent_position``): "corridor", its
+    #: coordinates over the corridor in [-1, 1], or "target", its offsets to the target cell's
+    #: corners in metres (the same distances in a world of another size)
+    position: str = "corridor"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -72,6 +76,8 @@ class MarlParams(PPOConfig):
             raise ValueError(f"bc must be true or false, got {self.bc!r}")
         ppo.refuse_fixed_phase(self.iterations_fixed)  # the agents train in a world
         ppo.check_reward(self.reward, "agents")
+        if self.position not in AGENT_POSITIONS:
+            raise ValueError(f"position: expected one of {list(AGENT_POSITIONS)}, got {self.position!r}")
         if self.transfer_from is not None and not (isinstance(self.transfer_from, str) and self.transfer_from):
             raise ValueError(f"transfer_from: expected a world preset's name or null, got {self.transfer_from!r}")
         rules = self.safety_rules
@@ -95,7 +101,7 @@ def env_config(run, rule: int, p: MarlParams, device: str | None = None) -> EnvC
         device=device,
         reward=p.reward,
     )
-    return dataclasses.replace(cfg, neighbours=p.neighbours)
+    return dataclasses.replace(cfg, neighbours=p.neighbours, agent_position=p.position)
 
 
 def _bc(run, p: MarlParams) -> bool:
@@ -115,8 +121,8 @@ def policy_key(variant: str, run, rule: int, p: MarlParams) -> str:
     excepted), the seed, the environment (its world but the test scenes' count and source) and the
     behaviour-cloning data set; the closed loop's safety layer by its version."""
     ppo = dataclasses.asdict(p)
-    # (the reward is the environment's: env holds it)
-    for k in ("logger", "wandb_project", "save_interval", "eval_interval", "transfer_from", "reward"):
+    # (the reward and the position are the environment's: env holds them)
+    for k in ("logger", "wandb_project", "save_interval", "eval_interval", "transfer_from", "reward", "position"):
         ppo.pop(k)
     env = env_config(run, rule, p, device="cpu").to_dict()
     env.pop("device")
