@@ -261,3 +261,29 @@ def test_planner_rows_and_samples_in_the_evaluation(tmp_path):
     assert any(m.startswith("continuous_hybrid_rule2_") for m in made)  # the cmaes row's own test set
     assert any(m.startswith("continuous_gradient_rule3_") for m in made)
     assert any(m.startswith("continuous_exhaustive_rule3_") for m in made)
+
+
+def test_a_trained_policy_s_provenance_names_the_command_as_typed(tmp_path):
+    """train.py keeps the overrides it was given as the policy's command (a grown world's label is
+    not a preset, and algo.position is not in a command rebuilt from the world, so that one would
+    train another policy)."""
+    args = [
+        "algo=mappo",
+        "scenario=swarm8_patrol",
+        "scenario.n_uavs=4",
+        "scenario.label=tiny4_patrol",
+        "scenario.scenes=2",
+        "rule=1",
+        "algo.bc=false",
+        "algo.num_envs=8",
+        "algo.iterations_random=1",
+        "algo.num_steps_per_env=5",
+        "algo.logger=none",
+        "algo.position=target",
+    ]
+    out = run_cli("train.py", *args, f"artifacts_dir={tmp_path}/a", f"hydra.run.dir={tmp_path}/run")
+    assert out.returncode == 0, out.stderr[-2000:]
+    (folder,) = os.listdir(tmp_path / "a" / "ppo")
+    prov = json.load(open(tmp_path / "a" / "ppo" / folder / "provenance.json"))
+    # (Hydra's own settings, such as hydra.run.dir, are where it writes, not what it trains)
+    assert prov["command"] == " ".join(["python train.py", *args, f"artifacts_dir={tmp_path}/a"])

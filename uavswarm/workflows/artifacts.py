@@ -209,3 +209,17 @@ def keep_policy(run: RunConfig, rule: int, key: str, prefix: str, log_dir: str) 
 
 def write_provenance(folder: str, **info) -> str:
     return atomic_json(os.path.join(folder, "provenance.json"), info)
+
+
+def train_command(fallback: str) -> str:
+    """The command that trains what is being kept: ``python train.py`` and the overrides Hydra
+    was given, when this process is train.py's (its typed command, not a guess at it), else
+    ``fallback`` (the library called without Hydra)."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+    except ImportError:  # the library without Hydra
+        return fallback
+    if not HydraConfig.initialized() or HydraConfig.get().job.name != "train":
+        return fallback
+    overrides = HydraConfig.get().overrides.task
+    return " ".join(["python train.py", *(f'"{o}"' if "[" in o or " " in o else o for o in overrides)])

@@ -184,7 +184,9 @@ def train(variant: str, run, run_dir: str, log) -> dict:
         variant=variant,
         params=dataclasses.asdict(p),
         bc_dataset=_bc_fingerprint(run, rule, p),
-        command=f"python train.py algo={variant} scenario={w.label} rule={rule} seed={run.seed}",
+        command=artifacts.train_command(
+            f"python train.py algo={variant} scenario={w.label} rule={rule} seed={run.seed}"
+        ),
         train_s=res.seconds,
         torch=torch.__version__,
         test_row=test_row,

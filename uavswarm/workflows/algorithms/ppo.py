@@ -281,7 +281,7 @@ def _train(run, rule: int, p: Params, run_dir: str, log, small: bool) -> dict:
         world=run.world(),
         params=dataclasses.asdict(p),
         bc_dataset=bc_fp,
-        command=f"python train.py algo=ppo{scene} rule={rule} seed={run.seed}"
+        command=artifacts.train_command(f"python train.py algo=ppo{scene} rule={rule} seed={run.seed}")
         if not small
         else "evaluate.py's stand-in (eval.small_ppo_*)",
         train_s=res.seconds,
