@@ -130,7 +130,9 @@ def antenna_table() -> list[str]:
         for sc, ru in cols:
             r = at.get((a, sc, ru))
             cells.append(
-                "-" if r is None else dr.fmt(r["ga_F"]) + (f" ({r['ga_over_paper']:.3g}x)" if a != antennas[0] else "")
+                "-"
+                if r is None
+                else dr.fmt(r["ga_F"]) + (f" ({dr.fmt(r['ga_over_paper'])}x)" if a != antennas[0] else "")
             )
         rate = next((at[(a, sc, ru)] for sc, ru in cols if sc == "paper" and (a, sc, ru) in at), None)
         tail = "- | -" if rate is None else f"{dr.fmt(rate['evals_per_s'], 2)} | {rate['rate_over_paper']:.2f}"
