@@ -467,12 +467,12 @@ def score_finals(
             problem, traj, skip_first=first or start_metrics(problem, finals.dtype, finals.device), linear=True
         )
     # finals outside the target cell break the epoch, as a flown epoch that misses it (score_flown)
+    # (no test of any(): no device sync in the searches' inner loop; a plan inside adds 0 m)
     off = outside_target(problem, finals)
     missed = off.amax(-1) > CELL_TOL_M
-    if bool(missed.any()):
-        sc = Score(
-            sc.fitness, sc.c_avg, sc.c_min, sc.feasible & ~missed, sc.violation + torch.where(missed, off.sum(-1), 0.0)
-        )
+    sc = Score(
+        sc.fitness, sc.c_avg, sc.c_min, sc.feasible & ~missed, sc.violation + torch.where(missed, off.sum(-1), 0.0)
+    )
     if squeeze:
         sc = Score(*(x.squeeze(1) for x in (sc.fitness, sc.c_avg, sc.c_min, sc.feasible, sc.violation)))
     return sc
