@@ -19,6 +19,8 @@ from uavswarm.workflows.config import EvalConfig, build_run_config
 
 RADIO = RadioConfig.preset("standard")
 
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
 
 def read_rows(path):
     with open(path, newline="") as f:
@@ -109,6 +111,42 @@ def test_a_drawn_learners_settings_reach_it_and_bad_ones_are_named(tmp_path):
         drawn_run(tmp_path, k=0)
     with pytest.raises(ValueError, match=r"algo=xgb_cont runs under \['progressing'\], got scenario=mission"):
         build_run_config({"algo": {"name": "xgb_cont"}, "scenario": {"name": "mission"}})
+
+
+def test_the_drawn_knn_s_k_is_each_rule_s_cross_validated_one_unless_given(tmp_path):
+    """By default each rule's model has the k that scripts/knn_cv.py chose for it; ``k`` sets every
+    rule's, ``by_rule`` the rules it names; a bad one is refused by name. The fitted model has it."""
+    from uavswarm.workflows.algorithms.knn_cont import K_CROSS_VALIDATED
+    from uavswarm.workflows.learners import load_or_fit_drawn, sl_config
+
+    auto = drawn_run(tmp_path)
+    assert [sl_config(auto, "knn", "knn_cont", r).k for r in (1, 2, 3)] == [K_CROSS_VALIDATED[r] for r in (1, 2, 3)]
+    assert len(set(K_CROSS_VALIDATED.values())) == 3  # the rules' choices differ, so the test can tell them apart
+    every = drawn_run(tmp_path, k=4)
+    assert [sl_config(every, "knn", "knn_cont", r).k for r in (1, 2, 3)] == [4, 4, 4]
+    named = drawn_run(tmp_path, k=4, by_rule={"rule3": {"k": 2}})
+    assert [sl_config(named, "knn", "knn_cont", r).k for r in (1, 2, 3)] == [4, 4, 2]
+    assert load_or_fit_drawn(named, "knn", "knn_cont", 3, log=lambda m: None).model[-1].n_neighbors == 2
+    with pytest.raises(ValueError, match="k differs by rule; name the rule"):
+        sl_config(auto, "knn", "knn_cont")
+    with pytest.raises(ValueError, match=r"by_rule.rule2.k: SLConfig.k must be an int >= 1, got 0"):
+        drawn_run(tmp_path, by_rule={"rule2": {"k": 0}})
+    with pytest.raises(ValueError, match=r"by_rule.rule1: unknown setting\(s\) \['n'\]"):
+        drawn_run(tmp_path, by_rule={"rule1": {"n": 3}})
+
+
+def test_the_cross_validation_that_chose_k_runs_on_the_training_scenes_only(tmp_path):
+    """scripts/knn_cv.py on 40 drawn scenes (5 folds of 8): a share of the teacher's mean F per k
+    and fold, each positive (the repaired plans are feasible and every link carries something)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("knn_cv", os.path.join(ROOT, "scripts", "knn_cv.py"))
+    knn_cv = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(knn_cv)
+    run = drawn_run(tmp_path)
+    scores = knn_cv.cross_validate(run, 3, [1, 2])
+    assert set(scores) == {1, 2} and all(len(v) == 5 for v in scores.values())
+    assert all(0 < x for v in scores.values() for x in v)
 
 
 def test_the_polish_row_starts_from_the_learners_plan_and_never_falls_below_it(tmp_path):

@@ -87,10 +87,16 @@ _POLISH_KEYS = ("polish_budget", "polish_sigma0", "polish_by_rule")
 POLISH_POPULATION = 10
 
 
-def sl_config(run, learner: str, algo: str | None = None) -> SLConfig:
+def sl_config(run, learner: str, algo: str | None = None, rule: int | None = None) -> SLConfig:
     """The learner's settings from the parameters of ``algo`` (default: the learner itself; e.g.
-    ``knn_cont`` for the KNN fitted on drawn scenes)."""
-    params = dataclasses.asdict(run.params_for(algo or learner))
+    ``knn_cont`` for the KNN fitted on drawn scenes), with those its ``by_rule`` sets for ``rule``."""
+    p = run.params_for(algo or learner)
+    params = dataclasses.asdict(p)
+    params.pop("by_rule", None)
+    if hasattr(p, "k_for"):  # a k per rule (algo=knn_cont)
+        if rule is None:
+            raise ValueError(f"sl_config: {algo}'s k differs by rule; name the rule")
+        params["k"] = p.k_for(rule)
     return SLConfig(
         learner=learner,
         device="cuda" if run.device.startswith("cuda") else "cpu",
@@ -338,7 +344,7 @@ def load_or_fit_drawn(run, learner: str, algo: str, rule: int, log) -> SwarmRegr
     def build():
         data = world_training_set(run, rule, log, world)
         log(f"[{algo}] fitting {learner} on {len(data):,} drawn scenes of the paper's world for rule {rule}")
-        model = SwarmRegressor(sl_config(run, learner, algo)).fit_world(data)
+        model = SwarmRegressor(sl_config(run, learner, algo, rule)).fit_world(data)
         model.meta["key"] = os.path.basename(path)
         model.save(path)
         log(f"[{algo}] fitted in {model.meta['fit_seconds']:.1f} s -> {path}")
