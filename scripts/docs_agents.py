@@ -77,12 +77,16 @@ def run_evaluation(name: str) -> None:
     dr.run_command(["evaluate.py", *overrides, f"out_dir={out}", f"artifacts_dir={art}"])
 
 
-def _rows(name: str) -> dict[tuple[int, str], dict]:
-    path = os.path.join(OUT, name, "worlds", EVALUATIONS[name][1], "comparison.csv")
+def read_rows(path: str) -> dict[tuple[int, str], dict]:
+    """A comparison.csv as (rule, algorithm) -> its row; {} where it is not there (not run)."""
     if not os.path.exists(path):
         return {}
     with open(path, newline="") as f:
         return {(int(r["rule"]), r["algorithm"]): r for r in csv.DictReader(f)}
+
+
+def _rows(name: str) -> dict[tuple[int, str], dict]:
+    return read_rows(os.path.join(OUT, name, "worlds", EVALUATIONS[name][1], "comparison.csv"))
 
 
 def _f(rows, rule, algo) -> float | None:
@@ -90,7 +94,8 @@ def _f(rows, rule, algo) -> float | None:
     return None if r is None else float(r["fitness_mean"])
 
 
-def _cell(rows, rule, algo, ref=None) -> str:
+def cell(rows, rule, algo, ref=None) -> str:
+    """A row's mean F (and its ratio to ``ref``), its collisions where not 0; a dash where it has none."""
     v = _f(rows, rule, algo)
     if v is None:
         return "-"
@@ -112,9 +117,9 @@ def table_presets() -> list[str]:
             ref = _f(rows, rule, "cmaes")
             if ref is None:
                 continue
-            cells = [_cell(rows, rule, a, ref) for a in ("mappo", "ippo", "ppo_timeslot", "ppo")]
+            cells = [cell(rows, rule, a, ref) for a in ("mappo", "ippo", "ppo_timeslot", "ppo")]
             out.append(
-                f"| {label} | {rule} | " + " | ".join(cells) + f" | {dr.fmt(ref)} | {_cell(rows, rule, 'ga', ref)} |"
+                f"| {label} | {rule} | " + " | ".join(cells) + f" | {dr.fmt(ref)} | {cell(rows, rule, 'ga', ref)} |"
             )
     return out
 
@@ -167,9 +172,9 @@ def table_sizes() -> list[str]:
             vs_best = f"{moved / best:.2f}x" if best and moved is not None else "-"
             c8, c16, c32 = _f(home, rule, "cmaes"), _f(moved16, rule, "cmaes"), _f(moved32, rule, "cmaes")
             out.append(
-                f"| {names[tail] if rule == 1 else ''} | {rule} | {_cell(home, rule, 'mappo', c8)} | "
-                f"{_cell(native, rule, 'mappo', c16)} | {_cell(moved16, rule, row, c16)} | {ratio} | {vs_best} | "
-                f"{dr.fmt(c16) if c16 else '-'} | {_cell(moved32, rule, row, c32)} | {dr.fmt(c32) if c32 else '-'} |"
+                f"| {names[tail] if rule == 1 else ''} | {rule} | {cell(home, rule, 'mappo', c8)} | "
+                f"{cell(native, rule, 'mappo', c16)} | {cell(moved16, rule, row, c16)} | {ratio} | {vs_best} | "
+                f"{dr.fmt(c16) if c16 else '-'} | {cell(moved32, rule, row, c32)} | {dr.fmt(c32) if c32 else '-'} |"
             )
     return out
 
@@ -263,10 +268,15 @@ def write_page() -> None:
         "",
         *bench_lines(),
     ]
-    with open(PAGE) as f:
+    write_between(PAGE, MARK, part)
+
+
+def write_between(page_path: str, mark: tuple[str, str], part: list[str]) -> None:
+    """Replace what stands between a page's two markers with ``part``'s lines."""
+    with open(page_path) as f:
         page = f.read()
-    a, b = page.index(MARK[0]) + len(MARK[0]), page.index(MARK[1])
-    with open(PAGE, "w") as f:
+    a, b = page.index(mark[0]) + len(mark[0]), page.index(mark[1])
+    with open(page_path, "w") as f:
         f.write(page[:a] + "\n" + "\n".join(part).rstrip() + "\n" + page[b:])
 
 

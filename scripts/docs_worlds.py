@@ -15,7 +15,6 @@ written between the markers of docs/worlds.md, each world's command, commit and 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import shutil
@@ -71,21 +70,6 @@ def sources() -> list[tuple[str, str, str]]:
     return out
 
 
-def _rows(path: str) -> dict[tuple[int, str], dict]:
-    if not os.path.exists(path):
-        return {}
-    with open(path, newline="") as f:
-        return {(int(r["rule"]), r["algorithm"]): r for r in csv.DictReader(f)}
-
-
-def _cell(rows, rule: int, algo: str) -> str:
-    r = rows.get((rule, algo))
-    if r is None:
-        return "-"
-    col = float(r["collision_pct"])
-    return dr.fmt(r["fitness_mean"]) + (f", {col:.0f} % coll." if col > 0 else "")
-
-
 def _ratio(x: float) -> str:
     return f"{x:,.0f}x" if x >= 100 else f"{x:.2g}x" if x < 10 else f"{x:.0f}x"
 
@@ -96,14 +80,14 @@ def table() -> list[str]:
         "|---|---:|" + "---:|" * (len(COLUMNS) + 1),
     ]
     for preset, path, _ in sources():
-        rows = _rows(path)
+        rows = da.read_rows(path)
         if not rows:
             out.append(f"| {preset} | - | " + " | ".join("-" for _ in COLUMNS) + " | not run |")
             continue
         for rule in sorted({r for r, _ in rows}):
             ga, cm = rows.get((rule, "ga")), rows.get((rule, "cmaes"))
             gain = _ratio(float(cm["fitness_mean"]) / float(ga["fitness_mean"])) if ga and cm else "-"
-            cells = " | ".join(_cell(rows, rule, a) for a, _ in COLUMNS)
+            cells = " | ".join(da.cell(rows, rule, a) for a, _ in COLUMNS)
             out.append(f"| {preset if rule == min(r for r, _ in rows) else ''} | {rule} | {cells} | {gain} |")
     return out
 
@@ -140,14 +124,6 @@ def antenna_table() -> list[str]:
     return out
 
 
-def _write(mark: tuple[str, str], part: list[str]) -> None:
-    with open(PAGE) as f:
-        page = f.read()
-    a, b = page.index(mark[0]) + len(mark[0]), page.index(mark[1])
-    with open(PAGE, "w") as f:
-        f.write(page[:a] + "\n" + "\n".join(part).rstrip() + "\n" + page[b:])
-
-
 def write_page() -> None:
     stamps = [f"- `{_cmd(p)}`: {m}" for p, _, m in sources()]
     part = [
@@ -161,8 +137,9 @@ def write_page() -> None:
         "",
         *stamps,
     ]
-    _write(MARK, part)
-    _write(
+    da.write_between(PAGE, MARK, part)
+    da.write_between(
+        PAGE,
         ANTENNA_MARK,
         [
             "`python benchmarks/antennas.py`: the GA at the paper's budget; \"paper\" = the authors' 100 scenes, "
