@@ -34,7 +34,12 @@ from uavswarm.physics.geometry import (
 )
 from uavswarm.physics.radio import RadioConfig, link_metrics, nulls_toward
 from uavswarm.planners.cmaes import CMAESConfig
-from uavswarm.planners.exhaustive import ExhaustiveConfig, exhaustive_discrete  # noqa: F401 - part of the solvers API
+from uavswarm.planners.exhaustive import (  # noqa: F401 - ExhaustiveConfig, exhaustive_discrete: part of the solvers API
+    ExhaustiveConfig,
+    exhaustive_discrete,
+    relabelled,
+    relabellings,
+)
 from uavswarm.planners.ga import GAConfig, GAResult, GeneSpace
 from uavswarm.planners.optimize import optimize, optimizer_name
 from uavswarm.planners.seeds import seed_plans
@@ -108,7 +113,23 @@ def progressing(
     ``seed_finals`` [S, N, D]: start the search from these finals instead of the formation plan
     (e.g. to polish a policy's plans; README, "PPO at and above the planners", measured it as a
     relabelling teacher); the result is never worse than that plan.
+
+    A :class:`~uavswarm.planners.optimize.HybridConfig` with ``runs`` > 1 or ``once_per_scene``
+    plans through :func:`_per_scene`: the distinct scenes once, each run a copy of them in one
+    batch, each scene's best run kept.
     """
+    if getattr(cfg, "runs", 1) > 1 or getattr(cfg, "once_per_scene", False):
+        return _per_scene(
+            problem,
+            cfg,
+            generator=generator,
+            discrete=discrete,
+            per_timeslot=per_timeslot,
+            seed_formation=seed_formation,
+            seed_finals=seed_finals,
+            dtype=dtype,
+            progress=progress,
+        )
     t0 = time.perf_counter()
     device = generator.device
     s, n, tt = problem.n_scenarios, problem.n_uavs, problem.geometry.timeslots
@@ -224,6 +245,41 @@ def progressing(
 
 #: how far (m, summed over the UAVs) a per-timeslot plan's finals may end outside the target cell
 CELL_ATOL_M = 1e-4
+
+
+def _per_scene(problem: EpochProblem, cfg, *, generator, seed_finals=None, **kw) -> EpochSolution:
+    """:func:`progressing` under a hybrid's ``runs`` and ``once_per_scene``: the distinct scenes
+    (every scene when ``once_per_scene`` is off), ``runs`` copies of them planned as one batch by
+    the same configuration with one run, each scene's best copy by the feasibility-first rank,
+    renumbered for every scene it stands for. The solution is scored on ``problem`` itself; it
+    keeps no optimiser history (``ga``: None)."""
+    import dataclasses
+
+    t0 = time.perf_counter()
+    s, runs = problem.n_scenarios, cfg.runs
+    if cfg.once_per_scene:
+        first, order, rep_of = relabellings(problem)
+    else:
+        first = torch.arange(s, device=problem.starts.device)
+    u = int(first.shape[0])
+    copies = problem.subset(first.repeat(runs))  # run-major: copy r of scene i is row r u + i
+    if seed_finals is not None:  # in each representative's numbering, as the copies are numbered
+        if tuple(seed_finals.shape[:1]) != (s,):
+            raise ValueError(
+                f"seed_finals must have shape {(s, problem.n_uavs, problem.geometry.dims)}, got "
+                f"{tuple(seed_finals.shape)}"
+            )
+        seed_finals = seed_finals[first].repeat(runs, *([1] * (seed_finals.dim() - 1)))
+    one = dataclasses.replace(cfg, runs=1, once_per_scene=False)
+    sol = progressing(copies, one, generator=generator, seed_finals=seed_finals, **kw)
+    pick = sol.score.rank_key().view(runs, u).argmax(0)  # [U]: each scene's best run (the first on a tie)
+    rows = pick * u + torch.arange(u, device=pick.device)
+    traj, nulls = sol.trajectory[rows], sol.nulls[rows] if problem.optimise_nulls else None
+    if cfg.once_per_scene:
+        traj = relabelled(traj, first, order, rep_of)
+        if nulls is not None:
+            nulls = relabelled(nulls.unsqueeze(-1), first, order, rep_of).squeeze(-1)
+    return make_solution(problem, traj, sol.algorithm, t0, nulls=nulls)
 
 
 def _finals_plan(problem: EpochProblem, discrete: bool, repair: int):

@@ -4,7 +4,12 @@ the rendezvous plans (``uavswarm.planners.seeds``), so that scene by scene its p
 below any of them: the ``best`` row of evaluate.py.
 
 The rendezvous seed is rule 2's alone: rule 1's grid optimum is already a pile-up, and rule 3
-forbids any meeting (measured with it: +1 % F at twice the time, docs/planners.md)."""
+forbids any meeting (measured with it: +1 % F at twice the time, docs/planners.md).
+
+Each distinct scene is planned once (``once_per_scene``: a test set's 24 orderings of a scene get
+one plan, renumbered), and under rules 2-3 four times over with four times algo=cmaes's CMA-ES
+budget (``runs``), each scene keeping its best run: independent runs find other optima of this
+rugged landscape, where one longer run stalls on its first (docs/planners.md)."""
 
 from __future__ import annotations
 
@@ -19,18 +24,26 @@ from uavswarm.workflows.algorithms import cmaes
 
 def _by_rule_defaults() -> dict:
     table = cmaes.by_rule_defaults()
-    table["rule2"] = {**table["rule2"], "seeds": ("grid", "pileup", "rendezvous")}
+    # rules 2-3: four runs, each with four times algo=cmaes's CMA-ES evaluations (rule 2: its 300
+    # GA evaluations, then 3,600 of CMA-ES); rule 1's one run of algo=cmaes's budget already
+    # finds its best known plan on every test scene (docs/planners.md, "the best planner's budget")
+    table["rule2"] = {**table["rule2"], "seeds": ("grid", "pileup", "rendezvous"), "budget": 3900, "runs": 4}
+    table["rule3"] = {**table["rule3"], "budget": 2000, "runs": 4}
     return table
 
 
 @dataclass(frozen=True)
 class Params(cmaes.Params):
-    """``algo=cmaes``'s settings and the plans it starts from (``seeds``, names of
-    ``uavswarm.planners.seeds.SEEDS``; the formation-keeping plan is always one)."""
+    """``algo=cmaes``'s settings, the plans it starts from (``seeds``, names of
+    ``uavswarm.planners.seeds.SEEDS``; the formation-keeping plan is always one), how many
+    independent runs each scene keeps the best of (``runs``) and whether a scene's orderings are
+    planned once (``once_per_scene``; ``HybridConfig``)."""
 
     task: str = "dataset"  # it plans one-epoch continuous finals: no scenario runs
     kind: str = "continuous"
     seeds: tuple = ("grid", "pileup")
+    runs: int = 1
+    once_per_scene: bool = True
     by_rule: dict = field(default_factory=_by_rule_defaults)
 
     def __post_init__(self) -> None:
@@ -45,6 +58,10 @@ class Params(cmaes.Params):
                         raise ValueError(f"by_rule.{key}.seeds: {e}") from None
             object.__setattr__(self, "by_rule", table)
         cmaes.Params.__post_init__(self)
+        # runs and once_per_scene (every rule's: cmaes.Params checks each rule's settings as one
+        # without a table, so this runs for each)
+        if not self.by_rule:
+            HybridConfig(runs=self.runs, once_per_scene=self.once_per_scene)
         if self.kind != "continuous" or self.task != "dataset":
             raise ValueError(
                 "the best planner plans one-epoch continuous finals (its seeds are continuous plans): "
@@ -56,7 +73,8 @@ class Params(cmaes.Params):
         cfg = cmaes.Params.planner_config(self, rule)
         if not isinstance(cfg, HybridConfig):
             cfg = HybridConfig(stages=(cfg,))
-        return dataclasses.replace(cfg, seeds=self.for_rule(rule).seeds)
+        p = self.for_rule(rule)
+        return dataclasses.replace(cfg, seeds=p.seeds, runs=p.runs, once_per_scene=p.once_per_scene)
 
 
 train = planners.train
