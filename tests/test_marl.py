@@ -171,3 +171,28 @@ def test_the_shipped_agents_keep_their_keys_and_the_target_position_has_its_own(
     assert marl.policy_key("mappo", run, 2, run.params) == "817256f9dc"
     moved = compose("scenario=swarm8_patrol", "algo=mappo", "rule=2", "algo.position=target")
     assert marl.policy_key("mappo", moved, 2, moved.params) != "817256f9dc"
+
+
+def test_every_shipped_agents_policy_is_what_its_provenance_command_trains():
+    """Each shipped MAPPO / IPPO policy's provenance names the command that trains it: composed
+    as train.py composes it, that command's policy key is the folder's, so it can be retrained
+    (or found) from the command alone."""
+    import glob
+    import json
+    import os
+    import shlex
+
+    from uavswarm.workflows.algorithms import marl
+    from uavswarm.workflows.envs import compose
+
+    shipped = os.path.join(os.path.dirname(__file__), "..", "assets", "ppo")
+    folders = sorted(f for v in ("mappo", "ippo") for f in glob.glob(os.path.join(shipped, f"*_{v}_rule*")))
+    assert len(folders) >= 12
+    for folder in folders:
+        with open(os.path.join(folder, "provenance.json")) as f:
+            prov = json.load(f)
+        words = shlex.split(prov["command"])
+        assert words[:2] == ["python", "train.py"], prov["command"]
+        run = compose(*words[2:])
+        key = marl.policy_key(prov["variant"], run, prov["rule"], run.params)
+        assert folder.endswith(f"-{key}"), f"{os.path.basename(folder)}: {prov['command']!r} trains {key}"
