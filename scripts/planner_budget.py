@@ -3,14 +3,14 @@
     python scripts/planner_budget.py                  # standard and released, rules 1-3, then the page
     python scripts/planner_budget.py --no-run         # write the page from results/planner_budget.json
 
-For each preset and rule it plans the evaluation's test scenes (the authors' 100, each once: a
-planner that treats the UAVs alike plans the 24 orderings of a scene as one) with ``algo=best``'s
-rule settings (its seeds and repair) but ``algo=cmaes``'s CMA-ES budgets scaled (``x``), and
-``runs`` independent runs, on one thread. It reports the wall time per test row (the 24
-orderings share a scene's time, as in evaluate.py's ``s / decision``) and against the GA's
-(its test set's time per run), the mean ratio to the best known plan (``assets/best_known.csv``)
-and the share of scenes within 5 % of it; ``algo=best``'s own setting is marked. The table lands between the markers of
-docs/planners.md with the command, the commit and the machine stamped in.
+For each preset and rule it plans the evaluation's test scenes (the authors' 100, each once, as
+evaluate.py's planner rows plan them before giving each of a scene's 24 orderings its plan,
+renumbered) with ``algo=best``'s rule settings (its seeds and repair) but ``algo=cmaes``'s CMA-ES
+budgets scaled (``x``), and ``runs`` independent runs, with evaluate.py's threads. It reports the wall time
+per scene (evaluate.py's ``s / decision``) and over the GA's (its test set's time per run, one
+per scene), the mean ratio to the best known plan (``assets/best_known.csv``) and the share of
+scenes within 5 % of it; ``algo=best``'s own setting is marked. The table lands between the
+markers of docs/planners.md with the command, the commit and the machine stamped in.
 """
 
 from __future__ import annotations
@@ -52,12 +52,14 @@ def measure(preset: str, overrides: list[str], rules) -> list[dict]:
         cfg = compose(config_name="config", overrides=[*overrides, f"eval.rules=[{','.join(map(str, rules))}]"])
     run = from_hydra(cfg, "evaluate")
     table = BestKnown.load()
-    torch.set_num_threads(1)
+    from uavswarm import threads
+
+    threads.set_threads(run.threads)  # as evaluate.py sets them (auto: the usable cores)
     rows = []
     for rule in run.eval.rules:
         test = artifacts.test_set(run, rule, print)
         prob, _ = test.to_problem(run.dtype)
-        scenes = prob.subset(relabellings(prob)[0])
+        scenes = prob.subset(relabellings(prob)[0])  # the distinct scenes, as the planner rows plan them
         known = torch.as_tensor(table.fitness(models_key(test.spec.world(), rule), scenes.starts, scenes.jammer))
         ga_s = float(test.meta.get("ga_seconds_per_run") or float("nan"))
         best = run.params_for("best").planner_config(rule)
@@ -87,8 +89,9 @@ def measure(preset: str, overrides: list[str], rules) -> list[dict]:
                 "algo_best": (scale, runs) == own,
                 "evaluations": planner.budget * runs,  # per scene, the seeds' polish aside
                 "seconds": seconds,
-                "s_per_row": seconds / prob.n_scenarios,
-                "ga_s_per_row": ga_s,
+                "scenes": scenes.n_scenarios,
+                "s_per_scene": seconds / scenes.n_scenarios,
+                "ga_s_per_scene": ga_s,
                 "best_known_ratio": float(ratio.mean()),
                 "within_5pct": 100.0 * float((ratio >= 0.95).double().mean()),
             }
@@ -99,20 +102,21 @@ def measure(preset: str, overrides: list[str], rules) -> list[dict]:
 
 def write_page(rows: list[dict]) -> None:
     part = [
-        "`python scripts/planner_budget.py` (one thread): `algo=best`'s search with `algo=cmaes`'s CMA-ES "
-        "budgets scaled (x) and independent runs, on the test scenes of each preset, each scene once. "
-        "Time per test row (a scene's 24 orderings share its time) and over the GA's; the mean of F / F_best "
+        "`python scripts/planner_budget.py` (evaluate.py's threads): `algo=best`'s search with `algo=cmaes`'s CMA-ES "
+        "budgets scaled (x) and independent runs, on the test scenes of each preset. Time per scene "
+        "(evaluate.py's s / decision) and over the GA's (its test set's); the mean of F / F_best "
         "and the share of scenes within 5 % of the best known plan (`assets/best_known.csv`). "
         "**Bold**: `algo=best`'s setting. " + dr.made("planner_budget", OUT),
         "",
-        "| preset | rule | x budget | runs | evaluations / scene | s / row | x GA's time | x best known | within 5 % |",
+        "| preset | rule | x budget | runs | evaluations / scene | s / scene | x GA's time | x best known "
+        "| within 5 % |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         b = "**" if r["algo_best"] else ""
         part.append(
             f"| {r['preset']} | {r['rule']} | {b}{r['scale']:g}{b} | {b}{r['runs']}{b} | {r['evaluations']:,} | "
-            f"{r['s_per_row']:.1e} | {r['s_per_row'] / r['ga_s_per_row']:.2f} | {r['best_known_ratio']:.3f} | "
+            f"{r['s_per_scene']:.1e} | {r['s_per_scene'] / r['ga_s_per_scene']:.1f} | {r['best_known_ratio']:.3f} | "
             f"{b}{r['within_5pct']:.0f} %{b} |"
         )
     da.write_between(PAGE, MARK, part)

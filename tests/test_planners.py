@@ -379,7 +379,7 @@ def test_the_best_planner_plans_each_scene_once_and_runs_four_times_under_rules_
 
     best, cma = Best(), Cmaes()
     cfgs = [best.planner_config(r) for r in (1, 2, 3)]
-    assert [c.runs for c in cfgs] == [1, 4, 4] and all(c.once_per_scene for c in cfgs)
+    assert [c.runs for c in cfgs] == [1, 4, 4]
 
     # rule 1: algo=cmaes's budget; rules 2-3: four times its CMA-ES evaluations (rule 2 after its 300 GA ones)
     def cmaes_budgets(c):
@@ -394,8 +394,6 @@ def test_the_best_planner_plans_each_scene_once_and_runs_four_times_under_rules_
     for bad in ({"runs": 0}, {"by_rule": {"rule3": {"runs": -1}}}):
         with pytest.raises(ValueError, match="HybridConfig.runs must be an int >= 1"):
             Best(**bad)
-    with pytest.raises(ValueError, match="once_per_scene must be true or false"):
-        Best(once_per_scene=1)
 
 
 def test_the_rendezvous_seed_flies_its_members_through_one_point_and_keeps_the_cell():
@@ -559,11 +557,11 @@ def test_planner_configurations_round_trip():
         HybridConfig(stages=(CMAESConfig(),), repair=12),
         HybridConfig(budget_genes=8),
         HybridConfig(seeds=("grid", "pileup"), seed_polish=40),
-        HybridConfig(runs=3, once_per_scene=True),
+        HybridConfig(runs=3),
     ):
         assert planner_from_dict(planner_to_dict(cfg)) == cfg
     # one run of every scene (the default) is left out, so the data sets planned before keep their names
-    assert "runs" not in planner_to_dict(HybridConfig()) and "once_per_scene" not in planner_to_dict(HybridConfig())
+    assert "runs" not in planner_to_dict(HybridConfig())
     with pytest.raises(TypeError, match="no optimiser for a GradientConfig"):
         optimize(
             lambda g: None, GeneSpace(torch.zeros(2), torch.ones(2)), GradientConfig(), 1, generator=torch.Generator()
@@ -763,32 +761,6 @@ def test_cmaes_restarts_only_once_its_step_has_shrunk_by_tol_sigma():
     assert 1 <= int(r.extras["restarts"].min()) and int(r.extras["restarts"].max()) <= 7
 
 
-def orderings(k: int, perms=((0, 1, 2, 3), (3, 2, 1, 0), (1, 3, 0, 2))):
-    """The first k paper test scenes, each in three numberings of its UAVs: rows scene-major."""
-    starts, jam = scenes(k)
-    idx = torch.tensor(perms)
-    return starts[:, idx].reshape(-1, 4, 2), jam.repeat_interleave(len(perms), 0), idx
-
-
-@pytest.mark.parametrize("rule", [1, 3])
-def test_once_per_scene_plans_a_scene_once_whatever_its_numbering(rule):
-    """HybridConfig(once_per_scene=True): the orderings of one scene get one plan, renumbered:
-    UAV j of an ordering flies what the UAV it numbers flies in any other ordering, and every
-    ordering scores the same F (up to float rounding). Without it each row is searched on its own."""
-    starts, jam, idx = orderings(3)
-    prob = EpochProblem(starts, jam, rule)
-    cfg = HybridConfig(stages=(CMAESConfig(budget=120, population=10),), repair=0 if rule == 1 else 15)
-    once = progressing(prob, dataclasses.replace(cfg, once_per_scene=True), generator=torch.Generator().manual_seed(0))
-    alone = progressing(prob, cfg, generator=torch.Generator().manual_seed(0))
-    fin = once.finals.view(3, 3, 4, 2)
-    for k in range(1, 3):  # row k's UAV j is scene UAV idx[k, j]; in row 0 that UAV is numbered idx[k, j]
-        assert torch.equal(fin[:, k], fin[:, 0][:, idx[k]])
-    f = once.score.fitness.double().view(3, 3)
-    assert torch.allclose(f, f[:, :1].expand(-1, 3), rtol=1e-4)
-    assert bool(once.score.feasible.all())
-    assert not torch.allclose(alone.score.fitness.double().view(3, 3), f, rtol=1e-4)  # three searches per scene
-
-
 def test_runs_keep_each_scenes_best_of_independent_runs_and_check_their_values():
     """HybridConfig(runs=R): R copies of the scenes planned in one batch, each scene keeping its
     copy of the best rank (feasibility first), scored on the scenes themselves; at least as good,
@@ -810,24 +782,23 @@ def test_runs_keep_each_scenes_best_of_independent_runs_and_check_their_values()
     for bad in (0, True, 2.0):
         with pytest.raises(ValueError, match="HybridConfig.runs must be an int >= 1"):
             HybridConfig(runs=bad)
-    with pytest.raises(ValueError, match="HybridConfig.once_per_scene must be true or false"):
-        HybridConfig(once_per_scene="yes")
 
 
-def test_runs_and_once_per_scene_keep_a_seed_plan_and_turned_nulls():
-    """A seed plan (``seed_finals``) stays the floor of every scene under runs and once_per_scene,
-    and a problem's optimised nulls are renumbered with the plan."""
-    starts, jam, idx = orderings(2)
-    cfg = HybridConfig(stages=(CMAESConfig(budget=60, population=10),), runs=2, once_per_scene=True)
+def test_runs_keep_a_seed_plan_and_the_turned_nulls_of_the_run_kept():
+    """A seed plan (``seed_finals``) stays the floor of every scene under runs, and a problem's
+    optimised nulls are those of the run each scene keeps."""
+    starts, jam = scenes(4)
+    cfg = HybridConfig(stages=(CMAESConfig(budget=60, population=10),), runs=2)
     prob = EpochProblem(starts, jam, 1)
-    seed = prob.target_cell.sample(6, 4, generator=torch.Generator().manual_seed(1), dtype=starts.dtype)
+    seed = prob.target_cell.sample(4, 4, generator=torch.Generator().manual_seed(1), dtype=starts.dtype)
     sol = progressing(prob, cfg, generator=torch.Generator().manual_seed(0), seed_finals=seed)
     floor = score_finals(prob, seed).rank_key()
     assert bool((sol.score.rank_key() >= floor - 1e-5 * floor.abs()).all()), "below the seed plan"
     turned = EpochProblem(starts, jam, 1, optimise_nulls=True)
     sol = progressing(turned, cfg, generator=torch.Generator().manual_seed(0))
-    nulls = sol.nulls.view(2, 3, 6, 4)
-    for k in range(1, 3):
-        assert torch.equal(nulls[:, k], nulls[:, 0][..., idx[k]])
+    one = dataclasses.replace(cfg, runs=1)
+    copies = progressing(turned.subset(torch.arange(4).repeat(2)), one, generator=torch.Generator().manual_seed(0))
+    kept = copies.score.rank_key().view(2, 4).argmax(0) * 4 + torch.arange(4)
+    assert torch.equal(sol.finals, copies.finals[kept]) and torch.equal(sol.nulls, copies.nulls[kept])
     with pytest.raises(ValueError, match="seed_finals must have shape"):
         progressing(prob, cfg, generator=torch.Generator().manual_seed(0), seed_finals=seed[:2])

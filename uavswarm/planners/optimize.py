@@ -69,10 +69,7 @@ class HybridConfig:
 
     ``runs``: the whole search (stages, seeds, polish) this many times over, each run with random
     streams of its own (one batch of ``runs`` x S problems), and each scene keeps its best run
-    (feasibility first): a multi-start. ``once_per_scene``: scenes that are one another with the
-    UAVs numbered otherwise (a test set's orderings of one scene) are planned once and the plan
-    renumbered for each (``exhaustive.relabellings``); the problems' models treat the UAVs
-    alike, so every ordering gets the same plan, and the time is spent once per distinct scene."""
+    (feasibility first): a multi-start."""
 
     stages: tuple = (GAConfig(generations=25), CMAESConfig(budget=1250, sigma0=0.05, restarts="none"))
     polish: GradientConfig | None = None
@@ -85,15 +82,11 @@ class HybridConfig:
     seed_polish: int = 500
     #: independent runs of the whole search, each scene keeping its best (1: one run)
     runs: int = 1
-    #: plan each distinct scene once and renumber its plan for the scene's other orderings
-    once_per_scene: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "seeds", check_seeds(self.seeds))
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
             raise ValueError(f"HybridConfig.runs must be an int >= 1 (independent runs), got {self.runs!r}")
-        if not isinstance(self.once_per_scene, bool):
-            raise ValueError(f"HybridConfig.once_per_scene must be true or false, got {self.once_per_scene!r}")
         if isinstance(self.seed_polish, bool) or not isinstance(self.seed_polish, int) or self.seed_polish < 0:
             raise ValueError(f"HybridConfig.seed_polish must be an int >= 0 (evaluations), got {self.seed_polish!r}")
         if not self.stages:
@@ -179,8 +172,6 @@ def _hybrid_to_dict(cfg: HybridConfig) -> dict:
         d["seed_polish"] = cfg.seed_polish
     if cfg.runs != 1:  # likewise
         d["runs"] = cfg.runs
-    if cfg.once_per_scene:  # likewise
-        d["once_per_scene"] = True
     return d
 
 
@@ -193,7 +184,6 @@ def _hybrid_from_dict(d: dict) -> HybridConfig:
         seeds=tuple(d.get("seeds", ())),
         seed_polish=d.get("seed_polish", 500),
         runs=d.get("runs", 1),
-        once_per_scene=d.get("once_per_scene", False),
     )
 
 

@@ -34,12 +34,7 @@ from uavswarm.physics.geometry import (
 )
 from uavswarm.physics.radio import RadioConfig, link_metrics, nulls_toward
 from uavswarm.planners.cmaes import CMAESConfig
-from uavswarm.planners.exhaustive import (  # noqa: F401 - ExhaustiveConfig, exhaustive_discrete: part of the solvers API
-    ExhaustiveConfig,
-    exhaustive_discrete,
-    relabelled,
-    relabellings,
-)
+from uavswarm.planners.exhaustive import ExhaustiveConfig, exhaustive_discrete  # noqa: F401 - part of the solvers API
 from uavswarm.planners.ga import GAConfig, GAResult, GeneSpace
 from uavswarm.planners.optimize import optimize, optimizer_name
 from uavswarm.planners.seeds import seed_plans
@@ -114,12 +109,11 @@ def progressing(
     (e.g. to polish a policy's plans; README, "PPO at and above the planners", measured it as a
     relabelling teacher); the result is never worse than that plan.
 
-    A :class:`~uavswarm.planners.optimize.HybridConfig` with ``runs`` > 1 or ``once_per_scene``
-    plans through :func:`_per_scene`: the distinct scenes once, each run a copy of them in one
-    batch, each scene's best run kept.
+    A :class:`~uavswarm.planners.optimize.HybridConfig` with ``runs`` > 1 plans through
+    :func:`_runs`: each run a copy of the scenes in one batch, each scene's best run kept.
     """
-    if getattr(cfg, "runs", 1) > 1 or getattr(cfg, "once_per_scene", False):
-        return _per_scene(
+    if getattr(cfg, "runs", 1) > 1:
+        return _runs(
             problem,
             cfg,
             generator=generator,
@@ -247,39 +241,28 @@ def progressing(
 CELL_ATOL_M = 1e-4
 
 
-def _per_scene(problem: EpochProblem, cfg, *, generator, seed_finals=None, **kw) -> EpochSolution:
-    """:func:`progressing` under a hybrid's ``runs`` and ``once_per_scene``: the distinct scenes
-    (every scene when ``once_per_scene`` is off), ``runs`` copies of them planned as one batch by
-    the same configuration with one run, each scene's best copy by the feasibility-first rank,
-    renumbered for every scene it stands for. The solution is scored on ``problem`` itself; it
-    keeps no optimiser history (``ga``: None)."""
+def _runs(problem: EpochProblem, cfg, *, generator, seed_finals=None, **kw) -> EpochSolution:
+    """:func:`progressing` under a hybrid's ``runs``: ``runs`` copies of the scenes planned as one
+    batch by the same configuration with one run, and each scene's best copy by the
+    feasibility-first rank. The solution is scored on ``problem`` itself; it keeps no optimiser
+    history (``ga``: None)."""
     import dataclasses
 
     t0 = time.perf_counter()
     s, runs = problem.n_scenarios, cfg.runs
-    if cfg.once_per_scene:
-        first, order, rep_of = relabellings(problem)
-    else:
-        first = torch.arange(s, device=problem.starts.device)
-    u = int(first.shape[0])
-    copies = problem.subset(first.repeat(runs))  # run-major: copy r of scene i is row r u + i
-    if seed_finals is not None:  # in each representative's numbering, as the copies are numbered
+    copies = problem.subset(torch.arange(s, device=problem.starts.device).repeat(runs))  # copy r of scene i: r s + i
+    if seed_finals is not None:
         if tuple(seed_finals.shape[:1]) != (s,):
             raise ValueError(
                 f"seed_finals must have shape {(s, problem.n_uavs, problem.geometry.dims)}, got "
                 f"{tuple(seed_finals.shape)}"
             )
-        seed_finals = seed_finals[first].repeat(runs, *([1] * (seed_finals.dim() - 1)))
-    one = dataclasses.replace(cfg, runs=1, once_per_scene=False)
-    sol = progressing(copies, one, generator=generator, seed_finals=seed_finals, **kw)
-    pick = sol.score.rank_key().view(runs, u).argmax(0)  # [U]: each scene's best run (the first on a tie)
-    rows = pick * u + torch.arange(u, device=pick.device)
-    traj, nulls = sol.trajectory[rows], sol.nulls[rows] if problem.optimise_nulls else None
-    if cfg.once_per_scene:
-        traj = relabelled(traj, first, order, rep_of)
-        if nulls is not None:
-            nulls = relabelled(nulls.unsqueeze(-1), first, order, rep_of).squeeze(-1)
-    return make_solution(problem, traj, sol.algorithm, t0, nulls=nulls)
+        seed_finals = seed_finals.repeat(runs, *([1] * (seed_finals.dim() - 1)))
+    sol = progressing(copies, dataclasses.replace(cfg, runs=1), generator=generator, seed_finals=seed_finals, **kw)
+    pick = sol.score.rank_key().view(runs, s).argmax(0)  # [S]: each scene's best run (the first on a tie)
+    rows = pick * s + torch.arange(s, device=pick.device)
+    nulls = sol.nulls[rows] if problem.optimise_nulls else None
+    return make_solution(problem, sol.trajectory[rows], sol.algorithm, t0, nulls=nulls)
 
 
 def _finals_plan(problem: EpochProblem, discrete: bool, repair: int):

@@ -6,10 +6,10 @@ below any of them: the ``best`` row of evaluate.py.
 The rendezvous seed is rule 2's alone: rule 1's grid optimum is already a pile-up, and rule 3
 forbids any meeting (measured with it: +1 % F at twice the time, docs/planners.md).
 
-Each distinct scene is planned once (``once_per_scene``: a test set's 24 orderings of a scene get
-one plan, renumbered), and under rules 2-3 four times over with four times algo=cmaes's CMA-ES
-budget (``runs``), each scene keeping its best run: independent runs find other optima of this
-rugged landscape, where one longer run stalls on its first (docs/planners.md)."""
+Under rules 2-3 it plans every scene four times over (``runs``), each run with four times
+algo=cmaes's CMA-ES budget, and each scene keeps its best run: independent runs find other optima
+of this rugged landscape, where one longer run stalls on its first (docs/planners.md, with the
+trade-off of time against the share of scenes within 5 % of the best known plan)."""
 
 from __future__ import annotations
 
@@ -35,15 +35,13 @@ def _by_rule_defaults() -> dict:
 @dataclass(frozen=True)
 class Params(cmaes.Params):
     """``algo=cmaes``'s settings, the plans it starts from (``seeds``, names of
-    ``uavswarm.planners.seeds.SEEDS``; the formation-keeping plan is always one), how many
-    independent runs each scene keeps the best of (``runs``) and whether a scene's orderings are
-    planned once (``once_per_scene``; ``HybridConfig``)."""
+    ``uavswarm.planners.seeds.SEEDS``; the formation-keeping plan is always one) and how many
+    independent runs each scene keeps the best of (``runs``, ``HybridConfig.runs``)."""
 
     task: str = "dataset"  # it plans one-epoch continuous finals: no scenario runs
     kind: str = "continuous"
     seeds: tuple = ("grid", "pileup")
     runs: int = 1
-    once_per_scene: bool = True
     by_rule: dict = field(default_factory=_by_rule_defaults)
 
     def __post_init__(self) -> None:
@@ -58,10 +56,10 @@ class Params(cmaes.Params):
                         raise ValueError(f"by_rule.{key}.seeds: {e}") from None
             object.__setattr__(self, "by_rule", table)
         cmaes.Params.__post_init__(self)
-        # runs and once_per_scene (every rule's: cmaes.Params checks each rule's settings as one
-        # without a table, so this runs for each)
+        # runs (every rule's: cmaes.Params checks each rule's settings as one without a table, so
+        # this runs for each)
         if not self.by_rule:
-            HybridConfig(runs=self.runs, once_per_scene=self.once_per_scene)
+            HybridConfig(runs=self.runs)
         if self.kind != "continuous" or self.task != "dataset":
             raise ValueError(
                 "the best planner plans one-epoch continuous finals (its seeds are continuous plans): "
@@ -74,7 +72,7 @@ class Params(cmaes.Params):
         if not isinstance(cfg, HybridConfig):
             cfg = HybridConfig(stages=(cfg,))
         p = self.for_rule(rule)
-        return dataclasses.replace(cfg, seeds=p.seeds, runs=p.runs, once_per_scene=p.once_per_scene)
+        return dataclasses.replace(cfg, seeds=p.seeds, runs=p.runs)
 
 
 train = planners.train
