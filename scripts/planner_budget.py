@@ -75,7 +75,7 @@ def measure(preset: str, overrides: list[str], rules) -> list[dict]:
                 dataclasses.replace(st, budget=round(st.budget * scale)) if isinstance(st, CMAESConfig) else st
                 for st in cma_stages
             )
-            planner = dataclasses.replace(best, stages=stages, runs=runs, once_per_scene=True)
+            planner = dataclasses.replace(best, stages=stages, runs=runs)
             t0 = time.perf_counter()
             sol = plan_epoch(scenes, planner, generator=torch.Generator().manual_seed(run.seed))
             seconds = time.perf_counter() - t0
