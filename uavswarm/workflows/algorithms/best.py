@@ -26,7 +26,7 @@ def _by_rule_defaults() -> dict:
     table = cmaes.by_rule_defaults()
     # rules 2-3: four runs, each with four times algo=cmaes's CMA-ES evaluations (rule 2: its 300
     # GA evaluations, then 3,600 of CMA-ES); rule 1's one run of algo=cmaes's budget already
-    # finds its best known plan on every test scene (docs/planners.md, "the best planner's budget")
+    # is within 5 % of its best known plan on every test scene (docs/planners.md, "Independent runs")
     table["rule2"] = {**table["rule2"], "seeds": ("grid", "pileup", "rendezvous"), "budget": 3900, "runs": 4}
     table["rule3"] = {**table["rule3"], "budget": 2000, "runs": 4}
     return table
