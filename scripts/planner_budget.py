@@ -36,24 +36,26 @@ PRESETS = {"standard": [], "released": ["radio=released"]}
 VARIANTS = ((1, 1), (4, 1), (10, 1), (24, 1), (1, 4), (2, 4), (4, 4))
 
 
+def _cmaes_budget(stages) -> int:
+    """The CMA-ES evaluations of a planner's stages."""
+    from uavswarm.planners.cmaes import CMAESConfig
+
+    return sum(st.budget for st in stages if isinstance(st, CMAESConfig))
+
+
 def measure(preset: str, overrides: list[str], rules) -> list[dict]:
     import torch
-    from hydra import compose, initialize_config_dir
 
+    from uavswarm import threads
     from uavswarm.planners.cmaes import CMAESConfig
     from uavswarm.planners.exhaustive import relabellings
     from uavswarm.planners.optimize import HybridConfig, plan_epoch
     from uavswarm.problems.best_known import BestKnown, models_key
     from uavswarm.workflows import artifacts
-    from uavswarm.workflows.config import from_hydra, register_configs
+    from uavswarm.workflows.envs import compose
 
-    register_configs()
-    with initialize_config_dir(config_dir=os.path.join(ROOT, "conf"), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[*overrides, f"eval.rules=[{','.join(map(str, rules))}]"])
-    run = from_hydra(cfg, "evaluate")
+    run = compose(*overrides, f"eval.rules=[{','.join(map(str, rules))}]")
     table = BestKnown.load()
-    from uavswarm import threads
-
     threads.set_threads(run.threads)  # as evaluate.py sets them (auto: the usable cores)
     rows = []
     for rule in run.eval.rules:
@@ -65,11 +67,7 @@ def measure(preset: str, overrides: list[str], rules) -> list[dict]:
         best = run.params_for("best").planner_config(rule)
         cma = run.params_for("cmaes").planner_config(rule)
         cma_stages = cma.stages if isinstance(cma, HybridConfig) else (cma,)
-
-        def cmaes_budget(stages) -> int:
-            return sum(st.budget for st in stages if isinstance(st, CMAESConfig))
-
-        own = (cmaes_budget(best.stages) / cmaes_budget(cma_stages), best.runs)
+        own = (_cmaes_budget(best.stages) / _cmaes_budget(cma_stages), best.runs)
         for scale, runs in VARIANTS if own in VARIANTS else (*VARIANTS, own):
             stages = tuple(
                 dataclasses.replace(st, budget=round(st.budget * scale)) if isinstance(st, CMAESConfig) else st

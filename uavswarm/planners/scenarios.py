@@ -112,6 +112,11 @@ def progressing(
     A :class:`~uavswarm.planners.optimize.HybridConfig` with ``runs`` > 1 plans through
     :func:`_runs`: each run a copy of the scenes in one batch, each scene's best run kept.
     """
+    s, n, dims = problem.n_scenarios, problem.n_uavs, problem.geometry.dims
+    if seed_finals is not None and tuple(seed_finals.shape) != (s, n, dims):
+        raise ValueError(
+            f"seed_finals must have shape {(s, n, dims)} (the problems' finals), got {tuple(seed_finals.shape)}"
+        )
     if getattr(cfg, "runs", 1) > 1:
         return _runs(
             problem,
@@ -126,18 +131,13 @@ def progressing(
         )
     t0 = time.perf_counter()
     device = generator.device
-    s, n, tt = problem.n_scenarios, problem.n_uavs, problem.geometry.timeslots
-    dims = problem.geometry.dims
+    tt = problem.geometry.timeslots
     starts = problem.starts.to(device, dtype)
     kept = keep_formation(
         starts, problem.target_cell, problem.geometry.corridor_shift_m, problem.geometry.altitude_m
     )  # [S, N, D]
 
     if seed_finals is not None:
-        if tuple(seed_finals.shape) != (s, n, dims):
-            raise ValueError(
-                f"seed_finals must have shape {(s, n, dims)} (the problems' finals), got {tuple(seed_finals.shape)}"
-            )
         kept = problem.target_cell.clip(seed_finals.to(device, dtype)) if dims == 2 else seed_finals.to(device, dtype)
         seed_formation = True
 
@@ -251,13 +251,8 @@ def _runs(problem: EpochProblem, cfg, *, generator, seed_finals=None, **kw) -> E
     t0 = time.perf_counter()
     s, runs = problem.n_scenarios, cfg.runs
     copies = problem.subset(torch.arange(s, device=problem.starts.device).repeat(runs))  # copy r of scene i: r s + i
-    if seed_finals is not None:
-        if tuple(seed_finals.shape[:1]) != (s,):
-            raise ValueError(
-                f"seed_finals must have shape {(s, problem.n_uavs, problem.geometry.dims)}, got "
-                f"{tuple(seed_finals.shape)}"
-            )
-        seed_finals = seed_finals.repeat(runs, *([1] * (seed_finals.dim() - 1)))
+    if seed_finals is not None:  # (its shape checked by progressing)
+        seed_finals = seed_finals.repeat(runs, 1, 1)
     sol = progressing(copies, dataclasses.replace(cfg, runs=1), generator=generator, seed_finals=seed_finals, **kw)
     pick = sol.score.rank_key().view(runs, s).argmax(0)  # [S]: each scene's best run (the first on a tie)
     rows = pick * s + torch.arange(s, device=pick.device)
