@@ -802,3 +802,31 @@ def test_runs_keep_a_seed_plan_and_the_turned_nulls_of_the_run_kept():
     assert torch.equal(sol.finals, copies.finals[kept]) and torch.equal(sol.nulls, copies.nulls[kept])
     with pytest.raises(ValueError, match="seed_finals must have shape"):
         progressing(prob, cfg, generator=torch.Generator().manual_seed(0), seed_finals=seed[:2])
+
+
+def test_runs_make_and_score_the_seeds_once_and_plan_as_if_each_copy_were_seeded_anew(monkeypatch):
+    """Under runs the seeds are made once, for the scenes (not per copy), and the plans are bit for
+    bit those of the copies planned with one run, each seeding itself (a seed draws no random
+    numbers)."""
+    from uavswarm.planners import scenarios
+
+    starts, jam = scenes(3)
+    prob = EpochProblem(starts, jam, 2)
+    cfg = HybridConfig(
+        stages=(CMAESConfig(budget=60, population=10),), repair=15, seeds=("grid", "pileup", "rendezvous"), runs=2
+    )
+    made = []
+    real = scenarios.seed_plans
+
+    def counted(problem, *a, **k):
+        made.append(problem.n_scenarios)
+        return real(problem, *a, **k)
+
+    monkeypatch.setattr(scenarios, "seed_plans", counted)
+    sol = progressing(prob, cfg, generator=torch.Generator().manual_seed(5))
+    assert made == [3]
+    one = dataclasses.replace(cfg, runs=1)
+    copies = progressing(prob.subset(torch.arange(3).repeat(2)), one, generator=torch.Generator().manual_seed(5))
+    assert made == [3, 6]
+    kept = copies.score.rank_key().view(2, 3).argmax(0) * 3 + torch.arange(3)
+    assert torch.equal(sol.finals, copies.finals[kept])

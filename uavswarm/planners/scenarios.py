@@ -89,6 +89,7 @@ def progressing(
     seed_finals: torch.Tensor | None = None,
     dtype=torch.float32,
     progress=None,
+    _scored_seeds: tuple | None = None,
 ) -> EpochSolution:
     """GA for one epoch of the progressing swarm (nulls at the jammer).
 
@@ -111,6 +112,8 @@ def progressing(
 
     A :class:`~uavswarm.planners.optimize.HybridConfig` with ``runs`` > 1 plans through
     :func:`_runs`: each run a copy of the scenes in one batch, each scene's best run kept.
+    (``_scored_seeds``: the seeds' candidates and rank keys, as :func:`_runs` makes them once for
+    all its copies.)
     """
     s, n, dims = problem.n_scenarios, problem.n_uavs, problem.geometry.dims
     if seed_finals is not None and tuple(seed_finals.shape) != (s, n, dims):
@@ -144,9 +147,7 @@ def progressing(
     def seeded(plan):  # the formation-keeping plan (or seed_finals) as the search's starting point
         return plan if seed_formation else None
 
-    # the planner's repair (HybridConfig.repair) of continuous finals under rules 2-3; rule 1 has
-    # nothing to repair, and grid finals or per-timeslot genes are scored as they are (as documented)
-    repair = getattr(cfg, "repair", 0) if problem.rule > 1 and not (discrete or per_timeslot) else 0
+    repair = _repair_rounds(problem, cfg, discrete or per_timeslot)
     if problem.optimise_nulls and (discrete or per_timeslot):
         raise ValueError(
             "optimise_nulls: the null stage turns the nulls of continuous finals; not with "
@@ -175,7 +176,7 @@ def progressing(
         )
         genes = res.best_genes
         if seeds:
-            genes = _from_seeds(problem, cfg, space, res, repair, generator, dtype)
+            genes = _from_seeds(problem, cfg, space, res, repair, generator, dtype, _scored_seeds)
         finals = plan(genes.unsqueeze(1)).squeeze(1)
         polish = getattr(cfg, "polish", None)
         if polish is not None and not discrete:  # the memetic step: gradient ascent from the best plan
@@ -241,11 +242,21 @@ def progressing(
 CELL_ATOL_M = 1e-4
 
 
+def _repair_rounds(problem: EpochProblem, cfg, scored_as_is: bool) -> int:
+    """The planner's repair rounds (``HybridConfig.repair``) of continuous finals under rules 2-3;
+    rule 1 has nothing to repair, and grid finals or per-timeslot genes (``scored_as_is``) are
+    scored as they are (as documented)."""
+    return getattr(cfg, "repair", 0) if problem.rule > 1 and not scored_as_is else 0
+
+
 def _runs(problem: EpochProblem, cfg, *, generator, seed_finals=None, **kw) -> EpochSolution:
     """:func:`progressing` under a hybrid's ``runs``: ``runs`` copies of the scenes planned as one
     batch by the same configuration with one run, and each scene's best copy by the
-    feasibility-first rank. The solution is scored on ``problem`` itself; it keeps no optimiser
-    history (``ga``: None)."""
+    feasibility-first rank. The seeds (``cfg.seeds``) are the same plans in every run: they are
+    made and scored once, for the scenes, and each copy takes its scene's (a seed draws no random
+    numbers, and a plan is scored alike in any batch, so this is the plan of seeding every copy
+    anew, bit for bit). The solution is scored on ``problem`` itself; it keeps no optimiser history
+    (``ga``: None)."""
     import dataclasses
 
     t0 = time.perf_counter()
@@ -253,7 +264,20 @@ def _runs(problem: EpochProblem, cfg, *, generator, seed_finals=None, **kw) -> E
     copies = problem.subset(torch.arange(s, device=problem.starts.device).repeat(runs))  # copy r of scene i: r s + i
     if seed_finals is not None:  # (its shape checked by progressing)
         seed_finals = seed_finals.repeat(runs, 1, 1)
-    sol = progressing(copies, dataclasses.replace(cfg, runs=1), generator=generator, seed_finals=seed_finals, **kw)
+    scored = None
+    if getattr(cfg, "seeds", ()) and not (kw.get("discrete") or kw.get("per_timeslot")):  # (else progressing refuses)
+        cand, keys = _seed_candidates(
+            problem, cfg.seeds, _repair_rounds(problem, cfg, False), kw.get("dtype", torch.float32), generator.device
+        )
+        scored = (cand.repeat(runs, 1, 1, 1), keys.repeat(runs, 1))
+    sol = progressing(
+        copies,
+        dataclasses.replace(cfg, runs=1),
+        generator=generator,
+        seed_finals=seed_finals,
+        _scored_seeds=scored,
+        **kw,
+    )
     pick = sol.score.rank_key().view(runs, s).argmax(0)  # [S]: each scene's best run (the first on a tie)
     rows = pick * s + torch.arange(s, device=pick.device)
     nulls = sol.nulls[rows] if problem.optimise_nulls else None
@@ -294,14 +318,25 @@ def candidate_score(repair: int):
     return score
 
 
-def _from_seeds(problem: EpochProblem, cfg, space: GeneSpace, res: GAResult, repair: int, generator, dtype):
-    """The search's best genes [S, G], or, on the scenes where the best of the seed plans
-    (``cfg.seeds``, scored as the search scores its candidates) ranks above them, that seed
-    polished by ``cfg.seed_polish`` CMA-ES evaluations from it (which keep it if nothing beats it)."""
-    device = res.best_genes.device
+def _seed_candidates(problem: EpochProblem, names, repair: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor]:
+    """The seeds' candidate finals [S, M, N, D] and their rank keys [S, M], scored as the search
+    scores its candidates (``repair`` rounds)."""
     score = candidate_score(repair)
-    cand = seed_plans(problem, cfg.seeds, dtype, device, score)  # [S, M, N, D]
-    keys = score(problem, cand)
+    cand = seed_plans(problem, names, dtype, device, score)
+    return cand, score(problem, cand)
+
+
+def _from_seeds(
+    problem: EpochProblem, cfg, space: GeneSpace, res: GAResult, repair: int, generator, dtype, scored=None
+):
+    """The search's best genes [S, G], or, on the scenes where the best of the seed plans
+    (``cfg.seeds``, scored as the search scores its candidates; ``scored``: those candidates and
+    their keys, already made) ranks above them, that seed polished by ``cfg.seed_polish`` CMA-ES
+    evaluations from it (which keep it if nothing beats it)."""
+    device = res.best_genes.device
+    if scored is None:
+        scored = _seed_candidates(problem, cfg.seeds, repair, dtype, device)
+    cand, keys = scored  # [S, M, N, D], [S, M]
     seed_key, pick = keys.max(1)
     won = torch.nonzero(seed_key > res.score.rank_key().to(seed_key.dtype)).squeeze(1)
     if won.numel() == 0:
