@@ -38,14 +38,24 @@ SIZE = (
     "scenario=swarm8_patrol scenario.n_uavs={n} scenario.label=swarm{n}_patrol scenario.start_sampler=sequential "
     "scenario.scenes=20 scenario.train_scenes=500"
 )
-#: the size transfer's two observations of an agent's own position (``algo.position``): over the
-#: corridor (the world tables' policies), or relative to the target cell in metres
-POSITIONS = {"": [], "_target": ["algo.position=target"]}
+#: the size transfer's observations: an agent's own position (``algo.position``) over the corridor
+#: (the world tables' policies) or relative to the target cell in metres, with its K = 4 nearest
+#: UAVs, and relative to the target cell with its 2 or 3 nearest (``algo.neighbours``)
+POSITIONS = {
+    "": [],
+    "_target": ["algo.position=target"],
+    "_target_k2": ["algo.position=target", "algo.neighbours=2"],
+    "_target_k3": ["algo.position=target", "algo.neighbours=3"],
+}
 _M = ["eval.algorithms=[cmaes,mappo]", "algo=mappo"]
 #: name -> (evaluate.py overrides, the world's label: its table lands in <out>/worlds/<label>/)
 EVALUATIONS = {
     **{k: ([f"scenario={v}"], v) for k, v in PRESETS.items()},
-    "patrol_target": (["scenario=swarm8_patrol", *_M, *POSITIONS["_target"]], "swarm8_patrol"),
+    **{
+        "patrol" + tail: (["scenario=swarm8_patrol", *_M, *POSITIONS[tail]], "swarm8_patrol")
+        for tail in POSITIONS
+        if tail
+    },
     **{
         name + tail: ([*SIZE.format(n=n).split(), *_M, *extra, *pos], f"swarm{n}_patrol")
         for tail, pos in POSITIONS.items()
@@ -153,15 +163,21 @@ def table_scenes() -> list[str]:
 
 def table_sizes() -> list[str]:
     """Per observation of the own position and rule: the 8-UAV policy in its own world, the policy
-    trained at 16 and the 8-UAV one at 16 (its ratio to the former, and to the better of the two
+    trained at 16 and the 8-UAV one at 16 (its ratio to the former, and to the best of the
     policies trained at 16), and the 8-UAV one at 32, beside CMA-ES."""
     out = [
-        "| own position | rule | 8 UAVs: the 8-UAV policy | 16 UAVs: trained at 16 | 16 UAVs: the 8-UAV policy "
-        "| x trained at 16 | x the better trained at 16 | CMA-ES at 16 | 32 UAVs: the 8-UAV policy | CMA-ES at 32 |",
+        "| observation | rule | 8 UAVs: the 8-UAV policy | 16 UAVs: trained at 16 | 16 UAVs: the 8-UAV policy "
+        "| x trained at 16 | x the best trained at 16 | CMA-ES at 16 | 32 UAVs: the 8-UAV policy | CMA-ES at 32 |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    names = {"": "over the corridor (the world tables')", "_target": "to the target cell (`algo.position=target`)"}
+    names = {
+        "": "over the corridor, K = 4 (the world tables')",
+        "_target": "to the target cell, K = 4 (`algo.position=target`)",
+        "_target_k2": "to the target cell, K = 2 (`algo.position=target algo.neighbours=2`)",
+        "_target_k3": "to the target cell, K = 3 (`algo.position=target algo.neighbours=3`)",
+    }
     row = "mappo_from_swarm8_patrol"
+    top: dict[int, tuple[float, str]] = {}  # rule -> the highest x the best trained at 16, its observation
     for tail in POSITIONS:
         home, native = _rows("patrol" + tail), _rows("n16" + tail)
         moved16, moved32 = _rows("n16_from8" + tail), _rows("n32_from8" + tail)
@@ -170,12 +186,20 @@ def table_sizes() -> list[str]:
             best = max((v for v in (_f(_rows("n16" + t), rule, "mappo") for t in POSITIONS) if v), default=None)
             ratio = f"{moved / own:.2f}x" if own and moved is not None else "-"
             vs_best = f"{moved / best:.2f}x" if best and moved is not None else "-"
+            if best and moved is not None and moved / best > top.get(rule, (-1.0, ""))[0]:
+                top[rule] = (moved / best, tail)
             c8, c16, c32 = _f(home, rule, "cmaes"), _f(moved16, rule, "cmaes"), _f(moved32, rule, "cmaes")
             out.append(
                 f"| {names[tail] if rule == 1 else ''} | {rule} | {cell(home, rule, 'mappo', c8)} | "
                 f"{cell(native, rule, 'mappo', c16)} | {cell(moved16, rule, row, c16)} | {ratio} | {vs_best} | "
                 f"{dr.fmt(c16) if c16 else '-'} | {cell(moved32, rule, row, c32)} | {dr.fmt(c32) if c32 else '-'} |"
             )
+    if top:
+        out += [
+            "",
+            "Per rule, the 8-UAV policy that flies 16 UAVs best, against the best policy trained at 16 (any "
+            "observation): " + "; ".join(f"rule {r}: {v:.2f}x, {names[t]}" for r, (v, t) in sorted(top.items())) + ".",
+        ]
     return out
 
 
@@ -252,15 +276,21 @@ def write_page() -> None:
         "",
         "From "
         + ", ".join(f"`{_cmd(n + t)}`" for t in POSITIONS for n in ("n16", "n16_from8", "n32_from8"))
-        + f" and `{_cmd('patrol_target')}`. {dr.made('n16_from8_target', OUT)} An 8-UAV MAPPO policy of swarm8_patrol "
+        + " and "
+        + ", ".join(f"`{_cmd('patrol' + t)}`" for t in POSITIONS if t)
+        + f". {dr.made('n16_from8_target', OUT)} An 8-UAV MAPPO policy of swarm8_patrol "
         "flies 16 and 32 UAVs without retraining (its observation does not depend on N), on 20 test scenes of "
         "swarm8_patrol's world grown to that size, against a policy trained at 16 with the same observation "
-        "(behaviour cloning on 500 drawn scenes, then the same 200 PPO iterations), against the better of the two "
+        "(behaviour cloning on 500 drawn scenes, then the same 200 PPO iterations), against the best of the "
         "policies trained at 16, and against CMA-ES (in brackets: the ratio to CMA-ES). The first column is the "
         "8-UAV policy in its own world (50 test scenes). The grown world's cells and corridor are sqrt(N / 4) "
         "times the paper's, so an agent that reads its position over the corridor reads other metres at every N "
         "(the policy's steps are metres); relative to the target cell in metres, as it reads its neighbours, it "
-        "reads the same distances.",
+        "reads the same distances. An agent observes its K nearest UAVs (`algo.neighbours`, 4 in the world tables): "
+        "at 8 UAVs four neighbours are most of the swarm, at 16 they are a quarter of it. Under rule 1 the best plan "
+        "piles the swarm on one point, and F grows steeply as the pile tightens; an 8-UAV policy that reads fewer "
+        "neighbours steers by the target cell more, and gathers 16 UAVs more tightly (`scripts/transfer_spread.py` "
+        "measures the pile's spread).",
         "",
         *table_sizes(),
         "",
