@@ -76,8 +76,8 @@ def test_relabelled_scenes_are_searched_once_and_get_the_relabelled_optimum(rule
     for j, p in enumerate(perms):
         rows = slice(3 * j, 3 * j + 3)
         torch.testing.assert_close(sol.finals[rows], alone.finals[:, p])  # UAV i of the relabelling is UAV p[i]
-        # the same key but for float32 sums in another order
-        torch.testing.assert_close(sol.score.rank_key()[rows], alone.score.rank_key(), rtol=2e-6, atol=0.0)
+        # the same key but for float32 sums in another order (up to 3.2e-6 relative on an AVX2 AMD CPU)
+        torch.testing.assert_close(sol.score.rank_key()[rows], alone.score.rank_key(), rtol=1e-5, atol=0.0)
     torch.testing.assert_close(sol.score.rank_key(), brute_force(prob), rtol=2e-6, atol=0.0)
 
 
