@@ -47,6 +47,13 @@ POSITIONS = {
     "_target_k2": ["algo.position=target", "algo.neighbours=2"],
     "_target_k3": ["algo.position=target", "algo.neighbours=3"],
 }
+#: each observation of POSITIONS as the tables name it
+OBSERVATIONS = {
+    "": "over the corridor, K = 4 (the world tables')",
+    "_target": "to the target cell, K = 4 (`algo.position=target`)",
+    "_target_k2": "to the target cell, K = 2 (`algo.position=target algo.neighbours=2`)",
+    "_target_k3": "to the target cell, K = 3 (`algo.position=target algo.neighbours=3`)",
+}
 _M = ["eval.algorithms=[cmaes,mappo]", "algo=mappo"]
 #: name -> (evaluate.py overrides, the world's label: its table lands in <out>/worlds/<label>/)
 EVALUATIONS = {
@@ -170,12 +177,6 @@ def table_sizes() -> list[str]:
         "| x trained at 16 | x the best trained at 16 | CMA-ES at 16 | 32 UAVs: the 8-UAV policy | CMA-ES at 32 |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    names = {
-        "": "over the corridor, K = 4 (the world tables')",
-        "_target": "to the target cell, K = 4 (`algo.position=target`)",
-        "_target_k2": "to the target cell, K = 2 (`algo.position=target algo.neighbours=2`)",
-        "_target_k3": "to the target cell, K = 3 (`algo.position=target algo.neighbours=3`)",
-    }
     row = "mappo_from_swarm8_patrol"
     top: dict[int, tuple[float, str]] = {}  # rule -> the highest x the best trained at 16, its observation
     for tail in POSITIONS:
@@ -190,7 +191,7 @@ def table_sizes() -> list[str]:
                 top[rule] = (moved / best, tail)
             c8, c16, c32 = _f(home, rule, "cmaes"), _f(moved16, rule, "cmaes"), _f(moved32, rule, "cmaes")
             out.append(
-                f"| {names[tail] if rule == 1 else ''} | {rule} | {cell(home, rule, 'mappo', c8)} | "
+                f"| {OBSERVATIONS[tail] if rule == 1 else ''} | {rule} | {cell(home, rule, 'mappo', c8)} | "
                 f"{cell(native, rule, 'mappo', c16)} | {cell(moved16, rule, row, c16)} | {ratio} | {vs_best} | "
                 f"{dr.fmt(c16) if c16 else '-'} | {cell(moved32, rule, row, c32)} | {dr.fmt(c32) if c32 else '-'} |"
             )
@@ -198,7 +199,9 @@ def table_sizes() -> list[str]:
         out += [
             "",
             "Per rule, the 8-UAV policy that flies 16 UAVs best, against the best policy trained at 16 (any "
-            "observation): " + "; ".join(f"rule {r}: {v:.2f}x, {names[t]}" for r, (v, t) in sorted(top.items())) + ".",
+            "observation): "
+            + "; ".join(f"rule {r}: {v:.2f}x, {OBSERVATIONS[t]}" for r, (v, t) in sorted(top.items()))
+            + ".",
         ]
     return out
 

@@ -46,17 +46,17 @@ def main(argv=None) -> int:
             try:
                 plans = registry.algorithm("mappo").function("plan_problem")(run, prob)
             except ArtifactError as e:
-                print(f"[transfer_spread] {tail or 'corridor'}: {e}", file=sys.stderr)
+                print(f"[transfer_spread] {da.OBSERVATIONS[tail]}: {e}", file=sys.stderr)
                 continue
             if plans is None:
-                print(f"[transfer_spread] {tail or 'corridor'}: no policy trained at 16", file=sys.stderr)
+                print(f"[transfer_spread] {da.OBSERVATIONS[tail]}: no policy trained at 16", file=sys.stderr)
                 continue
             (plan,) = plans.values()
             traj = plan.trajectory.to(prob.starts.dtype)
             nulls = None if plan.nulls is None else plan.nulls.unsqueeze(1)
             f = score_trajectories(prob, traj.unsqueeze(1), nulls=nulls).fitness.double().mean()
             per = ", ".join(f"{v:.1f}" for v in spread(traj).tolist())
-            print(f"| {' '.join(obs) or 'corridor, K = 4'} | {who} | {float(f):.3e} | {per} |", flush=True)
+            print(f"| {da.OBSERVATIONS[tail]} | {who} | {float(f):.3e} | {per} |", flush=True)
     return 0
 
 
