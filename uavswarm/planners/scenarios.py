@@ -250,13 +250,13 @@ def _repair_rounds(problem: EpochProblem, cfg, scored_as_is: bool) -> int:
 
 
 def _runs(problem: EpochProblem, cfg, *, generator, seed_finals=None, **kw) -> EpochSolution:
-    """:func:`progressing` under a hybrid's ``runs``: ``runs`` copies of the scenes planned as one
-    batch by the same configuration with one run, and each scene's best copy by the
-    feasibility-first rank. The seeds (``cfg.seeds``) are the same plans in every run: they are
-    made and scored once, for the scenes, and each copy takes its scene's (a seed draws no random
-    numbers, and a plan is scored alike in any batch, so this is the plan of seeding every copy
-    anew, bit for bit). The solution is scored on ``problem`` itself; it keeps no optimiser history
-    (``ga``: None)."""
+    """:func:`progressing` under a hybrid's ``runs`` (``kw``: the rest of its arguments, every
+    one): ``runs`` copies of the scenes planned as one batch by the same configuration with one
+    run, and each scene's best copy by the feasibility-first rank. The seeds (``cfg.seeds``) are
+    the same plans in every run: they are made and scored once, for the scenes, and each copy
+    takes its scene's (a seed draws no random numbers, and a plan is scored alike in any batch, so
+    this is the plan of seeding every copy anew, bit for bit). The solution is scored on
+    ``problem`` itself; it keeps no optimiser history (``ga``: None)."""
     import dataclasses
 
     t0 = time.perf_counter()
@@ -265,9 +265,9 @@ def _runs(problem: EpochProblem, cfg, *, generator, seed_finals=None, **kw) -> E
     if seed_finals is not None:  # (its shape checked by progressing)
         seed_finals = seed_finals.repeat(runs, 1, 1)
     scored = None
-    if getattr(cfg, "seeds", ()) and not (kw.get("discrete") or kw.get("per_timeslot")):  # (else progressing refuses)
+    if getattr(cfg, "seeds", ()) and not (kw["discrete"] or kw["per_timeslot"]):  # (else progressing refuses)
         cand, keys = _seed_candidates(
-            problem, cfg.seeds, _repair_rounds(problem, cfg, False), kw.get("dtype", torch.float32), generator.device
+            problem, cfg.seeds, _repair_rounds(problem, cfg, False), kw["dtype"], generator.device
         )
         scored = (cand.repeat(runs, 1, 1, 1), keys.repeat(runs, 1))
     sol = progressing(
