@@ -18,7 +18,6 @@ import datetime
 import glob
 import json
 import os
-import platform
 import shutil
 import subprocess
 import sys
@@ -419,16 +418,9 @@ def table_beside_paper(ours_standard: list[dict] | None, ours_released: list[dic
 
 
 def machine() -> str:
-    import torch
+    from uavswarm._machine import describe
 
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else "no GPU"
-    return f"{cpu}, {os.cpu_count()} cores, {gpu}, Python {platform.python_version()}, torch {torch.__version__}"
+    return describe()
 
 
 def commit() -> str:

@@ -6,11 +6,12 @@
 For each preset and rule it plans the evaluation's test scenes (the authors' 100, each once, as
 evaluate.py's planner rows plan them before giving each of a scene's 24 orderings its plan,
 renumbered) with ``algo=best``'s rule settings (its seeds and repair) but ``algo=cmaes``'s CMA-ES
-budgets scaled (``x``), and ``runs`` independent runs, with evaluate.py's threads. It reports the wall time
-per scene (evaluate.py's ``s / decision``) and over the GA's (its test set's time per run, one
-per scene), the mean ratio to the best known plan (``assets/best_known.csv``) and the share of
-scenes within 5 % of it; ``algo=best``'s own setting is marked. The table lands between the
-markers of docs/planners.md with the command, the commit and the machine stamped in.
+budgets scaled (``x``), and ``runs`` independent runs, with evaluate.py's threads. It reports the
+wall time per scene (evaluate.py's ``s / decision``) and over the GA's on this machine (its test
+set's time per run, one per scene, kept when the set was made here and timed again otherwise),
+the mean ratio to the best known plan (``assets/best_known.csv``) and the share of scenes within
+5 % of it; ``algo=best``'s own setting is marked. The table lands between the markers of
+docs/planners.md with the command, the commit and the machine stamped in.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ def measure(preset: str, overrides: list[str], rules) -> list[dict]:
     import torch
 
     from uavswarm import threads
+    from uavswarm.learning.datasets import seconds_per_run
     from uavswarm.planners.cmaes import CMAESConfig
     from uavswarm.planners.exhaustive import relabellings
     from uavswarm.planners.optimize import HybridConfig, plan_epoch
@@ -63,7 +65,7 @@ def measure(preset: str, overrides: list[str], rules) -> list[dict]:
         prob, _ = test.to_problem(run.dtype)
         scenes = prob.subset(relabellings(prob)[0])  # the distinct scenes, as the planner rows plan them
         known = torch.as_tensor(table.fitness(models_key(test.spec.world(), rule), scenes.starts, scenes.jammer))
-        ga_s = float(test.meta.get("ga_seconds_per_run") or float("nan"))
+        ga_s = seconds_per_run(test)
         best = run.params_for("best").planner_config(rule)
         cma = run.params_for("cmaes").planner_config(rule)
         cma_stages = cma.stages if isinstance(cma, HybridConfig) else (cma,)
@@ -102,7 +104,7 @@ def write_page(rows: list[dict]) -> None:
     part = [
         "`python scripts/planner_budget.py` (evaluate.py's threads): `algo=best`'s search with `algo=cmaes`'s CMA-ES "
         "budgets scaled (x) and independent runs, on the test scenes of each preset. Time per scene "
-        "(evaluate.py's s / decision) and over the GA's (its test set's); the mean of F / F_best "
+        "(evaluate.py's s / decision) and over the GA's on this machine; the mean of F / F_best "
         "and the share of scenes within 5 % of the best known plan (`assets/best_known.csv`). "
         "**Bold**: `algo=best`'s setting. " + dr.made("planner_budget", OUT),
         "",

@@ -170,3 +170,24 @@ def test_one_chunk_runner_resumes_and_names_a_foreign_chunk(tmp_path, capsys):
     )
     with pytest.raises(ValueError, match="holds chunks of another data-set spec"):
         job("other").open()
+
+
+def test_a_planner_time_holds_on_the_machine_that_measured_it(tmp_path):
+    """A data set keeps its planner's time per run with the machine that measured it; a table
+    takes it only there, and times the set's runs again on any other machine (the set unchanged)."""
+    from uavswarm._machine import describe
+
+    spec = ds.DatasetSpec(kind="discrete", rule=2, ga=TINY, runs=(0, 12740, 2500), chunk_runs=2)
+    path = ds.generate(spec, str(tmp_path / "d.npz"), progress=False)
+    d = ds.load(path)
+    assert d.meta["machine"] == describe() and d.meta["ga_seconds_per_run"] > 0
+    said = []
+    assert ds.seconds_per_run(d, said.append) == d.meta["ga_seconds_per_run"] and not said  # kept: made here
+    before = open(path, "rb").read()
+    for meta in ({**d.meta, "machine": "another CPU, 64 cores"}, {k: v for k, v in d.meta.items() if k != "machine"}):
+        said.clear()
+        s = ds.seconds_per_run(type(d)(**{**d.__dict__, "meta": meta}), said.append)
+        assert np.isfinite(s) and s > 0
+        assert len(said) == 1 and "6 runs planned again here" in said[0]
+        assert ("another CPU, 64 cores" in said[0]) == ("machine" in meta)
+    assert open(path, "rb").read() == before  # timing again keeps the set's plans

@@ -27,6 +27,7 @@ import os
 import shutil
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,6 +35,7 @@ import torch
 
 from uavswarm._fingerprint import fingerprint
 from uavswarm._io import ArtifactError, atomic_write, read_artifact
+from uavswarm._machine import describe
 from uavswarm.learning.chunks import ChunkRun
 from uavswarm.physics.geometry import GeometryConfig, check_rule
 from uavswarm.physics.radio import LINK_MODES, RadioConfig
@@ -55,6 +57,7 @@ __all__ = [
     "merge",
     "load",
     "run_inputs",
+    "seconds_per_run",
     "feature_names",
     "target_names",
 ]
@@ -299,6 +302,29 @@ def generate(
     return None
 
 
+def seconds_per_run(data: GADataset, log: Callable = print, device: str | torch.device = "cpu") -> float:
+    """The planner's wall time per run of ``data`` on this machine: the time the set keeps when it
+    was made here (its ``meta["machine"]`` is this one's); otherwise, as for the shipped test sets,
+    its runs planned again now chunk by chunk as :func:`generate` plans them (the plans are dropped:
+    the set's own stay) and timed."""
+    stored = data.meta.get("ga_seconds_per_run")
+    if stored is not None and data.meta.get("machine") == describe():
+        return float(stored)
+    spec = data.spec
+    starts, jam = run_inputs(spec)
+    r = starts.shape[0]
+    log(
+        f"[timing] {os.path.basename(data.path)} was made "
+        + (f"on {data.meta['machine']}" if data.meta.get("machine") else "without a machine's name")
+        + f": its {r} runs planned again here to time them"
+    )
+    seconds = 0.0
+    for i in range(-(-r // spec.chunk_runs)):
+        sl = slice(i * spec.chunk_runs, min(r, (i + 1) * spec.chunk_runs))
+        seconds += float(_solve_chunk(spec, starts[sl], jam[sl], i, torch.device(device))["seconds"].sum())
+    return seconds / r
+
+
 def _file_fingerprint(path: str) -> str | None:
     try:
         with np.load(path, allow_pickle=False) as z:
@@ -320,6 +346,7 @@ def merge(spec: DatasetSpec, out_path: str, *, keep_parts: bool = False) -> str:
         "torch": torch.__version__,
         "numpy": np.__version__,
         "ga_seconds_per_run": float(runs["seconds"].mean()) if "seconds" in runs else None,
+        "machine": describe(),  # where that time holds (seconds_per_run)
     }
     _atomic_savez(
         out_path,

@@ -81,6 +81,6 @@ def make_plan(name: str):
         if test.features.shape != ctx.test.features.shape or (test.features != ctx.test.features).any():
             raise ValueError(f"the {name} test set's rows are not the GA test set's: {test.path!r}")
         _, finals = test.to_problem(ctx.problem.starts.dtype)
-        return {name: Plan(finals, test.meta.get("ga_seconds_per_run") or float("nan"))}
+        return {name: Plan(finals, ds.seconds_per_run(test, ctx.log))}
 
     return plan

@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from uavswarm.learning.datasets import seconds_per_run
 from uavswarm.planners.ga import GAConfig
 from uavswarm.planners.gradient import GradientConfig
 from uavswarm.planners.optimize import HybridConfig
@@ -45,4 +46,4 @@ def plan(ctx) -> dict:
     # the polished GA plans the test set itself; a held-out set has no GA test set: planned now
     if ctx.run.params_for("ga").polish or ctx.heldout:
         return planners.make_plan("ga")(ctx)
-    return {"ga": Plan(ctx.ga_finals, ctx.test.meta.get("ga_seconds_per_run") or float("nan"))}
+    return {"ga": Plan(ctx.ga_finals, seconds_per_run(ctx.test, ctx.log))}
