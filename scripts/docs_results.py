@@ -341,6 +341,24 @@ def table_full(rows: list[dict]) -> list[str]:
     return out
 
 
+def _workers_note(name: str) -> str:
+    """How the evaluation ``name`` ran its rules, from its log: side by side in worker processes
+    (``eval.jobs``), whose units' times then add up to more than the run's wall time."""
+    import re
+
+    path = os.path.join(OUT, name, "evaluate.log")
+    if not os.path.exists(path):
+        return ""
+    with open(path) as f:
+        m = re.search(r"\] rules \[[^]]*\] in (\d+) worker processes", f.read())
+    if m is None:
+        return ""
+    return (
+        f". The rules ran side by side in {m.group(1)} worker processes (`eval.jobs`, one rule each at a time, "
+        "each on its share of the cores), so the units' total exceeds the run's wall time"
+    )
+
+
 def table_timing(name: str) -> list[str]:
     """Where an evaluation's time went: each (rule, algorithm) unit's wall seconds from its
     ``timing.csv`` (what the unit built included: test sets, data sets, models, policies), an
@@ -618,7 +636,7 @@ def write_pages() -> None:
                 "and 3, the GA's of rule 2), the drawn scenes of the `(drawn scenes)` learners, every model and "
                 f"a stand-in PPO{_wall('released')}. Each unit's wall time, from the run's `timing.csv`; what several "
                 "rows share is paid by the first that needs it (the rule's discrete data set by KNN, the drawn "
-                "scenes by KNN (drawn scenes), the test sets by the GA):",
+                "scenes by KNN (drawn scenes), the test sets by the GA)" + _workers_note("released") + ":",
                 "",
                 *timing,
                 "",

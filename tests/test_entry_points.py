@@ -72,6 +72,8 @@ def test_every_algo_and_scenario_composes_with_every_rule():
         (["eval.algorithms=[]"], "eval.algorithms: expected a non-empty list"),
         (["eval.repair=maybe"], "eval.repair: expected true or false, got 'maybe'"),
         (["eval.max_inputs=-1"], "eval.max_inputs: expected an int >= 1 or null, got -1"),
+        (["eval.jobs=0"], "eval.jobs: expected 'auto' or an int >= 1, got 0"),
+        (["eval.jobs=some"], "eval.jobs: expected 'auto' or an int >= 1, got 'some'"),
         (["algo=ppo", "algo.bc_rows=-5"], "algo\\(ppo\\).bc_rows must be an int >= 1 or None, got -5"),
         (["+foo=1"], "unknown top-level key\\(s\\) \\['foo'\\]"),
         (["algo=ppo", "dtype=float64"], "dtype: algo=ppo runs in float32 only"),
@@ -287,3 +289,69 @@ def test_a_trained_policy_s_provenance_names_the_command_as_typed(tmp_path):
     prov = json.load(open(tmp_path / "a" / "ppo" / folder / "provenance.json"))
     # (Hydra's own settings, such as hydra.run.dir, are where it writes, not what it trains)
     assert prov["command"] == " ".join(["python train.py", *args, f"artifacts_dir={tmp_path}/a"])
+
+
+def _rows_but_time(path):
+    with open(path) as f:
+        return [{k: v for k, v in r.items() if k != "time_per_decision_s"} for r in csv.DictReader(f)]
+
+
+@pytest.mark.parametrize("world", [False, True], ids=["paper", "world"])
+def test_rules_in_worker_processes_give_the_sequential_outputs(tmp_path, world):
+    """eval.jobs=2 evaluates the rules in two worker processes (one thread each here, as the
+    sequential run's one thread): the same tables, held-out tables and samples, bit for bit."""
+    if world:
+        common = ["scenario=swarm8_patrol", "scenario.scenes=3", "eval.algorithms=[ga,cmaes]"]
+        table = os.path.join("worlds", "swarm8_patrol", "comparison.csv")
+    else:
+        common = ["eval.max_inputs=2", "eval.rules=[2,3]", "eval.algorithms=[ga,cmaes,exhaustive]"]
+        common += ["eval.heldout=[near]", "eval.heldout_scenes=3"]
+        table = "comparison.csv"
+    res = {}
+    for jobs in (1, 2):
+        d = tmp_path / f"jobs{jobs}"
+        out = run_cli(
+            "evaluate.py",
+            *common,
+            "eval.figures=false",
+            f"threads={jobs}",
+            f"eval.jobs={jobs}",
+            f"out_dir={d}/results",
+            f"artifacts_dir={d}/a",
+            f"hydra.run.dir={d}/run",
+        )
+        assert out.returncode == 0, out.stderr[-3000:]
+        assert ("in 2 worker processes" in out.stdout) == (jobs == 2)
+        res[jobs] = d / "results"
+    one, two = res[1], res[2]
+    rows = _rows_but_time(one / table)
+    assert len(rows) >= 6 and rows == _rows_but_time(two / table)
+    if not world:
+        assert _rows_but_time(one / "heldout" / "near" / "comparison.csv") == _rows_but_time(
+            two / "heldout" / "near" / "comparison.csv"
+        )
+    a, b = (np.load(r / os.path.dirname(table) / "samples.npz") for r in (one, two))
+    assert sorted(a.files) == sorted(b.files) and all(np.array_equal(a[k], b[k]) for k in a.files)
+    with open(two / os.path.dirname(table) / "timing.csv") as f:
+        timing = [r for r in csv.DictReader(f) if r["rule"]]
+    assert timing and all(r["kept"] == "False" and float(r["wall_s"]) > 0 for r in timing)  # made in this run
+
+
+def test_a_failed_worker_names_its_rule_and_keeps_the_finished_units(tmp_path):
+    out = run_cli(
+        "evaluate.py",
+        "eval.max_inputs=2",
+        "eval.rules=[2,3]",
+        "eval.algorithms=[ga,exhaustive]",  # the exhaustive search refuses an array antenna
+        "antenna=uca6",
+        "eval.figures=false",
+        "threads=2",
+        "eval.jobs=2",
+        f"out_dir={tmp_path}/results",
+        f"artifacts_dir={tmp_path}/a",
+        f"hydra.run.dir={tmp_path}/run",
+    )
+    assert out.returncode != 0
+    assert "evaluating rule 3 in a worker process failed" in out.stderr
+    assert "an ArrayAntenna's gains follow each link's weights" in out.stderr
+    assert sorted(os.listdir(tmp_path / "results" / ".rows")) == ["rule2_ga.pkl", "rule3_ga.pkl"]

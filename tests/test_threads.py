@@ -57,6 +57,31 @@ def test_auto_divides_the_cores_among_live_uavswarm_processes(monkeypatch, tmp_p
             p.wait()
 
 
+def test_a_waiting_process_leaves_its_cores_to_the_busy_ones(monkeypatch, tmp_path):
+    folder = str(tmp_path)
+    monkeypatch.setattr(threads, "usable_cores", lambda: 8)
+    monkeypatch.setattr(threads, "_folder", lambda: folder)
+    monkeypatch.setitem(threads._STATE, "pidfile", None)
+    threads.set_threads("auto")
+    worker = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        open(os.path.join(folder, str(worker.pid)), "w").close()  # a busy worker
+        assert sorted(os.listdir(folder)) == sorted([str(os.getpid()), str(worker.pid)])
+        assert threads._auto_threads() == 4  # the worker's share while this process counts
+        with threads.standing_aside():  # this one only waits: the worker's share is every core
+            assert os.listdir(folder) == [str(worker.pid)] and threads._live_processes() == 1
+        assert str(os.getpid()) in os.listdir(folder)  # it counts again
+        assert threads.rebalance() == 4
+        threads.leave()  # a worker between its tasks
+        assert os.listdir(folder) == [str(worker.pid)]
+        threads.set_threads(2)
+        threads.leave()  # a fixed count was never registered: nothing to leave
+        assert os.listdir(folder) == [str(worker.pid)]
+    finally:
+        worker.kill()
+        worker.wait()
+
+
 @pytest.mark.parametrize("bad", [0, -1, "many", 1.5, True])
 def test_bad_values_are_refused(bad):
     with pytest.raises(ValueError, match="threads must be 'auto' or an int >= 1"):

@@ -16,7 +16,10 @@ threads of all uavswarm processes on a machine at about the number of usable cor
   cores back when others start, and takes them again when they end;
 - ``ensure()`` applies the default once, on first use of the library's heavy paths, unless the
   user chose already (``set_threads``, ``torch.set_num_threads`` or ``UAVSWARM_THREADS``;
-  ``UAVSWARM_THREADS=off`` leaves torch alone).
+  ``UAVSWARM_THREADS=off`` leaves torch alone);
+- ``leave()`` and ``standing_aside()``: a process that only waits on its workers (``evaluate.py``'s
+  ``eval.jobs``), or a worker between its tasks, is not counted meanwhile, so the busy ones share
+  every core.
 
 Results do not depend on the thread count except for the rounding of large reductions.
 """
@@ -24,13 +27,23 @@ Results do not depend on the thread count except for the rounding of large reduc
 from __future__ import annotations
 
 import atexit
+import contextlib
 import os
 import tempfile
 import time
 
 import torch
 
-__all__ = ["set_threads", "rebalance", "ensure", "current", "usable_cores", "parse_threads"]
+__all__ = [
+    "set_threads",
+    "rebalance",
+    "ensure",
+    "current",
+    "usable_cores",
+    "parse_threads",
+    "leave",
+    "standing_aside",
+]
 
 _TORCH_DEFAULT = torch.get_num_threads()
 _OMP_AT_IMPORT = os.environ.get("OMP_NUM_THREADS")  # a user's explicit choice
@@ -180,6 +193,29 @@ def ensure() -> None:
         set_threads("auto")
     else:  # torch.set_num_threads was called, or OMP_NUM_THREADS set, by the user: theirs
         _STATE["mode"] = "user"
+
+
+def leave() -> None:
+    """This process stops counting among the live uavswarm processes (it only waits or idles now,
+    as a worker between its tasks): the others rebalance to the cores it leaves. The next
+    ``set_threads("auto")`` counts it again."""
+    if _STATE["mode"] == "auto":
+        _unregister()
+
+
+@contextlib.contextmanager
+def standing_aside():
+    """While this process only waits on its uavswarm workers (``eval.jobs``), it leaves its share
+    of the cores to them (:func:`leave`; a worker left alone takes them all); on leaving the
+    block it counts again."""
+    registered = _STATE["mode"] == "auto" and _STATE["pidfile"] is not None
+    leave()
+    try:
+        yield
+    finally:
+        if registered:
+            _register()
+            _STATE["checked"] = 0.0  # its share is re-read at the next rebalance
 
 
 def current() -> int:

@@ -102,6 +102,12 @@ class EvalConfig:
     #: continue an interrupted evaluation of the same configuration in out_dir (its finished
     #: (rule, algorithm) units are kept); false: clear it and start over
     resume: bool = True
+    #: worker processes that evaluate the rules side by side (each rule's units in one worker,
+    #: with the data sets, models and policies it builds; uavswarm.workflows.parallel); "auto": as
+    #: many as the rules left to compute, at most this process's share of the cores; 1: one rule
+    #: after another in this process. The rows are the same either way (to the rounding that a
+    #: thread count changes)
+    jobs: int | str = "auto"
 
     def __post_init__(self) -> None:
         if not isinstance(self.rules, (list, tuple)) or not self.rules:
@@ -145,6 +151,8 @@ class EvalConfig:
                 raise ValueError(f"{key}: expected an int >= 1, got {v!r}")
         if self.test_inputs is not None and not isinstance(self.test_inputs, str):
             raise ValueError(f"test_inputs: expected a csv path or null, got {self.test_inputs!r}")
+        if self.jobs != "auto" and (isinstance(self.jobs, bool) or not isinstance(self.jobs, int) or self.jobs < 1):
+            raise ValueError(f"jobs: expected 'auto' or an int >= 1, got {self.jobs!r}")
 
 
 @dataclass

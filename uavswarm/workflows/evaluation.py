@@ -120,9 +120,12 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     """Score every algorithm of ``run.eval.algorithms`` under every rule of ``run.eval.rules``;
     write the tables, samples and figures into ``run.out_dir``. Each (rule, algorithm) is kept as
     it finishes (:class:`uavswarm.workflows.outputs.RunOutputs`): an interrupted run keeps it, and
-    a rerun of the same configuration continues from it (``eval.resume=false`` starts over).
+    a rerun of the same configuration continues from it (``eval.resume=false`` starts over). With
+    ``eval.jobs`` > 1 the rules are computed side by side in worker processes first
+    (:mod:`uavswarm.workflows.parallel`), and this loop finds their units kept.
     Returns {"rows", "figures"}."""
     from uavswarm.problems import plots
+    from uavswarm.workflows import parallel
     from uavswarm.workflows.outputs import RunOutputs
 
     ev = run.eval
@@ -131,28 +134,18 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     out_dir = run.out_dir
     out = RunOutputs.open(out_dir, rows_fingerprint(run), resume=ev.resume, log=log)
     log = out.log
+    held = {name: _heldout_outputs(run, name, out.log, ev.resume) for name in ev.heldout}
+    todo = [r for r in ev.rules if not all(o.has_unit(r, a) for o in (out, *held.values()) for a in ev.algorithms)]
+    if parallel.jobs_for(run, todo) > 1:
+        for o in (out, *held.values()):
+            o.fresh = {(r, a) for r in todo for a in ev.algorithms if not o.has_unit(r, a)}
+        parallel.evaluate_rules(run, todo, _rule_units, log)
     samples, examples = {}, {}
-    best_known = BestKnown.load()
-
-    tests: dict[int, GADataset] = {}
-
-    def test_of(rule: int) -> GADataset:  # the rule's test set, read once for the table and the held-out sets
-        if rule not in tests:
-            tests[rule] = artifacts.test_set(run, rule, log)
-            tests[rule].check_world(run.world(), "this evaluation")
-        return tests[rule]
-
-    def test_context(rule: int) -> EvalContext:
-        test = test_of(rule)
-        prob, ga_finals = test.to_problem(run.dtype)
-        known = best_known.fitness(models_key(test.spec.world(), rule), prob.starts, prob.jammer)
-        log(f"[eval] rule {rule}: {prob.n_scenarios} test rows")
-        return EvalContext(run, rule, test, prob, ga_finals, out_dir, log, known)
-
+    contexts = _Contexts(run, log)
     bar = _bar(len(ev.rules) * len(ev.algorithms) * (1 + len(ev.heldout)), "evaluate (rule x algorithm)")
     try:
-        _units(run, out, test_context, samples, examples, bar)
-        heldout = [_heldout(run, name, out, bar, test_of) for name in ev.heldout]
+        _units(run, out, contexts.test, samples, examples, bar)
+        heldout = [_heldout(run, name, held[name], bar, contexts) for name in ev.heldout]
     finally:
         bar.close()
     rows = out.rows
@@ -186,6 +179,50 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     return {"rows": rows, "figures": figures}
 
 
+class _Contexts:
+    """Each rule's evaluation context, on the rule's test set (read once: the table and the
+    held-out sets share it)."""
+
+    def __init__(self, run: RunConfig, log: Callable):
+        self.run, self.log = run, log
+        self.best_known = BestKnown.load()
+        self.tests: dict[int, GADataset] = {}
+
+    def test_set(self, rule: int) -> GADataset:
+        if rule not in self.tests:
+            self.tests[rule] = artifacts.test_set(self.run, rule, self.log)
+            self.tests[rule].check_world(self.run.world(), "this evaluation")
+        return self.tests[rule]
+
+    def test(self, rule: int) -> EvalContext:
+        test = self.test_set(rule)
+        prob, ga_finals = test.to_problem(self.run.dtype)
+        known = self.best_known.fitness(models_key(test.spec.world(), rule), prob.starts, prob.jammer)
+        self.log(f"[eval] rule {rule}: {prob.n_scenarios} test rows")
+        return EvalContext(self.run, rule, test, prob, ga_finals, self.run.out_dir, self.log, known)
+
+
+def _rule_units(run: RunConfig, rule: int) -> None:
+    """A worker's part (:mod:`uavswarm.workflows.parallel`): every unit of ``rule``, the table's
+    and each held-out set's, kept in the folders that :func:`evaluate` opened."""
+    import dataclasses
+
+    from uavswarm.workflows.outputs import RunOutputs
+
+    one = dataclasses.replace(run, eval=dataclasses.replace(run.eval, rules=(rule,)))
+    out = RunOutputs(run.out_dir, rows_fingerprint(run))
+    contexts = _Contexts(one, out.log)
+    n = len(run.eval.algorithms) * (1 + len(run.eval.heldout))
+    bar = _bar(n, f"evaluate rule {rule} (algorithm)")
+    try:
+        _units(one, out, contexts.test, {}, {}, bar)
+        for name in run.eval.heldout:
+            held = RunOutputs(heldout_dir(run, name), _heldout_fingerprint(run, name), log=out.log)
+            _units(one, held, _heldout_context(one, name, held, contexts), {}, {}, bar, what=f"{name}: ")
+    finally:
+        bar.close()
+
+
 def _units(run: RunConfig, out, make_context: Callable, samples: dict, examples: dict, bar, what: str = "") -> None:
     """Every (rule, algorithm) unit of the evaluation into ``out``: kept from an earlier run of the
     same configuration, else planned (``plan(ctx)``, the context made once per rule by
@@ -200,8 +237,8 @@ def _units(run: RunConfig, out, make_context: Callable, samples: dict, examples:
                 examples.setdefault(rule, {}).update(unit["examples"])
                 for row in unit["rows"]:
                     out.log(
-                        f"[eval] {what}rule {rule} {row['algorithm']:<12} F {row['fitness_mean']:.3e}  (kept from the "
-                        f"earlier run)"
+                        f"[eval] {what}rule {rule} {row['algorithm']:<12} F {row['fitness_mean']:.3e}  "
+                        + ("(kept from the earlier run)" if unit["kept"] else "(from its worker process)")
                     )
                 bar.update(1)
                 continue
@@ -225,26 +262,28 @@ def heldout_dir(run: RunConfig, name: str) -> str:
     return os.path.join(run.out_dir, "heldout", name)
 
 
-def _heldout(run: RunConfig, name: str, main, bar, test_of: Callable[[int], GADataset]) -> list[str]:
-    """Every row of the evaluation on the held-out set ``name``
-    (:func:`uavswarm.problems.worlds.heldout_problem`, ``eval.heldout_scenes`` scenes, at most
-    ``eval.max_inputs``), in its own folder (:func:`heldout_dir`: ``comparison.csv``, ``.md``,
-    ``samples.npz``, ``evaluate.log``), kept unit by unit as the main table is. ``test_of(rule)``:
-    the rule's test set (the learners check their feature layout against it). Returns its files."""
+def _heldout_scenes(run: RunConfig) -> int:
+    ev = run.eval
+    return min(ev.heldout_scenes, ev.max_inputs or ev.heldout_scenes)
+
+
+def _heldout_fingerprint(run: RunConfig, name: str) -> str:
     from uavswarm._fingerprint import fingerprint
-    from uavswarm.problems.worlds import HELDOUT_SETS, heldout_problem
+
+    return fingerprint({"rows": rows_fingerprint(run), "heldout": name, "scenes": _heldout_scenes(run)})
+
+
+def _heldout_outputs(run: RunConfig, name: str, log: Callable, resume: bool):
+    """The held-out set's folder, opened (cleared or resumed) before any unit is computed."""
     from uavswarm.workflows.outputs import RunOutputs
 
-    ev = run.eval
-    scenes = min(ev.heldout_scenes, ev.max_inputs or ev.heldout_scenes)
-    folder = heldout_dir(run, name)
-    out = RunOutputs.open(
-        folder,
-        fingerprint({"rows": rows_fingerprint(run), "heldout": name, "scenes": scenes}),
-        resume=ev.resume,
-        log=main.log,
-    )
-    samples: dict = {}
+    return RunOutputs.open(heldout_dir(run, name), _heldout_fingerprint(run, name), resume=resume, log=log)
+
+
+def _heldout_context(run: RunConfig, name: str, out, contexts: _Contexts) -> Callable[[int], EvalContext]:
+    from uavswarm.problems.worlds import HELDOUT_SETS, heldout_problem
+
+    scenes = _heldout_scenes(run)
 
     def context(rule: int) -> EvalContext:
         prob = heldout_problem(
@@ -260,9 +299,20 @@ def _heldout(run: RunConfig, name: str, main, bar, test_of: Callable[[int], GADa
         )
         out.log(f"[eval] held-out set {name!r}, rule {rule}: {scenes} scenes, {HELDOUT_SETS[name]}")
         # the test set: what the learners check their feature layout against
-        return EvalContext(run, rule, test_of(rule), prob, None, folder, out.log, heldout=name)
+        return EvalContext(run, rule, contexts.test_set(rule), prob, None, out.out_dir, out.log, heldout=name)
 
-    _units(run, out, context, samples, {}, bar, what=f"{name}: ")
+    return context
+
+
+def _heldout(run: RunConfig, name: str, out, bar, contexts: _Contexts) -> list[str]:
+    """Every row of the evaluation on the held-out set ``name``
+    (:func:`uavswarm.problems.worlds.heldout_problem`, ``eval.heldout_scenes`` scenes, at most
+    ``eval.max_inputs``), in its own folder (:func:`heldout_dir`: ``comparison.csv``, ``.md``,
+    ``samples.npz``, ``evaluate.log``; ``out``, opened by :func:`_heldout_outputs`), kept unit by
+    unit as the main table is. Returns its files."""
+    samples: dict = {}
+    _units(run, out, _heldout_context(run, name, out, contexts), samples, {}, bar, what=f"{name}: ")
+    folder = out.out_dir
     write_tables(out.rows, folder)
     files = [os.path.join(folder, f) for f in ("comparison.csv", "comparison.md", "samples.npz")]
     files.append(out.write_timing())

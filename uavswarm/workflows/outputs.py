@@ -84,6 +84,9 @@ class RunOutputs:
         #: per unit visited, in order: rule, algorithm, wall_s (None: kept from a run that did not
         #: time it), kept (from an earlier run)
         self.timing: list[dict] = []
+        #: the units this run's worker processes made (``eval.jobs``): read as kept, but not kept
+        #: from an earlier run
+        self.fresh: set[tuple[int, str]] = set()
 
     @classmethod
     def open(
@@ -131,6 +134,11 @@ class RunOutputs:
     def finished_units(self) -> list[str]:
         return sorted(os.path.basename(p)[:-4] for p in glob.glob(os.path.join(self.out_dir, UNITS, "*.pkl")))
 
+    def has_unit(self, rule: int, algo: str) -> bool:
+        """Whether (rule, algo) is finished in the folder (:meth:`unit` reads it; the folder, once
+        opened, holds this configuration's units only)."""
+        return os.path.exists(self._unit_path(rule, algo))
+
     def unit(self, rule: int, algo: str) -> dict | None:
         """A finished unit of this configuration (``rows``, ``samples``, ``examples``, ``extra``), or None.
         Its rows join :attr:`rows`, the table in the order the units are visited (as
@@ -147,7 +155,8 @@ class RunOutputs:
         if not isinstance(blob, dict) or blob.get("fingerprint") != self.fingerprint:
             return None
         self.rows.extend(blob["rows"])
-        self.timing.append({"rule": rule, "algorithm": algo, "wall_s": blob.get("wall_s"), "kept": True})
+        blob["kept"] = (rule, algo) not in self.fresh
+        self.timing.append({"rule": rule, "algorithm": algo, "wall_s": blob.get("wall_s"), "kept": blob["kept"]})
         return blob
 
     def save_unit(

@@ -93,14 +93,9 @@ def _example(prob, traj, m, index: int = 0):
     )
 
 
-def evaluate(run, log) -> dict:
-    from tqdm.auto import tqdm
-
-    from uavswarm.problems import plots
-    from uavswarm.workflows.evaluation import score_row
-    from uavswarm.workflows.outputs import write_tables
-
-    sp, ev = run.scenario_params, run.eval
+def _world_algos(run) -> tuple[list[str], list[str]]:
+    """(the algorithms of the world's table, those of ``eval.algorithms`` that plan the paper's world only)."""
+    ev = run.eval
     algos = [a for a in ev.algorithms if registry.algorithm(a).worlds]  # PPO's row where a policy is trained
     if tuple(ev.algorithms) == registry.DEFAULT_ROWS:  # the default table: the agents' rows too, where trained
         algos += [a for a in registry.WORLD_ROWS if a not in algos]
@@ -112,6 +107,22 @@ def evaluate(run, log) -> dict:
             f"eval.algorithms {list(ev.algorithms)}: none plans a world beyond the paper; expected some of "
             f"{[n for n, e in registry.ALGORITHMS.items() if e.worlds]}"
         )
+    return algos, skipped
+
+
+def _out_dir(run) -> str:
+    return os.path.join(run.out_dir, "worlds", run.scenario_params.label)
+
+
+def evaluate(run, log) -> dict:
+    from tqdm.auto import tqdm
+
+    from uavswarm.problems import plots
+    from uavswarm.workflows import parallel
+    from uavswarm.workflows.outputs import write_tables
+
+    sp, ev = run.scenario_params, run.eval
+    algos, skipped = _world_algos(run)
     if skipped:
         log(
             f"[eval] world {sp.label}: skipping {skipped}: they plan the paper's world only (one static jammer, "
@@ -120,10 +131,14 @@ def evaluate(run, log) -> dict:
     from uavswarm.workflows.evaluation import rows_fingerprint
     from uavswarm.workflows.outputs import RunOutputs
 
-    out_dir = os.path.join(run.out_dir, "worlds", sp.label)
+    out_dir = _out_dir(run)
     out = RunOutputs.open(out_dir, rows_fingerprint(run, algos), resume=ev.resume, log=log, key=f"out_dir ({out_dir})")
     log = out.log
     log(f"[eval] world {sp.label}: {sp.describe()}; results into {out_dir}")
+    todo = [r for r in ev.rules if not all(out.has_unit(r, a) for a in algos)]
+    if parallel.jobs_for(run, todo) > 1:
+        out.fresh = {(r, a) for r in todo for a in algos if not out.has_unit(r, a)}
+        parallel.evaluate_rules(run, todo, _rule_worker, log)
     samples, figures = {}, []
     bar = tqdm(
         total=len(ev.rules) * len(algos),
@@ -134,53 +149,7 @@ def evaluate(run, log) -> dict:
     )
     try:
         for rule in ev.rules:
-            prob = None
-            examples, reference = {}, None
-            for algo in sorted(algos, key=lambda a: a != "ga"):  # the GA first: the other rows' MED reference
-                bar.set_postfix_str(f"rule {rule}, {algo}")
-                unit = out.unit(rule, algo)
-                if unit is not None:  # finished by an earlier run of this configuration
-                    samples.update(unit["samples"])
-                    examples.update(unit["examples"])
-                    if reference is None and unit["extra"] is not None:
-                        reference = unit["extra"]
-                    log(f"[eval] {sp.label} rule {rule} {algo}: kept from the earlier run")
-                    bar.update(1)
-                    continue
-                t0 = time.perf_counter()  # the unit's wall time, what it builds included
-                prob = problems(run, rule) if prob is None else prob
-                plans = registry.algorithm(algo).function("plan_problem")(run, prob)
-                if plans is None:  # nothing trained for this world (PPO, the learners): named, the row left out
-                    log(
-                        f"[eval] {sp.label} rule {rule} {algo}: nothing of this world trained; "
-                        f"python train.py algo={algo} scenario={sp.label} rule={rule} trains it"
-                    )
-                    bar.update(1)
-                    continue
-                rows, unit_samples, unit_examples, first = [], {}, {}, reference is None
-                for name, plan in plans.items() if isinstance(plans, dict) else [(algo, plans)]:
-                    # MED against the GA's plans (or the first row's)
-                    reference = plan.finals.to(prob.starts.dtype) if reference is None else reference
-                    row, m, traj = score_row(
-                        prob, rule, name, plan, reference, unit_samples, jammer=lambda tr: jammer_paths(prob, tr)
-                    )
-                    s = m["summary"]
-                    label = registry.algorithm(algo).label or algo
-                    unit_examples[label + name[len(algo) :]] = _example(prob, traj, m)
-                    rows.append(row)
-                    log(
-                        f"[eval] {sp.label} rule {rule} {name:<14} F {s['fitness_mean']:.3e}  C_min "
-                        f"{s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  "
-                        f"{s['time_per_decision_s']:.2e} s/decision"
-                    )
-                wall = time.perf_counter() - t0
-                out.save_unit(
-                    rule, algo, rows, unit_samples, unit_examples, extra=reference if first else None, wall_s=wall
-                )
-                log(f"[time] {sp.label} rule {rule} {algo}: {wall:.1f} s")
-                samples.update(unit_samples)
-                examples.update(unit_examples)
-                bar.update(1)
+            examples, prob = _rule_units(run, out, rule, algos, samples, bar)
             if ev.figures and examples:
                 geo = (prob or problems(run, rule)).geometry
                 figures.append(
@@ -203,3 +172,78 @@ def evaluate(run, log) -> dict:
     )
     out.finish()
     return {"rows": rows, "figures": figures, "out_dir": out_dir, "skipped": skipped}
+
+
+def _rule_worker(run, rule: int) -> None:
+    """A worker's part (:mod:`uavswarm.workflows.parallel`): every unit of ``rule``, kept in the
+    folder that :func:`evaluate` opened."""
+    from tqdm.auto import tqdm
+
+    from uavswarm.workflows.evaluation import rows_fingerprint
+    from uavswarm.workflows.outputs import RunOutputs
+
+    algos, _ = _world_algos(run)
+    out = RunOutputs(_out_dir(run), rows_fingerprint(run, algos))
+    bar = tqdm(total=len(algos), desc=f"evaluate rule {rule}", unit="step", file=sys.stderr, dynamic_ncols=True)
+    try:
+        _rule_units(run, out, rule, algos, {}, bar)
+    finally:
+        bar.close()
+
+
+def _rule_units(run, out, rule: int, algos: list[str], samples: dict, bar):
+    """Every unit of ``rule`` into ``out``: kept from an earlier run (or a worker), else planned,
+    scored and saved as it finishes. Returns (the example trajectories of test scene 0 by row, the
+    rule's problems or None when every unit was kept)."""
+    from uavswarm.workflows.evaluation import score_row
+
+    sp, log = run.scenario_params, out.log
+    prob = None
+    examples, reference = {}, None
+    for algo in sorted(algos, key=lambda a: a != "ga"):  # the GA first: the other rows' MED reference
+        bar.set_postfix_str(f"rule {rule}, {algo}")
+        unit = out.unit(rule, algo)
+        if unit is not None:  # finished by an earlier run of this configuration (or a worker of this one)
+            samples.update(unit["samples"])
+            examples.update(unit["examples"])
+            if reference is None and unit["extra"] is not None:
+                reference = unit["extra"]
+            log(
+                f"[eval] {sp.label} rule {rule} {algo}: "
+                + ("kept from the earlier run" if unit["kept"] else "from its worker process")
+            )
+            bar.update(1)
+            continue
+        t0 = time.perf_counter()  # the unit's wall time, what it builds included
+        prob = problems(run, rule) if prob is None else prob
+        plans = registry.algorithm(algo).function("plan_problem")(run, prob)
+        if plans is None:  # nothing trained for this world (PPO, the learners): named, the row left out
+            log(
+                f"[eval] {sp.label} rule {rule} {algo}: nothing of this world trained; "
+                f"python train.py algo={algo} scenario={sp.label} rule={rule} trains it"
+            )
+            bar.update(1)
+            continue
+        rows, unit_samples, unit_examples, first = [], {}, {}, reference is None
+        for name, plan in plans.items() if isinstance(plans, dict) else [(algo, plans)]:
+            # MED against the GA's plans (or the first row's)
+            reference = plan.finals.to(prob.starts.dtype) if reference is None else reference
+            row, m, traj = score_row(
+                prob, rule, name, plan, reference, unit_samples, jammer=lambda tr: jammer_paths(prob, tr)
+            )
+            s = m["summary"]
+            label = registry.algorithm(algo).label or algo
+            unit_examples[label + name[len(algo) :]] = _example(prob, traj, m)
+            rows.append(row)
+            log(
+                f"[eval] {sp.label} rule {rule} {name:<14} F {s['fitness_mean']:.3e}  C_min "
+                f"{s['c_min_mean']:.3e}  collisions {s['collision_pct']:5.1f} %  "
+                f"{s['time_per_decision_s']:.2e} s/decision"
+            )
+        wall = time.perf_counter() - t0
+        out.save_unit(rule, algo, rows, unit_samples, unit_examples, extra=reference if first else None, wall_s=wall)
+        log(f"[time] {sp.label} rule {rule} {algo}: {wall:.1f} s")
+        samples.update(unit_samples)
+        examples.update(unit_examples)
+        bar.update(1)
+    return examples, prob
