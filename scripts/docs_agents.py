@@ -73,6 +73,17 @@ EVALUATIONS = {
         )
     },
 }
+#: the agents against the surging jammer under rule 1 with the epoch's reward (``algo.reward=epoch``: log10(1 + F)
+#: of each epoch, as the tables score it), PPO's entropy bonus (``algo.entropy_coef``) and 700 iterations, reading
+#: their 2 nearest UAVs and the target cell (the size transfer's observation)
+SURGE_EPOCH = [
+    "algo.position=target",
+    "algo.neighbours=2",
+    "algo.reward=epoch",
+    "algo.entropy_coef=0.02",
+    "algo.iterations_random=700",
+]
+EVALUATIONS["surge_epoch"] = (["scenario=swarm8_surge", *_M, *SURGE_EPOCH, "eval.rules=[1]"], "swarm8_surge")
 #: the agents' benchmark at every size (16,384 swarms of 64: on random actions the rule-3 layer's
 #: projection runs all its rounds, about 2.5 minutes a step on 2 cores; the whole benchmark about 10)
 BENCHMARKS = {
@@ -165,6 +176,52 @@ def table_scenes() -> list[str]:
                 f"| {label} | {rule} | {100 * np.mean(m >= o):.0f} % | {np.median(ratio):.2f}x | "
                 f"{np.mean(np.log10(1 + m)):.2f} | {np.mean(np.log10(1 + o)):.2f} |"
             )
+    return out
+
+
+def _spread(traj) -> list[float]:
+    """The mean distance of the UAVs to their centroid per timeslot, over the scenes: trajectories [S, T, N, D]."""
+    import numpy as np
+
+    c = traj.mean(2, keepdims=True)
+    return np.linalg.norm(traj - c, axis=-1).mean(-1).mean(0).tolist()
+
+
+def table_surge() -> list[str]:
+    """Rule 1 against the surging jammer: the world table's MAPPO, MAPPO with the epoch's reward
+    (:data:`SURGE_EPOCH`) and CMA-ES, each row's mean F, its ratio to CMA-ES, the share of scenes
+    where it is at least CMA-ES, the median per-scene ratio, and the UAVs' mean distance to their
+    centroid at every timeslot (how the swarm gathers)."""
+    import numpy as np
+
+    label = PRESETS["surge"]
+    got = {}
+    for name, row, what in (
+        ("surge", "mappo", "MAPPO (the world table's)"),
+        ("surge_epoch", "mappo", "MAPPO, epoch's reward (`" + " ".join(SURGE_EPOCH) + "`)"),
+        ("surge_epoch", "cmaes", "CMA-ES (oracle)"),
+    ):
+        path = os.path.join(OUT, name, "worlds", label, "samples.npz")
+        if not os.path.exists(path):
+            return []
+        d = np.load(path)
+        if f"{row}_rule1_fitness" not in d.files:
+            return []
+        got[what] = (d[f"{row}_rule1_fitness"].astype(np.float64), d[f"{row}_rule1_trajectories"])
+    ref = got["CMA-ES (oracle)"][0]
+    t = got["CMA-ES (oracle)"][1].shape[1]
+    out = [
+        "| row | mean F | x CMA-ES | scenes >= CMA-ES | median ratio | "
+        + " | ".join(f"spread t={k} m" for k in range(t))
+        + " |",
+        "|---|---:|---:|---:|---:|" + "---:|" * t,
+    ]
+    for what, (f, traj) in got.items():
+        ratio = f / np.maximum(ref, 1e-300)
+        out.append(
+            f"| {what} | {dr.fmt(float(f.mean()))} | {f.mean() / ref.mean():.2f}x | {100 * np.mean(f >= ref):.0f} % | "
+            f"{np.median(ratio):.2f}x | " + " | ".join(f"{v:.1f}" for v in _spread(traj)) + " |"
+        )
     return out
 
 
@@ -275,6 +332,7 @@ def write_page() -> None:
         "",
         *table_scenes(),
         "",
+        *_surge_part(),
         "### One policy, another swarm size",
         "",
         "From "
@@ -302,6 +360,24 @@ def write_page() -> None:
         *bench_lines(),
     ]
     write_between(PAGE, MARK, part)
+
+
+def _surge_part() -> list[str]:
+    table = table_surge()
+    if not table:
+        return []
+    return [
+        "### Against the surging jammer, on the epoch's reward",
+        "",
+        f"From `{_cmd('surge')}` and `{_cmd('surge_epoch')}`. {dr.made('surge_epoch', OUT)} swarm8_surge's jammer "
+        "adds 3 dB after every timeslot whose weakest link reaches 10 kbit/s. Rule 1, on the world's 50 test scenes: "
+        "the world table's MAPPO, trained on the timeslots' reward log10(1 + F_t), and MAPPO trained on the "
+        "epoch's, log10(1 + F) as the tables score an epoch, with PPO's entropy bonus and 700 iterations. The "
+        "last columns: the UAVs' mean distance to their centroid at each timeslot, over the scenes.",
+        "",
+        *table,
+        "",
+    ]
 
 
 def write_between(page_path: str, mark: tuple[str, str], part: list[str]) -> None:
