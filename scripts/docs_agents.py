@@ -84,6 +84,8 @@ SURGE_EPOCH = [
     "algo.iterations_random=700",
 ]
 EVALUATIONS["surge_epoch"] = (["scenario=swarm8_surge", *_M, *SURGE_EPOCH, "eval.rules=[1]"], "swarm8_surge")
+#: the same training from another seed (its own drawn scenes, cloning rows and test scenes)
+EVALUATIONS["surge_epoch_seed1"] = (EVALUATIONS["surge_epoch"][0] + ["seed=1"], "swarm8_surge")
 #: the agents' benchmark at every size (16,384 swarms of 64: on random actions the rule-3 layer's
 #: projection runs all its rounds, about 2.5 minutes a step on 2 cores; the whole benchmark about 10)
 BENCHMARKS = {
@@ -195,28 +197,31 @@ def table_surge() -> list[str]:
     import numpy as np
 
     label = PRESETS["surge"]
-    got = {}
+    got = []
+    tuned = "MAPPO, epoch's reward"
     for name, row, what in (
-        ("surge", "mappo", "MAPPO (the world table's)"),
-        ("surge_epoch", "mappo", "MAPPO, epoch's reward (`" + " ".join(SURGE_EPOCH) + "`)"),
-        ("surge_epoch", "cmaes", "CMA-ES (oracle)"),
+        ("surge", "mappo", "MAPPO (the world table's), seed 0"),
+        ("surge_epoch", "mappo", f"{tuned}, seed 0"),
+        ("surge_epoch", "cmaes", "CMA-ES (oracle), seed 0"),
+        ("surge_epoch_seed1", "mappo", f"{tuned}, seed 1"),
+        ("surge_epoch_seed1", "cmaes", "CMA-ES (oracle), seed 1"),
     ):
         path = os.path.join(OUT, name, "worlds", label, "samples.npz")
         if not os.path.exists(path):
             return []
         d = np.load(path)
-        if f"{row}_rule1_fitness" not in d.files:
+        if f"{row}_rule1_fitness" not in d.files or "cmaes_rule1_fitness" not in d.files:
             return []
-        got[what] = (d[f"{row}_rule1_fitness"].astype(np.float64), d[f"{row}_rule1_trajectories"])
-    ref = got["CMA-ES (oracle)"][0]
-    t = got["CMA-ES (oracle)"][1].shape[1]
+        f, ref = (d[f"{r}_rule1_fitness"].astype(np.float64) for r in (row, "cmaes"))
+        got.append((what, f, ref, d[f"{row}_rule1_trajectories"]))
+    t = got[0][3].shape[1]
     out = [
         "| row | mean F | x CMA-ES | scenes >= CMA-ES | median ratio | "
         + " | ".join(f"spread t={k} m" for k in range(t))
         + " |",
         "|---|---:|---:|---:|---:|" + "---:|" * t,
     ]
-    for what, (f, traj) in got.items():
+    for what, f, ref, traj in got:
         ratio = f / np.maximum(ref, 1e-300)
         out.append(
             f"| {what} | {dr.fmt(float(f.mean()))} | {f.mean() / ref.mean():.2f}x | {100 * np.mean(f >= ref):.0f} % | "
@@ -369,11 +374,15 @@ def _surge_part() -> list[str]:
     return [
         "### Against the surging jammer, on the epoch's reward",
         "",
-        f"From `{_cmd('surge')}` and `{_cmd('surge_epoch')}`. {dr.made('surge_epoch', OUT)} swarm8_surge's jammer "
+        f"From `{_cmd('surge')}`, `{_cmd('surge_epoch')}` and `{_cmd('surge_epoch_seed1')}`. "
+        f"{dr.made('surge_epoch', OUT)} swarm8_surge's jammer "
         "adds 3 dB after every timeslot whose weakest link reaches 10 kbit/s. Rule 1, on the world's 50 test scenes: "
         "the world table's MAPPO, trained on the timeslots' reward log10(1 + F_t), and MAPPO trained on the "
-        "epoch's, log10(1 + F) as the tables score an epoch, with PPO's entropy bonus and 700 iterations. The "
-        "last columns: the UAVs' mean distance to their centroid at each timeslot, over the scenes.",
+        "epoch's, log10(1 + F) as the tables score an epoch, with PPO's entropy bonus and 700 iterations (`"
+        + " ".join(SURGE_EPOCH)
+        + "`), from two seeds; each row against CMA-ES on the same scenes (seed 1 draws its own test scenes, "
+        "cloning rows and training scenes). The last columns: the UAVs' mean distance to their centroid at each "
+        "timeslot, over the scenes.",
         "",
         *table,
         "",
