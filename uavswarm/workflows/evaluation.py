@@ -135,11 +135,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     out = RunOutputs.open(out_dir, rows_fingerprint(run), resume=ev.resume, log=log)
     log = out.log
     held = {name: _heldout_outputs(run, name, out.log, ev.resume) for name in ev.heldout}
-    todo = [r for r in ev.rules if not all(o.has_unit(r, a) for o in (out, *held.values()) for a in ev.algorithms)]
-    if parallel.jobs_for(run, todo) > 1:
-        for o in (out, *held.values()):
-            o.fresh = {(r, a) for r in todo for a in ev.algorithms if not o.has_unit(r, a)}
-        parallel.evaluate_rules(run, todo, _rule_units, log)
+    parallel.evaluate_rules(run, (out, *held.values()), ev.algorithms, _rule_units, log)
     samples, examples = {}, {}
     contexts = _Contexts(run, log)
     bar = _bar(len(ev.rules) * len(ev.algorithms) * (1 + len(ev.heldout)), "evaluate (rule x algorithm)")

@@ -63,12 +63,22 @@ def _task(compute: Callable[[RunConfig, int], None], run: RunConfig, rule: int) 
         threads.leave()
 
 
-def evaluate_rules(run: RunConfig, rules: Sequence[int], compute: Callable[[RunConfig, int], None], log) -> None:
-    """``compute(run, rule)`` for every rule of ``rules`` in :func:`jobs_for` worker processes
-    (``compute``: a module-level function, which keeps its units in the run's output folder; the
-    folder is opened by the caller first). Raises, naming the rule, when a worker fails."""
+def evaluate_rules(
+    run: RunConfig, outs: Sequence, algorithms: Sequence[str], compute: Callable[[RunConfig, int], None], log
+) -> None:
+    """The rules of ``run.eval.rules`` with a unit of ``algorithms`` still missing in any of the
+    output folders ``outs`` (:class:`~uavswarm.workflows.outputs.RunOutputs`, opened by the caller
+    first), each by ``compute(run, rule)`` (a module-level function that keeps its units there) in
+    :func:`jobs_for` worker processes; nothing when that is one (the caller's own loop computes
+    them). The units the workers make are marked as this run's (``RunOutputs.fresh``). Raises,
+    naming the rule, when a worker fails."""
+    rules = [r for r in run.eval.rules if not all(o.has_unit(r, a) for o in outs for a in algorithms)]
     jobs = jobs_for(run, rules)
-    order = sorted(rules, key=lambda r: RULE_COST.get(r, 0))
+    if jobs <= 1:
+        return
+    for o in outs:
+        o.fresh = {(r, a) for r in rules for a in algorithms if not o.has_unit(r, a)}
+    order = sorted(rules, key=lambda r: RULE_COST[r])
     wrun = _worker_run(run, jobs)
     log(
         f"[eval] rules {list(order)} in {jobs} worker processes (eval.jobs={run.eval.jobs}; "

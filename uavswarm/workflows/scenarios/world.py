@@ -135,10 +135,7 @@ def evaluate(run, log) -> dict:
     out = RunOutputs.open(out_dir, rows_fingerprint(run, algos), resume=ev.resume, log=log, key=f"out_dir ({out_dir})")
     log = out.log
     log(f"[eval] world {sp.label}: {sp.describe()}; results into {out_dir}")
-    todo = [r for r in ev.rules if not all(out.has_unit(r, a) for a in algos)]
-    if parallel.jobs_for(run, todo) > 1:
-        out.fresh = {(r, a) for r in todo for a in algos if not out.has_unit(r, a)}
-        parallel.evaluate_rules(run, todo, _rule_worker, log)
+    parallel.evaluate_rules(run, (out,), algos, _rule_worker, log)
     samples, figures = {}, []
     bar = tqdm(
         total=len(ev.rules) * len(algos),
