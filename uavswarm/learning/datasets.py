@@ -213,6 +213,11 @@ def _chunk_rows(spec: DatasetSpec, runs: int, i: int) -> int:
     return min(spec.chunk_runs, runs - i * spec.chunk_runs)
 
 
+def _chunk_slice(spec: DatasetSpec, runs: int, i: int) -> slice:
+    """The runs of chunk ``i`` among ``runs``."""
+    return slice(i * spec.chunk_runs, min(runs, (i + 1) * spec.chunk_runs))
+
+
 def _chunk_seed(seed: int, i: int) -> int:
     return (seed * 1_000_003 + i * 7_919 + 12_345) % (2**63 - 1)
 
@@ -289,7 +294,7 @@ def generate(
     )
 
     def solve(i: int) -> dict:
-        sl = slice(i * spec.chunk_runs, min(r, (i + 1) * spec.chunk_runs))
+        sl = _chunk_slice(spec, r, i)
         return _solve_chunk(spec, starts[sl], jam[sl], i, torch.device(device))
 
     try:
@@ -319,8 +324,8 @@ def seconds_per_run(data: GADataset, log: Callable = print, device: str | torch.
         + f": its {r} runs planned again here to time them"
     )
     seconds = 0.0
-    for i in range(-(-r // spec.chunk_runs)):
-        sl = slice(i * spec.chunk_runs, min(r, (i + 1) * spec.chunk_runs))
+    for i in range(-(-r // spec.chunk_runs)):  # the chunks generate() plans
+        sl = _chunk_slice(spec, r, i)
         seconds += float(_solve_chunk(spec, starts[sl], jam[sl], i, torch.device(device))["seconds"].sum())
     return seconds / r
 
