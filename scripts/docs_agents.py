@@ -181,8 +181,9 @@ def table_scenes() -> list[str]:
     return out
 
 
-def _spread(traj) -> list[float]:
-    """The mean distance of the UAVs to their centroid per timeslot, over the scenes: trajectories [S, T, N, D]."""
+def spread(traj) -> list[float]:
+    """Per timeslot, the mean over scenes and UAVs of the distance to the swarm's centroid:
+    trajectories [S, T, N, D] (a numpy array)."""
     import numpy as np
 
     c = traj.mean(2, keepdims=True)
@@ -225,7 +226,7 @@ def table_surge() -> list[str]:
         ratio = f / np.maximum(ref, 1e-300)
         out.append(
             f"| {what} | {dr.fmt(float(f.mean()))} | {f.mean() / ref.mean():.2f}x | {100 * np.mean(f >= ref):.0f} % | "
-            f"{np.median(ratio):.2f}x | " + " | ".join(f"{v:.1f}" for v in _spread(traj)) + " |"
+            f"{np.median(ratio):.2f}x | " + " | ".join(f"{v:.1f}" for v in spread(traj)) + " |"
         )
     return out
 

@@ -20,12 +20,6 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import docs_agents as da  # noqa: E402  (the size table's worlds and observations)
 
 
-def spread(traj):
-    """Per timeslot, the mean over scenes and UAVs of the distance to the swarm's centroid [T]."""
-    t = traj.double()
-    return (t - t.mean(-2, keepdim=True)).norm(dim=-1).mean((0, -1))
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rule", type=int, default=1, choices=(1, 2, 3))
@@ -55,7 +49,7 @@ def main(argv=None) -> int:
             traj = plan.trajectory.to(prob.starts.dtype)
             nulls = None if plan.nulls is None else plan.nulls.unsqueeze(1)
             f = score_trajectories(prob, traj.unsqueeze(1), nulls=nulls).fitness.double().mean()
-            per = ", ".join(f"{v:.1f}" for v in spread(traj).tolist())
+            per = ", ".join(f"{v:.1f}" for v in da.spread(traj.double().cpu().numpy()))
             print(f"| {da.OBSERVATIONS[tail]} | {who} | {float(f):.3e} | {per} |", flush=True)
     return 0
 
