@@ -2,8 +2,9 @@
 
 On the authors' 100 test scenes (one ordering each), under the standard and released presets
 and rules 1-3, ``algo=best``'s planner (``algo=cmaes``'s settings for the rule) runs with the
-seeds ``grid,pileup`` and ``grid,pileup,rendezvous`` (``--seeds`` sets the lists), and the
-rendezvous seed alone is scored as the search scores its candidates. Reported per case: mean F,
+seeds ``grid,pileup``, ``grid,pileup,rendezvous`` and ``grid,pileup,chain`` (``--seeds`` sets the
+lists), and the rendezvous seed and the chain seed (its best candidate) alone are scored as the
+search scores its candidates. Reported per case: mean F,
 mean F / F_best and the share of scenes within 5 % of F_best (``assets/best_known.csv``, the
 table of the configuration), and milliseconds per scene (batched over the 100 scenes). The
 reference is the seed list without ``rendezvous``, in the same run. One command, a table, a JSON
@@ -68,7 +69,7 @@ def _row(name, fit, best, seconds, n) -> dict:
 
 def measure(preset: str, rule: int, seed_lists) -> list[dict]:
     from uavswarm.planners.scenarios import candidate_score, progressing
-    from uavswarm.planners.seeds import rendezvous
+    from uavswarm.planners.seeds import chain, rendezvous
 
     run, scenes, best = _problem(preset, rule)
     planner = run.params_for("best").planner_config(rule)
@@ -88,6 +89,12 @@ def measure(preset: str, rule: int, seed_lists) -> list[dict]:
     dt = time.perf_counter() - t0
     key = score(scenes, plan)[:, 0].double().numpy()
     rows.append(_row("the rendezvous seed alone", np.where(key > 0, key, 0.0), best, dt, scenes.n_scenarios))
+    if rule > 1:  # rule 1: the grid optimum, a pile-up, is the chain of 1 mm gaps already
+        t0 = time.perf_counter()
+        plans = chain(scenes, run.dtype, torch.device("cpu"), score)
+        dt = time.perf_counter() - t0
+        key = score(scenes, plans[:, :1])[:, 0].double().numpy()
+        rows.append(_row("the chain seed alone", np.where(key > 0, key, 0.0), best, dt, scenes.n_scenarios))
     return rows
 
 
@@ -95,7 +102,7 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--presets", nargs="+", default=["standard", "released"])
     ap.add_argument("--rules", nargs="+", type=int, default=[1, 2, 3])
-    ap.add_argument("--seeds", nargs="+", default=["grid,pileup", "grid,pileup,rendezvous"])
+    ap.add_argument("--seeds", nargs="+", default=["grid,pileup", "grid,pileup,rendezvous", "grid,pileup,chain"])
     ap.add_argument("--threads", type=int, default=None)
     args = ap.parse_args(argv)
     set_threads(args.threads or os.cpu_count())

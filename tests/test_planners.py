@@ -357,15 +357,28 @@ def test_rendezvous_groups_are_the_pairs_the_swarm_less_one_and_the_swarm():
     assert {len(g) for g in groups} == {2, 7, 8}
 
 
-def test_the_best_planner_takes_the_rendezvous_seed_under_rule_2_only():
+def test_the_best_planner_takes_the_rendezvous_seed_under_rule_2_only_and_the_chain_under_rules_2_3():
     from uavswarm.workflows.algorithms.best import Params as Best
 
     best = Best()
-    assert [best.planner_config(r).seeds for r in (1, 2, 3)] == [
+    cfgs = [best.planner_config(r) for r in (1, 2, 3)]
+    assert [c.seeds for c in cfgs] == [
         ("grid", "pileup"),
-        ("grid", "pileup", "rendezvous"),
-        ("grid", "pileup"),
+        ("grid", "pileup", "rendezvous", "chain"),
+        ("grid", "pileup", "chain"),
     ]
+    assert [(c.seed_starts, c.seed_sigma, c.seed_polish) for c in cfgs] == [
+        (1, 0.05, 500),
+        (4, 0.003, 500),
+        (4, 0.01, 500),
+    ]
+    assert Best(seed_starts=2, by_rule={}).planner_config(3).seed_starts == 2
+    for bad, what in (
+        ({"seed_starts": 0}, "seed_starts must be an int >= 1"),
+        ({"seed_sigma": 0.0}, "seed_sigma must"),
+    ):
+        with pytest.raises(ValueError, match=what):
+            Best(**bad, by_rule={})
     mine = Best(by_rule={"rule2": {"seeds": ["grid"]}, "rule3": {"seeds": ["rendezvous"]}})
     assert mine.planner_config(2).seeds == ("grid",) and mine.planner_config(3).seeds == ("rendezvous",)
     assert mine.by_rule["rule2"]["seeds"] == ("grid",)  # a YAML list becomes the tuple
@@ -464,6 +477,129 @@ def test_the_rendezvous_seed_lifts_the_released_rule_2_plans_and_is_blind_to_the
     swapped = dataclasses.replace(prob, starts=prob.starts[:, perm])
     g = score(swapped, rendezvous(swapped, torch.float32, cpu, score))[:, 0].double()
     assert torch.allclose(f, g, rtol=1e-3)
+
+
+def test_chain_finals_put_neighbours_on_the_line_with_finals_just_far_enough_apart():
+    """Two UAVs 15 m apart in x meeting at k = 3 of T = 6 (a = 5/3) on a line along x: their
+    finals would be (a - 1) 15 = 10 m apart at a 0 gap, so the gap is the larger root of
+    |a g - 10| = sep, g = (10 + sep) / a; the finals are then exactly sep apart, and at k the two
+    are g apart on the line about the centre. Starts 45 m apart need no gap: 1 mm. At a = 1 (the
+    finals on the line, rule 3) the gap is sep itself; with sep = 0 (rule 1) 1 mm."""
+    from uavswarm.planners.seeds import RENDEZVOUS_GAP_M, chain_finals
+
+    lo, hi = torch.tensor([-1e3, -1e3], dtype=D64), torch.tensor([1e3, 1e3], dtype=D64)
+    u = torch.tensor([[1.0, 0.0]], dtype=D64)
+    order = torch.tensor([0, 1]).view(1, 1, 1, 2)
+    centre = torch.tensor([[[100.0, 30.0]]], dtype=D64)
+    a, sep = torch.tensor([5.0 / 3.0], dtype=D64), 20.04
+    for dx, gap in ((15.0, (10.0 + sep) / (5.0 / 3.0)), (45.0, RENDEZVOUS_GAP_M)):
+        starts = torch.tensor([[[0.0, 0.0], [dx, 0.0]]], dtype=D64)
+        f = chain_finals(starts, a, u, order, centre, sep, lo, hi)[0, 0, 0, 0]  # [N, 2]
+        at = starts[0] + (f - starts[0]) / a  # positions at k
+        assert torch.allclose(at[1] - at[0], torch.tensor([gap, 0.0], dtype=D64), atol=1e-9)
+        assert torch.allclose(at.mean(0), centre[0, 0], atol=1e-9)
+        if dx == 15.0:
+            assert abs(float((f[1] - f[0]).norm()) - sep) < 1e-9
+    starts = torch.tensor([[[0.0, 0.0], [15.0, 0.0]]], dtype=D64)
+    ones = torch.ones(1, dtype=D64)
+    f = chain_finals(starts, ones, u, order, centre, sep, lo, hi)[0, 0, 0, 0]
+    assert torch.allclose(f[1] - f[0], torch.tensor([sep, 0.0], dtype=D64), atol=1e-9)
+    f = chain_finals(starts, ones, u, order.flip(-1), centre, 0.0, lo, hi)[0, 0, 0, 0]  # UAV 1 first on the line
+    assert torch.allclose(f[0] - f[1], torch.tensor([RENDEZVOUS_GAP_M, 0.0], dtype=D64), atol=1e-9)
+    f = chain_finals(starts, ones, u, order, centre, sep, torch.tensor([95.0, 0.0], dtype=D64), hi)
+    assert float(f[..., 0].min()) == 95.0  # clipped into the cell
+
+
+@pytest.mark.parametrize("rule", [2, 3])
+def test_the_chain_seed_finds_the_line_of_the_rule_and_is_blind_to_the_uavs_order(rule):
+    """The chain seed's best plan is a line of UAVs whose neighbours' finals keep the rule (under
+    rule 3 the finals themselves on a line 20 m apart), feasible as the search scores it, and
+    the best planner with it and four polished starts is never below the planner without it,
+    scene by scene. Every order of the UAVs is searched, so permuting them leaves its best
+    candidate's fitness as it is. 3-D problems have no chain."""
+    from uavswarm.planners.scenarios import candidate_finals, candidate_score
+    from uavswarm.planners.seeds import CHAIN_KEEP, chain
+
+    starts, jam = scenes(6)
+    prob = EpochProblem(starts, jam, rule)
+    repair = 15 if rule == 2 else 40
+    score = candidate_score(repair)
+    cpu = torch.device("cpu")
+    plans = chain(prob, torch.float32, cpu, score)
+    assert plans.shape == (6, CHAIN_KEEP, 4, 2)
+    keys = score(prob, plans)
+    assert bool((keys[:, :-1] >= keys[:, 1:]).all())  # best first
+    assert bool(score_finals(prob, candidate_finals(prob, plans[:, 0], repair)).feasible.all())
+    # the best candidates no cell edge clips (the others are bent lines along an edge): on a line
+    # at a timeslot k (under rule 3 the finals), neighbours' finals 20 m x 1.002 apart at least
+    lo, hi = prob.target_cell.bounds(torch.float32)
+    best = plans[:, 0]
+    free = ((best > lo + 1e-4) & (best < hi - 1e-4)).flatten(1).all(1)
+    assert int(free.sum()) >= 1
+    traj = interpolate(prob.starts.unsqueeze(1), best.unsqueeze(1), 6)[:, 0]  # [S, T, N, 2]
+    for i in free.nonzero().squeeze(1).tolist():
+        at = traj[i] - traj[i].mean(1, keepdim=True)  # [T, N, 2]
+        flat = torch.linalg.svdvals(at.double())[:, 1]  # the spread off the best line, per timeslot
+        k = int(flat[1:].argmin()) + 1
+        assert float(flat[k]) < 1e-3 and (rule == 2 or k == 5)
+        d = torch.cdist(best[i], best[i])
+        along = at[k] @ torch.linalg.svd(at[k].double())[2][0].float()  # positions along the line
+        order = along.argsort()
+        gaps = d[order[:-1], order[1:]]
+        assert bool((gaps >= 20.04 - 1e-3).all())
+        if rule == 3:  # exactly the separation: the tightest line
+            assert torch.allclose(gaps, torch.full_like(gaps, 20.04), atol=1e-3)
+    perm = torch.tensor([3, 1, 0, 2])
+    swapped = dataclasses.replace(prob, starts=prob.starts[:, perm])
+    g = score(swapped, chain(swapped, torch.float32, cpu, score))[:, 0].double()
+    assert torch.allclose(keys[:, 0].double(), g, rtol=1e-3)
+    stages = (CMAESConfig(budget=100, population=10, sigma0=0.15),)
+    plain = HybridConfig(stages=stages, repair=repair, seeds=("grid", "pileup"), seed_polish=60)
+    more = dataclasses.replace(plain, seeds=("grid", "pileup", "chain"), seed_starts=4, seed_sigma=0.01)
+    a = progressing(prob, plain, generator=torch.Generator().manual_seed(0))
+    b = progressing(prob, more, generator=torch.Generator().manual_seed(0))
+    ka, kb = a.score.rank_key().double(), b.score.rank_key().double()
+    assert bool((kb >= ka - 1e-5 * ka.abs()).all()) and bool(b.score.feasible.all())
+    assert bool((kb >= keys[:, 0].double() * (1 - 1e-5)).all())  # never below the chain's best
+    from uavswarm.physics.geometry import GeometryConfig
+
+    s3 = torch.tensor([[[0.0, 0.0, 30.0], [30.0, 0.0, 40.0], [0.0, 30.0, 50.0], [30.0, 30.0, 60.0]]])
+    up = EpochProblem(s3, torch.tensor([[60.0, 500.0, 40.0]]), rule, geometry=GeometryConfig(altitude_m=(30.0, 60.0)))
+    with pytest.raises(ValueError, match="the chain seed lays the swarm on a line in the plane"):
+        chain(up, torch.float32, cpu, score)
+
+
+def test_the_multi_start_seed_polish_keeps_each_scenes_best_start():
+    """seed_starts = K: the polish starts from each winning scene's K best seed candidates (one
+    CMA-ES each, one batch) and keeps the best; at K = 1 it is the polish of the best seed alone,
+    bit for bit, and at K > 1 never below it. The settings are checked by name and kept in the
+    planner's dict only when they differ from the defaults (fingerprints of the data sets taught
+    without them stay)."""
+    from uavswarm.planners.optimize import planner_from_dict, planner_to_dict
+    from uavswarm.planners.scenarios import _seed_candidates
+
+    starts, jam = scenes(6)
+    prob = EpochProblem(starts, jam, 2)
+    stages = (CMAESConfig(budget=60, population=10, sigma0=0.15),)
+    one = HybridConfig(stages=stages, repair=15, seeds=("grid", "pileup"), seed_polish=60)
+    a = progressing(prob, one, generator=torch.Generator().manual_seed(0))
+    b = progressing(prob, dataclasses.replace(one, seed_starts=1), generator=torch.Generator().manual_seed(0))
+    assert torch.equal(a.finals, b.finals)
+    four = dataclasses.replace(one, seed_starts=4)
+    c = progressing(prob, four, generator=torch.Generator().manual_seed(0))
+    bare = progressing(prob, HybridConfig(stages=stages, repair=15), generator=torch.Generator().manual_seed(0))
+    _, keys = _seed_candidates(prob, four.seeds, 15, torch.float32, torch.device("cpu"))
+    floor = torch.maximum(bare.score.rank_key(), keys.amax(1)).double()  # the search's plan, the best seed
+    kc = c.score.rank_key().double()
+    assert bool((kc >= floor - 1e-5 * floor.abs()).all())
+    assert not torch.equal(c.finals, a.finals)  # other starts, other plans
+    assert "seed_starts" not in planner_to_dict(one) and "seed_sigma" not in planner_to_dict(one)
+    more = dataclasses.replace(one, seed_starts=4, seed_sigma=0.01)
+    assert planner_from_dict(planner_to_dict(more)) == more
+    with pytest.raises(ValueError, match="HybridConfig.seed_starts must be an int >= 1"):
+        HybridConfig(seed_starts=0)
+    with pytest.raises(ValueError, match="HybridConfig.seed_sigma must be a number > 0"):
+        HybridConfig(seed_sigma=-0.1)
 
 
 def test_meet_makes_a_near_pass_exact_and_refuses_rule_3():

@@ -67,6 +67,11 @@ class HybridConfig:
     search over G genes gets ``round(budget * G / budget_genes)`` evaluations per stage (8 UAVs'
     finals, 16 genes, twice the 4 UAVs' 8; altitude genes too). 0: the budgets as given.
 
+    ``seed_starts``: the polish starts from the scene's best ``seed_starts`` seed candidates
+    (feasibility first), each its own CMA-ES of ``seed_polish`` evaluations in one batch, and the
+    scene keeps the best of them: a multi-start from the seeds (1: the best seed alone);
+    ``seed_sigma`` its initial step size.
+
     ``runs``: the whole search (stages, seeds, polish) this many times over, each run with random
     streams of its own (one batch of ``runs`` x S problems), and each scene keeps its best run
     (feasibility first): a multi-start."""
@@ -82,6 +87,11 @@ class HybridConfig:
     seed_polish: int = 500
     #: independent runs of the whole search, each scene keeping its best (1: one run)
     runs: int = 1
+    #: how many of the best seed candidates the polish starts from, each its own CMA-ES of
+    #: ``seed_polish`` evaluations (one batch), the scene keeping the best (1: the best seed only)
+    seed_starts: int = 1
+    #: the polish's initial step size (a fraction of the gene box's side, CMA-ES's ``sigma0``)
+    seed_sigma: float = 0.05
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "seeds", check_seeds(self.seeds))
@@ -89,6 +99,16 @@ class HybridConfig:
             raise ValueError(f"HybridConfig.runs must be an int >= 1 (independent runs), got {self.runs!r}")
         if isinstance(self.seed_polish, bool) or not isinstance(self.seed_polish, int) or self.seed_polish < 0:
             raise ValueError(f"HybridConfig.seed_polish must be an int >= 0 (evaluations), got {self.seed_polish!r}")
+        if isinstance(self.seed_starts, bool) or not isinstance(self.seed_starts, int) or self.seed_starts < 1:
+            raise ValueError(
+                f"HybridConfig.seed_starts must be an int >= 1 (seed candidates polished), got {self.seed_starts!r}"
+            )
+        if (
+            isinstance(self.seed_sigma, bool)
+            or not isinstance(self.seed_sigma, (int, float))
+            or not self.seed_sigma > 0
+        ):
+            raise ValueError(f"HybridConfig.seed_sigma must be a number > 0 (CMA-ES's sigma0), got {self.seed_sigma!r}")
         if not self.stages:
             raise ValueError("HybridConfig needs at least one stage")
         if isinstance(self.repair, bool) or not isinstance(self.repair, int) or self.repair < 0:
@@ -170,6 +190,10 @@ def _hybrid_to_dict(cfg: HybridConfig) -> dict:
     if cfg.seeds:  # likewise
         d["seeds"] = list(cfg.seeds)
         d["seed_polish"] = cfg.seed_polish
+        if cfg.seed_starts != 1:  # likewise
+            d["seed_starts"] = cfg.seed_starts
+        if cfg.seed_sigma != 0.05:  # likewise
+            d["seed_sigma"] = cfg.seed_sigma
     if cfg.runs != 1:  # likewise
         d["runs"] = cfg.runs
     return d
@@ -183,6 +207,8 @@ def _hybrid_from_dict(d: dict) -> HybridConfig:
         budget_genes=d.get("budget_genes", 0),
         seeds=tuple(d.get("seeds", ())),
         seed_polish=d.get("seed_polish", 500),
+        seed_starts=d.get("seed_starts", 1),
+        seed_sigma=d.get("seed_sigma", 0.05),
         runs=d.get("runs", 1),
     )
 

@@ -332,7 +332,8 @@ def _from_seeds(
     """The search's best genes [S, G], or, on the scenes where the best of the seed plans
     (``cfg.seeds``, scored as the search scores its candidates; ``scored``: those candidates and
     their keys, already made) ranks above them, that seed polished by ``cfg.seed_polish`` CMA-ES
-    evaluations from it (which keep it if nothing beats it)."""
+    evaluations from it (which keep it if nothing beats it); with ``cfg.seed_starts`` > 1, the
+    best of that many polished seeds, each CMA-ES from one of the scene's best candidates."""
     device = res.best_genes.device
     if scored is None:
         scored = _seed_candidates(problem, cfg.seeds, repair, dtype, device)
@@ -342,26 +343,33 @@ def _from_seeds(
     if won.numel() == 0:
         return res.best_genes
     start = cand[won, pick[won]].reshape(won.numel(), -1)
+    k = min(getattr(cfg, "seed_starts", 1), keys.shape[1])
     if cfg.seed_polish:
-        sub = problem.subset(won.to(problem.starts.device))
+        w = won.numel()
+        if k > 1:  # a multi-start: the scene's k best candidates, copy j of scene won[i] at row j w + i
+            top = keys[won].topk(k, dim=1).indices  # [W, k], best first
+            start = cand[won.unsqueeze(1), top].transpose(0, 1).reshape(k * w, -1)
+        rows = won.repeat(k)
+        sub = problem.subset(rows.to(problem.starts.device))
         sub_plan = _finals_plan(sub, False, repair)
-        start = optimize(
+        polished = optimize(
             lambda g: score_finals(sub, sub_plan(g)),
             space,
-            CMAESConfig(budget=cfg.seed_polish, sigma0=SEED_POLISH_SIGMA, restarts="none"),
+            CMAESConfig(budget=cfg.seed_polish, sigma0=cfg.seed_sigma, restarts="none"),
             sub.n_scenarios,
             generator=generator,
             dtype=dtype,
             device=device,
             seed=start,
-        ).best_genes
+        )
+        start = polished.best_genes
+        if k > 1:  # each scene's best start, by the feasibility-first rank (the first on a tie)
+            best = polished.score.rank_key().view(k, w).argmax(0)
+            start = start.view(k, w, -1)[best, torch.arange(w, device=best.device)]
     out = res.best_genes.clone()
     out[won] = start.to(out.dtype)
     return out
 
-
-#: the step size of the CMA-ES polish from a winning seed (a fraction of the target cell's side)
-SEED_POLISH_SIGMA = 0.05
 
 #: the null stage of a problem with ``optimise_nulls``: CMA-ES over the N offsets (degrees, in
 #: [-180, 180], from 0: every null at the strongest jammer), the finals fixed

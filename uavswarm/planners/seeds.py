@@ -20,6 +20,11 @@ then fitness):
   under a metre long (d0 under the standard preset; under ``radio=released`` distances have no
   floor) can carry an epoch's mean. A continuous search rarely hits such a plan: it is a thin
   set in the finals' space.
+- ``chain``: every UAV on one straight line at a timeslot k, each as close to the next as the
+  rule lets their finals be (:func:`chain`): under rule 3 the finals themselves, 20 m apart, a
+  line across the cell; under rule 2 a line where the swarm passes at k, each pair's finals just
+  20 m apart; under rule 1 a pile-up on a line. The best plans of both rules measured have this
+  shape (docs/planners.md), which neither a random start nor a rendezvous (repaired) is near.
 
 A seed is a function ``(problem, dtype, device, score) -> finals [S, M, N, D]`` (M candidates per
 scene); ``score(sub_problem, finals [R, P, N, D]) -> rank keys [R, P]`` scores candidates as the
@@ -29,6 +34,7 @@ search scores its own, for a seed that searches.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Callable
 
 import torch
@@ -36,7 +42,7 @@ import torch
 from uavswarm.physics.geometry import keep_formation
 from uavswarm.problems.epoch import EpochProblem
 
-__all__ = ["SEEDS", "seed_plans", "check_seeds", "rendezvous", "meet", "meeting_finals"]
+__all__ = ["SEEDS", "seed_plans", "check_seeds", "rendezvous", "meet", "meeting_finals", "chain", "chain_finals"]
 
 
 def _grid(problem: EpochProblem, dtype, device, score=None) -> torch.Tensor:
@@ -283,8 +289,133 @@ def meet(problem: EpochProblem, finals: torch.Tensor, score) -> torch.Tensor:
     return cand[torch.arange(s, device=device), best]
 
 
+#: the chain seed's search (:func:`chain`): CHAIN_ANGLES directions of the line over 180 degrees,
+#: CHAIN_CENTRES points per axis of the box of its centres, every order of the UAVs along it (up
+#: to CHAIN_ALL_ORDERS_UP_TO UAVs; beyond, the starts' order along the line and its reverse), the
+#: CHAIN_KEEP best candidates kept per scene; under rules 1-2 a coarse pass first
+#: (CHAIN_COARSE_ANGLES directions, the box's centre) over every timeslot picks each scene's k
+CHAIN_ANGLES = 12
+CHAIN_CENTRES = 3
+CHAIN_COARSE_ANGLES = 4
+CHAIN_KEEP = 4
+CHAIN_ALL_ORDERS_UP_TO = 4
+#: how far (relative) a chain's pairs of finals stay beyond the minimum separation, so that the
+#: planners' repair (which pushes pairs closer than 1.001 times it) leaves the chain as it is
+CHAIN_MARGIN = 2e-3
+
+
+def chain_finals(starts, a, u, orders, centres, sep: float, lo, hi) -> torch.Tensor:
+    """Finals [S, L, O, M, N, 2] of chains: starts [S, N, 2], a [S] = (T-1)/k (k the timeslot
+    where the swarm is on the line), line directions u [L, 2] (unit), orders [S, L, O, N] (the
+    UAVs along the line), centres [S, M, 2] (the chain's mean at k), ``sep`` the least distance
+    between two consecutive UAVs' finals (0: none), the target cell's bounds lo / hi.
+
+    Consecutive UAVs i, j are g u apart at k, so their finals are a g u - w apart, w = (a - 1)
+    (p_j - p_i). g is the least gap with finals ``sep`` apart: where |w| >= sep any gap is (g =
+    ``RENDEZVOUS_GAP_M``, 1 mm), else the larger root of |a g u - w| = sep, g = (u.w +
+    sqrt((u.w)^2 - |w|^2 + sep^2)) / a (the smaller root is negative). A UAV's final is
+    f_i = p_i + a (x_i - p_i), clipped into the cell. Pairs that are not neighbours on the line
+    are left to the repair."""
+    s, n = starts.shape[:2]
+    p = starts.view(s, 1, 1, n, 2).expand(s, *orders.shape[1:3], n, 2)
+    p = p.gather(3, orders.unsqueeze(-1).expand(*orders.shape, 2))  # [S, L, O, N, 2] in line order
+    av = a.view(s, 1, 1, 1)
+    w = (av - 1).unsqueeze(-1) * (p[..., 1:, :] - p[..., :-1, :])  # [S, L, O, N-1, 2]
+    uu = u.view(1, -1, 1, 1, 2)
+    uw, ww = (w * uu).sum(-1), (w * w).sum(-1)
+    root = (uw + (uw * uw - ww + sep * sep).clamp_min(0.0).sqrt()) / av
+    g = torch.where(ww >= sep * sep, torch.zeros_like(uw), root).clamp_min(RENDEZVOUS_GAP_M)
+    along = torch.cat([torch.zeros_like(g[..., :1]), g.cumsum(-1)], -1)
+    x = (along - along.mean(-1, keepdim=True)).unsqueeze(-1) * uu  # [S, L, O, N, 2] about the centre
+    at = x.unsqueeze(3) + centres.view(s, 1, 1, -1, 1, 2)  # [S, L, O, M, N, 2]
+    pm = p.unsqueeze(3)
+    f = pm + a.view(s, 1, 1, 1, 1, 1) * (at - pm)
+    mine = torch.empty_like(f).scatter_(4, orders.view(*orders.shape[:3], 1, n, 1).expand_as(f), f)  # by UAV
+    return torch.minimum(torch.maximum(mine, lo), hi)
+
+
+def chain(
+    problem: EpochProblem,
+    dtype,
+    device,
+    score,
+    *,
+    angles: int = CHAIN_ANGLES,
+    centres: int = CHAIN_CENTRES,
+    keep: int = CHAIN_KEEP,
+) -> torch.Tensor:
+    """The ``keep`` best chains per scene, [S, keep, N, 2] (within the speed limit's reach, not
+    repaired): every UAV flies straight to its final, and at a timeslot k they are on one line,
+    each as close to its neighbour on it as the rule lets their finals be
+    (:func:`chain_finals`). Under rule 3 k is the epoch's end: the finals are a line of UAVs
+    20 m apart (x 1.002). Under rule 2 the line is where the swarm passes at k, each pair of
+    neighbours' finals 20 m apart where their starts are too close for more; under rule 1 a
+    pile-up on a line, 1 mm apart. Under rules 1-2 a coarse pass over every k (1 .. T-1)
+    picks each scene's. Searched: ``angles`` directions of the line, every order of the UAVs
+    along it (beyond ``CHAIN_ALL_ORDERS_UP_TO`` UAVs, the starts' order along it and its reverse),
+    and ``centres`` x ``centres`` centres over the box where every final stays in the cell
+    unclipped (the flown-over box where there is none), each candidate scored by ``score`` (the
+    search's repair). The best plans measured under rules 2-3 have this shape, neighbours on a line
+    across the jammer's bearing at the limit of the rule (docs/planners.md); the directions span
+    180 degrees, so no jammer is assumed."""
+    for name, v, least in (("angles", angles, 1), ("centres", centres, 1), ("keep", keep, 1)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < least:
+            raise ValueError(f"chain: {name} must be an int >= {least}, got {v!r}")
+    geo = problem.geometry
+    if geo.dims != 2:
+        raise ValueError("the chain seed lays the swarm on a line in the plane: 3-D plans have no chain")
+    s, n, tt = problem.n_scenarios, problem.n_uavs, geo.timeslots
+    starts = problem.starts.to(device, dtype)
+    lo, hi = (torch.as_tensor(b, dtype=dtype, device=device) for b in geo.bounds(problem.target_cell))
+    sep = problem.radio.min_separation_m * (1.0 + CHAIN_MARGIN) if problem.rule > 1 else 0.0
+    box_lo, box_hi = torch.minimum(starts.amin(1), lo), torch.maximum(starts.amax(1), hi)
+    every = torch.ones(s, n, dtype=torch.bool, device=device)
+
+    def lines(count):  # count directions over 180 degrees -> [L, 2]
+        ang = torch.arange(count, dtype=dtype, device=device) * (math.pi / count)
+        return torch.stack([ang.cos(), ang.sin()], -1)
+
+    def orders_of(u):  # -> [S, L, O, N]
+        if n <= CHAIN_ALL_ORDERS_UP_TO:
+            perms = torch.tensor(list(itertools.permutations(range(n))), device=device)
+            return perms.view(1, 1, -1, n).expand(s, u.shape[0], -1, n)
+        along = (starts.unsqueeze(1) * u.view(1, -1, 1, 2)).sum(-1).argsort(-1)  # [S, L, N]
+        return torch.stack([along, along.flip(-1)], 2)
+
+    def candidates(a, count, m):  # -> finals [S, C, N, 2], keys [S, C]
+        ex_lo, ex_hi = _exact_box(starts, every, a, lo, hi)
+        empty = (ex_lo > ex_hi).any(1, keepdim=True)
+        ex_lo, ex_hi = torch.where(empty, box_lo, ex_lo), torch.where(empty, box_hi, ex_hi)
+        axis = torch.linspace(0.0, 1.0, m, dtype=dtype, device=device) if m > 1 else torch.full((1,), 0.5, dtype=dtype)
+        frac = torch.cartesian_prod(axis, axis).view(1, -1, 2).to(device)
+        u = lines(count)
+        f = chain_finals(
+            starts, a, u, orders_of(u), ex_lo.unsqueeze(1) + frac * (ex_hi - ex_lo).unsqueeze(1), sep, lo, hi
+        )
+        f = f.reshape(s, -1, n, 2)
+        return f, score(problem, f).to(dtype)
+
+    if problem.rule == 3 or tt < 3:
+        a = torch.ones(s, dtype=dtype, device=device)  # the finals on the line
+    else:  # each scene's timeslot, by a coarse pass over every one
+        ks = torch.arange(1, tt, dtype=dtype, device=device)
+        best = torch.stack(
+            [
+                candidates(torch.full((s,), (tt - 1) / float(k), dtype=dtype, device=device), CHAIN_COARSE_ANGLES, 1)[
+                    1
+                ].amax(1)
+                for k in ks.tolist()
+            ],
+            1,
+        )  # [S, K]
+        a = (tt - 1) / ks[best.argmax(1)]
+    f, keys = candidates(a, angles, centres)
+    top = keys.topk(min(keep, keys.shape[1]), dim=1).indices  # [S, keep], best first
+    return problem.within_reach(f[torch.arange(s, device=device).unsqueeze(1), top])
+
+
 #: seed name -> its plans
-SEEDS: dict[str, Callable] = {"grid": _grid, "pileup": _pileup, "rendezvous": rendezvous}
+SEEDS: dict[str, Callable] = {"grid": _grid, "pileup": _pileup, "rendezvous": rendezvous, "chain": chain}
 
 
 def check_seeds(names) -> tuple[str, ...]:

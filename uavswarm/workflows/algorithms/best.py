@@ -1,7 +1,8 @@
 """algo=best: the best planner, CMA-ES (``algo=cmaes``'s settings, rule by rule) started from the
 best of the formation-keeping plan, the exact grid optimum and the pile-ups, and under rule 2
-the rendezvous plans (``uavswarm.planners.seeds``), so that scene by scene its plan is never
-below any of them: the ``best`` row of evaluate.py.
+the rendezvous plans, and under rules 2-3 the chain plans (``uavswarm.planners.seeds``), so that
+scene by scene its plan is never below any of them: the ``best`` row of evaluate.py. Under rules
+2-3 the polish starts from the four best seed candidates, with a short step.
 
 The rendezvous seed is rule 2's alone: rule 1's grid optimum is already a pile-up, and rule 3
 forbids any meeting (measured with it: +1 % F at twice the time, docs/planners.md).
@@ -29,6 +30,11 @@ def _by_rule_defaults() -> dict:
     # is within 5 % of its best known plan on every test scene (docs/planners.md, "Independent runs")
     table["rule2"] = {**table["rule2"], "seeds": ("grid", "pileup", "rendezvous"), "budget": 3900, "runs": 4}
     table["rule3"] = {**table["rule3"], "budget": 2000, "runs": 4}
+    # rules 2-3: the chain seed too, and the polish from the four best seeds with a short step
+    # (its candidates are at the rule's limit: a step of the default 0.05 of the cell, 3 m, breaks them)
+    table["rule2"]["seeds"] += ("chain",)
+    table["rule2"].update(seed_starts=4, seed_sigma=0.003)
+    table["rule3"].update(seeds=("grid", "pileup", "chain"), seed_starts=4, seed_sigma=0.01)
     return table
 
 
@@ -42,6 +48,11 @@ class Params(cmaes.Params):
     kind: str = "continuous"
     seeds: tuple = ("grid", "pileup")
     runs: int = 1
+    #: the polish from the seeds: its CMA-ES evaluations, how many of the best seed candidates it
+    #: starts from, and its initial step (``HybridConfig.seed_polish``, ``seed_starts``, ``seed_sigma``)
+    seed_polish: int = 500
+    seed_starts: int = 1
+    seed_sigma: float = 0.05
     by_rule: dict = field(default_factory=_by_rule_defaults)
 
     def __post_init__(self) -> None:
@@ -59,7 +70,9 @@ class Params(cmaes.Params):
         # runs (every rule's: cmaes.Params checks each rule's settings as one without a table, so
         # this runs for each)
         if not self.by_rule:
-            HybridConfig(runs=self.runs)
+            HybridConfig(
+                runs=self.runs, seed_polish=self.seed_polish, seed_starts=self.seed_starts, seed_sigma=self.seed_sigma
+            )
         if self.kind != "continuous" or self.task != "dataset":
             raise ValueError(
                 "the best planner plans one-epoch continuous finals (its seeds are continuous plans): "
@@ -72,7 +85,14 @@ class Params(cmaes.Params):
         if not isinstance(cfg, HybridConfig):
             cfg = HybridConfig(stages=(cfg,))
         p = self.for_rule(rule)
-        return dataclasses.replace(cfg, seeds=p.seeds, runs=p.runs)
+        return dataclasses.replace(
+            cfg,
+            seeds=p.seeds,
+            runs=p.runs,
+            seed_polish=p.seed_polish,
+            seed_starts=p.seed_starts,
+            seed_sigma=p.seed_sigma,
+        )
 
 
 train = planners.train
