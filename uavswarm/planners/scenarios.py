@@ -39,7 +39,15 @@ from uavswarm.planners.ga import GAConfig, GAResult, GeneSpace
 from uavswarm.planners.optimize import optimize, optimizer_name
 from uavswarm.planners.seeds import seed_plans
 from uavswarm.planners.solution import EpochSolution, make_solution
-from uavswarm.problems.epoch import EpochProblem, Score, computed_nulls, repair_plan, score_finals, score_trajectories
+from uavswarm.problems.epoch import (
+    EpochProblem,
+    Score,
+    computed_nulls,
+    repair_plan,
+    score_finals,
+    score_trajectories,
+    start_metrics,
+)
 
 __all__ = [
     "EpochSolution",
@@ -163,8 +171,9 @@ def progressing(
         space = _finals_space(problem, discrete, dtype, device)
 
         plan = _finals_plan(problem, discrete, repair)
+        first = start_metrics(problem, dtype, device)  # timeslot 0, shared by every candidate: once
         res = optimize(
-            lambda g: score_finals(problem, plan(g)),
+            lambda g: score_finals(problem, plan(g), first=first),
             space,
             cfg,
             s,
@@ -352,8 +361,9 @@ def _from_seeds(
         rows = won.repeat(k)
         sub = problem.subset(rows.to(problem.starts.device))
         sub_plan = _finals_plan(sub, False, repair)
+        first = start_metrics(sub, dtype, device)
         polished = optimize(
-            lambda g: score_finals(sub, sub_plan(g)),
+            lambda g: score_finals(sub, sub_plan(g), first=first),
             space,
             CMAESConfig(budget=cfg.seed_polish, sigma0=cfg.seed_sigma, restarts="none"),
             sub.n_scenarios,
