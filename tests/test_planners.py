@@ -109,6 +109,23 @@ def test_one_cmaes_update_is_hansens_equations(scale):
     assert hs == ([1.0, 1.0] if scale < 1 else [0.0, 0.0])  # both branches of hsig are covered
 
 
+def test_cmaes_takes_a_box_per_scenario():
+    """GeneSpace bounds [S, G]: each scenario searches its own box. The sphere's optimum at 1 lies
+    inside the first scenario's box [-5, 5]^8 and outside the second's [2, 5]^8, whose best point
+    is then the corner at 2 (every gene on its lower bound): CMA-ES ends within 1e-6 of each."""
+    low = torch.tensor([[-5.0] * N, [2.0] * N], dtype=D64)
+    space = GeneSpace(low, torch.full((2, N), 5.0, dtype=D64))
+    res = cmaes(
+        quadratic("sphere", torch.full((N,), 1.0, dtype=D64)),
+        space,
+        CMAESConfig(budget=3000, restarts="none", sigma0=0.3),
+        2,
+        generator=torch.Generator().manual_seed(0),
+        dtype=D64,
+    )
+    assert torch.allclose(res.best_genes, torch.tensor([[1.0] * N, [2.0] * N], dtype=D64), atol=1e-6)
+
+
 def test_cmaes_reaches_1e_8_on_the_sphere_and_a_rotated_ellipsoid_in_8_d():
     """Default CMA-ES (lambda = 10 in 8-D) from sigma0 = 3 in [-5, 5]^8, 16 independent runs in one
     batch. Expected: the sphere converges linearly in about 100-140 generations (about 0.15 n

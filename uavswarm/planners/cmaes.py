@@ -230,17 +230,8 @@ def cmaes(
     device = torch.device(device) if device is not None else generator.device
     s, n = n_scenarios, space.n_genes
     sd = torch.float64
-    lo = (
-        space._b(space.low).to(device, sd).expand(s, n)
-        if space.low.dim() == 2
-        else space.low.to(device, sd).expand(s, n)
-    )
-    hi = (
-        space._b(space.high).to(device, sd).expand(s, n)
-        if space.high.dim() == 2
-        else space.high.to(device, sd).expand(s, n)
-    )
-    lo, hi = lo.reshape(s, n), hi.reshape(s, n)
+    # the box [G] or per scenario [S, G] (GeneSpace), as [S, G]
+    lo, hi = (b.to(device, sd).expand(s, n).reshape(s, n) for b in (space.low, space.high))
     if init is None:
         mean = 0.5 * (lo + hi)
     else:
