@@ -58,6 +58,7 @@ def test_waypoints_never_fall_below_the_straight_paths_and_keep_every_limit(rule
 
 def test_waypoints_settings_are_checked_by_name():
     assert Params().cmaes_config(3).budget == 10000 and Params().cmaes_config(1).budget == 2500
+    assert [Params().cmaes_config(r).sigma0 for r in (1, 2, 3)] == [0.05, 0.01, 0.01]
     with pytest.raises(ValueError, match="by_rule: keys are"):
         Params(by_rule={"rule4": {"budget": 10}})
     with pytest.raises(ValueError, match=r"by_rule.rule2: unknown setting\(s\) \['steps'\]"):

@@ -29,7 +29,11 @@ from uavswarm.workflows.evaluation import Plan
 
 
 def by_rule_defaults() -> dict:
-    return {"rule3": {"budget": 10000}}
+    # rules 2-3: a step of 0.01 of the box. The best plans there sit at the rule's limit (the chain
+    # seed's lines, docs/planners.md), and a 0.05 step left most candidates breaking it:
+    # measured on the authors' 100 scenes, standard rule 2 2.08e15 -> 2.94e15, rule 3 1.84e11 ->
+    # 3.07e11; released rule 2 the same, rule 3 5.61e7 -> 5.52e7; rule 1 keeps 0.05 (3.29e15 / 3.24e15)
+    return {"rule2": {"sigma0": 0.01}, "rule3": {"budget": 10000, "sigma0": 0.01}}
 
 
 @dataclass(frozen=True)
@@ -39,7 +43,7 @@ class Params:
     "rule1" .. "rule3" -> {"budget" | "sigma0": value}). The defaults: the GA's budget of 2,500
     evaluations, and 10,000 under rule 3, where the released preset's plans gain most from more
     (measured: docs/planners.md); sigma0 = 0.05 kept the finals in the target cell where 0.1 did
-    worse."""
+    worse, and under rules 2-3 0.01 (the plans it starts from sit at the rule's limit)."""
 
     budget: int = 2500
     sigma0: float = 0.05
