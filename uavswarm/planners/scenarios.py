@@ -351,13 +351,14 @@ def _from_seeds(
     won = torch.nonzero(seed_key > res.score.rank_key().to(seed_key.dtype)).squeeze(1)
     if won.numel() == 0:
         return res.best_genes
-    start = cand[won, pick[won]].reshape(won.numel(), -1)
-    k = min(getattr(cfg, "seed_starts", 1), keys.shape[1])
+    w = won.numel()
+    k = min(cfg.seed_starts, keys.shape[1]) if cfg.seed_polish else 1
+    if k > 1:  # a multi-start: the scene's k best candidates, copy j of scene won[i] at row j w + i
+        top = keys[won].topk(k, dim=1).indices  # [W, k], best first
+        start = cand[won.unsqueeze(1), top].transpose(0, 1).reshape(k * w, -1)
+    else:
+        start = cand[won, pick[won]].reshape(w, -1)
     if cfg.seed_polish:
-        w = won.numel()
-        if k > 1:  # a multi-start: the scene's k best candidates, copy j of scene won[i] at row j w + i
-            top = keys[won].topk(k, dim=1).indices  # [W, k], best first
-            start = cand[won.unsqueeze(1), top].transpose(0, 1).reshape(k * w, -1)
         rows = won.repeat(k)
         sub = problem.subset(rows.to(problem.starts.device))
         sub_plan = _finals_plan(sub, False, repair)

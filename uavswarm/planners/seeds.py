@@ -386,8 +386,12 @@ def chain(
         ex_lo, ex_hi = _exact_box(starts, every, a, lo, hi)
         empty = (ex_lo > ex_hi).any(1, keepdim=True)
         ex_lo, ex_hi = torch.where(empty, box_lo, ex_lo), torch.where(empty, box_hi, ex_hi)
-        axis = torch.linspace(0.0, 1.0, m, dtype=dtype, device=device) if m > 1 else torch.full((1,), 0.5, dtype=dtype)
-        frac = torch.cartesian_prod(axis, axis).view(1, -1, 2).to(device)
+        axis = (
+            torch.linspace(0.0, 1.0, m, dtype=dtype, device=device)
+            if m > 1
+            else torch.full((1,), 0.5, dtype=dtype, device=device)
+        )
+        frac = torch.cartesian_prod(axis, axis).view(1, -1, 2)
         u = lines(count)
         f = chain_finals(
             starts, a, u, orders_of(u), ex_lo.unsqueeze(1) + frac * (ex_hi - ex_lo).unsqueeze(1), sep, lo, hi
@@ -399,16 +403,11 @@ def chain(
         a = torch.ones(s, dtype=dtype, device=device)  # the finals on the line
     else:  # each scene's timeslot, by a coarse pass over every one
         ks = torch.arange(1, tt, dtype=dtype, device=device)
-        best = torch.stack(
-            [
-                candidates(torch.full((s,), (tt - 1) / float(k), dtype=dtype, device=device), CHAIN_COARSE_ANGLES, 1)[
-                    1
-                ].amax(1)
-                for k in ks.tolist()
-            ],
-            1,
-        )  # [S, K]
-        a = (tt - 1) / ks[best.argmax(1)]
+        best = []  # per k, each scene's best coarse key [S]
+        for k in ks.tolist():
+            _, keys = candidates(torch.full((s,), (tt - 1) / k, dtype=dtype, device=device), CHAIN_COARSE_ANGLES, 1)
+            best.append(keys.amax(1))
+        a = (tt - 1) / ks[torch.stack(best, 1).argmax(1)]
     f, keys = candidates(a, angles, centres)
     top = keys.topk(min(keep, keys.shape[1]), dim=1).indices  # [S, keep], best first
     return problem.within_reach(f[torch.arange(s, device=device).unsqueeze(1), top])
