@@ -2,6 +2,7 @@
 planners (CMA-ES, the hybrid, gradient ascent) against the GA on the swarm problem."""
 
 import dataclasses
+import itertools
 import math
 
 import pytest
@@ -527,6 +528,89 @@ def test_chain_finals_put_neighbours_on_the_line_with_finals_just_far_enough_apa
     assert float(f[..., 0].min()) == 95.0  # clipped into the cell
 
 
+def test_chain_finals_with_all_pairs_keep_every_pair_of_finals_apart():
+    """Three UAVs on a line along x at k = 3 of T = 6 (a = 5/3), starts (0, 0), (0, 45), (0, 15),
+    sep = 20.04 m. UAV 1 may stand 1 mm past UAV 0 (their finals are (a - 1) 45 = 30 m apart at
+    a 0 gap). UAV 2's neighbour gap from UAV 1 is the larger root of |a g u - w| = sep with
+    w = (0, -20): g = sqrt(sep^2 - 400) / a. Then UAV 2 is 0.76 m from UAV 0, and their finals
+    only about 10 m apart (w = (0, 10)): the neighbour gaps leave that pair to the repair. With
+    ``all_pairs`` UAV 2 stands where the pair with UAV 0 keeps sep too: |a x u - (0, 10)| = sep,
+    x = sqrt(sep^2 - 100) / a. That pair's finals are then exactly sep apart, and no pair is
+    nearer. Directions given per scene ([S, L, 2]) give the same finals as shared ones ([L, 2])."""
+    from uavswarm.planners.seeds import RENDEZVOUS_GAP_M, chain_finals
+
+    lo, hi = torch.tensor([-1e3, -1e3], dtype=D64), torch.tensor([1e3, 1e3], dtype=D64)
+    u = torch.tensor([[1.0, 0.0]], dtype=D64)
+    order = torch.tensor([0, 1, 2]).view(1, 1, 1, 3)
+    centre = torch.tensor([[[100.0, 30.0]]], dtype=D64)
+    a, sep = torch.tensor([5.0 / 3.0], dtype=D64), 20.04
+    starts = torch.tensor([[[0.0, 0.0], [0.0, 45.0], [0.0, 15.0]]], dtype=D64)
+
+    def places(f):  # positions along the line at k, from UAV 0
+        at = starts[0] + (f - starts[0]) / a
+        return at[:, 0] - at[0, 0]
+
+    def dist(f, i, j):
+        return float((f[i] - f[j]).norm())
+
+    near = chain_finals(starts, a, u, order, centre, sep, lo, hi)[0, 0, 0, 0]
+    g12 = math.sqrt(sep**2 - 400.0) / (5.0 / 3.0)
+    assert torch.allclose(places(near), torch.tensor([0.0, RENDEZVOUS_GAP_M, RENDEZVOUS_GAP_M + g12], dtype=D64))
+    assert abs(dist(near, 1, 2) - sep) < 1e-9 and dist(near, 0, 2) < 11.0
+    full = chain_finals(starts, a, u, order, centre, sep, lo, hi, all_pairs=True)[0, 0, 0, 0]
+    x2 = math.sqrt(sep**2 - 100.0) / (5.0 / 3.0)
+    assert torch.allclose(places(full), torch.tensor([0.0, RENDEZVOUS_GAP_M, x2], dtype=D64), atol=1e-9)
+    assert abs(dist(full, 0, 2) - sep) < 1e-9
+    assert min(dist(full, i, j) for i, j in ((0, 1), (0, 2), (1, 2))) >= sep - 1e-9
+    own = chain_finals(starts, a, u.unsqueeze(0), order, centre, sep, lo, hi, all_pairs=True)
+    assert torch.equal(own[0, 0, 0, 0], full)
+
+
+def test_meet_lines_up_a_swarm_that_passes_near_a_line_and_keeps_rule_2(monkeypatch):
+    """A regressor lands metres from its teacher's plan: here the authors' scenes, each planned as
+    a line across the jammer's bearing at k = 3 whose every pair of finals keeps rule 2
+    (``chain_finals`` with all pairs, in the order of the UAVs with the shortest line), then every
+    final moved 2 m at random. ``meet`` lines the
+    swarm up again: its plan is feasible, never below the moved one, and the mean F at least 3x
+    it. Against ``meet`` without its chains (no ``MEET_LINE_TURNS_DEG``, the meetings alone), it is
+    never below on any scene and above on at least a quarter of them, and there its plan is a
+    chain: the swarm on one line at a timeslot, every pair's finals 20 m apart without the repair."""
+    from uavswarm.planners.scenarios import candidate_finals, candidate_score
+    from uavswarm.planners.seeds import CHAIN_MARGIN, chain_finals, meet
+
+    starts, jam = scenes(12)
+    prob = EpochProblem(starts, jam, 2)
+    s, n = starts.shape[:2]
+    lo, hi = (torch.as_tensor(b, dtype=torch.float32) for b in prob.geometry.bounds(prob.target_cell))
+    a = torch.full((s,), 5.0 / 3.0)
+    c = torch.tensor([66.0, 30.0]).expand(s, 1, 2)
+    bearing = jam.float() - c[:, 0]
+    ang = torch.atan2(bearing[:, 1], bearing[:, 0]) + math.pi / 2
+    u = torch.stack([ang.cos(), ang.sin()], -1).unsqueeze(1)  # [S, 1, 2]
+    orders = torch.tensor(list(itertools.permutations(range(n)))).expand(s, 1, -1, n)
+    sep = prob.radio.min_separation_m * (1.0 + CHAIN_MARGIN)
+    lines = chain_finals(starts.float(), a, u, orders, c, sep, lo, hi, all_pairs=True)[:, 0, :, 0]  # [S, 24, N, 2]
+    at = starts.float().unsqueeze(1) + (lines - starts.float().unsqueeze(1)) * 0.6  # at k: p + (f - p) / a
+    span = torch.cdist(at, at).amax((-1, -2))  # the order with the shortest line at k
+    line = lines[torch.arange(s), span.argmin(1)]
+    moved = prob.target_cell.clip(line + 2.0 * torch.randn(line.shape, generator=torch.Generator().manual_seed(0)))
+    out = meet(prob, moved, candidate_score(15))
+    before = score_finals(prob, candidate_finals(prob, moved, 15))
+    after = score_finals(prob, candidate_finals(prob, out, 15))
+    assert bool(after.feasible.all())
+    assert bool((after.rank_key().double() >= before.rank_key().double()).all())
+    assert float(after.fitness.double().mean()) > 3.0 * float(before.fitness.double().mean())
+    monkeypatch.setattr("uavswarm.planners.seeds.MEET_LINE_TURNS_DEG", ())
+    alone = score_finals(prob, candidate_finals(prob, meet(prob, moved, candidate_score(15)), 15))
+    assert bool((after.rank_key().double() >= alone.rank_key().double()).all())
+    gain = (after.rank_key().double() > alone.rank_key().double()).nonzero().squeeze(1)
+    assert len(gain) >= s // 4
+    traj = interpolate(starts.float(), out, 6)  # [S, T, N, 2]
+    for i in gain.tolist():
+        assert any(float(torch.linalg.svdvals(traj[i, t] - traj[i, t].mean(0))[1]) < 1e-3 for t in range(1, 5))
+        assert float(torch.pdist(out[i]).min()) >= prob.radio.min_separation_m
+
+
 @pytest.mark.parametrize("rule", [2, 3])
 def test_the_chain_seed_finds_the_line_of_the_rule_and_is_blind_to_the_uavs_order(rule):
     """The chain seed's best plan is a line of UAVs whose neighbours' finals keep the rule (under
@@ -662,7 +746,8 @@ def test_meet_is_never_below_its_plan_and_blind_to_the_uavs_order():
     near each other on the way): scene by scene ``meet`` ranks at least as its plan does, as
     the planner's score (repair included) ranks them, and is feasible; it lifts the mean; and
     permuting the UAVs permutes its plan (the groups are closed under permutations, the meeting
-    line follows the starts)."""
+    line follows the starts), or where two candidates' F agree to float32's rounding, gives a
+    plan of the same F."""
     from uavswarm.planners.exhaustive import exhaustive_discrete
     from uavswarm.planners.scenarios import candidate_finals, candidate_score
     from uavswarm.planners.seeds import meet
@@ -678,7 +763,11 @@ def test_meet_is_never_below_its_plan_and_blind_to_the_uavs_order():
     perm = torch.tensor([2, 0, 3, 1])
     swapped = dataclasses.replace(prob, starts=prob.starts[:, perm])
     again = candidate_finals(swapped, meet(swapped, plan[:, perm], candidate_score(15)), 15)
-    assert torch.allclose(again, out[:, perm], atol=1e-4)
+    same = (again - out[:, perm]).abs().amax((1, 2)) <= 1e-4
+    # two candidates whose F agree to float32's rounding (a meeting the repair spread, and the chain
+    # at the same pass) rank either way in another numbering: then the plan differs, not its F
+    tie = torch.isclose(score_finals(swapped, again).fitness, b.fitness, rtol=1e-5)
+    assert bool((same | tie).all()) and int(same.sum()) >= len(same) - 2
 
 
 def test_the_hybrids_polish_and_the_null_stage_run_where_asked():

@@ -74,6 +74,8 @@ RENDEZVOUS_ROUNDS = 6
 #: distance under d0 = 1 m counts as d0; under released a meeting's F grows as the gap shrinks
 #: (no floor above 1e-6 m), and 1 mm is where this seed stops.
 RENDEZVOUS_GAP_M = 1e-3
+#: :func:`meet`'s chains: the line's directions, in degrees from across the first jammer's bearing
+MEET_LINE_TURNS_DEG = (-10.0, -5.0, 0.0, 5.0, 10.0)
 
 
 def rendezvous_groups(n: int) -> list[tuple[int, ...]]:
@@ -241,8 +243,14 @@ def meet(problem: EpochProblem, finals: torch.Tensor, score) -> torch.Tensor:
     ``finals`` are closest (1 <= k <= T-2; under rule 1 the epoch's end as well, a pile-up), and
     moves the members' finals so that they meet there, at their mean position at k
     (:func:`meeting_finals`; projected, where there is one, into the box where every member's
-    final stays in the target cell unclipped); the other UAVs keep their finals. The plan
-    returned is the best of ``finals`` and these candidates (one per group) by ``score``
+    final stays in the target cell unclipped); the other UAVs keep their finals. A meeting of
+    three or more UAVs breaks rule 2 at the finals, and the repair's pushes then break the
+    meeting; so in the plane the whole swarm's pass also becomes a chain
+    (:func:`chain_finals` with ``all_pairs``): at the swarm's closest timeslot, about its mean
+    there, the UAVs in the order the plan has them along a line across the first jammer's
+    bearing (turned by each of ``MEET_LINE_TURNS_DEG``), each as near the one before it as
+    every pair's finals allow (20 m x 1.002 under rule 2, 1 mm under rule 1). The plan returned
+    is the best of ``finals`` and these candidates (one per group, one per turn) by ``score``
     (``finals`` on ties), so it is never below ``finals``. It searches nothing: each candidate is
     the plan's own pass, so a plan without near passes gains little (``python benchmarks/meet.py``
     runs it on every row of an evaluation, the formation-keeping plan included). Rule 3 forbids
@@ -285,6 +293,21 @@ def meet(problem: EpochProblem, finals: torch.Tensor, score) -> torch.Tensor:
         hi,
     ).view(s, g, n, -1)
     cand = torch.cat([finals.unsqueeze(1), cand], 1)  # [S, 1 + G, N, D]
+    if geo.dims == 2:  # the whole swarm's pass as a chain whose every pair keeps the rule at the finals
+        k, c = (
+            pick[:, -1],
+            centre[:, -1].gather(1, pick[:, -1].view(s, 1, 1).expand(-1, 1, 2)).squeeze(1),
+        )  # [S], [S, 2]
+        at = path.gather(1, k.view(s, 1, 1, 1).expand(-1, 1, n, 2)).squeeze(1)  # [S, N, 2]
+        bearing = problem.jammers()[:, 0].to(device, dtype)[..., :2] - c
+        across = torch.atan2(bearing[:, 1], bearing[:, 0]) + math.pi / 2
+        turn = torch.tensor(MEET_LINE_TURNS_DEG, dtype=dtype, device=device) * (math.pi / 180)
+        ang = across.unsqueeze(1) + turn  # [S, L]
+        u = torch.stack([ang.cos(), ang.sin()], -1)  # [S, L, 2]
+        order = ((at - c.unsqueeze(1)).unsqueeze(1) * u.unsqueeze(2)).sum(-1).argsort(-1)  # [S, L, N]
+        sep = problem.radio.min_separation_m * (1.0 + CHAIN_MARGIN) if problem.rule > 1 else 0.0
+        lines = chain_finals(starts, a[:, -1], u, order.unsqueeze(2), c.unsqueeze(1), sep, lo, hi, all_pairs=True)
+        cand = torch.cat([cand, problem.within_reach(lines.view(s, -1, n, 2))], 1)  # [S, 1 + G + L, N, 2]
     best = score(problem, cand).argmax(1)  # the first of the best: finals on ties
     return cand[torch.arange(s, device=device), best]
 
@@ -304,29 +327,68 @@ CHAIN_ALL_ORDERS_UP_TO = 4
 CHAIN_MARGIN = 2e-3
 
 
-def chain_finals(starts, a, u, orders, centres, sep: float, lo, hi) -> torch.Tensor:
+def _line_places(p, av, uu, sep: float) -> torch.Tensor:
+    """Where the UAVs stand along a line at timeslot k, [S, L, O, N] (the first at 0): p
+    [S, L, O, N, 2] the starts in line order, av [S, 1, 1] = (T-1)/k, uu [S | 1, L, 1, 2] the
+    line's direction. Consecutive UAVs i, j are g u apart, so their finals are a g u - w apart, w
+    = (a - 1) (p_j - p_i): each pair forbids the gaps in the open interval of |a g u - w| < sep,
+    ((u.w - r) / a, (u.w + r) / a) with r = sqrt((u.w)^2 - |w|^2 + sep^2) where real (else none).
+    Each UAV goes to the least place at least ``RENDEZVOUS_GAP_M`` beyond the one before it that
+    no interval with any earlier UAV forbids, so the finals of every pair are at least sep apart.
+    A round jumps to the farthest end of the intervals the place is in (every place between is
+    in one of them too) and leaves those intervals behind for good, so j + 1 rounds settle the
+    j-th UAV."""
+    n = p.shape[-2]
+    place = [torch.zeros_like(p[..., 0, 0])]
+    for j in range(1, n):
+        w = (av - 1).unsqueeze(-1).unsqueeze(-1) * (p[..., j : j + 1, :] - p[..., :j, :])  # [S, L, O, j, 2]
+        u = uu.unsqueeze(-2)
+        uw, ww = (w * u).sum(-1), (w * w).sum(-1)
+        disc = uw * uw - ww + sep * sep
+        r = disc.clamp_min(0.0).sqrt()
+        a = av.unsqueeze(-1)
+        none = torch.full_like(uw, -1.0)  # no gap >= 0 is forbidden
+        low = torch.where(disc > 0, (uw - r) / a, none)
+        high = torch.where(disc > 0, (uw + r) / a, none)
+        before = torch.stack(place, -1)  # [S, L, O, j]
+        at = place[-1] + RENDEZVOUS_GAP_M
+        for _ in range(j + 1):
+            gap = at.unsqueeze(-1) - before
+            inside = (gap > low) & (gap < high)
+            at = torch.maximum(at, torch.where(inside, before + high, at.unsqueeze(-1)).amax(-1))
+        place.append(at)
+    return torch.stack(place, -1)
+
+
+def chain_finals(starts, a, u, orders, centres, sep: float, lo, hi, *, all_pairs: bool = False) -> torch.Tensor:
     """Finals [S, L, O, M, N, 2] of chains: starts [S, N, 2], a [S] = (T-1)/k (k the timeslot
-    where the swarm is on the line), line directions u [L, 2] (unit), orders [S, L, O, N] (the
-    UAVs along the line), centres [S, M, 2] (the chain's mean at k), ``sep`` the least distance
-    between two consecutive UAVs' finals (0: none), the target cell's bounds lo / hi.
+    where the swarm is on the line), line directions u [L, 2] (unit; [S, L, 2]: each scene's
+    own), orders [S, L, O, N] (the UAVs along the line), centres [S, M, 2] (the chain's mean at
+    k), ``sep`` the least distance between two UAVs' finals (0: none), the target cell's bounds
+    lo / hi.
 
     Consecutive UAVs i, j are g u apart at k, so their finals are a g u - w apart, w = (a - 1)
     (p_j - p_i). g is the least gap with finals ``sep`` apart: where |w| >= sep any gap is (g =
     ``RENDEZVOUS_GAP_M``, 1 mm), else the larger root of |a g u - w| = sep, g = (u.w +
     sqrt((u.w)^2 - |w|^2 + sep^2)) / a (the smaller root is negative). A UAV's final is
     f_i = p_i + a (x_i - p_i), clipped into the cell. Pairs that are not neighbours on the line
-    are left to the repair."""
+    are left to the repair; with ``all_pairs`` each UAV instead stands where no earlier UAV's
+    pair breaks ``sep`` either (:func:`_line_places`), so every pair of finals is ``sep`` apart
+    (before the cell's clip)."""
     s, n = starts.shape[:2]
     p = starts.view(s, 1, 1, n, 2).expand(s, *orders.shape[1:3], n, 2)
     p = p.gather(3, orders.unsqueeze(-1).expand(*orders.shape, 2))  # [S, L, O, N, 2] in line order
-    av = a.view(s, 1, 1, 1)
-    w = (av - 1).unsqueeze(-1) * (p[..., 1:, :] - p[..., :-1, :])  # [S, L, O, N-1, 2]
-    uu = u.view(1, -1, 1, 1, 2)
-    uw, ww = (w * uu).sum(-1), (w * w).sum(-1)
-    root = (uw + (uw * uw - ww + sep * sep).clamp_min(0.0).sqrt()) / av
-    g = torch.where(ww >= sep * sep, torch.zeros_like(uw), root).clamp_min(RENDEZVOUS_GAP_M)
-    along = torch.cat([torch.zeros_like(g[..., :1]), g.cumsum(-1)], -1)
-    x = (along - along.mean(-1, keepdim=True)).unsqueeze(-1) * uu  # [S, L, O, N, 2] about the centre
+    av = a.view(s, 1, 1)
+    uu = (u if u.dim() == 3 else u.unsqueeze(0)).unsqueeze(2)  # [S | 1, L, 1, 2]
+    if all_pairs:
+        along = _line_places(p, av, uu, sep)
+    else:
+        w = (av - 1).unsqueeze(-1).unsqueeze(-1) * (p[..., 1:, :] - p[..., :-1, :])  # [S, L, O, N-1, 2]
+        uw, ww = (w * uu.unsqueeze(-2)).sum(-1), (w * w).sum(-1)
+        root = (uw + (uw * uw - ww + sep * sep).clamp_min(0.0).sqrt()) / av.unsqueeze(-1)
+        g = torch.where(ww >= sep * sep, torch.zeros_like(uw), root).clamp_min(RENDEZVOUS_GAP_M)
+        along = torch.cat([torch.zeros_like(g[..., :1]), g.cumsum(-1)], -1)
+    x = (along - along.mean(-1, keepdim=True)).unsqueeze(-1) * uu.unsqueeze(-2)  # [S, L, O, N, 2] about the centre
     at = x.unsqueeze(3) + centres.view(s, 1, 1, -1, 1, 2)  # [S, L, O, M, N, 2]
     pm = p.unsqueeze(3)
     f = pm + a.view(s, 1, 1, 1, 1, 1) * (at - pm)
