@@ -281,7 +281,8 @@ def drawn_vs_teacher(rows: list[dict]) -> str:
     if lines["+meet"]:
         out.append(
             "With their closest passes made exact (`+meet`: per group of UAVs, the timeslot where the learner's "
-            "paths are closest becomes a meeting, the best of the plan and these by CMA-ES's score; it searches "
+            "paths are closest becomes a meeting, and the swarm's pass a line whose every pair keeps the rule at "
+            "the finals; the best of the plan and these by CMA-ES's score; it searches "
             "nothing, `python benchmarks/meet.py` decodes every row, the formation plan included), they reach "
             + "; ".join(lines["+meet"])
             + "."
