@@ -275,16 +275,17 @@ def meet(problem: EpochProblem, finals: torch.Tensor, score) -> torch.Tensor:
     dist = torch.linalg.vector_norm(path.unsqueeze(1) - centre.unsqueeze(3), dim=-1)  # [S, G, K, N]
     spread = torch.where(member.view(1, -1, 1, n), dist, torch.zeros_like(dist)).amax(-1)  # [S, G, K]
     pick = spread.argmin(-1)  # [S, G]: each group's closest timeslot
-    m = centre.gather(2, pick.view(s, -1, 1, 1).expand(-1, -1, 1, centre.shape[-1])).squeeze(2)  # [S, G, D]
+    mean = centre.gather(2, pick.view(s, -1, 1, 1).expand(-1, -1, 1, centre.shape[-1])).squeeze(2)  # [S, G, D]
     a = (tt - 1) / ks[pick]  # [S, G]
     ex_lo, ex_hi = _exact_box(starts.unsqueeze(1), member.unsqueeze(0), a, lo, hi)  # [S, G, D]
     box = (ex_lo <= ex_hi).all(-1, keepdim=True)
-    m = torch.where(box, torch.minimum(torch.maximum(m, ex_lo), ex_hi), m)
+    m = torch.where(box, torch.minimum(torch.maximum(mean, ex_lo), ex_hi), mean)
+    jam = problem.jammers()[:, 0].to(device, dtype)[..., :2]  # [S, 2]
     g = len(groups)
     scene = torch.arange(s, device=device).repeat_interleave(g)
     cand = meeting_finals(
         starts[scene],
-        problem.jammers()[:, 0].to(device, dtype)[..., :2][scene],
+        jam[scene],
         member.repeat(s, 1),
         a.reshape(-1),
         m.reshape(-1, 1, m.shape[-1]),
@@ -294,12 +295,9 @@ def meet(problem: EpochProblem, finals: torch.Tensor, score) -> torch.Tensor:
     ).view(s, g, n, -1)
     cand = torch.cat([finals.unsqueeze(1), cand], 1)  # [S, 1 + G, N, D]
     if geo.dims == 2:  # the whole swarm's pass as a chain whose every pair keeps the rule at the finals
-        k, c = (
-            pick[:, -1],
-            centre[:, -1].gather(1, pick[:, -1].view(s, 1, 1).expand(-1, 1, 2)).squeeze(1),
-        )  # [S], [S, 2]
-        at = path.gather(1, k.view(s, 1, 1, 1).expand(-1, 1, n, 2)).squeeze(1)  # [S, N, 2]
-        bearing = problem.jammers()[:, 0].to(device, dtype)[..., :2] - c
+        c = mean[:, -1]  # the last group is the swarm: its mean at its closest timeslot [S, 2]
+        at = path.gather(1, pick[:, -1].view(s, 1, 1, 1).expand(-1, 1, n, 2)).squeeze(1)  # [S, N, 2]
+        bearing = jam - c
         across = torch.atan2(bearing[:, 1], bearing[:, 0]) + math.pi / 2
         turn = torch.tensor(MEET_LINE_TURNS_DEG, dtype=dtype, device=device) * (math.pi / 180)
         ang = across.unsqueeze(1) + turn  # [S, L]
@@ -339,14 +337,13 @@ def _line_places(p, av, uu, sep: float) -> torch.Tensor:
     in one of them too) and leaves those intervals behind for good, so j + 1 rounds settle the
     j-th UAV."""
     n = p.shape[-2]
+    a, u = av.unsqueeze(-1), uu.unsqueeze(-2)  # [S, 1, 1, 1], [S | 1, L, 1, 1, 2]
     place = [torch.zeros_like(p[..., 0, 0])]
     for j in range(1, n):
-        w = (av - 1).unsqueeze(-1).unsqueeze(-1) * (p[..., j : j + 1, :] - p[..., :j, :])  # [S, L, O, j, 2]
-        u = uu.unsqueeze(-2)
+        w = (a - 1).unsqueeze(-1) * (p[..., j : j + 1, :] - p[..., :j, :])  # [S, L, O, j, 2]
         uw, ww = (w * u).sum(-1), (w * w).sum(-1)
         disc = uw * uw - ww + sep * sep
         r = disc.clamp_min(0.0).sqrt()
-        a = av.unsqueeze(-1)
         none = torch.full_like(uw, -1.0)  # no gap >= 0 is forbidden
         low = torch.where(disc > 0, (uw - r) / a, none)
         high = torch.where(disc > 0, (uw + r) / a, none)
