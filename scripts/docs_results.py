@@ -343,7 +343,7 @@ def table_full(rows: list[dict]) -> list[str]:
 
 
 def _workers_note(name: str) -> str:
-    """How the evaluation ``name`` ran its rules, from its log: side by side in worker processes
+    """How the evaluation ``name`` ran its units, from its log: side by side in worker processes
     (``eval.jobs``), whose units' times then add up to more than the run's wall time."""
     import re
 
@@ -351,12 +351,13 @@ def _workers_note(name: str) -> str:
     if not os.path.exists(path):
         return ""
     with open(path) as f:
-        m = re.search(r"\] rules \[[^]]*\] in (\d+) worker processes", f.read())
+        m = re.search(r"\] (\d+) units in (\d+) worker processes", f.read())
     if m is None:
         return ""
     return (
-        f". The rules ran side by side in {m.group(1)} worker processes (`eval.jobs`, one rule each at a time, "
-        "each on its share of the cores), so the units' total exceeds the run's wall time"
+        f". Its {m.group(1)} units ran side by side in {m.group(2)} worker processes (`eval.jobs`, one unit each "
+        "at a time, the costliest first, each on its share of the cores; the units that share an artefact after "
+        "the one that builds it), so the units' total exceeds the run's wall time"
     )
 
 
@@ -637,7 +638,7 @@ def write_pages() -> None:
                 "and 3, the GA's of rule 2), the drawn scenes of the `(drawn scenes)` learners, every model and "
                 f"a stand-in PPO{_wall('released')}. Each unit's wall time, from the run's `timing.csv`; what several "
                 "rows share is paid by the first that needs it (the rule's discrete data set by KNN, the drawn "
-                "scenes by KNN (drawn scenes), the test sets by the GA)" + _workers_note("released") + ":",
+                "scenes by KNN (drawn scenes), a rule's test set by its first unit)" + _workers_note("released") + ":",
                 "",
                 *timing,
                 "",

@@ -298,8 +298,9 @@ def _rows_but_time(path):
 
 @pytest.mark.parametrize("world", [False, True], ids=["paper", "world"])
 def test_rules_in_worker_processes_give_the_sequential_outputs(tmp_path, world):
-    """eval.jobs=2 evaluates the rules in two worker processes (one thread each here, as the
-    sequential run's one thread): the same tables, held-out tables and samples, bit for bit."""
+    """eval.jobs=2 evaluates the units (a world: the rules) in two worker processes (one thread each
+    here, as the sequential run's one thread): the same tables, held-out tables and samples, bit for
+    bit."""
     if world:
         common = ["scenario=swarm8_patrol", "scenario.scenes=3", "eval.algorithms=[ga,cmaes]"]
         table = os.path.join("worlds", "swarm8_patrol", "comparison.csv")
@@ -337,7 +338,7 @@ def test_rules_in_worker_processes_give_the_sequential_outputs(tmp_path, world):
     assert timing and all(r["kept"] == "False" and float(r["wall_s"]) > 0 for r in timing)  # made in this run
 
 
-def test_a_failed_worker_names_its_rule_and_keeps_the_finished_units(tmp_path):
+def test_a_failed_worker_names_its_unit_and_keeps_the_finished_units(tmp_path):
     out = run_cli(
         "evaluate.py",
         "eval.max_inputs=2",
@@ -352,6 +353,7 @@ def test_a_failed_worker_names_its_rule_and_keeps_the_finished_units(tmp_path):
         f"hydra.run.dir={tmp_path}/run",
     )
     assert out.returncode != 0
-    assert "evaluating rule 3 in a worker process failed" in out.stderr
+    # the GA's units go first (the costlier), so both finish; the first failure is rule 3's grid
+    assert "evaluating rule 3, exhaustive in a worker process failed" in out.stderr
     assert "an ArrayAntenna's gains follow each link's weights" in out.stderr
     assert sorted(os.listdir(tmp_path / "results" / ".rows")) == ["rule2_ga.pkl", "rule3_ga.pkl"]

@@ -102,11 +102,11 @@ class EvalConfig:
     #: continue an interrupted evaluation of the same configuration in out_dir (its finished
     #: (rule, algorithm) units are kept); false: clear it and start over
     resume: bool = True
-    #: worker processes that evaluate the rules side by side (each rule's units in one worker,
-    #: with the data sets, models and policies it builds; uavswarm.workflows.parallel); "auto": as
-    #: many as the rules left to compute, at most this process's share of the cores; 1: one rule
-    #: after another in this process. The rows are the same either way (to the rounding that a
-    #: thread count changes)
+    #: worker processes that evaluate the (rule, algorithm) units side by side, the costliest
+    #: first, units that share a data set after the one that builds it (a world: whole rules;
+    #: uavswarm.workflows.parallel); "auto": this process's share of the cores; 1: one unit after
+    #: another in this process. The rows are the same either way (to the rounding that a thread
+    #: count changes)
     jobs: int | str = "auto"
 
     def __post_init__(self) -> None:

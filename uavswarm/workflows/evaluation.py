@@ -121,7 +121,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     write the tables, samples and figures into ``run.out_dir``. Each (rule, algorithm) is kept as
     it finishes (:class:`uavswarm.workflows.outputs.RunOutputs`): an interrupted run keeps it, and
     a rerun of the same configuration continues from it (``eval.resume=false`` starts over). With
-    ``eval.jobs`` > 1 the rules are computed side by side in worker processes first
+    ``eval.jobs`` > 1 the units are computed side by side in worker processes first
     (:mod:`uavswarm.workflows.parallel`), and this loop finds their units kept.
     Returns {"rows", "figures"}."""
     from uavswarm.problems import plots
@@ -135,7 +135,7 @@ def evaluate(run: RunConfig, log: Callable = print) -> dict:
     out = RunOutputs.open(out_dir, rows_fingerprint(run), resume=ev.resume, log=log)
     log = out.log
     held = {name: _heldout_outputs(run, name, out.log, ev.resume) for name in ev.heldout}
-    parallel.evaluate_rules(run, (out, *held.values()), ev.algorithms, _rule_units, log)
+    parallel.evaluate_units(run, (out, *held.values()), ev.algorithms, _unit, log)
     samples, examples = {}, {}
     contexts = _Contexts(run, log)
     bar = _bar(len(ev.rules) * len(ev.algorithms) * (1 + len(ev.heldout)), "evaluate (rule x algorithm)")
@@ -198,18 +198,17 @@ class _Contexts:
         return EvalContext(self.run, rule, test, prob, ga_finals, self.run.out_dir, self.log, known)
 
 
-def _rule_units(run: RunConfig, rule: int) -> None:
-    """A worker's part (:mod:`uavswarm.workflows.parallel`): every unit of ``rule``, the table's
-    and each held-out set's, kept in the folders that :func:`evaluate` opened."""
+def _unit(run: RunConfig, rule: int, algo: str) -> None:
+    """A worker's part (:mod:`uavswarm.workflows.parallel`): the unit (``rule``, ``algo``) of the
+    table and of each held-out set, kept in the folders that :func:`evaluate` opened."""
     import dataclasses
 
     from uavswarm.workflows.outputs import RunOutputs
 
-    one = dataclasses.replace(run, eval=dataclasses.replace(run.eval, rules=(rule,)))
+    one = dataclasses.replace(run, eval=dataclasses.replace(run.eval, rules=(rule,), algorithms=(algo,)))
     out = RunOutputs(run.out_dir, rows_fingerprint(run))
     contexts = _Contexts(one, out.log)
-    n = len(run.eval.algorithms) * (1 + len(run.eval.heldout))
-    bar = _bar(n, f"evaluate rule {rule} (algorithm)")
+    bar = _bar(1 + len(run.eval.heldout), f"evaluate rule {rule}, {algo}")
     try:
         _units(one, out, contexts.test, {}, {}, bar)
         for name in run.eval.heldout:

@@ -43,6 +43,15 @@ class Entry:
     #: a row of every world's default table too (beside ``default_row``'s that plan worlds), where
     #: trained: the agents, which fly worlds only
     world_row: bool = False
+    #: the artefact that the entries of the same name build and read (the discrete data set, the
+    #: drawn scenes, the ``best`` row's plans): under ``eval.jobs`` the first such unit of a rule
+    #: builds it and the others wait for that unit, not for its build lock
+    #: (:mod:`uavswarm.workflows.parallel`)
+    shares: str = ""
+    #: the rough wall time of its unit in seconds, only to order ``eval.jobs``' work costliest
+    #: first: ``timing.csv`` of ``python evaluate.py radio=released``, rule 3, on 2 cores, what it
+    #: builds included (the first unit of a ``shares`` group pays the shared artefact)
+    cost: float = 1.0
 
     def load(self):
         return importlib.import_module(self.module)
@@ -61,28 +70,71 @@ _ALL_SCENARIOS = _PAPER_SCENARIOS + ("world",)
 
 _A, _S = "uavswarm.workflows.algorithms.", "uavswarm.workflows.scenarios."
 ALGORITHMS: dict[str, Entry] = {
-    "ga": Entry("ga", _A + "ga", "GA", scenarios=_ALL_SCENARIOS, worlds=True, teacher=True, default_row=True),
+    "ga": Entry("ga", _A + "ga", "GA", scenarios=_ALL_SCENARIOS, worlds=True, teacher=True, default_row=True, cost=2.5),
     "cmaes": Entry(
-        "cmaes", _A + "cmaes", "CMA-ES", scenarios=_ALL_SCENARIOS, worlds=True, teacher=True, default_row=True
+        "cmaes",
+        _A + "cmaes",
+        "CMA-ES",
+        scenarios=_ALL_SCENARIOS,
+        worlds=True,
+        teacher=True,
+        default_row=True,
+        cost=1.6,
     ),
-    "best": Entry("best", _A + "best", "best (CMA-ES + seeds)", default_row=True),
-    "waypoints": Entry("waypoints", _A + "waypoints", "best + waypoints", default_row=True),
+    "best": Entry("best", _A + "best", "best (CMA-ES + seeds)", default_row=True, shares="best", cost=43.5),
+    "waypoints": Entry("waypoints", _A + "waypoints", "best + waypoints", default_row=True, shares="best", cost=25.3),
     "gradient": Entry("gradient", _A + "gradient", "gradient"),
-    "exhaustive": Entry("exhaustive", _A + "exhaustive", "exhaustive (grid)", teacher=True, default_row=True),
-    "knn": Entry("knn", _A + "knn", "KNN", scenarios=("progressing", "world"), worlds=True, default_row=True),
-    "rf": Entry("rf", _A + "rf", "RF", scenarios=("progressing", "world"), worlds=True, default_row=True),
-    "xgb": Entry("xgb", _A + "xgb", "XGBoost", scenarios=("progressing", "world"), worlds=True, default_row=True),
+    "exhaustive": Entry("exhaustive", _A + "exhaustive", "exhaustive (grid)", teacher=True, default_row=True, cost=1.4),
+    "knn": Entry(
+        "knn",
+        _A + "knn",
+        "KNN",
+        scenarios=("progressing", "world"),
+        worlds=True,
+        default_row=True,
+        shares="discrete",
+        cost=168.9,
+    ),
+    "rf": Entry(
+        "rf",
+        _A + "rf",
+        "RF",
+        scenarios=("progressing", "world"),
+        worlds=True,
+        default_row=True,
+        shares="discrete",
+        cost=95.3,
+    ),
+    "xgb": Entry(
+        "xgb",
+        _A + "xgb",
+        "XGBoost",
+        scenarios=("progressing", "world"),
+        worlds=True,
+        default_row=True,
+        shares="discrete",
+        cost=62.8,
+    ),
     # the same learners fitted on drawn scenes of the paper's world, planned by the teacher
-    "knn_cont": Entry("knn_cont", _A + "knn_cont", "KNN (drawn scenes)", default_row=True),
-    "rf_cont": Entry("rf_cont", _A + "rf_cont", "RF (drawn scenes)", default_row=True),
-    "xgb_cont": Entry("xgb_cont", _A + "xgb_cont", "XGBoost (drawn scenes)", default_row=True),
+    "knn_cont": Entry("knn_cont", _A + "knn_cont", "KNN (drawn scenes)", default_row=True, shares="drawn", cost=69.5),
+    "rf_cont": Entry("rf_cont", _A + "rf_cont", "RF (drawn scenes)", default_row=True, shares="drawn", cost=6.6),
+    "xgb_cont": Entry(
+        "xgb_cont", _A + "xgb_cont", "XGBoost (drawn scenes)", default_row=True, shares="drawn", cost=27.4
+    ),
     "ppo": Entry(
-        "ppo", _A + "ppo", "PPO", scenarios=("progressing", "world"), float64=False, worlds=True, default_row=True
+        "ppo",
+        _A + "ppo",
+        "PPO",
+        scenarios=("progressing", "world"),
+        float64=False,
+        worlds=True,
+        default_row=True,
+        cost=54.7,
     ),
     # every UAV an agent: one shared actor, trained with the agents as rsl-rl's rows (worlds only)
     "mappo": Entry("mappo", _A + "mappo", "MAPPO", scenarios=("world",), float64=False, worlds=True, world_row=True),
     "ippo": Entry("ippo", _A + "ippo", "IPPO", scenarios=("world",), float64=False, worlds=True, world_row=True),
-    "random": Entry("random", _A + "random_baseline", "random", worlds=True, default_row=True),
+    "random": Entry("random", _A + "random_baseline", "random", worlds=True, default_row=True, cost=0.1),
     "null_to_jammer": Entry("null_to_jammer", _A + "null_to_jammer", "null_to_jammer", worlds=True),
 }
 #: the planners that can teach the discrete training sets, and the rows of the default table (in order)

@@ -135,7 +135,7 @@ def evaluate(run, log) -> dict:
     out = RunOutputs.open(out_dir, rows_fingerprint(run, algos), resume=ev.resume, log=log, key=f"out_dir ({out_dir})")
     log = out.log
     log(f"[eval] world {sp.label}: {sp.describe()}; results into {out_dir}")
-    parallel.evaluate_rules(run, (out,), algos, _rule_worker, log)
+    parallel.evaluate_units(run, (out,), algos, _rule_worker, log, by_rule=True)  # MED against the GA's
     samples, figures = {}, []
     bar = tqdm(
         total=len(ev.rules) * len(algos),
