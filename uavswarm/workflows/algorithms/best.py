@@ -7,6 +7,9 @@ scene by scene its plan is never below any of them: the ``best`` row of evaluate
 The rendezvous seed is rule 2's alone: rule 1's grid optimum is already a pile-up, and rule 3
 forbids any meeting (measured with it: +1 % F at twice the time, docs/planners.md).
 
+Under rule 1 it runs a quarter of algo=cmaes's CMA-ES evaluations: the grid seed is within 5 % of
+the best known plan on every test scene already, and within twice the GA's time.
+
 Under rules 2-3 it plans every scene four times over (``runs``), each run with four times
 algo=cmaes's CMA-ES budget, and each scene keeps its best run: independent runs find other optima
 of this rugged landscape, where one longer run stalls on its first (docs/planners.md, with the
@@ -25,6 +28,11 @@ from uavswarm.workflows.algorithms import cmaes
 
 def _by_rule_defaults() -> dict:
     table = cmaes.by_rule_defaults()
+    # rule 1: algo=cmaes's GA warm start, then a quarter of its CMA-ES evaluations (500). The grid
+    # seed (a pile-up) does most of it: the full budget gains nothing measurable (standard: x best
+    # known 0.997 at 1x and at 0.25x, released 1.000 at both; 100 % of scenes within 5 % either
+    # way), at 1.4-1.7x the GA's time instead of 2.6-2.8x (scripts/planner_budget.py, docs/planners.md)
+    table["rule1"] = {"budget": 1050}
     # rules 2-3: four runs, each with four times algo=cmaes's CMA-ES evaluations (rule 2: its 300
     # GA evaluations, then 3,600 of CMA-ES); rule 1's one run of algo=cmaes's budget already
     # is within 5 % of its best known plan on every test scene (docs/planners.md, "Independent runs")
