@@ -75,7 +75,8 @@ def measure(preset: str, overrides: list[str], rules) -> list[dict]:
                 dataclasses.replace(st, budget=round(st.budget * scale)) if isinstance(st, CMAESConfig) else st
                 for st in cma_stages
             )
-            planner = dataclasses.replace(best, stages=stages, runs=runs)
+            # algo=best's own row: its own stages (under rule 1 no GA warm start), else the scaled ones
+            planner = best if (scale, runs) == own else dataclasses.replace(best, stages=stages, runs=runs)
             t0 = time.perf_counter()
             sol = plan_epoch(scenes, planner, generator=torch.Generator().manual_seed(run.seed))
             seconds = time.perf_counter() - t0
@@ -106,7 +107,8 @@ def write_page(rows: list[dict]) -> None:
         "budgets scaled (x) and independent runs, on the test scenes of each preset. Time per scene "
         "(evaluate.py's s / decision) and over the GA's on this machine; the mean of F / F_best "
         "and the share of scenes within 5 % of the best known plan (`assets/best_known.csv`). "
-        "**Bold**: `algo=best`'s setting. " + dr.made("planner_budget", OUT),
+        "**Bold**: `algo=best`'s setting (its own stages: under rule 1 a CMA-ES of a quarter of `algo=cmaes`'s "
+        "evaluations without its GA warm start). " + dr.made("planner_budget", OUT),
         "",
         "| preset | rule | x budget | runs | evaluations / scene | s / scene | x GA's time | x best known "
         "| within 5 % |",

@@ -412,15 +412,15 @@ def test_the_best_planner_runs_a_quarter_under_rule_1_and_four_times_four_under_
     cfgs = [best.planner_config(r) for r in (1, 2, 3)]
     assert [c.runs for c in cfgs] == [1, 4, 4]
 
-    # rule 1: algo=cmaes's GA warm start, then a quarter of its CMA-ES evaluations; rules 2-3: four
+    # rule 1: a quarter of algo=cmaes's CMA-ES evaluations, no GA warm start; rules 2-3: four
     # times its CMA-ES evaluations (rule 2 after its 300 GA ones)
     def cmaes_budgets(c):
         return [st.budget for st in (c.stages if isinstance(c, HybridConfig) else (c,)) if isinstance(st, CMAESConfig)]
 
     budgets = [cmaes_budgets(c) for c in cfgs]
     cma_budgets = [cmaes_budgets(cma.planner_config(r)) for r in (1, 2, 3)]
-    assert budgets[0] == [b // 4 for b in cma_budgets[0]] == [500]
-    assert cfgs[0].stages[0] == cma.planner_config(1).stages[0] and cfgs[1].stages[0] == cma.planner_config(2).stages[0]
+    assert budgets[0] == [b // 4 for b in cma_budgets[0]] == [500] and len(cfgs[0].stages) == 1
+    assert cfgs[1].stages[0] == cma.planner_config(2).stages[0]  # the same GA
     assert budgets[1] == [4 * b for b in cma_budgets[1]] == [3600]
     assert budgets[2] == [4 * b for b in cma_budgets[2]] == [2000]
     assert Best(runs=2, by_rule={}).planner_config(2).runs == 2

@@ -7,8 +7,9 @@ scene by scene its plan is never below any of them: the ``best`` row of evaluate
 The rendezvous seed is rule 2's alone: rule 1's grid optimum is already a pile-up, and rule 3
 forbids any meeting (measured with it: +1 % F at twice the time, docs/planners.md).
 
-Under rule 1 it runs a quarter of algo=cmaes's CMA-ES evaluations: the grid seed is within 5 % of
-the best known plan on every test scene already, and within twice the GA's time.
+Under rule 1 its search is a CMA-ES of 500 evaluations (a quarter of algo=cmaes's, no GA warm
+start): the grid seed and its polish are within 5 % of the best known plan on every test scene,
+and within twice the GA's time.
 
 Under rules 2-3 it plans every scene four times over (``runs``), each run with four times
 algo=cmaes's CMA-ES budget, and each scene keeps its best run: independent runs find other optima
@@ -28,11 +29,13 @@ from uavswarm.workflows.algorithms import cmaes
 
 def _by_rule_defaults() -> dict:
     table = cmaes.by_rule_defaults()
-    # rule 1: algo=cmaes's GA warm start, then a quarter of its CMA-ES evaluations (500). The grid
-    # seed (a pile-up) does most of it: the full budget gains nothing measurable (standard: x best
-    # known 0.997 at 1x and at 0.25x, released 1.000 at both; 100 % of scenes within 5 % either
-    # way), at 1.4-1.7x the GA's time instead of 2.6-2.8x (scripts/planner_budget.py, docs/planners.md)
-    table["rule1"] = {"budget": 1050}
+    # rule 1: a CMA-ES of 500 evaluations, no GA warm start (algo=cmaes: 550 GA evaluations, then
+    # 2,000 of CMA-ES). The grid seed (a pile-up) and its polish do the work: on the test scenes
+    # the whole budget scores as this one (standard 0.997 of the best known plan, released 1.000;
+    # 100 % of scenes within 5 % each way), and this one takes 1.2x / 0.9x the GA's time
+    # against 2.5x / 2.8x. On the held-out sets the mean F is within 0.3 % of the whole budget's
+    # (near, drawn), and 1.0 % below it (beyond, where the search finds off-grid plans)
+    table["rule1"] = {"ga_generations": 0, "budget": 500}
     # rules 2-3: four runs, each with four times algo=cmaes's CMA-ES evaluations (rule 2: its 300
     # GA evaluations, then 3,600 of CMA-ES); rule 1's one run of algo=cmaes's budget already
     # is within 5 % of its best known plan on every test scene (docs/planners.md, "Independent runs")
