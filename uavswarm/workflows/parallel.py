@@ -70,25 +70,24 @@ def tasks_for(missing: Sequence[tuple[int, str]], algorithms: Sequence[str], by_
     share an artefact (``Entry.shares``), the first in ``algorithms``' order builds it and the
     others come after it; a task's cost is its entry's, a builder's with its followers'. By rule:
     one task per rule, the costliest rule first."""
+    missing = set(missing)
     rules = sorted({r for r, _ in missing}, key=lambda r: RULE_COST[r])
     if by_rule:
         return [Task((r,), cost=-RULE_COST[r]) for r in rules]
+    entry = {a: registry.algorithm(a) for a in algorithms}
     tasks = []
     for r in rules:
         algos = [a for a in algorithms if (r, a) in missing]
-        builder: dict[str, str] = {}
+        builder: dict[str, str] = {}  # share -> the first of its units, which builds it
         for a in algos:
-            share = registry.algorithm(a).shares
-            if share:
-                builder.setdefault(share, a)
+            if entry[a].shares:
+                builder.setdefault(entry[a].shares, a)
         for a in algos:
-            share = registry.algorithm(a).shares
+            share = entry[a].shares
             first = builder.get(share) if share else None
-            cost = registry.algorithm(a).cost
+            cost = entry[a].cost
             if first == a:  # the builder: the work that waits for it counts with it
-                cost += sum(
-                    registry.algorithm(b).cost for b in algos if b != a and registry.algorithm(b).shares == share
-                )
+                cost += sum(entry[b].cost for b in algos if b != a and entry[b].shares == share)
             tasks.append(Task((r, a), after=None if first in (None, a) else (r, first), cost=cost))
     order = {t.key: i for i, t in enumerate(tasks)}
     return sorted(tasks, key=lambda t: (-t.cost, RULE_COST[t.key[0]], order[t.key]))

@@ -69,6 +69,10 @@ _PAPER_SCENARIOS = ("static_antenna", "static_formation", "progressing", "missio
 _ALL_SCENARIOS = _PAPER_SCENARIOS + ("world",)
 
 _A, _S = "uavswarm.workflows.algorithms.", "uavswarm.workflows.scenarios."
+#: the learners of the paper's discrete data sets (which plan worlds beyond it too), and those
+#: fitted on drawn scenes: rows of the default table, each group sharing its training set
+_DISCRETE = {"scenarios": ("progressing", "world"), "worlds": True, "default_row": True, "shares": "discrete"}
+_DRAWN = {"default_row": True, "shares": "drawn"}
 ALGORITHMS: dict[str, Entry] = {
     "ga": Entry("ga", _A + "ga", "GA", scenarios=_ALL_SCENARIOS, worlds=True, teacher=True, default_row=True, cost=2.5),
     "cmaes": Entry(
@@ -85,42 +89,13 @@ ALGORITHMS: dict[str, Entry] = {
     "waypoints": Entry("waypoints", _A + "waypoints", "best + waypoints", default_row=True, shares="best", cost=25.3),
     "gradient": Entry("gradient", _A + "gradient", "gradient"),
     "exhaustive": Entry("exhaustive", _A + "exhaustive", "exhaustive (grid)", teacher=True, default_row=True, cost=1.4),
-    "knn": Entry(
-        "knn",
-        _A + "knn",
-        "KNN",
-        scenarios=("progressing", "world"),
-        worlds=True,
-        default_row=True,
-        shares="discrete",
-        cost=168.9,
-    ),
-    "rf": Entry(
-        "rf",
-        _A + "rf",
-        "RF",
-        scenarios=("progressing", "world"),
-        worlds=True,
-        default_row=True,
-        shares="discrete",
-        cost=95.3,
-    ),
-    "xgb": Entry(
-        "xgb",
-        _A + "xgb",
-        "XGBoost",
-        scenarios=("progressing", "world"),
-        worlds=True,
-        default_row=True,
-        shares="discrete",
-        cost=62.8,
-    ),
+    "knn": Entry("knn", _A + "knn", "KNN", cost=168.9, **_DISCRETE),
+    "rf": Entry("rf", _A + "rf", "RF", cost=95.3, **_DISCRETE),
+    "xgb": Entry("xgb", _A + "xgb", "XGBoost", cost=62.8, **_DISCRETE),
     # the same learners fitted on drawn scenes of the paper's world, planned by the teacher
-    "knn_cont": Entry("knn_cont", _A + "knn_cont", "KNN (drawn scenes)", default_row=True, shares="drawn", cost=69.5),
-    "rf_cont": Entry("rf_cont", _A + "rf_cont", "RF (drawn scenes)", default_row=True, shares="drawn", cost=6.6),
-    "xgb_cont": Entry(
-        "xgb_cont", _A + "xgb_cont", "XGBoost (drawn scenes)", default_row=True, shares="drawn", cost=27.4
-    ),
+    "knn_cont": Entry("knn_cont", _A + "knn_cont", "KNN (drawn scenes)", cost=69.5, **_DRAWN),
+    "rf_cont": Entry("rf_cont", _A + "rf_cont", "RF (drawn scenes)", cost=6.6, **_DRAWN),
+    "xgb_cont": Entry("xgb_cont", _A + "xgb_cont", "XGBoost (drawn scenes)", cost=27.4, **_DRAWN),
     "ppo": Entry(
         "ppo",
         _A + "ppo",
